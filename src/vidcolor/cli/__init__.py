@@ -1,0 +1,27 @@
+"""Thin Hydra entry points: parse config, call library code, nothing else."""
+
+from pathlib import Path
+
+# conf/ lives at the repository root (lightning-hydra-template layout); the package is installed editable from it.
+CONF_DIR = str(Path(__file__).resolve().parents[3] / "conf")
+
+
+def user_errors(fn):
+    """Wrap a Hydra task function: a VidcolorError becomes one line on stderr and exit status 2 (no traceback).
+
+    Hydra would otherwise print its own traceback for any exception raised inside the task function.
+    """
+    import functools
+    import sys
+
+    from vidcolor.errors import VidcolorError
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except VidcolorError as err:
+            print(f"{sys.argv[0]}: error: {err}", file=sys.stderr)
+            sys.exit(2)
+
+    return wrapper

@@ -1,0 +1,42 @@
+"""`vidcolor <command> [hydra overrides...]`: dispatch to one Hydra entry point per command."""
+
+from __future__ import annotations
+
+import importlib
+import sys
+
+COMMANDS = {
+    "train": ("vidcolor.cli.train", "train the embedding net by colorization (Hydra: conf/train.yaml)"),
+    "fit-colors": ("vidcolor.cli.fit_colors", "fit the k-means color bins on training videos"),
+    "eval": ("vidcolor.cli.evaluate", "track DAVIS / JHMDB / BADJA with a checkpoint or baseline and score"),
+    "score-davis": ("vidcolor.cli.score_davis", "score a DAVIS results folder (official J&F protocol)"),
+    "track": ("vidcolor.cli.track", "propagate a first-frame mask through a video"),
+    "colorize": ("vidcolor.cli.colorize", "colorize a gray video from color reference frames"),
+    "embed-pca": ("vidcolor.cli.embed_pca", "PCA of embeddings to RGB for a video"),
+}
+
+
+def usage() -> str:
+    lines = ["usage: vidcolor <command> [key=value ...]", "", "commands:"]
+    lines += [f"  {name:<12} {help_}" for name, (_, help_) in COMMANDS.items()]
+    return "\n".join(lines)
+
+
+def main() -> None:
+    if len(sys.argv) < 2 or sys.argv[1] in {"-h", "--help", "help"} or sys.argv[1] not in COMMANDS:
+        print(usage())
+        sys.exit(0 if len(sys.argv) >= 2 and sys.argv[1] in {"-h", "--help", "help"} else 2)
+    command = sys.argv.pop(1)
+    sys.argv[0] = f"vidcolor {command}"
+    module = importlib.import_module(COMMANDS[command][0])
+    from vidcolor.errors import VidcolorError
+
+    try:
+        module.main()
+    except VidcolorError as err:  # input problems: one line, no traceback
+        print(f"vidcolor {command}: error: {err}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,13 @@
+"""User-facing errors: one line that names the file and says what to do. The CLI prints them without a traceback."""
+
+
+class VidcolorError(Exception):
+    """Base class of errors caused by input (files, shapes, configs), not by a bug."""
+
+
+class InputError(VidcolorError):
+    """A file or argument is missing, unreadable, or of the wrong size/mode."""
+
+
+class CheckpointError(VidcolorError):
+    """A checkpoint is missing, unreadable or lacks what inference needs."""
