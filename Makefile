@@ -1,0 +1,46 @@
+# vidcolor: every target sets up what it needs (a venv in .venv) and then runs.
+#   make demo   train briefly on the bundled (or ../shared) video, then track, score and draw pictures
+#   make test   install and run the default test suite (what CI runs)
+SHELL := /bin/bash
+VENV ?= .venv
+PY := $(VENV)/bin/python
+VIDCOLOR := $(VENV)/bin/vidcolor
+ARGS ?=
+
+.PHONY: install test test-all train eval demo bench results clean
+
+install: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	# torch first and pinned: this spec resolves to the CPU wheel; anything else pulls a CUDA build.
+	$(PY) -m pip install -q torch==2.13.0
+	$(PY) -m pip install -q -e '.[test,cluster,tensorboard]'
+	touch $@
+
+test: install
+	$(PY) -m pytest -q
+
+test-all: install
+	$(PY) -m pytest -q -m ''
+
+train: install
+	$(VIDCOLOR) train $(ARGS)
+
+eval: install
+	$(VIDCOLOR) eval $(ARGS)
+
+demo: install
+	bash scripts/demo.sh $(ARGS)
+
+bench: install
+	$(PY) scripts/bench_data.py
+	$(PY) scripts/bench_propagate.py
+	$(PY) scripts/bench_metrics.py
+
+results: install
+	bash scripts/results.sh $(ARGS)
+
+clean:
+	rm -rf outputs multirun bench_results .pytest_cache
