@@ -36,3 +36,141 @@ def log_copy_labels(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torch.
     """log y_j for the loss: ``B K Q`` (clamped at eps so a bin with no mass gives a finite loss)."""
     y = copy_labels(pointer(f_ref, f_tgt, temperature), labels_ref)
     return y.clamp_min(eps).log()
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Inference forms (the propagator). All compute y = sum_i A_ij c_i with
+#     A_ij = softmax_i over the admitted context positions of f_i . f_j / T,
+# optionally keeping only the k largest logits per target position ("top-k", softmax among them) and admitting only
+# context positions within a radius of the target position ("local"). The dense `masked_pointer` is the reference;
+# `copy_labels_chunked` and `copy_labels_local` must match it (tests/test_pointer_fast.py).
+# Grid positions are flattened row-major: p = y * w + x; context positions frame-major: m = n * (h * w) + p.
+# --------------------------------------------------------------------------------------------------------------
+
+RADIUS_SHAPES = ("square", "disc")
+
+
+def _keep_topk(logits: torch.Tensor, topk: int | None) -> torch.Tensor:
+    """Set all but the `topk` largest logits of each row (last dim) to -inf (ties: torch.topk's pick)."""
+    if topk is None or topk >= logits.shape[-1]:
+        return logits
+    idx = logits.topk(topk, dim=-1).indices
+    return torch.full_like(logits, float("-inf")).scatter(-1, idx, logits.gather(-1, idx))
+
+
+def radius_mask(grid_hw: tuple[int, int], num_frames: int, radius: int, shape: str = "square",
+                num_global: int = 0) -> torch.Tensor:
+    """Which context positions each target position may attend to: ``bool Q M``, Q = h*w, M = num_frames*h*w.
+
+    square: |dy| <= r and |dx| <= r ((2r+1)^2 positions); disc: dy^2 + dx^2 <= r^2 (grid cells, row-major).
+    The first `num_global` context frames are admitted everywhere (CRW's "long memory" first frame).
+    """
+    h, w = grid_hw
+    yy, xx = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+    dy = yy.reshape(-1, 1) - yy.reshape(1, -1)                   # Q P
+    dx = xx.reshape(-1, 1) - xx.reshape(1, -1)
+    near = _near(dy, dx, radius, shape)                          # Q P
+    frames = [torch.ones_like(near)] * num_global + [near] * (num_frames - num_global)
+    return torch.cat(frames, dim=1)                              # Q M
+
+
+def _near(dy: torch.Tensor, dx: torch.Tensor, radius: int, shape: str) -> torch.Tensor:
+    if shape == "square":
+        return (dy.abs() <= radius) & (dx.abs() <= radius)
+    if shape == "disc":
+        return dy * dy + dx * dx <= radius * radius
+    raise ValueError(f"radius shape must be one of {RADIUS_SHAPES}, got {shape!r}")
+
+
+def masked_pointer(f_ref: torch.Tensor, f_tgt: torch.Tensor, temperature: float = 1.0,
+                   topk: int | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
+    """Dense reference A: ``B Q M`` (materializes Q x M: small inputs, tests and benchmarks only).
+
+    f_ref ``B D M``, f_tgt ``B D Q``; mask ``bool Q M`` (False -> logit -inf, applied before top-k);
+    topk: keep the k largest logits per row and softmax among them (the others get weight 0).
+    """
+    logits = affinity_logits(f_ref, f_tgt, temperature)          # B Q M
+    if mask is not None:
+        logits = logits.masked_fill(~mask, float("-inf"))
+    return _keep_topk(logits, topk).softmax(dim=-1)
+
+
+def _auto_rows(num_ref: int, budget_elems: int = 1 << 22) -> int:
+    """Query rows per chunk so one chunk of logits holds about `budget_elems` floats (16 MiB in float32)."""
+    return max(1, budget_elems // max(1, num_ref))
+
+
+def copy_labels_chunked(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torch.Tensor,
+                        temperature: float = 1.0, topk: int | None = None,
+                        chunk_size: int | None = None) -> torch.Tensor:
+    """Eq. 1-2 over query chunks, never holding Q x M: ``B K Q``.
+
+    f_ref ``B D M``, f_tgt ``B D Q``, labels_ref ``B K M``; chunk_size = target rows per chunk (None: ~16 MiB of
+    logits per chunk). Same result as ``copy_labels(masked_pointer(f_ref, f_tgt, T, topk), labels_ref)``.
+    """
+    B, K, M = labels_ref.shape
+    rows = chunk_size or _auto_rows(M)
+    out = labels_ref.new_empty(B, K, f_tgt.shape[-1])            # B K Q
+    for q0 in range(0, f_tgt.shape[-1], rows):
+        logits = affinity_logits(f_ref, f_tgt[:, :, q0:q0 + rows], temperature)   # B q M
+        out[:, :, q0:q0 + rows] = _copy_from_logits(logits, labels_ref, topk)
+    return out
+
+
+def _copy_from_logits(logits: torch.Tensor, labels: torch.Tensor, topk: int | None) -> torch.Tensor:
+    """logits ``B q M``, labels ``B K M`` -> ``B K q``; with top-k, gather only the k kept labels."""
+    if topk is None or topk >= logits.shape[-1]:
+        return torch.einsum("bqm,bkm->bkq", logits.softmax(dim=-1), labels)
+    vals, idx = logits.topk(topk, dim=-1)                        # B q k
+    weights = vals.softmax(dim=-1)                               # B q k
+    B, q, k = idx.shape
+    picked = labels.gather(2, idx.reshape(B, 1, q * k).expand(-1, labels.shape[1], -1))  # B K q*k
+    return (picked.reshape(B, -1, q, k) * weights.unsqueeze(1)).sum(-1)               # B K q
+
+
+def copy_labels_local(f_ref: torch.Tensor, labels_ref: torch.Tensor, f_tgt: torch.Tensor,
+                      temperature: float, radius: int, topk: int | None = None, shape: str = "square",
+                      num_global: int = 0, tile: int = 8) -> torch.Tensor:
+    """Eq. 1-2 restricted to a neighbourhood of radius r on the feature grid: ``K h w``.
+
+    f_ref ``N D h w`` (context frames), labels_ref ``N K h w``, f_tgt ``D h w``. A target position (y, x) attends
+    to context positions within the radius (see `radius_mask`) of (y, x) in every context frame, except the first
+    `num_global` frames, which it attends to everywhere. Works per tile of tile x tile target positions against
+    the band of context rows/columns it can reach, so the cost grows with the radius, not with the frame size.
+    Same result as the dense `masked_pointer` with `radius_mask` (and top-k over the whole admitted context).
+    """
+    N, D, h, w = f_ref.shape
+    K = labels_ref.shape[1]
+    r = int(radius)
+    glob_f = f_ref[:num_global].permute(1, 0, 2, 3).reshape(D, -1)        # D G*h*w
+    glob_l = labels_ref[:num_global].permute(1, 0, 2, 3).reshape(K, -1)   # K G*h*w
+    # D L h w / K L h w: one band slice then is a single D x (L*b) matrix, so each tile is one GEMM
+    loc_f = f_ref[num_global:].permute(1, 0, 2, 3).contiguous() / temperature
+    loc_l = labels_ref[num_global:].permute(1, 0, 2, 3).contiguous()
+    L = loc_f.shape[1]
+    out = labels_ref.new_empty(K, h, w)
+    for y0 in range(0, h, tile):
+        y1, by0, by1 = min(y0 + tile, h), max(0, y0 - r), min(h, y0 + tile + r)
+        for x0 in range(0, w, tile):
+            x1, bx0, bx1 = min(x0 + tile, w), max(0, x0 - r), min(w, x0 + tile + r)
+            q = f_tgt[:, y0:y1, x0:x1].reshape(D, -1)                      # D q
+            nq, nb = q.shape[1], (by1 - by0) * (bx1 - bx0)
+            logits = q.T @ loc_f[:, :, by0:by1, bx0:bx1].reshape(D, L * nb)  # q L*b
+            qy, qx = _coords(y0, y1, x0, x1)
+            cy, cx = _coords(by0, by1, bx0, bx1)
+            near = _near(qy[:, None] - cy[None], qx[:, None] - cx[None], r, shape)   # q b
+            bias = torch.zeros(nq, 1, nb, dtype=logits.dtype).masked_fill_(~near[:, None], float("-inf"))
+            logits = logits.view(nq, L, nb).add_(bias).view(nq, L * nb)    # outside the radius: -inf
+            labels = loc_l[:, :, by0:by1, bx0:bx1].reshape(K, L * nb)      # K L*b
+            if num_global:
+                logits = torch.cat([q.T @ glob_f / temperature, logits], dim=1)   # q G*h*w + L*b
+                labels = torch.cat([glob_l, labels], dim=1)
+            y = _copy_from_logits(logits[None], labels[None], topk)[0]     # K q
+            out[:, y0:y1, x0:x1] = y.reshape(K, y1 - y0, x1 - x0)
+    return out
+
+
+def _coords(y0: int, y1: int, x0: int, x1: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Row-major (y, x) of the grid cells of [y0, y1) x [x0, x1), flattened."""
+    yy, xx = torch.meshgrid(torch.arange(y0, y1), torch.arange(x0, x1), indexing="ij")
+    return yy.reshape(-1), xx.reshape(-1)

@@ -1,0 +1,25 @@
+# last.ckpt every `every_n_train_steps` (the resume point, written atomically) + kept snapshots + logging.
+model_checkpoint:
+  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  dirpath: ${paths.output_dir}/checkpoints
+  filename: "step_{step:07d}"
+  auto_insert_metric_name: false
+  every_n_train_steps: 1000
+  save_top_k: 0             # no numbered files from this one: only last.ckpt
+  save_last: true
+  save_on_train_epoch_end: false
+snapshots:
+  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  dirpath: ${paths.output_dir}/checkpoints
+  filename: "step_{step:07d}"
+  auto_insert_metric_name: false
+  every_n_train_steps: 20000
+  save_top_k: -1            # keep every snapshot (20 for the paper's 400k steps)
+  save_last: false
+  save_on_train_epoch_end: false
+progress_bar:
+  _target_: lightning.pytorch.callbacks.TQDMProgressBar
+  refresh_rate: 10
+lr_monitor:
+  _target_: lightning.pytorch.callbacks.LearningRateMonitor
+  logging_interval: step

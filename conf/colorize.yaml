@@ -1,0 +1,24 @@
+# vidcolor colorize video=PATH ckpt=PATH out=DIR [reference_frames=[0]] [decode=expected] [propagator=paper]
+defaults:
+  - propagator: paper          # window N=3, temperature T=0.5 (paper Sec. 3.3); conf/propagator/*.yaml
+  - _self_
+
+video: ???                     # a video file or a folder of frame images
+ckpt: ???                      # a .ckpt written by `vidcolor train`, or `random` (random weights, smoke runs)
+out: ???                       # output folder: colorized.mp4, strip.png, color_error.json
+reference_frames: [0]          # frames whose true colors are given (the paper: the first frame)
+decode: expected               # expected (sum_k p_k centroid_k) | argmax (the most likely bin's centroid)
+max_frames: null               # colorize only the first N frames (long videos)
+max_side: null                 # resize so the longer image side is at most this many px; null = as read
+folder_fps: 30                 # frame rate of a frame folder
+num_colors: 16                 # ckpt=random only: k-means bins fitted on the reference frames
+random_net: {}                 # ckpt=random only: EmbeddingNet arguments (e.g. {dim: 16, backbone_channels: 32})
+seed: 0
+strip_columns: 8               # frames shown in strip.png
+progress: true                 # tqdm progress bar
+
+hydra:
+  run:
+    dir: ${out}                # the composed config (.hydra/) and the log go next to the outputs
+  job:
+    chdir: false

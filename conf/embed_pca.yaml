@@ -1,0 +1,19 @@
+# vidcolor embed-pca video=PATH ckpt=PATH out=DIR
+video: ???                     # a video file or a folder of frame images
+ckpt: ???                      # a .ckpt written by `vidcolor train`, or `random` (random weights)
+out: ???                       # output folder: pca.mp4 (frame | PCA), pca_strip.png
+max_frames: null               # only the first N frames (long videos)
+max_side: null                 # resize so the longer image side is at most this many px; null = as read
+folder_fps: 30                 # frame rate of a frame folder
+clip_len: 4                    # frames embedded together (the training clip length; the head is 3D over time)
+percentiles: [1.0, 99.0]       # robust range of each principal component mapped to [0, 255]
+random_net: {}                 # ckpt=random only: EmbeddingNet arguments
+seed: 0
+strip_columns: 8
+progress: true
+
+hydra:
+  run:
+    dir: ${out}
+  job:
+    chdir: false

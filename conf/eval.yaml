@@ -1,0 +1,50 @@
+# vidcolor eval: track DAVIS segments / JHMDB and BADJA keypoints with one method and score it.
+#   vidcolor eval ckpt=outputs/<run>/checkpoints/last.ckpt tasks=[davis,jhmdb,badja]
+#   vidcolor eval method=identity            (Table 1 baselines: identity, flow; ckpt=random for random weights)
+#   vidcolor eval -m propagator.temperature=0.25,0.5,1.0 propagator.window=1,3,5   (sweep -> sweep_table.md)
+defaults:
+  - paths: default
+  - propagator: paper
+  - hydra: default
+  - _self_
+
+method: pointer          # pointer | identity | flow
+ckpt: null               # a .ckpt from `vidcolor train`, or "random" for the random-weights net
+random_seed: 0           # seed of the random-weights net
+net: {}                  # model config of the random-weights net (a checkpoint carries its own)
+device: auto             # auto | cpu | cuda
+name: ${method}          # the label in tables and plots
+tasks: [davis]           # any of: davis, jhmdb, badja
+progress: true
+
+davis:
+  root: ${paths.data_dir}/davis-mini
+  split: val             # ImageSets/2017/<split>.txt
+  sequences: null        # a list to restrict, else the whole split
+  db_info: null          # db_info_davis2016.yml for the per-attribute plot (default: <root>/db_info_davis2016.yml)
+  overlays: true
+
+jhmdb:
+  root: ${paths.data_dir}/jhmdb-mini
+  videos: null
+  protocol: crw          # crw (0.6 x GT-joint-box diagonal, first frame skipped) | bbox (the paper's wording)
+
+badja:
+  root: ${paths.data_dir}/badja
+  davis_root: ${davis.root}
+  sequences: null
+
+keypoints:               # how keypoints become label channels and come back (Section 3.3)
+  encode: binary         # binary (the paper) | gaussian
+  sigma: 1.0             # gaussian width in feature-grid cells
+  decode: argmax         # argmax | soft_topk
+
+flow:                    # optical-flow baseline
+  method: farneback      # farneback | dis
+  threshold: 0.5
+  recursive: true
+
+hydra:
+  callbacks:
+    sweep_table:
+      _target_: vidcolor.cli.sweep_table.SweepTable

@@ -1,0 +1,8 @@
+# Where runs write (outputs/<command>/<date>_<time>, e.g. outputs/train/...) (relative to the working directory); the process does not chdir (Hydra 1.3 default).
+run:
+  dir: outputs/${hydra.job.name}/${now:%Y-%m-%d}_${now:%H-%M-%S}
+sweep:
+  dir: multirun/${hydra.job.name}/${now:%Y-%m-%d}_${now:%H-%M-%S}
+  subdir: ${hydra.job.num}
+job:
+  chdir: false

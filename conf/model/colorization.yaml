@@ -1,0 +1,22 @@
+# The embedding net of Appendix B trained with the colorization loss (Eq. 3); Adam, lr 1e-3 then 1e-4 (Sec. 4.4).
+_target_: vidcolor.lit.module.ColorizationModule
+net:
+  _target_: vidcolor.model.embed.EmbeddingNet
+  dim: 64                 # D, the embedding size
+  backbone_channels: 256  # ResNet-18 up to layer3, output stride 8
+  head_channels: 256      # the 3D conv net
+  dilations: [1, 2, 4, 8, 16]
+optimizer:
+  _target_: torch.optim.Adam
+  _partial_: true
+  lr: 0.001
+scheduler:
+  _target_: torch.optim.lr_scheduler.MultiStepLR
+  _partial_: true
+  milestones: [60000]     # iterations: lr 1e-3 for the first 60k, then 1e-4
+  gamma: 0.1
+scheduler_interval: step
+centroids_path: ${colors.path}
+num_colors: ${colors.k}
+reference_frames: 3       # the first 3 frames of a clip are references, the 4th the target
+temperature: 1.0          # the pointer's softmax temperature in training

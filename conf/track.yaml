@@ -1,0 +1,20 @@
+# vidcolor track video=PATH mask=FIRST_FRAME.png ckpt=PATH [propagator=crw] [out=DIR]
+#   video: a video file (mp4/avi/mkv/webm) or a folder of frames; mask: the first frame's objects as a palette PNG
+#   (ids 1..K) or a binary PNG. Writes <out>/masks/%05d.png (palette), <out>/overlay.mp4 and <out>/strip.png.
+defaults:
+  - paths: default
+  - propagator: paper
+  - hydra: default
+  - _self_
+
+video: ???
+mask: ???
+ckpt: ???               # a .ckpt from `vidcolor train`, or "random"
+random_seed: 0
+net: {}
+method: pointer         # pointer | identity | flow (baselines need no ckpt)
+device: auto
+max_frames: null        # track only the first N frames
+folder_fps: 30.0        # frame rate of a frame folder (for the overlay video)
+out: ${paths.output_dir}
+flow: {method: farneback, threshold: 0.5, recursive: true}

@@ -1,0 +1,82 @@
+"""Optical-flow baseline (paper Table 1, Sec. 4.3): warp the first-frame labels with dense flow.
+
+The paper estimates flow between frames, warps the initial (soft) labels, and labels a pixel with a category when
+its warped score is above a threshold. We use OpenCV dense flow (Farneback or DIS) on gray frames. Backward warping:
+the flow is computed from the target frame t to the source frame s (t-1 when recursive, 0 otherwise), so each target
+pixel (x, y) reads the source labels at (x + u, y + v) with bilinear interpolation (cv2.remap).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def one_hot(mask: np.ndarray, num_objects: int) -> np.ndarray:
+    """`int H W` ids -> `float32 H W K` soft labels for objects 1..K (background implicit)."""
+    return (mask[..., None] == np.arange(1, num_objects + 1)).astype(np.float32)
+
+
+def decode(scores: np.ndarray, threshold: float) -> np.ndarray:
+    """`float32 H W K` -> `uint8 H W`: the best object where its score is above `threshold`, else background."""
+    best = scores.argmax(-1)
+    keep = np.take_along_axis(scores, best[..., None], -1)[..., 0] > threshold
+    return np.where(keep, best + 1, 0).astype(np.uint8)
+
+
+def warp(labels: np.ndarray, flow: np.ndarray) -> np.ndarray:
+    """Backward-warp `float32 H W K` with `float32 H W 2` flow (dx, dy) from target to source -> `H W K`.
+
+    Pixels that read from outside the source frame get score 0 (background).
+    """
+    height, width = flow.shape[:2]
+    xs, ys = np.meshgrid(np.arange(width, dtype=np.float32), np.arange(height, dtype=np.float32))
+    map_x, map_y = xs + flow[..., 0], ys + flow[..., 1]
+    out = np.empty_like(labels)
+    for start in range(0, labels.shape[-1], 4):  # cv2.remap takes at most 4 channels at once
+        chunk = np.ascontiguousarray(labels[..., start : start + 4])
+        warped = cv2.remap(chunk, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        out[..., start : start + 4] = warped.reshape(chunk.shape)
+    return out
+
+
+class FlowSegmentTracker:
+    """SegmentTracker by dense optical flow.
+
+    method: "farneback" or "dis" (OpenCV). threshold: score above which a pixel takes the object (paper's rule).
+    recursive: warp the previous frame's soft labels with flow t -> t-1 (errors accumulate but motion stays small);
+    else warp the first frame's labels with flow t -> 0 directly.
+    """
+
+    def __init__(self, method: str = "farneback", threshold: float = 0.5, recursive: bool = True):
+        if method not in ("farneback", "dis"):
+            raise ValueError(f"unknown flow method {method!r}; use 'farneback' or 'dis'")
+        self.method = method
+        self.threshold = threshold
+        self.recursive = recursive
+        self._dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM) if method == "dis" else None
+
+    def flow(self, gray_tgt: np.ndarray, gray_src: np.ndarray) -> np.ndarray:
+        """Dense flow `float32 H W 2` (dx, dy) such that tgt(x, y) ~ src(x + dx, y + dy)."""
+        if self._dis is not None:
+            return self._dis.calc(gray_tgt, gray_src, None)
+        return cv2.calcOpticalFlowFarneback(gray_tgt, gray_src, None, 0.5, 3, 15, 3, 5, 1.2, 0)
+
+    def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
+        frames = np.asarray(frames, dtype=np.uint8)  # T H W 3 RGB
+        first_mask = np.asarray(first_mask)
+        num_objects = int(first_mask.max())
+        gray = [cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in frames]
+        labels0 = one_hot(first_mask, num_objects)  # H W K
+        out = np.zeros(frames.shape[:3], dtype=np.uint8)
+        out[0] = first_mask
+        if num_objects == 0:  # nothing to track
+            return out
+        labels = labels0
+        for t in range(1, len(frames)):
+            if self.recursive:
+                labels = warp(labels, self.flow(gray[t], gray[t - 1]))  # soft scores carried, not re-thresholded
+            else:
+                labels = warp(labels0, self.flow(gray[t], gray[0]))
+            out[t] = decode(labels, self.threshold)
+        return out

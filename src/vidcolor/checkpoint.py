@@ -1,0 +1,92 @@
+"""Checkpoints: load a trained embedder from the checkpoint alone, the random-weights baseline, atomic saving.
+
+A checkpoint written by `vidcolor.lit.module.ColorizationModule` holds, besides Lightning's own keys:
+``state_dict`` (``net.*`` weights, ``criterion.centroids``), ``hyper_parameters`` (incl. ``net``: the model
+config), ``centroids`` (K 2 Lab (a, b)) and ``vidcolor`` (model config, input normalisation, stride,
+num_colors, git commit, package version).
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import zipfile
+from pathlib import Path
+from typing import NamedTuple
+
+import torch
+from lightning.pytorch.plugins.io import TorchCheckpointIO
+
+from vidcolor.errors import CheckpointError
+from vidcolor.io.atomic import atomic_path
+from vidcolor.model.embed import EmbeddingNet
+
+
+class Loaded(NamedTuple):
+    net: EmbeddingNet  # eval mode
+    centroids: torch.Tensor  # K 2 (a, b)
+    config: dict  # checkpoint["vidcolor"]: model config, normalisation, stride, num_colors, commit, version
+
+
+def _net_config(ckpt: dict) -> dict | None:
+    meta = ckpt.get("vidcolor")
+    if isinstance(meta, dict) and isinstance(meta.get("model"), dict):
+        return meta["model"]
+    hp = ckpt.get("hyper_parameters")
+    if isinstance(hp, dict) and isinstance(hp.get("net"), dict):
+        return hp["net"]
+    return None
+
+
+def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
+    """Rebuild the embedding net from the config stored in the checkpoint (no training config needed)."""
+    path = Path(path)
+    if not path.is_file():
+        raise CheckpointError(f"{path}: checkpoint not found; pass the .ckpt written by `vidcolor train` "
+                              "(outputs/<run>/checkpoints/last.ckpt)")
+    try:
+        ckpt = torch.load(path, map_location=map_location, weights_only=False)
+    except (pickle.UnpicklingError, zipfile.BadZipFile, RuntimeError, EOFError, ValueError, OSError) as err:
+        raise CheckpointError(f"{path}: not a readable torch checkpoint ({type(err).__name__}); "
+                              "pass a .ckpt written by `vidcolor train`") from err
+    if not isinstance(ckpt, dict):
+        raise CheckpointError(f"{path}: not a vidcolor checkpoint (a {type(ckpt).__name__}, not a dict)")
+    cfg = _net_config(ckpt)
+    missing = [k for k, ok in (("state_dict", "state_dict" in ckpt), ("centroids", "centroids" in ckpt),
+                               ("model config", cfg is not None)) if not ok]
+    if missing:
+        raise CheckpointError(f"{path}: checkpoint lacks {', '.join(missing)}; it was not written by "
+                              "`vidcolor train` (re-save it with ColorizationModule)")
+    net = EmbeddingNet(**cfg)
+    weights = {k[len("net."):]: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
+    try:
+        net.load_state_dict(weights)
+    except RuntimeError as err:
+        first = str(err).strip().splitlines()[0]
+        raise CheckpointError(f"{path}: weights do not match the stored model config ({first})") from err
+    config = dict(ckpt.get("vidcolor") or {"model": cfg})
+    return Loaded(net.eval(), torch.as_tensor(ckpt["centroids"], dtype=torch.float32), config)
+
+
+def random_embedder(seed: int = 0, **net_cfg) -> EmbeddingNet:
+    """The random-weights baseline: the same network, Gaussian-initialised from `seed`, in eval mode.
+
+    (In eval mode BatchNorm uses its initial running statistics, mean 0 and variance 1.)
+    """
+    gen_state = torch.random.get_rng_state()
+    try:
+        torch.manual_seed(seed)
+        net = EmbeddingNet(**net_cfg)
+    finally:
+        torch.random.set_rng_state(gen_state)
+    return net.eval()
+
+
+class AtomicCheckpointIO(TorchCheckpointIO):
+    """Lightning's local save goes through a temp file in the system temp dir and `shutil.move`, which turns
+    into a non-atomic copy when that dir is another filesystem (e.g. /tmp vs a shared run dir). Save beside
+    the target and `os.replace` instead, so a killed run never leaves a half-written last.ckpt."""
+
+    def save_checkpoint(self, checkpoint, path, storage_options=None) -> None:
+        with atomic_path(path) as tmp:
+            torch.save(checkpoint, tmp)

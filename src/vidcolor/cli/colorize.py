@@ -1,0 +1,114 @@
+"""`vidcolor colorize video=PATH ckpt=PATH out=DIR [reference_frames=[0]] [decode=expected] [propagator=paper]`
+
+Colorizes the video from the true colors of its reference frames (paper Sec. 4.2, Fig. 4) and writes
+  out/colorized.mp4     the colorized video (each frame's own L, propagated ab)
+  out/strip.png         a few frames: gray input | colorized | ground truth (when the video is in color)
+  out/color_error.json  per-frame mean ab error against the true colors (when the video is in color), settings
+`ckpt=random` uses a random-weights net and k-means color bins fitted on the reference frames (smoke runs).
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import hydra
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.errors import InputError
+
+# mean |ab| (Lab units) above which a video counts as "in color", so that its frames serve as ground truth
+COLOR_VIDEO_MIN_AB = 2.0
+
+
+def load_frames(cfg: DictConfig) -> tuple[np.ndarray, float]:
+    """The video as ``uint8 T H W 3`` (first `max_frames`, longer side resized to at most `max_side`) and its fps."""
+    from vidcolor.io.video import read_video
+
+    path = Path(str(cfg.video))
+    if not path.exists():
+        raise InputError(f"{path}: no such video or frame folder; pass video=PATH")
+    frames, fps = read_video(path, folder_fps=float(cfg.folder_fps))
+    if cfg.max_frames:
+        frames = frames[: int(cfg.max_frames)]
+    if cfg.max_side and max(frames.shape[1:3]) > int(cfg.max_side):
+        s = int(cfg.max_side) / max(frames.shape[1:3])
+        size = (max(1, round(frames.shape[2] * s)), max(1, round(frames.shape[1] * s)))      # (W, H) for cv2
+        frames = np.stack([cv2.resize(f, size, interpolation=cv2.INTER_AREA) for f in frames])
+    return frames, fps or float(cfg.folder_fps)
+
+
+def load_net(cfg: DictConfig):
+    """(embedding net in eval mode, centroids ``K 2`` or None when ckpt=random)."""
+    from vidcolor.checkpoint import load_checkpoint, random_embedder
+
+    if str(cfg.ckpt) == "random":
+        return random_embedder(seed=int(cfg.seed), **OmegaConf.to_container(cfg.random_net)), None
+    loaded = load_checkpoint(str(cfg.ckpt))
+    return loaded.net, loaded.centroids
+
+
+def make_propagator(cfg: DictConfig):
+    """The propagator preset (conf/propagator/*.yaml): instantiated by `_target_` if it names one."""
+    from vidcolor.propagate import Propagator
+
+    if "_target_" in cfg:
+        return hydra.utils.instantiate(cfg)
+    return Propagator(**OmegaConf.to_container(cfg, resolve=True))
+
+
+def run(cfg: DictConfig) -> dict:
+    import torch
+
+    from vidcolor.data.color import fit_centroids, lab_to_rgb, rgb_to_lab
+    from vidcolor.io.atomic import atomic_path
+    from vidcolor.tasks.colors import Colorizer, color_error
+    from vidcolor.viz.pca import strip, write_mp4, write_png
+
+    torch.manual_seed(int(cfg.seed))
+    frames, fps = load_frames(cfg)
+    refs = [int(t) for t in cfg.reference_frames]
+    if not refs or not all(0 <= t < len(frames) for t in refs):
+        raise InputError(f"{cfg.video}: reference_frames={refs} must be frame indices in 0..{len(frames) - 1}")
+    net, centroids = load_net(cfg)
+    lab = rgb_to_lab(frames)                                                      # T H W 3
+    if centroids is None:                                                         # ckpt=random: bins of the refs
+        centroids = fit_centroids(lab[refs][..., 1:].reshape(-1, 2), k=int(cfg.num_colors), seed=int(cfg.seed))
+    colorizer = Colorizer(net, make_propagator(cfg.propagator), centroids, decode=cfg.decode,
+                          progress=bool(cfg.progress))
+    colorized = colorizer(frames, {t: frames[t] for t in refs})                   # T H W 3
+    gray = lab_to_rgb(np.concatenate([lab[..., :1], np.zeros_like(lab[..., 1:])], -1))
+
+    out = Path(str(cfg.out))
+    in_color = float(np.abs(lab[..., 1:]).mean()) > COLOR_VIDEO_MIN_AB
+    write_mp4(out / "colorized.mp4", colorized, fps)
+    rows = [gray, colorized] + ([frames] if in_color else [])
+    write_png(out / "strip.png", strip(rows, max_columns=int(cfg.strip_columns)))
+    report = {"video": str(cfg.video), "ckpt": str(cfg.ckpt), "num_frames": len(frames), "fps": fps,
+              "size_hw": list(frames.shape[1:3]), "reference_frames": refs, "decode": cfg.decode,
+              "num_colors": int(len(centroids)),
+              "propagator": OmegaConf.to_container(cfg.propagator, resolve=True), "in_color": in_color}
+    if in_color:
+        err = color_error(colorized, frames)                                      # T, Lab ab units
+        others = [t for t in range(len(frames)) if t not in refs]
+        report["color_error_per_frame"] = [round(float(e), 4) for e in err]
+        report["color_error_mean"] = float(err[others].mean()) if others else 0.0   # references left out
+    with atomic_path(out / "color_error.json") as tmp:
+        tmp.write_text(json.dumps(report, indent=2))
+    if in_color:
+        print(f"mean ab error over {len(frames) - len(refs)} non-reference frames: {report['color_error_mean']:.2f}")
+    print(f"wrote {out / 'colorized.mp4'}, {out / 'strip.png'}, {out / 'color_error.json'}")
+    return report
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="colorize")
+@user_errors
+def main(cfg: DictConfig) -> None:
+    run(cfg)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,43 @@
+"""`vidcolor embed-pca video=PATH ckpt=PATH out=DIR`: the learned embeddings as RGB (paper Sec. 4.5, Fig. 7).
+
+Writes out/pca.mp4 (frame | PCA side by side) and out/pca_strip.png (frames over their PCA pictures); one PCA is
+fitted over all frames, so a color means the same embedding direction throughout the video.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.cli.colorize import load_frames, load_net
+
+
+def run(cfg: DictConfig) -> Path:
+    import torch
+
+    from vidcolor.data.color import gray_input
+    from vidcolor.viz.pca import embed_video, pca_rgb, side_by_side, strip, write_mp4, write_png
+
+    torch.manual_seed(int(cfg.seed))
+    frames, fps = load_frames(cfg)                                                # T H W 3
+    net, _ = load_net(cfg)
+    feats = embed_video(net, gray_input(frames), clip_len=int(cfg.clip_len), progress=bool(cfg.progress))
+    pca = pca_rgb(feats, image_hw=frames.shape[1:3], percentiles=tuple(cfg.percentiles), seed=int(cfg.seed))
+    out = Path(str(cfg.out))
+    write_mp4(out / "pca.mp4", side_by_side(frames, pca), fps)
+    write_png(out / "pca_strip.png", strip([frames, pca], max_columns=int(cfg.strip_columns)))
+    print(f"wrote {out / 'pca.mp4'}, {out / 'pca_strip.png'} ({len(frames)} frames, embeddings {tuple(feats.shape)})")
+    return out
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="embed_pca")
+@user_errors
+def main(cfg: DictConfig) -> None:
+    run(cfg)
+
+
+if __name__ == "__main__":
+    main()

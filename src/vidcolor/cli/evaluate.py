@@ -1,0 +1,75 @@
+"""`vidcolor eval`: one method (a checkpoint, random weights, or a baseline) on DAVIS / JHMDB / BADJA.
+
+Writes, under the Hydra run dir: ``<task>/metrics.json`` with its pictures, and ``summary.json`` with the
+headline numbers of every task (what sweeps and the results table read).
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import hydra
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from vidcolor.cli import CONF_DIR, user_errors
+
+log = logging.getLogger(__name__)
+
+HEADLINE = ("J&F-Mean", "J-Mean", "F-Mean", "pck@0.1", "pck@0.2", "pck@0.3", "pck@0.4", "pck@0.5")
+
+
+def headline(scores: dict) -> dict:
+    return {k: scores[k] for k in HEADLINE if k in scores}
+
+
+def run(cfg: DictConfig) -> dict:
+    from vidcolor import trackers
+    from vidcolor.evaluation.davis import write_json
+
+    out = Path(cfg.paths.output_dir)
+    device = trackers.pick_device(cfg.device)
+    propagator = embedder = None
+    if cfg.method == "pointer":
+        embedder, _ = trackers.load_embedder(cfg.ckpt, cfg.random_seed, OmegaConf.to_container(cfg.net), device)
+        propagator = instantiate(cfg.propagator)
+    summary = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt,
+               "propagator": OmegaConf.to_container(cfg.propagator), "tasks": {}}
+    for task in cfg.tasks:
+        if task == "davis":
+            from vidcolor.evaluation.davis import evaluate_tracker
+
+            tracker = trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow))
+            scores = evaluate_tracker(tracker, cfg.davis.root, cfg.davis.sequences, out / "davis", method=cfg.name,
+                                      db_info=cfg.davis.db_info, overlays=cfg.davis.overlays, progress=cfg.progress)
+        elif task in ("jhmdb", "badja"):
+            from vidcolor.evaluation import keypoints as kp_eval
+
+            tracker = trackers.keypoint_tracker(cfg.method, propagator, embedder,
+                                                OmegaConf.to_container(cfg.keypoints),
+                                                OmegaConf.to_container(cfg.flow))
+            if task == "jhmdb":
+                scores = kp_eval.evaluate_jhmdb(tracker, cfg.jhmdb.root, videos=cfg.jhmdb.videos,
+                                                protocol=cfg.jhmdb.protocol, out_dir=out / "jhmdb")
+            else:
+                scores = kp_eval.evaluate_badja(tracker, cfg.badja.root, cfg.badja.davis_root,
+                                                sequences=cfg.badja.sequences, out_dir=out / "badja")
+        else:
+            from vidcolor.errors import InputError
+
+            raise InputError(f"unknown task {task!r}; choose from davis, jhmdb, badja")
+        summary["tasks"][task] = headline(scores)
+        log.info("%s %s: %s", cfg.name, task, ", ".join(f"{k} {v:.4f}" for k, v in headline(scores).items()))
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="eval")
+@user_errors
+def main(cfg: DictConfig) -> None:
+    run(cfg)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,61 @@
+"""A Hydra callback: at the end of a multirun, one table of every run's headline numbers.
+
+Reads ``<sweep dir>/<job>/summary.json`` written by `vidcolor eval` and writes ``sweep_table.md`` and
+``sweep_table.csv`` in the sweep dir, one row per setting (the job's overrides), one column per figure.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+from pathlib import Path
+
+from hydra.experimental.callback import Callback
+
+from vidcolor.io.atomic import atomic_path
+
+log = logging.getLogger(__name__)
+
+
+def collect(sweep_dir: Path) -> tuple[list[str], list[dict]]:
+    rows = []
+    for summary in sorted(sweep_dir.glob("*/summary.json"), key=lambda p: int(p.parent.name) if p.parent.name.isdigit() else p.parent.name):
+        data = json.loads(summary.read_text())
+        overrides_file = summary.parent / ".hydra" / "overrides.yaml"
+        setting = ""
+        if overrides_file.is_file():
+            import yaml
+
+            setting = " ".join(yaml.safe_load(overrides_file.read_text()) or [])
+        row = {"job": summary.parent.name, "setting": setting}
+        for task, figures in data["tasks"].items():
+            row.update({f"{task}/{k}": v for k, v in figures.items()})
+        rows.append(row)
+    columns = ["job", "setting"] + sorted({k for r in rows for k in r} - {"job", "setting"})
+    return columns, rows
+
+
+def write_table(sweep_dir: Path) -> Path | None:
+    columns, rows = collect(sweep_dir)
+    if not rows:
+        return None
+    fmt = lambda v: f"{v:.4f}" if isinstance(v, float) else str(v)  # noqa: E731
+    lines = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    lines += ["| " + " | ".join(fmt(r.get(c, "")) for c in columns) + " |" for r in rows]
+    with atomic_path(sweep_dir / "sweep_table.md") as tmp:
+        tmp.write_text("\n".join(lines) + "\n")
+    with atomic_path(sweep_dir / "sweep_table.csv") as tmp:
+        with open(tmp, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=columns)
+            writer.writeheader()
+            writer.writerows(rows)
+    print("\n".join(lines))
+    return sweep_dir / "sweep_table.md"
+
+
+class SweepTable(Callback):
+    def on_multirun_end(self, config, **kwargs) -> None:
+        path = write_table(Path(config.hydra.sweep.dir))
+        if path:
+            log.info("sweep table: %s", path)

@@ -1,0 +1,294 @@
+"""Kinetics-style clips: the video index (probed once, cached on disk) and 4-frame 6 fps sampling by timestamps.
+
+Layout: ``<root>/<split>/<class>/<video>``, a video being a file (mp4/avi/mkv/webm/mov) or a folder of frames.
+A clip is ``num_frames`` frames at ``fps`` (paper: 4 frames at 6 fps, Sec. 3.4) from a random start time; the
+times are turned into frames by the container's own timestamps (io.video.read_frames_at), so a 24 fps and a
+30 fps video give clips spanning the same 0.5 s.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing
+import os
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterator, Sequence
+
+import cv2
+import numpy as np
+import torch
+from torch.utils.data import Dataset, Sampler
+
+from vidcolor.data.color import ab_at_resolution, lightness_to_input, rgb_to_lab
+from vidcolor.errors import InputError
+from vidcolor.io.atomic import atomic_path
+from vidcolor.io.video import DEFAULT_FOLDER_FPS, VIDEO_EXTS, VideoInfo, list_frames, probe, read_frames_at
+
+INDEX_VERSION = 1
+
+
+class SkippedVideoWarning(UserWarning):
+    """A video left out of the index (corrupt, empty or shorter than a clip), or one that failed to decode."""
+
+
+# ---------------------------------------------------------------------------------------------------- index
+
+
+def find_videos(split_dir: str | os.PathLike) -> list[Path]:
+    """Videos under ``<split_dir>/<class>/``, sorted: files with a video extension and folders holding frames."""
+    split_dir = Path(split_dir)
+    if not split_dir.is_dir():
+        raise InputError(f"{split_dir}: no such split folder; expected <root>/<split>/<class>/<video>")
+    found = []
+    for class_dir in sorted(p for p in split_dir.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        for entry in sorted(class_dir.iterdir()):
+            if entry.name.startswith("."):
+                continue
+            if entry.is_file() and entry.suffix.lower() in VIDEO_EXTS:
+                found.append(entry)
+            elif entry.is_dir() and list_frames(entry):
+                found.append(entry)
+    return found
+
+
+def default_cache_path(root: str | os.PathLike, cache_dir: str | os.PathLike | None = None) -> Path:
+    """``<cache_dir>/index-<hash>.json`` if given, else ``<root>/.vidcolor_index.json`` when the root is writable,
+    else ``$XDG_CACHE_HOME/vidcolor/index-<hash of root>.json`` (``~/.cache`` by default)."""
+    root = Path(root).resolve()
+    name = f"index-{hashlib.sha1(str(root).encode()).hexdigest()[:12]}.json"
+    if cache_dir is not None:
+        return Path(cache_dir) / name
+    if os.access(root, os.W_OK):
+        return root / ".vidcolor_index.json"
+    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "vidcolor" / name
+
+
+def _stat_key(path: Path, folder_fps: float) -> dict:
+    """What invalidates a cached probe: modification time and size (for a frame folder: its frame count and fps)."""
+    st = path.stat()
+    if path.is_dir():
+        return {"mtime_ns": st.st_mtime_ns, "size": len(list_frames(path)), "folder_fps": folder_fps}
+    return {"mtime_ns": st.st_mtime_ns, "size": st.st_size}
+
+
+def _load_cache(path: Path) -> dict:
+    try:
+        data = json.loads(path.read_text())
+        if data.get("version") == INDEX_VERSION and isinstance(data.get("entries"), dict):
+            return data["entries"]
+    except (OSError, ValueError, AttributeError):
+        pass  # a missing or unreadable cache is rebuilt, never an error
+    return {}
+
+
+@dataclass
+class VideoIndex:
+    """The usable videos of one split and the ones left out (path, reason)."""
+
+    videos: list[VideoInfo]
+    skipped: list[tuple[str, str]] = field(default_factory=list)
+    cache_path: Path | None = None
+
+    @property
+    def num_skipped(self) -> int:
+        return len(self.skipped)
+
+
+def build_index(split_dir: str | os.PathLike, min_span_sec: float = 0.0, folder_fps: float = DEFAULT_FOLDER_FPS,
+                cache_path: str | os.PathLike | None = None) -> VideoIndex:
+    """Probe every video of a split once (cached by path + mtime + size) and keep those long enough for a clip.
+
+    A video is usable when its last frame lies at least ``min_span_sec`` after its first. Each left-out video
+    gives ONE SkippedVideoWarning naming it. ``cache_path=None`` uses `default_cache_path` of the split's root.
+    """
+    split_dir = Path(split_dir).resolve()
+    cache_path = Path(cache_path) if cache_path is not None else default_cache_path(split_dir.parent)
+    cache = _load_cache(cache_path)
+    changed = False
+    videos, skipped = [], []
+    for path in find_videos(split_dir):
+        key = _stat_key(path, folder_fps)
+        entry = cache.get(str(path))
+        if entry is None or entry.get("key") != key:
+            try:
+                entry = {"key": key, "info": probe(path, folder_fps).to_dict(), "error": None}
+            except InputError as err:
+                entry = {"key": key, "info": None, "error": str(err)}
+            cache[str(path)] = entry
+            changed = True
+        if entry["info"] is None:
+            reason = entry["error"]
+        else:
+            info = VideoInfo(**entry["info"])
+            if info.last_frame_sec + 1e-6 >= min_span_sec:
+                videos.append(info)
+                continue
+            reason = (f"{path}: too short for a clip ({info.num_frames} frames at {info.fps:g} fps span "
+                      f"{info.last_frame_sec:.3f} s < {min_span_sec:.3f} s)")
+        skipped.append((str(path), reason))
+        warnings.warn(f"skipping video {reason}", SkippedVideoWarning, stacklevel=2)
+    if changed:
+        try:
+            with atomic_path(cache_path) as tmp:
+                tmp.write_text(json.dumps({"version": INDEX_VERSION, "entries": cache}, indent=0))
+        except OSError as err:  # a read-only cache place only costs a re-probe next time
+            warnings.warn(f"{cache_path}: cannot write the video index cache ({err})", RuntimeWarning, stacklevel=2)
+    return VideoIndex(videos, skipped, cache_path)
+
+
+# ------------------------------------------------------------------------------------------------- sampling
+
+
+def clip_span_sec(num_frames: int, fps: float) -> float:
+    """Time from the first to the last frame of a clip: (num_frames - 1) / fps (0.5 s for 4 frames at 6 fps)."""
+    return (num_frames - 1) / fps
+
+
+def clip_times(start_sec: float, num_frames: int, fps: float) -> list[float]:
+    """Wanted frame times of a clip: start + i / fps, i = 0 .. num_frames-1 (seconds from the video's first frame)."""
+    return [start_sec + i / fps for i in range(num_frames)]
+
+
+def sample_clip_times(info: VideoInfo, num_frames: int, fps: float, rng: np.random.Generator) -> list[float]:
+    """A clip at a start time uniform over all starts that keep the whole clip inside the video."""
+    latest_start = max(info.last_frame_sec - clip_span_sec(num_frames, fps), 0.0)
+    return clip_times(float(rng.uniform(0.0, latest_start)), num_frames, fps)
+
+
+def _resize(frame: np.ndarray, size: int) -> np.ndarray:
+    # area averaging when shrinking (no aliasing), bilinear when enlarging small clips (176x144 -> 256)
+    interp = cv2.INTER_AREA if frame.shape[0] >= size and frame.shape[1] >= size else cv2.INTER_LINEAR
+    return cv2.resize(frame, (size, size), interpolation=interp)
+
+
+def augment_clip(frames: np.ndarray, rng: np.random.Generator, min_area: float = 0.4,
+                 max_aspect: float = 4 / 3, flip: bool = True) -> np.ndarray:
+    """Random resized crop and horizontal flip, the SAME for every frame of the clip (so motion stays intact).
+
+    frames: ``uint8 T H W 3`` -> ``uint8 T h' w' 3`` (a crop covering min_area..1 of the frame area).
+    """
+    _, h, w, _ = frames.shape
+    area = rng.uniform(min_area, 1.0) * h * w
+    aspect = np.exp(rng.uniform(-np.log(max_aspect), np.log(max_aspect)))  # width / height
+    cw = int(round(min(np.sqrt(area * aspect), w)))
+    ch = int(round(min(np.sqrt(area / aspect), h)))
+    x0, y0 = int(rng.integers(0, w - cw + 1)), int(rng.integers(0, h - ch + 1))
+    out = frames[:, y0:y0 + ch, x0:x0 + cw]
+    if flip and rng.random() < 0.5:
+        out = out[:, :, ::-1]
+    return np.ascontiguousarray(out)
+
+
+def clip_tensors(frames: np.ndarray, size: int = 256, stride: int = 8) -> dict[str, torch.Tensor]:
+    """RGB ``uint8 T H W 3`` -> {"gray": ``float32 T 1 size size`` in [-1, 1], "ab": ``float32 T 2 h w``}, h = size/stride.
+
+    The gray input is color.gray_input's formula (L / 50 - 1) on the resized frames; ab is their Lab ab averaged
+    over each stride x stride cell (the feature resolution).
+    """
+    resized = np.stack([_resize(f, size) for f in frames])  # T S S 3
+    lab = rgb_to_lab(resized)  # T S S 3
+    gray = lightness_to_input(lab[..., 0])[:, None]  # T 1 S S
+    ab = ab_at_resolution(lab, (size // stride, size // stride))  # T 2 h w
+    return {"gray": torch.from_numpy(np.ascontiguousarray(gray)), "ab": torch.from_numpy(ab)}
+
+
+class EpochSampler(Sampler[int]):
+    """Yields clip keys ``epoch * num_clips + i``: a clip's randomness depends only on (seed, key), so clips are the
+    same whatever the number of workers, and differ between epochs.
+
+    Lightning calls `set_epoch` before each epoch; each iteration also advances the epoch itself, so wrappers
+    that do not forward `set_epoch` (e.g. Lightning's DistributedSamplerWrapper) still get fresh clips.
+    """
+
+    def __init__(self, num_clips: int, epoch: int = 0):
+        self.num_clips, self.epoch = int(num_clips), int(epoch)
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return self.num_clips
+
+    def __iter__(self) -> Iterator[int]:
+        epoch, self.epoch = self.epoch, self.epoch + 1
+        return iter(range(epoch * self.num_clips, (epoch + 1) * self.num_clips))
+
+
+class ClipDataset(Dataset):
+    """Random clips of a list of videos. Item ``key`` -> {"gray" T 1 H W, "ab" T 2 h w, "video_idx" long}.
+
+    ``order="random"``: each key draws a video uniformly and a start time, from ``np.random.default_rng([seed, key])``
+    (training; keys come from `EpochSampler`). ``order="cycle"``: key k uses video ``k % len(videos)`` (a fixed
+    preview/validation set, the same clip every epoch). A video that fails to decode is warned about once per
+    process, counted in `num_failures` (shared across DataLoader workers) and replaced by another random video.
+    """
+
+    def __init__(self, videos: Sequence[VideoInfo], num_clips: int, num_frames: int = 4, fps: float = 6.0,
+                 size: int = 256, stride: int = 8, seed: int = 0, augment: bool = False,
+                 folder_fps: float = DEFAULT_FOLDER_FPS, order: str = "random", max_retries: int = 10):
+        if not videos:
+            raise InputError("no usable videos for clips: check the dataset root and split (see skipped warnings)")
+        if size % stride:
+            raise InputError(f"clip size {size} must be a multiple of the feature stride {stride}")
+        if order not in ("random", "cycle"):
+            raise ValueError(f"order must be 'random' or 'cycle', got {order!r}")
+        self.videos = list(videos)
+        self.num_clips, self.num_frames, self.fps = int(num_clips), int(num_frames), float(fps)
+        self.size, self.stride, self.seed, self.augment = int(size), int(stride), int(seed), bool(augment)
+        self.folder_fps, self.order, self.max_retries = float(folder_fps), order, int(max_retries)
+        self._failures = multiprocessing.Value("i", 0)  # inherited by workers (fork and spawn alike)
+        self._warned: set[str] = set()
+
+    @property
+    def num_failures(self) -> int:
+        """Clip decodes that failed (and were replaced), over all worker processes."""
+        return int(self._failures.value)
+
+    def __len__(self) -> int:
+        return self.num_clips
+
+    def read_clip(self, video_idx: int, rng: np.random.Generator) -> np.ndarray:
+        """Frames ``uint8 T H W 3`` of one clip of video ``video_idx`` at a start time drawn from rng."""
+        info = self.videos[video_idx]
+        return read_frames_at(info.path, sample_clip_times(info, self.num_frames, self.fps, rng), self.folder_fps)
+
+    def __getitem__(self, key: int) -> dict[str, torch.Tensor]:
+        rng = np.random.default_rng([self.seed, int(key)])
+        n = len(self.videos)
+        video_idx = int(key) % n if self.order == "cycle" else int(rng.integers(n))
+        for _ in range(self.max_retries + 1):
+            try:
+                frames = self.read_clip(video_idx, rng)
+                break
+            except (InputError, OSError, ValueError, RuntimeError) as err:
+                with self._failures.get_lock():
+                    self._failures.value += 1
+                path = self.videos[video_idx].path
+                if path not in self._warned:
+                    self._warned.add(path)
+                    warnings.warn(f"clip decode failed, using another video: {err}", SkippedVideoWarning)
+                video_idx = int(rng.integers(n))
+        else:
+            raise InputError(f"{self.max_retries + 1} clip decodes failed in a row (last: "
+                             f"{self.videos[video_idx].path}); check the videos of this dataset")
+        if self.augment:
+            frames = augment_clip(frames, rng)
+        item = clip_tensors(frames, self.size, self.stride)
+        item["video_idx"] = torch.tensor(video_idx, dtype=torch.long)
+        return item
+
+
+def sample_ab_pixels(dataset: ClipDataset, num_clips: int, pixels_per_clip: int, seed: int = 0) -> np.ndarray:
+    """ab values ``float32 N 2`` (N = num_clips * pixels_per_clip at most) drawn at the feature resolution from
+    `num_clips` clips of the dataset (keys 0..num_clips-1), for fitting the color bins."""
+    rng = np.random.default_rng([seed, 2**31 - 1])
+    chunks = []
+    for key in range(num_clips):
+        ab = dataset[key]["ab"].numpy()  # T 2 h w
+        pixels = ab.transpose(0, 2, 3, 1).reshape(-1, 2)  # (T h w) 2
+        take = rng.choice(len(pixels), size=min(pixels_per_clip, len(pixels)), replace=False)
+        chunks.append(pixels[take])
+    return np.concatenate(chunks).astype(np.float32)

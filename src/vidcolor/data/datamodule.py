@@ -1,0 +1,148 @@
+"""`KineticsClips`: the training DataModule (random 4-frame 6 fps clips of unlabelled video, paper Sec. 3.4).
+
+A batch is a dict (docs/INTERFACES.md): ``gray B T 1 H W`` float in [-1, 1], ``ab B T 2 h w`` float Lab ab at the
+feature resolution (h = H / stride), ``video_idx B`` long (index into `train_videos` / `val_videos`).
+
+An epoch is `clips_per_epoch` random clips. Clip ``i`` of epoch ``e`` is drawn from ``rng([seed, e * clips_per_epoch
++ i])`` (see clips.EpochSampler), so the same seed gives the same clips with any number of workers, and each
+epoch gives new ones. The validation set is a fixed clip per held-out video, for colorization previews.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import random
+from pathlib import Path
+from typing import Sequence
+
+import cv2
+import lightning as L
+import numpy as np
+import torch
+from torch.utils.data import DataLoader
+
+from vidcolor.data.clips import ClipDataset, EpochSampler, build_index, clip_span_sec, default_cache_path
+from vidcolor.errors import InputError
+from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoInfo
+
+
+def worker_init(worker_id: int) -> None:
+    """One thread per worker (workers already run in parallel) and global RNGs seeded from the worker seed
+    (PyTorch's base seed, drawn anew each epoch, + worker id). Clip sampling itself does not use global RNGs."""
+    torch.set_num_threads(1)
+    cv2.setNumThreads(1)
+    seed = torch.utils.data.get_worker_info().seed
+    np.random.seed(seed % 2**32)
+    random.seed(seed)
+
+
+def _stable_rank(name: str, seed: int) -> str:
+    # a hash of the video's relative path, so the held-out videos do not change when others are added
+    return hashlib.sha1(f"{seed}:{name}".encode()).hexdigest()
+
+
+def _matches(info: VideoInfo, split_dir: Path, names: set[str]) -> bool:
+    path = Path(info.path)
+    rel = path.relative_to(split_dir).as_posix()
+    return rel in names or path.name in names or path.stem in names
+
+
+class KineticsClips(L.LightningDataModule):
+    """Random clips of ``<root>/<split>/<class>/<video>``.
+
+    Validation videos: ``val_split`` (a folder ``<root>/<val_split>``) if given; else ``val_videos`` (names:
+    ``class/video.mp4``, ``video.mp4`` or ``video``) held out of the training split; else a fixed fraction
+    ``val_fraction`` of the training videos (chosen by a hash of their path; 0 disables validation).
+    """
+
+    def __init__(self, root: str, split: str = "train", val_split: str | None = None, val_fraction: float = 0.1,
+                 val_videos: Sequence[str] | None = None, num_frames: int = 4, fps: float = 6.0, size: int = 256,
+                 stride: int = 8, batch_size: int = 8, num_workers: int = 0, clips_per_epoch: int = 1000,
+                 val_clips_per_video: int = 1, seed: int = 0, augment: bool = False,
+                 persistent_workers: bool = False, pin_memory: bool = False,
+                 folder_fps: float = DEFAULT_FOLDER_FPS, cache_dir: str | None = None, max_retries: int = 10):
+        super().__init__()
+        self.save_hyperparameters()
+        self.root = Path(root)
+        self.train_videos: list[VideoInfo] = []
+        self.val_videos: list[VideoInfo] = []
+        self.skipped: list[tuple[str, str]] = []
+        self.train_set: ClipDataset | None = None
+        self.val_set: ClipDataset | None = None
+
+    # ------------------------------------------------------------------------------------------ index / split
+
+    @property
+    def num_skipped(self) -> int:
+        """Videos left out of the index (corrupt, empty, too short), for logging."""
+        return len(self.skipped)
+
+    @property
+    def num_decode_failures(self) -> int:
+        """Clip decodes that failed at load time and were replaced by another video (all workers)."""
+        return sum(ds.num_failures for ds in (self.train_set, self.val_set) if ds is not None)
+
+    def _index(self, split: str):
+        split_dir = self.root / split
+        if not split_dir.is_dir():
+            raise InputError(f"{split_dir}: no such split folder; expected <root>/<split>/<class>/<video>")
+        hp = self.hparams
+        cache = default_cache_path(self.root, hp.cache_dir)
+        return build_index(split_dir, clip_span_sec(hp.num_frames, hp.fps), hp.folder_fps, cache)
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.train_set is not None:
+            return  # the index is built once per process
+        hp = self.hparams
+        index = self._index(hp.split)
+        self.skipped = list(index.skipped)
+        videos = index.videos
+        split_dir = (self.root / hp.split).resolve()
+        if hp.val_split is not None:
+            val_index = self._index(hp.val_split)
+            self.skipped += val_index.skipped
+            train, val = videos, val_index.videos
+        elif hp.val_videos:
+            names = set(hp.val_videos)
+            val = [v for v in videos if _matches(v, split_dir, names)]
+            if not val:
+                raise InputError(f"{split_dir}: none of val_videos {sorted(names)} found; use class/video names")
+            train = [v for v in videos if v not in val]
+        else:
+            n_val = 0 if hp.val_fraction <= 0 or len(videos) < 2 else max(1, math.ceil(hp.val_fraction * len(videos)))
+            n_val = min(n_val, len(videos) - 1)
+            ranked = sorted(videos, key=lambda v: _stable_rank(Path(v.path).relative_to(split_dir).as_posix(),
+                                                               hp.seed))
+            held = {v.path for v in ranked[:n_val]}
+            train = [v for v in videos if v.path not in held]
+            val = [v for v in videos if v.path in held]
+        if not train:
+            raise InputError(f"{split_dir}: no usable training videos ({len(self.skipped)} skipped); "
+                             "check the folder layout <root>/<split>/<class>/<video>")
+        self.train_videos, self.val_videos = train, val
+        common = dict(num_frames=hp.num_frames, fps=hp.fps, size=hp.size, stride=hp.stride, seed=hp.seed,
+                      folder_fps=hp.folder_fps, max_retries=hp.max_retries)
+        self.train_set = ClipDataset(train, hp.clips_per_epoch, augment=hp.augment, order="random", **common)
+        if val:
+            self.val_set = ClipDataset(val, len(val) * hp.val_clips_per_video, augment=False, order="cycle", **common)
+
+    # ------------------------------------------------------------------------------------------ loaders
+
+    def _loader(self, dataset, sampler=None, drop_last=False) -> DataLoader:
+        hp = self.hparams
+        return DataLoader(dataset, batch_size=hp.batch_size, sampler=sampler, shuffle=False,
+                          num_workers=hp.num_workers, persistent_workers=hp.persistent_workers and hp.num_workers > 0,
+                          pin_memory=hp.pin_memory, worker_init_fn=worker_init if hp.num_workers > 0 else None,
+                          drop_last=drop_last)
+
+    def train_dataloader(self) -> DataLoader:
+        self.setup("fit")
+        # drop a ragged last batch (BatchNorm on a batch of one fails), unless an epoch is smaller than a batch
+        drop_last = self.hparams.clips_per_epoch >= self.hparams.batch_size
+        return self._loader(self.train_set, EpochSampler(self.hparams.clips_per_epoch), drop_last)
+
+    def val_dataloader(self):
+        self.setup("validate")
+        return self._loader(self.val_set) if self.val_set is not None else []

@@ -1,0 +1,128 @@
+"""DAVIS roots: read frames and first/all masks, write and read results as palette PNGs.
+
+Layout (DAVIS-2017): `<root>/JPEGImages/<resolution>/<seq>/<frame>.jpg`, `<root>/Annotations/<resolution>/<seq>/
+<frame>.png`, `<root>/ImageSets/2017/<split>.txt`; results: `<results>/<seq>/<frame>.png`.
+Masks are `uint8 H W` object ids (0 = background), from the palette index; DAVIS-2016 gray masks (0/255) read as
+object 1. Id 255 in a palette mask is DAVIS "void" and is read as background, as the official scorer does.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from vidcolor.errors import InputError
+from vidcolor.io.images import read_label_png, read_rgb, write_label_png
+
+VOID_ID = 255
+
+
+class DavisRoot:
+    """A DAVIS dataset root at one resolution ("480p" or "Full-Resolution")."""
+
+    def __init__(self, root: str | os.PathLike, resolution: str = "480p"):
+        self.root = Path(root)
+        self.resolution = resolution
+        if not (self.root / "JPEGImages" / resolution).is_dir():
+            raise InputError(
+                f"{self.root}: not a DAVIS root (no JPEGImages/{resolution}/); pass the folder holding JPEGImages/"
+            )
+
+    def frames_dir(self, seq: str) -> Path:
+        return self.root / "JPEGImages" / self.resolution / seq
+
+    def masks_dir(self, seq: str) -> Path:
+        return self.root / "Annotations" / self.resolution / seq
+
+    def sequences(self, split: str = "val") -> list[str]:
+        """Sequence names from ImageSets/2017/<split>.txt, else every folder under JPEGImages/<resolution>/."""
+        listing = self.root / "ImageSets" / "2017" / f"{split}.txt"
+        if listing.is_file():
+            names = [line.strip() for line in listing.read_text().splitlines() if line.strip()]
+        else:
+            names = sorted(p.name for p in (self.root / "JPEGImages" / self.resolution).iterdir() if p.is_dir())
+        if not names:
+            raise InputError(f"{listing}: no sequences listed")
+        return names
+
+    def frame_names(self, seq: str) -> list[str]:
+        """Frame stems ("00000", ...) in order, from the JPEG folder."""
+        folder = self.frames_dir(seq)
+        if not folder.is_dir():
+            raise InputError(f"{folder}: sequence {seq!r} not found in the DAVIS root")
+        names = sorted(p.stem for p in folder.iterdir() if p.suffix.lower() in (".jpg", ".jpeg", ".png"))
+        if not names:
+            raise InputError(f"{folder}: no frames (.jpg) in the sequence folder")
+        return names
+
+    def _frame_path(self, seq: str, name: str) -> Path:
+        for suffix in (".jpg", ".jpeg", ".png"):
+            path = self.frames_dir(seq) / f"{name}{suffix}"
+            if path.is_file():
+                return path
+        raise InputError(f"{self.frames_dir(seq) / name}.jpg: frame not found")
+
+    def read_frames(self, seq: str) -> np.ndarray:
+        """All frames of `seq` as `np.uint8 T H W 3` RGB."""
+        frames = [read_rgb(self._frame_path(seq, n)) for n in self.frame_names(seq)]
+        shapes = {f.shape for f in frames}
+        if len(shapes) != 1:
+            raise InputError(f"{self.frames_dir(seq)}: frames differ in size {sorted(shapes)}")
+        return np.stack(frames)
+
+    def frame_size(self, seq: str) -> tuple[int, int]:
+        """(H, W) of the first frame, read from the header only."""
+        with Image.open(self._frame_path(seq, self.frame_names(seq)[0])) as im:
+            return im.size[1], im.size[0]
+
+    def read_mask(self, seq: str, name: str) -> np.ndarray:
+        """The ground-truth mask of one frame, `uint8 H W` ids, void (255) as background; size checked."""
+        path = self.masks_dir(seq) / f"{name}.png"
+        if not self.masks_dir(seq).is_dir():
+            raise InputError(f"{self.masks_dir(seq)}: no annotations for sequence {seq!r}")
+        mask = read_label_png(path)
+        mask = np.where(mask == VOID_ID, 0, mask).astype(np.uint8)
+        size = self.frame_size(seq)
+        if mask.shape != size:
+            raise InputError(f"{path}: mask is {mask.shape[1]}x{mask.shape[0]} but frames are {size[1]}x{size[0]}")
+        return mask
+
+    def read_first_mask(self, seq: str) -> np.ndarray:
+        """The first-frame mask (the semi-supervised input), `uint8 H W`; it must hold at least one object."""
+        name = self.frame_names(seq)[0]
+        mask = self.read_mask(seq, name)
+        if not mask.any():
+            raise InputError(f"{self.masks_dir(seq) / name}.png: first-frame mask has no object (all background)")
+        return mask
+
+    def read_masks(self, seq: str) -> np.ndarray:
+        """Ground truth of every frame, `uint8 T H W` ids; every frame must be annotated."""
+        return np.stack([self.read_mask(seq, n) for n in self.frame_names(seq)])
+
+
+def write_results(results_dir: str | os.PathLike, seq: str, frame_names: list[str], masks: np.ndarray) -> None:
+    """Write predictions `int T H W` ids as `<results_dir>/<seq>/<frame>.png` palette PNGs (atomic per file)."""
+    if len(frame_names) != len(masks):
+        raise InputError(f"{results_dir}/{seq}: {len(masks)} masks for {len(frame_names)} frames")
+    for name, mask in zip(frame_names, masks):
+        write_label_png(Path(results_dir) / seq / f"{name}.png", mask)
+
+
+def read_results(results_dir: str | os.PathLike, seq: str, frame_names: list[str], size_hw: tuple[int, int]) -> np.ndarray:
+    """Read predictions for `frame_names` as `uint8 T H W` ids; a missing frame or a wrong size is an InputError."""
+    folder = Path(results_dir) / seq
+    if not folder.is_dir():
+        raise InputError(f"{folder}: no results for sequence {seq!r}; expected <results>/<seq>/<frame>.png")
+    masks = []
+    for name in frame_names:
+        path = folder / f"{name}.png"
+        mask = read_label_png(path)
+        if mask.shape != tuple(size_hw):
+            raise InputError(
+                f"{path}: prediction is {mask.shape[1]}x{mask.shape[0]} but frames are {size_hw[1]}x{size_hw[0]}"
+            )
+        masks.append(mask)
+    return np.stack(masks)

@@ -1,0 +1,81 @@
+"""Image files: RGB PNG/JPEG read and write, palette (indexed) PNG masks with the DAVIS palette. Atomic writes."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from vidcolor.errors import InputError
+from vidcolor.io.atomic import atomic_path
+
+
+def davis_palette(n: int = 256) -> np.ndarray:
+    """The DAVIS (= PASCAL VOC) color map, `uint8 n 3` RGB: id 1 red (128,0,0), 2 green, 3 olive, ...
+
+    Bit-interleaving of the id into the high bits of R, G, B, as in the VOC devkit `labelcolormap`.
+    """
+    ids = np.arange(n)
+    palette = np.zeros((n, 3), dtype=np.int64)
+    for shift in range(8):
+        for channel in range(3):
+            bit = (ids >> (shift * 3 + channel)) & 1
+            palette[:, channel] |= bit << (7 - shift)
+    return palette.astype(np.uint8)
+
+
+DAVIS_PALETTE = davis_palette()  # 256 3 uint8
+
+
+def read_rgb(path: str | os.PathLike) -> np.ndarray:
+    """Read an image as `np.uint8 H W 3` RGB."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: image not found")
+    try:
+        with Image.open(path) as im:
+            return np.asarray(im.convert("RGB"), dtype=np.uint8).copy()
+    except OSError as err:
+        raise InputError(f"{path}: cannot read image ({err}); re-export it as PNG or JPEG") from err
+
+
+def write_rgb(path: str | os.PathLike, image: np.ndarray) -> None:
+    """Write `uint8 H W 3` RGB (format from the suffix), atomically."""
+    image = np.ascontiguousarray(image, dtype=np.uint8)
+    with atomic_path(path) as tmp:
+        Image.fromarray(image).save(tmp)
+
+
+def read_label_png(path: str | os.PathLike) -> np.ndarray:
+    """Read a mask PNG as `np.uint8 H W` object ids.
+
+    Palette ('P') PNGs: the palette index is the id (DAVIS-2017; 255 is kept, callers treat it as void).
+    Gray ('L'/'1') PNGs: DAVIS-2016 binary masks, value > 127 -> object 1, else background.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: mask not found")
+    try:
+        with Image.open(path) as im:
+            mode = im.mode
+            if mode == "P":
+                return np.asarray(im, dtype=np.uint8).copy()
+            if mode in ("L", "1", "I", "I;16"):
+                arr = np.asarray(im.convert("L"), dtype=np.uint8)
+                return (arr > 127).astype(np.uint8)
+    except OSError as err:
+        raise InputError(f"{path}: cannot read mask ({err})") from err
+    raise InputError(f"{path}: mask in mode {mode!r}; expected a palette ('P') or gray ('L') PNG of object ids")
+
+
+def write_label_png(path: str | os.PathLike, labels: np.ndarray, palette: np.ndarray = DAVIS_PALETTE) -> None:
+    """Write `int H W` object ids (0..255) as a palette PNG, atomically."""
+    labels = np.asarray(labels)
+    if labels.ndim != 2 or labels.min(initial=0) < 0 or labels.max(initial=0) > 255:
+        raise InputError(f"{path}: labels must be H W ids in 0..255, got shape {labels.shape}")
+    im = Image.fromarray(labels.astype(np.uint8))  # mode L; putpalette makes it P
+    im.putpalette(np.asarray(palette, dtype=np.uint8).reshape(-1).tolist())
+    with atomic_path(path) as tmp:
+        im.save(tmp, format="PNG")

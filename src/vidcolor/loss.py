@@ -1,0 +1,73 @@
+"""The colorization loss of Eq. 3: copy quantized reference colors through the pointer, cross-entropy on the target.
+
+For a clip of T frames, the first `reference_frames` (3 in the paper) are references and the last frame is the
+target. i runs over ALL positions of all reference frames (M = R*h*w), j over the target positions (Q = h*w):
+
+    A_ij = softmax_i(f_i . f_j / T)  with T = 1 in training       (Eq. 2, vidcolor.pointer)
+    y_j  = sum_i A_ij c_i,  c_i the one-hot color bin of i        (Eq. 1)
+    loss = mean_j -log y_j[bin of target j]                       (Eq. 3, cross-entropy on the k-means bins)
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from vidcolor.data.color import ColorQuantizer
+from vidcolor.pointer import copy_labels, pointer
+
+
+class LossOutput(NamedTuple):
+    loss: torch.Tensor  # scalar, mean over target positions and batch
+    acc: torch.Tensor  # scalar, fraction of target positions where argmax_k y_j == target bin
+
+
+def colorization_loss(emb: torch.Tensor, bins: torch.Tensor, num_colors: int, reference_frames: int = 3,
+                      temperature: float = 1.0, eps: float = 1e-8) -> LossOutput:
+    """emb: ``B T D h w`` embeddings; bins: ``B T h w`` long color bin of every position.
+
+    Computed in float32 with autocast off: under bf16 the 64-d dot products lose ~3 significant digits, enough
+    to distort the softmax. y is clamped at `eps` before the log so a bin with no mass gives a finite loss.
+    """
+    b, t, d, h, w = emb.shape
+    if not 0 < reference_frames < t:
+        raise ValueError(f"need 0 < reference_frames ({reference_frames}) < clip length ({t})")
+    with torch.autocast(device_type=emb.device.type, enabled=False):
+        emb = emb.float()
+        f_ref = emb[:, :reference_frames].permute(0, 2, 1, 3, 4).reshape(b, d, -1)  # B D M (M = R h w)
+        f_tgt = emb[:, -1].reshape(b, d, h * w)  # B D Q
+        c_ref = F.one_hot(bins[:, :reference_frames].reshape(b, -1), num_colors)  # B M K
+        c_ref = c_ref.transpose(1, 2).float()  # B K M
+        y = copy_labels(pointer(f_ref, f_tgt, temperature), c_ref)  # B K Q
+        target = bins[:, -1].reshape(b, h * w)  # B Q
+        log_y = y.clamp_min(eps).log()  # B K Q
+        loss = F.nll_loss(log_y, target)
+        acc = (y.argmax(dim=1) == target).float().mean()
+    return LossOutput(loss, acc)
+
+
+def assign_bins(ab: torch.Tensor, centroids: torch.Tensor) -> torch.Tensor:
+    """ab: ``... 2 h w`` Lab (a, b); centroids ``K 2`` -> nearest-centroid bin ``... h w`` long."""
+    return ColorQuantizer(centroids).assign(ab.movedim(-3, -1))
+
+
+class ColorizationLoss(nn.Module):
+    """Eq. 3 from embeddings and ab colors: quantizes ``ab`` with the k-means `centroids` (a buffer)."""
+
+    def __init__(self, centroids: torch.Tensor, reference_frames: int = 3, temperature: float = 1.0):
+        super().__init__()
+        self.register_buffer("centroids", torch.as_tensor(centroids, dtype=torch.float32))  # K 2
+        self.reference_frames = reference_frames
+        self.temperature = temperature
+
+    @property
+    def num_colors(self) -> int:
+        return self.centroids.shape[0]
+
+    def forward(self, emb: torch.Tensor, ab: torch.Tensor) -> LossOutput:
+        """emb ``B T D h w``, ab ``B T 2 h w`` (at the feature resolution)."""
+        bins = assign_bins(ab, self.centroids)  # B T h w
+        return colorization_loss(emb, bins, self.num_colors, self.reference_frames, self.temperature)

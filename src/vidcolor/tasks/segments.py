@@ -1,0 +1,55 @@
+"""Segment tracking (Section 3.3): instance masks as label distributions, propagated by the pointer.
+
+Objects are ids 1..max(first_mask) (0 = background, "just another category"); ids absent in between are fine: their
+channel is all zero on frame 0 and can never gain mass. The soft labels are propagated on the feature grid,
+up-sampled to the image size (`grid_to_image`) and only then arg-maxed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from vidcolor.errors import InputError
+from vidcolor.propagate import Propagator, feature_grid, grid_to_image, labels_to_grid, propagate_video
+
+
+def mask_to_onehot(mask, num_objects: int) -> torch.Tensor:
+    """int ``H W`` object ids -> float32 ``K H W`` one-hot, K = num_objects + 1 (channel 0 = background)."""
+    mask = torch.as_tensor(np.asarray(mask)).long()
+    if mask.numel() and (mask.min() < 0 or mask.max() > num_objects):
+        raise InputError(f"mask ids must lie in 0..{num_objects}, got {int(mask.min())}..{int(mask.max())}")
+    return torch.nn.functional.one_hot(mask, num_objects + 1).permute(2, 0, 1).float()
+
+
+def _gray_input(frames: np.ndarray) -> torch.Tensor:
+    """The network input transform (L/50 - 1), shared with training: ``T 1 H W``."""
+    from vidcolor.data.color import gray_input
+    return gray_input(frames)
+
+
+class PointerSegmentTracker:
+    """SegmentTracker: ``__call__(frames uint8 T H W 3, first_mask int H W) -> np.uint8 T H W`` (object ids)."""
+
+    def __init__(self, embedder, propagator: Propagator, progress: bool = False):
+        self.embedder, self.propagator, self.progress = embedder, propagator, progress
+
+    def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
+        frames, first_mask = np.asarray(frames), np.asarray(first_mask)
+        if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
+            raise InputError(f"frames must be uint8 T H W 3 RGB, got {frames.dtype} {frames.shape}")
+        if first_mask.shape != frames.shape[1:3]:
+            raise InputError(f"first mask is {first_mask.shape}, frames are {frames.shape[1:3]}: sizes must match")
+        num_objects = int(first_mask.max())
+        if num_objects > 255:
+            raise InputError(f"first mask has object id {num_objects}: at most 255 objects fit the uint8 output")
+        image_hw = frames.shape[1:3]
+        labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects),
+                                 feature_grid(image_hw, getattr(self.embedder, "stride", 8)))   # K h w
+        out = np.empty(frames.shape[:3], np.uint8)                                               # T H W
+        out[0] = first_mask
+        stream = propagate_video(self.embedder, _gray_input(frames), labels0, self.propagator, self.progress)
+        next(stream)                                                                             # frame 0
+        for t, probs in enumerate(stream, start=1):
+            out[t] = grid_to_image(probs, image_hw).argmax(0).numpy()
+        return out

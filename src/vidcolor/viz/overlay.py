@@ -1,0 +1,70 @@
+"""Mask overlays: frame blended with DAVIS palette colors plus contours; PNG per frame, strips, MP4."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+from vidcolor.io.atomic import atomic_path
+from vidcolor.io.images import DAVIS_PALETTE, write_rgb
+
+
+def overlay(frame: np.ndarray, mask: np.ndarray, alpha: float = 0.5, contour_px: int = 2) -> np.ndarray:
+    """Blend `uint8 H W 3` RGB with the palette color of each object id in `int H W`; draw each object's contour."""
+    frame = np.asarray(frame, dtype=np.uint8)
+    mask = np.asarray(mask)
+    colors = DAVIS_PALETTE[mask.astype(np.uint8)].astype(np.float32)  # H W 3
+    fg = (mask > 0)[..., None]
+    out = np.where(fg, (1 - alpha) * frame + alpha * colors, frame).astype(np.uint8)
+    for k in np.unique(mask):
+        if k == 0:
+            continue
+        contours, _ = cv2.findContours((mask == k).astype(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        color = tuple(int(c) for c in DAVIS_PALETTE[int(k)])
+        cv2.drawContours(out, contours, -1, color, contour_px)
+    return out
+
+
+def write_overlays(folder: str | os.PathLike, frames: np.ndarray, masks: np.ndarray, names: Sequence[str] | None = None):
+    """One overlay PNG per frame, `<folder>/<name>.png` (names default to 00000, 00001, ...)."""
+    names = names or [f"{t:05d}" for t in range(len(frames))]
+    for name, frame, mask in zip(names, frames, masks):
+        write_rgb(Path(folder) / f"{name}.png", overlay(frame, mask))
+
+
+def strip(frames: np.ndarray, masks: np.ndarray, indices: Sequence[int] | None = None, gap_px: int = 4) -> np.ndarray:
+    """Overlays of a few frames side by side (default first, middle, last) -> `uint8 H W' 3`."""
+    if indices is None:
+        indices = sorted({0, len(frames) // 2, len(frames) - 1})
+    tiles = [overlay(frames[t], masks[t]) for t in indices]
+    gap = np.full((tiles[0].shape[0], gap_px, 3), 255, dtype=np.uint8)
+    parts = [tiles[0]]
+    for tile in tiles[1:]:
+        parts += [gap, tile]
+    return np.concatenate(parts, axis=1)
+
+
+def write_strip(path: str | os.PathLike, frames: np.ndarray, masks: np.ndarray, indices=None) -> None:
+    write_rgb(path, strip(frames, masks, indices))
+
+
+def write_overlay_video(path: str | os.PathLike, frames: np.ndarray, masks: np.ndarray, fps: float = 10.0) -> None:
+    """MP4 of the overlays: io.video.write_video when that module provides it, else OpenCV's mp4v; atomic."""
+    video = np.stack([overlay(f, m) for f, m in zip(frames, masks)])  # T H W 3
+    try:
+        from vidcolor.io.video import write_video
+    except ImportError:
+        write_video = None
+    if write_video is not None:
+        write_video(path, video, fps)
+        return
+    height, width = video.shape[1:3]
+    with atomic_path(path) as tmp:
+        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (width, height))
+        for frame in video:
+            writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+        writer.release()

@@ -1,0 +1,96 @@
+"""Skeletons over frames: predicted vs ground-truth keypoints as a PNG strip or an MP4, written atomically.
+
+Keypoints are `(x, y)` 0-based pixels of the frame; NaN or invisible keypoints are not drawn.
+Colors are RGB (frames are RGB in memory; converted to BGR only at cv2's writers).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from vidcolor.io.atomic import atomic_path
+
+GT_COLOR = (40, 220, 40)      # green
+PRED_COLOR = (240, 40, 40)    # red
+
+
+def draw_skeleton(frame: np.ndarray, keypoints: np.ndarray, edges: Sequence[tuple[int, int]] = (),
+                  color: tuple[int, int, int] = PRED_COLOR, visible: np.ndarray | None = None,
+                  radius: int = 3, thickness: int = 2) -> np.ndarray:
+    """A copy of `frame` (uint8 H W 3 RGB) with keypoints (J 2, (x, y)) as dots and `edges` as lines."""
+    out = np.ascontiguousarray(frame, dtype=np.uint8).copy()
+    kp = np.asarray(keypoints, dtype=np.float64)
+    ok = np.isfinite(kp).all(-1)
+    if visible is not None:
+        ok &= np.asarray(visible, dtype=bool)
+    # cv2 draws at integer pixels; sub-pixel shift (4 bits) keeps the drawing faithful to float positions
+    pts = np.round(np.nan_to_num(kp) * 16).astype(np.int64)
+    for a, b in edges:
+        if ok[a] and ok[b]:
+            cv2.line(out, tuple(map(int, pts[a])), tuple(map(int, pts[b])), color, thickness, cv2.LINE_AA, shift=4)
+    for j in np.flatnonzero(ok):
+        cv2.circle(out, tuple(map(int, pts[j])), radius * 16, color, -1, cv2.LINE_AA, shift=4)
+    return out
+
+
+def draw_frames(frames: np.ndarray, pred: np.ndarray | None = None, gt: np.ndarray | None = None,
+                edges: Sequence[tuple[int, int]] = (), visible: np.ndarray | None = None) -> np.ndarray:
+    """frames uint8 T H W 3, pred / gt float T J 2 (NaN rows allowed), visible bool T J for gt -> uint8 T H W 3.
+
+    GT is drawn first (green, thinner), the prediction on top (red).
+    """
+    out = []
+    for t, frame in enumerate(frames):
+        img = frame
+        if gt is not None:
+            img = draw_skeleton(img, gt[t], edges, GT_COLOR, None if visible is None else visible[t],
+                                radius=2, thickness=1)
+        if pred is not None:
+            img = draw_skeleton(img, pred[t], edges, PRED_COLOR)
+        out.append(img)
+    return np.stack(out)
+
+
+def save_strip(path: str | Path, frames: np.ndarray, pred: np.ndarray | None = None, gt: np.ndarray | None = None,
+               edges: Sequence[tuple[int, int]] = (), visible: np.ndarray | None = None,
+               max_frames: int = 6, indices: Sequence[int] | None = None) -> Path:
+    """A PNG with up to `max_frames` evenly spaced frames side by side (or the given `indices`); atomic."""
+    T = len(frames)
+    if indices is None:
+        indices = np.unique(np.linspace(0, T - 1, num=min(max_frames, T)).round().astype(int))
+    idx = list(indices)
+    drawn = draw_frames(frames[idx], None if pred is None else pred[idx], None if gt is None else gt[idx],
+                        edges, None if visible is None else visible[idx])
+    strip = np.concatenate(list(drawn), axis=1)                         # H (n W) 3
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        if not cv2.imwrite(str(tmp), cv2.cvtColor(strip, cv2.COLOR_RGB2BGR)):
+            raise OSError(f"{path}: cv2 could not write the PNG")
+    return path
+
+
+def save_video(path: str | Path, frames: np.ndarray, pred: np.ndarray | None = None, gt: np.ndarray | None = None,
+               edges: Sequence[tuple[int, int]] = (), visible: np.ndarray | None = None, fps: float = 10.0) -> Path:
+    """An MP4 of every frame with skeletons; vidcolor.io.video.write_video when present, else cv2 mp4v; atomic."""
+    drawn = draw_frames(frames, pred, gt, edges, visible)
+    path = Path(path)
+    try:
+        from vidcolor.io.video import write_video
+    except ImportError:
+        write_video = None
+    if write_video is not None:
+        write_video(path, drawn, fps)
+        return path
+    H, W = drawn.shape[1:3]
+    with atomic_path(path) as tmp:
+        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (W, H))
+        if not writer.isOpened():
+            raise OSError(f"{path}: cv2 could not open an mp4v writer")
+        for img in drawn:
+            writer.write(cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+        writer.release()
+    return path
