@@ -12,8 +12,9 @@ max_frames: null               # colorize only the first N frames (long videos)
 max_side: null                 # resize so the longer image side is at most this many px; null = as read
 folder_fps: 30                 # frame rate of a frame folder
 num_colors: 16                 # ckpt=random only: k-means bins fitted on the reference frames
-random_net: {}                 # ckpt=random only: EmbeddingNet arguments (e.g. {dim: 16, backbone_channels: 32})
-seed: 0
+net: {}                        # ckpt=random only: EmbeddingNet arguments (add keys: +net.dim=16)
+random_seed: 0                 # seed of the random-weights net (and of the k-means bins)
+device: auto                   # auto | cpu | cuda
 strip_columns: 8               # frames shown in strip.png
 progress: true                 # tqdm progress bar
 

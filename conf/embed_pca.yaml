@@ -7,8 +7,9 @@ max_side: null                 # resize so the longer image side is at most this
 folder_fps: 30                 # frame rate of a frame folder
 clip_len: 4                    # frames embedded together (the training clip length; the head is 3D over time)
 percentiles: [1.0, 99.0]       # robust range of each principal component mapped to [0, 255]
-random_net: {}                 # ckpt=random only: EmbeddingNet arguments
-seed: 0
+net: {}                        # ckpt=random only: EmbeddingNet arguments
+random_seed: 0                 # seed of the random-weights net
+device: auto                   # auto | cpu | cuda
 strip_columns: 8
 progress: true
 

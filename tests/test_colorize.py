@@ -1,113 +1,17 @@
-"""Colorization through the propagator: a static video with a positional embedder reproduces the reference colors.
-
-Where another part (data/color.py, propagate.py) is not written yet, small stand-ins following docs/INTERFACES.md
-are installed in its place, so these tests check this part's logic now and the real integration once it lands.
-"""
+"""Colorization through the shared propagator: with stand-in embedders whose pointer is known (position codes on
+a static video, content codes on a moving one) the output reproduces the reference colors."""
 
 from __future__ import annotations
 
-import importlib
-import sys
-import types
-
-import cv2
 import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
 
-
-def _missing(name: str) -> bool:
-    try:
-        importlib.import_module(name)
-        return False
-    except ModuleNotFoundError as err:
-        return err.name == name
-
-
-def _standin_color() -> types.ModuleType:
-    m = types.ModuleType("vidcolor.data.color")
-
-    def rgb_to_lab(rgb):
-        rgb = np.asarray(rgb)
-        flat = rgb.reshape(-1, 1, 3).astype(np.float32) / 255.0
-        return cv2.cvtColor(flat, cv2.COLOR_RGB2LAB).reshape(rgb.shape).astype(np.float32)
-
-    def lab_to_rgb(lab):
-        lab = np.asarray(lab, dtype=np.float32)
-        rgb = cv2.cvtColor(lab.reshape(-1, 1, 3), cv2.COLOR_LAB2RGB).reshape(lab.shape)
-        return np.clip(np.round(rgb * 255.0), 0, 255).astype(np.uint8)
-
-    def gray_input(rgb):
-        L = torch.from_numpy(rgb_to_lab(rgb)[..., 0])                     # T H W
-        return (L / 50.0 - 1.0).unsqueeze(1)                               # T 1 H W
-
-    class ColorQuantizer:
-        def __init__(self, centroids):
-            self.centroids = torch.as_tensor(centroids, dtype=torch.float32)
-
-        def assign(self, ab):                                              # ... 2 -> ...
-            return torch.cdist(ab.reshape(-1, 2).float(), self.centroids).argmin(1).reshape(ab.shape[:-1])
-
-        def one_hot(self, ab):                                             # B 2 h w -> B K h w
-            idx = self.assign(ab.permute(0, 2, 3, 1))
-            return F.one_hot(idx, len(self.centroids)).permute(0, 3, 1, 2).float()
-
-    m.rgb_to_lab, m.lab_to_rgb, m.gray_input, m.ColorQuantizer = rgb_to_lab, lab_to_rgb, gray_input, ColorQuantizer
-    return m
-
-
-def _standin_propagate() -> types.ModuleType:
-    from vidcolor.pointer import copy_labels, pointer
-
-    m = types.ModuleType("vidcolor.propagate")
-
-    class Propagator:
-        def __init__(self, window=3, temperature=0.5, **_):
-            self.window, self.temperature = window, temperature
-
-        def context(self, t):
-            return list(range(max(0, t - self.window), t))
-
-        def step(self, feats_ctx, labels_ctx, feat_tgt):                   # N D h w, N K h w, D h w -> K h w
-            N, D, h, w = feats_ctx.shape
-            f_ref = feats_ctx.permute(1, 0, 2, 3).reshape(1, D, -1)
-            lab = labels_ctx.permute(1, 0, 2, 3).reshape(1, labels_ctx.shape[1], -1)
-            A = pointer(f_ref, feat_tgt.reshape(1, D, -1), self.temperature)
-            return copy_labels(A, lab).reshape(-1, h, w)
-
-    def propagate_video(embedder, gray, labels0, propagator, progress=False):
-        feats = embedder(gray[None])[0]                                    # T D h w
-        labels = [labels0]
-        yield labels0
-        for t in range(1, len(gray)):
-            ctx = propagator.context(t)
-            labels.append(propagator.step(feats[ctx], torch.stack([labels[i] for i in ctx]), feats[t]))
-            yield labels[-1]
-
-    def labels_to_grid(labels, grid_hw):
-        return F.interpolate(labels[None].float(), size=grid_hw, mode="area")[0]
-
-    def grid_to_image(probs, image_hw):
-        return F.interpolate(probs[None], size=image_hw, mode="bilinear", align_corners=False)[0]
-
-    m.Propagator, m.propagate_video, m.labels_to_grid, m.grid_to_image = (
-        Propagator, propagate_video, labels_to_grid, grid_to_image)
-    return m
-
-
-STANDINS = []
-if _missing("vidcolor.data.color"):
-    sys.modules["vidcolor.data.color"] = _standin_color()
-    STANDINS.append("data.color")
-if _missing("vidcolor.propagate"):
-    sys.modules["vidcolor.propagate"] = _standin_propagate()
-    STANDINS.append("propagate")
-
-from vidcolor.data.color import rgb_to_lab  # noqa: E402
-from vidcolor.errors import InputError  # noqa: E402
-from vidcolor.propagate import Propagator  # noqa: E402
-from vidcolor.tasks.colors import Colorizer, color_error  # noqa: E402
+from vidcolor.data.color import rgb_to_lab
+from vidcolor.errors import InputError
+from vidcolor.propagate import Propagator
+from vidcolor.tasks.colors import Colorizer, color_error
 
 
 class PositionEmbedder(torch.nn.Module):
@@ -121,11 +25,11 @@ class PositionEmbedder(torch.nn.Module):
         self.scale = scale
         self.dummy = torch.nn.Parameter(torch.zeros(1))                    # so next(parameters()) works
 
-    def forward(self, gray):                                               # B T 1 H W -> B T D h w
-        B, T, _, H, W = gray.shape
+    def embed_frames(self, gray):                                          # N 1 H W -> N D h w (a "2D embedder")
+        N, _, H, W = gray.shape
         h, w = -(-H // 8), -(-W // 8)
         code = torch.eye(h * w).reshape(h * w, h, w) * self.scale          # D h w
-        return code.expand(B, T, -1, -1, -1).clone()
+        return code.expand(N, -1, -1, -1).clone()
 
 
 # four vertical stripes, 16 px wide (2 grid cells each), of saturated colors
@@ -238,12 +142,10 @@ class ContentEmbedder(torch.nn.Module):
         self.levels, self.L0, self.step, self.scale = levels, L0, step, scale
         self.dummy = torch.nn.Parameter(torch.zeros(1))
 
-    def forward(self, gray):                                               # B T 1 H W -> B T D h w
-        B, T = gray.shape[:2]
-        L = F.avg_pool2d(gray.flatten(0, 1), 8)[:, 0] * 50.0 + 50.0        # (B T) h w, lightness per cell
+    def embed_frames(self, gray):                                          # N 1 H W -> N D h w
+        L = F.avg_pool2d(gray, 8)[:, 0] * 50.0 + 50.0                      # N h w, lightness per cell
         idx = ((L - self.L0) / self.step).round().long().clamp(0, self.levels - 1)
-        code = F.one_hot(idx, self.levels).permute(0, 3, 1, 2).float() * self.scale
-        return code.reshape(B, T, self.levels, *code.shape[-2:])
+        return F.one_hot(idx, self.levels).permute(0, 3, 1, 2).float() * self.scale
 
 
 def test_moving_video_colors_follow_the_content():
@@ -265,3 +167,85 @@ def test_moving_video_colors_follow_the_content():
     assert (got == want).mean() > 0.9
     still = bins(np.repeat(ref[None], 5, 0), cents)                        # what copying in place would give
     assert (still[centres][1:] != want[centres][1:]).mean() > 0.3
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# the command: config composition and a tiny end-to-end run with random weights
+# ---------------------------------------------------------------------------------------------------------------
+
+TINY_NET = ["+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=8"]    # a small random net
+
+
+def compose_colorize(overrides):
+    from hydra import compose, initialize_config_dir
+
+    from vidcolor.cli import CONF_DIR
+
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        return compose("colorize", overrides=overrides)
+
+
+def test_config_composes_with_paper_propagator():
+    from hydra.utils import instantiate
+
+    cfg = compose_colorize(["video=v.mp4", "ckpt=random", "out=o"])
+    assert list(cfg.reference_frames) == [0] and cfg.decode == "expected"
+    prop = instantiate(cfg.propagator)
+    assert isinstance(prop, Propagator) and prop.window == 3 and prop.temperature == 0.5
+    other = compose_colorize(["video=v.mp4", "ckpt=random", "out=o", "propagator=local", "decode=argmax",
+                              "reference_frames=[0,5]"])
+    assert other.propagator.radius == 12 and list(other.reference_frames) == [0, 5]
+
+
+def tiny_color_video(folder, T=5, H=32, W=48):
+    """A frame folder of a colorful texture drifting right by 2 px per frame."""
+    import cv2
+
+    rng = np.random.default_rng(0)
+    base = cv2.resize(rng.integers(0, 256, (H // 4, W // 2 + T, 3), dtype=np.uint8), (W // 2 * 4 + 4 * T, H),
+                      interpolation=cv2.INTER_LINEAR)
+    folder.mkdir()
+    frames = []
+    for t in range(T):
+        im = np.ascontiguousarray(base[:, 2 * t: 2 * t + W])
+        cv2.imwrite(str(folder / f"{t:05d}.png"), cv2.cvtColor(im, cv2.COLOR_RGB2BGR))
+        frames.append(im)
+    return np.stack(frames)
+
+
+def test_cli_run_random_weights(tmp_path):
+    import json
+
+    import cv2
+
+    from vidcolor.cli.colorize import run
+
+    frames = tiny_color_video(tmp_path / "video")
+    out = tmp_path / "out"
+    cfg = compose_colorize([f"video={tmp_path / 'video'}", "ckpt=random", f"out={out}", *TINY_NET,
+                            "progress=false", "device=cpu", "strip_columns=3"])
+    report = run(cfg)
+    assert {p.name for p in out.iterdir()} >= {"colorized.mp4", "strip.png", "color_error.json"}
+    saved = json.loads((out / "color_error.json").read_text())
+    assert saved["in_color"] and len(saved["color_error_per_frame"]) == len(frames) == report["num_frames"]
+    assert saved["color_error_per_frame"][0] < saved["color_error_mean"] + 1e-6   # the reference: bins only
+    strip_png = cv2.imread(str(out / "strip.png"))
+    assert strip_png.shape[:2] == (3 * 32 + 2 * 2, 3 * 48 + 2 * 2)            # gray | colorized | truth x 3 frames
+    cap = cv2.VideoCapture(str(out / "colorized.mp4"))
+    n = 0
+    while cap.read()[0]:
+        n += 1
+    assert n == len(frames)
+
+
+def test_cli_bad_reference_is_input_error(tmp_path):
+    from vidcolor.cli.colorize import run
+
+    tiny_color_video(tmp_path / "video", T=3)
+    cfg = compose_colorize([f"video={tmp_path / 'video'}", "ckpt=random", f"out={tmp_path / 'o'}", *TINY_NET,
+                            "reference_frames=[9]", "progress=false"])
+    with pytest.raises(InputError, match="reference_frames"):
+        run(cfg)
+    cfg = compose_colorize([f"video={tmp_path / 'nope.mp4'}", "ckpt=random", f"out={tmp_path / 'o'}"])
+    with pytest.raises(InputError, match="nope.mp4"):
+        run(cfg)

@@ -14,7 +14,7 @@ import torch.nn.functional as F
 
 from synthetic import moving_texture_frames
 from vidcolor.errors import InputError
-from vidcolor.propagate import Propagator, grid_to_image
+from vidcolor.propagate import Propagator, feature_grid, grid_to_image
 from vidcolor.tasks.keypoints import (IdentityKeypointTracker, PointerKeypointTracker, decode_keypoints,
                                       encode_keypoints, grid_to_image_xy, image_to_grid)
 
@@ -83,12 +83,16 @@ def test_soft_topk_does_not_average_distant_modes():
     assert xy[0].tolist() == pytest.approx([(u_expected + 0.5) * 8 - 0.5, 11.5])
 
 
-def test_matches_grid_to_image_upsampling():
-    labels = encode_keypoints(torch.tensor([[37.3, 41.8]]), torch.tensor([True]), (64, 128), (8, 16))[:1]
-    up = grid_to_image(labels, (64, 128))                    # 1 H W (bilinear)
-    iy, ix = divmod(int(up[0].flatten().argmax()), 128)
-    xy, _ = decode_keypoints(labels, (64, 128), "argmax")
-    assert abs(ix - xy[0, 0]) <= 0.5 and abs(iy - xy[0, 1]) <= 0.5    # same cell-centre convention
+@pytest.mark.parametrize("image_hw", [(64, 128), (60, 100)])   # 60x100: grid 8x13, padded as the network rounds up
+def test_matches_grid_to_image_upsampling(image_hw):
+    grid_hw = feature_grid(image_hw)
+    for xy0 in ([37.3, 41.8], [97.0, 57.2]):
+        labels = encode_keypoints(torch.tensor([xy0]), torch.tensor([True]), image_hw, grid_hw)[:1]
+        up = grid_to_image(labels, image_hw)                           # 1 H W (bilinear)
+        iy, ix = divmod(int(up[0].flatten().argmax()), image_hw[1])
+        xy, _ = decode_keypoints(labels, image_hw, "argmax")
+        assert abs(ix - xy[0, 0]) <= 0.5 and abs(iy - xy[0, 1]) <= 0.5  # same cell-centre convention
+        assert abs(xy[0, 0] - xy0[0]) <= 4 and abs(xy[0, 1] - xy0[1]) <= 4
 
 
 # ---- tracking ---------------------------------------------------------------------------------------------------
@@ -132,3 +136,24 @@ def test_identity_baseline_and_input_errors():
         IdentityKeypointTracker()(frames, kp0, np.array([True]))
     with pytest.raises(InputError, match="encode"):
         PointerKeypointTracker(TextureEmbedder(), None, encode="disk")
+
+
+def test_skeleton_pictures(tmp_path):
+    import cv2
+
+    from vidcolor.viz.skeleton import GT_COLOR, PRED_COLOR, draw_frames, save_strip, save_video
+
+    frames = np.zeros((3, 40, 60, 3), np.uint8)
+    pred = np.array([[[10.0, 10.0], [30.0, 20.0], [np.nan, np.nan]]] * 3)          # T J 2 (x, y)
+    gt = pred + [[[0.0, 0.0], [20.0, 10.0], [0.0, 0.0]]]
+    gt[:, 2] = (5.0, 5.0)                                                             # finite but invisible
+    visible = np.array([[True, True, False]] * 3)
+    drawn = draw_frames(frames, pred, gt, edges=[(0, 1)], visible=visible)
+    assert tuple(drawn[0, 10, 10]) == PRED_COLOR and tuple(drawn[0, 30, 50]) == GT_COLOR   # [row=y, col=x]
+    assert tuple(drawn[0, 15, 20]) != (0, 0, 0)                                       # the edge between the two
+    assert not drawn[0, 3:8, 3:8].any()                                               # invisible GT joint: not drawn
+    strip = save_strip(tmp_path / "s.png", frames, pred, gt, visible=visible, max_frames=2)
+    img = cv2.imread(str(strip))
+    assert img.shape == (40, 120, 3) and tuple(img[10, 10][::-1]) == PRED_COLOR       # RGB written as BGR
+    video = save_video(tmp_path / "s.mp4", frames, pred, gt, visible=visible, fps=5)
+    assert video.stat().st_size > 0 and not list(tmp_path.glob(".*tmp*"))

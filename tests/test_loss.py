@@ -78,6 +78,21 @@ def test_stable_with_no_mass_on_target_bin():
     assert torch.isfinite(emb.grad).all()
 
 
+def test_float32_under_bf16_autocast():
+    """trainer.precision=bf16-mixed: the pointer and log still run in float32 (same value as without autocast)."""
+    torch.manual_seed(0)
+    emb = torch.randn(1, 4, 64, 4, 4) * 3
+    bins = torch.randint(0, 16, (1, 4, 4, 4))
+    ref = colorization_loss(emb, bins, 16)
+    with torch.autocast("cpu", dtype=torch.bfloat16):
+        got = colorization_loss(emb.bfloat16().float(), bins, 16)
+        bf16 = colorization_loss(emb.bfloat16(), bins, 16)
+    assert got.loss.dtype == torch.float32 and bf16.loss.dtype == torch.float32
+    assert got.loss.item() == pytest.approx(colorization_loss(emb.bfloat16().float(), bins, 16).loss.item(), rel=1e-6)
+    assert bf16.loss.item() == pytest.approx(got.loss.item(), rel=1e-6)  # bf16 input upcast before the einsum
+    assert abs(got.loss.item() - ref.loss.item()) < 0.5  # only input rounding differs
+
+
 def test_module_quantizes_ab_with_centroids():
     centroids = torch.tensor([[0.0, 0.0], [50.0, 0.0], [0.0, 50.0]])
     ab = torch.zeros(1, 4, 2, 2, 2)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import cv2
 import numpy as np
-import pytest
 import torch
 
 from vidcolor.viz.pca import column_indices, embed_video, pca_rgb, side_by_side, strip, write_mp4, write_png
@@ -90,3 +89,27 @@ def test_embed_video_in_clips():
     f = embed_video(embedder, gray, clip_len=3)
     assert calls == [3, 3, 1] and f.shape == (7, 2, 1, 1)
     np.testing.assert_allclose(f[:, 0, 0, 0].numpy(), np.arange(7.0))
+
+
+def test_embed_pca_cli_random_weights(tmp_path):
+    from hydra import compose, initialize_config_dir
+
+    from vidcolor.cli import CONF_DIR
+    from vidcolor.cli.embed_pca import run
+
+    rng = np.random.default_rng(0)
+    video = tmp_path / "video"
+    video.mkdir()
+    for t in range(3):
+        cv2.imwrite(str(video / f"{t:05d}.png"), rng.integers(0, 256, (24, 40, 3), dtype=np.uint8))
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose("embed_pca", overrides=[f"video={video}", "ckpt=random", f"out={tmp_path / 'out'}",
+                                              "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=8",
+                                              "progress=false", "device=cpu"])
+    assert cfg.clip_len == 4
+    out = run(cfg)
+    pic = cv2.imread(str(out / "pca_strip.png"))
+    assert pic.shape[:2] == (2 * 24 + 2, 3 * 40 + 2 * 2)                  # frames over PCA, 3 columns
+    assert (out / "pca.mp4").stat().st_size > 0
+    pca_part = pic[26:, :40]
+    assert pca_part.reshape(-1, 3).std(0).min() > 0                         # the PCA picture is not flat

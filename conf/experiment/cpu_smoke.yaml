@@ -8,6 +8,7 @@ data:
   size: 128
   batch_size: 2
   num_workers: 0
+  clips_per_epoch: 40     # one epoch = the 20 steps, so validation (val/loss, val/acc) runs once at the end
 model:
   net:
     dim: 64

@@ -1,4 +1,5 @@
-# Where runs write (outputs/<command>/<date>_<time>, e.g. outputs/train/...) (relative to the working directory); the process does not chdir (Hydra 1.3 default).
+# Where runs write, relative to the working directory: outputs/<command>/<date>_<time> (e.g. outputs/train/...).
+# The process does not chdir (Hydra 1.3 default).
 run:
   dir: outputs/${hydra.job.name}/${now:%Y-%m-%d}_${now:%H-%M-%S}
 sweep:

@@ -63,7 +63,7 @@ def keypoint_tracker(method: str, propagator=None, embedder=None, keypoints: dic
     if method == "identity":
         return kp.IdentityKeypointTracker()
     if method == "flow":
-        if not hasattr(kp, "FlowKeypointTracker"):
-            raise InputError("method=flow has no keypoint tracker yet; use pointer or identity for keypoints")
-        return kp.FlowKeypointTracker(**(flow or {}))
+        from vidcolor.baselines.flow_keypoints import FlowKeypointTracker
+
+        return FlowKeypointTracker(method=(flow or {}).get("method", "farneback"))
     raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import cv2
 import hydra
+from hydra.utils import instantiate
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
@@ -42,22 +43,11 @@ def load_frames(cfg: DictConfig) -> tuple[np.ndarray, float]:
 
 
 def load_net(cfg: DictConfig):
-    """(embedding net in eval mode, centroids ``K 2`` or None when ckpt=random)."""
-    from vidcolor.checkpoint import load_checkpoint, random_embedder
+    """(embedding net in eval mode on cfg.device, centroids ``K 2`` or None when ckpt=random)."""
+    from vidcolor.trackers import load_embedder, pick_device
 
-    if str(cfg.ckpt) == "random":
-        return random_embedder(seed=int(cfg.seed), **OmegaConf.to_container(cfg.random_net)), None
-    loaded = load_checkpoint(str(cfg.ckpt))
-    return loaded.net, loaded.centroids
-
-
-def make_propagator(cfg: DictConfig):
-    """The propagator preset (conf/propagator/*.yaml): instantiated by `_target_` if it names one."""
-    from vidcolor.propagate import Propagator
-
-    if "_target_" in cfg:
-        return hydra.utils.instantiate(cfg)
-    return Propagator(**OmegaConf.to_container(cfg, resolve=True))
+    net_cfg = OmegaConf.to_container(cfg.net)
+    return load_embedder(str(cfg.ckpt), int(cfg.random_seed), net_cfg, pick_device(cfg.device))
 
 
 def run(cfg: DictConfig) -> dict:
@@ -68,7 +58,7 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor.tasks.colors import Colorizer, color_error
     from vidcolor.viz.pca import strip, write_mp4, write_png
 
-    torch.manual_seed(int(cfg.seed))
+    torch.manual_seed(int(cfg.random_seed))
     frames, fps = load_frames(cfg)
     refs = [int(t) for t in cfg.reference_frames]
     if not refs or not all(0 <= t < len(frames) for t in refs):
@@ -76,8 +66,9 @@ def run(cfg: DictConfig) -> dict:
     net, centroids = load_net(cfg)
     lab = rgb_to_lab(frames)                                                      # T H W 3
     if centroids is None:                                                         # ckpt=random: bins of the refs
-        centroids = fit_centroids(lab[refs][..., 1:].reshape(-1, 2), k=int(cfg.num_colors), seed=int(cfg.seed))
-    colorizer = Colorizer(net, make_propagator(cfg.propagator), centroids, decode=cfg.decode,
+        centroids = fit_centroids(lab[refs][..., 1:].reshape(-1, 2), k=int(cfg.num_colors),
+                                  seed=int(cfg.random_seed))
+    colorizer = Colorizer(net, instantiate(cfg.propagator), centroids, decode=cfg.decode,
                           progress=bool(cfg.progress))
     colorized = colorizer(frames, {t: frames[t] for t in refs})                   # T H W 3
     gray = lab_to_rgb(np.concatenate([lab[..., :1], np.zeros_like(lab[..., 1:])], -1))

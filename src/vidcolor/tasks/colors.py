@@ -19,15 +19,9 @@ import torch
 
 from vidcolor.data.color import ColorQuantizer, gray_input, lab_to_rgb, rgb_to_lab
 from vidcolor.errors import InputError
-from vidcolor.propagate import grid_to_image, labels_to_grid, propagate_video
+from vidcolor.propagate import feature_grid, grid_to_image, labels_to_grid, propagate_video
 
 Decode = Literal["expected", "argmax"]
-
-
-def grid_shape(embedder, image_hw: tuple[int, int]) -> tuple[int, int]:
-    """The feature grid ``(h, w)`` of an image ``(H, W)``: ceil(H / stride), as a padded stride-8 ResNet gives."""
-    stride = int(getattr(embedder, "stride", 8))
-    return -(-image_hw[0] // stride), -(-image_hw[1] // stride)
 
 
 def decode_ab(probs: torch.Tensor, quantizer: ColorQuantizer, decode: Decode = "expected") -> torch.Tensor:
@@ -45,7 +39,8 @@ def decode_ab(probs: torch.Tensor, quantizer: ColorQuantizer, decode: Decode = "
 class Colorizer:
     """Colorize a gray video from color reference frames through the shared propagator.
 
-    embedder: ``gray B T 1 H W -> B T D h w`` (EmbeddingNet or any net with the same call and ``stride``);
+    embedder: an EmbeddingNet (``gray B T 1 H W -> B T D h w``) or a 2D embedder with ``embed_frames`` and
+    ``stride`` (see `vidcolor.propagate`, which decides how frames are embedded at inference);
     propagator: a `vidcolor.propagate.Propagator` (window N, temperature T, ...);
     centroids: ``K 2`` Lab ab color-bin centres (the k-means bins the net was trained with).
     """
@@ -78,7 +73,7 @@ class Colorizer:
                 raise InputError(f"reference frame {t} is outside the video (0..{T - 1}): fix reference_frames")
             if np.asarray(ref).shape != (H, W, 3):
                 raise InputError(f"reference frame {t} is {np.asarray(ref).shape}, the video is {(H, W, 3)}")
-        grid_hw = grid_shape(self.embedder, (H, W))
+        grid_hw = feature_grid((H, W), int(getattr(self.embedder, "stride", 8)))
         gray = gray_input(frames)                                                     # T 1 H W in [-1, 1]
         starts = sorted(refs)
         out: list[torch.Tensor | None] = [None] * T

@@ -16,6 +16,9 @@ image px
 covers x in [8 j - 0.5, 8 j + 7.5)). A keypoint at image (x, y) sits at continuous grid coordinate
 u = (x + 0.5) / s - 0.5, in cell floor(u + 0.5). When image and grid are not related by an integer stride the
 scale W / w (H / h) replaces s, as in grid_to_image. Keypoints are `(x, y)` 0-based image px throughout.
+Keypoints are points, not maps, so they are put on the grid and read back analytically with that geometry (tested
+against grid_to_image) rather than rasterised at image size and area-pooled by labels_to_grid, which would dilute
+a one-pixel map to 1/64 of a cell.
 
 encode: "binary" (the paper: 1 at the keypoint's grid cell) or "gaussian" (a Gaussian of `sigma` grid cells centred
 at the exact sub-cell position, peak 1).

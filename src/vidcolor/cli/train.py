@@ -1,0 +1,105 @@
+"""`vidcolor train [overrides]`: fit the color bins if needed, then train the embedding net by colorization.
+
+Hydra config: conf/train.yaml (groups data, model, trainer, logger, callbacks, experiment, launcher).
+Everything is written under the run dir (paths.output_dir): centroids.npy, checkpoints/, csv/.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import time
+from pathlib import Path
+
+import hydra
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.errors import CheckpointError, InputError
+
+log = logging.getLogger(__name__)
+
+
+def _is_rank_zero() -> bool:
+    # before the Trainer exists: torchrun / Lightning's DDP children set RANK, SLURM tasks SLURM_PROCID
+    for var in ("RANK", "SLURM_PROCID", "LOCAL_RANK"):
+        if var in os.environ:
+            return int(os.environ[var]) == 0
+    return True
+
+
+def ensure_centroids(cfg: DictConfig) -> Path:
+    """The centroids file `colors.path`: used if present; else taken from the resumed checkpoint, else fitted by
+    k-means on the training videos (rank 0 only; other ranks wait for it). Saved atomically."""
+    from vidcolor.data.color import save_centroids
+
+    path = Path(cfg.colors.path)
+    if path.is_file():
+        return path
+    if not _is_rank_zero():
+        deadline = time.monotonic() + float(cfg.colors.get("wait_sec", 3600))
+        while not path.is_file():
+            if time.monotonic() > deadline:
+                raise InputError(f"{path}: rank 0 did not write the color centroids in time; fit them first "
+                                 "with `vidcolor fit-colors` and pass colors.path=")
+            time.sleep(2)
+        return path
+    if cfg.get("ckpt_path"):  # resuming: keep the bins the run was trained with
+        ckpt = torch.load(cfg.ckpt_path, map_location="cpu", weights_only=False)
+        if "centroids" not in ckpt:
+            raise CheckpointError(f"{cfg.ckpt_path}: no centroids in this checkpoint; pass colors.path=<the "
+                                  "run's centroids.npy>")
+        log.info("centroids from %s -> %s", cfg.ckpt_path, path)
+        return save_centroids(path, ckpt["centroids"])
+    from vidcolor.cli.fit_colors import fit_colors_from_videos
+
+    log.info("fitting %d color bins on %s -> %s", cfg.colors.k, cfg.data.root, path)
+    fit_kwargs = OmegaConf.to_container(cfg.colors.get("fit") or {}, resolve=True)
+    centroids = fit_colors_from_videos(cfg.data.root, cfg.colors.k, **fit_kwargs)
+    return save_centroids(path, centroids)
+
+
+def _instantiate_all(group: DictConfig | None) -> list:
+    """Instantiate every entry of a dict of configs (callbacks, loggers), skipping null entries."""
+    if not group:
+        return []
+    return [hydra.utils.instantiate(c) for c in group.values() if c is not None and "_target_" in c]
+
+
+def train(cfg: DictConfig) -> dict[str, float]:
+    """Train as configured; returns the last logged metrics. Library entry point (tests call it directly)."""
+    import lightning as L
+
+    from vidcolor.checkpoint import AtomicCheckpointIO
+
+    L.seed_everything(cfg.seed, workers=True)
+    if cfg.get("ckpt_path") and not Path(cfg.ckpt_path).is_file():
+        raise CheckpointError(f"{cfg.ckpt_path}: no such checkpoint to resume; give a .ckpt from a run's "
+                              "checkpoints/ folder (e.g. last.ckpt)")
+    centroids_path = ensure_centroids(cfg)
+    datamodule = hydra.utils.instantiate(cfg.data)
+    model = hydra.utils.instantiate(cfg.model, centroids_path=str(centroids_path))
+    callbacks = _instantiate_all(cfg.get("callbacks"))
+    loggers = _instantiate_all(cfg.get("logger"))
+    if not loggers:  # LearningRateMonitor refuses to run without a logger
+        callbacks = [c for c in callbacks if not isinstance(c, L.pytorch.callbacks.LearningRateMonitor)]
+    trainer = hydra.utils.instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False,
+                                      plugins=[AtomicCheckpointIO()])
+    trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
+    # every_n_train_steps need not divide max_steps: leave the final state as last.ckpt too
+    ckpt_cb = trainer.checkpoint_callback
+    if ckpt_cb is not None and ckpt_cb.dirpath and not trainer.interrupted and trainer.global_step > 0:
+        trainer.save_checkpoint(Path(ckpt_cb.dirpath) / "last.ckpt")
+    return {k: float(v) for k, v in trainer.callback_metrics.items() if torch.as_tensor(v).numel() == 1}
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="train")
+@user_errors
+def main(cfg: DictConfig) -> float | None:
+    metrics = train(cfg)
+    return metrics.get("train/loss")  # the value a Hydra sweeper would optimise
+
+
+if __name__ == "__main__":
+    main()

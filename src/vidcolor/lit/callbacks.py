@@ -1,0 +1,123 @@
+"""Tracking validation during training: DAVIS J&F and JHMDB PCK, through the ONE shared propagator.
+
+Each callback takes the module's live embedding net (eval mode, no grad), tracks a configured subset, and logs
+``val/davis/{J,F,JF}`` or ``val/jhmdb/pck@0.1``, ``@0.2``. Under DDP every rank tracks its share of the
+sequences (``seqs[rank::world]``) and the torchmetrics states merge the shares, so the figure equals a
+single-process run.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Sequence
+
+import lightning.pytorch as pl
+import numpy as np
+import torch
+
+log = logging.getLogger(__name__)
+
+
+def _shard(items: list, trainer: pl.Trainer) -> list:
+    return items[trainer.global_rank :: max(1, trainer.world_size)]
+
+
+class _TrackingValidation(pl.Callback):
+    def __init__(self, propagator, every_n_epochs: int = 1, max_frames: int | None = None, on_start: bool = False):
+        self.propagator = propagator
+        self.every_n_epochs = every_n_epochs
+        self.max_frames = max_frames
+        self.on_start = on_start
+        self._data = None
+
+    def _due(self, trainer: pl.Trainer) -> bool:
+        return not trainer.sanity_checking and (trainer.current_epoch + 1) % self.every_n_epochs == 0
+
+    def on_train_start(self, trainer, pl_module) -> None:
+        if self.on_start:  # the step-0 (random-init) reference point on the same plot
+            self._validate(trainer, pl_module)
+
+    def on_train_epoch_end(self, trainer, pl_module) -> None:
+        if self._due(trainer):
+            self._validate(trainer, pl_module)
+
+    def _validate(self, trainer, pl_module) -> None:
+        net = pl_module.net
+        was_training = net.training
+        net.eval()
+        try:
+            with torch.no_grad():
+                figures = self.evaluate(net, trainer)
+        finally:
+            net.train(was_training)
+        for key, value in figures.items():
+            pl_module.log(key, float(value), rank_zero_only=True)
+        log.info("step %d: %s", trainer.global_step, ", ".join(f"{k} {float(v):.4f}" for k, v in figures.items()))
+
+    def evaluate(self, net, trainer) -> dict:
+        raise NotImplementedError
+
+
+class DavisValidation(_TrackingValidation):
+    """J&F on a DAVIS root (a subset of sequences, optionally the first `max_frames` frames)."""
+
+    def __init__(self, root: str, propagator, sequences: Sequence[str] | None = None, split: str = "val", **kw):
+        super().__init__(propagator, **kw)
+        self.root, self.sequences, self.split = root, sequences, split
+
+    def _load(self):
+        from vidcolor.io.davis import DavisRoot
+
+        if self._data is None:
+            root = DavisRoot(self.root)
+            seqs = list(self.sequences) if self.sequences else root.sequences(self.split)
+            self._data = []
+            for seq in seqs:
+                frames, masks = root.read_frames(seq), root.read_masks(seq)
+                self._data.append((seq, frames[: self.max_frames], masks[: self.max_frames]))
+        return self._data
+
+    def evaluate(self, net, trainer) -> dict:
+        from vidcolor.metrics.davis import DavisJF
+        from vidcolor.tasks.segments import PointerSegmentTracker
+
+        tracker = PointerSegmentTracker(net, self.propagator)
+        metric = DavisJF().to(next(net.parameters()).device)
+        for _, frames, masks in _shard(self._load(), trainer):
+            metric.update(masks, np.asarray(tracker(frames, masks[0])))
+        scores = metric.compute()
+        return {"val/davis/J": scores["J-Mean"], "val/davis/F": scores["F-Mean"], "val/davis/JF": scores["J&F-Mean"]}
+
+
+class JhmdbValidation(_TrackingValidation):
+    """PCK@0.1 and @0.2 (protocol named in the config, CRW's by default) on JHMDB videos."""
+
+    def __init__(self, root: str, propagator, videos: Sequence[str] | None = None, protocol: str = "crw",
+                 keypoints: dict | None = None, **kw):
+        super().__init__(propagator, **kw)
+        self.root, self.videos, self.protocol, self.keypoints = root, videos, protocol, dict(keypoints or {})
+
+    def _load(self):
+        from vidcolor.io import jhmdb
+
+        if self._data is None:
+            refs = list(self.videos) if self.videos else jhmdb.list_videos(self.root)
+            self._data = [jhmdb.read_sample(self.root, ref) for ref in refs]
+        return self._data
+
+    def evaluate(self, net, trainer) -> dict:
+        from vidcolor.metrics.pck import PCK
+        from vidcolor.tasks.keypoints import PointerKeypointTracker
+
+        from vidcolor.io.jhmdb import NUM_JOINTS
+
+        tracker = PointerKeypointTracker(net, self.propagator, **self.keypoints)
+        # made before the loop so a rank with no video still joins the DDP reduction
+        metric = PCK(num_joints=NUM_JOINTS, protocol=self.protocol).to(next(net.parameters()).device)
+        for sample in _shard(self._load(), trainer):
+            frames, kps, vis = sample.frames, sample.keypoints, sample.visible
+            if self.max_frames:
+                frames, kps, vis = frames[: self.max_frames], kps[: self.max_frames], vis[: self.max_frames]
+            metric.update(tracker(frames, kps[0], vis[0]), kps, vis)
+        scores = metric.compute()
+        return {"val/jhmdb/pck@0.1": scores["pck@0.1"], "val/jhmdb/pck@0.2": scores["pck@0.2"]}

@@ -1,0 +1,212 @@
+"""J and F against the official DAVIS-2017 scorer: golden numbers on real data, and a literal transcription of the
+official per-frame functions on random masks (edges, empty masks, several objects)."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from vidcolor.baselines.identity import IdentitySegmentTracker
+from vidcolor.evaluation.davis import run_tracker, score_results
+from vidcolor.io.davis import DavisRoot
+from vidcolor.metrics.davis import (
+    DavisJF,
+    boundary_f,
+    bound_pixels,
+    db_statistics,
+    disk,
+    region_jaccard,
+    seg2bmap,
+    sequence_jf,
+    summarize,
+)
+
+OSVOS_SEQS = ["blackswan", "camel", "car-roundabout", "cows", "dog"]
+
+
+# ---- literal transcription of davis2017-evaluation (metrics.py), the reference the fast code must match ----
+def official_seg2bmap(seg):
+    seg = seg.astype(bool)
+    e, s, se = np.zeros_like(seg), np.zeros_like(seg), np.zeros_like(seg)
+    e[:, :-1] = seg[:, 1:]
+    s[:-1, :] = seg[1:, :]
+    se[:-1, :-1] = seg[1:, 1:]
+    b = seg ^ e | seg ^ s | seg ^ se
+    b[-1, :] = seg[-1, :] ^ e[-1, :]
+    b[:, -1] = seg[:, -1] ^ s[:, -1]
+    b[-1, -1] = 0
+    return b
+
+
+def official_f_measure(foreground_mask, gt_mask, bound_th=0.008):
+    bound_pix = bound_th if bound_th >= 1 else np.ceil(bound_th * np.linalg.norm(foreground_mask.shape))
+    fg_boundary = official_seg2bmap(foreground_mask)
+    gt_boundary = official_seg2bmap(gt_mask)
+    fg_dil = cv2.dilate(fg_boundary.astype(np.uint8), disk(bound_pix).astype(np.uint8))
+    gt_dil = cv2.dilate(gt_boundary.astype(np.uint8), disk(bound_pix).astype(np.uint8))
+    gt_match = gt_boundary * fg_dil
+    fg_match = fg_boundary * gt_dil
+    n_fg, n_gt = np.sum(fg_boundary), np.sum(gt_boundary)
+    if n_fg == 0 and n_gt > 0:
+        precision, recall = 1, 0
+    elif n_fg > 0 and n_gt == 0:
+        precision, recall = 0, 1
+    elif n_fg == 0 and n_gt == 0:
+        precision, recall = 1, 1
+    else:
+        precision, recall = np.sum(fg_match) / float(n_fg), np.sum(gt_match) / float(n_gt)
+    return 0 if precision + recall == 0 else 2 * precision * recall / (precision + recall)
+
+
+def official_iou(annotation, segmentation):
+    inters = np.sum(segmentation & annotation)
+    union = np.sum(segmentation | annotation)
+    return 1 if np.isclose(union, 0) else inters / union
+
+
+def random_ids(rng, shape, num_objects):
+    """Id maps `uint8 T H W`: per frame and object, a few small ellipses and a ragged blob at random places, so that
+    objects sit inside the image (small bounding boxes), touch its edges, overlap, or are absent."""
+    t_len, height, width = shape
+    ids = np.zeros(shape, np.uint8)
+    for t in range(t_len):
+        for k in range(1, num_objects + 1):
+            layer = np.zeros((height, width), np.uint8)
+            for _ in range(rng.integers(0, 3)):
+                center = (int(rng.integers(0, width)), int(rng.integers(0, height)))
+                axes = (int(rng.integers(1, width // 4)), int(rng.integers(1, height // 4)))
+                cv2.ellipse(layer, center, axes, float(rng.uniform(0, 180)), 0, 360, 1, -1)
+            y, x = rng.integers(0, height - 6), rng.integers(0, width - 6)
+            layer[y : y + 6, x : x + 6] |= (rng.random((6, 6)) > 0.4).astype(np.uint8)  # ragged, holes
+            ids[t][layer > 0] = k
+    return ids
+
+
+# ---- the pieces ----
+def test_disk_matches_skimage_definition():
+    assert disk(1).tolist() == [[0, 1, 0], [1, 1, 1], [0, 1, 0]]
+    assert disk(2).sum() == 13 and disk(2)[0].tolist() == [0, 0, 1, 0, 0]
+    assert disk(8.0).shape == (17, 17) and disk(8.0).sum() == 197  # Gauss circle count N(8)
+    assert bound_pixels(480, 854) == 8.0 and bound_pixels(480, 910) == 9.0  # ceil(0.008 * diagonal)
+
+
+def test_seg2bmap_matches_official_and_batches():
+    rng = np.random.default_rng(0)
+    seg = random_ids(rng, (3, 23, 31), 1) > 0
+    seg[0, -1, :] = True  # touch the last row and column
+    seg[1, :, -1] = True
+    batched = seg2bmap(seg)
+    for t in range(3):
+        assert np.array_equal(batched[t], official_seg2bmap(seg[t]))
+
+
+def test_sequence_jf_matches_official_per_frame():
+    rng = np.random.default_rng(1)
+    gt = random_ids(rng, (7, 41, 67), 3)
+    pred = random_ids(rng, (7, 41, 67), 4)  # id 4 is extra (ignored); some objects missed in frames
+    gt[0, 1:5, 1:5] = 3  # object 3 surely in frame 0 -> N = 3
+    gt[2] = 0  # GT empty in a frame
+    pred[3] = 0  # prediction empty in a frame
+    pred[4, :, -3:] = 1  # touching the image edge
+    gt[4, -2:, :] = 2
+    gt[5, 10, 10] = 7  # an id beyond N in GT is ignored
+    j, f = sequence_jf(gt, pred)
+    assert j.shape == f.shape == (3, 5)
+    for k in range(1, 4):
+        for t in range(1, 6):
+            g, p = gt[t] == k, pred[t] == k
+            assert j[k - 1, t - 1] == pytest.approx(official_iou(g, p), abs=1e-12)
+            assert f[k - 1, t - 1] == pytest.approx(official_f_measure(p, g), abs=1e-12)
+    # the batched full-image forms agree too
+    assert np.allclose(region_jaccard(gt[1:-1], pred[1:-1], 3), j)
+    assert np.allclose(boundary_f(gt[1:-1] == 2, pred[1:-1] == 2), f[1])
+
+
+def test_edge_cases():
+    gt = np.zeros((3, 30, 30), np.uint8)
+    gt[0, 5:10, 5:10] = 1
+    gt[1, 5:10, 5:10] = 1  # frame 1: gt present, pred empty -> J 0, F 0
+    pred = np.zeros_like(gt)
+    j, f = sequence_jf(gt, pred)
+    assert j[0, 0] == 0 and f[0, 0] == 0
+    gt[1] = 0  # both empty -> J 1, F 1
+    j, f = sequence_jf(gt, pred)
+    assert j[0, 0] == 1 and f[0, 0] == 1
+    assert region_jaccard(gt[1:2], pred[1:2], 1)[0, 0] == 1
+    assert boundary_f(gt[1:2] > 0, pred[1:2] > 0)[0] == 1
+    pred[1, 20:25, 20:25] = 1  # predicted where GT is empty -> precision 0, recall 1 -> F 0
+    j, f = sequence_jf(gt, pred)
+    assert j[0, 0] == 0 and f[0, 0] == 0 and boundary_f(gt[1:2] > 0, pred[1:2] > 0)[0] == 0
+
+
+def test_db_statistics_by_hand():
+    values = np.array([1, 0, 0.6, 0, 0, 0, 0.3, 0.9])  # bin edges 0,2,4,5,7: first [0:3], last [5:8]
+    mean, recall, decay = db_statistics(values)
+    assert mean == pytest.approx(0.35)
+    assert recall == pytest.approx(3 / 8)  # 1, 0.6, 0.9 are > 0.5
+    assert decay == pytest.approx(1.6 / 3 - 1.2 / 3)
+
+
+def test_summarize_global_means_over_objects():
+    out = summarize({"a_1": (np.full(4, 0.2), np.full(4, 1.0)), "b_1": (np.full(4, 0.6), np.full(4, 0.0))})
+    assert out["J-Mean"] == pytest.approx(0.4) and out["F-Mean"] == pytest.approx(0.5)
+    assert out["J&F-Mean"] == pytest.approx(0.45) and out["J-Recall"] == pytest.approx(0.5)
+    assert out["per_object"]["b_1"] == {"J": pytest.approx(0.6), "F": 0.0}
+
+
+# ---- torchmetrics ----
+def test_davisjf_merge_equals_single():
+    rng = np.random.default_rng(2)
+    seqs = [(random_ids(rng, (6, 20, 24), 2), random_ids(rng, (6, 20, 24), 2)) for _ in range(3)]
+    for gt, _ in seqs:
+        gt[0, :3, :3], gt[0, -3:, -3:] = 1, 2
+    single = DavisJF()
+    for gt, pred in seqs:
+        single.update(torch.from_numpy(gt), torch.from_numpy(pred))
+    rank0, rank1 = DavisJF(), DavisJF()
+    rank0.update(*seqs[0])
+    rank1.update(*seqs[1])
+    rank1.update(*seqs[2])
+    rank0.merge_state(rank1)  # what DDP's cat-reduction does
+    a, b = single.compute(), rank0.compute()
+    per_object = {}
+    for i, (gt, pred) in enumerate(seqs):
+        j, f = sequence_jf(gt, pred)
+        per_object.update({f"s{i}_{k}": (j[k], f[k]) for k in range(len(j))})
+    ref = summarize(per_object)
+    for key in ["J&F-Mean", "J-Mean", "J-Recall", "J-Decay", "F-Mean", "F-Recall", "F-Decay"]:
+        assert float(a[key]) == pytest.approx(ref[key], abs=1e-12)
+        assert float(b[key]) == pytest.approx(ref[key], abs=1e-12)
+
+
+# ---- the official numbers on real data ----
+def _assert_golden(scores, golden):
+    for key in ["J&F-Mean", "J-Mean", "J-Recall", "J-Decay", "F-Mean", "F-Recall", "F-Decay"]:
+        assert scores[key] == pytest.approx(golden[key], abs=1e-4), key
+    assert set(scores["per_object"]) == set(golden["per_object"])
+    for name, vals in golden["per_object"].items():
+        assert scores["per_object"][name]["J"] == pytest.approx(vals["J"], abs=1e-4), name
+        assert scores["per_object"][name]["F"] == pytest.approx(vals["F"], abs=1e-4), name
+
+
+def test_golden_osvos(davis_root):
+    golden = json.loads((davis_root / "golden/osvos_official.json").read_text())
+    scores = score_results(davis_root, davis_root / "results/osvos", OSVOS_SEQS)
+    _assert_golden(scores, golden)
+    assert len(scores["per_frame"]["camel_1"]["J"]) == 88  # 90 frames, first and last excluded
+
+
+def test_golden_identity_written_and_scored(davis_root, tmp_path):
+    """Identity results written as palette PNGs by run_tracker, then scored from disk: all 8 sequences."""
+    golden = json.loads((davis_root / "golden/identity_official.json").read_text())
+    root = DavisRoot(davis_root)
+    start = time.perf_counter()
+    run_tracker(IdentitySegmentTracker(), root, None, tmp_path / "identity")
+    scores = score_results(root, tmp_path / "identity")
+    assert time.perf_counter() - start < 60
+    _assert_golden(scores, golden)

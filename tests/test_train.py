@@ -1,0 +1,201 @@
+"""Training wiring: Hydra configs compose, resume continues exactly, checkpoints load without the training config."""
+
+from __future__ import annotations
+
+import sys
+import types
+from pathlib import Path
+
+import lightning as L
+import numpy as np
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from omegaconf import OmegaConf
+from torch.utils.data import DataLoader, Dataset
+
+from vidcolor.checkpoint import load_checkpoint, random_embedder
+from vidcolor.cli import CONF_DIR
+from vidcolor.cli.train import train
+from vidcolor.errors import CheckpointError
+from vidcolor.model.embed import EmbeddingNet
+
+ROOT = Path(CONF_DIR).parent
+
+
+class _Clips(Dataset):
+    """Deterministic stand-in clips: item i -> gray 4 1 32 32 in [-1, 1], ab 4 2 4 4."""
+
+    def __len__(self):
+        return 8
+
+    def __getitem__(self, i):
+        g = torch.Generator().manual_seed(i)
+        return {"gray": torch.rand(4, 1, 32, 32, generator=g) * 2 - 1,
+                "ab": torch.randn(4, 2, 4, 4, generator=g) * 40, "video_idx": torch.tensor(i)}
+
+
+class SyntheticClips(L.LightningDataModule):
+    def __init__(self, root=None, batch_size=2, **_):
+        super().__init__()
+        self.batch_size = batch_size
+
+    def train_dataloader(self):
+        return DataLoader(_Clips(), batch_size=self.batch_size, shuffle=False)
+
+    def val_dataloader(self):
+        return DataLoader(_Clips(), batch_size=4)
+
+
+def compose_train(overrides: list[str], hydra_cfg: bool = False):
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        # paths.root_dir defaults to Hydra's runtime cwd, which only exists inside a Hydra run
+        return compose("train", overrides=[f"paths.root_dir={ROOT}", *overrides], return_hydra_config=hydra_cfg)
+
+
+def tiny_overrides(out: Path, centroids: Path, steps: int, extra=()) -> list[str]:
+    return [f"paths.output_dir={out}", f"colors.path={centroids}",
+            f"data._target_={__name__}.SyntheticClips", "model.net.dim=8", "model.net.backbone_channels=8",
+            "model.net.head_channels=8", "model.optimizer.lr=0.01", "model.scheduler.milestones=[3]",
+            f"trainer.max_steps={steps}", "trainer.log_every_n_steps=1", "+trainer.enable_progress_bar=false",
+            "+trainer.enable_model_summary=false", "trainer.deterministic=true", "trainer.check_val_every_n_epoch=100",
+            "~callbacks.progress_bar", "~callbacks.snapshots", "callbacks.model_checkpoint.every_n_train_steps=2",
+            "seed=3", *extra]
+
+
+@pytest.fixture()
+def centroids_file(tmp_path):
+    from vidcolor.data.color import save_centroids
+
+    rng = np.random.default_rng(0)
+    return save_centroids(tmp_path / "centroids.npy", rng.normal(0, 40, (16, 2)).astype(np.float32))
+
+
+def test_experiments_compose():
+    paper = compose_train(["experiment=paper"])
+    assert paper.trainer.max_steps == 400000 and paper.data.batch_size == 32 and paper.data.size == 256
+    assert paper.model.optimizer.lr == 1e-3 and list(paper.model.scheduler.milestones) == [60000]
+    assert paper.model.scheduler.gamma == 0.1 and paper.trainer.accelerator == "gpu"
+    assert paper.model.num_colors == 16 and paper.model.reference_frames == 3
+    smoke = compose_train(["experiment=cpu_smoke"])
+    assert smoke.trainer.accelerator == "cpu" and smoke.data.size == 128 and smoke.data.batch_size == 2
+    assert smoke.data.root.endswith("kinetics-mini")
+    ddp = compose_train(["trainer=ddp", "trainer.num_nodes=2", "trainer.precision=bf16-mixed"])
+    assert ddp.trainer.strategy == "ddp" and ddp.trainer.num_nodes == 2 and ddp.trainer.sync_batchnorm
+    slurm = compose_train(["trainer=ddp", "trainer.num_nodes=2", "launcher=submitit_slurm"], hydra_cfg=True)
+    assert slurm.hydra.launcher._target_.endswith("SlurmLauncher")
+    launcher = OmegaConf.to_container(slurm, resolve=False)["hydra"]["launcher"]
+    assert launcher["nodes"] == "${trainer.num_nodes}" and launcher["tasks_per_node"] == "${trainer.devices}"
+
+
+def test_model_config_instantiates_paper_net(centroids_file):
+    import hydra
+
+    cfg = compose_train([f"colors.path={centroids_file}", "paths.output_dir=."])
+    module = hydra.utils.instantiate(cfg.model)
+    assert module.net.config == EmbeddingNet().config
+    opt = module.optimizer_factory(params=module.parameters())
+    sched = module.scheduler_factory(optimizer=opt)
+    assert isinstance(opt, torch.optim.Adam) and opt.param_groups[0]["lr"] == 1e-3
+    assert isinstance(sched, torch.optim.lr_scheduler.MultiStepLR) and module.scheduler_interval == "step"
+    assert torch.equal(module.centroids, torch.from_numpy(np.load(centroids_file)))
+
+
+def _ckpt(path):
+    return torch.load(path, map_location="cpu", weights_only=False)
+
+
+def _assert_same(a, b, where=""):
+    if isinstance(a, torch.Tensor):
+        assert torch.equal(a, b), where
+    elif isinstance(a, dict):
+        assert a.keys() == b.keys(), where
+        for k in a:
+            _assert_same(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, (list, tuple)):
+        assert len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            _assert_same(x, y, f"{where}[{i}]")
+    else:
+        assert a == b, where
+
+
+def test_resume_continues_exactly(tmp_path, centroids_file):
+    """6 steps straight == 3 steps, stop mid-epoch, resume from last.ckpt in a new run dir, 3 more (weights, Adam, lr)."""
+    straight = tmp_path / "straight"
+    train(compose_train(tiny_overrides(straight, centroids_file, 6, ["~logger"])))  # also: no logger at all
+    first = tmp_path / "first"
+    train(compose_train(tiny_overrides(first, centroids_file, 3, ["~logger"])))  # stops mid-epoch (4 batches)
+    assert _ckpt(first / "checkpoints" / "last.ckpt")["global_step"] == 3
+    resumed = tmp_path / "resumed"  # no centroids file here: taken from the checkpoint
+    metrics = train(compose_train(tiny_overrides(resumed, resumed / "centroids.npy", 6,
+                                                 [f"ckpt_path={first / 'checkpoints' / 'last.ckpt'}"])))
+    assert np.isfinite(metrics["train/loss"])
+    a, b = _ckpt(straight / "checkpoints" / "last.ckpt"), _ckpt(resumed / "checkpoints" / "last.ckpt")
+    assert a["global_step"] == b["global_step"] == 6
+    _assert_same(a["state_dict"], b["state_dict"], "state_dict")
+    _assert_same(a["optimizer_states"], b["optimizer_states"], "optimizer")
+    _assert_same(a["lr_schedulers"], b["lr_schedulers"], "scheduler")
+    assert a["lr_schedulers"][0]["last_epoch"] == 6  # stepped per iteration, milestone 3 passed
+    assert b["optimizer_states"][0]["param_groups"][0]["lr"] == pytest.approx(1e-3)
+    assert np.array_equal(np.load(resumed / "centroids.npy"), np.load(centroids_file))
+    assert not list((resumed / "checkpoints").glob(".*tmp*"))  # atomic writes leave no temporaries
+
+    # the checkpoint alone rebuilds the net (no training config), in eval mode, with the same weights
+    loaded = load_checkpoint(resumed / "checkpoints" / "last.ckpt")
+    assert not loaded.net.training and loaded.net.config["backbone_channels"] == 8
+    assert torch.equal(loaded.centroids, torch.from_numpy(np.load(centroids_file)))
+    meta = loaded.config
+    assert meta["input_normalisation"] == "L/50-1" and meta["stride"] == 8 and meta["num_colors"] == 16
+    assert meta["model"] == loaded.net.config and "version" in meta and "git_commit" in meta
+    weights = {k[4:]: v for k, v in b["state_dict"].items() if k.startswith("net.")}
+    _assert_same(loaded.net.state_dict(), weights, "net")
+
+
+def test_checkpoint_errors(tmp_path):
+    with pytest.raises(CheckpointError, match="not found"):
+        load_checkpoint(tmp_path / "missing.ckpt")
+    garbage = tmp_path / "garbage.ckpt"
+    garbage.write_bytes(b"this is not a checkpoint at all\n" * 10)
+    with pytest.raises(CheckpointError, match="garbage.ckpt.*not a readable torch checkpoint"):
+        load_checkpoint(garbage)
+    partial = tmp_path / "partial.ckpt"
+    torch.save({"state_dict": {}}, partial)
+    with pytest.raises(CheckpointError, match="lacks centroids, model config"):
+        load_checkpoint(partial)
+    wrong = tmp_path / "wrong.ckpt"
+    torch.save({"state_dict": {"net.x": torch.zeros(1)}, "centroids": torch.zeros(16, 2),
+                "vidcolor": {"model": {"dim": 8, "backbone_channels": 8, "head_channels": 8}}}, wrong)
+    with pytest.raises(CheckpointError, match="weights do not match"):
+        load_checkpoint(wrong)
+    for bad in (garbage, partial, wrong):  # one line each
+        with pytest.raises(CheckpointError) as err:
+            load_checkpoint(bad)
+        assert "\n" not in str(err.value)
+
+
+def test_random_embedder_is_seeded():
+    cfg = dict(dim=8, backbone_channels=8, head_channels=8)
+    a, b, c = random_embedder(0, **cfg), random_embedder(0, **cfg), random_embedder(1, **cfg)
+    assert not a.training
+    _assert_same(a.state_dict(), b.state_dict())
+    assert not torch.equal(a.head.embed.weight, c.head.embed.weight)
+
+
+def test_fits_centroids_when_missing(tmp_path, monkeypatch):
+    """No centroids file: fit_colors_from_videos(data.root, k) is called and its result saved in the run dir."""
+    calls = []
+
+    def fake_fit(root, k, **kw):
+        calls.append((root, k, kw))
+        return np.random.default_rng(1).normal(0, 40, (k, 2)).astype(np.float32)
+
+    monkeypatch.setitem(sys.modules, "vidcolor.cli.fit_colors",
+                        types.SimpleNamespace(fit_colors_from_videos=fake_fit))
+    out = tmp_path / "run"
+    cfg = compose_train(tiny_overrides(out, out / "centroids.npy", 1, ["data.root=/videos", "+colors.fit.seed=5"]))
+    train(cfg)
+    assert calls == [("/videos", 16, {"seed": 5})]
+    saved = np.load(out / "centroids.npy")
+    assert saved.shape == (16, 2)
+    assert np.array_equal(_ckpt(out / "checkpoints" / "last.ckpt")["centroids"].numpy(), saved)
