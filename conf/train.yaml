@@ -8,6 +8,7 @@ defaults:
   - paths: default
   - data: kinetics
   - model: colorization
+  - propagator: paper      # used by the tracking-validation callbacks (callbacks=tracking)
   - callbacks: default
   - logger: csv
   - trainer: cpu
@@ -15,7 +16,6 @@ defaults:
   - launcher: null
   - experiment: null
 
-task_name: train
 seed: 0
 ckpt_path: null           # a .ckpt to resume from: global step, optimizer and scheduler state continue exactly
 

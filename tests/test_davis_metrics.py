@@ -174,6 +174,9 @@ def test_davisjf_merge_equals_single():
     rank1.update(*seqs[2])
     rank0.merge_state(rank1)  # what DDP's cat-reduction does
     a, b = single.compute(), rank0.compute()
+    synced = DavisJF()  # after a DDP sync the list state is one concatenated tensor
+    synced.object_stats, synced._update_count = torch.cat(single.object_stats), 3
+    assert float(synced.compute()["J&F-Mean"]) == pytest.approx(float(a["J&F-Mean"]), abs=1e-12)
     per_object = {}
     for i, (gt, pred) in enumerate(seqs):
         j, f = sequence_jf(gt, pred)
@@ -210,3 +213,17 @@ def test_golden_identity_written_and_scored(davis_root, tmp_path):
     scores = score_results(root, tmp_path / "identity")
     assert time.perf_counter() - start < 60
     _assert_golden(scores, golden)
+
+
+def test_cli_score_davis(davis_root, tmp_path, capsys):
+    from vidcolor.cli.score_davis import main
+
+    golden = json.loads((davis_root / "golden/osvos_official.json").read_text())["per_object"]["blackswan_1"]
+    out = tmp_path / "m.json"
+    main([f"root={davis_root}", f"results={davis_root / 'results/osvos'}", "sequences=blackswan", f"out={out}"])
+    saved = json.loads(out.read_text())
+    assert saved["per_object"]["blackswan_1"]["J"] == pytest.approx(golden["J"], abs=1e-4)
+    assert "blackswan_1" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exit_info:
+        main([f"root={davis_root}", f"results={tmp_path / 'missing'}"])
+    assert exit_info.value.code == 2 and "results folder not found" in capsys.readouterr().err

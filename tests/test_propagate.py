@@ -287,3 +287,39 @@ def test_segment_tracker_rejects_bad_input():
         tracker(np.zeros((2, 8, 8, 3), np.float32), np.zeros((8, 8), int))
     with pytest.raises(InputError, match="sizes must match"):
         tracker(np.zeros((2, 8, 8, 3), np.uint8), np.zeros((8, 9), int))
+
+
+# ---- with the real network and input transform (skipped while those parts are absent) -----------------------------
+
+def _small_net():
+    embed = pytest.importorskip("vidcolor.model.embed")
+    torch.manual_seed(0)
+    return embed.EmbeddingNet(dim=16, backbone_channels=16, head_channels=8).eval()
+
+
+def test_clip_mode_embeddings_are_the_training_forward_of_the_clip():
+    net = _small_net()
+    gray = torch.rand(5, 1, 32, 40) * 2 - 1
+    got = {}
+
+    class Spy(Propagator):
+        def step(self, feats_ctx, labels_ctx, feat_tgt, num_global=0):
+            got[len(got) + 1] = torch.cat([feats_ctx, feat_tgt[None]])
+            return super().step(feats_ctx, labels_ctx, feat_tgt, num_global)
+
+    list(propagate_video(net, gray, torch.ones(2, 4, 5), Spy(window=3)))
+    with torch.no_grad():
+        want = net(gray[1:5][None])[0]                                    # the clip [1, 2, 3] + target 4
+    torch.testing.assert_close(got[4], want, rtol=1e-4, atol=1e-5)
+
+
+def test_segment_tracker_runs_with_the_real_network():
+    net = _small_net()
+    pytest.importorskip("vidcolor.data.color")
+    rng = np.random.default_rng(0)
+    frames = rng.integers(0, 256, (3, 36, 50, 3), dtype=np.uint8)       # grid ceil: 5 x 7
+    first = np.zeros((36, 50), np.int64)
+    first[5:20, 10:30], first[25:, 35:] = 1, 2
+    out = PointerSegmentTracker(net, Propagator(radius=2, topk=5))(frames, first)
+    assert out.shape == (3, 36, 50) and out.dtype == np.uint8
+    assert np.array_equal(out[0], first) and set(np.unique(out)) <= {0, 1, 2}

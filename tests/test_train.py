@@ -199,3 +199,35 @@ def test_fits_centroids_when_missing(tmp_path, monkeypatch):
     saved = np.load(out / "centroids.npy")
     assert saved.shape == (16, 2)
     assert np.array_equal(_ckpt(out / "checkpoints" / "last.ckpt")["centroids"].numpy(), saved)
+
+
+def test_atomic_checkpoint_io_keeps_old_file_on_failure(tmp_path, monkeypatch):
+    """A save that dies half-way leaves the previous last.ckpt whole and no temporary behind."""
+    from vidcolor.checkpoint import AtomicCheckpointIO
+
+    io = AtomicCheckpointIO()
+    target = tmp_path / "last.ckpt"
+    io.save_checkpoint({"global_step": 1}, target)
+    real_save = torch.save
+
+    def dying_save(obj, f, *a, **kw):
+        Path(f).write_bytes(b"PK\x03\x04 half a checkpoint")
+        raise KeyboardInterrupt  # the process is killed while writing
+
+    monkeypatch.setattr(torch, "save", dying_save)
+    with pytest.raises(KeyboardInterrupt):
+        io.save_checkpoint({"global_step": 2}, target)
+    monkeypatch.setattr(torch, "save", real_save)
+    assert _ckpt(target)["global_step"] == 1
+    assert [p.name for p in tmp_path.iterdir()] == ["last.ckpt"]
+
+
+def test_module_rejects_wrong_number_of_centroids():
+    from functools import partial
+
+    from vidcolor.errors import InputError
+    from vidcolor.lit.module import ColorizationModule
+
+    net = EmbeddingNet(dim=8, backbone_channels=8, head_channels=8)
+    with pytest.raises(InputError, match="expected 16 x 2 centroids"):
+        ColorizationModule(net, partial(torch.optim.Adam), centroids=torch.zeros(8, 2), num_colors=16)

@@ -1,5 +1,5 @@
 # Where things are. Every path can be overridden on the command line (paths.data_dir=/data) or by environment.
-root_dir: ${oc.env:VIDCOLOR_ROOT,${hydra:runtime.cwd}}
+root_dir: ${oc.env:VIDCOLOR_ROOT,${repo_root:}}
 # the shared real-data folder (DAVIS / JHMDB / BADJA / Kinetics-style samples), beside the repository by default
 data_dir: ${oc.env:VIDCOLOR_DATA,${paths.root_dir}/../shared/data}
 # the small real sample bundled in the repository (used by `make demo` when nothing else is given)

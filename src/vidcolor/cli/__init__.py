@@ -25,3 +25,14 @@ def user_errors(fn):
             sys.exit(2)
 
     return wrapper
+
+
+def _register_resolvers() -> None:
+    from omegaconf import OmegaConf
+
+    # ${repo_root:} -> the repository root, whatever the current directory (configs name data relative to it)
+    if not OmegaConf.has_resolver("repo_root"):
+        OmegaConf.register_new_resolver("repo_root", lambda: str(Path(CONF_DIR).parent))
+
+
+_register_resolvers()

@@ -8,7 +8,6 @@ rebuilds the net with no training config.
 from __future__ import annotations
 
 import functools
-import os
 from pathlib import Path
 from typing import Any, Callable
 

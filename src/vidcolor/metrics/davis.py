@@ -60,7 +60,10 @@ def _dilate(maps: np.ndarray, kernel: np.ndarray) -> np.ndarray:
 
 
 def region_jaccard(gt: np.ndarray, pred: np.ndarray, num_objects: int) -> np.ndarray:
-    """J for ids 1..N: `int T H W` gt and pred ids -> `float64 N T`. Joint histogram per frame via bincount."""
+    """J for ids 1..N: `int T H W` gt and pred ids -> `float64 N T`. Joint histogram per frame via bincount.
+
+    Full-image batched form, kept as the reference the bounding-box path (`sequence_jf`) is tested against.
+    """
     n = num_objects + 1
     out = np.empty((num_objects, len(gt)))
     for t in range(len(gt)):
@@ -79,7 +82,10 @@ def region_jaccard(gt: np.ndarray, pred: np.ndarray, num_objects: int) -> np.nda
 
 
 def boundary_f(gt: np.ndarray, pred: np.ndarray, bound_th: float = BOUND_TH) -> np.ndarray:
-    """Boundary F of binary masks `bool T H W` (gt, pred) -> `float64 T` (official `f_measure` per frame)."""
+    """Boundary F of binary masks `bool T H W` (gt, pred) -> `float64 T` (official `f_measure` per frame).
+
+    Full-image batched form (reference for `sequence_jf`, which crops to the objects and is ~4x faster).
+    """
     gt_b = seg2bmap(gt)
     fg_b = seg2bmap(pred)
     kernel = disk(bound_pixels(*gt.shape[-2:], bound_th))
@@ -224,12 +230,14 @@ class DavisJF(Metric):
         pred = pred.cpu().numpy() if isinstance(pred, torch.Tensor) else np.asarray(pred)
         j, f = sequence_jf(gt, pred, self.bound_th)
         rows = [db_statistics(jk) + db_statistics(fk) for jk, fk in zip(j, f)]
-        self.object_stats.append(torch.tensor(rows, dtype=torch.float64).reshape(-1, 6))
+        # on the metric's device so DDP (NCCL) can gather it; float64 as the official numpy code, except on MPS
+        dtype = torch.float32 if self.device.type == "mps" else torch.float64
+        self.object_stats.append(torch.tensor(rows, dtype=dtype, device=self.device).reshape(-1, 6))
 
     def compute(self) -> dict[str, torch.Tensor]:
         stats = self.object_stats
         if isinstance(stats, list):
-            stats = torch.cat(stats) if stats else torch.zeros(0, 6, dtype=torch.float64)
+            stats = torch.cat(stats) if stats else torch.full((1, 6), float("nan"), dtype=torch.float64)
         mean = stats.mean(0)  # 6
         return {
             "J&F-Mean": (mean[0] + mean[3]) / 2,
