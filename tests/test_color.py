@@ -92,3 +92,30 @@ def test_save_load_centroids(tmp_path):
         color.load_centroids(tmp_path / "bad.npy")
     with pytest.raises(InputError, match="missing.npy"):
         color.load_centroids(tmp_path / "missing.npy")
+
+
+def test_fit_colors_from_videos_finds_the_tints(tmp_path):
+    from synthetic import make_kinetics_root
+    from vidcolor.cli.fit_colors import fit_and_save_colors, fit_colors_from_videos
+
+    # blocks are black or one of three tints (see synthetic.index_frames); size 32 / stride 8 aligns cells to blocks
+    make_kinetics_root(tmp_path / "root", num_videos=3, num_frames=30, fps=30.0, size=64)
+    kw = dict(k=4, clips=12, pixels_per_clip=64, size=32, stride=8, cache_dir=tmp_path / "cache")
+    c = fit_colors_from_videos(tmp_path / "root", **kw)
+    tints = np.array([[255, 160, 160], [160, 255, 160], [160, 160, 255], [0, 0, 0]], np.uint8)
+    expected = color.rgb_to_lab(tints)[:, 1:]
+    for e in expected:  # every planted color has a centroid near it
+        assert np.linalg.norm(c - e, axis=1).min() < 4
+    path = fit_and_save_colors(tmp_path / "root", tmp_path / "c.npy", **kw)
+    np.testing.assert_array_equal(color.load_centroids(path), c)  # same seed, same bins
+    with pytest.raises(InputError, match="split"):
+        fit_colors_from_videos(tmp_path / "root", split="nope")
+
+
+@pytest.mark.shared_data
+def test_fit_colors_on_real_videos(kinetics_root, tmp_path):
+    from vidcolor.cli.fit_colors import fit_colors_from_videos
+
+    c = fit_colors_from_videos(kinetics_root, k=16, clips=6, pixels_per_clip=300, size=64, cache_dir=tmp_path)
+    assert c.shape == (16, 2) and np.isfinite(c).all() and np.abs(c).max() < 128
+    assert len(np.unique(c.round(3), axis=0)) == 16

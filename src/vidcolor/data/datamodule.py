@@ -17,7 +17,6 @@ import random
 from pathlib import Path
 from typing import Sequence
 
-import cv2
 import lightning as L
 import numpy as np
 import torch
@@ -29,10 +28,12 @@ from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoInfo
 
 
 def worker_init(worker_id: int) -> None:
-    """One thread per worker (workers already run in parallel) and global RNGs seeded from the worker seed
-    (PyTorch's base seed, drawn anew each epoch, + worker id). Clip sampling itself does not use global RNGs."""
+    """One torch thread per worker (workers already run in parallel) and global RNGs seeded from the worker seed
+    (PyTorch's base seed, drawn anew each epoch, + worker id). Clip sampling itself does not use global RNGs.
+
+    cv2.setNumThreads is NOT called here: in a worker forked after the parent used OpenCV it deadlocks.
+    """
     torch.set_num_threads(1)
-    cv2.setNumThreads(1)
     seed = torch.utils.data.get_worker_info().seed
     np.random.seed(seed % 2**32)
     random.seed(seed)

@@ -140,48 +140,58 @@ def _read_folder_at(path: Path, times_sec: Sequence[float], folder_fps: float) -
     return np.stack(images)  # T H W 3
 
 
-def _frame_sec(frame, start_pts: int, time_base) -> float | None:
-    pts = frame.pts if frame.pts is not None else frame.dts
-    return None if pts is None else float((pts - start_pts) * time_base)
+LOOKAHEAD_FRAMES = 3  # frames decoded past the last wanted time, so that reordered timestamps can be repaired
 
 
-def _decode_nearest(container, stream, wanted: list[float], seek_sec: float, tol_sec: float):
-    """Seek to the keyframe at or before seek_sec, decode forward and pick the nearest frame for each wanted time.
+def _decode_window(container, stream, seek_sec: float | None, last_sec: float):
+    """Decode from the keyframe at or before ``seek_sec`` (None: from the first frame, no seek) until
+    LOOKAHEAD_FRAMES frames past ``last_sec`` (``inf``: to the end). Returns (frames, times in seconds).
 
-    ``wanted`` is sorted. Returns (list of av.VideoFrame, time of first decoded frame or None).
+    Frames leave the decoder in presentation order, so their true timestamps increase. Some files (AVI with
+    packed B-frames, e.g. mmaction2's test.avi) attach the timestamps in decode order (1, 2, 4, 3, 5, 7, 6, ...):
+    sorting the timestamps of the window and assigning them in output order repairs that, and is a no-op for
+    correct files. The lookahead makes the repair exact up to the last wanted frame.
     """
     start_pts = stream.start_time or 0
     time_base = stream.time_base
-    if seek_sec > 0:
-        container.seek(start_pts + int(seek_sec / time_base), stream=stream, backward=True, any_frame=False)
-    else:
-        container.seek(start_pts, stream=stream, backward=True, any_frame=False)
-    picked: list = []
-    prev, prev_sec, first_sec = None, None, None
+    if seek_sec is not None:
+        container.seek(start_pts + max(int(seek_sec / time_base), 0), stream=stream, backward=True, any_frame=False)
+    frames, pts_list, after = [], [], 0
     for frame in container.decode(stream):
-        sec = _frame_sec(frame, start_pts, time_base)
-        if sec is None:
+        pts = frame.pts if frame.pts is not None else frame.dts
+        if pts is None:
             continue
-        if first_sec is None:
-            first_sec = sec
-        while len(picked) < len(wanted) and sec >= wanted[len(picked)]:
-            w = wanted[len(picked)]
-            # nearest of (prev, frame); a tie goes to the earlier frame
-            picked.append(prev if prev is not None and (w - prev_sec) <= (sec - w) else frame)
-        if len(picked) == len(wanted):
-            break
-        prev, prev_sec = frame, sec
-    # wanted times past the last frame: accept the last frame within tolerance (frame counts can be off by one)
-    while len(picked) < len(wanted) and prev is not None and wanted[len(picked)] - prev_sec <= tol_sec:
-        picked.append(prev)
-    return picked, first_sec
+        frames.append(frame)
+        pts_list.append(pts)
+        if (pts - start_pts) * time_base >= last_sec:
+            after += 1
+            if after > LOOKAHEAD_FRAMES:
+                break
+    secs = [float((pts - start_pts) * time_base) for pts in sorted(pts_list)]
+    return frames, secs
 
 
-def read_frames_at(path: str | os.PathLike, times_sec: Sequence[float],
-                   folder_fps: float = DEFAULT_FOLDER_FPS) -> np.ndarray:
-    """Frames nearest to the given times (seconds from the first frame), in the order asked: ``np.uint8 T H W 3``.
+def _pick_nearest(frames: list, secs: list[float], wanted: list[float], tol_sec: float) -> list:
+    """For each wanted time, the frame whose time is nearest (ties to the earlier); None past the end + tol."""
+    out = []
+    for w in wanted:
+        j = int(np.searchsorted(secs, w))  # secs[j-1] < w <= secs[j]
+        if j == len(secs):
+            out.append(frames[-1] if secs and w - secs[-1] <= tol_sec else None)
+        elif j > 0 and w - secs[j - 1] <= secs[j] - w:
+            out.append(frames[j - 1])
+        else:
+            out.append(frames[j])
+    return out
 
-    Seeks to the keyframe before min(times_sec) and decodes forward to max(times_sec) only.
+
+def read_frames_at(path: str | os.PathLike, times_sec: Sequence[float], folder_fps: float = DEFAULT_FOLDER_FPS,
+                   seek: bool = True) -> np.ndarray:
+    """Frames nearest to the given times (seconds from the stream start), in the order asked: ``np.uint8 T H W 3``.
+
+    Seeks to the keyframe before min(times_sec) and decodes forward to max(times_sec) (plus a few frames).
+    ``seek=False`` decodes the whole video from its first frame instead: the naive reference (benchmarks,
+    tests), same result.
     Raises InputError for an unreadable video or a time beyond its end.
     """
     path = Path(path)
@@ -190,32 +200,29 @@ def read_frames_at(path: str | os.PathLike, times_sec: Sequence[float],
         raise ValueError("read_frames_at needs at least one time")
     if path.is_dir():
         return _read_folder_at(path, times, folder_fps)
-    order = sorted(range(len(times)), key=times.__getitem__)
-    wanted = [times[i] for i in order]
     container = _open(path)
     try:
         stream = container.streams.video[0]
         fps = _stream_fps(stream) or DEFAULT_FOLDER_FPS
-        tol = 1.5 / fps
+        tol = 1.5 / fps  # the frame count of a container can be off by one
+        first, last = min(times), max(times)
         try:
-            # seek a little before the first time: the nearest frame may lie half a frame earlier
-            seek_sec = max(wanted[0] - 1.0 / fps, 0.0)
-            picked, first_sec = _decode_nearest(container, stream, wanted, seek_sec, tol)
-            if seek_sec > 0 and (first_sec is None or first_sec > wanted[0] + 0.5 / fps or len(picked) < len(wanted)):
-                # the demuxer landed after the wanted time (possible with B-frames): decode from the start instead
-                picked, first_sec = _decode_nearest(container, stream, wanted, 0.0, tol)
-        except InputError:
-            raise
+            # seek a frame before the first time: the nearest frame may lie up to half a frame earlier
+            seek_sec = max(first - 1.0 / fps, 0.0) if seek else None
+            frames, secs = _decode_window(container, stream, seek_sec, last if seek else math.inf)
+            if seek_sec is not None and seek_sec > 0 and (not secs or secs[0] > first + 0.5 / fps):
+                # the demuxer landed after the wanted time (it can with B-frames): decode from the start instead
+                frames, secs = _decode_window(container, stream, 0.0, last)
         except Exception as err:
             raise InputError(f"{path}: decoding failed ({type(err).__name__}: {err}); re-encode or remove it") from err
-        if len(picked) < len(wanted):
-            raise InputError(f"{path}: no frame at {wanted[len(picked)]:.3f} s (video is shorter); "
-                              "check the clip length against the video's duration")
-        rgb = {id(f): f.to_ndarray(format="rgb24") for f in picked}  # convert each distinct frame once
-        out = [None] * len(times)
-        for slot, frame in zip(order, picked):
-            out[slot] = rgb[id(frame)]
-        return np.stack(out)  # T H W 3
+        picked = _pick_nearest(frames, secs, times, tol)
+        if any(f is None for f in picked):
+            raise InputError(f"{path}: no frame at {last:.3f} s (the video ends at "
+                             f"{secs[-1] if secs else 0:.3f} s); check the clip length against the duration")
+        # threads=1: swscale's own thread pool deadlocks in DataLoader workers forked after a decode; workers
+        # already run in parallel. Each distinct frame is converted once.
+        rgb = {id(f): f.to_ndarray(format="rgb24", threads=1) for f in picked}
+        return np.stack([rgb[id(f)] for f in picked])  # T H W 3
     finally:
         container.close()
 
@@ -232,7 +239,7 @@ def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) 
     try:
         stream = container.streams.video[0]
         try:
-            frames = [f.to_ndarray(format="rgb24") for f in container.decode(stream)]
+            frames = [f.to_ndarray(format="rgb24", threads=1) for f in container.decode(stream)]
         except Exception as err:
             raise InputError(f"{path}: decoding failed ({type(err).__name__}: {err}); re-encode or remove it") from err
         if not frames:

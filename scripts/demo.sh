@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# make demo: train briefly on real video, then track, score, colorize and draw pictures.
+#   VIDCOLOR_DEMO_VIDEOS  training videos (Kinetics-style root)   default: assets/sample/kinetics (bundled)
+#   VIDCOLOR_DEMO_DAVIS   DAVIS-2017-layout root to track/score   default: assets/sample/davis (bundled)
+#   extra arguments are passed to `vidcolor train` (e.g. trainer.max_steps=100)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+V=.venv/bin/vidcolor
+VIDEOS=${VIDCOLOR_DEMO_VIDEOS:-assets/sample/kinetics}
+DAVIS=${VIDCOLOR_DEMO_DAVIS:-assets/sample/davis}
+OUT=${VIDCOLOR_DEMO_OUT:-outputs/demo}
+rm -rf "$OUT"
+
+echo "== 1/4 train (experiment=demo) on $VIDEOS"
+$V train experiment=demo data.root="$VIDEOS" hydra.run.dir="$OUT/train" "$@"
+CKPT=$OUT/train/checkpoints/last.ckpt
+
+echo "== 2/4 track and score DAVIS segments on $DAVIS: trained net, random weights, identity"
+$V eval ckpt="$CKPT" name=trained davis.root="$DAVIS" hydra.run.dir="$OUT/eval_trained"
+$V eval ckpt=random +net.backbone_channels=64 +net.head_channels=64 name=random davis.root="$DAVIS" \
+  hydra.run.dir="$OUT/eval_random"
+$V eval method=identity davis.root="$DAVIS" hydra.run.dir="$OUT/eval_identity"
+
+SEQ=$(head -n 1 "$DAVIS/ImageSets/2017/val.txt")
+echo "== 3/4 colorize $SEQ from its first frame, and the embedding PCA"
+$V colorize video="$DAVIS/JPEGImages/480p/$SEQ" ckpt="$CKPT" out="$OUT/colorize"
+$V embed-pca video="$DAVIS/JPEGImages/480p/$SEQ" ckpt="$CKPT" out="$OUT/pca"
+
+echo "== 4/4 results"
+.venv/bin/python scripts/results_table.py "$OUT"/eval_* | tee "$OUT/results.md"
+echo
+echo "pictures: $OUT/eval_trained/davis/overlays/*.png, $OUT/eval_*/davis/j_over_time.png,"
+echo "          $OUT/colorize/strip.png, $OUT/colorize/colorized.mp4, $OUT/pca/pca_strip.png"
