@@ -55,7 +55,8 @@ def ensure_centroids(cfg: DictConfig) -> Path:
     from vidcolor.cli.fit_colors import fit_colors_from_videos
 
     log.info("fitting %d color bins on %s -> %s", cfg.colors.k, cfg.data.root, path)
-    fit_kwargs = OmegaConf.to_container(cfg.colors.get("fit") or {}, resolve=True)
+    fit = cfg.colors.get("fit")
+    fit_kwargs = OmegaConf.to_container(fit, resolve=True) if fit is not None else {}
     centroids = fit_colors_from_videos(cfg.data.root, cfg.colors.k, **fit_kwargs)
     return save_centroids(path, centroids)
 
