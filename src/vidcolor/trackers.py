@@ -18,8 +18,14 @@ from vidcolor.errors import InputError
 METHODS = ("pointer", "identity", "flow")
 
 
-def load_embedder(ckpt: str | None, random_seed: int = 0, net: dict | None = None, device: str = "cpu"):
-    """(embedder, centroids or None) from a checkpoint path, or ``"random"`` for random weights."""
+def load_embedder(ckpt: str | None, random_seed: int = 0, net: dict | None = None, device: str = "cpu",
+                  random_weights: bool = False):
+    """(embedder, centroids or None) from a checkpoint path, or ``"random"`` for random weights.
+
+    ``ckpt="random"`` builds the net from `net` (EmbeddingNet arguments; empty = the paper's net);
+    ``random_weights=True`` with a checkpoint builds *that checkpoint's* architecture with random weights
+    (the no-learning reference of exactly the trained model; its centroids are kept).
+    """
     from vidcolor.checkpoint import load_checkpoint, random_embedder
 
     if ckpt in (None, "", "none"):
@@ -27,6 +33,8 @@ def load_embedder(ckpt: str | None, random_seed: int = 0, net: dict | None = Non
     if str(ckpt) == "random":
         return random_embedder(seed=random_seed, **(net or {})).to(device), None
     loaded = load_checkpoint(ckpt)
+    if random_weights:
+        return random_embedder(seed=random_seed, **loaded.net.config).to(device), loaded.centroids
     return loaded.net.to(device), loaded.centroids
 
 

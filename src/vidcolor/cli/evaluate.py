@@ -32,9 +32,10 @@ def run(cfg: DictConfig) -> dict:
     device = trackers.pick_device(cfg.device)
     propagator = embedder = None
     if cfg.method == "pointer":
-        embedder, _ = trackers.load_embedder(cfg.ckpt, cfg.random_seed, OmegaConf.to_container(cfg.net), device)
+        embedder, _ = trackers.load_embedder(cfg.ckpt, cfg.random_seed, OmegaConf.to_container(cfg.net), device,
+                                             random_weights=cfg.random_weights)
         propagator = instantiate(cfg.propagator)
-    summary = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt,
+    summary = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt, "random_weights": cfg.random_weights,
                "propagator": OmegaConf.to_container(cfg.propagator), "tasks": {}}
     for task in cfg.tasks:
         if task == "davis":
