@@ -15,7 +15,7 @@ random_seed: 0           # seed of the random-weights net
 net: {}                  # model config of the random-weights net (a checkpoint carries its own)
 device: auto             # auto | cpu | cuda
 name: ${method}          # the label in tables and plots
-tasks: [davis]           # any of: davis, jhmdb, badja
+tasks: [davis]           # any of: davis, jhmdb, badja, failures
 progress: true
 
 davis:
@@ -34,6 +34,12 @@ badja:
   root: ${paths.data_dir}/badja
   davis_root: ${davis.root}
   sequences: null
+
+failures:                # tracking vs colorization failures on the DAVIS sequences above (paper Sec. 4.5)
+  j_threshold: 0.5       # tracking fails when J < this
+  color_threshold: null  # colorization fails when the mean ab error in the GT mask > this; null = the median
+  max_frames: null       # only the first N frames of each sequence
+  num_colors: 16         # ckpt=random only: k-means bins fitted on the first frames
 
 keypoints:               # how keypoints become label channels and come back (Section 3.3)
   encode: binary         # binary (the paper) | gaussian

@@ -1,7 +1,8 @@
 """`vidcolor eval`: one method (a checkpoint, random weights, or a baseline) on DAVIS / JHMDB / BADJA.
 
-Writes, under the Hydra run dir: ``<task>/metrics.json`` with its pictures, and ``summary.json`` with the
-headline numbers of every task (what sweeps and the results table read).
+Writes, under the Hydra run dir: ``<task>/metrics.json`` with its pictures (task ``failures``, tracking vs
+colorization failures on the DAVIS sequences: ``failures/failures.json`` and ``failures.png``), and
+``summary.json`` with the headline numbers of every task (what sweeps and the results table read).
 """
 
 from __future__ import annotations
@@ -17,11 +18,20 @@ from vidcolor.cli import CONF_DIR, user_errors
 
 log = logging.getLogger(__name__)
 
-HEADLINE = ("J&F-Mean", "J-Mean", "F-Mean", "pck@0.1", "pck@0.2", "pck@0.3", "pck@0.4", "pck@0.5")
+HEADLINE = ("J&F-Mean", "J-Mean", "F-Mean", "pck@0.1", "pck@0.2", "pck@0.3", "pck@0.4", "pck@0.5", "odds_ratio")
 
 
 def headline(scores: dict) -> dict:
     return {k: scores[k] for k in HEADLINE if k in scores}
+
+
+def davis_sequences(cfg: DictConfig) -> list[str]:
+    """davis.sequences if given, else the list of ImageSets/2017/<davis.split>.txt (so that davis.split counts)."""
+    from vidcolor.io.davis import DavisRoot
+
+    if cfg.davis.sequences:
+        return list(cfg.davis.sequences)
+    return DavisRoot(cfg.davis.root).sequences(cfg.davis.split)
 
 
 def run(cfg: DictConfig) -> dict:
@@ -30,10 +40,10 @@ def run(cfg: DictConfig) -> dict:
 
     out = Path(cfg.paths.output_dir)
     device = trackers.pick_device(cfg.device)
-    propagator = embedder = None
+    propagator = embedder = centroids = None
     if cfg.method == "pointer":
-        embedder, _ = trackers.load_embedder(cfg.ckpt, cfg.random_seed, OmegaConf.to_container(cfg.net), device,
-                                             random_weights=cfg.random_weights)
+        embedder, centroids = trackers.load_embedder(cfg.ckpt, cfg.random_seed, OmegaConf.to_container(cfg.net),
+                                                     device, random_weights=cfg.random_weights)
         propagator = instantiate(cfg.propagator)
     summary = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt, "random_weights": cfg.random_weights,
                "propagator": OmegaConf.to_container(cfg.propagator), "tasks": {}}
@@ -42,7 +52,7 @@ def run(cfg: DictConfig) -> dict:
             from vidcolor.evaluation.davis import evaluate_tracker
 
             tracker = trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow))
-            scores = evaluate_tracker(tracker, cfg.davis.root, cfg.davis.sequences, out / "davis", method=cfg.name,
+            scores = evaluate_tracker(tracker, cfg.davis.root, davis_sequences(cfg), out / "davis", method=cfg.name,
                                       db_info=cfg.davis.db_info, overlays=cfg.davis.overlays, progress=cfg.progress)
         elif task in ("jhmdb", "badja"):
             from vidcolor.evaluation import keypoints as kp_eval
@@ -56,10 +66,24 @@ def run(cfg: DictConfig) -> dict:
             else:
                 scores = kp_eval.evaluate_badja(tracker, cfg.badja.root, cfg.badja.davis_root,
                                                 sequences=cfg.badja.sequences, out_dir=out / "badja")
+        elif task == "failures":
+            from vidcolor.evaluation import failures
+
+            if cfg.method != "pointer":
+                from vidcolor.errors import InputError
+
+                raise InputError(f"task failures colorizes with the net: it needs method=pointer, not {cfg.method}")
+            if centroids is None:                     # ckpt=random: bins of the first frames, as `colorize` does
+                centroids = failures.first_frame_centroids(cfg.davis.root, davis_sequences(cfg),
+                                                           k=int(cfg.failures.num_colors), seed=int(cfg.random_seed))
+            scores = failures.evaluate_failures(embedder, centroids, propagator, cfg.davis.root, davis_sequences(cfg),
+                                                out / "failures", j_threshold=float(cfg.failures.j_threshold),
+                                                color_threshold=cfg.failures.color_threshold,
+                                                max_frames=cfg.failures.max_frames, progress=cfg.progress)
         else:
             from vidcolor.errors import InputError
 
-            raise InputError(f"unknown task {task!r}; choose from davis, jhmdb, badja")
+            raise InputError(f"unknown task {task!r}; choose from davis, jhmdb, badja, failures")
         summary["tasks"][task] = headline(scores)
         log.info("%s %s: %s", cfg.name, task, ", ".join(f"{k} {v:.4f}" for k, v in headline(scores).items()))
     write_json(out / "summary.json", summary)

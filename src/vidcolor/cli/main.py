@@ -23,9 +23,16 @@ def usage() -> str:
 
 
 def main() -> None:
-    if len(sys.argv) < 2 or sys.argv[1] in {"-h", "--help", "help"} or sys.argv[1] not in COMMANDS:
+    if len(sys.argv) >= 2 and sys.argv[1] in {"-h", "--help", "help"}:
         print(usage())
-        sys.exit(0 if len(sys.argv) >= 2 and sys.argv[1] in {"-h", "--help", "help"} else 2)
+        sys.exit(0)
+    if len(sys.argv) < 2 or sys.argv[1] not in COMMANDS:
+        # a usage error: to stderr (stdout may be piped somewhere), naming the unknown command
+        if len(sys.argv) >= 2:
+            print(f"vidcolor: error: unknown command {sys.argv[1]!r}; choose one of {', '.join(COMMANDS)}",
+                  file=sys.stderr)
+        print(usage(), file=sys.stderr)
+        sys.exit(2)
     command = sys.argv.pop(1)
     sys.argv[0] = f"vidcolor {command}"
     module = importlib.import_module(COMMANDS[command][0])

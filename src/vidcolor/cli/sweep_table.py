@@ -20,7 +20,12 @@ log = logging.getLogger(__name__)
 
 def collect(sweep_dir: Path) -> tuple[list[str], list[dict]]:
     rows = []
-    for summary in sorted(sweep_dir.glob("*/summary.json"), key=lambda p: int(p.parent.name) if p.parent.name.isdigit() else p.parent.name):
+    # job folders in job order: numbers numerically, then other names (a custom hydra.sweep.subdir) by name;
+    # a tuple key, as int and str do not compare
+    def job_order(p: Path):
+        return (0, int(p.parent.name), "") if p.parent.name.isdigit() else (1, 0, p.parent.name)
+
+    for summary in sorted(sweep_dir.glob("*/summary.json"), key=job_order):
         data = json.loads(summary.read_text())
         overrides_file = summary.parent / ".hydra" / "overrides.yaml"
         setting = ""

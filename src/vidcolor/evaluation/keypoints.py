@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError
+from vidcolor.evaluation.davis import _progress
 from vidcolor.io import badja, jhmdb
 from vidcolor.io.atomic import atomic_path
 from vidcolor.metrics.pck import DEFAULT_ALPHAS, PCK, pck
@@ -124,9 +125,3 @@ def _strip(path: Path, frames, pred, gt, visible, edges=()) -> None:
     save_strip(path, frames, pred, gt, edges, visible, max_frames=5)
 
 
-def _progress(items, enabled: bool, desc: str):
-    if not enabled:
-        return items
-    from tqdm import tqdm
-
-    return tqdm(items, desc=desc)

@@ -9,7 +9,6 @@ from typing import Sequence
 import cv2
 import numpy as np
 
-from vidcolor.io.atomic import atomic_path
 from vidcolor.io.images import DAVIS_PALETTE, write_rgb
 
 
@@ -53,18 +52,7 @@ def write_strip(path: str | os.PathLike, frames: np.ndarray, masks: np.ndarray, 
 
 
 def write_overlay_video(path: str | os.PathLike, frames: np.ndarray, masks: np.ndarray, fps: float = 10.0) -> None:
-    """MP4 of the overlays: io.video.write_video when that module provides it, else OpenCV's mp4v; atomic."""
-    video = np.stack([overlay(f, m) for f, m in zip(frames, masks)])  # T H W 3
-    try:
-        from vidcolor.io.video import write_video
-    except ImportError:
-        write_video = None
-    if write_video is not None:
-        write_video(path, video, fps)
-        return
-    height, width = video.shape[1:3]
-    with atomic_path(path) as tmp:
-        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (width, height))
-        for frame in video:
-            writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
-        writer.release()
+    """MP4 of the overlays through `vidcolor.io.video.write_video` (the one video writer; atomic)."""
+    from vidcolor.io.video import write_video
+
+    write_video(path, np.stack([overlay(f, m) for f, m in zip(frames, masks)]), fps)   # T H W 3

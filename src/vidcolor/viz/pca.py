@@ -74,27 +74,15 @@ def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
 
 
 def write_mp4(path: str | os.PathLike, frames: np.ndarray, fps: float) -> Path:
-    """``uint8 T H W 3`` RGB as MP4, atomically: `vidcolor.io.video.write_video` (PyAV) when present, else OpenCV
-    mp4v. Odd sizes are padded by one pixel (edge copy), which every codec accepts."""
+    """``uint8 T H W 3`` RGB as MP4, atomically, through `vidcolor.io.video.write_video` (PyAV). Odd sizes are
+    padded by one pixel (edge copy), which every codec accepts."""
+    from vidcolor.io.video import write_video
+
     frames = np.asarray(frames)
     T, H, W = frames.shape[:3]
     if H % 2 or W % 2:
         frames = np.pad(frames, ((0, 0), (0, H % 2), (0, W % 2), (0, 0)), mode="edge")
-    try:
-        from vidcolor.io.video import write_video
-    except ImportError:
-        write_video = None
-    if write_video is not None:
-        return write_video(path, frames, fps)
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), float(fps), frames.shape[2:0:-1])
-        if not writer.isOpened():
-            raise InputError(f"{path}: OpenCV cannot open an mp4v writer here; install PyAV or choose another path")
-        for im in frames:
-            writer.write(cv2.cvtColor(np.ascontiguousarray(im), cv2.COLOR_RGB2BGR))
-        writer.release()
-    return path
+    return write_video(path, frames, fps)
 
 
 def side_by_side(*videos: np.ndarray, gap_px: int = 2) -> np.ndarray:

@@ -75,22 +75,9 @@ def save_strip(path: str | Path, frames: np.ndarray, pred: np.ndarray | None = N
 
 def save_video(path: str | Path, frames: np.ndarray, pred: np.ndarray | None = None, gt: np.ndarray | None = None,
                edges: Sequence[tuple[int, int]] = (), visible: np.ndarray | None = None, fps: float = 10.0) -> Path:
-    """An MP4 of every frame with skeletons; vidcolor.io.video.write_video when present, else cv2 mp4v; atomic."""
-    drawn = draw_frames(frames, pred, gt, edges, visible)
+    """An MP4 of every frame with skeletons, through `vidcolor.io.video.write_video` (atomic)."""
+    from vidcolor.io.video import write_video
+
     path = Path(path)
-    try:
-        from vidcolor.io.video import write_video
-    except ImportError:
-        write_video = None
-    if write_video is not None:
-        write_video(path, drawn, fps)
-        return path
-    H, W = drawn.shape[1:3]
-    with atomic_path(path) as tmp:
-        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*"mp4v"), fps, (W, H))
-        if not writer.isOpened():
-            raise OSError(f"{path}: cv2 could not open an mp4v writer")
-        for img in drawn:
-            writer.write(cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
-        writer.release()
+    write_video(path, draw_frames(frames, pred, gt, edges, visible), fps)
     return path

@@ -1,0 +1,149 @@
+"""Are tracking failures also colorization failures? (paper Sec. 4.5, Fig. 8: odds ratio 2.3) -- on DAVIS.
+
+Per sequence, with ONE embedder and ONE propagator: the objects are tracked from the first-frame mask
+(`PointerSegmentTracker`) and the video is colorized from the true colors of its first frame (`Colorizer`). Each
+(frame, object) is one event (`metrics.colorization.frame_object_events`): its region similarity J and the mean ab
+error (Lab units) of the colorized frame inside the object's ground-truth mask. Frame 0 is left out (it is given),
+and so is an object absent from a frame's ground truth. `failure_odds_ratio` turns the events into the 2x2 table:
+tracking fails when J < j_threshold, colorization fails when the error > color_threshold (default: the median error
+over all events of all sequences, so "fails" means "worse than typical"; the paper states neither threshold).
+
+Objects are the ids present in the first-frame mask (the only ones a semi-supervised tracker is given). Writes
+`<out_dir>/failures.json` (table, odds ratio, 95% CI, thresholds, rule, the events) and `<out_dir>/failures.png`
+(J vs color error per event, thresholds drawn).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from vidcolor.errors import InputError
+from vidcolor.io.atomic import atomic_path
+from vidcolor.evaluation.davis import _as_root, _progress, write_json
+from vidcolor.io.davis import DavisRoot
+from vidcolor.metrics.colorization import OddsRatio, failure_odds_ratio, frame_object_events
+
+
+def _read(root: DavisRoot, seq: str, max_frames: int | None) -> tuple[np.ndarray, np.ndarray]:
+    """(frames ``uint8 T H W 3``, ground truth ``uint8 T H W``), the first `max_frames` of them; T >= 2."""
+    frames, gt = root.read_frames(seq), root.read_masks(seq)
+    if len(frames) != len(gt):
+        raise InputError(f"{root.masks_dir(seq)}: {len(gt)} masks for {len(frames)} frames")
+    if max_frames:
+        frames, gt = frames[: int(max_frames)], gt[: int(max_frames)]
+    if len(frames) < 2:
+        raise InputError(f"{root.frames_dir(seq)}: {len(frames)} frame(s); the analysis needs at least 2 (max_frames)")
+    if not gt[0].any():
+        raise InputError(f"{root.masks_dir(seq)}: first-frame mask has no object (all background)")
+    return frames, gt
+
+
+def first_frame_centroids(davis_root, sequences: Sequence[str] | None = None, k: int = 16, seed: int = 0,
+                          max_samples: int = 200_000) -> np.ndarray:
+    """k-means color bins ``float32 K 2`` (Lab ab) fitted on the first frames of the sequences: the bins for a
+    random-weights net, which has none of its own (as `vidcolor colorize ckpt=random` fits them on its references)."""
+    from vidcolor.data.color import fit_centroids, rgb_to_lab
+
+    root = _as_root(davis_root)
+    ab = []
+    for seq in (list(sequences) if sequences else root.sequences()):
+        first = root.read_frames(seq)[:1]                                             # 1 H W 3
+        ab.append(rgb_to_lab(first)[..., 1:].reshape(-1, 2))                          # HW 2
+    ab = np.concatenate(ab)
+    if len(ab) > max_samples:                                                         # k-means cost, not accuracy
+        ab = ab[np.random.default_rng(seed).choice(len(ab), max_samples, replace=False)]
+    return fit_centroids(ab, k=k, seed=seed)
+
+
+def sequence_events(tracker, colorizer, frames: np.ndarray, gt: np.ndarray) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """(object ids, J ``E``, color error ``E``) of one sequence, E = (T-1) x objects, frame-major (frames 1..T-1)."""
+    from vidcolor.tasks.colors import ab_error_map
+
+    ids = [int(i) for i in np.unique(gt[0]) if i != 0]
+    pred = np.asarray(tracker(frames, gt[0]))                                         # T H W ids
+    colorized = colorizer(frames, {0: frames[0]})                                     # T H W 3
+    j, err = frame_object_events(pred, gt, ab_error_map(colorized, frames), object_ids=ids)
+    return ids, j, err
+
+
+def evaluate_failures(embedder, centroids, propagator, davis_root, sequences: Sequence[str] | None = None,
+                      out_dir: str | os.PathLike | None = None, j_threshold: float = 0.5,
+                      color_threshold: float | None = None, max_frames: int | None = None,
+                      progress: bool = False) -> dict:
+    """Track and colorize every sequence with the same embedder/propagator and relate the two failures.
+
+    centroids: ``K 2`` Lab ab color bins (the checkpoint's). Returns the `OddsRatio` fields (a, b, c, d,
+    odds_ratio, ci_low, ci_high, corrected, j_threshold, color_threshold, color_threshold_rule) plus "table"
+    (the 2x2 counts by name), "rule" (in words), "num_events", "sequences", "max_frames" and "events" (one
+    {"sequence", "frame", "object", "J", "color_error"} per kept event); written to `out_dir` when given.
+    """
+    from vidcolor.tasks.colors import Colorizer
+    from vidcolor.tasks.segments import PointerSegmentTracker
+
+    root = _as_root(davis_root)
+    sequences = list(sequences) if sequences else root.sequences()
+    tracker = PointerSegmentTracker(embedder, propagator)
+    colorizer = Colorizer(embedder, propagator, centroids)
+    events, js, errs = [], [], []
+    for seq in _progress(sequences, progress, "failures"):
+        frames, gt = _read(root, seq, max_frames)
+        ids, j, err = sequence_events(tracker, colorizer, frames, gt)
+        for e, (jv, ev) in enumerate(zip(j, err)):
+            if not (np.isnan(jv) or np.isnan(ev)):                                    # object absent from the GT
+                events.append({"sequence": seq, "frame": 1 + e // len(ids), "object": ids[e % len(ids)],
+                               "J": float(jv), "color_error": float(ev)})
+        js.append(j)
+        errs.append(err)
+    result = failure_odds_ratio(np.concatenate(js), np.concatenate(errs), j_threshold, color_threshold)
+    report = result.to_dict()
+    report.update(table=table(result), rule=rule(result), num_events=len(events), sequences=sequences,
+                  max_frames=max_frames, events=events)
+    if out_dir is not None:
+        out_dir = Path(out_dir)
+        write_json(out_dir / "failures.json", report)
+        plot_failures(report, out_dir / "failures.png")
+    return report
+
+
+def table(r: OddsRatio) -> dict:
+    """The 2x2 counts by name (rows: tracking, columns: colorization)."""
+    return {"track_fail": {"color_fail": r.a, "color_ok": r.b}, "track_ok": {"color_fail": r.c, "color_ok": r.d}}
+
+
+def rule(r: OddsRatio) -> str:
+    thr = f"the median error {r.color_threshold:.3f}" if r.color_threshold_rule == "median" else \
+        f"{r.color_threshold:.3f} (fixed)"
+    return (f"one event per (frame >= 1, object of the first-frame mask present in that frame's ground truth); "
+            f"tracking fails: J < {r.j_threshold:g}; colorization fails: mean ab error (Lab) inside the ground-truth "
+            f"mask > {thr}; odds ratio (a d)/(b c), Woolf 95% CI" +
+            ("; Haldane-Anscombe +0.5 (a cell was 0)" if r.corrected else ""))
+
+
+def plot_failures(report: dict, path: str | os.PathLike) -> None:
+    """Scatter of J (x) vs color error (y) per event, the two thresholds as lines, the table as the title."""
+    from vidcolor.viz.plots import _pyplot
+
+    plt = _pyplot()
+    j = np.array([e["J"] for e in report["events"]], np.float64)
+    err = np.array([e["color_error"] for e in report["events"]], np.float64)
+    fig, ax = plt.subplots(figsize=(5, 4), dpi=100)
+    try:
+        ax.scatter(j, err, s=8, alpha=0.5, color="tab:blue", edgecolors="none")
+        ax.axvline(report["j_threshold"], color="tab:red", lw=1, label=f"J = {report['j_threshold']:g}")
+        ax.axhline(report["color_threshold"], color="tab:orange", lw=1,
+                   label=f"color error = {report['color_threshold']:.2f} ({report['color_threshold_rule']})")
+        ax.set_xlim(-0.02, 1.02)
+        ax.set_xlabel("J (tracking)")
+        ax.set_ylabel("mean ab error in GT mask (colorization)")
+        ax.set_title(f"odds ratio {report['odds_ratio']:.2f} [{report['ci_low']:.2f}, {report['ci_high']:.2f}]  "
+                     f"a={report['a']} b={report['b']} c={report['c']} d={report['d']}", fontsize=9)
+        ax.legend(fontsize=7, loc="best")
+        fig.tight_layout()
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp)
+    finally:
+        plt.close(fig)
