@@ -264,8 +264,9 @@ def test_segment_tracker_follows_a_moving_scene(monkeypatch):
     # frames whose red channel encodes the frame index; the stand-in embedder ignores pixels beyond that
     T, h, w, v = 4, 6, 8, (0, 1)
     embedder = FrameIndexEmbedder(_moving_scene(T, h, w, v))
-    monkeypatch.setattr(segments, "_gray_input",
-                        lambda fr: torch.as_tensor(fr[..., :1]).permute(0, 3, 1, 2).float())
+    monkeypatch.setattr(segments, "network_input",
+                        lambda fr, size, stride: (torch.as_tensor(fr[..., :1]).permute(0, 3, 1, 2).float(),
+                                                  feature_grid(fr.shape[1:3], stride)))
     frames = np.zeros((T, h * 8, w * 8, 3), np.uint8)
     frames[..., 0] = np.arange(T)[:, None, None]
     first = np.zeros((h * 8, w * 8), np.int64)
@@ -323,3 +324,29 @@ def test_segment_tracker_runs_with_the_real_network():
     out = PointerSegmentTracker(net, Propagator(radius=2, topk=5))(frames, first)
     assert out.shape == (3, 36, 50) and out.dtype == np.uint8
     assert np.array_equal(out[0], first) and set(np.unique(out)) <= {0, 1, 2}
+
+
+def test_network_input_resizes_and_gives_its_grid():
+    from vidcolor.data.color import gray_input
+    from vidcolor.propagate import network_input
+
+    frames = (np.random.default_rng(0).random((2, 48, 80, 3)) * 255).astype(np.uint8)
+    gray, grid = network_input(frames, None, 8)
+    assert grid == (6, 10) and torch.equal(gray, gray_input(frames))          # as read: the training transform
+    gray, grid = network_input(frames, (32, 32), 8)
+    assert gray.shape == (2, 1, 32, 32) and grid == (4, 4)
+    assert gray.min() >= -1 and gray.max() <= 1
+
+
+def test_segment_tracker_with_input_size_returns_image_size_masks():
+    # a static video: whatever the embedder, the first mask must come back at the image size, close to itself
+    from vidcolor.checkpoint import random_embedder
+
+    frames = np.repeat((np.random.default_rng(1).random((1, 40, 72, 3)) * 255).astype(np.uint8), 3, 0)
+    first = np.zeros((40, 72), np.int64)
+    first[8:32, 16:48] = 1
+    net = random_embedder(0, dim=8, backbone_channels=16, head_channels=8)
+    out = PointerSegmentTracker(net, Propagator(temperature=0.01, input_size=(32, 32)))(frames, first)
+    assert out.shape == (3, 40, 72)
+    with pytest.raises(InputError):
+        Propagator(input_size=(32,))

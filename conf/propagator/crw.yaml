@@ -16,3 +16,4 @@ radius_first: false
 normalize: true
 chunk_size: null
 embed_mode: causal
+input_size: null        # CRW embeds DAVIS at 480p as read

@@ -9,3 +9,4 @@ radius: 12
 radius_shape: square
 chunk_size: null
 embed_mode: clip
+input_size: [256, 256]        # as the paper preset

@@ -8,3 +8,4 @@ topk: null
 radius: null
 chunk_size: null
 embed_mode: causal
+input_size: [256, 256]        # as the paper preset

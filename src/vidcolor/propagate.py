@@ -59,9 +59,12 @@ class Propagator:
     def __init__(self, window: int = 3, temperature: float = 0.5, keep_first: bool = False,
                  topk: int | None = None, radius: int | None = None, chunk_size: int | None = None,
                  embed_mode: str = "clip", radius_shape: str = "square", radius_first: bool = True,
-                 normalize: bool = False, dense: bool = False, tile: int = 8):
+                 normalize: bool = False, dense: bool = False, tile: int = 8,
+                 input_size: Sequence[int] | None = None):
         """chunk_size: target positions per chunk of the non-local path (None: ~16 MiB of logits per chunk);
-        tile: target tile side of the local path; dense: use the dense reference (tests, benchmarks)."""
+        tile: target tile side of the local path; dense: use the dense reference (tests, benchmarks);
+        input_size: ``[H, W]`` the frames are resized to before embedding (None: as read). Labels still come
+        in and go out at the image size; only the feature grid changes (see `network_input`)."""
         if int(window) < 1:
             raise InputError(f"propagator config: window must be >= 1, got {window}")
         if not temperature > 0:
@@ -79,9 +82,13 @@ class Propagator:
         self.radius = None if radius is None else int(radius)
         self.chunk_size, self.embed_mode, self.radius_shape = chunk_size, embed_mode, radius_shape
         self.radius_first, self.normalize, self.dense, self.tile = bool(radius_first), bool(normalize), dense, tile
+        if input_size is not None and (len(input_size) != 2 or min(int(v) for v in input_size) < 8):
+            raise InputError(f"propagator config: input_size must be [H, W] (>= 8 px) or null, got {input_size}")
+        self.input_size = None if input_size is None else (int(input_size[0]), int(input_size[1]))
 
     def __repr__(self) -> str:
-        keys = ("window", "temperature", "keep_first", "topk", "radius", "embed_mode", "radius_shape", "dense")
+        keys = ("window", "temperature", "keep_first", "topk", "radius", "embed_mode", "radius_shape", "dense",
+                "input_size")
         return f"Propagator({', '.join(f'{k}={getattr(self, k)!r}' for k in keys)})"
 
     def context(self, t: int) -> list[int]:
@@ -215,6 +222,27 @@ def propagate_video(embedder, gray: torch.Tensor, labels0: torch.Tensor, propaga
 # ---------------------------------------------------------------------------------------------------------------
 # Resolution: the one place labels change resolution
 # ---------------------------------------------------------------------------------------------------------------
+
+def network_input(frames, input_size: Sequence[int] | None = None, stride: int = 8):
+    """RGB frames ``uint8 T H W 3`` -> (network input ``T 1 H' W'`` in [-1, 1], feature grid ``(h, w)``).
+
+    THE inference input transform of every task: `gray_input` (L/50 - 1, as in training), after resizing the
+    frames to `input_size` ``[H', W']`` when given (area interpolation; the paper feeds the network 256x256
+    frames). The grid is that of the network input; labels reach it with `labels_to_grid` from any image size
+    and come back with `grid_to_image`, so callers keep working at the image size.
+    """
+    import cv2
+    import numpy as np
+
+    from vidcolor.data.color import gray_input
+
+    frames = np.asarray(frames)
+    if input_size is not None and tuple(frames.shape[1:3]) != tuple(input_size):
+        size_wh = (int(input_size[1]), int(input_size[0]))
+        frames = np.stack([cv2.resize(f, size_wh, interpolation=cv2.INTER_AREA) for f in frames])
+    gray = gray_input(frames)                                                            # T 1 H' W'
+    return gray, feature_grid(tuple(gray.shape[-2:]), stride)
+
 
 def feature_grid(image_hw: tuple[int, int], stride: int = 8) -> tuple[int, int]:
     """(h, w) of the feature grid of an H x W image: ceil(H / stride), ceil(W / stride) (480x854 -> 60x107)."""

@@ -17,9 +17,9 @@ from typing import Literal, Mapping
 import numpy as np
 import torch
 
-from vidcolor.data.color import ColorQuantizer, gray_input, lab_to_rgb, rgb_to_lab
+from vidcolor.data.color import ColorQuantizer, lab_to_rgb, rgb_to_lab
 from vidcolor.errors import InputError
-from vidcolor.propagate import feature_grid, grid_to_image, labels_to_grid, propagate_video
+from vidcolor.propagate import grid_to_image, labels_to_grid, network_input, propagate_video
 
 Decode = Literal["expected", "argmax"]
 
@@ -73,8 +73,8 @@ class Colorizer:
                 raise InputError(f"reference frame {t} is outside the video (0..{T - 1}): fix reference_frames")
             if np.asarray(ref).shape != (H, W, 3):
                 raise InputError(f"reference frame {t} is {np.asarray(ref).shape}, the video is {(H, W, 3)}")
-        grid_hw = feature_grid((H, W), int(getattr(self.embedder, "stride", 8)))
-        gray = gray_input(frames)                                                     # T 1 H W in [-1, 1]
+        gray, grid_hw = network_input(frames, getattr(self.propagator, "input_size", None),
+                                      int(getattr(self.embedder, "stride", 8)))        # T 1 H' W' in [-1, 1]
         starts = sorted(refs)
         out: list[torch.Tensor | None] = [None] * T
         with torch.no_grad():

@@ -36,9 +36,8 @@ from typing import Literal
 import numpy as np
 import torch
 
-from vidcolor.data.color import gray_input
 from vidcolor.errors import InputError
-from vidcolor.propagate import feature_grid, propagate_video
+from vidcolor.propagate import network_input, propagate_video
 
 Encode = Literal["binary", "gaussian"]
 Decode = Literal["argmax", "soft_topk"]
@@ -159,10 +158,10 @@ class PointerKeypointTracker:
         frames, kp0, vis0 = _check_inputs(frames, keypoints0, visible0)
         T, H, W = frames.shape[:3]
         J = len(kp0)
-        grid_hw = feature_grid((H, W), int(getattr(self.embedder, "stride", 8)))
+        gray, grid_hw = network_input(frames, getattr(self.propagator, "input_size", None),
+                                      int(getattr(self.embedder, "stride", 8)))          # T 1 H' W'
         labels0 = encode_keypoints(torch.from_numpy(kp0), torch.from_numpy(vis0), (H, W), grid_hw,
                                    self.encode, self.sigma)                              # J+1 h w
-        gray = gray_input(frames)                                                        # T 1 H W (moved by propagate)
         xy = np.full((T, J, 2), np.nan, np.float32)
         score = np.zeros((T, J), np.float32)
         for t, labels in enumerate(propagate_video(self.embedder, gray, labels0, self.propagator,

@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from vidcolor.errors import InputError
-from vidcolor.propagate import Propagator, feature_grid, grid_to_image, labels_to_grid, propagate_video
+from vidcolor.propagate import Propagator, grid_to_image, labels_to_grid, network_input, propagate_video
 
 
 def mask_to_onehot(mask, num_objects: int) -> torch.Tensor:
@@ -20,12 +20,6 @@ def mask_to_onehot(mask, num_objects: int) -> torch.Tensor:
     if mask.numel() and (mask.min() < 0 or mask.max() > num_objects):
         raise InputError(f"mask ids must lie in 0..{num_objects}, got {int(mask.min())}..{int(mask.max())}")
     return torch.nn.functional.one_hot(mask, num_objects + 1).permute(2, 0, 1).float()
-
-
-def _gray_input(frames: np.ndarray) -> torch.Tensor:
-    """The network input transform (L/50 - 1), shared with training: ``T 1 H W``."""
-    from vidcolor.data.color import gray_input
-    return gray_input(frames)
 
 
 class PointerSegmentTracker:
@@ -44,11 +38,11 @@ class PointerSegmentTracker:
         if num_objects > 255:
             raise InputError(f"first mask has object id {num_objects}: at most 255 objects fit the uint8 output")
         image_hw = frames.shape[1:3]
-        labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects),
-                                 feature_grid(image_hw, getattr(self.embedder, "stride", 8)))   # K h w
+        gray, grid_hw = network_input(frames, self.propagator.input_size, getattr(self.embedder, "stride", 8))
+        labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects), grid_hw)             # K h w
         out = np.empty(frames.shape[:3], np.uint8)                                               # T H W
         out[0] = first_mask
-        stream = propagate_video(self.embedder, _gray_input(frames), labels0, self.propagator, self.progress)
+        stream = propagate_video(self.embedder, gray, labels0, self.propagator, self.progress)
         next(stream)                                                                             # frame 0
         for t, probs in enumerate(stream, start=1):
             out[t] = grid_to_image(probs, image_hw).argmax(0).numpy()
