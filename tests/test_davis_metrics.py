@@ -29,44 +29,7 @@ from vidcolor.metrics.davis import (
 OSVOS_SEQS = ["blackswan", "camel", "car-roundabout", "cows", "dog"]
 
 
-# ---- literal transcription of davis2017-evaluation (metrics.py), the reference the fast code must match ----
-def official_seg2bmap(seg):
-    seg = seg.astype(bool)
-    e, s, se = np.zeros_like(seg), np.zeros_like(seg), np.zeros_like(seg)
-    e[:, :-1] = seg[:, 1:]
-    s[:-1, :] = seg[1:, :]
-    se[:-1, :-1] = seg[1:, 1:]
-    b = seg ^ e | seg ^ s | seg ^ se
-    b[-1, :] = seg[-1, :] ^ e[-1, :]
-    b[:, -1] = seg[:, -1] ^ s[:, -1]
-    b[-1, -1] = 0
-    return b
-
-
-def official_f_measure(foreground_mask, gt_mask, bound_th=0.008):
-    bound_pix = bound_th if bound_th >= 1 else np.ceil(bound_th * np.linalg.norm(foreground_mask.shape))
-    fg_boundary = official_seg2bmap(foreground_mask)
-    gt_boundary = official_seg2bmap(gt_mask)
-    fg_dil = cv2.dilate(fg_boundary.astype(np.uint8), disk(bound_pix).astype(np.uint8))
-    gt_dil = cv2.dilate(gt_boundary.astype(np.uint8), disk(bound_pix).astype(np.uint8))
-    gt_match = gt_boundary * fg_dil
-    fg_match = fg_boundary * gt_dil
-    n_fg, n_gt = np.sum(fg_boundary), np.sum(gt_boundary)
-    if n_fg == 0 and n_gt > 0:
-        precision, recall = 1, 0
-    elif n_fg > 0 and n_gt == 0:
-        precision, recall = 0, 1
-    elif n_fg == 0 and n_gt == 0:
-        precision, recall = 1, 1
-    else:
-        precision, recall = np.sum(fg_match) / float(n_fg), np.sum(gt_match) / float(n_gt)
-    return 0 if precision + recall == 0 else 2 * precision * recall / (precision + recall)
-
-
-def official_iou(annotation, segmentation):
-    inters = np.sum(segmentation & annotation)
-    union = np.sum(segmentation | annotation)
-    return 1 if np.isclose(union, 0) else inters / union
+from vidcolor.metrics.davis_reference import official_f_measure, official_iou, official_seg2bmap  # noqa: E402
 
 
 def random_ids(rng, shape, num_objects):
