@@ -19,6 +19,7 @@ log = logging.getLogger(__name__)
 
 
 def collect(sweep_dir: Path) -> tuple[list[str], list[dict]]:
+    """(columns, rows): one row per job, its `setting` the overrides that differ between jobs."""
     rows = []
     # job folders in job order: numbers numerically, then other names (a custom hydra.sweep.subdir) by name;
     # a tuple key, as int and str do not compare
@@ -28,15 +29,19 @@ def collect(sweep_dir: Path) -> tuple[list[str], list[dict]]:
     for summary in sorted(sweep_dir.glob("*/summary.json"), key=job_order):
         data = json.loads(summary.read_text())
         overrides_file = summary.parent / ".hydra" / "overrides.yaml"
-        setting = ""
+        overrides = []
         if overrides_file.is_file():
             import yaml
 
-            setting = " ".join(yaml.safe_load(overrides_file.read_text()) or [])
-        row = {"job": summary.parent.name, "setting": setting}
+            overrides = yaml.safe_load(overrides_file.read_text()) or []
+        row = {"job": summary.parent.name, "setting": overrides}
         for task, figures in data["tasks"].items():
             row.update({f"{task}/{k}": v for k, v in figures.items()})
         rows.append(row)
+    # the setting column shows what varies between jobs; overrides shared by every job go in the table's title
+    shared = set.intersection(*(set(r["setting"]) for r in rows)) if rows else set()
+    for r in rows:
+        r["setting"] = " ".join(o for o in r["setting"] if o not in shared) or "(all shared)"
     columns = ["job", "setting"] + sorted({k for r in rows for k in r} - {"job", "setting"})
     return columns, rows
 
