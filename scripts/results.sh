@@ -17,4 +17,7 @@ $V eval method=identity name=identity "$TASKS" progress=false hydra.run.dir="$OU
 $V eval method=flow name=flow-farneback "$TASKS" progress=false hydra.run.dir="$OUT/flow" $EXTRA
 $V eval ckpt="$CKPT" random_weights=true name=random-weights "$TASKS" progress=false hydra.run.dir="$OUT/random" $EXTRA
 $V eval ckpt="$CKPT" name=trained "$TASKS" progress=false hydra.run.dir="$OUT/trained" $EXTRA
-python3 scripts/results_table.py "$OUT/identity" "$OUT/flow" "$OUT/random" "$OUT/trained" | tee "$OUT/results.md"
+PY=.venv/bin/python; [ -x "$PY" ] || PY=python3
+$PY scripts/results_table.py "$OUT/identity" "$OUT/flow" "$OUT/random" "$OUT/trained" | tee "$OUT/results.md"
+PY=.venv/bin/python; [ -x "$PY" ] || PY=python3
+$PY scripts/compare_plots.py "$OUT" "$OUT/flow" "$OUT/identity" "$OUT/random" "$OUT/trained"
