@@ -15,6 +15,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -70,8 +71,6 @@ def run(cfg: DictConfig) -> dict:
             from vidcolor.evaluation import failures
 
             if cfg.method != "pointer":
-                from vidcolor.errors import InputError
-
                 raise InputError(f"task failures colorizes with the net: it needs method=pointer, not {cfg.method}")
             if centroids is None:                     # ckpt=random: bins of the first frames, as `colorize` does
                 centroids = failures.first_frame_centroids(cfg.davis.root, davis_sequences(cfg),
@@ -81,8 +80,6 @@ def run(cfg: DictConfig) -> dict:
                                                 color_threshold=cfg.failures.color_threshold,
                                                 max_frames=cfg.failures.max_frames, progress=cfg.progress)
         else:
-            from vidcolor.errors import InputError
-
             raise InputError(f"unknown task {task!r}; choose from davis, jhmdb, badja, failures")
         summary["tasks"][task] = headline(scores)
         log.info("%s %s: %s", cfg.name, task, ", ".join(f"{k} {v:.4f}" for k, v in headline(scores).items()))
