@@ -109,8 +109,9 @@ def test_item_shapes_ranges_and_determinism(tmp_path):
 def test_augment_same_crop_for_all_frames():
     frames = np.repeat(np.arange(40 * 50 * 3, dtype=np.uint32).reshape(1, 40, 50, 3) % 251, 3, 0).astype(np.uint8)
     out = C.augment_clip(frames, np.random.default_rng(0))
-    assert out.shape[0] == 3 and all(np.array_equal(out[0], f) for f in out)
-    assert out.shape[1] * out.shape[2] >= 0.3 * 40 * 50 and out.shape[1] <= 40 and out.shape[2] <= 50
+    assert len(out) == 3 and all(np.array_equal(out[0], f) for f in out)
+    h, w, _ = out[0].shape
+    assert h * w >= 0.3 * 40 * 50 and h <= 40 and w <= 50
 
 
 def test_failed_decode_retries_another_video_and_counts(tmp_path):
@@ -137,3 +138,83 @@ def test_sample_ab_pixels(tmp_path):
     ds = C.ClipDataset([C.probe(p) for p in paths], num_clips=3, size=32, stride=8)
     ab = C.sample_ab_pixels(ds, num_clips=3, pixels_per_clip=10)
     assert ab.shape == (30, 2) and ab.dtype == np.float32 and np.abs(ab).max() > 5
+
+
+def _coordinate_frames(num_frames: int, h: int = 200, w: int = 240) -> np.ndarray:
+    """uint8 T H W 3 whose pixel (y, x) holds (x, y, 0): a crop's first pixel tells where it was cut."""
+    yy, xx = np.meshgrid(np.arange(h), np.arange(w), indexing="ij")
+    frame = np.stack([xx, yy, np.zeros_like(xx)], axis=-1).astype(np.uint8)
+    return np.repeat(frame[None], num_frames, 0)
+
+
+def _origin(crop: np.ndarray) -> tuple[int, int]:
+    return int(crop[0, 0, 0]), int(crop[0, 0, 1])  # (x0, y0) of the box it was cut from (no flip)
+
+
+def test_moved_box_shifts_scales_and_stays_inside():
+    assert C.moved_box((50, 40, 100, 80), 200, 240, (10, -6)) == (60, 34, 100, 80)  # centre moved by (10, -6)
+    assert C.moved_box((50, 40, 100, 80), 200, 240, (0, 0), 0.5) == (75, 60, 50, 40)  # same centre, half size
+    assert C.moved_box((50, 40, 100, 80), 200, 240, (1000, -1000)) == (140, 0, 100, 80)  # pushed back inside
+    assert C.moved_box((0, 0, 240, 200), 200, 240, (0, 0), 2.0) == (0, 0, 240, 200)  # capped at the frame
+
+
+def test_target_jitter_moves_only_the_target_by_the_amount_asked():
+    frames = _coordinate_frames(4)
+    shifts = []
+    for seed in range(40):
+        rng = np.random.default_rng(seed)
+        box = C.random_crop_box(200, 240, np.random.default_rng(seed))
+        out = C.augment_clip(frames, rng, flip=False, target_shift=0.2)
+        assert all(np.array_equal(out[0], f) for f in out[:3])  # the references share one crop
+        assert _origin(out[0]) == box[:2] and out[0].shape[:2] == (box[3], box[2])
+        # the same draws, replayed: the target's box is the references' box moved by jittered_box
+        replay = np.random.default_rng(seed)
+        C.random_crop_box(200, 240, replay)  # flip=False draws no flip
+        want = C.jittered_box(box, 200, 240, replay, 0.2, 0.0)
+        assert _origin(out[3]) == want[:2] and out[3].shape[:2] == (want[3], want[2])
+        dx, dy = want[0] - box[0], want[1] - box[1]
+        assert abs(dx) <= 0.2 * box[2] + 1 and abs(dy) <= 0.2 * box[3] + 1  # never more than asked
+        shifts.append(max(abs(dx) / box[2], abs(dy) / box[3]))
+    assert max(shifts) > 0.1  # and it does move (by up to 0.2 of the side, cut short only at the frame border)
+    plain = C.augment_clip(frames, np.random.default_rng(0), flip=False)
+    assert all(np.array_equal(plain[0], f) for f in plain)  # off: all four frames share the crop
+
+
+def test_target_jitter_scale_changes_the_target_size():
+    frames = _coordinate_frames(4)
+    ratios = []
+    for seed in range(30):
+        out = C.augment_clip(frames, np.random.default_rng(seed), flip=False, min_area=0.2, target_scale=0.3)
+        ratios.append(out[3].shape[1] / out[0].shape[1])
+    assert min(ratios) < 0.95 and max(ratios) > 1.05 and min(ratios) >= 1 / 1.3 - 0.02
+
+
+def test_photo_clip_moves_one_image_at_constant_velocity():
+    image = _coordinate_frames(1)[0]
+    checked = 0
+    for seed in range(40):
+        out = C.photo_clip(image, 4, np.random.default_rng(seed), shift=0.05, scale=0.0, min_area=0.2)
+        assert {f.shape for f in out} == {out[0].shape}  # scale 0: the box keeps its size
+        h, w, _ = out[0].shape
+        origins = np.array([_origin(f) for f in out])  # T 2 (x0, y0)
+        mirrored = out[0][0, 0, 0] > out[0][0, -1, 0]
+        at_border = (origins.min() == 0) or (origins[:, 0] + w >= 240).any() or (origins[:, 1] + h >= 200).any()
+        if mirrored or at_border:  # mirrored: the first pixel is the top-right; at the border moves are cut
+            continue
+        steps = np.diff(origins, axis=0)  # the same move every frame (+-1 px of rounding)
+        assert np.abs(steps - steps[0]).max() <= 1 and np.abs(steps[0]).max() <= 0.05 * max(h, w) + 1
+        checked += 1
+    assert checked >= 5
+
+
+def test_dataset_jitter_is_off_by_default_and_deterministic(tmp_path):
+    good = [C.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=2, num_frames=30, fps=30.0)]
+    plain = C.ClipDataset(good, num_clips=3, size=32, stride=8, augment=True)[1]
+    again = C.ClipDataset(good, num_clips=3, size=32, stride=8, augment=True, target_shift=0.0)[1]
+    assert torch.equal(plain["gray"], again["gray"])  # options off: the paper's clips, draw for draw
+    jit = C.ClipDataset(good, num_clips=3, size=32, stride=8, augment=True, target_shift=0.3, photo_prob=0.5)
+    assert torch.equal(jit[1]["gray"], jit[1]["gray"]) and jit[1]["gray"].shape == plain["gray"].shape
+    with pytest.raises(InputError, match="target_shift"):
+        C.ClipDataset(good, num_clips=3, size=32, target_shift=1.5)
+    with pytest.raises(InputError, match="photo_prob"):
+        C.ClipDataset(good, num_clips=3, size=32, photo_prob=2)

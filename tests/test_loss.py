@@ -12,14 +12,16 @@ from vidcolor.loss import ColorizationLoss, colorization_loss
 from vidcolor.model.embed import EmbeddingNet
 
 
-def loop_loss(emb, bins, reference_frames):
-    """Eq. 1-3 with explicit loops: softmax over every position of every reference frame, target = last frame."""
+def loop_loss(emb, bins, reference_frames, radius=None):
+    """Eq. 1-3 with explicit loops: softmax over every position of every reference frame, target = last frame
+    (with a radius: only reference positions with |dy|, |dx| <= radius of the target position)."""
     b, t, d, h, w = emb.shape
     total, correct, n = 0.0, 0, 0
     for bi in range(b):
-        refs = [(r, y, x) for r in range(reference_frames) for y in range(h) for x in range(w)]
         for ty in range(h):
             for tx in range(w):
+                refs = [(r, y, x) for r in range(reference_frames) for y in range(h) for x in range(w)
+                        if radius is None or (abs(y - ty) <= radius and abs(x - tx) <= radius)]
                 f_j = emb[bi, -1, :, ty, tx]
                 logits = [float(emb[bi, r, :, y, x] @ f_j) for r, y, x in refs]
                 z = max(logits)
@@ -54,6 +56,19 @@ def test_matches_loops_three_references():
     loss, acc = loop_loss(emb, bins, 3)
     assert out.loss.item() == pytest.approx(loss, rel=1e-5)
     assert out.acc.item() == pytest.approx(acc)
+
+
+@pytest.mark.parametrize("radius", [0, 1, 2])
+def test_training_radius_matches_loops(radius):
+    torch.manual_seed(1)
+    emb = torch.randn(2, 4, 3, 4, 5)  # B T D h w
+    bins = torch.randint(0, 16, (2, 4, 4, 5))
+    out = colorization_loss(emb, bins, num_colors=16, reference_frames=3, radius=radius)
+    loss, acc = loop_loss(emb, bins, 3, radius=radius)
+    assert out.loss.item() == pytest.approx(loss, rel=1e-5)
+    assert out.acc.item() == pytest.approx(acc)
+    if radius == 2:  # a radius that does not reach every position changes the loss
+        assert out.loss.item() != pytest.approx(colorization_loss(emb, bins, 16, 3).loss.item(), rel=1e-4)
 
 
 def test_target_is_last_frame_and_all_references_count():

@@ -106,3 +106,14 @@ def test_config_roundtrip():
     again = EmbeddingNet(**net.config)
     assert again.config == net.config
     assert {k: v.shape for k, v in again.state_dict().items()} == {k: v.shape for k, v in net.state_dict().items()}
+
+
+def test_coords_off_drops_the_location_channels():
+    torch.manual_seed(0)
+    net = EmbeddingNet(**SMALL, coords=False)
+    assert net.head.layers[0][0].in_channels == SMALL["backbone_channels"]  # no + 2
+    assert EmbeddingNet(**SMALL).head.layers[0][0].in_channels == SMALL["backbone_channels"] + 2
+    assert net.config["coords"] is False and "coords" not in EmbeddingNet(**SMALL).config
+    again = EmbeddingNet(**net.config)
+    assert {k: v.shape for k, v in again.state_dict().items()} == {k: v.shape for k, v in net.state_dict().items()}
+    assert net(torch.randn(1, 4, 1, 32, 32)).shape == (1, 4, 16, 4, 4)

@@ -1,3 +1,4 @@
+import pytest
 import torch
 
 from vidcolor.pointer import copy_labels, pointer
@@ -19,3 +20,14 @@ def test_one_hot_embeddings_copy_exactly():
     labels = torch.nn.functional.one_hot(torch.randint(0, K, (M,)), K).T.float().unsqueeze(0)  # B K M
     y = copy_labels(pointer(f_ref, f_tgt), labels)
     torch.testing.assert_close(y, labels[:, :, perm], atol=1e-6, rtol=0)
+
+
+def test_perplexity_counts_positions():
+    from vidcolor.pointer import perplexity
+
+    uniform = torch.full((2, 3, 8), 1 / 8)
+    assert torch.allclose(perplexity(uniform), torch.full((2, 3), 8.0))
+    onehot = torch.nn.functional.one_hot(torch.tensor([[1, 4]]), 8).float()
+    assert torch.allclose(perplexity(onehot), torch.ones(1, 2))
+    half = torch.tensor([0.5, 0.5, 0.0, 0.0])
+    assert perplexity(half).item() == pytest.approx(2.0)

@@ -231,3 +231,56 @@ def test_module_rejects_wrong_number_of_centroids():
     net = EmbeddingNet(dim=8, backbone_channels=8, head_channels=8)
     with pytest.raises(InputError, match="expected 16 x 2 centroids"):
         ColorizationModule(net, partial(torch.optim.Adam), centroids=torch.zeros(8, 2), num_colors=16)
+
+
+class _PatchNet(torch.nn.Module):
+    """A stand-in embedder whose embedding of a cell is its 8x8 pixels, unit-normalised and scaled: the pointer's
+    arg-max then finds the same content exactly (cosine 1), wherever it moved."""
+
+    stride = 8
+
+    def forward(self, gray):  # B T 1 H W -> B T 64 h w
+        b, t = gray.shape[:2]
+        f = torch.nn.functional.pixel_unshuffle(gray.flatten(0, 1), 8)
+        return (50 * torch.nn.functional.normalize(f, dim=1)).unflatten(0, (b, t))
+
+
+class _PlaceNet(_PatchNet):
+    """The "copy from the same place" shortcut: a cell's embedding is its position, whatever the content."""
+
+    def forward(self, gray):
+        b, t, _, H, W = gray.shape
+        h, w = H // 8, W // 8
+        f = 50 * torch.eye(h * w).reshape(h * w, h, w)
+        return f.expand(b, t, -1, -1, -1)
+
+
+def test_shift_probe_scores_a_matcher_right_and_the_position_shortcut_wrong():
+    from vidcolor.lit.module import SHIFT_PROBE_CELLS, shift_probe
+
+    gray = torch.rand(4, 1, 96, 96) * 2 - 1  # 4 frames: each gets one of the probe's shifts
+    err, acc = shift_probe(_PatchNet(), gray)
+    assert err.item() == 0.0 and acc.item() == 1.0
+    err, acc = shift_probe(_PlaceNet(), gray)
+    assert acc.item() == 0.0  # the argmax stays put: wrong by the shift at every position
+    dists = [float(np.hypot(dy, dx)) for dy, dx in SHIFT_PROBE_CELLS]
+    assert min(dists) - 1e-6 <= err.item() <= max(dists) + 1e-6
+
+
+def test_module_logs_pointer_diagnostics(centroids_file):
+    from functools import partial
+
+    from vidcolor.lit.module import ColorizationModule
+
+    net = EmbeddingNet(dim=8, backbone_channels=8, head_channels=8)
+    module = ColorizationModule(net, partial(torch.optim.Adam), centroids_path=str(centroids_file), radius=2)
+    logged = {}
+    module.log = lambda name, value, **kw: logged.__setitem__(name, float(value))
+    g = torch.Generator().manual_seed(0)
+    batch = {"gray": torch.rand(2, 4, 1, 96, 96, generator=g) * 2 - 1, "ab": torch.randn(2, 4, 2, 12, 12) * 40}
+    module.validation_step(batch, 0)
+    assert {"val/loss", "val/acc", "val/perplexity", "val/shift_err_cells", "val/shift_acc"} <= set(logged)
+    assert 1.0 <= logged["val/perplexity"] <= 144  # of the 12 x 12 grid's positions
+    assert module.criterion.radius == 2
+    with pytest.raises(Exception, match="radius"):
+        ColorizationModule(net, partial(torch.optim.Adam), centroids_path=str(centroids_file), radius=-1)

@@ -12,3 +12,9 @@ clips_per_epoch: 32000    # an "epoch" (validation period) = 1000 iterations at 
 num_workers: 8
 augment: false            # the paper mentions no augmentation
 seed: ${seed}
+# Recipe options, all off here (the paper's setting); see conf/experiment/ for the runs that use them.
+target_shift: 0.0         # the target frame's crop moved by up to this fraction of the references' crop (x, y)
+target_scale: 0.0         # ... and scaled by up to 1 + this (log-uniform)
+photo_prob: 0.0           # fraction of clips made from ONE frame under a known random motion (data.clips.photo_clip)
+photo_shift: 0.05         # their velocity: up to this fraction of the crop's side per frame
+photo_scale: 0.05         # their zoom: up to 1 + this per frame

@@ -6,6 +6,7 @@ net:
   backbone_channels: 256  # ResNet-18 up to layer3, output stride 8
   head_channels: 256      # the 3D conv net
   dilations: [1, 2, 4, 8, 16]
+  coords: true            # concatenate the (x, y) location channels before the 3D head (Appendix B)
 optimizer:
   _target_: torch.optim.Adam
   _partial_: true
@@ -20,3 +21,5 @@ centroids_path: ${colors.path}
 num_colors: ${colors.k}
 reference_frames: 3       # the first 3 frames of a clip are references, the 4th the target
 temperature: 1.0          # the pointer's softmax temperature in training
+radius: null              # restricted attention in training (|dy|, |dx| <= radius cells); null = the paper's softmax
+probe_temperature: 0.5    # validation pointer diagnostics (perplexity, shift probe) at the paper's inference T

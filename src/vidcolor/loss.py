@@ -17,7 +17,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from vidcolor.data.color import ColorQuantizer
-from vidcolor.pointer import copy_labels, pointer
+from vidcolor.pointer import copy_labels, masked_pointer, pointer, radius_mask
 
 
 class LossOutput(NamedTuple):
@@ -26,8 +26,12 @@ class LossOutput(NamedTuple):
 
 
 def colorization_loss(emb: torch.Tensor, bins: torch.Tensor, num_colors: int, reference_frames: int = 3,
-                      temperature: float = 1.0, eps: float = 1e-8) -> LossOutput:
+                      temperature: float = 1.0, eps: float = 1e-8, radius: int | None = None) -> LossOutput:
     """emb: ``B T D h w`` embeddings; bins: ``B T h w`` long color bin of every position.
+
+    radius (None in the paper): a target position attends only to reference positions within a square of
+    |dy|, |dx| <= radius cells in every reference frame (restricted attention, as later colorization trackers
+    train): the dense `masked_pointer` with `radius_mask`, the same pointer the propagator's `local` form matches.
 
     Computed in float32 with autocast off: under bf16 the 64-d dot products lose ~3 significant digits, enough
     to distort the softmax. y is clamped at `eps` before the log so a bin with no mass gives a finite loss.
@@ -41,7 +45,12 @@ def colorization_loss(emb: torch.Tensor, bins: torch.Tensor, num_colors: int, re
         f_tgt = emb[:, -1].reshape(b, d, h * w)  # B D Q
         c_ref = F.one_hot(bins[:, :reference_frames].reshape(b, -1), num_colors)  # B M K
         c_ref = c_ref.transpose(1, 2).float()  # B K M
-        y = copy_labels(pointer(f_ref, f_tgt, temperature), c_ref)  # B K Q
+        if radius is None:
+            A = pointer(f_ref, f_tgt, temperature)  # B Q M
+        else:
+            mask = radius_mask((h, w), reference_frames, int(radius)).to(emb.device)  # Q M
+            A = masked_pointer(f_ref, f_tgt, temperature, mask=mask)  # B Q M
+        y = copy_labels(A, c_ref)  # B K Q
         target = bins[:, -1].reshape(b, h * w)  # B Q
         log_y = y.clamp_min(eps).log()  # B K Q
         loss = F.nll_loss(log_y, target)
@@ -57,11 +66,13 @@ def assign_bins(ab: torch.Tensor, centroids: torch.Tensor) -> torch.Tensor:
 class ColorizationLoss(nn.Module):
     """Eq. 3 from embeddings and ab colors: quantizes ``ab`` with the k-means `centroids` (a buffer)."""
 
-    def __init__(self, centroids: torch.Tensor, reference_frames: int = 3, temperature: float = 1.0):
+    def __init__(self, centroids: torch.Tensor, reference_frames: int = 3, temperature: float = 1.0,
+                 radius: int | None = None):
         super().__init__()
         self.register_buffer("centroids", torch.as_tensor(centroids, dtype=torch.float32))  # K 2
         self.reference_frames = reference_frames
         self.temperature = temperature
+        self.radius = radius
 
     @property
     def num_colors(self) -> int:
@@ -70,4 +81,5 @@ class ColorizationLoss(nn.Module):
     def forward(self, emb: torch.Tensor, ab: torch.Tensor) -> LossOutput:
         """emb ``B T D h w``, ab ``B T 2 h w`` (at the feature resolution)."""
         bins = assign_bins(ab, self.centroids)  # B T h w
-        return colorization_loss(emb, bins, self.num_colors, self.reference_frames, self.temperature)
+        return colorization_loss(emb, bins, self.num_colors, self.reference_frames, self.temperature,
+                                 radius=self.radius)

@@ -38,6 +38,13 @@ def log_copy_labels(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torch.
     return y.clamp_min(eps).log()
 
 
+def perplexity(A: torch.Tensor, eps: float = 1e-12) -> torch.Tensor:
+    """exp(entropy) of each pointer row: ``... M`` distributions -> ``...`` (1 = one position, M = uniform).
+
+    How many reference positions a target position effectively copies from: a diagnostic of sharpness."""
+    return torch.exp(-(A * (A + eps).log()).sum(dim=-1))
+
+
 # --------------------------------------------------------------------------------------------------------------
 # Inference forms (the propagator). All compute y = sum_i A_ij c_i with
 #     A_ij = softmax_i over the admitted context positions of f_i . f_j / T,

@@ -164,26 +164,85 @@ def _resize(frame: np.ndarray, size: int) -> np.ndarray:
     return cv2.resize(frame, (size, size), interpolation=interp)
 
 
-def augment_clip(frames: np.ndarray, rng: np.random.Generator, min_area: float = 0.4,
-                 max_aspect: float = 4 / 3, flip: bool = True) -> np.ndarray:
-    """Random resized crop and horizontal flip, the SAME for every frame of the clip (so motion stays intact).
+Box = tuple[int, int, int, int]  # x0, y0, width, height in pixels of the frame as read
 
-    frames: ``uint8 T H W 3`` -> ``uint8 T h' w' 3`` (a crop covering min_area..1 of the frame area).
-    """
-    _, h, w, _ = frames.shape
+
+def random_crop_box(h: int, w: int, rng: np.random.Generator, min_area: float = 0.4,
+                    max_aspect: float = 4 / 3) -> Box:
+    """A random box covering min_area..1 of an h x w frame, aspect (width / height) within 1/max_aspect..max_aspect."""
     area = rng.uniform(min_area, 1.0) * h * w
     aspect = np.exp(rng.uniform(-np.log(max_aspect), np.log(max_aspect)))  # width / height
     cw = int(round(min(np.sqrt(area * aspect), w)))
     ch = int(round(min(np.sqrt(area / aspect), h)))
     x0, y0 = int(rng.integers(0, w - cw + 1)), int(rng.integers(0, h - ch + 1))
-    out = frames[:, y0:y0 + ch, x0:x0 + cw]
-    if flip and rng.random() < 0.5:
-        out = out[:, :, ::-1]
-    return np.ascontiguousarray(out)
+    return x0, y0, cw, ch
 
 
-def clip_tensors(frames: np.ndarray, size: int = 256, stride: int = 8) -> dict[str, torch.Tensor]:
-    """RGB ``uint8 T H W 3`` -> {"gray": ``float32 T 1 size size`` in [-1, 1], "ab": ``float32 T 2 h w``}, h = size/stride.
+def moved_box(box: Box, h: int, w: int, shift_xy_px: tuple[float, float] = (0.0, 0.0), scale: float = 1.0) -> Box:
+    """`box` with its centre moved by ``(dx, dy)`` pixels and its sides multiplied by `scale` (capped at the frame),
+    then pushed back inside the h x w frame where it sticks out (its size is kept, its move is cut short)."""
+    x0, y0, cw, ch = box
+    nw, nh = min(max(int(round(cw * scale)), 1), w), min(max(int(round(ch * scale)), 1), h)
+    cx, cy = x0 + cw / 2 + shift_xy_px[0], y0 + ch / 2 + shift_xy_px[1]
+    nx = int(np.clip(round(cx - nw / 2), 0, w - nw))
+    ny = int(np.clip(round(cy - nh / 2), 0, h - nh))
+    return nx, ny, nw, nh
+
+
+def jittered_box(box: Box, h: int, w: int, rng: np.random.Generator, shift: float, scale: float) -> Box:
+    """`box` moved by up to ``shift`` of its width / height in x / y (uniform) and scaled by a factor drawn
+    log-uniformly in [1 / (1 + scale), 1 + scale]: the target frame's own crop against its references' `box`."""
+    dx, dy = rng.uniform(-shift, shift, size=2) * (box[2], box[3])
+    s = float(np.exp(rng.uniform(-np.log1p(scale), np.log1p(scale))))
+    return moved_box(box, h, w, (float(dx), float(dy)), s)
+
+
+def crop_frames(frames: Sequence[np.ndarray], boxes: Sequence[Box], flip: bool = False) -> list[np.ndarray]:
+    """Frame t cropped to boxes[t] (``uint8 h_t w_t 3`` each; sizes may differ), mirrored left-right if `flip`."""
+    out = []
+    for frame, (x0, y0, cw, ch) in zip(frames, boxes):
+        crop = frame[y0:y0 + ch, x0:x0 + cw]
+        out.append(np.ascontiguousarray(crop[:, ::-1] if flip else crop))
+    return out
+
+
+def augment_clip(frames: np.ndarray, rng: np.random.Generator, min_area: float = 0.4,
+                 max_aspect: float = 4 / 3, flip: bool = True, target_shift: float = 0.0,
+                 target_scale: float = 0.0) -> list[np.ndarray]:
+    """Random resized crop and horizontal flip, the SAME for every frame of the clip (so motion stays intact).
+
+    frames: ``uint8 T H W 3`` -> T crops ``uint8 h' w' 3`` (a box covering min_area..1 of the frame area).
+    target_shift / target_scale > 0 (off in the paper): the LAST frame (the target) gets its own box, the
+    references' box moved by up to target_shift of its sides and scaled by up to 1 + target_scale
+    (`jittered_box`), so copying colors "from the same place" is wrong by a random displacement.
+    """
+    t, h, w, _ = frames.shape
+    box = random_crop_box(h, w, rng, min_area, max_aspect)
+    mirror = bool(flip and rng.random() < 0.5)
+    boxes = [box] * t
+    if target_shift > 0 or target_scale > 0:
+        boxes[-1] = jittered_box(box, h, w, rng, target_shift, target_scale)
+    return crop_frames(frames, boxes, mirror)
+
+
+def photo_clip(image: np.ndarray, num_frames: int, rng: np.random.Generator, shift: float = 0.05,
+               scale: float = 0.05, min_area: float = 0.3, max_aspect: float = 4 / 3) -> list[np.ndarray]:
+    """A clip made from ONE real image under a known random motion: a random box (`random_crop_box`) moving at a
+    constant velocity of up to `shift` of its sides per frame and zooming by a constant factor of up to
+    1 + `scale` per frame (frame t: box moved by t * v, scaled by s ** t).
+
+    image ``uint8 H W 3`` -> `num_frames` crops ``uint8 h_t w_t 3``.
+    """
+    h, w, _ = image.shape
+    box = random_crop_box(h, w, rng, min_area, max_aspect)
+    v = rng.uniform(-shift, shift, size=2) * (box[2], box[3])  # px per frame (x, y)
+    s = float(np.exp(rng.uniform(-np.log1p(scale), np.log1p(scale))))
+    boxes = [moved_box(box, h, w, (float(v[0] * i), float(v[1] * i)), s ** i) for i in range(num_frames)]
+    return crop_frames([image] * num_frames, boxes, flip=bool(rng.random() < 0.5))
+
+
+def clip_tensors(frames: np.ndarray | Sequence[np.ndarray], size: int = 256, stride: int = 8) -> dict[str, torch.Tensor]:
+    """RGB ``uint8 T H W 3`` (or T frames of any sizes) -> {"gray": ``float32 T 1 size size`` in [-1, 1], "ab": ``float32 T 2 h w``}, h = size/stride.
 
     The gray input is color.gray_input's formula (L / 50 - 1) on the resized frames; ab is their Lab ab averaged
     over each stride x stride cell (the feature resolution).
@@ -228,7 +287,9 @@ class ClipDataset(Dataset):
 
     def __init__(self, videos: Sequence[VideoInfo], num_clips: int, num_frames: int = 4, fps: float = 6.0,
                  size: int = 256, stride: int = 8, seed: int = 0, augment: bool = False,
-                 folder_fps: float = DEFAULT_FOLDER_FPS, order: str = "random", max_retries: int = 10):
+                 folder_fps: float = DEFAULT_FOLDER_FPS, order: str = "random", max_retries: int = 10,
+                 target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
+                 photo_shift: float = 0.05, photo_scale: float = 0.05):
         if not videos:
             raise InputError("no usable videos for clips: check the dataset root and split (see skipped warnings)")
         if size % stride:
@@ -239,6 +300,14 @@ class ClipDataset(Dataset):
         self.num_clips, self.num_frames, self.fps = int(num_clips), int(num_frames), float(fps)
         self.size, self.stride, self.seed, self.augment = int(size), int(stride), int(seed), bool(augment)
         self.folder_fps, self.order, self.max_retries = float(folder_fps), order, int(max_retries)
+        for name, value in (("target_shift", target_shift), ("target_scale", target_scale),
+                            ("photo_shift", photo_shift), ("photo_scale", photo_scale)):
+            if not 0 <= value < 1:
+                raise InputError(f"data.{name}={value}: must be in [0, 1) (a fraction of the crop's side)")
+        if not 0 <= photo_prob <= 1:
+            raise InputError(f"data.photo_prob={photo_prob}: must be a probability in [0, 1]")
+        self.target_shift, self.target_scale = float(target_shift), float(target_scale)
+        self.photo_prob, self.photo_shift, self.photo_scale = float(photo_prob), float(photo_shift), float(photo_scale)
         self._failures = multiprocessing.Value("i", 0)  # inherited by workers (fork and spawn alike)
         self._warned: set[str] = set()
 
@@ -274,8 +343,16 @@ class ClipDataset(Dataset):
         else:
             raise InputError(f"{self.max_retries + 1} clip decodes failed in a row (last: "
                              f"{self.videos[video_idx].path}); check the videos of this dataset")
-        if self.augment:
-            frames = augment_clip(frames, rng)
+        if self.photo_prob > 0 and rng.random() < self.photo_prob:  # one frame of the clip under a known motion
+            frames = photo_clip(frames[int(rng.integers(len(frames)))], self.num_frames, rng,
+                                self.photo_shift, self.photo_scale)
+        elif self.augment:
+            frames = augment_clip(frames, rng, target_shift=self.target_shift, target_scale=self.target_scale)
+        elif self.target_shift > 0 or self.target_scale > 0:  # references: the whole frame; the target moves
+            _, h, w, _ = frames.shape
+            boxes = [(0, 0, w, h)] * (len(frames) - 1)
+            boxes.append(jittered_box(boxes[0], h, w, rng, self.target_shift, self.target_scale))
+            frames = crop_frames(frames, boxes)
         item = clip_tensors(frames, self.size, self.stride)
         item["video_idx"] = torch.tensor(video_idx, dtype=torch.long)
         return item

@@ -62,7 +62,9 @@ class KineticsClips(L.LightningDataModule):
                  stride: int = 8, batch_size: int = 8, num_workers: int = 0, clips_per_epoch: int = 1000,
                  val_clips_per_video: int = 1, seed: int = 0, augment: bool = False,
                  persistent_workers: bool = False, pin_memory: bool = False,
-                 folder_fps: float = DEFAULT_FOLDER_FPS, cache_dir: str | None = None, max_retries: int = 10):
+                 folder_fps: float = DEFAULT_FOLDER_FPS, cache_dir: str | None = None, max_retries: int = 10,
+                 target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
+                 photo_shift: float = 0.05, photo_scale: float = 0.05):
         super().__init__()
         self.save_hyperparameters()
         self.root = Path(root)
@@ -124,7 +126,11 @@ class KineticsClips(L.LightningDataModule):
         self.train_videos, self.val_videos = train, val
         common = dict(num_frames=hp.num_frames, fps=hp.fps, size=hp.size, stride=hp.stride, seed=hp.seed,
                       folder_fps=hp.folder_fps, max_retries=hp.max_retries)
-        self.train_set = ClipDataset(train, hp.clips_per_epoch, augment=hp.augment, order="random", **common)
+        # recipe options (all off in the paper): the target's own crop, clips made from one frame under known motion
+        recipe = dict(target_shift=hp.target_shift, target_scale=hp.target_scale, photo_prob=hp.photo_prob,
+                      photo_shift=hp.photo_shift, photo_scale=hp.photo_scale)
+        self.train_set = ClipDataset(train, hp.clips_per_epoch, augment=hp.augment, order="random", **common,
+                                     **recipe)
         if val:
             self.val_set = ClipDataset(val, len(val) * hp.val_clips_per_video, augment=False, order="cycle", **common)
 

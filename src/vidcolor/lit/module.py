@@ -19,6 +19,7 @@ from vidcolor.data.color import load_centroids
 from vidcolor.errors import InputError
 from vidcolor.loss import ColorizationLoss
 from vidcolor.model.embed import EmbeddingNet
+from vidcolor.pointer import perplexity, pointer
 
 INPUT_NORMALISATION = "L/50-1"  # gray input = Lab L in [0, 100] mapped to [-1, 1] (data.color.gray_input)
 
@@ -36,17 +37,57 @@ def git_commit() -> str | None:
     return (out.stdout.strip() or None) if out.returncode == 0 else None
 
 
+SHIFT_PROBE_CELLS = ((2, 0), (0, -3), (-1, 2), (3, 3))  # (dy, dx) in feature cells, cycled over a batch
+PROBE_MARGIN_CELLS = 3  # the largest probe shift
+
+
+def shift_probe(net: EmbeddingNet, gray: torch.Tensor, shifts=SHIFT_PROBE_CELLS) -> tuple[torch.Tensor, torch.Tensor]:
+    """Does the pointer find a known displacement? From each frame ``gray B 1 H W`` a clip of 3 copies of a crop
+    and a 4th crop moved by (dy, dx) feature cells (sample b uses shifts[b % len]); the pointer from the last
+    reference to the target at T = 1, arg-max per target position, against where that content really is.
+
+    returns (mean arg-max error in cells, fraction of exactly right arg-max), over target positions whose true
+    match lies inside the reference crop.
+    """
+    s = net.stride
+    m = max(max(abs(dy), abs(dx)) for dy, dx in shifts) * s  # margin, px
+    _, _, H, W = gray.shape
+    errs, hits = [], []
+    for b in range(gray.shape[0]):
+        dy, dx = shifts[b % len(shifts)]
+        ref = gray[b, :, m:H - m, m:W - m]  # 1 H' W'
+        tgt = gray[b, :, m + dy * s:H - m + dy * s, m + dx * s:W - m + dx * s]  # 1 H' W'
+        emb = net(torch.stack([ref, ref, ref, tgt])[None])[0]  # 4 D h w
+        _, d, h, w = emb.shape
+        A = pointer(emb[2].reshape(1, d, h * w), emb[3].reshape(1, d, h * w))[0]  # Q M
+        best = A.argmax(dim=-1)  # Q
+        yy, xx = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+        ty, tx = yy.reshape(-1) + dy, xx.reshape(-1) + dx  # Q: where target content sits in the reference
+        inside = (ty >= 0) & (ty < h) & (tx >= 0) & (tx < w)
+        err = ((best // w - ty).float() ** 2 + (best % w - tx).float() ** 2).sqrt()[inside]
+        errs.append(err)
+        hits.append((err == 0).float())
+    return torch.cat(errs).mean(), torch.cat(hits).mean()
+
+
 class ColorizationModule(L.LightningModule):
     def __init__(self, net: EmbeddingNet, optimizer: Callable[..., torch.optim.Optimizer],
                  scheduler: Callable[..., Any] | None = None, centroids_path: str | None = None,
                  centroids: torch.Tensor | None = None, num_colors: int = 16, reference_frames: int = 3,
-                 temperature: float = 1.0, scheduler_interval: str = "step"):
+                 temperature: float = 1.0, scheduler_interval: str = "step", radius: int | None = None,
+                 probe_temperature: float = 0.5):
         """optimizer / scheduler: partials (Hydra ``_partial_: true``) completed in `configure_optimizers`.
-        centroids (``K 2``) or centroids_path (.npy); when neither is given they must come from a checkpoint."""
+        centroids (``K 2``) or centroids_path (.npy); when neither is given they must come from a checkpoint.
+        radius: restricted attention in training (None: the paper's full softmax). probe_temperature: the
+        temperature of the validation pointer diagnostics (the paper's inference T = 0.5)."""
         super().__init__()
+        if radius is not None and int(radius) < 0:
+            raise InputError(f"model.radius={radius}: must be null or a number of feature cells >= 0")
         self.save_hyperparameters({"net": net.config, "num_colors": num_colors,
                                    "reference_frames": reference_frames, "temperature": temperature,
+                                   "radius": radius,
                                    "centroids_path": None if centroids_path is None else str(centroids_path)})
+        self.probe_temperature = float(probe_temperature)
         self.net = net
         self.optimizer_factory, self.scheduler_factory = optimizer, scheduler
         self.scheduler_interval = scheduler_interval
@@ -58,7 +99,7 @@ class ColorizationModule(L.LightningModule):
         if centroids.shape != (num_colors, 2):
             raise InputError(f"{centroids_path or 'centroids'}: expected {num_colors} x 2 centroids "
                              f"(num_colors), got {tuple(centroids.shape)}; refit or set num_colors")
-        self.criterion = ColorizationLoss(centroids, reference_frames, temperature)
+        self.criterion = ColorizationLoss(centroids, reference_frames, temperature, radius)
 
     @property
     def centroids(self) -> torch.Tensor:  # K 2, a registered buffer (in the state dict)
@@ -68,17 +109,31 @@ class ColorizationModule(L.LightningModule):
         return self.net(gray)
 
     def _step(self, batch: dict, stage: str):
-        out = self.criterion(self.net(batch["gray"]), batch["ab"])
+        emb = self.net(batch["gray"])  # B T D h w
+        out = self.criterion(emb, batch["ab"])
         bs = batch["gray"].shape[0]
         self.log(f"{stage}/loss", out.loss, prog_bar=True, batch_size=bs, sync_dist=stage != "train")
         self.log(f"{stage}/acc", out.acc, prog_bar=True, batch_size=bs, sync_dist=stage != "train")
-        return out.loss
+        return out.loss, emb
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
-        return self._step(batch, "train")
+        return self._step(batch, "train")[0]
 
     def validation_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
-        return self._step(batch, "val")
+        """Loss and colorization accuracy, plus two pointer diagnostics (is it getting sharp, and correct?):
+        val/perplexity: exp(entropy) of the pointer from a clip's first frame to its last (0.5 s apart) at
+        `probe_temperature`, mean over target positions (of h*w); val/shift_err_cells, val/shift_acc: the
+        arg-max error of `shift_probe` on the clips' first frames moved by known displacements."""
+        loss, emb = self._step(batch, "val")
+        b, _, d, h, w = emb.shape
+        A = pointer(emb[:, 0].reshape(b, d, h * w), emb[:, -1].reshape(b, d, h * w), self.probe_temperature)
+        log = dict(batch_size=b, sync_dist=True)
+        self.log("val/perplexity", perplexity(A).mean(), **log)
+        if min(h, w) >= 2 * PROBE_MARGIN_CELLS + 4:  # frames big enough for the moved crops
+            err, acc = shift_probe(self.net, batch["gray"][:, 0])
+            self.log("val/shift_err_cells", err, **log)
+            self.log("val/shift_acc", acc, prog_bar=True, **log)
+        return loss
 
     def configure_optimizers(self):
         optimizer = self.optimizer_factory(params=self.parameters())

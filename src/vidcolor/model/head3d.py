@@ -37,10 +37,12 @@ class Head3D(nn.Module):
     of 11 frames, zero-padded at the clip ends, so a 4-frame clip is fully mixed)."""
 
     def __init__(self, in_channels: int = 256, channels: int = 256, dim: int = 64,
-                 dilations: Sequence[int] = (1, 2, 4, 8, 16)):
+                 dilations: Sequence[int] = (1, 2, 4, 8, 16), coords: bool = True):
+        """coords: concatenate the (x, y) location channels (the paper); False leaves them out."""
         super().__init__()
+        self.coords = bool(coords)
         layers: list[nn.Module] = []
-        cin = in_channels + 2  # + (x, y) location
+        cin = in_channels + 2 * self.coords  # + (x, y) location
         for d in dilations:
             layers.append(conv_bn_relu(cin, channels, (1, 3, 3), padding=(0, d, d), dilation=(1, d, d)))
             layers.append(conv_bn_relu(channels, channels, (3, 1, 1), padding=(1, 0, 0), dilation=1))
@@ -50,7 +52,9 @@ class Head3D(nn.Module):
 
     def forward(self, feats: torch.Tensor) -> torch.Tensor:
         b, t, _, h, w = feats.shape
-        coords = coord_grid(h, w, feats.device, feats.dtype).expand(b, t, 2, h, w)  # B T 2 h w
-        x = torch.cat([feats, coords], dim=2).transpose(1, 2)  # B C+2 T h w (Conv3d layout)
+        if self.coords:
+            coords = coord_grid(h, w, feats.device, feats.dtype).expand(b, t, 2, h, w)  # B T 2 h w
+            feats = torch.cat([feats, coords], dim=2)  # B T C+2 h w
+        x = feats.transpose(1, 2)  # B C(+2) T h w (Conv3d layout)
         x = self.embed(self.layers(x))  # B D T h w
         return x.transpose(1, 2)  # B T D h w
