@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 import warnings
 
+import cv2
 import numpy as np
 import pytest
 import torch
@@ -193,11 +194,11 @@ def test_photo_clip_moves_one_image_at_constant_velocity():
     image = _coordinate_frames(1)[0]
     checked = 0
     for seed in range(40):
-        out = C.photo_clip(image, 4, np.random.default_rng(seed), shift=0.05, scale=0.0, min_area=0.2)
+        out, boxes, mirrored = C.photo_clip(image, 4, np.random.default_rng(seed), shift=0.05, scale=0.0, min_area=0.2)
         assert {f.shape for f in out} == {out[0].shape}  # scale 0: the box keeps its size
         h, w, _ = out[0].shape
         origins = np.array([_origin(f) for f in out])  # T 2 (x0, y0)
-        mirrored = out[0][0, 0, 0] > out[0][0, -1, 0]
+        assert mirrored == (out[0][0, 0, 0] > out[0][0, -1, 0])
         at_border = (origins.min() == 0) or (origins[:, 0] + w >= 240).any() or (origins[:, 1] + h >= 200).any()
         if mirrored or at_border:  # mirrored: the first pixel is the top-right; at the border moves are cut
             continue
@@ -218,3 +219,21 @@ def test_dataset_jitter_is_off_by_default_and_deterministic(tmp_path):
         C.ClipDataset(good, num_clips=3, size=32, target_shift=1.5)
     with pytest.raises(InputError, match="photo_prob"):
         C.ClipDataset(good, num_clips=3, size=32, photo_prob=2)
+
+
+@pytest.mark.parametrize("flip", [False, True])
+def test_box_correspondence_finds_the_same_image_point(flip):
+    image = _coordinate_frames(1, 200, 240)[0].astype(np.float32)  # pixel (y, x) holds (x, y)
+    src, dst = (30, 40, 128, 96), (50, 30, 160, 120)
+    size, stride = 64, 8
+    match = C.box_correspondence(src, dst, size, stride, flip)
+    crops = [cv2.resize(np.ascontiguousarray(c), (size, size), interpolation=cv2.INTER_LINEAR)
+             for c in C.crop_frames([image, image], [src, dst], flip)]
+    cell = lambda crop: crop.reshape(8, 8, 8, 8, 3).mean(axis=(1, 3))  # 8 x 8 cells: mean (x, y) image coords
+    a, b = cell(crops[0]).reshape(64, 3), cell(crops[1]).reshape(64, 3)
+    assert (match >= 0).sum() > 30 and (match == -1).sum() > 0  # some of src lies outside dst
+    ok = match >= 0
+    gap = np.abs(a[ok, :2] - b[match[ok], :2])  # image coordinates of matched cells: within a dst cell's extent
+    assert gap[:, 0].max() <= 160 / 8 and gap[:, 1].max() <= 120 / 8
+    inside = (a[:, 0] > 50 + 10) & (a[:, 0] < 210 - 10) & (a[:, 1] > 30 + 8) & (a[:, 1] < 150 - 8)
+    assert np.all(ok[inside])  # every src cell well inside dst is matched

@@ -350,3 +350,19 @@ def test_segment_tracker_with_input_size_returns_image_size_masks():
     assert out.shape == (3, 40, 72)
     with pytest.raises(InputError):
         Propagator(input_size=(32,))
+
+
+def test_frame_mode_embeds_each_frame_alone():
+    from vidcolor.model.embed import EmbeddingNet
+    from vidcolor.propagate import _Embeddings
+
+    torch.manual_seed(0)
+    net = EmbeddingNet(dim=8, backbone_channels=8, head_channels=8).eval()
+    gray = torch.rand(5, 1, 32, 32) * 2 - 1
+    with torch.no_grad():
+        ctx, tgt = _Embeddings(net, gray, "frame").for_target([1, 2, 3], 4)
+        for i, s in enumerate([1, 2, 3]):
+            torch.testing.assert_close(ctx[i], net(gray[s:s + 1][None])[0, 0])
+        torch.testing.assert_close(tgt, net(gray[4:5][None])[0, 0])
+        clip_ctx, _ = _Embeddings(net, gray, "clip").for_target([1, 2, 3], 4)
+    assert not torch.allclose(clip_ctx[0], ctx[0])  # the clip mode mixes time, the frame mode does not

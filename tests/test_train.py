@@ -77,6 +77,10 @@ def test_experiments_compose():
     assert paper.model.optimizer.lr == 1e-3 and list(paper.model.scheduler.milestones) == [60000]
     assert paper.model.scheduler.gamma == 0.1 and paper.trainer.accelerator == "gpu"
     assert paper.model.num_colors == 16 and paper.model.reference_frames == 3
+    # every recipe option of the tracking study is off in the paper's setting
+    assert paper.data.target_shift == 0 and paper.data.target_scale == 0 and paper.data.photo_prob == 0
+    assert not paper.data.augment and paper.model.net.coords and paper.model.radius is None
+    assert paper.model.objective == "pointer" and paper.model.temperature == 1.0
     smoke = compose_train(["experiment=cpu_smoke"])
     assert smoke.trainer.accelerator == "cpu" and smoke.data.size == 128 and smoke.data.batch_size == 2
     assert smoke.data.root.endswith("kinetics-mini")
@@ -284,3 +288,48 @@ def test_module_logs_pointer_diagnostics(centroids_file):
     assert module.criterion.radius == 2
     with pytest.raises(Exception, match="radius"):
         ColorizationModule(net, partial(torch.optim.Adam), centroids_path=str(centroids_file), radius=-1)
+
+
+def test_single_image_objective_is_per_frame_cross_entropy(centroids_file):
+    from functools import partial
+
+    from vidcolor.loss import assign_bins
+    from vidcolor.lit.module import ColorizationModule
+
+    torch.manual_seed(0)
+    net = EmbeddingNet(dim=8, backbone_channels=8, head_channels=8).eval()
+    module = ColorizationModule(net, partial(torch.optim.Adam), centroids_path=str(centroids_file),
+                                objective="single_image").eval()
+    batch = next(iter(DataLoader(_Clips(), batch_size=2)))
+    out, emb = module._single_image(batch["gray"], batch["ab"])
+    # by hand: frame (1, 2) alone through the net, the classifier, the cross-entropy of its own bins
+    alone = net(batch["gray"][1:2, 2:3])[0, 0]  # D h w
+    assert torch.allclose(emb[1, 2], alone, atol=1e-5)
+    logits = module.classifier(emb.flatten(0, 1))  # B*T K h w
+    bins = assign_bins(batch["ab"], module.centroids).flatten(0, 1)
+    want = -torch.log_softmax(logits, 1).gather(1, bins[:, None]).mean()
+    assert out.loss.item() == pytest.approx(want.item(), rel=1e-5)
+    with pytest.raises(Exception, match="objective"):
+        ColorizationModule(net, partial(torch.optim.Adam), centroids_path=str(centroids_file), objective="x")
+
+
+def test_single_image_training_checkpoint_loads_as_an_embedder(tmp_path, centroids_file):
+    cfg = compose_train(tiny_overrides(tmp_path / "run", centroids_file, 2, ["model.objective=single_image"]))
+    train(cfg)
+    loaded = load_checkpoint(tmp_path / "run" / "checkpoints" / "last.ckpt")
+    assert isinstance(loaded.net, EmbeddingNet)  # the classifier stays behind; the net tracks as any other
+
+
+def test_slim_checkpoint_keeps_what_inference_needs(tmp_path, centroids_file):
+    from vidcolor.checkpoint import slim_checkpoint
+
+    cfg = compose_train(tiny_overrides(tmp_path / "run", centroids_file, 2))
+    train(cfg)
+    full = tmp_path / "run" / "checkpoints" / "last.ckpt"
+    slim = slim_checkpoint(full, tmp_path / "slim" / "model.ckpt", card={"trained_by": "test"})
+    a, b = load_checkpoint(full), load_checkpoint(slim)
+    assert torch.equal(a.centroids, b.centroids) and a.net.config == b.net.config
+    assert all(torch.equal(x, y) for x, y in zip(a.net.state_dict().values(), b.net.state_dict().values()))
+    raw = torch.load(slim, weights_only=True)  # plain data: loads with weights_only
+    assert "optimizer_states" not in raw and raw["vidcolor"]["card"] == {"trained_by": "test"}
+    assert raw["vidcolor"]["global_step"] == 2 and slim.stat().st_size < full.stat().st_size

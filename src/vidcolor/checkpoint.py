@@ -45,7 +45,7 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
         raise CheckpointError(f"{path}: checkpoint not found; pass the .ckpt written by `vidcolor train` "
                               "(outputs/<run>/checkpoints/last.ckpt)")
     try:
-        ckpt = torch.load(path, map_location=map_location, weights_only=False)
+        ckpt = torch.load(path, map_location=map_location, weights_only=True)  # data only: never runs code
     except (pickle.UnpicklingError, zipfile.BadZipFile, RuntimeError, EOFError, ValueError, OSError) as err:
         raise CheckpointError(f"{path}: not a readable torch checkpoint ({type(err).__name__}); "
                               "pass a .ckpt written by `vidcolor train`") from err
@@ -66,6 +66,24 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
         raise CheckpointError(f"{path}: weights do not match the stored model config ({first})") from err
     config = dict(ckpt.get("vidcolor") or {"model": cfg})
     return Loaded(net.eval(), torch.as_tensor(ckpt["centroids"], dtype=torch.float32), config)
+
+
+def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike, card: dict | None = None) -> Path:
+    """Write the inference part of a training checkpoint to `dst` (atomically): the net's weights, the color
+    centroids, the model config and `vidcolor` metadata (+ `card`: how it was trained), no optimizer or loop state.
+    The result loads with `load_checkpoint` like the original, a few MB instead of three times that."""
+    loaded = load_checkpoint(src)  # validates the source
+    ckpt = torch.load(src, map_location="cpu", weights_only=True)
+    meta = dict(ckpt.get("vidcolor") or {"model": loaded.net.config})
+    meta["global_step"] = int(ckpt.get("global_step", 0))
+    if card:
+        meta["card"] = dict(card)
+    slim = {"state_dict": {f"net.{k}": v.clone() for k, v in loaded.net.state_dict().items()},
+            "centroids": loaded.centroids.clone(), "vidcolor": meta,
+            "hyper_parameters": {"net": dict(loaded.net.config)}}
+    with atomic_path(dst) as tmp:
+        torch.save(slim, tmp)
+    return Path(dst)
 
 
 def random_embedder(seed: int = 0, **net_cfg) -> EmbeddingNet:

@@ -17,7 +17,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from vidcolor.data.color import ColorQuantizer
-from vidcolor.pointer import copy_labels, masked_pointer, pointer, radius_mask
+from vidcolor.pointer import affinity_logits, copy_labels, masked_pointer, pointer, radius_mask
 
 
 class LossOutput(NamedTuple):
@@ -56,6 +56,24 @@ def colorization_loss(emb: torch.Tensor, bins: torch.Tensor, num_colors: int, re
         loss = F.nll_loss(log_y, target)
         acc = (y.argmax(dim=1) == target).float().mean()
     return LossOutput(loss, acc)
+
+
+def match_loss(emb: torch.Tensor, match: torch.Tensor, reference_frames: int = 3,
+               temperature: float = 1.0) -> torch.Tensor:
+    """Cross-entropy of the pointer at a KNOWN correspondence (a recipe option, not in the paper): emb ``B T D h w``,
+    match ``B Q`` long, the index of each target position's true match among the h*w positions of the last
+    reference frame (-1: unknown). A_ij is softmax_i(f_i . f_j / T) over that frame; the loss is mean -log A at the
+    true i over the known j (0 when none is known). Used on clips made from one photo under a known motion."""
+    b, t, d, h, w = emb.shape
+    known = match >= 0  # B Q
+    if not bool(known.any()):
+        return emb.sum() * 0.0  # keeps the graph (DDP) with no contribution
+    with torch.autocast(device_type=emb.device.type, enabled=False):
+        emb = emb.float()
+        f_ref = emb[:, reference_frames - 1].reshape(b, d, h * w)  # B D M (M = h w)
+        f_tgt = emb[:, -1].reshape(b, d, h * w)  # B D Q
+        logits = affinity_logits(f_ref, f_tgt, temperature)  # B Q M
+        return F.cross_entropy(logits[known], match[known])
 
 
 def assign_bins(ab: torch.Tensor, centroids: torch.Tensor) -> torch.Tensor:

@@ -28,6 +28,8 @@ on its neighbours in the clip it is embedded in:
   * embed_mode="causal": every frame s is embedded once, as the last frame of the clip [s-3 .. s] (its up-to-3
     previous frames and itself, the training clip length), and cached; for long contexts where a (N+2)-frame clip
     per target is too dear. Frame 0 is then embedded alone, frame 1 in [0, 1], ...
+  * embed_mode="frame": every frame is embedded alone (the 3D head over a 1-frame clip), once, cached: for nets
+    trained on single frames (the single-image colorization baseline, `objective: single_image`).
   * a "2D embedder" (anything with `embed_frames(gray N 1 H W) -> N D h w` and `stride`, e.g. an external
     backbone) embeds each frame alone, once, cached; embed_mode does not apply.
 
@@ -49,7 +51,7 @@ from vidcolor.errors import InputError
 from vidcolor.pointer import (RADIUS_SHAPES, copy_labels, copy_labels_chunked, copy_labels_local, masked_pointer,
                               radius_mask)
 
-EMBED_MODES = ("clip", "causal")
+EMBED_MODES = ("clip", "causal", "frame")
 CAUSAL_CLIP = 4          # frames per clip in causal mode: 3 references + the frame itself, as in training
 
 
@@ -154,7 +156,8 @@ class _Embeddings:
         """Embedding of frame s alone (2D embedder) or as the last frame of its causal clip: ``D h w``."""
         if s not in self.embed_cache:
             if self.is_3d:
-                clip = torch.stack([self._backbone(u) for u in range(max(0, s - CAUSAL_CLIP + 1), s + 1)])
+                first = s if self.mode == "frame" else max(0, s - CAUSAL_CLIP + 1)
+                clip = torch.stack([self._backbone(u) for u in range(first, s + 1)])
                 self.embed_cache[s] = self.embedder.head(clip[None])[0, -1]          # T C h w -> D h w
             else:
                 self.embed_cache[s] = self.embedder.embed_frames(self.gray[s:s + 1].to(self.device))[0]

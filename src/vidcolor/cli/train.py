@@ -46,7 +46,7 @@ def ensure_centroids(cfg: DictConfig) -> Path:
             time.sleep(2)
         return path
     if cfg.get("ckpt_path"):  # resuming: keep the bins the run was trained with
-        ckpt = torch.load(cfg.ckpt_path, map_location="cpu", weights_only=False)
+        ckpt = torch.load(cfg.ckpt_path, map_location="cpu", weights_only=True)  # data only
         if "centroids" not in ckpt:
             raise CheckpointError(f"{cfg.ckpt_path}: no centroids in this checkpoint; pass colors.path=<the "
                                   "run's centroids.npy>")

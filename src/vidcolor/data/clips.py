@@ -226,19 +226,39 @@ def augment_clip(frames: np.ndarray, rng: np.random.Generator, min_area: float =
 
 
 def photo_clip(image: np.ndarray, num_frames: int, rng: np.random.Generator, shift: float = 0.05,
-               scale: float = 0.05, min_area: float = 0.3, max_aspect: float = 4 / 3) -> list[np.ndarray]:
+               scale: float = 0.05, min_area: float = 0.3,
+               max_aspect: float = 4 / 3) -> tuple[list[np.ndarray], list[Box], bool]:
     """A clip made from ONE real image under a known random motion: a random box (`random_crop_box`) moving at a
     constant velocity of up to `shift` of its sides per frame and zooming by a constant factor of up to
-    1 + `scale` per frame (frame t: box moved by t * v, scaled by s ** t).
+    1 + `scale` per frame (frame t: box moved by t * v, scaled by s ** t), all mirrored or none.
 
-    image ``uint8 H W 3`` -> `num_frames` crops ``uint8 h_t w_t 3``.
+    image ``uint8 H W 3`` -> (`num_frames` crops ``uint8 h_t w_t 3``, their boxes, mirrored).
     """
     h, w, _ = image.shape
     box = random_crop_box(h, w, rng, min_area, max_aspect)
     v = rng.uniform(-shift, shift, size=2) * (box[2], box[3])  # px per frame (x, y)
     s = float(np.exp(rng.uniform(-np.log1p(scale), np.log1p(scale))))
     boxes = [moved_box(box, h, w, (float(v[0] * i), float(v[1] * i)), s ** i) for i in range(num_frames)]
-    return crop_frames([image] * num_frames, boxes, flip=bool(rng.random() < 0.5))
+    mirror = bool(rng.random() < 0.5)
+    return crop_frames([image] * num_frames, boxes, flip=mirror), boxes, mirror
+
+
+def box_correspondence(src: Box, dst: Box, size: int, stride: int, flip: bool = False) -> np.ndarray:
+    """Where each feature cell of the crop `src` is in the crop `dst` of the same image, both resized to
+    size x size (``h = w = size // stride`` cells, row-major; mirrored when `flip`): ``int64 h*w``, the index of
+    the `dst` cell holding the image point at the `src` cell's centre, -1 where it falls outside `dst`."""
+    n = size // stride
+    c = (np.arange(n) + 0.5) * stride  # cell centres, px of the resized crop
+    idx = []
+    for axis in (0, 1):  # x, then y
+        u = size - c if (flip and axis == 0) else c  # un-mirrored coordinate in the resized crop
+        world = src[axis] + u * src[2 + axis] / size  # px of the image
+        v = (world - dst[axis]) * size / dst[2 + axis]  # in the resized dst crop
+        v = size - v if (flip and axis == 0) else v
+        cell = np.floor(v / stride).astype(np.int64)
+        idx.append(np.where((cell >= 0) & (cell < n), cell, -1))
+    cx, cy = np.meshgrid(idx[0], idx[1], indexing="xy")  # n n each, [row = y, col = x]
+    return np.where((cx >= 0) & (cy >= 0), cy * n + cx, -1).reshape(-1)
 
 
 def clip_tensors(frames: np.ndarray | Sequence[np.ndarray], size: int = 256, stride: int = 8) -> dict[str, torch.Tensor]:
@@ -343,9 +363,11 @@ class ClipDataset(Dataset):
         else:
             raise InputError(f"{self.max_retries + 1} clip decodes failed in a row (last: "
                              f"{self.videos[video_idx].path}); check the videos of this dataset")
+        match = None
         if self.photo_prob > 0 and rng.random() < self.photo_prob:  # one frame of the clip under a known motion
-            frames = photo_clip(frames[int(rng.integers(len(frames)))], self.num_frames, rng,
-                                self.photo_shift, self.photo_scale)
+            frames, boxes, mirror = photo_clip(frames[int(rng.integers(len(frames)))], self.num_frames, rng,
+                                               self.photo_shift, self.photo_scale)
+            match = box_correspondence(boxes[-1], boxes[-2], self.size, self.stride, mirror)
         elif self.augment:
             frames = augment_clip(frames, rng, target_shift=self.target_shift, target_scale=self.target_scale)
         elif self.target_shift > 0 or self.target_scale > 0:  # references: the whole frame; the target moves
@@ -355,6 +377,9 @@ class ClipDataset(Dataset):
             frames = crop_frames(frames, boxes)
         item = clip_tensors(frames, self.size, self.stride)
         item["video_idx"] = torch.tensor(video_idx, dtype=torch.long)
+        if self.photo_prob > 0:  # the true match of each target cell in the last reference (-1: unknown)
+            cells = (self.size // self.stride) ** 2
+            item["match"] = torch.from_numpy(match) if match is not None else torch.full((cells,), -1)
         return item
 
 

@@ -13,11 +13,13 @@ from typing import Any, Callable
 
 import lightning as L
 import torch
+import torch.nn.functional as F
+from torch import nn
 
 import vidcolor
 from vidcolor.data.color import load_centroids
 from vidcolor.errors import InputError
-from vidcolor.loss import ColorizationLoss
+from vidcolor.loss import ColorizationLoss, LossOutput, assign_bins, match_loss
 from vidcolor.model.embed import EmbeddingNet
 from vidcolor.pointer import perplexity, pointer
 
@@ -37,17 +39,19 @@ def git_commit() -> str | None:
     return (out.stdout.strip() or None) if out.returncode == 0 else None
 
 
+OBJECTIVES = ("pointer", "single_image")
 SHIFT_PROBE_CELLS = ((2, 0), (0, -3), (-1, 2), (3, 3))  # (dy, dx) in feature cells, cycled over a batch
 PROBE_MARGIN_CELLS = 3  # the largest probe shift
 
 
-def shift_probe(net: EmbeddingNet, gray: torch.Tensor, shifts=SHIFT_PROBE_CELLS) -> tuple[torch.Tensor, torch.Tensor]:
+def shift_probe(net: EmbeddingNet, gray: torch.Tensor, shifts=SHIFT_PROBE_CELLS,
+                clip: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
     """Does the pointer find a known displacement? From each frame ``gray B 1 H W`` a clip of 3 copies of a crop
     and a 4th crop moved by (dy, dx) feature cells (sample b uses shifts[b % len]); the pointer from the last
     reference to the target at T = 1, arg-max per target position, against where that content really is.
 
     returns (mean arg-max error in cells, fraction of exactly right arg-max), over target positions whose true
-    match lies inside the reference crop.
+    match lies inside the reference crop. clip=False embeds the two crops each alone (single-image nets).
     """
     s = net.stride
     m = max(max(abs(dy), abs(dx)) for dy, dx in shifts) * s  # margin, px
@@ -57,9 +61,12 @@ def shift_probe(net: EmbeddingNet, gray: torch.Tensor, shifts=SHIFT_PROBE_CELLS)
         dy, dx = shifts[b % len(shifts)]
         ref = gray[b, :, m:H - m, m:W - m]  # 1 H' W'
         tgt = gray[b, :, m + dy * s:H - m + dy * s, m + dx * s:W - m + dx * s]  # 1 H' W'
-        emb = net(torch.stack([ref, ref, ref, tgt])[None])[0]  # 4 D h w
+        if clip:
+            emb = net(torch.stack([ref, ref, ref, tgt])[None])[0, 2:]  # 2 D h w (last reference, target)
+        else:
+            emb = net(torch.stack([ref, tgt])[:, None])[:, 0]  # 2 D h w, each a 1-frame clip
         _, d, h, w = emb.shape
-        A = pointer(emb[2].reshape(1, d, h * w), emb[3].reshape(1, d, h * w))[0]  # Q M
+        A = pointer(emb[0].reshape(1, d, h * w), emb[1].reshape(1, d, h * w))[0]  # Q M
         best = A.argmax(dim=-1)  # Q
         yy, xx = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
         ty, tx = yy.reshape(-1) + dy, xx.reshape(-1) + dx  # Q: where target content sits in the reference
@@ -75,17 +82,24 @@ class ColorizationModule(L.LightningModule):
                  scheduler: Callable[..., Any] | None = None, centroids_path: str | None = None,
                  centroids: torch.Tensor | None = None, num_colors: int = 16, reference_frames: int = 3,
                  temperature: float = 1.0, scheduler_interval: str = "step", radius: int | None = None,
-                 probe_temperature: float = 0.5):
+                 probe_temperature: float = 0.5, objective: str = "pointer", match_weight: float = 0.0):
         """optimizer / scheduler: partials (Hydra ``_partial_: true``) completed in `configure_optimizers`.
         centroids (``K 2``) or centroids_path (.npy); when neither is given they must come from a checkpoint.
         radius: restricted attention in training (None: the paper's full softmax). probe_temperature: the
-        temperature of the validation pointer diagnostics (the paper's inference T = 0.5)."""
+        temperature of the validation pointer diagnostics (the paper's inference T = 0.5).
+        objective: "pointer" (Eq. 3, the paper) or "single_image" (Table 1's single-image colorization baseline:
+        each frame alone predicts its own color bins through a 1x1 classifier on its embeddings, no pointer; its
+        embeddings are then tracked with ``propagator.embed_mode=frame``).
+        match_weight > 0 (off in the paper): + match_weight x `match_loss` on batches that carry the known
+        correspondence of moved-photo clips (``batch["match"]``, data.photo_prob > 0)."""
         super().__init__()
+        if objective not in OBJECTIVES:
+            raise InputError(f"model.objective={objective!r}: choose one of {', '.join(OBJECTIVES)}")
         if radius is not None and int(radius) < 0:
             raise InputError(f"model.radius={radius}: must be null or a number of feature cells >= 0")
         self.save_hyperparameters({"net": net.config, "num_colors": num_colors,
                                    "reference_frames": reference_frames, "temperature": temperature,
-                                   "radius": radius,
+                                   "radius": radius, "objective": objective, "match_weight": match_weight,
                                    "centroids_path": None if centroids_path is None else str(centroids_path)})
         self.probe_temperature = float(probe_temperature)
         self.net = net
@@ -100,6 +114,9 @@ class ColorizationModule(L.LightningModule):
             raise InputError(f"{centroids_path or 'centroids'}: expected {num_colors} x 2 centroids "
                              f"(num_colors), got {tuple(centroids.shape)}; refit or set num_colors")
         self.criterion = ColorizationLoss(centroids, reference_frames, temperature, radius)
+        self.objective, self.match_weight = objective, float(match_weight)
+        if objective == "single_image":  # a module of its own, not net.*: checkpoints load the net alone as usual
+            self.classifier = nn.Conv2d(net.dim, num_colors, kernel_size=1)
 
     @property
     def centroids(self) -> torch.Tensor:  # K 2, a registered buffer (in the state dict)
@@ -108,13 +125,30 @@ class ColorizationModule(L.LightningModule):
     def forward(self, gray: torch.Tensor) -> torch.Tensor:  # B T 1 H W -> B T D h w
         return self.net(gray)
 
+    def _single_image(self, gray: torch.Tensor, ab: torch.Tensor) -> tuple[LossOutput, torch.Tensor]:
+        """Each frame alone: ``gray B T 1 H W`` -> cross-entropy of its own color bins, embeddings ``B T D h w``."""
+        b, t = gray.shape[:2]
+        emb = self.net(gray.flatten(0, 1)[:, None])[:, 0]  # B*T D h w (every frame a 1-frame clip)
+        logits = self.classifier(emb)  # B*T K h w
+        bins = assign_bins(ab, self.centroids).flatten(0, 1)  # B*T h w
+        out = LossOutput(F.cross_entropy(logits, bins), (logits.argmax(dim=1) == bins).float().mean())
+        return out, emb.unflatten(0, (b, t))
+
     def _step(self, batch: dict, stage: str):
-        emb = self.net(batch["gray"])  # B T D h w
-        out = self.criterion(emb, batch["ab"])
+        if self.objective == "single_image":
+            out, emb = self._single_image(batch["gray"], batch["ab"])
+        else:
+            emb = self.net(batch["gray"])  # B T D h w
+            out = self.criterion(emb, batch["ab"])
         bs = batch["gray"].shape[0]
+        loss = out.loss
+        if self.match_weight > 0 and "match" in batch:
+            known = match_loss(emb, batch["match"], self.criterion.reference_frames, self.criterion.temperature)
+            self.log(f"{stage}/match_loss", known, batch_size=bs, sync_dist=stage != "train")
+            loss = loss + self.match_weight * known
         self.log(f"{stage}/loss", out.loss, prog_bar=True, batch_size=bs, sync_dist=stage != "train")
         self.log(f"{stage}/acc", out.acc, prog_bar=True, batch_size=bs, sync_dist=stage != "train")
-        return out.loss, emb
+        return loss, emb
 
     def training_step(self, batch: dict, batch_idx: int) -> torch.Tensor:
         return self._step(batch, "train")[0]
@@ -130,7 +164,7 @@ class ColorizationModule(L.LightningModule):
         log = dict(batch_size=b, sync_dist=True)
         self.log("val/perplexity", perplexity(A).mean(), **log)
         if min(h, w) >= 2 * PROBE_MARGIN_CELLS + 4:  # frames big enough for the moved crops
-            err, acc = shift_probe(self.net, batch["gray"][:, 0])
+            err, acc = shift_probe(self.net, batch["gray"][:, 0], clip=self.objective != "single_image")
             self.log("val/shift_err_cells", err, **log)
             self.log("val/shift_acc", acc, prog_bar=True, **log)
         return loss
