@@ -237,3 +237,22 @@ def test_box_correspondence_finds_the_same_image_point(flip):
     assert gap[:, 0].max() <= 160 / 8 and gap[:, 1].max() <= 120 / 8
     inside = (a[:, 0] > 50 + 10) & (a[:, 0] < 210 - 10) & (a[:, 1] > 30 + 8) & (a[:, 1] < 150 - 8)
     assert np.all(ok[inside])  # every src cell well inside dst is matched
+
+
+@pytest.mark.shared_data
+def test_dataset_returns_the_true_match_of_moved_photo_clips(kinetics_root):
+    infos = [C.probe(p) for p in C.find_videos(kinetics_root / "train")[:3]]
+    ds = C.ClipDataset(infos, num_clips=6, size=64, stride=8, photo_prob=1.0, photo_shift=0.1)
+    for key in range(6):
+        item = ds[key]
+        match = item["match"]  # Q
+        assert match.shape == (64,) and (match >= 0).sum() > 20
+        # the gray value of a matched target cell is the gray value of its match in the last reference
+        g_t = item["gray"][3, 0].reshape(8, 8, 8, 8).mean((1, 3)).reshape(-1)
+        g_r = item["gray"][2, 0].reshape(8, 8, 8, 8).mean((1, 3)).reshape(-1)
+        ok = match >= 0
+        err = (g_t[ok] - g_r[match[ok]]).abs().mean()  # the true match: the same content, up to resampling
+        shuffled = (g_t[ok] - g_r[match[ok]][torch.randperm(int(ok.sum()))]).abs().mean()  # any other cell
+        assert err < 0.5 * shuffled
+    plain = C.ClipDataset(infos, num_clips=2, size=64, stride=8)
+    assert "match" not in plain[0]  # off: the paper's batch has no match key

@@ -152,3 +152,22 @@ def test_loss_decreases_on_real_clips(kinetics_root):
         losses.append(out.loss.item())
     assert np.isfinite(losses).all()
     assert np.mean(losses[-5:]) < 0.8 * np.mean(losses[:3]), losses
+
+
+def test_match_loss_is_pointer_cross_entropy_at_the_known_match():
+    from vidcolor.loss import match_loss
+
+    torch.manual_seed(2)
+    emb = torch.randn(2, 4, 3, 2, 3)  # B T D h w
+    match = torch.tensor([[0, 5, -1, 2, -1, 4], [-1, -1, -1, -1, -1, 1]])  # B Q: true cell in frame 2, -1 unknown
+    got = match_loss(emb, match, reference_frames=3, temperature=0.5)
+    terms = []
+    for b in range(2):
+        for j in range(6):
+            if match[b, j] >= 0:
+                logits = emb[b, 2].reshape(3, 6).T @ emb[b, 3].reshape(3, 6)[:, j] / 0.5  # M
+                terms.append(-torch.log_softmax(logits, 0)[match[b, j]])
+    assert got.item() == pytest.approx(torch.stack(terms).mean().item(), rel=1e-5)
+    none = match_loss(emb.requires_grad_(), torch.full((2, 6), -1))
+    assert none.item() == 0.0 and none.requires_grad  # no known match: zero, still in the graph
+

@@ -117,3 +117,19 @@ def test_coords_off_drops_the_location_channels():
     again = EmbeddingNet(**net.config)
     assert {k: v.shape for k, v in again.state_dict().items()} == {k: v.shape for k, v in net.state_dict().items()}
     assert net(torch.randn(1, 4, 1, 32, 32)).shape == (1, 4, 16, 4, 4)
+
+
+def test_temporal_off_embeds_every_frame_alone():
+    torch.manual_seed(0)
+    net = EmbeddingNet(**SMALL, temporal=False).eval()
+    clip = torch.randn(2, 4, 1, 32, 32)
+    with torch.no_grad():
+        emb = net(clip)
+        alone = torch.stack([net(clip[:, s:s + 1])[:, 0] for s in range(4)], dim=1)  # each frame by itself
+        changed = clip.clone()
+        changed[:, :3] = torch.randn(2, 3, 1, 32, 32)  # other references: the target's embedding must not move
+        again = net(changed)
+    torch.testing.assert_close(emb, alone)
+    torch.testing.assert_close(emb[:, 3], again[:, 3])
+    assert net.config["temporal"] is False and "temporal" not in EmbeddingNet(**SMALL).config
+    assert set(net.state_dict()) == set(EmbeddingNet(**SMALL).state_dict())  # the paper's parameters, unchanged

@@ -7,6 +7,7 @@ net:
   head_channels: 256      # the 3D conv net
   dilations: [1, 2, 4, 8, 16]
   coords: true            # concatenate the (x, y) location channels before the 3D head (Appendix B)
+  temporal: true          # the head mixes the 4 frames of a clip (Appendix B); false: every frame alone
 optimizer:
   _target_: torch.optim.Adam
   _partial_: true

@@ -37,10 +37,12 @@ class Head3D(nn.Module):
     of 11 frames, zero-padded at the clip ends, so a 4-frame clip is fully mixed)."""
 
     def __init__(self, in_channels: int = 256, channels: int = 256, dim: int = 64,
-                 dilations: Sequence[int] = (1, 2, 4, 8, 16), coords: bool = True):
-        """coords: concatenate the (x, y) location channels (the paper); False leaves them out."""
+                 dilations: Sequence[int] = (1, 2, 4, 8, 16), coords: bool = True, temporal: bool = True):
+        """coords: concatenate the (x, y) location channels (the paper); False leaves them out.
+        temporal: mix the frames of a clip (the paper); False embeds every frame alone (the 3x1x1 convs then see
+        a 1-frame clip, only their centre tap acts), so a target's embedding carries nothing of its references."""
         super().__init__()
-        self.coords = bool(coords)
+        self.coords, self.temporal = bool(coords), bool(temporal)
         layers: list[nn.Module] = []
         cin = in_channels + 2 * self.coords  # + (x, y) location
         for d in dilations:
@@ -55,6 +57,8 @@ class Head3D(nn.Module):
         if self.coords:
             coords = coord_grid(h, w, feats.device, feats.dtype).expand(b, t, 2, h, w)  # B T 2 h w
             feats = torch.cat([feats, coords], dim=2)  # B T C+2 h w
+        if not self.temporal:  # every frame a clip of its own
+            return self.embed(self.layers(feats.flatten(0, 1)[:, :, None]))[:, :, 0].unflatten(0, (b, t))
         x = feats.transpose(1, 2)  # B C(+2) T h w (Conv3d layout)
         x = self.embed(self.layers(x))  # B D T h w
         return x.transpose(1, 2)  # B T D h w
