@@ -4,7 +4,7 @@ defaults:
   - _self_
 
 video: ???                     # a video file or a folder of frame images
-ckpt: ???                      # a .ckpt written by `vidcolor train`, or `random` (random weights, smoke runs)
+ckpt: ${paths.default_model}   # a .ckpt written by `vidcolor train` (default: the shipped model), or `random`
 out: ???                       # output folder: colorized.mp4, strip.png, color_error.json
 reference_frames: [0]          # frames whose true colors are given (the paper: the first frame)
 decode: expected               # expected (sum_k p_k centroid_k) | argmax (the most likely bin's centroid)

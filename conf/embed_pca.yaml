@@ -1,6 +1,6 @@
 # vidcolor embed-pca video=PATH ckpt=PATH out=DIR
 video: ???                     # a video file or a folder of frame images
-ckpt: ???                      # a .ckpt written by `vidcolor train`, or `random` (random weights)
+ckpt: ${paths.default_model}   # a .ckpt written by `vidcolor train` (default: the shipped model), or `random`
 out: ???                       # output folder: pca.mp4 (frame | PCA), pca_strip.png
 max_frames: null               # only the first N frames (long videos)
 max_side: null                 # resize so the longer image side is at most this many px; null = as read

@@ -9,7 +9,7 @@ defaults:
   - _self_
 
 method: pointer          # pointer | identity | flow
-ckpt: null               # a .ckpt from `vidcolor train`, or "random" for the random-weights net
+ckpt: ${paths.default_model}   # a .ckpt from `vidcolor train` (default: the shipped model), or "random"
 random_weights: false    # true: the checkpoint's architecture with random weights (the no-learning reference)
 random_seed: 0           # seed of the random-weights net
 net: {}                  # model config of the random-weights net (a checkpoint carries its own)

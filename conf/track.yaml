@@ -3,13 +3,13 @@
 #   (ids 1..K) or a binary PNG. Writes <out>/masks/%05d.png (palette), <out>/overlay.mp4 and <out>/strip.png.
 defaults:
   - paths: default
-  - propagator: paper
+  - propagator: cpu_track   # the shipped model's setting (chosen on davis-tune); propagator=paper for the paper's
   - hydra: default
   - _self_
 
 video: ???
 mask: ???
-ckpt: ???               # a .ckpt from `vidcolor train`, or "random"
+ckpt: ${paths.default_model}   # a .ckpt from `vidcolor train` (default: the shipped model), or "random"
 random_seed: 0
 net: {}
 method: pointer         # pointer | identity | flow (baselines need no ckpt)

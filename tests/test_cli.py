@@ -95,6 +95,24 @@ def test_track_random_net_writes_outputs(tmp_path, video_and_mask):
     assert (masks[0] == patch_mask(0)).all()                                       # frame 0 is the given mask
 
 
+def test_track_with_no_ckpt_uses_the_shipped_model(tmp_path, video_and_mask):
+    from vidcolor.checkpoint import load_checkpoint
+    from vidcolor.cli.track import run
+
+    cfg = compose_track(["video=v", "mask=m"])
+    shipped = Path(cfg.ckpt)
+    assert shipped.parts[-3:] == ("models", "cpu_track", "model.ckpt") and shipped.is_file()
+    loaded = load_checkpoint(shipped)  # weights_only: plain data
+    assert loaded.net.config["coords"] is False and loaded.net.config["temporal"] is False
+    assert loaded.centroids.shape == (16, 2) and loaded.config["card"]["steps"] == 900
+    assert cfg.propagator.temperature == 0.05  # its davis-tune setting is track's default
+    video, mask = video_and_mask
+    out = tmp_path / "out"
+    run(compose_track([f"video={video}", f"mask={mask}", "device=cpu", "max_frames=4", f"out={out}"]))
+    masks = check_track_outputs(out, 4)
+    assert (masks[0] == patch_mask(0)).all() and masks[1:].any()  # the patch is still there after frame 0
+
+
 def _bad_inputs(tmp_path, video, mask):
     """(overrides, the file the error must name) for each kind of bad input."""
     wrong_size = tmp_path / "wrong_size.png"

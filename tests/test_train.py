@@ -83,7 +83,7 @@ def test_experiments_compose():
     assert paper.model.objective == "pointer" and paper.model.temperature == 1.0
     track = compose_train(["experiment=cpu_track"])  # the shipped model's recipe: cpu_emerge + the study's changes
     assert track.data.target_shift > 0 and track.data.photo_prob > 0 and not track.model.net.coords
-    assert track.model.match_weight > 0 and track.data.size == 256 and track.model.net.backbone_channels == 64
+    assert track.model.match_weight > 0 and not track.model.net.temporal and track.data.size == 256 and track.model.net.backbone_channels == 64
     smoke = compose_train(["experiment=cpu_smoke"])
     assert smoke.trainer.accelerator == "cpu" and smoke.data.size == 128 and smoke.data.batch_size == 2
     assert smoke.data.root.endswith("kinetics-mini")

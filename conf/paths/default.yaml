@@ -5,3 +5,6 @@ data_dir: ${oc.env:VIDCOLOR_DATA,${paths.root_dir}/../shared/data}
 # the small real sample bundled in the repository (used by `make demo` when nothing else is given)
 sample_dir: ${paths.root_dir}/assets/sample
 output_dir: ${hydra:runtime.output_dir}
+# the model shipped with the repository (assets/models/cpu_track/card.md): the default ckpt of eval, track,
+# colorize and embed-pca
+default_model: ${paths.root_dir}/assets/models/cpu_track/model.ckpt

@@ -46,7 +46,8 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
                               "(outputs/<run>/checkpoints/last.ckpt)")
     try:
         ckpt = torch.load(path, map_location=map_location, weights_only=True)  # data only: never runs code
-    except (pickle.UnpicklingError, zipfile.BadZipFile, RuntimeError, EOFError, ValueError, OSError) as err:
+    except (pickle.UnpicklingError, zipfile.BadZipFile, RuntimeError, EOFError, ValueError, OSError, IndexError,
+            KeyError, TypeError, AttributeError) as err:  # the weights-only unpickler on garbage raises any of these
         raise CheckpointError(f"{path}: not a readable torch checkpoint ({type(err).__name__}); "
                               "pass a .ckpt written by `vidcolor train`") from err
     if not isinstance(ckpt, dict):
