@@ -1,5 +1,6 @@
 # vidcolor colorize video=PATH ckpt=PATH out=DIR [reference_frames=[0]] [decode=expected] [propagator=paper]
 defaults:
+  - paths: default             # paths.default_model: the shipped model
   - propagator: paper          # window N=3, temperature T=0.5 (paper Sec. 3.3); conf/propagator/*.yaml
   - _self_
 

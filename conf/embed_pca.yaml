@@ -1,4 +1,8 @@
 # vidcolor embed-pca video=PATH ckpt=PATH out=DIR
+defaults:
+  - paths: default             # paths.default_model: the shipped model
+  - _self_
+
 video: ???                     # a video file or a folder of frame images
 ckpt: ${paths.default_model}   # a .ckpt written by `vidcolor train` (default: the shipped model), or `random`
 out: ???                       # output folder: pca.mp4 (frame | PCA), pca_strip.png

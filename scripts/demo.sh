@@ -20,14 +20,19 @@ $V eval ckpt="$CKPT" name=trained davis.root="$DAVIS" hydra.run.dir="$OUT/eval_t
 $V eval ckpt=random +net.backbone_channels=64 +net.head_channels=64 name=random davis.root="$DAVIS" \
   hydra.run.dir="$OUT/eval_random"
 $V eval method=identity davis.root="$DAVIS" hydra.run.dir="$OUT/eval_identity"
+echo "   ... and the shipped model (assets/models/cpu_track: no ckpt given), at its davis-tune setting"
+$V eval name=shipped propagator=cpu_track davis.root="$DAVIS" hydra.run.dir="$OUT/eval_shipped"
 
 SEQ=$(head -n 1 "$DAVIS/ImageSets/2017/val.txt")
 echo "== 3/4 colorize $SEQ from its first frame, and the embedding PCA"
 $V colorize video="$DAVIS/JPEGImages/480p/$SEQ" ckpt="$CKPT" out="$OUT/colorize"
 $V embed-pca video="$DAVIS/JPEGImages/480p/$SEQ" ckpt="$CKPT" out="$OUT/pca"
+$V embed-pca video="$DAVIS/JPEGImages/480p/$SEQ" out="$OUT/pca_shipped"
+$V track video="$DAVIS/JPEGImages/480p/$SEQ" mask="$DAVIS/Annotations/480p/$SEQ/00000.png" out="$OUT/track_shipped"
 
 echo "== 4/4 results"
 .venv/bin/python scripts/results_table.py "$OUT"/eval_* | tee "$OUT/results.md"
 echo
 echo "pictures: $OUT/eval_trained/davis/overlays/*.png, $OUT/eval_*/davis/j_over_time.png,"
-echo "          $OUT/colorize/strip.png, $OUT/colorize/colorized.mp4, $OUT/pca/pca_strip.png"
+echo "          $OUT/colorize/strip.png, $OUT/colorize/colorized.mp4, $OUT/pca/pca_strip.png,"
+echo "          shipped model: $OUT/track_shipped/strip.png + overlay.mp4, $OUT/pca_shipped/pca_strip.png"
