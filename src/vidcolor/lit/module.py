@@ -68,7 +68,8 @@ def shift_probe(net: EmbeddingNet, gray: torch.Tensor, shifts=SHIFT_PROBE_CELLS,
         _, d, h, w = emb.shape
         A = pointer(emb[0].reshape(1, d, h * w), emb[1].reshape(1, d, h * w))[0]  # Q M
         best = A.argmax(dim=-1)  # Q
-        yy, xx = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
+        yy, xx = torch.meshgrid(torch.arange(h, device=best.device), torch.arange(w, device=best.device),
+                                indexing="ij")
         ty, tx = yy.reshape(-1) + dy, xx.reshape(-1) + dx  # Q: where target content sits in the reference
         inside = (ty >= 0) & (ty < h) & (tx >= 0) & (tx < w)
         err = ((best // w - ty).float() ** 2 + (best % w - tx).float() ** 2).sqrt()[inside]
