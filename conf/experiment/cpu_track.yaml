@@ -18,7 +18,7 @@ model:
   match_weight: 1.0         # + the pointer's cross-entropy at the known match of those moved-photo clips
 trainer:
   max_steps: 1200           # the shipped model (assets/models/cpu_track/card.md); lr is constant, so a longer run
-                            # resumed from its step_0001200.ckpt (an epoch boundary: exact) continues this one
+                            # resumed from its step_0001200.ckpt continues this one
 callbacks:
   model_checkpoint:
     every_n_train_steps: 100
