@@ -41,7 +41,7 @@ def git_commit() -> str | None:
 
 OBJECTIVES = ("pointer", "single_image")
 SHIFT_PROBE_CELLS = ((2, 0), (0, -3), (-1, 2), (3, 3))  # (dy, dx) in feature cells, cycled over a batch
-PROBE_MARGIN_CELLS = 3  # the largest probe shift
+PROBE_MARGIN_CELLS = max(max(abs(dy), abs(dx)) for dy, dx in SHIFT_PROBE_CELLS)  # the largest probe shift
 
 
 def shift_probe(net: EmbeddingNet, gray: torch.Tensor, shifts=SHIFT_PROBE_CELLS,
