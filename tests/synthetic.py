@@ -119,3 +119,20 @@ def make_kinetics_root(root, num_videos: int = 4, num_frames: int = 30, fps: flo
         path = Path(root) / split / classes[i % len(classes)] / f"v{i:02d}.mp4"
         paths.append(make_index_video(path, num_frames, fps, size=size, color=True))
     return paths
+
+
+
+def kill_at_callback(step: int):
+    """A Lightning callback that SIGKILLs its own process (no cleanup, no final checkpoint) when training step
+    `step` ends: a crash in the middle of an epoch, for the resume tests (Hydra builds it in a child run)."""
+    import os
+    import signal
+
+    import lightning as L
+
+    class KillAt(L.Callback):
+        def on_train_batch_end(self, trainer, *args, **kwargs):
+            if trainer.global_step >= step:
+                os.kill(os.getpid(), signal.SIGKILL)
+
+    return KillAt()

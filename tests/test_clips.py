@@ -130,8 +130,35 @@ def test_failed_decode_retries_another_video_and_counts(tmp_path):
 def test_epoch_sampler_keys_differ_per_epoch():
     s = C.EpochSampler(3)
     assert list(s) == [0, 1, 2] and list(s) == [3, 4, 5]  # advances by itself
-    s.set_epoch(0)
+    s.seek(0)
     assert list(s) == [0, 1, 2] and len(s) == 3
+    s.seek(1, 2)  # a resume two keys into epoch 1: the rest of it, then epoch 2 whole
+    assert list(s) == [5] and list(s) == [6, 7, 8]
+    assert not hasattr(s, "set_epoch")  # Lightning's epoch number must not move it (see the class docstring)
+
+
+def test_epoch_sampler_shards_over_ranks(monkeypatch):
+    """Under DDP each rank takes every world-th key of an epoch, the same count on every rank, all disjoint."""
+    s = C.EpochSampler(7)
+    shards = {}
+    for rank in range(3):
+        monkeypatch.setattr(C.EpochSampler, "_shard", staticmethod(lambda r=rank: (r, 3)))
+        s.seek(1)
+        shards[rank] = list(s)
+        assert len(s) == 2
+    assert shards == {0: [7, 10], 1: [8, 11], 2: [9, 12]}
+
+
+def test_resumable_loader_state_maps_batches_to_epoch_and_offset():
+    ds = list(range(100))
+    loader = C.ResumableLoader(ds, batch_size=2, sampler=C.EpochSampler(8), drop_last=True,
+                               batches_done=lambda: 6)
+    assert loader.state_dict() == {"batches_done": 6, "batches_per_epoch": 4, "batch_size": 2}
+    fresh = C.ResumableLoader(ds, batch_size=2, sampler=C.EpochSampler(8), drop_last=True)
+    fresh.load_state_dict(loader.state_dict())  # 6 batches done = epoch 1, 2 of its 4 batches
+    assert [b.tolist() for b in fresh] == [[12, 13], [14, 15]]
+    with pytest.raises(InputError, match="clips_per_epoch"):
+        C.ResumableLoader(ds, batch_size=4, sampler=C.EpochSampler(8)).load_state_dict(loader.state_dict())
 
 
 def test_sample_ab_pixels(tmp_path):
@@ -256,3 +283,21 @@ def test_dataset_returns_the_true_match_of_moved_photo_clips(kinetics_root):
         assert err < 0.5 * shuffled
     plain = C.ClipDataset(infos, num_clips=2, size=64, stride=8)
     assert "match" not in plain[0]  # off: the paper's batch has no match key
+
+
+def test_gray_jitter_changes_each_frames_gray_input_only():
+    rng = np.random.default_rng(0)
+    frames = rng.integers(0, 256, (4, 32, 32, 3), dtype=np.uint8)
+    plain = C.clip_tensors(frames, 32, 8)
+    jit = C.clip_tensors(frames, 32, 8, gray_jitter=0.3, rng=np.random.default_rng(1))
+    again = C.clip_tensors(frames, 32, 8, gray_jitter=0.3, rng=np.random.default_rng(1))
+    assert torch.equal(jit["ab"], plain["ab"])  # the color targets are untouched
+    assert torch.equal(jit["gray"], again["gray"]) and jit["gray"].dtype == torch.float32  # drawn from rng alone
+    diff = (jit["gray"] - plain["gray"]).abs().mean(dim=(1, 2, 3))  # per frame
+    assert (diff > 0.01).all() and jit["gray"].min() >= -1 and jit["gray"].max() <= 1
+    moved = (jit["gray"] - plain["gray"]).mean(dim=(1, 2, 3))
+    assert len(set(np.round(moved.numpy(), 4))) == 4  # every frame changed its own way
+    zero = C.clip_tensors(frames, 32, 8, gray_jitter=0.0, rng=np.random.default_rng(1))
+    assert torch.equal(zero["gray"], plain["gray"])
+    with pytest.raises(InputError, match="gray_jitter"):
+        C.ClipDataset([C.VideoInfo("x", 24.0, 10, 0.4, 32, 32)], num_clips=1, gray_jitter=2)

@@ -83,7 +83,7 @@ def test_same_seed_same_clips_new_epoch_new_clips(synth_root, tmp_path):
     assert all(torch.equal(x, y) for x, y in zip(epoch0, same))
     assert not all(torch.equal(x, y) for x, y in zip(epoch0, epoch1))
     assert not all(torch.equal(x, y) for x, y in zip(epoch0, other))
-    loader.sampler.set_epoch(0)  # what Lightning calls: epoch 0 again is the same clips
+    loader.sampler.seek(0)  # epoch 0 again is the same clips
     assert all(torch.equal(x["gray"], y) for x, y in zip(loader, epoch0))
 
 
@@ -115,7 +115,7 @@ def test_real_data_default_size(kinetics_root, tmp_path):
 
 
 def test_lightning_fit_sets_epochs(synth_root, tmp_path):
-    """Under a Trainer, each epoch gets new clips (Lightning calls sampler.set_epoch)."""
+    """Under a Trainer, each epoch gets new clips (the sampler advances its own epoch)."""
     import lightning as L
 
     seen = []

@@ -18,3 +18,4 @@ target_scale: 0.0         # ... and scaled by up to 1 + this (log-uniform)
 photo_prob: 0.0           # fraction of clips made from ONE frame under a known random motion (data.clips.photo_clip)
 photo_shift: 0.05         # their velocity: up to this fraction of the crop's side per frame
 photo_scale: 0.05         # their zoom: up to 1 + this per frame
+gray_jitter: 0.0          # per-frame photometric change of the gray input only (clips.jitter_lightness; 0: off)

@@ -4,6 +4,7 @@ from pathlib import Path
 
 # conf/ lives at the repository root (lightning-hydra-template layout); the package is installed editable from it.
 CONF_DIR = str(Path(__file__).resolve().parents[3] / "conf")
+PROG: str | None = None  # "vidcolor <command>" when started through `vidcolor` (cli/main.py sets it)
 
 
 def user_errors(fn):
@@ -21,7 +22,7 @@ def user_errors(fn):
         try:
             return fn(*args, **kwargs)
         except VidcolorError as err:
-            print(f"{sys.argv[0]}: error: {err}", file=sys.stderr)
+            print(f"{PROG or sys.argv[0]}: error: {err}", file=sys.stderr)
             sys.exit(2)
 
     return wrapper

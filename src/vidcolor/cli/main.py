@@ -34,8 +34,13 @@ def main() -> None:
         print(usage(), file=sys.stderr)
         sys.exit(2)
     command = sys.argv.pop(1)
-    sys.argv[0] = f"vidcolor {command}"
     module = importlib.import_module(COMMANDS[command][0])
+    # Hydra reads the overrides from sys.argv[1:]; Lightning's DDP launcher re-runs `python sys.argv[0]
+    # sys.argv[1:]` for the other ranks: argv[0] must be a script that runs this command (each cli module does)
+    sys.argv[0] = module.__file__
+    import vidcolor.cli
+
+    vidcolor.cli.PROG = f"vidcolor {command}"
     from vidcolor.errors import VidcolorError
 
     try:

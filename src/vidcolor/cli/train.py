@@ -85,8 +85,13 @@ def train(cfg: DictConfig) -> dict[str, float]:
     loggers = _instantiate_all(cfg.get("logger"))
     if not loggers:  # LearningRateMonitor refuses to run without a logger
         callbacks = [c for c in callbacks if not isinstance(c, L.pytorch.callbacks.LearningRateMonitor)]
+    trainer_kwargs = {}
+    if cfg.trainer.get("sync_batchnorm") and cfg.trainer.get("accelerator") == "cpu":
+        log.warning("trainer.sync_batchnorm ignored on CPU (torch's SyncBatchNorm needs GPUs): BatchNorm "
+                    "statistics stay per process")
+        trainer_kwargs["sync_batchnorm"] = False
     trainer = hydra.utils.instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False,
-                                      plugins=[AtomicCheckpointIO()])
+                                      plugins=[AtomicCheckpointIO()], **trainer_kwargs)
     trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
     # every_n_train_steps need not divide max_steps: leave the final state as last.ckpt too
     ckpt_cb = trainer.checkpoint_callback

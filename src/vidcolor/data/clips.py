@@ -20,7 +20,7 @@ from typing import Iterator, Sequence
 import cv2
 import numpy as np
 import torch
-from torch.utils.data import Dataset, Sampler
+from torch.utils.data import DataLoader, Dataset, Sampler
 
 from vidcolor.data.color import ab_at_resolution, lightness_to_input, rgb_to_lab
 from vidcolor.errors import InputError
@@ -243,6 +243,28 @@ def photo_clip(image: np.ndarray, num_frames: int, rng: np.random.Generator, shi
     return crop_frames([image] * num_frames, boxes, flip=mirror), boxes, mirror
 
 
+def jitter_lightness(L: np.ndarray, rng: np.random.Generator, strength: float) -> np.ndarray:
+    """Independent photometric changes of each frame's lightness, so that matching cannot rely on equal
+    intensities (a moved photo is otherwise pixel-identical to itself): L ``float T H W`` in [0, 100] -> same.
+
+    Per frame, with s = `strength`: contrast about the frame mean x e^U(-s, s), brightness + U(-s, s) * 25,
+    gamma e^U(-s, s), a Gaussian blur of sigma U(0, 5 s) px half of the time, noise of std U(0, 10 s); clipped.
+    """
+    import cv2
+
+    out = np.empty_like(L, dtype=np.float32)
+    for t, frame in enumerate(np.asarray(L, np.float32)):
+        c, b, g = np.exp(rng.uniform(-strength, strength)), rng.uniform(-strength, strength) * 25, \
+            np.exp(rng.uniform(-strength, strength))
+        x = (frame - frame.mean()) * c + frame.mean() + b
+        x = 100.0 * (np.clip(x, 0, 100) / 100.0) ** g
+        if rng.random() < 0.5:
+            x = cv2.GaussianBlur(x, (0, 0), sigmaX=max(float(rng.uniform(0, 5 * strength)), 1e-3))
+        x = x + rng.normal(0.0, rng.uniform(0, 10 * strength), size=x.shape)
+        out[t] = np.clip(x, 0, 100)
+    return out
+
+
 def box_correspondence(src: Box, dst: Box, size: int, stride: int, flip: bool = False) -> np.ndarray:
     """Where each feature cell of the crop `src` is in the crop `dst` of the same image, both resized to
     size x size (``h = w = size // stride`` cells, row-major; mirrored when `flip`): ``int64 h*w``, the index of
@@ -261,15 +283,18 @@ def box_correspondence(src: Box, dst: Box, size: int, stride: int, flip: bool = 
     return np.where((cx >= 0) & (cy >= 0), cy * n + cx, -1).reshape(-1)
 
 
-def clip_tensors(frames: np.ndarray | Sequence[np.ndarray], size: int = 256, stride: int = 8) -> dict[str, torch.Tensor]:
+def clip_tensors(frames: np.ndarray | Sequence[np.ndarray], size: int = 256, stride: int = 8,
+                 gray_jitter: float = 0.0, rng: np.random.Generator | None = None) -> dict[str, torch.Tensor]:
     """RGB ``uint8 T H W 3`` (or T frames of any sizes) -> {"gray": ``float32 T 1 size size`` in [-1, 1], "ab": ``float32 T 2 h w``}, h = size/stride.
 
     The gray input is color.gray_input's formula (L / 50 - 1) on the resized frames; ab is their Lab ab averaged
-    over each stride x stride cell (the feature resolution).
+    over each stride x stride cell (the feature resolution). gray_jitter > 0: the gray input only (never the ab
+    targets) goes through `jitter_lightness` first, drawn from rng.
     """
     resized = np.stack([_resize(f, size) for f in frames])  # T S S 3
     lab = rgb_to_lab(resized)  # T S S 3
-    gray = lightness_to_input(lab[..., 0])[:, None]  # T 1 S S
+    L = lab[..., 0] if gray_jitter <= 0 else jitter_lightness(lab[..., 0], rng, gray_jitter)  # T S S
+    gray = lightness_to_input(L)[:, None].astype(np.float32)  # T 1 S S
     ab = ab_at_resolution(lab, (size // stride, size // stride))  # T 2 h w
     return {"gray": torch.from_numpy(np.ascontiguousarray(gray)), "ab": torch.from_numpy(ab)}
 
@@ -278,22 +303,65 @@ class EpochSampler(Sampler[int]):
     """Yields clip keys ``epoch * num_clips + i``: a clip's randomness depends only on (seed, key), so clips are the
     same whatever the number of workers, and differ between epochs.
 
-    Lightning calls `set_epoch` before each epoch; each iteration also advances the epoch itself, so wrappers
-    that do not forward `set_epoch` (e.g. Lightning's DistributedSamplerWrapper) still get fresh clips.
+    The sampler counts its own position: each pass yields the rest of the current epoch and moves to the next.
+    `seek` sets it (a resume: `ResumableLoader.load_state_dict`). It has no ``set_epoch``: after a resume from a
+    checkpoint written at an epoch's last batch Lightning's epoch number lags the clips' epoch by one, and its
+    ``set_epoch`` would replay an epoch. Under DDP (torch.distributed initialised when a pass starts) rank r of W
+    takes keys ``r, r + W, ...`` of each epoch, ``num_clips // W`` of them (the trainer runs with
+    ``use_distributed_sampler=False``: the sampler shards itself, so its position is one number on every rank).
     """
 
     def __init__(self, num_clips: int, epoch: int = 0):
-        self.num_clips, self.epoch = int(num_clips), int(epoch)
+        self.num_clips, self.epoch, self.offset = int(num_clips), int(epoch), 0
 
-    def set_epoch(self, epoch: int) -> None:
-        self.epoch = int(epoch)
+    @staticmethod
+    def _shard() -> tuple[int, int]:
+        dist = torch.distributed
+        if dist.is_available() and dist.is_initialized():
+            return dist.get_rank(), dist.get_world_size()
+        return 0, 1
+
+    def seek(self, epoch: int, offset: int = 0) -> None:
+        """Start the next pass at epoch `epoch`, skipping the first `offset` keys of this rank's share."""
+        self.epoch, self.offset = int(epoch), int(offset)
 
     def __len__(self) -> int:
-        return self.num_clips
+        return self.num_clips // self._shard()[1]
 
     def __iter__(self) -> Iterator[int]:
-        epoch, self.epoch = self.epoch, self.epoch + 1
-        return iter(range(epoch * self.num_clips, (epoch + 1) * self.num_clips))
+        rank, world = self._shard()
+        epoch, offset = self.epoch, self.offset
+        self.epoch, self.offset = epoch + 1, 0
+        keys = range(epoch * self.num_clips + rank, (epoch + 1) * self.num_clips, world)[:len(self)]
+        return iter(keys[offset:])
+
+
+class ResumableLoader(DataLoader):
+    """A DataLoader over an `EpochSampler` whose position is part of the checkpoint: Lightning stores
+    `state_dict()` with its loops and, on resume, calls `load_state_dict` before iterating and then expects only the
+    rest of the epoch, which the sampler yields. The position is ``batches_done()`` training batches (the trainer's
+    ``global_step`` x gradient accumulation: exact whatever the loader has prefetched); every epoch has ``len(self)``
+    batches (``drop_last``), so it maps to (epoch, offset) alone. Without a trainer (``batches_done`` None or
+    returning None) the state is the start of the sampler's next epoch."""
+
+    def __init__(self, *args, batches_done=None, **kwargs):
+        super().__init__(*args, **kwargs)
+        if not isinstance(self.sampler, EpochSampler):
+            raise TypeError(f"ResumableLoader needs an EpochSampler, got {type(self.sampler).__name__}")
+        self.batches_done = batches_done
+
+    def state_dict(self) -> dict[str, int]:
+        done = self.batches_done() if self.batches_done is not None else None
+        done = self.sampler.epoch * len(self) if done is None else done
+        return {"batches_done": int(done), "batches_per_epoch": len(self), "batch_size": int(self.batch_size)}
+
+    def load_state_dict(self, state: dict) -> None:
+        if (state.get("batches_per_epoch"), state.get("batch_size")) != (len(self), self.batch_size):
+            raise InputError(f"resume: the checkpoint's loader had {state.get('batches_per_epoch')} batches of "
+                             f"{state.get('batch_size')} per epoch, this run has {len(self)} of {self.batch_size}; "
+                             "resume with the same data.clips_per_epoch, data.batch_size and number of processes")
+        epoch, batches = divmod(int(state["batches_done"]), len(self))
+        self.sampler.seek(epoch, batches * self.batch_size)
 
 
 class ClipDataset(Dataset):
@@ -309,7 +377,7 @@ class ClipDataset(Dataset):
                  size: int = 256, stride: int = 8, seed: int = 0, augment: bool = False,
                  folder_fps: float = DEFAULT_FOLDER_FPS, order: str = "random", max_retries: int = 10,
                  target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
-                 photo_shift: float = 0.05, photo_scale: float = 0.05):
+                 photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0):
         if not videos:
             raise InputError("no usable videos for clips: check the dataset root and split (see skipped warnings)")
         if size % stride:
@@ -326,6 +394,9 @@ class ClipDataset(Dataset):
                 raise InputError(f"data.{name}={value}: must be in [0, 1) (a fraction of the crop's side)")
         if not 0 <= photo_prob <= 1:
             raise InputError(f"data.photo_prob={photo_prob}: must be a probability in [0, 1]")
+        if not 0 <= gray_jitter <= 1:
+            raise InputError(f"data.gray_jitter={gray_jitter}: must be in [0, 1] (0: off)")
+        self.gray_jitter = float(gray_jitter)
         self.target_shift, self.target_scale = float(target_shift), float(target_scale)
         self.photo_prob, self.photo_shift, self.photo_scale = float(photo_prob), float(photo_shift), float(photo_scale)
         self._failures = multiprocessing.Value("i", 0)  # inherited by workers (fork and spawn alike)
@@ -375,7 +446,7 @@ class ClipDataset(Dataset):
             boxes = [(0, 0, w, h)] * (len(frames) - 1)
             boxes.append(jittered_box(boxes[0], h, w, rng, self.target_shift, self.target_scale))
             frames = crop_frames(frames, boxes)
-        item = clip_tensors(frames, self.size, self.stride)
+        item = clip_tensors(frames, self.size, self.stride, self.gray_jitter, rng)
         item["video_idx"] = torch.tensor(video_idx, dtype=torch.long)
         if self.photo_prob > 0:  # the true match of each target cell in the last reference (-1: unknown)
             cells = (self.size // self.stride) ** 2

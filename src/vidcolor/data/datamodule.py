@@ -5,7 +5,8 @@ feature resolution (h = H / stride), ``video_idx B`` long (index into `train_vid
 
 An epoch is `clips_per_epoch` random clips. Clip ``i`` of epoch ``e`` is drawn from ``rng([seed, e * clips_per_epoch
 + i])`` (see clips.EpochSampler), so the same seed gives the same clips with any number of workers, and each
-epoch gives new ones. The validation set is a fixed clip per held-out video, for colorization previews.
+epoch gives new ones. The loader's position is saved in checkpoints (clips.ResumableLoader): a resume at any step
+continues with the clips of the uninterrupted run. The validation set is a fixed clip per held-out video, for colorization previews.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader
 
-from vidcolor.data.clips import ClipDataset, EpochSampler, build_index, clip_span_sec, default_cache_path
+from vidcolor.data.clips import ClipDataset, EpochSampler, ResumableLoader, build_index, clip_span_sec, default_cache_path
 from vidcolor.errors import InputError
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoInfo
 
@@ -64,7 +65,7 @@ class KineticsClips(L.LightningDataModule):
                  persistent_workers: bool = False, pin_memory: bool = False,
                  folder_fps: float = DEFAULT_FOLDER_FPS, cache_dir: str | None = None, max_retries: int = 10,
                  target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
-                 photo_shift: float = 0.05, photo_scale: float = 0.05):
+                 photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0):
         super().__init__()
         self.save_hyperparameters()
         self.root = Path(root)
@@ -128,7 +129,7 @@ class KineticsClips(L.LightningDataModule):
                       folder_fps=hp.folder_fps, max_retries=hp.max_retries)
         # recipe options (all off in the paper): the target's own crop, clips made from one frame under known motion
         recipe = dict(target_shift=hp.target_shift, target_scale=hp.target_scale, photo_prob=hp.photo_prob,
-                      photo_shift=hp.photo_shift, photo_scale=hp.photo_scale)
+                      photo_shift=hp.photo_shift, photo_scale=hp.photo_scale, gray_jitter=hp.gray_jitter)
         self.train_set = ClipDataset(train, hp.clips_per_epoch, augment=hp.augment, order="random", **common,
                                      **recipe)
         if val:
@@ -136,18 +137,25 @@ class KineticsClips(L.LightningDataModule):
 
     # ------------------------------------------------------------------------------------------ loaders
 
-    def _loader(self, dataset, sampler=None, drop_last=False) -> DataLoader:
+    def _loader(self, dataset, loader_cls=DataLoader, **kwargs) -> DataLoader:
         hp = self.hparams
-        return DataLoader(dataset, batch_size=hp.batch_size, sampler=sampler, shuffle=False,
-                          num_workers=hp.num_workers, persistent_workers=hp.persistent_workers and hp.num_workers > 0,
-                          pin_memory=hp.pin_memory, worker_init_fn=worker_init if hp.num_workers > 0 else None,
-                          drop_last=drop_last)
+        return loader_cls(dataset, batch_size=hp.batch_size, shuffle=False, num_workers=hp.num_workers,
+                          persistent_workers=hp.persistent_workers and hp.num_workers > 0, pin_memory=hp.pin_memory,
+                          worker_init_fn=worker_init if hp.num_workers > 0 else None, **kwargs)
 
-    def train_dataloader(self) -> DataLoader:
+    def _batches_done(self) -> int | None:
+        """Training batches consumed so far (the resume position), from the attached trainer."""
+        trainer = self.trainer
+        return None if trainer is None else trainer.global_step * trainer.accumulate_grad_batches
+
+    def train_dataloader(self) -> ResumableLoader:
+        """Random clips in a resumable order: a checkpoint written at any step resumes with the clips that the
+        uninterrupted run would have seen (`clips.ResumableLoader`; under DDP each rank its own share)."""
         self.setup("fit")
         # drop a ragged last batch (BatchNorm on a batch of one fails), unless an epoch is smaller than a batch
         drop_last = self.hparams.clips_per_epoch >= self.hparams.batch_size
-        return self._loader(self.train_set, EpochSampler(self.hparams.clips_per_epoch), drop_last)
+        return self._loader(self.train_set, ResumableLoader, sampler=EpochSampler(self.hparams.clips_per_epoch),
+                            drop_last=drop_last, batches_done=self._batches_done)
 
     def val_dataloader(self):
         self.setup("validate")

@@ -1,0 +1,65 @@
+"""Exact resume with the real datamodule: a run killed (SIGKILL) in the middle of an epoch, resumed from its
+last.ckpt, ends with the uninterrupted run's weights bit for bit (the clips after the resume are the same)."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from synthetic import make_kinetics_root
+from test_train import ROOT, _assert_same, centroids_file, compose_train  # noqa: F401 (fixture)
+from vidcolor.cli.train import train
+
+TESTS = Path(__file__).resolve().parent
+VIDCOLOR = str(Path(sys.executable).with_name("vidcolor"))
+
+
+@pytest.fixture(scope="module")
+def video_root(tmp_path_factory):
+    root = tmp_path_factory.mktemp("kin")
+    make_kinetics_root(root, num_videos=4, num_frames=24, fps=24.0, size=48)
+    return root
+
+
+def _overrides(root, out: Path, centroids: Path, steps: int, extra=()) -> list[str]:
+    # the real KineticsClips: 8 clips an epoch = 4 batches of 2, one loader worker (it prefetches ahead)
+    return [f"paths.root_dir={ROOT}", f"paths.output_dir={out}", f"colors.path={centroids}", f"data.root={root}",
+            "data.size=32", "data.batch_size=2", "data.clips_per_epoch=8", "data.num_workers=1", "data.val_fraction=0",
+            f"+data.cache_dir={out.parent / 'cache'}", "data.augment=true", "data.target_shift=0.2",
+            "model.net.dim=8", "model.net.backbone_channels=8", "model.net.head_channels=8", "model.optimizer.lr=0.01",
+            f"trainer.max_steps={steps}", "trainer.log_every_n_steps=1", "+trainer.enable_progress_bar=false",
+            "+trainer.enable_model_summary=false", "trainer.deterministic=true", "~callbacks.progress_bar",
+            "~callbacks.snapshots", "callbacks.model_checkpoint.every_n_train_steps=2", "~logger", "seed=3", *extra]
+
+
+def _weights(path: Path) -> dict:
+    return torch.load(path, map_location="cpu", weights_only=True)
+
+
+@pytest.mark.parametrize("kill_step, resume_step", [(7, 6), (5, 4)])  # mid-epoch; at an epoch's last batch
+def test_killed_run_resumes_with_the_same_clips(tmp_path, video_root, centroids_file, kill_step, resume_step):
+    steps = 10
+    straight = tmp_path / "straight"
+    train(compose_train(_overrides(video_root, straight, centroids_file, steps)))
+
+    killed = tmp_path / "killed"
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
+           "OMP_NUM_THREADS": str(torch.get_num_threads())}  # float sums depend on the thread count
+    run = subprocess.run([VIDCOLOR, "train", *_overrides(video_root, killed, centroids_file, steps, [
+        "+callbacks.kill._target_=synthetic.kill_at_callback", f"+callbacks.kill.step={kill_step}",
+        f"hydra.run.dir={killed}"])], capture_output=True, text=True, env=env, timeout=300)
+    assert run.returncode == -9, run.stderr[-2000:]  # really killed, mid-run
+    last = killed / "checkpoints" / "last.ckpt"
+    assert _weights(last)["global_step"] == resume_step
+
+    resumed = tmp_path / "resumed"
+    train(compose_train(_overrides(video_root, resumed, centroids_file, steps, [f"ckpt_path={last}"])))
+    a, b = _weights(straight / "checkpoints" / "last.ckpt"), _weights(resumed / "checkpoints" / "last.ckpt")
+    assert a["global_step"] == b["global_step"] == steps
+    _assert_same(a["state_dict"], b["state_dict"], "state_dict")
+    _assert_same(a["optimizer_states"], b["optimizer_states"], "optimizer")
