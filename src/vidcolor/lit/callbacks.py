@@ -22,6 +22,12 @@ def _shard(items: list, trainer: pl.Trainer) -> list:
     return items[trainer.global_rank :: max(1, trainer.world_size)]
 
 
+def _metric_device(net) -> torch.device:
+    """Where the metric states live: the net's device (NCCL gathers from there), CPU for MPS (no float64)."""
+    device = next(net.parameters()).device
+    return torch.device("cpu") if device.type == "mps" else device
+
+
 class _TrackingValidation(pl.Callback):
     def __init__(self, propagator, every_n_epochs: int = 1, max_frames: int | None = None, on_start: bool = False):
         self.propagator = propagator
@@ -82,7 +88,7 @@ class DavisValidation(_TrackingValidation):
         from vidcolor.tasks.segments import PointerSegmentTracker
 
         tracker = PointerSegmentTracker(net, self.propagator)
-        metric = DavisJF().to(next(net.parameters()).device)
+        metric = DavisJF().to(_metric_device(net))  # a rank with no sequence still joins the DDP gather
         for _, frames, masks in _shard(self._load(), trainer):
             metric.update(masks, np.asarray(tracker(frames, masks[0])))
         scores = metric.compute()
@@ -113,7 +119,7 @@ class JhmdbValidation(_TrackingValidation):
 
         tracker = PointerKeypointTracker(net, self.propagator, **self.keypoints)
         # made before the loop so a rank with no video still joins the DDP reduction
-        metric = PCK(num_joints=NUM_JOINTS, protocol=self.protocol).to(next(net.parameters()).device)
+        metric = PCK(num_joints=NUM_JOINTS, protocol=self.protocol).to(_metric_device(net))
         for sample in _shard(self._load(), trainer):
             frames, kps, vis = sample.frames, sample.keypoints, sample.visible
             if self.max_frames:

@@ -214,7 +214,9 @@ class DavisJF(Metric):
     """torchmetrics J&F over whole sequences: `update(gt T H W, pred T H W)` per sequence, `compute() -> dict`.
 
     State: one row per object, (J mean, J recall, J decay, F mean, F recall, F decay), in a list state reduced by
-    concatenation, so DDP ranks that scored different sequences merge to the same figures as one process.
+    concatenation, so DDP ranks that scored different sequences merge to the same figures as one process. A rank
+    that scored nothing contributes ``0 6`` rows (`sync`): torchmetrics' own stand-in for an empty list is 1-D, so its
+    shape exchange would not match the others' (gloo: "collective mismatch").
     """
 
     full_state_update = False
@@ -225,19 +227,28 @@ class DavisJF(Metric):
         self.bound_th = bound_th
         self.add_state("object_stats", default=[], dist_reduce_fx="cat")  # list of O 6 float64
 
+    def _rows(self, rows) -> torch.Tensor:
+        # on the metric's device so DDP (NCCL) can gather it; float64 as the official numpy code, except on MPS
+        dtype = torch.float32 if self.device.type == "mps" else torch.float64
+        return torch.tensor(rows, dtype=dtype, device=self.device).reshape(-1, 6)
+
     def update(self, gt, pred) -> None:
         gt = gt.cpu().numpy() if isinstance(gt, torch.Tensor) else np.asarray(gt)
         pred = pred.cpu().numpy() if isinstance(pred, torch.Tensor) else np.asarray(pred)
         j, f = sequence_jf(gt, pred, self.bound_th)
-        rows = [db_statistics(jk) + db_statistics(fk) for jk, fk in zip(j, f)]
-        # on the metric's device so DDP (NCCL) can gather it; float64 as the official numpy code, except on MPS
-        dtype = torch.float32 if self.device.type == "mps" else torch.float64
-        self.object_stats.append(torch.tensor(rows, dtype=dtype, device=self.device).reshape(-1, 6))
+        self.object_stats.append(self._rows([db_statistics(jk) + db_statistics(fk) for jk, fk in zip(j, f)]))
+
+    def sync(self, *args, **kwargs) -> None:
+        if isinstance(self.object_stats, list) and not self.object_stats:
+            self.object_stats.append(self._rows([]))  # 0 6: this rank scored no sequence
+        super().sync(*args, **kwargs)
 
     def compute(self) -> dict[str, torch.Tensor]:
         stats = self.object_stats
         if isinstance(stats, list):
-            stats = torch.cat(stats) if stats else torch.full((1, 6), float("nan"), dtype=torch.float64)
+            stats = torch.cat(stats) if stats else stats
+        if not len(stats):
+            stats = torch.full((1, 6), float("nan"), dtype=torch.float64)
         mean = stats.mean(0)  # 6
         return {
             "J&F-Mean": (mean[0] + mean[3]) / 2,

@@ -1,0 +1,88 @@
+"""Distributed runs for real: 2 gloo processes on CPU.
+
+- the DAVIS J&F state merges across ranks, also when a rank scored no sequence (it must still join the gather);
+- `vidcolor train trainer=ddp` starts through the console script (Lightning re-runs the command for rank 1), writes
+  one checkpoint, and its tracking callback's J&F equals the single-process figure on the same weights.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import torch.distributed as dist
+import torch.multiprocessing as mp
+
+from vidcolor.metrics.davis import DavisJF
+
+VIDCOLOR = str(Path(sys.executable).with_name("vidcolor"))
+
+
+def _sequences():
+    rng = np.random.default_rng(0)
+    gts = [(rng.random((3, 24, 24)) < 0.4).astype(np.uint8) for _ in range(3)]
+    preds = [np.where(rng.random(g.shape) < 0.8, g, 1 - g) for g in gts]
+    return list(zip(gts, preds))
+
+
+def _rank(rank: int, world: int, port: int, share: list[int], out) -> None:
+    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port))
+    dist.init_process_group("gloo", rank=rank, world_size=world)
+    try:
+        metric = DavisJF()
+        seqs = _sequences()
+        for i in share[rank]:
+            metric.update(*seqs[i])
+        out[rank] = float(metric.compute()["J&F-Mean"])
+    finally:
+        dist.destroy_process_group()
+
+
+@pytest.mark.parametrize("shares", [[[0, 2], [1]], [[0, 1, 2], []]])  # uneven; rank 1 scores nothing
+def test_davis_metric_merges_across_gloo_ranks(shares):
+    single = DavisJF()
+    for seq in _sequences():
+        single.update(*seq)
+    expected = float(single.compute()["J&F-Mean"])
+    port = 29500 + os.getpid() % 1000 + len(shares[1])
+    with mp.Manager() as manager:
+        out = manager.dict()
+        mp.spawn(_rank, args=(2, port, shares, out), nprocs=2, join=True)
+        assert out[0] == pytest.approx(expected, abs=1e-12) and out[1] == pytest.approx(expected, abs=1e-12)
+    assert 0.1 < expected < 0.9
+
+
+def _logged(run: Path, key: str) -> list[float]:
+    with open(run / "csv" / "metrics.csv") as f:
+        return [float(r[key]) for r in csv.DictReader(f) if r.get(key)]
+
+
+@pytest.mark.shared_data
+def test_ddp_training_starts_from_the_console_script(tmp_path, davis_root, kinetics_root):
+    """2 gloo ranks through `vidcolor train`; the random-init J&F (on_start: same seed, same weights) of the DAVIS
+    callback over 3 sequences (shards 2 + 1) equals the single-process one (only on_start: after a step the
+    weights differ, a DDP batch is both ranks' clips). radius 1: a pointer that tracks
+    something even at random init, so the figure is not 0 = 0."""
+    common = ["experiment=cpu_smoke", "trainer.max_steps=1", "data.num_workers=0", "data.size=64",
+              "callbacks=tracking", "callbacks.davis_val.sequences=[blackswan,cows,dog]",
+              "callbacks.davis_val.max_frames=4", "callbacks.davis_val.every_n_epochs=1000", "~callbacks.jhmdb_val", "propagator.radius=1",
+              f"paths.data_dir={davis_root.parent}", f"data.root={kinetics_root}"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    runs = {}
+    for name, extra in (("ddp", ["trainer=ddp", "trainer.accelerator=cpu", "trainer.devices=2"]), ("one", [])):
+        run = tmp_path / name
+        proc = subprocess.run([VIDCOLOR, "train", *common, *extra, f"hydra.run.dir={run}"], capture_output=True,
+                              text=True, env=env, timeout=600)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        runs[name] = run
+    assert (runs["ddp"] / "train_ddp_process_1.log").is_file()  # rank 1 really ran, as its own process
+    assert [p.name for p in (runs["ddp"] / "checkpoints").iterdir()] == ["last.ckpt"]
+    assert torch.load(runs["ddp"] / "checkpoints" / "last.ckpt", weights_only=True)["global_step"] == 1
+    ddp, one = _logged(runs["ddp"], "val/davis/JF"), _logged(runs["one"], "val/davis/JF")
+    assert ddp[0] == pytest.approx(one[0], abs=1e-6) and ddp[0] > 0.05
