@@ -337,3 +337,17 @@ def test_slim_checkpoint_keeps_what_inference_needs(tmp_path, centroids_file):
     raw = torch.load(slim, weights_only=True)  # plain data: loads with weights_only
     assert "optimizer_states" not in raw and raw["vidcolor"]["card"] == {"trained_by": "test"}
     assert raw["vidcolor"]["global_step"] == 2 and slim.stat().st_size < full.stat().st_size
+
+
+def test_checkpoint_callbacks_may_share_a_period(tmp_path, centroids_file):
+    """last.ckpt and the kept snapshots every 2 steps both (Lightning refuses two ModelCheckpoints with one
+    state key), and a resume restores both callbacks' states."""
+    over = [o for o in tiny_overrides(tmp_path / "run", centroids_file, 4, ["~logger"]) if o != "~callbacks.snapshots"]
+    train(compose_train([*over, "callbacks.snapshots.every_n_train_steps=2"]))
+    ckpts = tmp_path / "run" / "checkpoints"
+    assert sorted(p.name for p in ckpts.iterdir()) == ["last.ckpt", "step_0000002.ckpt", "step_0000004.ckpt"]
+    keys = [k for k in _ckpt(ckpts / "last.ckpt")["callbacks"] if "RoleCheckpoint" in k]
+    assert len(keys) == 2 and any("snapshots" in k for k in keys)
+    over6 = [o.replace("trainer.max_steps=4", "trainer.max_steps=6") for o in over]
+    train(compose_train([*over6, "callbacks.snapshots.every_n_train_steps=2", f"ckpt_path={ckpts / 'last.ckpt'}"]))
+    assert (ckpts / "step_0000006.ckpt").is_file() and _ckpt(ckpts / "last.ckpt")["global_step"] == 6

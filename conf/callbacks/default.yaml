@@ -1,6 +1,7 @@
 # last.ckpt every `every_n_train_steps` (the resume point, written atomically) + kept snapshots + logging.
 model_checkpoint:
-  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  _target_: vidcolor.checkpoint.RoleCheckpoint   # ModelCheckpoint + a role in its state key (the two may share a period)
+  role: last
   dirpath: ${paths.output_dir}/checkpoints
   filename: "step_{step:07d}"
   auto_insert_metric_name: false
@@ -9,7 +10,8 @@ model_checkpoint:
   save_last: true
   save_on_train_epoch_end: false
 snapshots:
-  _target_: lightning.pytorch.callbacks.ModelCheckpoint
+  _target_: vidcolor.checkpoint.RoleCheckpoint
+  role: snapshots
   dirpath: ${paths.output_dir}/checkpoints
   filename: "step_{step:07d}"
   auto_insert_metric_name: false

@@ -1,5 +1,5 @@
 csv:
-  _target_: lightning.pytorch.loggers.CSVLogger
+  _target_: vidcolor.lit.logger.ResumableCSVLogger   # Lightning's CSVLogger, but a resume into the run dir keeps the rows
   save_dir: ${paths.output_dir}
   name: csv
   version: ""

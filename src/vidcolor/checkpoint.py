@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 import torch
+from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.plugins.io import TorchCheckpointIO
 
 from vidcolor.errors import CheckpointError
@@ -109,3 +110,19 @@ class AtomicCheckpointIO(TorchCheckpointIO):
     def save_checkpoint(self, checkpoint, path, storage_options=None) -> None:
         with atomic_path(path) as tmp:
             torch.save(checkpoint, tmp)
+
+
+class RoleCheckpoint(ModelCheckpoint):
+    """Lightning's ModelCheckpoint with a `role` ("last", "snapshots") in its state key: two of them with the same
+    ``every_n_train_steps`` otherwise share one key, and Lightning refuses to start."""
+
+    def __init__(self, role: str, **kwargs):
+        super().__init__(**kwargs)
+        self.role = str(role)
+
+    @property
+    def state_key(self) -> str:
+        return self._generate_state_key(role=self.role, monitor=self.monitor, mode=self.mode,
+                                        every_n_train_steps=self._every_n_train_steps,
+                                        every_n_epochs=self._every_n_epochs,
+                                        train_time_interval=self._train_time_interval)
