@@ -95,6 +95,23 @@ def test_track_random_net_writes_outputs(tmp_path, video_and_mask):
     assert (masks[0] == patch_mask(0)).all()                                       # frame 0 is the given mask
 
 
+def test_track_reads_gray_id_masks_and_void_as_the_scorer(tmp_path, video_and_mask):
+    """A mode-L mask of ids (0/1) is an object, not empty; DAVIS void (255) is background, not object 255."""
+    from PIL import Image
+
+    from vidcolor.cli.track import run
+
+    video, _ = video_and_mask
+    mask = patch_mask(0)
+    mask[:, :3] = 255  # a void band
+    Image.fromarray(mask, mode="L").save(tmp_path / "gray_ids.png")
+    out = tmp_path / "out"
+    run(compose_track([f"video={video}", f"mask={tmp_path / 'gray_ids.png'}", "ckpt=random", *TINY_NET,
+                       "device=cpu", "max_frames=3", f"out={out}"]))
+    masks = check_track_outputs(out, 3)
+    assert set(np.unique(masks)) <= {0, 1} and (masks[0] == patch_mask(0)).all()
+
+
 def test_track_with_no_ckpt_uses_the_shipped_model(tmp_path, video_and_mask):
     from vidcolor.checkpoint import load_checkpoint
     from vidcolor.cli.track import run

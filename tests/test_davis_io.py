@@ -126,3 +126,25 @@ def test_real_davis_mini(davis_root):
     masks = root.read_masks("blackswan")
     assert frames.shape == (50, 480, 854, 3) and masks.shape == (50, 480, 854)
     assert set(np.unique(masks)) == {0, 1}
+
+
+def test_gray_id_pngs_read_raw_as_the_official_scorer(tmp_path):
+    """Mode-L PNGs holding ids 0/1/2 (and 255 void) are ids, not 'below 128 = background'; 0/255 stays binary."""
+    ids = np.zeros((20, 30), np.uint8)
+    ids[2:6, 2:6], ids[10:14, 10:20], ids[0, :] = 1, 2, 255
+    Image.fromarray(ids, mode="L").save(tmp_path / "ids.png")
+    assert Image.open(tmp_path / "ids.png").mode == "L"
+    assert np.array_equal(read_label_png(tmp_path / "ids.png"), ids)  # raw; 255 kept for callers (void)
+    Image.fromarray(np.where(ids > 0, 255, 0).astype(np.uint8), mode="L").save(tmp_path / "binary.png")
+    assert np.array_equal(read_label_png(tmp_path / "binary.png"), (ids > 0).astype(np.uint8))
+    Image.fromarray(ids.astype(np.uint16) * 300).save(tmp_path / "wide.png")  # 16-bit gray
+    with pytest.raises(InputError, match="wide.png.*0..255"):
+        read_label_png(tmp_path / "wide.png")
+
+
+def test_void_is_read_apart_from_the_ids(tmp_path):
+    masks = np.zeros((3, 20, 30), np.uint8)
+    masks[:, 5:10, 5:10] = 1
+    masks[:, 4, :] = 255
+    ids, void = make_root(tmp_path, masks=masks, size_hw=(20, 30)).read_annotations("seq")
+    assert np.array_equal(void, masks == 255) and np.array_equal(ids, np.where(masks == 255, 0, masks))

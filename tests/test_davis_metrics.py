@@ -190,3 +190,41 @@ def test_cli_score_davis(davis_root, tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main([f"root={davis_root}", f"results={tmp_path / 'missing'}"])
     assert exit_info.value.code == 2 and "results folder not found" in capsys.readouterr().err
+
+
+def test_void_pixels_count_for_neither_j_nor_f():
+    """Official db_eval_iou / f_measure: both masks multiplied by (not void) before counting and boundaries."""
+    from vidcolor.metrics.davis import sequence_jf
+
+    gt = np.zeros((4, 40, 40), np.uint8)
+    gt[:, 10:30, 10:30] = 1
+    void = np.zeros(gt.shape, bool)
+    void[:, 8:12, :] = True  # a void band across the object's top edge
+    pred = gt.copy()
+    pred[:, 8:12, :] = 1  # wrong only inside the void band
+    j, f = sequence_jf(gt, pred, void=void)
+    assert np.allclose(j, 1.0) and np.allclose(f, 1.0)
+    j0, f0 = sequence_jf(gt, pred)  # without void the same prediction is wrong
+    assert (j0 < 0.9).all() and (f0 < 1.0).all()
+    masked = np.where(void, 0, gt), np.where(void, 0, pred)
+    assert np.array_equal(sequence_jf(*masked)[0], j)  # = scoring the masked masks
+
+
+def test_score_davis_reads_gray_id_results(tmp_path):
+    """Predictions saved as mode-L PNGs of ids score as the same palette PNGs do (not J = F = 0)."""
+    from PIL import Image
+
+    from test_davis_io import make_root
+    from vidcolor.evaluation.davis import score_results
+    from vidcolor.io.davis import write_results
+
+    root = make_root(tmp_path / "root", num_frames=5)
+    gt = root.read_masks("seq")
+    shifted = np.roll(gt, 1, axis=2)
+    names = root.frame_names("seq")
+    write_results(tmp_path / "palette", "seq", names, shifted)
+    (tmp_path / "gray" / "seq").mkdir(parents=True)
+    for name, m in zip(names, shifted):
+        Image.fromarray(m.astype(np.uint8), mode="L").save(tmp_path / "gray" / "seq" / f"{name}.png")
+    a, b = score_results(root, tmp_path / "palette"), score_results(root, tmp_path / "gray")
+    assert a["J&F-Mean"] == b["J&F-Mean"] and 0.3 < a["J&F-Mean"] < 1

@@ -37,6 +37,9 @@ def run(cfg: DictConfig) -> Path:
         frames = frames[: cfg.max_frames]
     mask = read_label_png(cfg.mask)
     check_first_mask(mask, frames, cfg.mask)
+    if (mask == 255).any():  # DAVIS void: not an object (it would become 255 label channels)
+        log.info("%s: %d void (255) pixels treated as background", cfg.mask, int((mask == 255).sum()))
+        mask = np.where(mask == 255, 0, mask).astype(np.uint8)
     embedder = propagator = None
     if cfg.method == "pointer":
         device = trackers.pick_device(cfg.device)

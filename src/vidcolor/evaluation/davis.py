@@ -49,7 +49,7 @@ def score_results(root, results_dir, sequences: Sequence[str] | None = None, pro
     sequences = list(sequences) if sequences else root.sequences()
     per_object: dict[str, tuple[np.ndarray, np.ndarray]] = {}
     for seq in _progress(sequences, progress, "score"):
-        gt = root.read_masks(seq)  # T H W
+        gt, void = root.read_annotations(seq)  # T H W ids, T H W void
         if len(gt) < 3:
             raise InputError(f"{root.masks_dir(seq)}: {len(gt)} frames; the protocol needs at least 3")
         if not gt[0].any():
@@ -57,7 +57,7 @@ def score_results(root, results_dir, sequences: Sequence[str] | None = None, pro
         names = root.frame_names(seq)
         pred = np.zeros_like(gt)
         pred[1:-1] = read_results(results_dir, seq, names[1:-1], gt.shape[1:])  # the scored frames only
-        j, f = sequence_jf(gt, pred)
+        j, f = sequence_jf(gt, pred, void=void)
         for k in range(len(j)):
             per_object[f"{seq}_{k + 1}"] = (j[k], f[k])
     out = summarize(per_object)

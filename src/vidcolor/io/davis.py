@@ -78,17 +78,23 @@ class DavisRoot:
         with Image.open(self._frame_path(seq, self.frame_names(seq)[0])) as im:
             return im.size[1], im.size[0]
 
-    def read_mask(self, seq: str, name: str) -> np.ndarray:
-        """The ground-truth mask of one frame, `uint8 H W` ids, void (255) as background; size checked."""
+    def read_annotation(self, seq: str, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """The ground truth of one frame as the official scorer reads it: (`uint8 H W` ids with void as 0,
+        `bool H W` void = 255 pixels, which J and F ignore); size checked."""
         path = self.masks_dir(seq) / f"{name}.png"
         if not self.masks_dir(seq).is_dir():
             raise InputError(f"{self.masks_dir(seq)}: no annotations for sequence {seq!r}")
-        mask = read_label_png(path)
-        mask = np.where(mask == VOID_ID, 0, mask).astype(np.uint8)
+        raw = read_label_png(path)
         size = self.frame_size(seq)
-        if mask.shape != size:
-            raise InputError(f"{path}: mask is {mask.shape[1]}x{mask.shape[0]} but frames are {size[1]}x{size[0]}")
-        return mask
+        if raw.shape != size:
+            raise InputError(f"{path}: mask is {raw.shape[1]}x{raw.shape[0]} but frames are {size[1]}x{size[0]}")
+        void = raw == VOID_ID
+        return np.where(void, 0, raw).astype(np.uint8), void
+
+    def read_mask(self, seq: str, name: str) -> np.ndarray:
+        """The ground-truth mask of one frame, `uint8 H W` ids, void (255) as background; size checked."""
+        return self.read_annotation(seq, name)[0]
+
 
     def read_first_mask(self, seq: str) -> np.ndarray:
         """The first-frame mask (the semi-supervised input), `uint8 H W`; it must hold at least one object."""
@@ -98,9 +104,14 @@ class DavisRoot:
             raise InputError(f"{self.masks_dir(seq) / name}.png: first-frame mask has no object (all background)")
         return mask
 
+    def read_annotations(self, seq: str) -> tuple[np.ndarray, np.ndarray]:
+        """Ground truth of every frame: (`uint8 T H W` ids, void as 0; `bool T H W` void); all annotated."""
+        ids, void = zip(*(self.read_annotation(seq, n) for n in self.frame_names(seq)))
+        return np.stack(ids), np.stack(void)
+
     def read_masks(self, seq: str) -> np.ndarray:
-        """Ground truth of every frame, `uint8 T H W` ids; every frame must be annotated."""
-        return np.stack([self.read_mask(seq, n) for n in self.frame_names(seq)])
+        """Ground truth of every frame, `uint8 T H W` ids (void as background); every frame must be annotated."""
+        return self.read_annotations(seq)[0]
 
 
 def write_results(results_dir: str | os.PathLike, seq: str, frame_names: list[str], masks: np.ndarray) -> None:

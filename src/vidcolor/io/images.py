@@ -51,8 +51,9 @@ def write_rgb(path: str | os.PathLike, image: np.ndarray) -> None:
 def read_label_png(path: str | os.PathLike) -> np.ndarray:
     """Read a mask PNG as `np.uint8 H W` object ids.
 
-    Palette ('P') PNGs: the palette index is the id (DAVIS-2017; 255 is kept, callers treat it as void).
-    Gray ('L'/'1') PNGs: DAVIS-2016 binary masks, value > 127 -> object 1, else background.
+    As the official DAVIS scorer reads them: the raw values are the ids, 255 is kept (callers treat it as void),
+    for palette ('P', DAVIS-2017) and gray ('L', 'I') PNGs alike, with one exception: a gray PNG whose values are
+    only 0 and 255 is a DAVIS-2016 binary mask, read as object 1 on background ('1' mode PNGs likewise).
     """
     path = Path(path)
     if not path.is_file():
@@ -62,9 +63,17 @@ def read_label_png(path: str | os.PathLike) -> np.ndarray:
             mode = im.mode
             if mode == "P":
                 return np.asarray(im, dtype=np.uint8).copy()
-            if mode in ("L", "1", "I", "I;16"):
-                arr = np.asarray(im.convert("L"), dtype=np.uint8)
-                return (arr > 127).astype(np.uint8)
+            if mode == "1":
+                return np.asarray(im, dtype=np.uint8).copy()
+            if mode in ("L", "I", "I;16"):
+                arr = np.asarray(im)
+                if arr.size and (arr.min() < 0 or arr.max() > 255):
+                    raise InputError(f"{path}: gray mask holds values {int(arr.min())}..{int(arr.max())}; object "
+                                     "ids must lie in 0..255 (255 = void)")
+                arr = arr.astype(np.uint8)
+                if np.isin(arr, (0, 255)).all():  # DAVIS-2016 form: 0 background, 255 the object
+                    return (arr == 255).astype(np.uint8)
+                return arr
     except OSError as err:
         raise InputError(f"{path}: cannot read mask ({err})") from err
     raise InputError(f"{path}: mask in mode {mode!r}; expected a palette ('P') or gray ('L') PNG of object ids")

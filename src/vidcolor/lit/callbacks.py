@@ -79,8 +79,9 @@ class DavisValidation(_TrackingValidation):
             seqs = list(self.sequences) if self.sequences else root.sequences(self.split)
             self._data = []
             for seq in seqs:
-                frames, masks = root.read_frames(seq), root.read_masks(seq)
-                self._data.append((seq, frames[: self.max_frames], masks[: self.max_frames]))
+                frames, (masks, void) = root.read_frames(seq), root.read_annotations(seq)
+                n = self.max_frames
+                self._data.append((seq, frames[:n], masks[:n], void[:n]))
         return self._data
 
     def evaluate(self, net, trainer) -> dict:
@@ -89,8 +90,8 @@ class DavisValidation(_TrackingValidation):
 
         tracker = PointerSegmentTracker(net, self.propagator)
         metric = DavisJF().to(_metric_device(net))  # a rank with no sequence still joins the DDP gather
-        for _, frames, masks in _shard(self._load(), trainer):
-            metric.update(masks, np.asarray(tracker(frames, masks[0])))
+        for _, frames, masks, void in _shard(self._load(), trainer):
+            metric.update(masks, np.asarray(tracker(frames, masks[0])), void)
         scores = metric.compute()
         return {"val/davis/J": scores["J-Mean"], "val/davis/F": scores["F-Mean"], "val/davis/JF": scores["J&F-Mean"]}
 

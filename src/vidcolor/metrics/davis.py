@@ -148,15 +148,21 @@ def _frame_jf(gt_k: np.ndarray, pred_k: np.ndarray, kernel: np.ndarray) -> tuple
     return j, f
 
 
-def sequence_jf(gt: np.ndarray, pred: np.ndarray, bound_th: float = BOUND_TH) -> tuple[np.ndarray, np.ndarray]:
+def sequence_jf(gt: np.ndarray, pred: np.ndarray, bound_th: float = BOUND_TH,
+                void: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Per-object per-frame J and F of one sequence, semi-supervised protocol.
 
     gt, pred: `int T H W` object ids over ALL frames (T >= 3); pred frames 0 and T-1 are not looked at.
+    void: `bool T H W` pixels left out of both J and the boundaries (official: masks x not void), or None.
     Returns (J, F), each `float64 N T-2` for objects 1..N (N = max id of gt[0]) on frames 1..T-2.
     """
     gt = np.asarray(gt)
     pred = np.asarray(pred)
     assert gt.shape == pred.shape and gt.ndim == 3, (gt.shape, pred.shape)
+    if void is not None and np.asarray(void).any():
+        void = np.asarray(void, bool)
+        assert void.shape == gt.shape, (void.shape, gt.shape)
+        gt, pred = np.where(void, 0, gt), np.where(void, 0, pred)
     num_objects = int(gt[0].max())
     kernel = disk(bound_pixels(*gt.shape[-2:], bound_th))
     j = np.empty((num_objects, len(gt) - 2))
@@ -211,7 +217,8 @@ def summarize(per_object: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict:
 
 
 class DavisJF(Metric):
-    """torchmetrics J&F over whole sequences: `update(gt T H W, pred T H W)` per sequence, `compute() -> dict`.
+    """torchmetrics J&F over whole sequences: `update(gt T H W, pred T H W, void T H W | None)` per sequence,
+    `compute() -> dict`.
 
     State: one row per object, (J mean, J recall, J decay, F mean, F recall, F decay), in a list state reduced by
     concatenation, so DDP ranks that scored different sequences merge to the same figures as one process. A rank
@@ -232,10 +239,10 @@ class DavisJF(Metric):
         dtype = torch.float32 if self.device.type == "mps" else torch.float64
         return torch.tensor(rows, dtype=dtype, device=self.device).reshape(-1, 6)
 
-    def update(self, gt, pred) -> None:
+    def update(self, gt, pred, void=None) -> None:
         gt = gt.cpu().numpy() if isinstance(gt, torch.Tensor) else np.asarray(gt)
         pred = pred.cpu().numpy() if isinstance(pred, torch.Tensor) else np.asarray(pred)
-        j, f = sequence_jf(gt, pred, self.bound_th)
+        j, f = sequence_jf(gt, pred, self.bound_th, void)
         self.object_stats.append(self._rows([db_statistics(jk) + db_statistics(fk) for jk, fk in zip(j, f)]))
 
     def sync(self, *args, **kwargs) -> None:
