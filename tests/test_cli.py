@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
+import torch
 import pytest
 
 from synthetic import make_corrupt_video, make_kinetics_root, make_moving_texture_video, moving_texture_frames
@@ -139,8 +140,17 @@ def _bad_inputs(tmp_path, video, mask):
     corrupt = make_corrupt_video(tmp_path / "random.mp4")
     garbage = tmp_path / "garbage.ckpt"
     garbage.write_bytes(b"this is not a checkpoint\n" * 20)
+    crafted = tmp_path / "crafted.ckpt"
+    torch.save({"state_dict": _Touch(tmp_path / "code_ran")}, crafted)  # unpickling it would create a file
+    a_file = tmp_path / "a_file"
+    a_file.write_text("not a folder")
     ident = ["method=identity"]
     return {
+        "missing_video": ([f"video={tmp_path / 'nothere.mp4'}", f"mask={mask}", *ident], tmp_path / "nothere.mp4"),
+        "out_not_writable": ([f"video={video}", f"mask={mask}", f"out={a_file / 'out'}", *ident], a_file / "out"),
+        "bad_propagator": ([f"video={video}", f"mask={mask}", "ckpt=random", *TINY_NET, "device=cpu",
+                            "propagator.temperature=-1"], "temperature"),
+        "crafted_ckpt": ([f"video={video}", f"mask={mask}", f"ckpt={crafted}", "device=cpu"], crafted),
         "mask_size": ([f"video={video}", f"mask={wrong_size}", *ident], wrong_size),
         "empty_mask": ([f"video={video}", f"mask={empty}", *ident], empty),
         "corrupt_video": ([f"video={corrupt}", f"mask={mask}", *ident], corrupt),
@@ -148,16 +158,63 @@ def _bad_inputs(tmp_path, video, mask):
     }
 
 
-@pytest.mark.parametrize("case", ["mask_size", "empty_mask", "corrupt_video", "garbage_ckpt"])
+class _Touch:
+    """Pickles as a call that creates `path`: what a crafted checkpoint would run when loaded."""
+
+    def __init__(self, path):
+        self.path = Path(path)
+
+    def __reduce__(self):
+        return (Path.touch, (self.path,))
+
+
+BAD_TRACK = ["missing_video", "out_not_writable", "bad_propagator", "crafted_ckpt", "mask_size", "empty_mask",
+             "corrupt_video", "garbage_ckpt"]
+
+
+@pytest.mark.parametrize("case", BAD_TRACK)
 def test_track_bad_input_is_one_line_exit_2(tmp_path, video_and_mask, case):
     video, mask = video_and_mask
     overrides, named = _bad_inputs(tmp_path, video, mask)[case]
+    if not any(o.startswith("out=") for o in overrides):
+        overrides = [*overrides, f"out={tmp_path / 'out'}"]
     res = vidcolor("track", *overrides, f"hydra.run.dir={tmp_path / 'run'}")
     assert res.returncode == 2, res.stderr
     lines = res.stderr.strip().splitlines()
     assert len(lines) == 1, res.stderr
     assert lines[0].startswith("vidcolor track: error: ") and str(named) in lines[0]
     assert "Traceback" not in res.stdout + res.stderr
+    assert not (tmp_path / "code_ran").exists()  # the crafted checkpoint ran nothing
+    assert not (tmp_path / "out" / "masks").exists()  # nothing half-written under the final name
+    if case == "missing_video":
+        assert "does not exist" in lines[0]
+
+
+def test_track_write_failure_leaves_no_partial_masks(tmp_path, video_and_mask, monkeypatch):
+    """The disk fills up after 2 of 6 masks: one InputError naming the folder; no masks/ folder at all."""
+    import errno
+
+    import vidcolor.io.davis as davis_io
+    from vidcolor.cli.track import run
+    from vidcolor.errors import InputError
+
+    real, calls = davis_io.write_label_png, []
+
+    def full_disk(path, labels, *args, **kwargs):
+        calls.append(path)
+        if len(calls) > 2:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return real(path, labels, *args, **kwargs)
+
+    monkeypatch.setattr(davis_io, "write_label_png", full_disk)
+    video, mask = video_and_mask
+    out = tmp_path / "out"
+    with pytest.raises(InputError, match="No space left on device"):
+        run(compose_track([f"video={video}", f"mask={mask}", "method=identity", f"out={out}"]))
+    assert len(calls) == 3 and not (out / "masks").exists() and not list(out.glob(".masks*"))
+    monkeypatch.setattr(davis_io, "write_label_png", real)
+    run(compose_track([f"video={video}", f"mask={mask}", "method=identity", f"out={out}"]))  # a rerun: whole
+    check_track_outputs(out, 6)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -286,3 +343,23 @@ def test_no_command_prints_usage_exit_2():
 def test_help_exits_0():
     res = vidcolor("--help")
     assert res.returncode == 0 and "usage: vidcolor <command>" in res.stdout
+
+
+@pytest.mark.parametrize("case", ["garbage", "truncated", "crafted", "slim"])
+def test_train_resume_from_a_bad_checkpoint_is_one_line(tmp_path, case):
+    """ckpt_path= a random, truncated, crafted (would run code) or inference-only file: exit 2 naming it."""
+    path = tmp_path / f"{case}.ckpt"
+    if case == "garbage":
+        path.write_bytes(np.random.default_rng(0).bytes(2000))
+    elif case == "truncated":
+        torch.save({"state_dict": {"w": torch.zeros(100)}, "loops": {}}, path)
+        path.write_bytes(path.read_bytes()[:300])
+    elif case == "crafted":
+        torch.save({"state_dict": _Touch(tmp_path / "code_ran")}, path)
+    else:
+        torch.save({"state_dict": {"net.w": torch.zeros(2)}, "centroids": torch.zeros(16, 2)}, path)
+    res = vidcolor("train", "experiment=cpu_smoke", f"ckpt_path={path}", f"hydra.run.dir={tmp_path / 'run'}")
+    lines = res.stderr.strip().splitlines()
+    assert res.returncode == 2 and len(lines) == 1, res.stderr[-2000:]
+    assert lines[0].startswith("vidcolor train: error: ") and str(path) in lines[0]
+    assert not (tmp_path / "code_ran").exists()

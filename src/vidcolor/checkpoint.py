@@ -39,8 +39,9 @@ def _net_config(ckpt: dict) -> dict | None:
     return None
 
 
-def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
-    """Rebuild the embedding net from the config stored in the checkpoint (no training config needed)."""
+def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
+    """The checkpoint's dict, unpickled as data only (``weights_only=True``: a crafted file cannot run code);
+    anything else is one CheckpointError naming the file."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"{path}: checkpoint not found; pass the .ckpt written by `vidcolor train` "
@@ -53,6 +54,23 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
                               "pass a .ckpt written by `vidcolor train`") from err
     if not isinstance(ckpt, dict):
         raise CheckpointError(f"{path}: not a vidcolor checkpoint (a {type(ckpt).__name__}, not a dict)")
+    return ckpt
+
+
+def check_resumable(path: str | os.PathLike) -> dict:
+    """The checkpoint a training run resumes from: readable as data only and holding the training state."""
+    ckpt = read_checkpoint(path)
+    missing = [k for k in ("state_dict", "optimizer_states", "loops", "centroids") if k not in ckpt]
+    if missing:
+        raise CheckpointError(f"{path}: not a training checkpoint of `vidcolor train` (no {', '.join(missing)}; "
+                              "a slim inference checkpoint cannot be resumed); give <run>/checkpoints/last.ckpt")
+    return ckpt
+
+
+def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
+    """Rebuild the embedding net from the config stored in the checkpoint (no training config needed)."""
+    path = Path(path)
+    ckpt = read_checkpoint(path, map_location)
     cfg = _net_config(ckpt)
     missing = [k for k, ok in (("state_dict", "state_dict" in ckpt), ("centroids", "centroids" in ckpt),
                                ("model config", cfg is not None)) if not ok]

@@ -10,19 +10,25 @@ PROG: str | None = None  # "vidcolor <command>" when started through `vidcolor` 
 def user_errors(fn):
     """Wrap a Hydra task function: a VidcolorError becomes one line on stderr and exit status 2 (no traceback).
 
-    Hydra would otherwise print its own traceback for any exception raised inside the task function.
+    Hydra would otherwise print its own traceback for any exception raised inside the task function; an input error
+    raised while Hydra instantiates a config (e.g. a propagator with temperature -1) is unwrapped the same way.
     """
     import functools
     import sys
 
     from vidcolor.errors import VidcolorError
 
+    from hydra.errors import InstantiationException
+
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         try:
             return fn(*args, **kwargs)
-        except VidcolorError as err:
-            print(f"{PROG or sys.argv[0]}: error: {err}", file=sys.stderr)
+        except (VidcolorError, InstantiationException) as err:
+            cause = err if isinstance(err, VidcolorError) else err.__cause__
+            if not isinstance(cause, VidcolorError):  # a bug or a config typo: Hydra's own report
+                raise
+            print(f"{PROG or sys.argv[0]}: error: {cause}", file=sys.stderr)
             sys.exit(2)
 
     return wrapper

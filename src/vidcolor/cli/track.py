@@ -27,11 +27,13 @@ def check_first_mask(mask: np.ndarray, frames: np.ndarray, mask_path) -> None:
 
 def run(cfg: DictConfig) -> Path:
     from vidcolor import trackers
+    from vidcolor.io.atomic import atomic_dir, writable_dir
     from vidcolor.io.davis import write_results
     from vidcolor.io.images import read_label_png
     from vidcolor.io.video import read_video
     from vidcolor.viz.overlay import write_overlay_video, write_strip
 
+    out = writable_dir(cfg.out)  # before the work: a read-only or full folder is one line now, not after tracking
     frames, fps = read_video(cfg.video, folder_fps=cfg.folder_fps)  # T H W 3
     if cfg.max_frames:
         frames = frames[: cfg.max_frames]
@@ -48,9 +50,9 @@ def run(cfg: DictConfig) -> Path:
     tracker = trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow),
                                        progress=True)
     masks = np.asarray(tracker(frames, mask), dtype=np.uint8)  # T H W
-    out = Path(cfg.out)
     names = [f"{i:05d}" for i in range(len(frames))]
-    write_results(out, "masks", names, masks)
+    with atomic_dir(out / "masks") as tmp:  # all masks or none under masks/
+        write_results(tmp.parent, tmp.name, names, masks)
     write_overlay_video(out / "overlay.mp4", frames, masks, fps=fps)
     write_strip(out / "strip.png", frames, masks)
     log.info("tracked %d frames of %s -> %s", len(frames), cfg.video, out)

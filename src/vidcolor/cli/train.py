@@ -16,7 +16,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from vidcolor.cli import CONF_DIR, user_errors
-from vidcolor.errors import CheckpointError, InputError
+from vidcolor.errors import InputError
 
 log = logging.getLogger(__name__)
 
@@ -32,6 +32,7 @@ def _is_rank_zero() -> bool:
 def ensure_centroids(cfg: DictConfig) -> Path:
     """The centroids file `colors.path`: used if present; else taken from the resumed checkpoint, else fitted by
     k-means on the training videos (rank 0 only; other ranks wait for it). Saved atomically."""
+    from vidcolor.checkpoint import check_resumable
     from vidcolor.data.color import save_centroids
 
     path = Path(cfg.colors.path)
@@ -46,10 +47,7 @@ def ensure_centroids(cfg: DictConfig) -> Path:
             time.sleep(2)
         return path
     if cfg.get("ckpt_path"):  # resuming: keep the bins the run was trained with
-        ckpt = torch.load(cfg.ckpt_path, map_location="cpu", weights_only=True)  # data only
-        if "centroids" not in ckpt:
-            raise CheckpointError(f"{cfg.ckpt_path}: no centroids in this checkpoint; pass colors.path=<the "
-                                  "run's centroids.npy>")
+        ckpt = check_resumable(cfg.ckpt_path)  # data only
         log.info("centroids from %s -> %s", cfg.ckpt_path, path)
         return save_centroids(path, ckpt["centroids"])
     from vidcolor.cli.fit_colors import fit_colors_from_videos
@@ -72,12 +70,13 @@ def train(cfg: DictConfig) -> dict[str, float]:
     """Train as configured; returns the last logged metrics. Library entry point (tests call it directly)."""
     import lightning as L
 
-    from vidcolor.checkpoint import AtomicCheckpointIO
+    from vidcolor.checkpoint import AtomicCheckpointIO, check_resumable
+    from vidcolor.io.atomic import writable_dir
 
+    if cfg.get("ckpt_path"):  # before any work: one line for a missing, garbage, foreign or crafted file
+        check_resumable(cfg.ckpt_path)
+    writable_dir(cfg.paths.output_dir)
     L.seed_everything(cfg.seed, workers=True)
-    if cfg.get("ckpt_path") and not Path(cfg.ckpt_path).is_file():
-        raise CheckpointError(f"{cfg.ckpt_path}: no such checkpoint to resume; give a .ckpt from a run's "
-                              "checkpoints/ folder (e.g. last.ckpt)")
     centroids_path = ensure_centroids(cfg)
     datamodule = hydra.utils.instantiate(cfg.data)
     model = hydra.utils.instantiate(cfg.model, centroids_path=str(centroids_path))
@@ -92,7 +91,8 @@ def train(cfg: DictConfig) -> dict[str, float]:
         trainer_kwargs["sync_batchnorm"] = False
     trainer = hydra.utils.instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False,
                                       plugins=[AtomicCheckpointIO()], **trainer_kwargs)
-    trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"))
+    # weights_only: the resumed checkpoint is unpickled as data only (a crafted .ckpt cannot run code)
+    trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"), weights_only=True)
     # every_n_train_steps need not divide max_steps: leave the final state as last.ckpt too
     ckpt_cb = trainer.checkpoint_callback
     if ckpt_cb is not None and ckpt_cb.dirpath and not trainer.interrupted and trainer.global_step > 0:

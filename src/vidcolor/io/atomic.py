@@ -1,10 +1,37 @@
-"""Atomic writes: a reader never sees a half-written output under its final name."""
+"""Atomic writes: a reader never sees a half-written output under its final name.
+
+A write that fails for a reason of the machine (disk full, read-only or missing folder, a file where a folder
+should be) is one `InputError` naming the path and the reason, not a traceback; `writable_dir` checks an output
+folder before the work starts.
+"""
 
 from __future__ import annotations
 
 import contextlib
 import os
+import shutil
 from pathlib import Path
+
+from vidcolor.errors import InputError
+
+
+def _write_error(path: Path, err: OSError) -> InputError:
+    reason = err.strerror or type(err).__name__
+    return InputError(f"{path}: cannot write ({reason}); free space, fix the folder's permissions or choose "
+                      "another output path")
+
+
+def writable_dir(path: str | os.PathLike) -> Path:
+    """Create folder `path` (and its parents) and check that a file can be written in it, before any work."""
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        probe = path / f".write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        raise _write_error(path, err) from err
+    return path
 
 
 @contextlib.contextmanager
@@ -14,11 +41,34 @@ def atomic_path(path: str | os.PathLike):
     The temporary name keeps the suffix, so writers that pick a format from it (cv2, PIL, PyAV) still work.
     """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         yield tmp
         os.replace(tmp, path)
+    except OSError as err:
+        raise _write_error(path, err) from err
     finally:
         if tmp.exists():
             tmp.unlink()
+
+
+@contextlib.contextmanager
+def atomic_dir(path: str | os.PathLike):
+    """Yield a temporary folder beside `path`; when the block ends without error it replaces `path` as a whole
+    (an older `path` is removed first), else it is removed: a folder of outputs is complete or absent."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
+    try:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir(parents=True)
+        yield tmp
+        if path.exists():
+            shutil.rmtree(path)
+        os.replace(tmp, path)
+    except OSError as err:
+        raise _write_error(path, err) from err
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp, ignore_errors=True)

@@ -71,6 +71,8 @@ def _read_image(path: Path) -> np.ndarray:
 def _open(path: Path):
     import av
 
+    if not path.exists():
+        raise InputError(f"{path}: does not exist; give the path of a video file or of a folder of frames")
     try:
         container = av.open(str(path))
     except Exception as err:  # PyAV raises many error types for a bad file
