@@ -119,3 +119,17 @@ def test_fit_colors_on_real_videos(kinetics_root, tmp_path):
     c = fit_colors_from_videos(kinetics_root, k=16, clips=6, pixels_per_clip=300, size=64, cache_dir=tmp_path)
     assert c.shape == (16, 2) and np.isfinite(c).all() and np.abs(c).max() < 128
     assert len(np.unique(c.round(3), axis=0)) == 16
+
+
+def test_fit_colors_says_how_many_videos_it_skipped(tmp_path, caplog):
+    import logging
+
+    from synthetic import make_corrupt_video, make_kinetics_root
+    from vidcolor.cli.fit_colors import fit_colors_from_videos
+
+    make_kinetics_root(tmp_path / "root", num_videos=2, num_frames=30, fps=30.0, size=64)
+    make_corrupt_video(tmp_path / "root" / "train" / "x" / "broken.mp4")
+    with caplog.at_level(logging.INFO, logger="vidcolor"), pytest.warns(Warning):
+        fit_colors_from_videos(tmp_path / "root", k=4, clips=4, pixels_per_clip=16, size=32, cache_dir=tmp_path)
+    line = next(r.getMessage() for r in caplog.records if "color bins from" in r.getMessage())
+    assert "of 2 videos" in line and "1 videos skipped" in line and "0 clip decodes failed" in line

@@ -63,3 +63,24 @@ def test_killed_run_resumes_with_the_same_clips(tmp_path, video_root, centroids_
     assert a["global_step"] == b["global_step"] == steps
     _assert_same(a["state_dict"], b["state_dict"], "state_dict")
     _assert_same(a["optimizer_states"], b["optimizer_states"], "optimizer")
+
+
+def test_skipped_videos_are_counted_where_a_user_sees_them(tmp_path, centroids_file, caplog):
+    """A corrupt and a too-short video in the training folder: the closing log line and metrics.csv say 2."""
+    import csv
+    import logging
+
+    from synthetic import make_corrupt_video, make_short_video
+
+    root = tmp_path / "kin"
+    make_kinetics_root(root, num_videos=2, num_frames=24, fps=24.0, size=48)
+    make_corrupt_video(root / "train" / "a" / "corrupt.mp4")
+    make_short_video(root / "train" / "b" / "short.mp4")
+    out = tmp_path / "run"
+    over = [o for o in _overrides(root, out, centroids_file, 4) if o != "~logger"]
+    with caplog.at_level(logging.INFO, logger="vidcolor"):
+        train(compose_train(over))
+    assert any("2 skipped" in r.getMessage() and "done at step 4" in r.getMessage() for r in caplog.records)
+    with open(out / "csv" / "metrics.csv") as f:
+        rows = [r for r in csv.DictReader(f) if r.get("data/skipped_videos")]
+    assert rows and float(rows[-1]["data/skipped_videos"]) == 2 and float(rows[-1]["data/decode_failures"]) == 0

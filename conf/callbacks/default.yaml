@@ -25,3 +25,5 @@ progress_bar:
 lr_monitor:
   _target_: lightning.pytorch.callbacks.LearningRateMonitor
   logging_interval: step
+data_counts:                # videos used / skipped, clip decodes replaced: logged at start, every epoch and at the end
+  _target_: vidcolor.lit.callbacks.DataCounts

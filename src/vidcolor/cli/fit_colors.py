@@ -6,6 +6,7 @@ also writes a picture of the palette beside the .npy.
 
 from __future__ import annotations
 
+import logging
 import os
 from pathlib import Path
 
@@ -18,6 +19,8 @@ from vidcolor.data.clips import ClipDataset, build_index, clip_span_sec, default
 from vidcolor.data.color import fit_centroids, lab_to_rgb, save_centroids
 from vidcolor.errors import InputError
 from vidcolor.io.video import DEFAULT_FOLDER_FPS
+
+log = logging.getLogger(__name__)
 
 
 def fit_colors_from_videos(root: str | os.PathLike, k: int = 16, split: str = "train", clips: int = 200,
@@ -36,7 +39,11 @@ def fit_colors_from_videos(root: str | os.PathLike, k: int = 16, split: str = "t
     index = build_index(split_dir, clip_span_sec(num_frames, fps), folder_fps, default_cache_path(root, cache_dir))
     dataset = ClipDataset(index.videos, clips, num_frames=num_frames, fps=fps, size=size, stride=stride,
                           seed=seed, folder_fps=folder_fps)
-    return fit_centroids(sample_ab_pixels(dataset, clips, pixels_per_clip, seed), k=k, seed=seed)
+    pixels = sample_ab_pixels(dataset, clips, pixels_per_clip, seed)
+    log.info("color bins from %d clips of %d videos of %s: %d videos skipped (unreadable or too short), "
+             "%d clip decodes failed and were replaced", clips, len(index.videos), split_dir, len(index.skipped),
+             dataset.num_failures)
+    return fit_centroids(pixels, k=k, seed=seed)
 
 
 def fit_and_save_colors(root: str | os.PathLike, out: str | os.PathLike, **kwargs) -> Path:

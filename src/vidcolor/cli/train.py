@@ -72,6 +72,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
 
     from vidcolor.checkpoint import AtomicCheckpointIO, check_resumable
     from vidcolor.io.atomic import writable_dir
+    from vidcolor.lit.callbacks import DataCounts
 
     if cfg.get("ckpt_path"):  # before any work: one line for a missing, garbage, foreign or crafted file
         check_resumable(cfg.ckpt_path)
@@ -97,6 +98,9 @@ def train(cfg: DictConfig) -> dict[str, float]:
     ckpt_cb = trainer.checkpoint_callback
     if ckpt_cb is not None and ckpt_cb.dirpath and not trainer.interrupted and trainer.global_step > 0:
         trainer.save_checkpoint(Path(ckpt_cb.dirpath) / "last.ckpt")
+    if (counts := DataCounts.counts(trainer)) is not None:
+        log.info("done at step %d: %d training videos, %d skipped, %d clip decodes failed and were replaced",
+                 trainer.global_step, counts["train_videos"], counts["skipped_videos"], counts["decode_failures"])
     return {k: float(v) for k, v in trainer.callback_metrics.items() if torch.as_tensor(v).numel() == 1}
 
 

@@ -28,6 +28,29 @@ def _metric_device(net) -> torch.device:
     return torch.device("cpu") if device.type == "mps" else device
 
 
+class DataCounts(pl.Callback):
+    """Says what the training data really was: videos used / skipped at the start, and at every epoch end logs
+    ``data/skipped_videos`` and ``data/decode_failures`` (clips replaced by another video) next to the losses."""
+
+    @staticmethod
+    def counts(trainer) -> dict[str, int] | None:
+        dm = getattr(trainer, "datamodule", None)
+        if dm is None or not hasattr(dm, "num_skipped"):
+            return None
+        return {"train_videos": len(dm.train_videos), "val_videos": len(dm.val_videos),
+                "skipped_videos": dm.num_skipped, "decode_failures": dm.num_decode_failures}
+
+    def on_train_start(self, trainer, pl_module) -> None:
+        if (c := self.counts(trainer)) is not None:
+            log.info("data: %d training videos, %d validation videos, %d skipped (unreadable or too short)",
+                     c["train_videos"], c["val_videos"], c["skipped_videos"])
+
+    def on_train_epoch_end(self, trainer, pl_module) -> None:
+        if (c := self.counts(trainer)) is not None:
+            pl_module.log("data/skipped_videos", float(c["skipped_videos"]), rank_zero_only=True)
+            pl_module.log("data/decode_failures", float(c["decode_failures"]), rank_zero_only=True)
+
+
 class _TrackingValidation(pl.Callback):
     def __init__(self, propagator, every_n_epochs: int = 1, max_frames: int | None = None, on_start: bool = False):
         self.propagator = propagator
