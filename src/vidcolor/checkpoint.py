@@ -93,7 +93,7 @@ def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike, card: dict |
     centroids, the model config and `vidcolor` metadata (+ `card`: how it was trained), no optimizer or loop state.
     The result loads with `load_checkpoint` like the original, a few MB instead of three times that."""
     loaded = load_checkpoint(src)  # validates the source
-    ckpt = torch.load(src, map_location="cpu", weights_only=True)
+    ckpt = read_checkpoint(src)  # its metadata and step (load_checkpoint keeps only what inference needs)
     meta = dict(ckpt.get("vidcolor") or {"model": loaded.net.config})
     meta["global_step"] = int(ckpt.get("global_step", 0))
     if card:
