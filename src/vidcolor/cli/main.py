@@ -11,6 +11,7 @@ COMMANDS = {
     "eval": ("vidcolor.cli.evaluate", "track DAVIS / JHMDB / BADJA with a checkpoint or baseline and score"),
     "score-davis": ("vidcolor.cli.score_davis", "score a DAVIS results folder (official J&F protocol)"),
     "track": ("vidcolor.cli.track", "propagate a first-frame mask through a video"),
+    "track-points": ("vidcolor.cli.track_points", "propagate first-frame (x, y) points through a video"),
     "colorize": ("vidcolor.cli.colorize", "colorize a gray video from color reference frames"),
     "embed-pca": ("vidcolor.cli.embed_pca", "PCA of embeddings to RGB for a video"),
 }

@@ -81,3 +81,28 @@ def save_video(path: str | Path, frames: np.ndarray, pred: np.ndarray | None = N
     path = Path(path)
     write_video(path, draw_frames(frames, pred, gt, edges, visible), fps)
     return path
+
+
+def draw_tracks(frames: np.ndarray, xy: np.ndarray, trail: int = 12, radius: int = 3) -> np.ndarray:
+    """frames uint8 T H W 3, tracks float T J 2 (x, y; NaN = none) -> uint8 T H W 3 with each point as a dot in its
+    own color and its last `trail` positions as a fading line."""
+    from vidcolor.io.images import DAVIS_PALETTE
+
+    colors = [tuple(int(c) for c in DAVIS_PALETTE[1 + j % 254]) for j in range(xy.shape[1])]
+    pts = np.round(np.nan_to_num(np.asarray(xy, np.float64)) * 16).astype(np.int64)  # 4 bits of sub-pixel shift
+    ok = np.isfinite(np.asarray(xy)).all(-1)                                          # T J
+    out = []
+    for t, frame in enumerate(frames):
+        img = np.ascontiguousarray(frame, dtype=np.uint8).copy()
+        for j, color in enumerate(colors):
+            for s in range(max(1, t - trail + 1), t + 1):
+                if ok[s - 1, j] and ok[s, j]:
+                    fade = 0.35 + 0.65 * (s - t + trail) / trail
+                    c = tuple(int(v * fade + 255 * (1 - fade) * 0.3) for v in color)
+                    cv2.line(img, tuple(map(int, pts[s - 1, j])), tuple(map(int, pts[s, j])), c, 1, cv2.LINE_AA,
+                             shift=4)
+            if ok[t, j]:
+                cv2.circle(img, tuple(map(int, pts[t, j])), radius * 16, color, -1, cv2.LINE_AA, shift=4)
+                cv2.circle(img, tuple(map(int, pts[t, j])), radius * 16, (255, 255, 255), 1, cv2.LINE_AA, shift=4)
+        out.append(img)
+    return np.stack(out)

@@ -1,0 +1,25 @@
+# vidcolor track-points video=PATH points=FIRST_FRAME.json|csv [ckpt=PATH] [propagator=...] [out=DIR]
+#   points: (x, y) pixels of the first frame, named or numbered (io/points.py). Writes <out>/points.csv,
+#   <out>/points.json (x, y, visible, score per frame and point), <out>/overlay.mp4 (points + trails), <out>/strip.png.
+defaults:
+  - paths: default
+  - propagator: cpu_track   # the shipped model's setting, as `track`
+  - hydra: default
+  - _self_
+
+video: ???
+points: ???
+ckpt: ${paths.default_model}   # a .ckpt from `vidcolor train` (default: the shipped model), or "random"
+random_seed: 0
+net: {}
+method: pointer         # pointer | identity | flow (baselines need no ckpt)
+device: auto
+max_frames: null
+folder_fps: 30.0
+trail: 12               # frames of trail drawn behind each point in the overlay
+out: ${paths.output_dir}
+keypoints:              # how points become label channels and come back (as eval's keypoints block)
+  encode: binary
+  sigma: 1.0
+  decode: argmax
+flow: {method: farneback}

@@ -1,0 +1,65 @@
+"""`vidcolor track-points`: a video plus first-frame (x, y) points -> per-frame tracks (CSV, JSON), an overlay MP4
+with the points and their trails, and a strip. The same propagator and presets as `track` (tasks/keypoints.py)."""
+
+from __future__ import annotations
+
+import logging
+
+import hydra
+import numpy as np
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from vidcolor.cli import CONF_DIR, user_errors
+
+log = logging.getLogger(__name__)
+
+
+def run(cfg: DictConfig):
+    from vidcolor import trackers
+    from vidcolor.io.atomic import writable_dir
+    from vidcolor.io.images import write_rgb
+    from vidcolor.io.points import check_inside, read_points, write_tracks
+    from vidcolor.io.video import read_video, write_video
+    from vidcolor.tasks.keypoints import PointerKeypointTracker
+    from vidcolor.viz.skeleton import draw_tracks
+
+    out = writable_dir(cfg.out)
+    names, xy0 = read_points(cfg.points)
+    frames, fps = read_video(cfg.video, folder_fps=cfg.folder_fps)  # T H W 3
+    if cfg.max_frames:
+        frames = frames[: cfg.max_frames]
+    check_inside(xy0, names, frames.shape[1:3], cfg.points)
+    embedder = propagator = None
+    if cfg.method == "pointer":
+        embedder, _ = trackers.load_embedder(cfg.ckpt, cfg.random_seed, OmegaConf.to_container(cfg.net),
+                                             trackers.pick_device(cfg.device))
+        propagator = instantiate(cfg.propagator)
+    tracker = trackers.keypoint_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.keypoints),
+                                        OmegaConf.to_container(cfg.flow))
+    visible0 = np.ones(len(xy0), bool)
+    if isinstance(tracker, PointerKeypointTracker):
+        tracker.progress = True
+        track = tracker.track(frames, xy0, visible0)
+        xy, visible, score = track.xy, track.visible, track.score
+    else:  # baselines give positions only
+        xy = np.asarray(tracker(frames, xy0, visible0), np.float32)
+        visible, score = np.isfinite(xy).all(-1), np.isfinite(xy).all(-1).astype(np.float32)
+    csv_path, json_path = write_tracks(out, names, xy, visible, score)
+    drawn = draw_tracks(frames, xy, trail=int(cfg.trail))
+    write_video(out / "overlay.mp4", drawn, fps)
+    idx = np.unique(np.linspace(0, len(frames) - 1, num=min(5, len(frames))).round().astype(int))
+    write_rgb(out / "strip.png", np.concatenate(list(drawn[idx]), axis=1))
+    log.info("tracked %d points over %d frames of %s -> %s, %s, overlay.mp4", len(names), len(frames), cfg.video,
+             csv_path, json_path.name)
+    return xy
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="track_points")
+@user_errors
+def main(cfg: DictConfig) -> None:
+    run(cfg)
+
+
+if __name__ == "__main__":
+    main()
