@@ -28,6 +28,7 @@ davis:
 jhmdb:
   root: ${paths.data_dir}/jhmdb-mini
   videos: null
+  split: null            # 1-3: the official split's test videos (<root>/splits/*_test_split<k>.txt; papers report 1)
   protocol: crw          # crw (0.6 x GT-joint-box diagonal, first frame skipped) | bbox (the paper's wording)
 
 badja:

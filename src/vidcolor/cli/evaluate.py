@@ -63,7 +63,8 @@ def run(cfg: DictConfig) -> dict:
                                                 OmegaConf.to_container(cfg.flow))
             if task == "jhmdb":
                 scores = kp_eval.evaluate_jhmdb(tracker, cfg.jhmdb.root, videos=cfg.jhmdb.videos,
-                                                protocol=cfg.jhmdb.protocol, out_dir=out / "jhmdb")
+                                                split=cfg.jhmdb.get("split"), protocol=cfg.jhmdb.protocol,
+                                                out_dir=out / "jhmdb")
             else:
                 scores = kp_eval.evaluate_badja(tracker, cfg.badja.root, cfg.badja.davis_root,
                                                 sequences=cfg.badja.sequences, out_dir=out / "badja")
