@@ -18,6 +18,7 @@ def test_resume_into_the_same_run_dir_keeps_earlier_rows(tmp_path):
         first.log_metrics({"train/loss": 10.0 - step}, step=step)
     first.save()
     resumed = ResumableCSVLogger(tmp_path, name="csv", version="")
+    resumed.save()  # Lightning saves before anything is logged: the merge waits for the first rows
     for step in range(3, 8):
         resumed.log_metrics({"train/loss": 100.0 + step, "val/acc": 0.5}, step=step)
     resumed.save()

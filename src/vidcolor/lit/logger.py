@@ -26,19 +26,23 @@ class _MergingWriter(ExperimentWriter):
         pass
 
     def save(self) -> None:
-        if not self._merged and self.metrics and os.path.isfile(self.metrics_file_path):
-            with open(self.metrics_file_path, newline="") as f:
-                old = list(csv.DictReader(f))
-            first = min(int(m["step"]) for m in self.metrics)
-            kept = [row for row in old if row.get("step") not in (None, "") and int(float(row["step"])) < first]
-            keys = sorted(set(self.metrics_keys).union(*self.metrics, *(row.keys() for row in kept)))
-            with atomic_path(self.metrics_file_path) as tmp, open(tmp, "w", newline="") as f:
-                writer = csv.DictWriter(f, fieldnames=keys)
-                writer.writeheader()
-                writer.writerows(kept)
-            self.metrics_keys = keys
-        self._merged = True
+        if not self._merged and self.metrics:  # the first save that writes rows (Lightning also saves with none)
+            self._merged = True
+            if os.path.isfile(self.metrics_file_path):
+                self._merge()
         super().save()
+
+    def _merge(self) -> None:
+        with open(self.metrics_file_path, newline="") as f:
+            old = list(csv.DictReader(f))
+        first = min(int(m["step"]) for m in self.metrics)
+        kept = [row for row in old if row.get("step") not in (None, "") and int(float(row["step"])) < first]
+        keys = sorted(set(self.metrics_keys).union(*self.metrics, *(row.keys() for row in kept)))
+        with atomic_path(self.metrics_file_path) as tmp, open(tmp, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=keys)
+            writer.writeheader()
+            writer.writerows(kept)
+        self.metrics_keys = keys
 
 
 class ResumableCSVLogger(CSVLogger):
