@@ -3,7 +3,8 @@
 Lightning's writer deletes an existing ``metrics.csv`` when it starts, so a resume (`ckpt_path=` with the same
 run dir) loses every row before the kill. Here the first save merges instead: the old rows logged before the first
 new step are kept (the ones after it, logged between the resumed checkpoint and the kill, are replaced by the
-resumed run's), under the union of both headers; the file is replaced atomically.
+resumed run's), under the union of both headers. Every rewrite (also Lightning's when a new column appears) replaces
+the file atomically.
 """
 
 from __future__ import annotations
@@ -31,6 +32,18 @@ class _MergingWriter(ExperimentWriter):
             if os.path.isfile(self.metrics_file_path):
                 self._merge()
         super().save()
+
+    def _rewrite_with_new_header(self, fieldnames: list[str]) -> None:
+        """Lightning's rewrite when new columns appear, made atomic and keeping every column already in the file."""
+        with open(self.metrics_file_path, newline="") as f:
+            reader = csv.DictReader(f)
+            rows = list(reader)
+            keys = sorted(set(fieldnames).union(reader.fieldnames or []))
+        with atomic_path(self.metrics_file_path) as tmp, open(tmp, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=keys)
+            writer.writeheader()
+            writer.writerows(rows)
+        self.metrics_keys = keys
 
     def _merge(self) -> None:
         with open(self.metrics_file_path, newline="") as f:
