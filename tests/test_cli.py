@@ -363,3 +363,37 @@ def test_train_resume_from_a_bad_checkpoint_is_one_line(tmp_path, case):
     assert res.returncode == 2 and len(lines) == 1, res.stderr[-2000:]
     assert lines[0].startswith("vidcolor train: error: ") and str(path) in lines[0]
     assert not (tmp_path / "code_ran").exists()
+
+
+def test_export_then_eval_and_track_on_the_exported_programs(tmp_path, davis_root, video_and_mask):
+    """`vidcolor export` (shipped model) -> a folder of torch.export programs; eval / track with ckpt=<folder> give
+    the checkpoint's J&F and masks (the propagator's embedding rules run on the exported backbone and head)."""
+    from vidcolor.checkpoint import load_checkpoint
+    from vidcolor.cli import CONF_DIR
+    from vidcolor.export import load_exported, parity
+
+    video, mask = video_and_mask
+    exp = tmp_path / "exported"
+    res = vidcolor("export", f"out={exp}", f"parity_video={video}", f"hydra.run.dir={tmp_path / 'x'}")
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "max |exported - eager| = " in res.stdout
+    net = load_checkpoint(Path(CONF_DIR).parent / "assets" / "models" / "cpu_track" / "model.ckpt").net
+    gray = torch.rand(1, 3, 1, 40, 72) * 2 - 1  # another T and size than the example used to export
+    assert parity(net, load_exported(exp), gray) <= 1e-4
+    scores = {}
+    for name, ckpt in (("ckpt", []), ("exported", [f"ckpt={exp}"])):
+        run_dir = tmp_path / name
+        res = vidcolor("eval", *ckpt, f"davis.root={davis_root}", "progress=false", "davis.overlays=false",
+                       "propagator=cpu_track", "device=cpu", f"hydra.run.dir={run_dir}")
+        assert res.returncode == 0, res.stderr[-2000:]
+        scores[name] = json.loads((run_dir / "summary.json").read_text())["tasks"]["davis"]["J&F-Mean"]
+    assert scores["exported"] == pytest.approx(scores["ckpt"], abs=1e-4) and scores["ckpt"] > 0.05
+    from vidcolor.cli.track import run
+
+    run(compose_track([f"video={video}", f"mask={mask}", f"ckpt={exp}", "device=cpu", f"out={tmp_path / 'tr'}"]))
+    run(compose_track([f"video={video}", f"mask={mask}", "device=cpu", f"out={tmp_path / 'tr0'}"]))
+    assert np.array_equal(check_track_outputs(tmp_path / "tr", 6), check_track_outputs(tmp_path / "tr0", 6))
+    (exp / "head.pt2").write_bytes(b"broken")
+    res = vidcolor("track", f"video={video}", f"mask={mask}", f"ckpt={exp}", f"out={tmp_path / 'bad'}",
+                   f"hydra.run.dir={tmp_path / 'y'}")
+    assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1 and str(exp) in res.stderr

@@ -32,6 +32,12 @@ def load_embedder(ckpt: str | None, random_seed: int = 0, net: dict | None = Non
         raise InputError("method=pointer needs ckpt=PATH (a .ckpt from `vidcolor train`) or ckpt=random")
     if str(ckpt) == "random":
         return random_embedder(seed=random_seed, **(net or {})).to(device), None
+    from vidcolor.export import is_exported, load_exported
+
+    if is_exported(ckpt):  # a folder written by `vidcolor export`: the exported programs, no training code
+        if random_weights:
+            raise InputError(f"{ckpt}: random_weights needs a checkpoint, not an exported embedder")
+        return load_exported(ckpt).to(device), None
     loaded = load_checkpoint(ckpt)
     if random_weights:
         return random_embedder(seed=random_seed, **loaded.net.config).to(device), loaded.centroids

@@ -13,6 +13,7 @@ COMMANDS = {
     "track": ("vidcolor.cli.track", "propagate a first-frame mask through a video"),
     "track-points": ("vidcolor.cli.track_points", "propagate first-frame (x, y) points through a video"),
     "colorize": ("vidcolor.cli.colorize", "colorize a gray video from color reference frames"),
+    "export": ("vidcolor.cli.export", "export the embedding net (torch.export) with a parity check"),
     "embed-pca": ("vidcolor.cli.embed_pca", "PCA of embeddings to RGB for a video"),
 }
 

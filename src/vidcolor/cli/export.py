@@ -1,0 +1,44 @@
+"""`vidcolor export [ckpt=...] out=DIR`: the embedding net as `torch.export` programs (vidcolor/export.py), then a
+parity check on a real clip: exported vs eager embeddings, max abs difference printed (must be <= `tolerance`)."""
+
+from __future__ import annotations
+
+import logging
+
+import hydra
+from omegaconf import DictConfig
+
+from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.errors import InputError
+
+log = logging.getLogger(__name__)
+
+
+def run(cfg: DictConfig) -> float:
+    from vidcolor.checkpoint import load_checkpoint
+    from vidcolor.export import export_embedder, load_exported, parity
+    from vidcolor.io.video import read_video
+    from vidcolor.propagate import network_input
+
+    net = load_checkpoint(cfg.ckpt).net
+    out = export_embedder(net, cfg.out, source=str(cfg.ckpt))
+    frames, _ = read_video(cfg.parity_video)
+    gray, _ = network_input(frames[: int(cfg.parity_frames)], list(cfg.parity_size) if cfg.parity_size else None)
+    diff = parity(net, load_exported(out), gray[None])                                  # 1 T 1 H W
+    print(f"exported {cfg.ckpt} -> {out} (backbone.pt2, head.pt2, embedder.json); parity on "
+          f"{cfg.parity_video} ({gray.shape[0]} frames, {gray.shape[-1]}x{gray.shape[-2]}): max |exported - eager| "
+          f"= {diff:.2e}")
+    if not diff <= float(cfg.tolerance):
+        raise InputError(f"{out}: exported embeddings differ from the checkpoint's by {diff:.2e} > "
+                         f"{cfg.tolerance}; do not use this export")
+    return diff
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="export")
+@user_errors
+def main(cfg: DictConfig) -> None:
+    run(cfg)
+
+
+if __name__ == "__main__":
+    main()
