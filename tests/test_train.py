@@ -351,3 +351,16 @@ def test_checkpoint_callbacks_may_share_a_period(tmp_path, centroids_file):
     over6 = [o.replace("trainer.max_steps=4", "trainer.max_steps=6") for o in over]
     train(compose_train([*over6, "callbacks.snapshots.every_n_train_steps=2", f"ckpt_path={ckpts / 'last.ckpt'}"]))
     assert (ckpts / "step_0000006.ckpt").is_file() and _ckpt(ckpts / "last.ckpt")["global_step"] == 6
+
+
+def test_resume_into_the_run_dir_keeps_writing_last_ckpt(tmp_path, centroids_file):
+    """A resume whose checkpoint callback differs (here its period, part of Lightning's state key) still updates
+    last.ckpt instead of starting a last-v1.ckpt beside a stale last.ckpt."""
+    run = tmp_path / "run"
+    train(compose_train(tiny_overrides(run, centroids_file, 2, ["~logger"])))
+    ckpts = run / "checkpoints"
+    again = [o.replace("every_n_train_steps=2", "every_n_train_steps=3") for o in
+             tiny_overrides(run, centroids_file, 5, ["~logger", f"ckpt_path={ckpts / 'last.ckpt'}"])]
+    train(compose_train(again))
+    assert sorted(p.name for p in ckpts.iterdir()) == ["last.ckpt"]
+    assert _ckpt(ckpts / "last.ckpt")["global_step"] == 5

@@ -8,6 +8,7 @@ model_checkpoint:
   every_n_train_steps: 1000
   save_top_k: 0             # no numbered files from this one: only last.ckpt
   save_last: true
+  enable_version_counter: false   # always last.ckpt (never last-v1.ckpt): the one resume point of the run dir
   save_on_train_epoch_end: false
 snapshots:
   _target_: vidcolor.checkpoint.RoleCheckpoint
