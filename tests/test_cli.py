@@ -122,7 +122,9 @@ def test_track_with_no_ckpt_uses_the_shipped_model(tmp_path, video_and_mask):
     assert shipped.parts[-3:] == ("models", "cpu_track", "model.ckpt") and shipped.is_file()
     loaded = load_checkpoint(shipped)  # weights_only: plain data
     assert loaded.net.config["coords"] is False and loaded.net.config["temporal"] is False
-    assert loaded.centroids.shape == (16, 2) and loaded.config["card"]["steps"] == 1200
+    card = json.loads((shipped.parent / "card.json").read_text())
+    assert loaded.centroids.shape == (16, 2) and loaded.config["card"] == card  # the card beside it is the one inside
+    assert loaded.config["global_step"] == card["steps"]
     assert cfg.propagator.temperature == 0.05  # its davis-tune setting is track's default
     video, mask = video_and_mask
     out = tmp_path / "out"

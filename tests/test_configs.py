@@ -17,7 +17,7 @@ PRESETS = sorted(p.stem for p in (ROOT / "conf" / "propagator").glob("*.yaml"))
 EXPERIMENTS = sorted(p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml"))
 TRAINERS = sorted(p.stem for p in (ROOT / "conf" / "trainer").glob("*.yaml"))
 TOP_LEVEL = sorted(p.stem for p in (ROOT / "conf").glob("*.yaml"))
-WITH_PROPAGATOR = ["eval", "track", "colorize", "train"]
+WITH_PROPAGATOR = ["eval", "track", "track_points", "colorize", "train"]
 
 
 def _compose(name: str, overrides: list[str]):

@@ -16,9 +16,10 @@ model:
     coords: false           # no (x, y) location channels: position is not a feature
     temporal: false         # every frame embedded alone: a target's embedding carries nothing of its references
   match_weight: 1.0         # + the pointer's cross-entropy at the known match of those moved-photo clips
+  radius: 6                 # training attention within +-6 cells (second screen: +3 J&F on davis-tune at 600 and 900)
 trainer:
-  max_steps: 1200           # the shipped model (assets/models/cpu_track/card.md); lr is constant, so a longer run
-                            # resumed from its step_0001200.ckpt continues this one
+  max_steps: 900            # the shipped model (assets/models/cpu_track/card.md): 900 beat 1200 / 1500 on davis-tune;
+                            # lr is constant, so a longer run resumed from a snapshot continues this one exactly
 callbacks:
   model_checkpoint:
     every_n_train_steps: 100
