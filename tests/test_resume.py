@@ -57,12 +57,19 @@ def test_killed_run_resumes_with_the_same_clips(tmp_path, video_root, centroids_
     last = killed / "checkpoints" / "last.ckpt"
     assert _weights(last)["global_step"] == resume_step
 
-    resumed = tmp_path / "resumed"
-    train(compose_train(_overrides(video_root, resumed, centroids_file, steps, [f"ckpt_path={last}"])))
-    a, b = _weights(straight / "checkpoints" / "last.ckpt"), _weights(resumed / "checkpoints" / "last.ckpt")
-    assert a["global_step"] == b["global_step"] == steps
-    _assert_same(a["state_dict"], b["state_dict"], "state_dict")
-    _assert_same(a["optimizer_states"], b["optimizer_states"], "optimizer")
+    old_style = tmp_path / "old_style.ckpt"  # as written before the loader was resumable: no loader state
+    ckpt = torch.load(last, map_location="cpu", weights_only=True)
+    del ckpt["loops"]["fit_loop"]["state_dict"]["combined_loader"]
+    torch.save(ckpt, old_style)
+    a = _weights(straight / "checkpoints" / "last.ckpt")
+    assert a["global_step"] == steps
+    for name, ckpt_path in (("resumed", last), ("resumed_old_style", old_style)):
+        resumed = tmp_path / name
+        train(compose_train(_overrides(video_root, resumed, centroids_file, steps, [f"ckpt_path={ckpt_path}"])))
+        b = _weights(resumed / "checkpoints" / "last.ckpt")
+        assert b["global_step"] == steps
+        _assert_same(a["state_dict"], b["state_dict"], f"{name}.state_dict")
+        _assert_same(a["optimizer_states"], b["optimizer_states"], f"{name}.optimizer")
 
 
 def test_skipped_videos_are_counted_where_a_user_sees_them(tmp_path, centroids_file, caplog):

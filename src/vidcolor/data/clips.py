@@ -342,16 +342,32 @@ class ResumableLoader(DataLoader):
     rest of the epoch, which the sampler yields. The position is ``batches_done()`` training batches (the trainer's
     ``global_step`` x gradient accumulation: exact whatever the loader has prefetched); every epoch has ``len(self)``
     batches (``drop_last``), so it maps to (epoch, offset) alone. Without a trainer (``batches_done`` None or
-    returning None) the state is the start of the sampler's next epoch."""
+    returning None) the state is the start of the sampler's next epoch. A checkpoint without loader state (written
+    before the loader was resumable) is positioned from ``batches_done()`` when the first pass starts."""
 
     def __init__(self, *args, batches_done=None, **kwargs):
         super().__init__(*args, **kwargs)
         if not isinstance(self.sampler, EpochSampler):
             raise TypeError(f"ResumableLoader needs an EpochSampler, got {type(self.sampler).__name__}")
         self.batches_done = batches_done
+        self._positioned = False  # set by load_state_dict or by the first pass
+
+    def _done(self) -> int | None:
+        return self.batches_done() if self.batches_done is not None else None
+
+    def __iter__(self):
+        if not self._positioned:
+            self._positioned = True
+            if done := self._done():  # resumed, but no loader state in the checkpoint
+                self.sampler.seek(*self._position(done))
+        return super().__iter__()
+
+    def _position(self, done: int) -> tuple[int, int]:
+        epoch, batches = divmod(int(done), len(self))
+        return epoch, batches * self.batch_size
 
     def state_dict(self) -> dict[str, int]:
-        done = self.batches_done() if self.batches_done is not None else None
+        done = self._done()
         done = self.sampler.epoch * len(self) if done is None else done
         return {"batches_done": int(done), "batches_per_epoch": len(self), "batch_size": int(self.batch_size)}
 
@@ -360,8 +376,8 @@ class ResumableLoader(DataLoader):
             raise InputError(f"resume: the checkpoint's loader had {state.get('batches_per_epoch')} batches of "
                              f"{state.get('batch_size')} per epoch, this run has {len(self)} of {self.batch_size}; "
                              "resume with the same data.clips_per_epoch, data.batch_size and number of processes")
-        epoch, batches = divmod(int(state["batches_done"]), len(self))
-        self.sampler.seek(epoch, batches * self.batch_size)
+        self.sampler.seek(*self._position(state["batches_done"]))
+        self._positioned = True
 
 
 class ClipDataset(Dataset):
