@@ -67,10 +67,12 @@ def test_shipped_model_points_are_tracks_on_the_frame(tmp_path, clip):
     pts.write_text("name,x,y\ncentre,16,16\nedge,40.5,9\n")
     xy = _run(tmp_path, clip, pts)
     assert xy.shape == (8, 2, 2) and np.array_equal(xy[0], [[16, 16], [40.5, 9]])
-    assert np.isfinite(xy).all() and (xy >= 0).all() and (xy <= 63).all()
     data = json.loads((tmp_path / "out" / "points.json").read_text())
-    scores = np.array([f["score"] for f in data["frames"][1:]])
-    assert ((scores >= 0) & (scores <= 1)).all()  # 0: the point's label mass is gone (lost)
+    scores = np.array([f["score"] for f in data["frames"]])                            # T J
+    visible = np.array([f["visible"] for f in data["frames"]])
+    assert ((scores >= 0) & (scores <= 1)).all()
+    assert np.array_equal(visible[1:], scores[1:] >= 1e-3)  # a point whose label mass is gone is written as lost
+    assert np.isnan(xy[~visible]).all() and (xy[visible] >= 0).all() and (xy[visible] <= 63).all()
 
 
 def test_points_files(tmp_path):

@@ -14,6 +14,8 @@ from vidcolor.cli import CONF_DIR, user_errors
 
 log = logging.getLogger(__name__)
 
+LOST_SCORE = 1e-3  # a point whose label peak fell below this has lost its mass: its arg-max is an arbitrary cell
+
 
 def run(cfg: DictConfig):
     from vidcolor import trackers
@@ -41,7 +43,10 @@ def run(cfg: DictConfig):
     if isinstance(tracker, PointerKeypointTracker):
         tracker.progress = True
         track = tracker.track(frames, xy0, visible0)
-        xy, visible, score = track.xy, track.visible, track.score
+        xy, visible, score = track.xy, track.visible.copy(), track.score
+        lost = score < LOST_SCORE
+        lost[0] = False
+        visible[lost], xy[lost] = False, np.nan
     else:  # baselines give positions only
         xy = np.asarray(tracker(frames, xy0, visible0), np.float32)
         visible, score = np.isfinite(xy).all(-1), np.isfinite(xy).all(-1).astype(np.float32)
