@@ -43,8 +43,8 @@ def test_jhmdb_validation_logs_pck(jhmdb_root):
 
 
 def test_shard_splits_sequences_over_ranks():
-    from vidcolor.lit.callbacks import _shard
+    from vidcolor.lit.callbacks import rank_share
 
     items = list(range(7))
-    shards = [_shard(items, SimpleNamespace(global_rank=r, world_size=3)) for r in range(3)]
+    shards = [rank_share(items, SimpleNamespace(global_rank=r, world_size=3)) for r in range(3)]
     assert sorted(sum(shards, [])) == items and all(len(s) >= 2 for s in shards)

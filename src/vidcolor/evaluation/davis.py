@@ -23,11 +23,11 @@ from vidcolor.metrics.davis import sequence_jf, summarize
 SegmentTracker = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
-def _as_root(root) -> DavisRoot:
+def as_davis_root(root) -> DavisRoot:
     return root if isinstance(root, DavisRoot) else DavisRoot(root)
 
 
-def _progress(items, enabled: bool, desc: str):
+def progress_bar(items, enabled: bool, desc: str):
     if not enabled:
         return items
     from tqdm import tqdm
@@ -43,12 +43,12 @@ def score_results(root, results_dir, sequences: Sequence[str] | None = None, pro
     1..T-2 (the frames the protocol scores) for plots.
     """
     start = time.perf_counter()
-    root = _as_root(root)
+    root = as_davis_root(root)
     if not Path(results_dir).is_dir():
         raise InputError(f"{results_dir}: results folder not found")
     sequences = list(sequences) if sequences else root.sequences()
     per_object: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for seq in _progress(sequences, progress, "score"):
+    for seq in progress_bar(sequences, progress, "score"):
         gt, void = root.read_annotations(seq)  # T H W ids, T H W void
         if len(gt) < 3:
             raise InputError(f"{root.masks_dir(seq)}: {len(gt)} frames; the protocol needs at least 3")
@@ -71,9 +71,9 @@ def run_tracker(
     tracker: SegmentTracker, root, sequences: Sequence[str] | None, results_dir, progress: bool = False
 ) -> None:
     """Track every sequence from its first-frame mask and write palette PNGs to `<results_dir>/<seq>/`."""
-    root = _as_root(root)
+    root = as_davis_root(root)
     sequences = list(sequences) if sequences else root.sequences()
-    for seq in _progress(sequences, progress, "track"):
+    for seq in progress_bar(sequences, progress, "track"):
         frames = root.read_frames(seq)  # T H W 3
         first = root.read_first_mask(seq)  # H W
         masks = np.asarray(tracker(frames, first))
@@ -104,7 +104,7 @@ def evaluate_tracker(
     from vidcolor.viz.overlay import write_strip
     from vidcolor.viz.plots import plot_over_time, plot_per_attribute
 
-    root = _as_root(root)
+    root = as_davis_root(root)
     out_dir = Path(out_dir)
     sequences = list(sequences) if sequences else root.sequences()
     results_dir = out_dir / "results"

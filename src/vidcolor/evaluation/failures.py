@@ -23,7 +23,7 @@ import numpy as np
 
 from vidcolor.errors import InputError
 from vidcolor.io.atomic import atomic_path
-from vidcolor.evaluation.davis import _as_root, _progress, write_json
+from vidcolor.evaluation.davis import as_davis_root, progress_bar, write_json
 from vidcolor.io.davis import DavisRoot
 from vidcolor.metrics.colorization import OddsRatio, failure_odds_ratio, frame_object_events
 
@@ -48,7 +48,7 @@ def first_frame_centroids(davis_root, sequences: Sequence[str] | None = None, k:
     random-weights net, which has none of its own (as `vidcolor colorize ckpt=random` fits them on its references)."""
     from vidcolor.data.color import fit_centroids, rgb_to_lab
 
-    root = _as_root(davis_root)
+    root = as_davis_root(davis_root)
     ab = []
     for seq in (list(sequences) if sequences else root.sequences()):
         first = root.read_frames(seq)[:1]                                             # 1 H W 3
@@ -84,12 +84,12 @@ def evaluate_failures(embedder, centroids, propagator, davis_root, sequences: Se
     from vidcolor.tasks.colors import Colorizer
     from vidcolor.tasks.segments import PointerSegmentTracker
 
-    root = _as_root(davis_root)
+    root = as_davis_root(davis_root)
     sequences = list(sequences) if sequences else root.sequences()
     tracker = PointerSegmentTracker(embedder, propagator)
     colorizer = Colorizer(embedder, propagator, centroids)
     events, js, errs = [], [], []
-    for seq in _progress(sequences, progress, "failures"):
+    for seq in progress_bar(sequences, progress, "failures"):
         frames, gt = _read(root, seq, max_frames)
         ids, j, err = sequence_events(tracker, colorizer, frames, gt)
         for e, (jv, ev) in enumerate(zip(j, err)):
@@ -125,9 +125,9 @@ def rule(r: OddsRatio) -> str:
 
 def plot_failures(report: dict, path: str | os.PathLike) -> None:
     """Scatter of J (x) vs color error (y) per event, the two thresholds as lines, the table as the title."""
-    from vidcolor.viz.plots import _pyplot
+    from vidcolor.viz.plots import pyplot
 
-    plt = _pyplot()
+    plt = pyplot()
     j = np.array([e["J"] for e in report["events"]], np.float64)
     err = np.array([e["color_error"] for e in report["events"]], np.float64)
     fig, ax = plt.subplots(figsize=(5, 4), dpi=100)

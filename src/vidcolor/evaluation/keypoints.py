@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError
-from vidcolor.evaluation.davis import _progress
+from vidcolor.evaluation.davis import progress_bar
 from vidcolor.io import badja, jhmdb
 from vidcolor.io.atomic import atomic_path
 from vidcolor.metrics.pck import DEFAULT_ALPHAS, PCK, pck
@@ -75,7 +75,7 @@ def evaluate_jhmdb(tracker: KeypointTracker, root, videos: Sequence[str] | None 
         raise InputError(f"{root}: no JHMDB videos to evaluate (check the root, the split or the video names)")
     metric = PCK(num_joints=jhmdb.NUM_JOINTS, protocol=protocol, alphas=alphas)
     per_video = {}
-    for ref in _progress(refs, progress, "jhmdb"):
+    for ref in progress_bar(refs, progress, "jhmdb"):
         s = jhmdb.read_sample(root, ref)
         pred = _run(tracker, s.frames, s.keypoints[0], s.visible[0], ref.key)
         metric.update(pred, s.keypoints, s.visible)
@@ -104,7 +104,7 @@ def evaluate_badja(tracker: KeypointTracker, badja_root, davis_root, sequences: 
         raise InputError(f"{badja_root}: no BADJA sequence with DAVIS frames under {davis_root}")
     metric = PCK(num_joints=badja.NUM_JOINT_SLOTS, protocol=protocol, alphas=alphas)
     per_video = {}
-    for name in _progress(names, progress, "badja"):
+    for name in progress_bar(names, progress, "badja"):
         s = badja.read_sequence(badja_root, davis_root, name)
         pred = _run(tracker, s.frames, s.keypoints[0], s.visible[0], name)[s.annotated]   # A J 2
         area = s.mask_area if protocol == "badja" else None

@@ -18,7 +18,7 @@ import torch
 log = logging.getLogger(__name__)
 
 
-def _shard(items: list, trainer: pl.Trainer) -> list:
+def rank_share(items: list, trainer: pl.Trainer) -> list:
     return items[trainer.global_rank :: max(1, trainer.world_size)]
 
 
@@ -113,7 +113,7 @@ class DavisValidation(_TrackingValidation):
 
         tracker = PointerSegmentTracker(net, self.propagator)
         metric = DavisJF().to(_metric_device(net))  # a rank with no sequence still joins the DDP gather
-        for _, frames, masks, void in _shard(self._load(), trainer):
+        for _, frames, masks, void in rank_share(self._load(), trainer):
             metric.update(masks, np.asarray(tracker(frames, masks[0])), void)
         scores = metric.compute()
         return {"val/davis/J": scores["J-Mean"], "val/davis/F": scores["F-Mean"], "val/davis/JF": scores["J&F-Mean"]}
@@ -144,7 +144,7 @@ class JhmdbValidation(_TrackingValidation):
         tracker = PointerKeypointTracker(net, self.propagator, **self.keypoints)
         # made before the loop so a rank with no video still joins the DDP reduction
         metric = PCK(num_joints=NUM_JOINTS, protocol=self.protocol).to(_metric_device(net))
-        for sample in _shard(self._load(), trainer):
+        for sample in rank_share(self._load(), trainer):
             frames, kps, vis = sample.frames, sample.keypoints, sample.visible
             if self.max_frames:
                 frames, kps, vis = frames[: self.max_frames], kps[: self.max_frames], vis[: self.max_frames]

@@ -16,7 +16,7 @@ from vidcolor.errors import InputError
 from vidcolor.io.atomic import atomic_path
 
 
-def _pyplot():
+def pyplot():
     import matplotlib
 
     matplotlib.use("Agg")
@@ -70,12 +70,12 @@ def attribute_scores(results: dict, db_info, measure: str = "J") -> dict[str, fl
 def _save(fig, path) -> None:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=100, bbox_inches="tight")
-    _pyplot().close(fig)
+    pyplot().close(fig)
 
 
 def plot_over_time(methods: dict[str, dict], path, measure: str = "J", normalized: bool = False) -> None:
     """Fig. 5: the measure (averaged over objects) versus time in the video, one line per method."""
-    plt = _pyplot()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4))
     for name, results in methods.items():
         x, y = curve_over_time(results, measure, normalized)
@@ -91,7 +91,7 @@ def plot_over_time(methods: dict[str, dict], path, measure: str = "J", normalize
 def plot_per_attribute(methods: dict[str, dict], db_info, path, measure: str = "J", baseline: str | None = None) -> None:
     """Fig. 6: mean measure per DAVIS attribute, grouped bars per method. With `baseline` (a method name, e.g. the
     flow tracker) attributes are sorted by the first other method's relative gain over it, as in the paper."""
-    plt = _pyplot()
+    plt = pyplot()
     scores = {name: attribute_scores(r, db_info, measure) for name, r in methods.items()}
     attrs = sorted(set().union(*[s.keys() for s in scores.values()]))
     if baseline is not None and baseline in scores:
