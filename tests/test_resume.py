@@ -91,3 +91,27 @@ def test_skipped_videos_are_counted_where_a_user_sees_them(tmp_path, centroids_f
     with open(out / "csv" / "metrics.csv") as f:
         rows = [r for r in csv.DictReader(f) if r.get("data/skipped_videos")]
     assert rows and float(rows[-1]["data/skipped_videos"]) == 2 and float(rows[-1]["data/decode_failures"]) == 0
+
+
+def test_ddp_resume_mid_epoch_continues_exactly(tmp_path, video_root, centroids_file):
+    """2 gloo ranks: 6 steps straight == 3 steps (a checkpoint in the middle of an epoch: each rank has 2 batches
+    of its own share per epoch) then a resume to 6, through `vidcolor train trainer=ddp`. The sampler's position is
+    the global step, the same number on both ranks."""
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+
+    def ddp_run(out: Path, steps: int, extra=()):
+        over = _overrides(video_root, out, centroids_file, steps, ["trainer=ddp", "trainer.accelerator=cpu",
+                                                                    "trainer.devices=2", *extra])
+        proc = subprocess.run([VIDCOLOR, "train", *over, f"hydra.run.dir={out}"], capture_output=True, text=True,
+                              env=env, timeout=600)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        return _weights(out / "checkpoints" / "last.ckpt")
+
+    straight = ddp_run(tmp_path / "straight", 6)
+    first = ddp_run(tmp_path / "first", 3)
+    assert first["global_step"] == 3
+    assert first["loops"]["fit_loop"]["state_dict"]["combined_loader"][0]["batches_per_epoch"] == 2  # per rank
+    resumed = ddp_run(tmp_path / "resumed", 6, [f"ckpt_path={tmp_path / 'first' / 'checkpoints' / 'last.ckpt'}"])
+    assert straight["global_step"] == resumed["global_step"] == 6
+    _assert_same(straight["state_dict"], resumed["state_dict"], "state_dict")
+    _assert_same(straight["optimizer_states"], resumed["optimizer_states"], "optimizer")
