@@ -49,7 +49,8 @@ def run(cfg: DictConfig):
         visible[lost], xy[lost] = False, np.nan
     else:  # baselines give positions only
         xy = np.asarray(tracker(frames, xy0, visible0), np.float32)
-        visible, score = np.isfinite(xy).all(-1), np.isfinite(xy).all(-1).astype(np.float32)
+        visible = np.isfinite(xy).all(-1)
+        score = visible.astype(np.float32)
     csv_path, json_path = write_tracks(out, names, xy, visible, score)
     drawn = draw_tracks(frames, xy, trail=int(cfg.trail))
     write_video(out / "overlay.mp4", drawn, fps)

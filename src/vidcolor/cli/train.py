@@ -29,9 +29,10 @@ def _is_rank_zero() -> bool:
     return True
 
 
-def ensure_centroids(cfg: DictConfig) -> Path:
-    """The centroids file `colors.path`: used if present; else taken from the resumed checkpoint, else fitted by
-    k-means on the training videos (rank 0 only; other ranks wait for it). Saved atomically."""
+def ensure_centroids(cfg: DictConfig, resumed: dict | None = None) -> Path:
+    """The centroids file `colors.path`: used if present; else taken from the resumed checkpoint (`resumed`, its
+    dict when the caller has read it, else read from ``cfg.ckpt_path``), else fitted by k-means on the training
+    videos (rank 0 only; other ranks wait for it). Saved atomically."""
     from vidcolor.checkpoint import check_resumable
     from vidcolor.data.color import save_centroids
 
@@ -47,7 +48,7 @@ def ensure_centroids(cfg: DictConfig) -> Path:
             time.sleep(2)
         return path
     if cfg.get("ckpt_path"):  # resuming: keep the bins the run was trained with
-        ckpt = check_resumable(cfg.ckpt_path)  # data only
+        ckpt = resumed if resumed is not None else check_resumable(cfg.ckpt_path)  # data only
         log.info("centroids from %s -> %s", cfg.ckpt_path, path)
         return save_centroids(path, ckpt["centroids"])
     from vidcolor.cli.fit_colors import fit_colors_from_videos
@@ -74,11 +75,11 @@ def train(cfg: DictConfig) -> dict[str, float]:
     from vidcolor.io.atomic import writable_dir
     from vidcolor.lit.callbacks import DataCounts
 
-    if cfg.get("ckpt_path"):  # before any work: one line for a missing, garbage, foreign or crafted file
-        check_resumable(cfg.ckpt_path)
+    # before any work: one line for a missing, garbage, foreign or crafted file
+    resumed = check_resumable(cfg.ckpt_path) if cfg.get("ckpt_path") else None
     writable_dir(cfg.paths.output_dir)
     L.seed_everything(cfg.seed, workers=True)
-    centroids_path = ensure_centroids(cfg)
+    centroids_path = ensure_centroids(cfg, resumed)
     datamodule = hydra.utils.instantiate(cfg.data)
     model = hydra.utils.instantiate(cfg.model, centroids_path=str(centroids_path))
     callbacks = _instantiate_all(cfg.get("callbacks"))

@@ -14,7 +14,6 @@ With `out_dir`: metrics.json and skeletons/<video>.png strips (GT green, predict
 
 from __future__ import annotations
 
-import json
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -24,25 +23,11 @@ import numpy as np
 from vidcolor.errors import InputError
 from vidcolor.evaluation.davis import progress_bar
 from vidcolor.io import badja, jhmdb
-from vidcolor.io.atomic import atomic_path
+from vidcolor.io.atomic import write_strict_json
 from vidcolor.metrics.pck import DEFAULT_ALPHAS, PCK, pck
 
 KeypointTracker = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 BADJA_ALPHAS = (0.1, 0.2, 0.3, 0.4, 0.5)
-
-
-def _finite_or_none(x):
-    """NaN (nothing counted) -> null, so metrics.json stays strict JSON."""
-    if isinstance(x, dict):
-        return {k: _finite_or_none(v) for k, v in x.items()}
-    if isinstance(x, list):
-        return [_finite_or_none(v) for v in x]
-    return None if isinstance(x, float) and not np.isfinite(x) else x
-
-
-def _write_json(path: Path, data: dict) -> None:
-    with atomic_path(path) as tmp:
-        Path(tmp).write_text(json.dumps(_finite_or_none(data), indent=1, allow_nan=False))
 
 
 def _run(tracker: KeypointTracker, frames: np.ndarray, kp0: np.ndarray, vis0: np.ndarray, name: str) -> np.ndarray:
@@ -86,7 +71,7 @@ def evaluate_jhmdb(tracker: KeypointTracker, root, videos: Sequence[str] | None 
     out = _summary(metric, per_video, [r.key for r in refs], time.perf_counter() - start, list(jhmdb.JOINT_NAMES))
     out["dataset"] = "jhmdb"
     if out_dir is not None:
-        _write_json(Path(out_dir) / "metrics.json", out)
+        write_strict_json(Path(out_dir) / "metrics.json", out)
     return out
 
 
@@ -115,7 +100,7 @@ def evaluate_badja(tracker: KeypointTracker, badja_root, davis_root, sequences: 
     out = _summary(metric, per_video, names, time.perf_counter() - start)
     out["dataset"] = "badja"
     if out_dir is not None:
-        _write_json(Path(out_dir) / "metrics.json", out)
+        write_strict_json(Path(out_dir) / "metrics.json", out)
     return out
 
 

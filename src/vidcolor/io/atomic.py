@@ -8,6 +8,8 @@ folder before the work starts.
 from __future__ import annotations
 
 import contextlib
+import json
+import math
 import os
 import shutil
 from pathlib import Path
@@ -72,3 +74,19 @@ def atomic_dir(path: str | os.PathLike):
     finally:
         if tmp.exists():
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def finite_or_none(x):
+    """NaN / inf -> None (JSON null) inside nested dicts and lists, so the file stays strict JSON."""
+    if isinstance(x, dict):
+        return {k: finite_or_none(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [finite_or_none(v) for v in x]
+    return None if isinstance(x, float) and not math.isfinite(x) else x
+
+
+def write_strict_json(path: str | os.PathLike, data) -> Path:
+    """Write `data` as indented strict JSON (NaN -> null), atomically."""
+    with atomic_path(path) as tmp:
+        Path(tmp).write_text(json.dumps(finite_or_none(data), indent=1, allow_nan=False))
+    return Path(path)

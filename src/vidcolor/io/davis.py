@@ -95,7 +95,6 @@ class DavisRoot:
         """The ground-truth mask of one frame, `uint8 H W` ids, void (255) as background; size checked."""
         return self.read_annotation(seq, name)[0]
 
-
     def read_first_mask(self, seq: str) -> np.ndarray:
         """The first-frame mask (the semi-supervised input), `uint8 H W`; it must hold at least one object."""
         name = self.frame_names(seq)[0]

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError
-from vidcolor.io.atomic import atomic_path
+from vidcolor.io.atomic import atomic_path, write_strict_json
 
 
 def _number(value, path: Path, where: str) -> float:
@@ -101,12 +101,10 @@ def write_tracks(out_dir: str | os.PathLike, names: list[str], xy: np.ndarray, v
                 writer.writerow([t, name, "" if np.isnan(x) else f"{x:.2f}", "" if np.isnan(y) else f"{y:.2f}",
                                  int(visible[t, j]), f"{score[t, j]:.4f}"])
 
-    def clean(values):
-        return [None if not np.isfinite(v) else round(float(v), 4) for v in values]
+    def rounded(values):
+        return np.round(np.asarray(values, np.float64), 4).tolist()  # NaN stays NaN: null in the file
 
     data = {"names": list(names), "coordinates": "(x, y) pixels of the frames as read, 0-based",
-            "frames": [{"frame": t, "x": clean(xy[t, :, 0]), "y": clean(xy[t, :, 1]),
-                        "visible": [bool(v) for v in visible[t]], "score": clean(score[t])} for t in range(len(xy))]}
-    with atomic_path(json_path) as tmp:
-        Path(tmp).write_text(json.dumps(data, indent=1, allow_nan=False))
-    return csv_path, json_path
+            "frames": [{"frame": t, "x": rounded(xy[t, :, 0]), "y": rounded(xy[t, :, 1]),
+                        "visible": [bool(v) for v in visible[t]], "score": rounded(score[t])} for t in range(len(xy))]}
+    return csv_path, write_strict_json(json_path, data)

@@ -33,29 +33,28 @@ class _MergingWriter(ExperimentWriter):
                 self._merge()
         super().save()
 
-    def _rewrite_with_new_header(self, fieldnames: list[str]) -> None:
-        """Lightning's rewrite when new columns appear, made atomic and keeping every column already in the file."""
-        with open(self.metrics_file_path, newline="") as f:
-            reader = csv.DictReader(f)
-            rows = list(reader)
-            keys = sorted(set(fieldnames).union(reader.fieldnames or []))
+    def _rewrite(self, keys: list[str], rows: list[dict]) -> None:
+        """Replace metrics.csv atomically with `rows` under the header `keys` (which later appends use)."""
         with atomic_path(self.metrics_file_path) as tmp, open(tmp, "w", newline="") as f:
             writer = csv.DictWriter(f, fieldnames=keys)
             writer.writeheader()
             writer.writerows(rows)
         self.metrics_keys = keys
 
+    def _rewrite_with_new_header(self, fieldnames: list[str]) -> None:
+        """Lightning's rewrite when new columns appear, made atomic and keeping every column already in the file."""
+        with open(self.metrics_file_path, newline="") as f:
+            reader = csv.DictReader(f)
+            rows = list(reader)
+            keys = sorted(set(fieldnames).union(reader.fieldnames or []))
+        self._rewrite(keys, rows)
+
     def _merge(self) -> None:
         with open(self.metrics_file_path, newline="") as f:
             old = list(csv.DictReader(f))
         first = min(int(m["step"]) for m in self.metrics)
         kept = [row for row in old if row.get("step") not in (None, "") and int(float(row["step"])) < first]
-        keys = sorted(set(self.metrics_keys).union(*self.metrics, *(row.keys() for row in kept)))
-        with atomic_path(self.metrics_file_path) as tmp, open(tmp, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=keys)
-            writer.writeheader()
-            writer.writerows(kept)
-        self.metrics_keys = keys
+        self._rewrite(sorted(set(self.metrics_keys).union(*self.metrics, *(row.keys() for row in kept))), kept)
 
 
 class ResumableCSVLogger(CSVLogger):
