@@ -301,3 +301,36 @@ def test_gray_jitter_changes_each_frames_gray_input_only():
     assert torch.equal(zero["gray"], plain["gray"])
     with pytest.raises(InputError, match="gray_jitter"):
         C.ClipDataset([C.VideoInfo("x", 24.0, 10, 0.4, 32, 32)], num_clips=1, gray_jitter=2)
+
+
+def test_rescale_crops_squares_at_the_scale_asked_without_resizing():
+    frames = np.random.default_rng(0).integers(0, 256, (4, 96, 160, 3), dtype=np.uint8)
+    scaled = C.rescale_frames(frames, 64)
+    assert scaled.shape == (4, 64, 107, 3)  # short side 64, aspect kept (160 * 64 / 96 = 106.7)
+    assert np.array_equal(scaled[2], cv2.resize(frames[2], (107, 64), interpolation=cv2.INTER_AREA))
+    for seed in range(10):
+        box = C.random_crop_box(64, 107, np.random.default_rng(seed), side=48)
+        assert box[2:] == (48, 48) and 0 <= box[0] <= 107 - 48 and 0 <= box[1] <= 16
+    out = C.augment_clip(scaled, np.random.default_rng(3), flip=False, side=48)
+    x0, y0, _, _ = C.random_crop_box(64, 107, np.random.default_rng(3), side=48)  # the same draw, replayed
+    assert all(np.array_equal(f, s[y0:y0 + 48, x0:x0 + 48]) for f, s in zip(out, scaled))  # one box, no resize
+
+
+def test_dataset_rescale_keeps_the_pixel_scale_of_the_chosen_short_side(tmp_path):
+    good = [C.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=2, num_frames=30, fps=30.0)]
+    h, w = good[0].height, good[0].width
+    ds = C.ClipDataset(good, num_clips=4, size=32, stride=8, augment=True, rescale=[h, h])  # short side as read
+    item, plain = ds[1], C.ClipDataset(good, num_clips=4, size=32, stride=8, augment=True)[1]
+    assert item["gray"].shape == plain["gray"].shape == (4, 1, 32, 32)
+    # at the native scale a 32 px crop is a 32 px window of the frame as read: find it in the decoded frames
+    rng = np.random.default_rng([0, 1])
+    video = int(rng.integers(2))
+    frames = ds.read_clip(video, rng)
+    rng.uniform(h, h)  # the rescale draw
+    x0, y0, cw, ch = C.random_crop_box(h, w, rng, side=32)
+    mirror = rng.random() < 0.5
+    crop = frames[0, y0:y0 + 32, x0:x0 + 32]
+    want = C.clip_tensors([crop[:, ::-1] if mirror else crop], 32, 8)["gray"][0]
+    assert torch.allclose(item["gray"][0], want)
+    with pytest.raises(InputError, match="rescale"):
+        C.ClipDataset(good, num_clips=3, size=32, rescale=[16, 64])  # a short side below the crop

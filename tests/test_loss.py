@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from vidcolor.data.color import ab_at_resolution, fit_centroids, gray_input, rgb_to_lab
-from vidcolor.loss import ColorizationLoss, colorization_loss
+from vidcolor.loss import AB_SCALE, ColorizationLoss, colorization_loss, regression_loss
 from vidcolor.model.embed import EmbeddingNet
 
 
@@ -118,6 +118,33 @@ def test_module_quantizes_ab_with_centroids():
     expect = colorization_loss(emb, bins, num_colors=3)
     got = ColorizationLoss(centroids)(emb, ab)
     assert got.loss.item() == pytest.approx(expect.loss.item(), rel=1e-6)
+
+
+@pytest.mark.parametrize("radius", [None, 1])
+def test_ab_regression_copies_continuous_ab_by_loops(radius):
+    torch.manual_seed(2)
+    emb = torch.randn(2, 4, 3, 3, 4)  # B T D h w
+    ab = torch.randn(2, 4, 2, 3, 4) * 30  # B T 2 h w
+    centroids = torch.randn(16, 2) * 30
+    out = regression_loss(emb, ab, centroids, reference_frames=3, radius=radius)
+    huber, hits, n = 0.0, 0, 0
+    for b in range(2):
+        for ty in range(3):
+            for tx in range(4):
+                refs = [(r, y, x) for r in range(3) for y in range(3) for x in range(4)
+                        if radius is None or (abs(y - ty) <= radius and abs(x - tx) <= radius)]
+                logits = torch.stack([emb[b, r, :, y, x] @ emb[b, -1, :, ty, tx] for r, y, x in refs])
+                wts = torch.softmax(logits, 0)
+                y_j = sum(wt * ab[b, r, :, y, x] for wt, (r, y, x) in zip(wts, refs))  # 2
+                e = ((y_j - ab[b, -1, :, ty, tx]) / AB_SCALE).abs()
+                huber += float(torch.where(e < 1, 0.5 * e ** 2, e - 0.5).sum())
+                near = lambda v: int(((centroids - v) ** 2).sum(1).argmin())
+                hits += near(y_j) == near(ab[b, -1, :, ty, tx])
+                n += 1
+    assert out.loss.item() == pytest.approx(huber / (2 * n), rel=1e-5)  # mean over positions and both channels
+    assert out.acc.item() == pytest.approx(hits / n)
+    via_module = ColorizationLoss(centroids, radius=radius, regression=True)(emb, ab)
+    assert via_module.loss.item() == pytest.approx(out.loss.item(), rel=1e-6)
 
 
 def real_batch(kinetics_root, size=64):

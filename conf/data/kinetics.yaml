@@ -19,3 +19,5 @@ photo_prob: 0.0           # fraction of clips made from ONE frame under a known 
 photo_shift: 0.05         # their velocity: up to this fraction of the crop's side per frame
 photo_scale: 0.05         # their zoom: up to 1 + this per frame
 gray_jitter: 0.0          # per-frame photometric change of the gray input only (clips.jitter_lightness; 0: off)
+rescale: null             # [min, max]: each clip rescaled (aspect kept) to a random short side in that range, then
+                          # square crops of `size` px with no resize (objects at the scale of frames as read)

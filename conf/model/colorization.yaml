@@ -24,5 +24,5 @@ reference_frames: 3       # the first 3 frames of a clip are references, the 4th
 temperature: 1.0          # the pointer's softmax temperature in training
 radius: null              # restricted attention in training (|dy|, |dx| <= radius cells); null = the paper's softmax
 probe_temperature: 0.5    # validation pointer diagnostics (perplexity, shift probe) at the paper's inference T
-objective: pointer        # pointer (Eq. 3) | single_image (Table 1's single-image colorization baseline)
+objective: pointer        # pointer (Eq. 3) | ab_regression (pointer copies continuous ab, Huber) | single_image (Table 1)
 match_weight: 0.0         # > 0: + this x the pointer's cross-entropy at the known match of moved-photo clips

@@ -25,36 +25,69 @@ class LossOutput(NamedTuple):
     acc: torch.Tensor  # scalar, fraction of target positions where argmax_k y_j == target bin
 
 
-def colorization_loss(emb: torch.Tensor, bins: torch.Tensor, num_colors: int, reference_frames: int = 3,
-                      temperature: float = 1.0, eps: float = 1e-8, radius: int | None = None) -> LossOutput:
-    """emb: ``B T D h w`` embeddings; bins: ``B T h w`` long color bin of every position.
+def reference_pointer(emb: torch.Tensor, reference_frames: int = 3, temperature: float = 1.0,
+                      radius: int | None = None) -> torch.Tensor:
+    """The training pointer from the target (the last frame) to all reference positions: emb ``B T D h w`` ->
+    A ``B Q M`` (Q = h*w target positions, M = R*h*w reference positions, frame-major), in float32.
 
     radius (None in the paper): a target position attends only to reference positions within a square of
     |dy|, |dx| <= radius cells in every reference frame (restricted attention, as later colorization trackers
     train): the dense `masked_pointer` with `radius_mask`, the same pointer the propagator's `local` form matches.
+    Call it with autocast off: under bf16 the 64-d dot products lose ~3 significant digits.
+    """
+    b, t, d, h, w = emb.shape
+    if not 0 < reference_frames < t:
+        raise ValueError(f"need 0 < reference_frames ({reference_frames}) < clip length ({t})")
+    emb = emb.float()
+    f_ref = emb[:, :reference_frames].permute(0, 2, 1, 3, 4).reshape(b, d, -1)  # B D M (M = R h w)
+    f_tgt = emb[:, -1].reshape(b, d, h * w)  # B D Q
+    if radius is None:
+        return pointer(f_ref, f_tgt, temperature)  # B Q M
+    mask = radius_mask((h, w), reference_frames, int(radius)).to(emb.device)  # Q M
+    return masked_pointer(f_ref, f_tgt, temperature, mask=mask)  # B Q M
+
+
+def colorization_loss(emb: torch.Tensor, bins: torch.Tensor, num_colors: int, reference_frames: int = 3,
+                      temperature: float = 1.0, eps: float = 1e-8, radius: int | None = None) -> LossOutput:
+    """emb: ``B T D h w`` embeddings; bins: ``B T h w`` long color bin of every position. radius: see
+    `reference_pointer`.
 
     Computed in float32 with autocast off: under bf16 the 64-d dot products lose ~3 significant digits, enough
     to distort the softmax. y is clamped at `eps` before the log so a bin with no mass gives a finite loss.
     """
     b, t, d, h, w = emb.shape
-    if not 0 < reference_frames < t:
-        raise ValueError(f"need 0 < reference_frames ({reference_frames}) < clip length ({t})")
     with torch.autocast(device_type=emb.device.type, enabled=False):
-        emb = emb.float()
-        f_ref = emb[:, :reference_frames].permute(0, 2, 1, 3, 4).reshape(b, d, -1)  # B D M (M = R h w)
-        f_tgt = emb[:, -1].reshape(b, d, h * w)  # B D Q
+        A = reference_pointer(emb, reference_frames, temperature, radius)  # B Q M
         c_ref = F.one_hot(bins[:, :reference_frames].reshape(b, -1), num_colors)  # B M K
         c_ref = c_ref.transpose(1, 2).float()  # B K M
-        if radius is None:
-            A = pointer(f_ref, f_tgt, temperature)  # B Q M
-        else:
-            mask = radius_mask((h, w), reference_frames, int(radius)).to(emb.device)  # Q M
-            A = masked_pointer(f_ref, f_tgt, temperature, mask=mask)  # B Q M
         y = copy_labels(A, c_ref)  # B K Q
         target = bins[:, -1].reshape(b, h * w)  # B Q
         log_y = y.clamp_min(eps).log()  # B K Q
         loss = F.nll_loss(log_y, target)
         acc = (y.argmax(dim=1) == target).float().mean()
+    return LossOutput(loss, acc)
+
+
+AB_SCALE = 10.0  # ab units per unit of the regression loss (Huber: quadratic within 10 ab units, linear beyond)
+
+
+def regression_loss(emb: torch.Tensor, ab: torch.Tensor, centroids: torch.Tensor, reference_frames: int = 3,
+                    temperature: float = 1.0, radius: int | None = None) -> LossOutput:
+    """ab regression through the pointer (a recipe option; the paper quantizes): the references' continuous ab
+    copied by A (Eq. 1 with c_i = ab_i), Huber loss against the target's ab in units of `AB_SCALE`.
+
+    emb ``B T D h w``; ab ``B T 2 h w`` (Lab a, b at the feature resolution); centroids ``K 2`` only for `acc`
+    (nearest bin of the copied ab == the target's bin, comparable with the quantized loss's accuracy).
+    """
+    b, t, d, h, w = emb.shape
+    with torch.autocast(device_type=emb.device.type, enabled=False):
+        A = reference_pointer(emb, reference_frames, temperature, radius)  # B Q M
+        ab_ref = ab[:, :reference_frames].float().permute(0, 2, 1, 3, 4).reshape(b, 2, -1)  # B 2 M
+        y = copy_labels(A, ab_ref)  # B 2 Q
+        target = ab[:, -1].float().reshape(b, 2, h * w)  # B 2 Q
+        loss = F.smooth_l1_loss(y / AB_SCALE, target / AB_SCALE)
+        quantizer = ColorQuantizer(centroids)
+        acc = (quantizer.assign(y.transpose(1, 2)) == quantizer.assign(target.transpose(1, 2))).float().mean()
     return LossOutput(loss, acc)
 
 
@@ -82,15 +115,17 @@ def assign_bins(ab: torch.Tensor, centroids: torch.Tensor) -> torch.Tensor:
 
 
 class ColorizationLoss(nn.Module):
-    """Eq. 3 from embeddings and ab colors: quantizes ``ab`` with the k-means `centroids` (a buffer)."""
+    """Eq. 3 from embeddings and ab colors: quantizes ``ab`` with the k-means `centroids` (a buffer); or, with
+    `regression`, the pointer's copy of the continuous ab (`regression_loss`)."""
 
     def __init__(self, centroids: torch.Tensor, reference_frames: int = 3, temperature: float = 1.0,
-                 radius: int | None = None):
+                 radius: int | None = None, regression: bool = False):
         super().__init__()
         self.register_buffer("centroids", torch.as_tensor(centroids, dtype=torch.float32))  # K 2
         self.reference_frames = reference_frames
         self.temperature = temperature
         self.radius = radius
+        self.regression = bool(regression)  # ab regression (`regression_loss`) instead of Eq. 3
 
     @property
     def num_colors(self) -> int:
@@ -98,6 +133,8 @@ class ColorizationLoss(nn.Module):
 
     def forward(self, emb: torch.Tensor, ab: torch.Tensor) -> LossOutput:
         """emb ``B T D h w``, ab ``B T 2 h w`` (at the feature resolution)."""
+        if self.regression:
+            return regression_loss(emb, ab, self.centroids, self.reference_frames, self.temperature, self.radius)
         bins = assign_bins(ab, self.centroids)  # B T h w
         return colorization_loss(emb, bins, self.num_colors, self.reference_frames, self.temperature,
                                  radius=self.radius)

@@ -168,8 +168,12 @@ Box = tuple[int, int, int, int]  # x0, y0, width, height in pixels of the frame 
 
 
 def random_crop_box(h: int, w: int, rng: np.random.Generator, min_area: float = 0.4,
-                    max_aspect: float = 4 / 3) -> Box:
-    """A random box covering min_area..1 of an h x w frame, aspect (width / height) within 1/max_aspect..max_aspect."""
+                    max_aspect: float = 4 / 3, side: int | None = None) -> Box:
+    """A random box covering min_area..1 of an h x w frame, aspect (width / height) within 1/max_aspect..max_aspect.
+    side: a square box of side x side pixels instead (capped at the frame), at a random place."""
+    if side is not None:
+        cw, ch = min(int(side), w), min(int(side), h)
+        return int(rng.integers(0, w - cw + 1)), int(rng.integers(0, h - ch + 1)), cw, ch
     area = rng.uniform(min_area, 1.0) * h * w
     aspect = np.exp(rng.uniform(-np.log(max_aspect), np.log(max_aspect)))  # width / height
     cw = int(round(min(np.sqrt(area * aspect), w)))
@@ -208,16 +212,17 @@ def crop_frames(frames: Sequence[np.ndarray], boxes: Sequence[Box], flip: bool =
 
 def augment_clip(frames: np.ndarray, rng: np.random.Generator, min_area: float = 0.4,
                  max_aspect: float = 4 / 3, flip: bool = True, target_shift: float = 0.0,
-                 target_scale: float = 0.0) -> list[np.ndarray]:
+                 target_scale: float = 0.0, side: int | None = None) -> list[np.ndarray]:
     """Random resized crop and horizontal flip, the SAME for every frame of the clip (so motion stays intact).
 
     frames: ``uint8 T H W 3`` -> T crops ``uint8 h' w' 3`` (a box covering min_area..1 of the frame area).
     target_shift / target_scale > 0 (off in the paper): the LAST frame (the target) gets its own box, the
     references' box moved by up to target_shift of its sides and scaled by up to 1 + target_scale
     (`jittered_box`), so copying colors "from the same place" is wrong by a random displacement.
+    side: square crops of side x side pixels (`random_crop_box`), i.e. no rescaling by the crop.
     """
     t, h, w, _ = frames.shape
-    box = random_crop_box(h, w, rng, min_area, max_aspect)
+    box = random_crop_box(h, w, rng, min_area, max_aspect, side)
     mirror = bool(flip and rng.random() < 0.5)
     boxes = [box] * t
     if target_shift > 0 or target_scale > 0:
@@ -226,8 +231,8 @@ def augment_clip(frames: np.ndarray, rng: np.random.Generator, min_area: float =
 
 
 def photo_clip(image: np.ndarray, num_frames: int, rng: np.random.Generator, shift: float = 0.05,
-               scale: float = 0.05, min_area: float = 0.3,
-               max_aspect: float = 4 / 3) -> tuple[list[np.ndarray], list[Box], bool]:
+               scale: float = 0.05, min_area: float = 0.3, max_aspect: float = 4 / 3,
+               side: int | None = None) -> tuple[list[np.ndarray], list[Box], bool]:
     """A clip made from ONE real image under a known random motion: a random box (`random_crop_box`) moving at a
     constant velocity of up to `shift` of its sides per frame and zooming by a constant factor of up to
     1 + `scale` per frame (frame t: box moved by t * v, scaled by s ** t), all mirrored or none.
@@ -235,12 +240,21 @@ def photo_clip(image: np.ndarray, num_frames: int, rng: np.random.Generator, shi
     image ``uint8 H W 3`` -> (`num_frames` crops ``uint8 h_t w_t 3``, their boxes, mirrored).
     """
     h, w, _ = image.shape
-    box = random_crop_box(h, w, rng, min_area, max_aspect)
+    box = random_crop_box(h, w, rng, min_area, max_aspect, side)
     v = rng.uniform(-shift, shift, size=2) * (box[2], box[3])  # px per frame (x, y)
     s = float(np.exp(rng.uniform(-np.log1p(scale), np.log1p(scale))))
     boxes = [moved_box(box, h, w, (float(v[0] * i), float(v[1] * i)), s ** i) for i in range(num_frames)]
     mirror = bool(rng.random() < 0.5)
     return crop_frames([image] * num_frames, boxes, flip=mirror), boxes, mirror
+
+
+def rescale_frames(frames: np.ndarray, short_side: float) -> np.ndarray:
+    """Frames ``uint8 T H W 3`` resized (aspect kept) so that min(H, W) = round(short_side): ``uint8 T H' W' 3``."""
+    h, w = frames.shape[1:3]
+    f = float(short_side) / min(h, w)
+    size_wh = (max(int(round(w * f)), 1), max(int(round(h * f)), 1))
+    interp = cv2.INTER_AREA if f < 1 else cv2.INTER_LINEAR
+    return np.stack([cv2.resize(frame, size_wh, interpolation=interp) for frame in frames])
 
 
 def jitter_lightness(L: np.ndarray, rng: np.random.Generator, strength: float) -> np.ndarray:
@@ -393,7 +407,8 @@ class ClipDataset(Dataset):
                  size: int = 256, stride: int = 8, seed: int = 0, augment: bool = False,
                  folder_fps: float = DEFAULT_FOLDER_FPS, order: str = "random", max_retries: int = 10,
                  target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
-                 photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0):
+                 photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
+                 rescale: Sequence[float] | None = None):
         if not videos:
             raise InputError("no usable videos for clips: check the dataset root and split (see skipped warnings)")
         if size % stride:
@@ -413,6 +428,10 @@ class ClipDataset(Dataset):
         if not 0 <= gray_jitter <= 1:
             raise InputError(f"data.gray_jitter={gray_jitter}: must be in [0, 1] (0: off)")
         self.gray_jitter = float(gray_jitter)
+        if rescale is not None and (len(rescale) != 2 or not self.size <= float(rescale[0]) <= float(rescale[1])):
+            raise InputError(f"data.rescale={list(rescale)}: must be null or [min, max] short sides in pixels with "
+                             f"data.size ({self.size}) <= min <= max")
+        self.rescale = None if rescale is None else (float(rescale[0]), float(rescale[1]))
         self.target_shift, self.target_scale = float(target_shift), float(target_scale)
         self.photo_prob, self.photo_shift, self.photo_scale = float(photo_prob), float(photo_shift), float(photo_scale)
         self._failures = multiprocessing.Value("i", 0)  # inherited by workers (fork and spawn alike)
@@ -450,13 +469,17 @@ class ClipDataset(Dataset):
         else:
             raise InputError(f"{self.max_retries + 1} clip decodes failed in a row (last: "
                              f"{self.videos[video_idx].path}); check the videos of this dataset")
-        match = None
+        match, side = None, None
+        if self.rescale is not None:  # the clip at a random scale, then square crops of the input size (no resize)
+            frames = rescale_frames(frames, rng.uniform(*self.rescale))
+            side = self.size
         if self.photo_prob > 0 and rng.random() < self.photo_prob:  # one frame of the clip under a known motion
             frames, boxes, mirror = photo_clip(frames[int(rng.integers(len(frames)))], self.num_frames, rng,
-                                               self.photo_shift, self.photo_scale)
+                                               self.photo_shift, self.photo_scale, side=side)
             match = box_correspondence(boxes[-1], boxes[-2], self.size, self.stride, mirror)
         elif self.augment:
-            frames = augment_clip(frames, rng, target_shift=self.target_shift, target_scale=self.target_scale)
+            frames = augment_clip(frames, rng, target_shift=self.target_shift, target_scale=self.target_scale,
+                                  side=side)
         elif self.target_shift > 0 or self.target_scale > 0:  # references: the whole frame; the target moves
             _, h, w, _ = frames.shape
             boxes = [(0, 0, w, h)] * (len(frames) - 1)

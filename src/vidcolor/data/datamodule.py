@@ -65,7 +65,8 @@ class KineticsClips(L.LightningDataModule):
                  persistent_workers: bool = False, pin_memory: bool = False,
                  folder_fps: float = DEFAULT_FOLDER_FPS, cache_dir: str | None = None, max_retries: int = 10,
                  target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
-                 photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0):
+                 photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
+                 rescale: Sequence[float] | None = None):
         super().__init__()
         self.save_hyperparameters()
         self.root = Path(root)
@@ -129,7 +130,8 @@ class KineticsClips(L.LightningDataModule):
                       folder_fps=hp.folder_fps, max_retries=hp.max_retries)
         # recipe options (all off in the paper): the target's own crop, clips made from one frame under known motion
         recipe = dict(target_shift=hp.target_shift, target_scale=hp.target_scale, photo_prob=hp.photo_prob,
-                      photo_shift=hp.photo_shift, photo_scale=hp.photo_scale, gray_jitter=hp.gray_jitter)
+                      photo_shift=hp.photo_shift, photo_scale=hp.photo_scale, gray_jitter=hp.gray_jitter,
+                      rescale=None if hp.rescale is None else list(hp.rescale))
         self.train_set = ClipDataset(train, hp.clips_per_epoch, augment=hp.augment, order="random", **common,
                                      **recipe)
         if val:

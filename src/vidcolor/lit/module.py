@@ -39,7 +39,7 @@ def git_commit() -> str | None:
     return (out.stdout.strip() or None) if out.returncode == 0 else None
 
 
-OBJECTIVES = ("pointer", "single_image")
+OBJECTIVES = ("pointer", "single_image", "ab_regression")
 SHIFT_PROBE_CELLS = ((2, 0), (0, -3), (-1, 2), (3, 3))  # (dy, dx) in feature cells, cycled over a batch
 PROBE_MARGIN_CELLS = max(max(abs(dy), abs(dx)) for dy, dx in SHIFT_PROBE_CELLS)  # the largest probe shift
 
@@ -88,7 +88,8 @@ class ColorizationModule(L.LightningModule):
         centroids (``K 2``) or centroids_path (.npy); when neither is given they must come from a checkpoint.
         radius: restricted attention in training (None: the paper's full softmax). probe_temperature: the
         temperature of the validation pointer diagnostics (the paper's inference T = 0.5).
-        objective: "pointer" (Eq. 3, the paper) or "single_image" (Table 1's single-image colorization baseline:
+        objective: "pointer" (Eq. 3, the paper), "ab_regression" (the pointer copies continuous ab, Huber loss:
+        `loss.regression_loss`, a recipe option) or "single_image" (Table 1's single-image colorization baseline:
         each frame alone predicts its own color bins through a 1x1 classifier on its embeddings, no pointer; its
         embeddings are then tracked with ``propagator.embed_mode=frame``).
         match_weight > 0 (off in the paper): + match_weight x `match_loss` on batches that carry the known
@@ -114,7 +115,8 @@ class ColorizationModule(L.LightningModule):
         if centroids.shape != (num_colors, 2):
             raise InputError(f"{centroids_path or 'centroids'}: expected {num_colors} x 2 centroids "
                              f"(num_colors), got {tuple(centroids.shape)}; refit or set num_colors")
-        self.criterion = ColorizationLoss(centroids, reference_frames, temperature, radius)
+        self.criterion = ColorizationLoss(centroids, reference_frames, temperature, radius,
+                                          regression=objective == "ab_regression")
         self.objective, self.match_weight = objective, float(match_weight)
         if objective == "single_image":  # a module of its own, not net.*: checkpoints load the net alone as usual
             self.classifier = nn.Conv2d(net.dim, num_colors, kernel_size=1)
