@@ -1,6 +1,11 @@
 # vidcolor track video=PATH mask=FIRST_FRAME.png ckpt=PATH [propagator=crw] [out=DIR]
 #   video: a video file (mp4/avi/mkv/webm) or a folder of frames; mask: the first frame's objects as a palette PNG
-#   (ids 1..K) or a binary PNG. Writes <out>/masks/%05d.png (palette), <out>/overlay.mp4 and <out>/strip.png.
+#   (ids 1..K) or a binary PNG. Writes <out>/masks/%05d.png (palette), <out>/overlay.mp4 and <out>/strip.png,
+#   frame by frame (memory does not grow with the video's length).
+# vidcolor track video=FOLDER [ckpt=PATH] out=DIR
+#   FOLDER: a DAVIS root (JPEGImages/480p/<seq>/, Annotations/480p/<seq>/00000.png) or videos / frame folders each
+#   with its first-frame mask beside it (<name>.mp4 + <name>.png). Writes <out>/<name>/ per video (done.json last;
+#   a rerun skips finished videos); a failed video is one line, the rest go on, exit status 1 if any failed.
 defaults:
   - paths: default
   - propagator: cpu_track   # the shipped model's setting (chosen on davis-tune); propagator=paper for the paper's
@@ -8,7 +13,7 @@ defaults:
   - _self_
 
 video: ???
-mask: ???
+mask: null              # the first frame's mask (one video; a folder's masks lie beside its videos)
 ckpt: ${paths.default_model}   # a .ckpt from `vidcolor train` (default: the shipped model), or "random"
 random_seed: 0
 net: {}
@@ -18,3 +23,5 @@ max_frames: null        # track only the first N frames
 folder_fps: 30.0        # frame rate of a frame folder (for the overlay video)
 out: ${paths.output_dir}
 flow: {method: farneback, threshold: 0.5, recursive: true}
+stream: true            # false: the in-memory reference path (whole video decoded, all masks held)
+davis_resolution: 480p  # the JPEGImages/<resolution>/ of a DAVIS root given as video=

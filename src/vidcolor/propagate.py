@@ -42,7 +42,7 @@ grid (`feature_grid`); the image is treated as padded at the bottom/right to gri
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 
 import torch
 import torch.nn.functional as F
@@ -138,8 +138,9 @@ class Propagator:
 class _Embeddings:
     """Per-frame embeddings for targets of one video, computed lazily and cached (rules in the module docstring)."""
 
-    def __init__(self, embedder, gray: torch.Tensor, mode: str):
-        self.embedder, self.gray, self.mode = embedder, gray, mode               # gray: T 1 H W
+    def __init__(self, embedder, gray: torch.Tensor | dict[int, torch.Tensor], mode: str):
+        """gray: ``T 1 H W``, or a dict s -> ``1 H W`` that the caller fills as frames arrive (streaming)."""
+        self.embedder, self.gray, self.mode = embedder, gray, mode
         self.is_3d = hasattr(embedder, "backbone") and hasattr(embedder, "head")
         if not self.is_3d and not hasattr(embedder, "embed_frames"):
             raise InputError(f"embedder {type(embedder).__name__} has neither backbone/head nor embed_frames")
@@ -147,9 +148,13 @@ class _Embeddings:
         self.backbone_cache: dict[int, torch.Tensor] = {}                           # s -> C h w
         self.embed_cache: dict[int, torch.Tensor] = {}                              # s -> D h w
 
+    def _frame(self, s: int) -> torch.Tensor:
+        """Network input of frame s: ``1 1 H W``."""
+        return self.gray[s][None] if isinstance(self.gray, dict) else self.gray[s:s + 1]
+
     def _backbone(self, s: int) -> torch.Tensor:
         if s not in self.backbone_cache:
-            self.backbone_cache[s] = self.embedder.backbone(self.gray[s:s + 1].to(self.device))[0]
+            self.backbone_cache[s] = self.embedder.backbone(self._frame(s).to(self.device))[0]
         return self.backbone_cache[s]
 
     def _single(self, s: int) -> torch.Tensor:
@@ -160,7 +165,7 @@ class _Embeddings:
                 clip = torch.stack([self._backbone(u) for u in range(first, s + 1)])
                 self.embed_cache[s] = self.embedder.head(clip[None])[0, -1]          # T C h w -> D h w
             else:
-                self.embed_cache[s] = self.embedder.embed_frames(self.gray[s:s + 1].to(self.device))[0]
+                self.embed_cache[s] = self.embedder.embed_frames(self._frame(s).to(self.device))[0]
         return self.embed_cache[s]
 
     def for_target(self, ctx: list[int], t: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -173,7 +178,8 @@ class _Embeddings:
 
     def forget_before(self, keep: set[int]) -> None:
         """Drop cached frames that no later target needs (bounded memory on long videos)."""
-        for cache in (self.backbone_cache, self.embed_cache):
+        caches = (self.backbone_cache, self.embed_cache) + ((self.gray,) if isinstance(self.gray, dict) else ())
+        for cache in caches:
             for s in [s for s in cache if s not in keep]:
                 del cache[s]
 
@@ -185,29 +191,41 @@ def _device_of(embedder) -> torch.device:
         return torch.device("cpu")
 
 
-def _needed_later(propagator: Propagator, t: int, num_frames: int) -> set[int]:
-    """Frames that the context (and causal clips) of targets after t can still use."""
+def _needed_later(propagator: Propagator, t: int, num_frames: int | None = None) -> set[int]:
+    """Frames that the context (and causal clips) of targets after t can still use (num_frames None: unknown)."""
     keep = set(range(max(0, t + 1 - max(propagator.window, CAUSAL_CLIP)), t + 1))
     if propagator.keep_first:
         keep.add(0)
-    return keep if t + 1 < num_frames else set()
+    return keep if num_frames is None or t + 1 < num_frames else set()
 
 
 @torch.no_grad()
-def propagate_video(embedder, gray: torch.Tensor, labels0: torch.Tensor, propagator: Propagator,
-                    progress: bool = False) -> Iterator[torch.Tensor]:
+def propagate_video(embedder, gray: torch.Tensor | Iterable[torch.Tensor], labels0: torch.Tensor,
+                    propagator: Propagator, progress: bool = False,
+                    num_frames: int | None = None) -> Iterator[torch.Tensor]:
     """Yield one label map ``K h w`` per frame of gray ``T 1 H W`` (network input in [-1, 1]); frame 0 = labels0.
 
+    gray may also be an iterable of ``1 H W`` frames (streaming): frame t is taken from it when target t comes and
+    dropped when no later target needs it, so memory is bounded by the context, not by the video's length
+    (num_frames, if known, only sizes the progress bar). The labels are the same as for the stacked tensor.
     labels0 ``K h w`` lies on the embedder's feature grid (`labels_to_grid`). Predictions are fed back as the
     context of later frames (recursive, Section 3.3).
     """
     from tqdm.auto import tqdm
 
-    T = gray.shape[0]
-    emb = _Embeddings(embedder, gray, propagator.embed_mode)
+    T = gray.shape[0] if isinstance(gray, torch.Tensor) else num_frames
+    frames = iter(gray)                                                              # each 1 H W
+    buffer: dict[int, torch.Tensor] = {}                                             # s -> 1 H W
+    emb = _Embeddings(embedder, buffer, propagator.embed_mode)
     labels = {0: labels0.float()}                                                    # s -> K h w
+    first = next(frames, None)
+    if first is None:
+        return
+    buffer[0] = first
     yield labels[0]
-    for t in tqdm(range(1, T), desc="propagate", disable=not progress, initial=1, total=T):
+    bar = tqdm(desc="propagate", disable=not progress, initial=1, total=T)
+    for t, frame in enumerate(frames, start=1):
+        buffer[t] = frame
         ctx = propagator.context(t)
         feats_ctx, feat_tgt = emb.for_target(ctx, t)                                 # N D h w, D h w
         if t == 1 and feat_tgt.shape[-2:] != labels0.shape[-2:]:
@@ -215,11 +233,13 @@ def propagate_video(embedder, gray: torch.Tensor, labels0: torch.Tensor, propaga
                              f"{tuple(feat_tgt.shape[-2:])}: pass labels through labels_to_grid(labels, grid)")
         labels_ctx = torch.stack([labels[s] for s in ctx]).to(feats_ctx.device)      # N K h w
         labels[t] = propagator.step(feats_ctx, labels_ctx, feat_tgt, propagator._num_global(ctx)).cpu()
+        bar.update()
         yield labels[t]
         keep = _needed_later(propagator, t, T)
         emb.forget_before(keep)
         for s in [s for s in labels if s not in keep]:
             del labels[s]
+    bar.close()
 
 
 # ---------------------------------------------------------------------------------------------------------------

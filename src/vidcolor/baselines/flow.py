@@ -64,19 +64,25 @@ class FlowSegmentTracker:
 
     def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
         frames = np.asarray(frames, dtype=np.uint8)  # T H W 3 RGB
+        return np.stack([mask for _, mask in self.stream(frames, first_mask)])  # T H W
+
+    def stream(self, frames, first_mask: np.ndarray, num_frames: int | None = None, times: dict | None = None):
+        """Frames ``uint8 H W 3`` one at a time in, ``(frame, mask uint8 H W)`` out (memory: two frames)."""
         first_mask = np.asarray(first_mask)
         num_objects = int(first_mask.max())
-        gray = [cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in frames]
-        labels0 = one_hot(first_mask, num_objects)  # H W K
-        out = np.zeros(frames.shape[:3], dtype=np.uint8)
-        out[0] = first_mask
-        if num_objects == 0:  # nothing to track
-            return out
-        labels = labels0
-        for t in range(1, len(frames)):
-            if self.recursive:
-                labels = warp(labels, self.flow(gray[t], gray[t - 1]))  # soft scores carried, not re-thresholded
+        labels0 = labels = one_hot(first_mask, num_objects)  # H W K
+        gray0 = prev = None
+        for t, frame in enumerate(frames):
+            frame = np.asarray(frame, dtype=np.uint8)  # H W 3 RGB
+            gray = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)
+            if t == 0:
+                gray0, mask = gray, first_mask.astype(np.uint8)
+            elif num_objects == 0:  # nothing to track
+                mask = np.zeros(first_mask.shape, np.uint8)
+            elif self.recursive:
+                labels = warp(labels, self.flow(gray, prev))  # soft scores carried, not re-thresholded
+                mask = decode(labels, self.threshold)
             else:
-                labels = warp(labels0, self.flow(gray[t], gray[0]))
-            out[t] = decode(labels, self.threshold)
-        return out
+                mask = decode(warp(labels0, self.flow(gray, gray0)), self.threshold)
+            prev = gray
+            yield frame, mask

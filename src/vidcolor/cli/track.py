@@ -1,12 +1,17 @@
-"""`vidcolor track`: a video plus a first-frame mask -> per-frame palette masks, an overlay MP4 and a strip."""
+"""`vidcolor track`: a video plus a first-frame mask -> per-frame palette masks, an overlay MP4 and a strip; or a
+folder of videos (a DAVIS root, or videos with their first-frame masks beside them) -> one such folder per video.
+
+Frames are decoded, embedded, propagated and written one at a time (evaluation/videos.py): memory does not grow
+with the video's length. `stream=false` is the in-memory reference path (whole video decoded, all masks held).
+"""
 
 from __future__ import annotations
 
 import logging
+import sys
 from pathlib import Path
 
 import hydra
-import numpy as np
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
@@ -16,53 +21,96 @@ from vidcolor.errors import InputError
 log = logging.getLogger(__name__)
 
 
-def check_first_mask(mask: np.ndarray, frames: np.ndarray, mask_path) -> None:
-    """The first-frame mask must match the video's size and hold at least one object."""
-    if mask.shape != frames.shape[1:3]:
-        raise InputError(f"{mask_path}: mask is {mask.shape[1]}x{mask.shape[0]} but the video is "
-                         f"{frames.shape[2]}x{frames.shape[1]}; give the first frame's mask at the video's size")
-    if not (mask[mask != 255] > 0).any():
-        raise InputError(f"{mask_path}: mask has no object (all background); label at least one object id > 0")
-
-
-def run(cfg: DictConfig) -> Path:
+def build_tracker(cfg: DictConfig):
+    """The segment tracker of `cfg.method`, with the model loaded once."""
     from vidcolor import trackers
-    from vidcolor.io.atomic import atomic_dir, writable_dir
-    from vidcolor.io.davis import write_results
-    from vidcolor.io.images import read_label_png
-    from vidcolor.io.video import read_video
-    from vidcolor.viz.overlay import write_overlay_video, write_strip
 
-    out = writable_dir(cfg.out)  # before the work: a read-only or full folder is one line now, not after tracking
-    frames, fps = read_video(cfg.video, folder_fps=cfg.folder_fps)  # T H W 3
-    if cfg.max_frames:
-        frames = frames[: cfg.max_frames]
-    mask = read_label_png(cfg.mask)
-    check_first_mask(mask, frames, cfg.mask)
-    if (mask == 255).any():  # DAVIS void: not an object (it would become 255 label channels)
-        log.info("%s: %d void (255) pixels treated as background", cfg.mask, int((mask == 255).sum()))
-        mask = np.where(mask == 255, 0, mask).astype(np.uint8)
     embedder = propagator = None
     if cfg.method == "pointer":
         device = trackers.pick_device(cfg.device)
         embedder, _ = trackers.load_embedder(cfg.ckpt, cfg.random_seed, OmegaConf.to_container(cfg.net), device)
         propagator = instantiate(cfg.propagator)
-    tracker = trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow),
-                                       progress=True)
-    masks = np.asarray(tracker(frames, mask), dtype=np.uint8)  # T H W
-    names = [f"{i:05d}" for i in range(len(frames))]
+    return trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow))
+
+
+def run(cfg: DictConfig):
+    """One video -> `cfg.out` (returns the folder); a folder of videos -> `cfg.out/<name>/` (returns the
+    FolderReport: done, skipped, failed)."""
+    from vidcolor.evaluation import videos
+    from vidcolor.io.atomic import writable_dir
+
+    out = writable_dir(cfg.out)  # before the work: a read-only or full folder is one line now, not after tracking
+    if videos.is_video_folder(cfg.video):
+        return run_folder(cfg, out)
+    if cfg.mask is None:
+        raise InputError(f"{cfg.video}: give the first frame's mask with mask=PATH (or video=FOLDER of videos)")
+    opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames)
+    tracker = build_tracker(cfg)
+    if not cfg.stream:
+        return run_in_memory(cfg, tracker, opened, out)
+    count = videos.track_video(tracker, opened, out, cfg.max_frames, progress=True, folder_fps=cfg.folder_fps)
+    log.info("tracked %d frames of %s -> %s", count, cfg.video, out)
+    return out
+
+
+def run_folder(cfg: DictConfig, out: Path):
+    from tqdm.auto import tqdm
+
+    from vidcolor.evaluation import videos
+
+    if cfg.mask is not None:
+        raise InputError(f"{cfg.mask}: mask= is for one video; in a folder each video's first-frame mask lies "
+                         "beside it (<name>.png) or in Annotations/ (DAVIS)")
+    jobs = videos.find_videos(cfg.video, cfg.davis_resolution)
+    tracker = build_tracker(cfg)  # once for all videos
+    settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames,
+                    propagator=OmegaConf.to_container(cfg.propagator) if cfg.method == "pointer" else None)
+    report = videos.track_folder(tracker, jobs, out, cfg.folder_fps, cfg.max_frames, progress=True,
+                                 report=lambda line: tqdm.write(f"{_prog()}: {line}", file=sys.stderr),
+                                 settings=settings)
+    log.info("%d videos tracked, %d skipped (finished before), %d failed -> %s", len(report.done),
+             len(report.skipped), len(report.failed), out)
+    return report
+
+
+def run_in_memory(cfg: DictConfig, tracker, opened, out: Path) -> Path:
+    """The reference path: decode the whole video, track it as an array, then write (memory grows with length)."""
+    import numpy as np
+
+    from vidcolor.io.atomic import atomic_dir
+    from vidcolor.io.davis import write_results
+    from vidcolor.io.video import read_video
+    from vidcolor.viz.overlay import write_overlay_video, write_strip
+
+    frames, fps = read_video(opened.video, folder_fps=cfg.folder_fps)  # T H W 3
+    if cfg.max_frames:
+        frames = frames[: cfg.max_frames]
+    masks = np.asarray(tracker(frames, opened.mask), dtype=np.uint8)  # T H W
     with atomic_dir(out / "masks") as tmp:  # all masks or none under masks/
-        write_results(tmp.parent, tmp.name, names, masks)
+        write_results(tmp.parent, tmp.name, [f"{i:05d}" for i in range(len(frames))], masks)
     write_overlay_video(out / "overlay.mp4", frames, masks, fps=fps)
     write_strip(out / "strip.png", frames, masks)
-    log.info("tracked %d frames of %s -> %s", len(frames), cfg.video, out)
+    log.info("tracked %d frames of %s (in memory) -> %s", len(frames), cfg.video, out)
     return out
+
+
+def _prog() -> str:
+    import vidcolor.cli
+
+    return vidcolor.cli.PROG or "vidcolor track"
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="track")
 @user_errors
 def main(cfg: DictConfig) -> None:
-    run(cfg)
+    from vidcolor.evaluation.videos import FolderReport
+
+    result = run(cfg)
+    if isinstance(result, FolderReport) and result.failed:
+        names = ", ".join(result.failed)
+        print(f"{_prog()}: error: {len(result.failed)} of {len(result.failed) + len(result.done) + len(result.skipped)}"
+              f" videos failed: {names} (the others are in {cfg.out}; rerun to retry only these)", file=sys.stderr)
+        sys.exit(1)
 
 
 if __name__ == "__main__":

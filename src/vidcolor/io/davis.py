@@ -118,7 +118,12 @@ def write_results(results_dir: str | os.PathLike, seq: str, frame_names: list[st
     if len(frame_names) != len(masks):
         raise InputError(f"{results_dir}/{seq}: {len(masks)} masks for {len(frame_names)} frames")
     for name, mask in zip(frame_names, masks):
-        write_label_png(Path(results_dir) / seq / f"{name}.png", mask)
+        write_result(results_dir, seq, name, mask)
+
+
+def write_result(results_dir: str | os.PathLike, seq: str, frame_name: str, mask: np.ndarray) -> None:
+    """Write one prediction `int H W` ids as `<results_dir>/<seq>/<frame_name>.png` (palette PNG, atomic)."""
+    write_label_png(Path(results_dir) / seq / f"{frame_name}.png", mask)
 
 
 def read_results(results_dir: str | os.PathLike, seq: str, frame_names: list[str], size_hw: tuple[int, int]) -> np.ndarray:

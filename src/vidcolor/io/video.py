@@ -15,7 +15,7 @@ import os
 from dataclasses import asdict, dataclass
 from fractions import Fraction
 from pathlib import Path
-from typing import Sequence
+from typing import Iterator, Sequence
 
 import cv2
 import numpy as np
@@ -251,31 +251,130 @@ def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) 
         container.close()
 
 
+def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
+               max_frames: int | None = None) -> Iterator[np.ndarray]:
+    """The frames of a video one at a time, ``np.uint8 H W 3`` each (streaming: memory does not grow with the
+    length). The same frames as `read_video`. Raises InputError for a missing, unreadable or empty video, a
+    frame that fails to decode, or frame images of different sizes."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: does not exist; give the path of a video file or of a folder of frames")
+    count = 0
+    if path.is_dir():
+        names = list_frames(path)
+        if not names:
+            raise InputError(f"{path}: frame folder holds no images; add frames or remove it")
+        for name in names[:max_frames]:
+            frame = _read_image(name)                                            # H W 3
+            if count and frame.shape != first_shape:
+                raise InputError(f"{name}: frame is {frame.shape[1]}x{frame.shape[0]}, the first is "
+                                 f"{first_shape[1]}x{first_shape[0]}; resize the frames to one size")
+            first_shape = frame.shape
+            count += 1
+            yield frame
+        return
+    container = _open(path)
+    try:
+        stream = container.streams.video[0]
+        frames = container.decode(stream)
+        while max_frames is None or count < max_frames:
+            try:
+                frame = next(frames, None)
+            except Exception as err:
+                raise InputError(f"{path}: decoding failed at frame {count} ({type(err).__name__}: {err}); "
+                                 "re-encode or remove it") from err
+            if frame is None:
+                break
+            count += 1
+            yield frame.to_ndarray(format="rgb24", threads=1)                    # H W 3
+        if not count:
+            raise InputError(f"{path}: video holds no frames; remove it")
+    finally:
+        container.close()
+
+
+class VideoWriter:
+    """Write RGB frames ``np.uint8 H W 3`` to a video one at a time (PyAV), atomically: the file appears under its
+    name only when the `with` block ends without error (a failed or interrupted write leaves no file there).
+
+        with VideoWriter(path, fps) as out:
+            for frame in frames:
+                out.write(frame)
+
+    The size is taken from the first frame. Odd sizes use yuv444p with libx264 (yuv420p needs even sizes); mpeg4
+    needs even sizes. `write_video` is this over an array.
+    """
+
+    def __init__(self, path: str | os.PathLike, fps: float, codec: str = "libx264", crf: int = 18):
+        self.path, self.fps, self.codec, self.crf = Path(path), fps, codec, crf
+        self.frames = 0
+        self._atomic = self._container = self._stream = None
+
+    def __enter__(self) -> "VideoWriter":
+        self._atomic = atomic_path(self.path)
+        self._tmp = self._atomic.__enter__()
+        return self
+
+    def write(self, image: np.ndarray) -> None:
+        import av
+
+        image = np.asarray(image)
+        if image.ndim != 3 or image.shape[-1] != 3 or image.dtype != np.uint8:
+            raise InputError(f"{self.path}: VideoWriter needs uint8 H W 3 frames, got {image.dtype} {image.shape}")
+        h, w, _ = image.shape
+        if self._stream is None:
+            odd = h % 2 or w % 2
+            if odd and self.codec != "libx264":
+                raise InputError(f"{self.path}: codec {self.codec} needs even width and height, got {w}x{h}; "
+                                 "crop or pad the frames")
+            try:
+                self._container = av.open(str(self._tmp), mode="w")
+            except OSError as err:
+                raise InputError(f"{self.path}: cannot write ({err.strerror or err}); free space, fix the folder's "
+                                 "permissions or choose another output path") from err
+            stream = self._container.add_stream(self.codec, rate=Fraction(self.fps).limit_denominator(1001))
+            stream.width, stream.height = w, h
+            stream.pix_fmt = "yuv444p" if odd else "yuv420p"
+            if self.codec == "libx264":
+                stream.options = {"crf": str(self.crf)}
+            else:
+                stream.bit_rate = 8_000_000
+            self._stream = stream
+        elif (h, w) != (self._stream.height, self._stream.width):
+            raise InputError(f"{self.path}: frame {self.frames} is {w}x{h}, the video is "
+                             f"{self._stream.width}x{self._stream.height}; give frames of one size")
+        frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
+        self._container.mux(self._stream.encode(frame))
+        self.frames += 1
+
+    def __exit__(self, exc_type, exc, tb):
+        try:
+            if self._container is not None:
+                try:
+                    if exc_type is None:
+                        self._container.mux(self._stream.encode())                     # flush the encoder
+                finally:
+                    self._container.close()
+            if exc_type is None and not self.frames:
+                raise InputError(f"{self.path}: no frames to write")
+        except BaseException as err:  # a failed flush or close: the temporary file is removed, the error told
+            if not self._atomic.__exit__(type(err), err, err.__traceback__):
+                raise
+            return False
+        return self._atomic.__exit__(exc_type, exc, tb)  # rename on success; remove the temporary file on error
+
+
 def write_video(path: str | os.PathLike, frames: np.ndarray, fps: float, codec: str = "libx264",
                 crf: int = 18) -> Path:
-    """Write ``np.uint8 T H W 3`` RGB frames with PyAV (atomic). Odd sizes use yuv444p with libx264
-    (yuv420p needs even sizes); mpeg4 needs even sizes."""
-    import av
-
+    """Write ``np.uint8 T H W 3`` RGB frames with PyAV (atomic, through `VideoWriter`). Odd sizes use yuv444p with
+    libx264 (yuv420p needs even sizes); mpeg4 needs even sizes."""
     frames = np.asarray(frames)
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
         raise InputError(f"{path}: write_video needs uint8 T H W 3 frames, got {frames.dtype} {frames.shape}")
     t, h, w, _ = frames.shape
-    odd = h % 2 or w % 2
-    if odd and codec != "libx264":
+    if (h % 2 or w % 2) and codec != "libx264":
         raise InputError(f"{path}: codec {codec} needs even width and height, got {w}x{h}; crop or pad the frames")
-    path = Path(path)
-    rate = Fraction(fps).limit_denominator(1001)
-    with atomic_path(path) as tmp:
-        with av.open(str(tmp), mode="w") as container:
-            stream = container.add_stream(codec, rate=rate)
-            stream.width, stream.height = w, h
-            stream.pix_fmt = "yuv444p" if odd else "yuv420p"
-            if codec == "libx264":
-                stream.options = {"crf": str(crf)}
-            else:
-                stream.bit_rate = 8_000_000
-            for image in frames:
-                container.mux(stream.encode(av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")))
-            container.mux(stream.encode())
-    return path
+    with VideoWriter(path, fps, codec, crf) as out:
+        for image in frames:
+            out.write(image)
+    return Path(path)

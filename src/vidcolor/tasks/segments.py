@@ -7,6 +7,10 @@ up-sampled to the image size (`grid_to_image`) and only then arg-maxed.
 
 from __future__ import annotations
 
+import time
+from collections import deque
+from collections.abc import Iterable, Iterator
+
 import numpy as np
 import torch
 
@@ -29,6 +33,7 @@ class PointerSegmentTracker:
         self.embedder, self.propagator, self.progress = embedder, propagator, progress
 
     def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
+        """The in-memory path (the reference of `stream`): the whole video in, all masks out."""
         frames, first_mask = np.asarray(frames), np.asarray(first_mask)
         if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
             raise InputError(f"frames must be uint8 T H W 3 RGB, got {frames.dtype} {frames.shape}")
@@ -47,3 +52,57 @@ class PointerSegmentTracker:
         for t, probs in enumerate(stream, start=1):
             out[t] = grid_to_image(probs, image_hw).argmax(0).numpy()
         return out
+
+    def stream(self, frames: Iterable[np.ndarray], first_mask: np.ndarray, num_frames: int | None = None,
+               times: dict[str, float] | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """Streaming form of `__call__`: RGB frames ``uint8 H W 3`` one at a time in, ``(frame, mask uint8 H W)``
+        out as soon as each mask exists; only the propagator's context is held, so memory does not grow with the
+        video's length. The masks equal `__call__`'s on the stacked frames. num_frames (if known) sizes the
+        progress bar; times (optional) accumulates seconds of the stages done here: "input" (resize + Lab) and
+        "upsample" (up-sampling + arg-max)."""
+        frames = iter(frames)
+        frame0 = next(frames, None)
+        first_mask = np.asarray(first_mask)
+        if frame0 is None:
+            raise InputError("the video holds no frames")
+        check_frames_and_mask(np.asarray(frame0)[None], first_mask)
+        num_objects = int(first_mask.max())
+        image_hw = first_mask.shape
+        stride = getattr(self.embedder, "stride", 8)
+        times = {} if times is None else times
+        pending: deque[np.ndarray] = deque()                                     # frames read, masks not yet out
+
+        def to_gray(frame: np.ndarray):
+            pending.append(frame)
+            t0 = time.perf_counter()
+            gray, grid_hw = network_input(frame[None], self.propagator.input_size, stride)   # 1 1 H' W'
+            times["input"] = times.get("input", 0.0) + time.perf_counter() - t0
+            return gray[0], grid_hw                                              # 1 H' W'
+
+        gray0, grid_hw = to_gray(frame0)
+        labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects), grid_hw)             # K h w
+        rest = (to_gray(frame)[0] for frame in frames)
+        stream = propagate_video(self.embedder, _chain_first(gray0, rest), labels0, self.propagator, self.progress,
+                                 num_frames)
+        next(stream)                                                             # frame 0: the given mask
+        yield pending.popleft(), first_mask.astype(np.uint8)
+        for probs in stream:                                                     # K h w
+            t0 = time.perf_counter()
+            mask = grid_to_image(probs, image_hw).argmax(0).numpy().astype(np.uint8)   # H W
+            times["upsample"] = times.get("upsample", 0.0) + time.perf_counter() - t0
+            yield pending.popleft(), mask
+
+
+def _chain_first(first, rest: Iterator):
+    yield first
+    yield from rest
+
+
+def check_frames_and_mask(frames: np.ndarray, first_mask: np.ndarray) -> None:
+    """frames ``uint8 T H W 3`` and a first mask ``int H W`` of the same size, at most 255 objects."""
+    if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
+        raise InputError(f"frames must be uint8 T H W 3 RGB, got {frames.dtype} {frames.shape}")
+    if first_mask.shape != frames.shape[1:3]:
+        raise InputError(f"first mask is {first_mask.shape}, frames are {frames.shape[1:3]}: sizes must match")
+    if int(first_mask.max(initial=0)) > 255:
+        raise InputError(f"first mask has object id {int(first_mask.max())}: at most 255 objects fit the uint8 output")

@@ -38,8 +38,17 @@ def write_overlays(folder: str | os.PathLike, frames: np.ndarray, masks: np.ndar
 def strip(frames: np.ndarray, masks: np.ndarray, indices: Sequence[int] | None = None, gap_px: int = 4) -> np.ndarray:
     """Overlays of a few frames side by side (default first, middle, last) -> `uint8 H W' 3`."""
     if indices is None:
-        indices = sorted({0, len(frames) // 2, len(frames) - 1})
-    tiles = [overlay(frames[t], masks[t]) for t in indices]
+        indices = strip_indices(len(frames))
+    return join_tiles([overlay(frames[t], masks[t]) for t in indices], gap_px)
+
+
+def strip_indices(num_frames: int) -> list[int]:
+    """The frames a strip shows by default: first, middle, last."""
+    return sorted({0, num_frames // 2, num_frames - 1})
+
+
+def join_tiles(tiles: Sequence[np.ndarray], gap_px: int = 4) -> np.ndarray:
+    """Images ``uint8 H W 3`` of one height side by side with white gaps -> ``uint8 H W' 3``."""
     gap = np.full((tiles[0].shape[0], gap_px, 3), 255, dtype=np.uint8)
     parts = [tiles[0]]
     for tile in tiles[1:]:

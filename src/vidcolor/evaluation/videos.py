@@ -1,0 +1,276 @@
+"""Track whole videos to folders, frame by frame: decode -> embed -> propagate -> write (`vidcolor track`).
+
+One video (`track_video`): frames are decoded one at a time (`io.video.iter_video`), the tracker's `stream` yields
+each frame's mask as soon as it exists (the propagator holds only its context), and the writers consume them at
+once: `masks/<name>.png` palette PNGs go into a temporary folder renamed to `masks/` at the end, `overlay.mp4` is
+encoded as frames come (`io.video.VideoWriter`, atomic), and `strip.png` keeps only its three tiles. Peak memory
+does not depend on the video's length; an error anywhere leaves no output under a final name (masks/ whole or
+absent).
+
+Many videos (`find_videos`, `track_folder`): a DAVIS root (`JPEGImages/480p/<seq>/`, first-frame masks
+`Annotations/480p/<seq>/<first frame>.png`) or a folder of videos each with its first-frame mask beside it
+(`<name>.mp4` + `<name>.png`; also avi/mkv/webm/mov and frame folders `<name>/`). Each video's outputs are written
+into a temporary folder renamed to `<out>/<name>/` with a `done.json` marker written last: a rerun skips the
+videos that have it, and a bad video is reported and the rest go on.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import sys
+import time
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vidcolor.errors import InputError, VidcolorError
+from vidcolor.io.atomic import atomic_dir, write_strict_json
+from vidcolor.io.davis import write_result
+from vidcolor.io.images import read_label_png, write_rgb
+from vidcolor.io.video import VIDEO_EXTS, VideoWriter, iter_video, list_frames, probe
+from vidcolor.viz.overlay import join_tiles, overlay, strip_indices
+
+log = logging.getLogger(__name__)
+
+DONE_MARKER = "done.json"   # written last into each video's folder by `track_folder`
+STAGES = ("decode", "input", "embed", "propagate", "upsample", "write")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# One video
+# ---------------------------------------------------------------------------------------------------------------
+
+@dataclass
+class VideoJob:
+    """One video to track: its frames (file or frame folder), its first-frame mask, its output names."""
+
+    name: str
+    video: Path
+    mask: Path
+    frame_names: list[str] | None = None           # output mask names (DAVIS: the frame stems); None: 00000, ...
+
+
+@dataclass
+class OpenedVideo:
+    """A video checked against its first-frame mask, ready to stream."""
+
+    video: Path
+    fps: float
+    num_frames: int                                 # the container's count (mp4, frame folders: exact)
+    mask: np.ndarray = field(repr=False)            # uint8 H W object ids, void as background
+
+
+def read_first_mask(mask_path, size_hw: tuple[int, int]) -> np.ndarray:
+    """The first-frame mask ``uint8 H W`` as the scorer reads it (255 = void -> background), checked: the video's
+    size, at least one object."""
+    mask = read_label_png(mask_path)
+    if mask.shape != tuple(size_hw):
+        raise InputError(f"{mask_path}: mask is {mask.shape[1]}x{mask.shape[0]} but the video is "
+                         f"{size_hw[1]}x{size_hw[0]}; give the first frame's mask at the video's size")
+    if not (mask[mask != 255] > 0).any():
+        raise InputError(f"{mask_path}: mask has no object (all background); label at least one object id > 0")
+    if (mask == 255).any():  # DAVIS void: not an object (it would become 255 label channels)
+        log.info("%s: %d void (255) pixels treated as background", mask_path, int((mask == 255).sum()))
+        mask = np.where(mask == 255, 0, mask).astype(np.uint8)
+    return mask
+
+
+def open_video(video, mask_path, folder_fps: float = 30.0, max_frames: int | None = None) -> OpenedVideo:
+    """Probe a video and read its first-frame mask (before any model work): one InputError for a missing or
+    unreadable video or a bad mask."""
+    video = Path(video)
+    if not video.exists():
+        raise InputError(f"{video}: does not exist; give a video file, a folder of frames, a folder of videos "
+                         "or a DAVIS root")
+    info = probe(video, folder_fps=folder_fps)
+    mask = read_first_mask(mask_path, (info.height, info.width))
+    num_frames = min(info.num_frames, max_frames) if max_frames else info.num_frames
+    return OpenedVideo(video, info.fps, num_frames, mask)
+
+
+def timed(items: Iterable, times: dict[str, float], stage: str) -> Iterator:
+    """Yield from `items`, adding the seconds spent getting each item to ``times[stage]``."""
+    items = iter(items)
+    while True:
+        t0 = time.perf_counter()
+        item = next(items, None)
+        times[stage] = times.get(stage, 0.0) + time.perf_counter() - t0
+        if item is None:
+            return
+        yield item
+
+
+def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: float, num_frames: int | None = None,
+                  names: list[str] | None = None, times: dict[str, float] | None = None,
+                  progress: bool = False, desc: str = "frames") -> int:
+    """Consume ``(frame uint8 H W 3, mask uint8 H W)`` pairs as they come: ``out/masks/<name>.png`` (palette PNGs,
+    a temporary folder renamed at the end), ``out/overlay.mp4`` (encoded frame by frame), ``out/strip.png``
+    (overlays of the first, middle and last frame; the middle is num_frames // 2 when num_frames is known, else
+    the strip shows the first and last). Returns the number of frames. Nothing is held but the strip's tiles."""
+    out = Path(out)
+    times = {} if times is None else times
+    want = set(strip_indices(num_frames)) if num_frames else {0}
+    tiles: dict[int, np.ndarray] = {}                                            # t -> H W 3 overlay
+    count = 0
+    if progress:
+        from tqdm.auto import tqdm
+
+        pairs = tqdm(pairs, total=num_frames, desc=desc, leave=False)
+    with atomic_dir(out / "masks") as masks_tmp, VideoWriter(out / "overlay.mp4", fps) as video:
+        for t, (frame, mask) in enumerate(pairs):
+            t0 = time.perf_counter()
+            write_result(masks_tmp.parent, masks_tmp.name, names[t] if names else f"{t:05d}", mask)
+            drawn = overlay(frame, mask)                                         # H W 3
+            video.write(drawn)
+            if t in want:
+                tiles[t] = drawn
+            tiles["last"] = drawn
+            count = t + 1
+            times["write"] = times.get("write", 0.0) + time.perf_counter() - t0
+    t0 = time.perf_counter()
+    last = tiles.pop("last")
+    shown = [tiles[t] for t in sorted(tiles) if t < count - 1] + [last]
+    write_rgb(out / "strip.png", join_tiles(shown))
+    times["write"] = times.get("write", 0.0) + time.perf_counter() - t0
+    return count
+
+
+def track_video(tracker, opened: OpenedVideo, out, max_frames: int | None = None, names: list[str] | None = None,
+                times: dict[str, float] | None = None, progress: bool = False, desc: str = "frames",
+                folder_fps: float = 30.0) -> int:
+    """Track one opened video with a streaming tracker (``tracker.stream(frames, mask, num_frames, times)``) and
+    write its outputs into `out` (see `write_tracked`). times (optional) gets seconds per stage: decode, input,
+    upsample, write (the tracker's own stages as it reports them). Returns the number of frames."""
+    times = {} if times is None else times
+    frames = timed(iter_video(opened.video, folder_fps, max_frames), times, "decode")    # each H W 3
+    pairs = tracker.stream(frames, opened.mask, num_frames=opened.num_frames, times=times)
+    return write_tracked(pairs, out, opened.fps, opened.num_frames, names, times, progress, desc)
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# A folder of videos
+# ---------------------------------------------------------------------------------------------------------------
+
+def is_video_folder(path) -> bool:
+    """True for a folder of many videos (a DAVIS root; video files or frame folders, with masks beside them) and
+    for a folder with nothing to track; False for a frame folder (frame images and nothing else to track)."""
+    path = Path(path)
+    if not path.is_dir():
+        return False
+    if (path / "JPEGImages").is_dir() or not list_frames(path):
+        return True
+    return any(not p.name.startswith(".") and ((p.is_file() and p.suffix.lower() in VIDEO_EXTS)
+                                               or (p.is_dir() and list_frames(p))) for p in path.iterdir())
+
+
+def find_videos(root, resolution: str = "480p") -> list[VideoJob]:
+    """The videos of a folder, sorted by name: a DAVIS root (``JPEGImages/<resolution>/<seq>``, masks
+    ``Annotations/<resolution>/<seq>/<first frame>.png``) or videos / frame folders ``<name>[.mp4]`` with a mask
+    ``<name>.png`` beside each. A missing folder, a folder with no videos or a video without its mask is one
+    InputError (before any work)."""
+    root = Path(root)
+    if not root.is_dir():
+        raise InputError(f"{root}: folder not found; give a DAVIS root or a folder of videos with masks beside them")
+    if (root / "JPEGImages").is_dir():
+        frames_root, masks_root = root / "JPEGImages" / resolution, root / "Annotations" / resolution
+        if not frames_root.is_dir():
+            raise InputError(f"{frames_root}: not found; a DAVIS root holds JPEGImages/{resolution}/<sequence>/")
+        jobs = []
+        for seq in sorted(p for p in frames_root.iterdir() if p.is_dir() and not p.name.startswith(".")):
+            names = [p.stem for p in list_frames(seq)]
+            if names:
+                jobs.append(VideoJob(seq.name, seq, masks_root / seq.name / f"{names[0]}.png", names))
+    else:
+        jobs = [VideoJob(p.stem if p.is_file() else p.name, p, p.with_name(f"{p.stem if p.is_file() else p.name}.png"))
+                for p in sorted(root.iterdir()) if not p.name.startswith(".")
+                and ((p.is_file() and p.suffix.lower() in VIDEO_EXTS) or (p.is_dir() and list_frames(p)))]
+    if not jobs:
+        raise InputError(f"{root}: no videos found ({'/'.join(VIDEO_EXTS)} files or frame folders, each with "
+                         "<name>.png beside it, or a DAVIS JPEGImages/ root)")
+    missing = [job for job in jobs if not job.mask.is_file()]
+    if missing:
+        more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
+        raise InputError(f"{missing[0].mask}: first-frame mask of {missing[0].video.name} not found{more}; put "
+                         "each video's first-frame mask beside it as <name>.png")
+    dupes = sorted({j.name for j in jobs if sum(k.name == j.name for k in jobs) > 1})
+    if dupes:
+        raise InputError(f"{root}: several videos are named {dupes[0]!r} (e.g. {dupes[0]}.mp4 and {dupes[0]}.avi); "
+                         "rename one, their outputs would share a folder")
+    return jobs
+
+
+@dataclass
+class FolderReport:
+    done: list[str] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)        # finished by an earlier run (done.json present)
+    failed: dict[str, str] = field(default_factory=dict)    # name -> one-line reason
+
+
+def remove_stale_partials(dest: Path) -> None:
+    """Remove ``.<name>.partial-<pid>`` folders left by a run that was killed (its pid is not running)."""
+    for tmp in dest.parent.glob(f".{dest.name}.partial-*"):
+        try:
+            pid = int(tmp.name.rsplit("-", 1)[1])
+            os.kill(pid, 0)                                   # raises when no such process
+            if pid != os.getpid():
+                continue                                      # another run is writing it
+        except (ValueError, ProcessLookupError):
+            pass
+        except PermissionError:
+            continue
+        shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr, flush=True)
+
+
+def track_folder(tracker, jobs: list[VideoJob], out, folder_fps: float = 30.0, max_frames: int | None = None,
+                 progress: bool = False, report: Callable[[str], None] = _stderr,
+                 settings: dict | None = None) -> FolderReport:
+    """Track every job with one tracker (the model is loaded once) into ``out/<name>/`` (masks/, overlay.mp4,
+    strip.png, done.json last), each folder atomically. Finished videos (done.json) are skipped; a video that
+    fails is reported in one line through `report` and the rest go on. settings go into done.json."""
+    out = Path(out)
+    result = FolderReport()
+    videos = jobs
+    if progress:
+        from tqdm.auto import tqdm
+
+        videos = tqdm(jobs, desc="videos")
+    for job in videos:
+        dest = out / job.name
+        if (dest / DONE_MARKER).is_file():
+            result.skipped.append(job.name)
+            continue
+        remove_stale_partials(dest)
+        start = time.perf_counter()
+        try:
+            opened = open_video(job.video, job.mask, folder_fps, max_frames)
+            with atomic_dir(dest) as tmp:
+                count = track_video(tracker, opened, tmp, max_frames, job.frame_names, progress=progress,
+                                    desc=job.name, folder_fps=folder_fps)
+                write_strict_json(tmp / DONE_MARKER, dict(video=str(job.video), mask=str(job.mask), frames=count,
+                                                          seconds=round(time.perf_counter() - start, 2),
+                                                          settings=settings or {}))
+        except KeyboardInterrupt:
+            raise
+        except Exception as err:  # noqa: BLE001 - one bad video must not stop the others; reported in one line
+            reason = str(err) if isinstance(err, VidcolorError) else f"{type(err).__name__}: {err}"
+            log.debug("%s failed", job.name, exc_info=True)
+            result.failed[job.name] = reason.splitlines()[0] if reason else type(err).__name__
+            report(f"{job.name}: failed: {result.failed[job.name]}")
+            continue
+        result.done.append(job.name)
+    write_strict_json(out / "summary.json", dict(done=result.done, skipped=result.skipped, failed=result.failed))
+    return result
+
+
+def read_done(dest) -> dict:
+    """The done.json marker of a finished video folder."""
+    return json.loads((Path(dest) / DONE_MARKER).read_text())
