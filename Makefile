@@ -16,7 +16,8 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q --upgrade pip
 	# torch first and pinned: this spec resolves to the CPU wheel; anything else pulls a CUDA build.
 	$(PY) -m pip install -q torch==2.13.0
-	$(PY) -m pip install -q -e '.[test,cluster,tensorboard]'
+	# onnx: the ONNX export and runtime; external: the ResNet-18 (transformers) that tests embedder=module
+	$(PY) -m pip install -q -e '.[test,cluster,tensorboard,onnx,external]'
 	touch $@
 
 test: install

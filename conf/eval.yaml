@@ -1,19 +1,17 @@
 # vidcolor eval: track DAVIS segments / JHMDB and BADJA keypoints with one method and score it.
 #   vidcolor eval ckpt=outputs/<run>/checkpoints/last.ckpt tasks=[davis,jhmdb,badja]
 #   vidcolor eval method=identity            (Table 1 baselines: identity, flow; ckpt=random for random weights)
+#   vidcolor eval embedder=onnx embedder.path=EXPORT_DIR     (any embedder of conf/embedder/)
 #   vidcolor eval -m propagator.temperature=0.25,0.5,1.0 propagator.window=1,3,5   (sweep -> sweep_table.md)
 defaults:
   - paths: default
+  - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
   - propagator: paper
   - hydra: default
   - _self_
 
 method: pointer          # pointer | identity | flow
-ckpt: ${paths.default_model}   # a .ckpt from `vidcolor train` (default: the shipped model), or "random"
-random_weights: false    # true: the checkpoint's architecture with random weights (the no-learning reference)
-random_seed: 0           # seed of the random-weights net
-net: {}                  # model config of the random-weights net (a checkpoint carries its own)
-device: auto             # auto | cpu | cuda
+# ckpt=PATH | ckpt=random | random_weights=true | random_seed | net | device: conf/aliases/embedder.yaml
 name: ${method}          # the label in tables and plots
 tasks: [davis]           # any of: davis, jhmdb, badja, failures
 progress: true

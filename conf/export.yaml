@@ -1,11 +1,13 @@
-# vidcolor export [ckpt=PATH] out=DIR: the embedding net as torch.export programs + a parity check on a real clip.
-#   Then `vidcolor track ckpt=DIR ...` / `vidcolor eval ckpt=DIR ...` run on the exported programs.
+# vidcolor export [ckpt=PATH] [format=export|torchscript|onnx] out=DIR: the embedding net as exported programs + a
+# parity check on a real clip. Then `vidcolor track embedder=FORMAT embedder.path=DIR ...` (or ckpt=DIR) and
+# `vidcolor eval embedder=FORMAT embedder.path=DIR ...` run on the exported programs, not the training code.
 defaults:
   - paths: default
   - hydra: default
   - _self_
 
 ckpt: ${paths.default_model}   # default: the shipped model
+format: export                 # export (torch.export, .pt2) | torchscript (.pt) | onnx (.onnx)
 out: ${paths.output_dir}/export
 parity_video: ${paths.data_dir}/davis-mini/JPEGImages/480p/dog   # a real clip (a video file or a frame folder)
 parity_frames: 4

@@ -8,17 +8,15 @@
 #   a rerun skips finished videos); a failed video is one line, the rest go on, exit status 1 if any failed.
 defaults:
   - paths: default
+  - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
   - propagator: cpu_track   # the shipped model's setting (chosen on davis-tune); propagator=paper for the paper's
   - hydra: default
   - _self_
 
 video: ???
 mask: null              # the first frame's mask (one video; a folder's masks lie beside its videos)
-ckpt: ${paths.default_model}   # a .ckpt from `vidcolor train` (default: the shipped model), or "random"
-random_seed: 0
-net: {}
+# ckpt=PATH | ckpt=random | random_seed | net | device: conf/aliases/embedder.yaml (embedder=... for others)
 method: pointer         # pointer | identity | flow (baselines need no ckpt)
-device: auto
 max_frames: null        # track only the first N frames
 folder_fps: 30.0        # frame rate of a frame folder (for the overlay video)
 out: ${paths.output_dir}

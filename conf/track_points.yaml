@@ -3,17 +3,15 @@
 #   <out>/points.json (x, y, visible, score per frame and point), <out>/overlay.mp4 (points + trails), <out>/strip.png.
 defaults:
   - paths: default
+  - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
   - propagator: cpu_track   # the shipped model's setting, as `track`
   - hydra: default
   - _self_
 
 video: ???
 points: ???
-ckpt: ${paths.default_model}   # a .ckpt from `vidcolor train` (default: the shipped model), or "random"
-random_seed: 0
-net: {}
+# ckpt=PATH | ckpt=random | random_seed | net | device: conf/aliases/embedder.yaml (embedder=... for others)
 method: pointer         # pointer | identity | flow (baselines need no ckpt)
-device: auto
 max_frames: null
 folder_fps: 30.0
 trail: 12               # frames of trail drawn behind each point in the overlay

@@ -60,3 +60,23 @@ def test_presets_that_extend_paper_keep_its_other_settings():
     assert (local.window, local.temperature, local.topk, local.radius, local.input_size) == (3, 0.5, 10, 12, (256, 256))
     assert (long.window, long.keep_first, long.embed_mode, long.temperature) == (10, True, "causal", 0.5)
     assert long.input_size == paper.input_size == (256, 256) and long.topk is None
+
+
+EMBEDDERS = sorted(p.stem for p in (ROOT / "conf" / "embedder").glob("*.yaml"))
+WITH_EMBEDDER = ["eval", "track", "track_points", "colorize", "embed_pca"]
+
+
+@pytest.mark.parametrize("config", WITH_EMBEDDER)
+@pytest.mark.parametrize("embedder", EMBEDDERS)
+def test_every_config_with_every_embedder(config, embedder):
+    """The five pointer commands share the embedder group and its short keys (conf/aliases/embedder.yaml)."""
+    from vidcolor.embedders import KINDS, resolve
+
+    cfg = _compose(config, [f"embedder={embedder}"])
+    assert cfg.embedder.kind == embedder in KINDS
+    assert {"ckpt", "random_weights", "random_seed", "net", "device"} <= set(cfg)
+    if embedder in ("vidcolor", "random"):
+        assert resolve(cfg)["kind"] == embedder
+    assert set(EMBEDDERS) == set(KINDS)
+    text = (ROOT / "conf" / f"{config}.yaml").read_text()  # one block for all: no command repeats its keys
+    assert not any(line.startswith(("ckpt:", "net:", "random_seed:", "device:")) for line in text.splitlines())

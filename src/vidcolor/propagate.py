@@ -30,8 +30,14 @@ on its neighbours in the clip it is embedded in:
     per target is too dear. Frame 0 is then embedded alone, frame 1 in [0, 1], ...
   * embed_mode="frame": every frame is embedded alone (the 3D head over a 1-frame clip), once, cached: for nets
     trained on single frames (the single-image colorization baseline, `objective: single_image`).
-  * a "2D embedder" (anything with `embed_frames(gray N 1 H W) -> N D h w` and `stride`, e.g. an external
+  * a "2D embedder" (anything with `embed_frames(x N C H W) -> N D h w` and `stride`, e.g. an external
     backbone) embeds each frame alone, once, cached; embed_mode does not apply.
+
+Inference input, decided once (`embedder_input`): an embedder declares what it is fed, by attributes
+`input_kind` ("gray", the default: L/50 - 1 in [-1, 1], ``T 1 H W``, as in training; or "rgb": (RGB/255 - mean) /
+std with `input_mean` / `input_std`, ``T 3 H W``) and `stride` (default 8); frames are resized to the propagator's
+`input_size` first (area). Every task (segments, keypoints, colors, PCA) builds its input with it.
+
 
 Resolution: `labels_to_grid` (area: the mean over each cell's stride x stride pixel block) and `grid_to_image`
 (bilinear, cell centres at stride*j + (stride-1)/2) are the ONE place labels change resolution. The network
@@ -246,25 +252,57 @@ def propagate_video(embedder, gray: torch.Tensor | Iterable[torch.Tensor], label
 # Resolution: the one place labels change resolution
 # ---------------------------------------------------------------------------------------------------------------
 
-def network_input(frames, input_size: Sequence[int] | None = None, stride: int = 8):
-    """RGB frames ``uint8 T H W 3`` -> (network input ``T 1 H' W'`` in [-1, 1], feature grid ``(h, w)``).
+INPUT_KINDS = ("gray", "rgb")
 
-    THE inference input transform of every task: `gray_input` (L/50 - 1, as in training), after resizing the
-    frames to `input_size` ``[H', W']`` when given (area interpolation; the paper feeds the network 256x256
-    frames). The grid is that of the network input; labels reach it with `labels_to_grid` from any image size
-    and come back with `grid_to_image`, so callers keep working at the image size.
+
+def embedder_input(embedder, frames, input_size: Sequence[int] | None = None):
+    """RGB frames ``uint8 T H W 3`` -> (what `embedder` declares it is fed ``T C H' W'``, feature grid ``(h, w)``).
+
+    THE inference input rule of every task: the embedder's `input_kind` ("gray" when it declares none),
+    `input_mean` / `input_std` (rgb) and `stride` (8 when it declares none), through `network_input`.
+    """
+    return network_input(frames, input_size, int(getattr(embedder, "stride", 8)),
+                         getattr(embedder, "input_kind", "gray"), getattr(embedder, "input_mean", None),
+                         getattr(embedder, "input_std", None))
+
+
+def network_input(frames, input_size: Sequence[int] | None = None, stride: int = 8, kind: str = "gray",
+                  mean: Sequence[float] | None = None, std: Sequence[float] | None = None):
+    """RGB frames ``uint8 T H W 3`` -> (network input ``T C H' W'``, feature grid ``(h, w)``).
+
+    The inference input transform: kind "gray" is `gray_input` (L/50 - 1 in [-1, 1], ``T 1 H' W'``, as in
+    training); kind "rgb" is (RGB/255 - mean) / std per channel (``T 3 H' W'``, e.g. ImageNet statistics for an
+    ImageNet backbone). Frames are first resized to `input_size` ``[H', W']`` when given (area interpolation; the
+    paper feeds the network 256x256 frames). The grid is that of the network input; labels reach it with
+    `labels_to_grid` from any image size and come back with `grid_to_image`, so callers keep working at the
+    image size.
     """
     import cv2
     import numpy as np
 
     from vidcolor.data.color import gray_input
 
+    if kind not in INPUT_KINDS:
+        raise InputError(f"embedder input kind {kind!r} is not known: choose gray (L in [-1, 1]) or rgb (mean/std)")
     frames = np.asarray(frames)
     if input_size is not None and tuple(frames.shape[1:3]) != tuple(input_size):
         size_wh = (int(input_size[1]), int(input_size[0]))
         frames = np.stack([cv2.resize(f, size_wh, interpolation=cv2.INTER_AREA) for f in frames])
-    gray = gray_input(frames)                                                            # T 1 H' W'
-    return gray, feature_grid(tuple(gray.shape[-2:]), stride)
+    if kind == "gray":
+        x = gray_input(frames)                                                           # T 1 H' W'
+    else:
+        x = rgb_input(frames, mean, std)                                                 # T 3 H' W'
+    return x, feature_grid(tuple(x.shape[-2:]), stride)
+
+
+def rgb_input(frames, mean: Sequence[float] | None, std: Sequence[float] | None) -> torch.Tensor:
+    """RGB ``uint8 T H W 3`` -> ``float32 T 3 H W``: (RGB/255 - mean) / std per channel (None: 0 and 1)."""
+    import numpy as np
+
+    x = torch.from_numpy(np.ascontiguousarray(frames)).permute(0, 3, 1, 2).float() / 255.0   # T 3 H W
+    m = torch.tensor(list(mean) if mean is not None else [0.0] * 3).view(1, 3, 1, 1)
+    s = torch.tensor(list(std) if std is not None else [1.0] * 3).view(1, 3, 1, 1)
+    return (x - m) / s                                                                     # T 3 H W
 
 
 def feature_grid(image_hw: tuple[int, int], stride: int = 8) -> tuple[int, int]:

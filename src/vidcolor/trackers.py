@@ -1,8 +1,9 @@
 """Build the trackers every entry point uses (eval command, `track`, training callbacks) from one place.
 
 A *method* names where the embeddings come from, or a baseline that needs none:
-- ``pointer``: the colorization-trained net from ``ckpt`` (``ckpt=random`` = the same net with random weights,
-  the paper's no-learning reference), propagated by the shared `vidcolor.propagate.Propagator`;
+- ``pointer``: embeddings from the `embedder` group (vidcolor.embedders: the colorization-trained net from ``ckpt``,
+  ``ckpt=random`` = the same net with random weights, the paper's no-learning reference, an export or your own
+  module), propagated by the shared `vidcolor.propagate.Propagator`;
 - ``identity``: the first-frame labels repeated (Table 1);
 - ``flow``: OpenCV dense optical flow warping the labels (Table 1).
 """
@@ -18,30 +19,36 @@ from vidcolor.errors import InputError
 METHODS = ("pointer", "identity", "flow")
 
 
+def embedder_from_config(cfg, device: str = "cpu"):
+    """(embedder, centroids or None) from a command config's `embedder` group and the short keys mapped onto it
+    (ckpt=, random_weights=, net=, random_seed=): see `vidcolor.embedders`."""
+    from vidcolor.embedders import from_config
+
+    return from_config(cfg, device)
+
+
+def embedder_name(cfg) -> str:
+    """What embeds, in one line (summaries): the checkpoint, export or module of `cfg`."""
+    from vidcolor.embedders import describe, resolve
+
+    return describe(resolve(cfg))
+
+
 def load_embedder(ckpt: str | None, random_seed: int = 0, net: dict | None = None, device: str = "cpu",
                   random_weights: bool = False):
-    """(embedder, centroids or None) from a checkpoint path, or ``"random"`` for random weights.
+    """(embedder, centroids or None) from a checkpoint path, an export folder, or ``"random"`` for random weights
+    (the short keys without a config; `embedder_from_config` is what the commands use).
 
     ``ckpt="random"`` builds the net from `net` (EmbeddingNet arguments; empty = the paper's net);
     ``random_weights=True`` with a checkpoint builds *that checkpoint's* architecture with random weights
     (the no-learning reference of exactly the trained model; its centroids are kept).
     """
-    from vidcolor.checkpoint import load_checkpoint, random_embedder
+    from omegaconf import OmegaConf
 
-    if ckpt in (None, "", "none"):
-        raise InputError("method=pointer needs ckpt=PATH (a .ckpt from `vidcolor train`) or ckpt=random")
-    if str(ckpt) == "random":
-        return random_embedder(seed=random_seed, **(net or {})).to(device), None
-    from vidcolor.export import is_exported, load_exported
+    from vidcolor.embedders import build, resolve
 
-    if is_exported(ckpt):  # a folder written by `vidcolor export`: the exported programs, no training code
-        if random_weights:
-            raise InputError(f"{ckpt}: random_weights needs a checkpoint, not an exported embedder")
-        return load_exported(ckpt).to(device), None
-    loaded = load_checkpoint(ckpt)
-    if random_weights:
-        return random_embedder(seed=random_seed, **loaded.net.config).to(device), loaded.centroids
-    return loaded.net.to(device), loaded.centroids
+    spec = {"kind": "vidcolor", "ckpt": ckpt, "random_weights": random_weights, "seed": random_seed, "net": net or {}}
+    return build(resolve(OmegaConf.create({"embedder": spec})), device)
 
 
 def pick_device(device: str = "auto") -> str:

@@ -4,7 +4,8 @@ Colorizes the video from the true colors of its reference frames (paper Sec. 4.2
   out/colorized.mp4     the colorized video (each frame's own L, propagated ab)
   out/strip.png         a few frames: gray input | colorized | ground truth (when the video is in color)
   out/color_error.json  per-frame mean ab error against the true colors (when the video is in color), settings
-`ckpt=random` uses a random-weights net and k-means color bins fitted on the reference frames (smoke runs).
+`ckpt=random` uses a random-weights net and k-means color bins fitted on the reference frames (smoke runs); so
+does any embedder without color bins (an export, `embedder=module`), which must be fed gray frames.
 """
 
 from __future__ import annotations
@@ -43,11 +44,10 @@ def load_frames(cfg: DictConfig) -> tuple[np.ndarray, float]:
 
 
 def load_net(cfg: DictConfig):
-    """(embedding net in eval mode on cfg.device, centroids ``K 2`` or None when ckpt=random)."""
-    from vidcolor.trackers import load_embedder, pick_device
+    """(embedder on cfg.device, centroids ``K 2`` or None when it has none: random weights, an export, a module)."""
+    from vidcolor.trackers import embedder_from_config, pick_device
 
-    net_cfg = OmegaConf.to_container(cfg.net)
-    return load_embedder(str(cfg.ckpt), int(cfg.random_seed), net_cfg, pick_device(cfg.device))
+    return embedder_from_config(cfg, pick_device(cfg.device))
 
 
 def run(cfg: DictConfig) -> dict:
@@ -56,6 +56,7 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor.data.color import fit_centroids, lab_to_rgb, rgb_to_lab
     from vidcolor.io.atomic import atomic_path
     from vidcolor.tasks.colors import Colorizer, color_error
+    from vidcolor.trackers import embedder_name
     from vidcolor.viz.pca import strip, write_mp4, write_png
 
     torch.manual_seed(int(cfg.random_seed))
@@ -78,7 +79,7 @@ def run(cfg: DictConfig) -> dict:
     write_mp4(out / "colorized.mp4", colorized, fps)
     rows = [gray, colorized] + ([frames] if in_color else [])
     write_png(out / "strip.png", strip(rows, max_columns=int(cfg.strip_columns)))
-    report = {"video": str(cfg.video), "ckpt": str(cfg.ckpt), "num_frames": len(frames), "fps": fps,
+    report = {"video": str(cfg.video), "ckpt": str(cfg.ckpt), "embedder": embedder_name(cfg), "num_frames": len(frames), "fps": fps,
               "size_hw": list(frames.shape[1:3]), "reference_frames": refs, "decode": cfg.decode,
               "num_colors": int(len(centroids)),
               "propagator": OmegaConf.to_container(cfg.propagator, resolve=True), "in_color": in_color}

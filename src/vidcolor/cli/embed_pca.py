@@ -18,13 +18,14 @@ from vidcolor.cli.colorize import load_frames, load_net
 def run(cfg: DictConfig) -> Path:
     import torch
 
-    from vidcolor.data.color import gray_input
+    from vidcolor.propagate import embedder_input
     from vidcolor.viz.pca import embed_video, pca_rgb, side_by_side, strip, write_mp4, write_png
 
     torch.manual_seed(int(cfg.random_seed))
     frames, fps = load_frames(cfg)                                                # T H W 3
     net, _ = load_net(cfg)
-    feats = embed_video(net, gray_input(frames), clip_len=int(cfg.clip_len), progress=bool(cfg.progress))
+    x, _ = embedder_input(net, frames)                                            # T C H W, as it declares
+    feats = embed_video(net, x, clip_len=int(cfg.clip_len), progress=bool(cfg.progress))
     pca = pca_rgb(feats, image_hw=frames.shape[1:3], percentiles=tuple(cfg.percentiles), seed=int(cfg.random_seed))
     out = Path(str(cfg.out))
     write_mp4(out / "pca.mp4", side_by_side(frames, pca), fps)

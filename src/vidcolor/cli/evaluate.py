@@ -43,10 +43,10 @@ def run(cfg: DictConfig) -> dict:
     device = trackers.pick_device(cfg.device)
     propagator = embedder = centroids = None
     if cfg.method == "pointer":
-        embedder, centroids = trackers.load_embedder(cfg.ckpt, cfg.random_seed, OmegaConf.to_container(cfg.net),
-                                                     device, random_weights=cfg.random_weights)
+        embedder, centroids = trackers.embedder_from_config(cfg, device)
         propagator = instantiate(cfg.propagator)
     summary = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt, "random_weights": cfg.random_weights,
+               "embedder": trackers.embedder_name(cfg) if cfg.method == "pointer" else None,
                "propagator": OmegaConf.to_container(cfg.propagator), "tasks": {}}
     for task in cfg.tasks:
         if task == "davis":

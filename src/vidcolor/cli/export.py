@@ -1,5 +1,7 @@
-"""`vidcolor export [ckpt=...] out=DIR`: the embedding net as `torch.export` programs (vidcolor/export.py), then a
-parity check on a real clip: exported vs eager embeddings, max abs difference printed (must be <= `tolerance`)."""
+"""`vidcolor export [ckpt=...] [format=export|torchscript|onnx] out=DIR`: the embedding net as exported programs
+(vidcolor/export.py: torch.export, TorchScript or ONNX), then a parity check on a real clip: exported vs eager
+embeddings (the exported files loaded back, ONNX through onnxruntime), max abs difference printed (must be
+<= `tolerance`)."""
 
 from __future__ import annotations
 
@@ -21,11 +23,12 @@ def run(cfg: DictConfig) -> float:
     from vidcolor.propagate import network_input
 
     net = load_checkpoint(cfg.ckpt).net
-    out = export_embedder(net, cfg.out, source=str(cfg.ckpt))
+    out = export_embedder(net, cfg.out, source=str(cfg.ckpt), format=str(cfg.format))
     frames, _ = read_video(cfg.parity_video)
     gray, _ = network_input(frames[: int(cfg.parity_frames)], list(cfg.parity_size) if cfg.parity_size else None)
     diff = parity(net, load_exported(out), gray[None])                                  # 1 T 1 H W
-    print(f"exported {cfg.ckpt} -> {out} (backbone.pt2, head.pt2, embedder.json); parity on "
+    files = ", ".join(sorted(p.name for p in out.iterdir()))
+    print(f"exported {cfg.ckpt} as format={cfg.format} -> {out} ({files}); parity on "
           f"{cfg.parity_video} ({gray.shape[0]} frames, {gray.shape[-1]}x{gray.shape[-2]}): max |exported - eager| "
           f"= {diff:.2e}")
     if not diff <= float(cfg.tolerance):

@@ -28,7 +28,7 @@ def build_tracker(cfg: DictConfig):
     embedder = propagator = None
     if cfg.method == "pointer":
         device = trackers.pick_device(cfg.device)
-        embedder, _ = trackers.load_embedder(cfg.ckpt, cfg.random_seed, OmegaConf.to_container(cfg.net), device)
+        embedder, _ = trackers.embedder_from_config(cfg, device)
         propagator = instantiate(cfg.propagator)
     return trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow))
 

@@ -34,8 +34,7 @@ def run(cfg: DictConfig):
     check_inside(xy0, names, frames.shape[1:3], cfg.points)
     embedder = propagator = None
     if cfg.method == "pointer":
-        embedder, _ = trackers.load_embedder(cfg.ckpt, cfg.random_seed, OmegaConf.to_container(cfg.net),
-                                             trackers.pick_device(cfg.device))
+        embedder, _ = trackers.embedder_from_config(cfg, trackers.pick_device(cfg.device))
         propagator = instantiate(cfg.propagator)
     tracker = trackers.keypoint_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.keypoints),
                                         OmegaConf.to_container(cfg.flow))

@@ -19,7 +19,7 @@ import torch
 
 from vidcolor.data.color import ColorQuantizer, lab_to_rgb, rgb_to_lab
 from vidcolor.errors import InputError
-from vidcolor.propagate import grid_to_image, labels_to_grid, network_input, propagate_video
+from vidcolor.propagate import embedder_input, grid_to_image, labels_to_grid, propagate_video
 
 Decode = Literal["expected", "argmax"]
 
@@ -48,6 +48,9 @@ class Colorizer:
     def __init__(self, embedder, propagator, centroids, decode: Decode = "expected", progress: bool = False):
         if decode not in ("expected", "argmax"):
             raise InputError(f"decode={decode!r} is not known: use decode=expected or decode=argmax")
+        if getattr(embedder, "input_kind", "gray") != "gray":  # it would see the colors it is asked to predict
+            raise InputError("colorization needs an embedder fed gray frames (embedder.input=gray): an rgb "
+                             "embedder sees the colors it is to predict")
         self.embedder = embedder
         self.propagator = propagator
         self.centroids = torch.as_tensor(np.asarray(centroids), dtype=torch.float32)   # K 2
@@ -73,8 +76,8 @@ class Colorizer:
                 raise InputError(f"reference frame {t} is outside the video (0..{T - 1}): fix reference_frames")
             if np.asarray(ref).shape != (H, W, 3):
                 raise InputError(f"reference frame {t} is {np.asarray(ref).shape}, the video is {(H, W, 3)}")
-        gray, grid_hw = network_input(frames, getattr(self.propagator, "input_size", None),
-                                      int(getattr(self.embedder, "stride", 8)))        # T 1 H' W' in [-1, 1]
+        gray, grid_hw = embedder_input(self.embedder, frames,
+                                       getattr(self.propagator, "input_size", None))  # T 1 H' W' in [-1, 1]
         starts = sorted(refs)
         out: list[torch.Tensor | None] = [None] * T
         with torch.no_grad():

@@ -37,7 +37,7 @@ import numpy as np
 import torch
 
 from vidcolor.errors import InputError
-from vidcolor.propagate import network_input, propagate_video
+from vidcolor.propagate import embedder_input, propagate_video
 
 Encode = Literal["binary", "gaussian"]
 Decode = Literal["argmax", "soft_topk"]
@@ -158,8 +158,8 @@ class PointerKeypointTracker:
         frames, kp0, vis0 = _check_inputs(frames, keypoints0, visible0)
         T, H, W = frames.shape[:3]
         J = len(kp0)
-        gray, grid_hw = network_input(frames, getattr(self.propagator, "input_size", None),
-                                      int(getattr(self.embedder, "stride", 8)))          # T 1 H' W'
+        gray, grid_hw = embedder_input(self.embedder, frames,
+                                       getattr(self.propagator, "input_size", None))    # T C H' W'
         labels0 = encode_keypoints(torch.from_numpy(kp0), torch.from_numpy(vis0), (H, W), grid_hw,
                                    self.encode, self.sigma)                              # J+1 h w
         xy = np.full((T, J, 2), np.nan, np.float32)

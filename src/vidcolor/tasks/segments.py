@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from vidcolor.errors import InputError
-from vidcolor.propagate import Propagator, grid_to_image, labels_to_grid, network_input, propagate_video
+from vidcolor.propagate import Propagator, embedder_input, grid_to_image, labels_to_grid, propagate_video
 
 
 def mask_to_onehot(mask, num_objects: int) -> torch.Tensor:
@@ -43,7 +43,7 @@ class PointerSegmentTracker:
         if num_objects > 255:
             raise InputError(f"first mask has object id {num_objects}: at most 255 objects fit the uint8 output")
         image_hw = frames.shape[1:3]
-        gray, grid_hw = network_input(frames, self.propagator.input_size, getattr(self.embedder, "stride", 8))
+        gray, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)
         labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects), grid_hw)             # K h w
         out = np.empty(frames.shape[:3], np.uint8)                                               # T H W
         out[0] = first_mask
@@ -68,14 +68,13 @@ class PointerSegmentTracker:
         check_frames_and_mask(np.asarray(frame0)[None], first_mask)
         num_objects = int(first_mask.max())
         image_hw = first_mask.shape
-        stride = getattr(self.embedder, "stride", 8)
         times = {} if times is None else times
         pending: deque[np.ndarray] = deque()                                     # frames read, masks not yet out
 
         def to_gray(frame: np.ndarray):
             pending.append(frame)
             t0 = time.perf_counter()
-            gray, grid_hw = network_input(frame[None], self.propagator.input_size, stride)   # 1 1 H' W'
+            gray, grid_hw = embedder_input(self.embedder, frame[None], self.propagator.input_size)   # 1 C H' W'
             times["input"] = times.get("input", 0.0) + time.perf_counter() - t0
             return gray[0], grid_hw                                              # 1 H' W'
 

@@ -1,0 +1,259 @@
+"""Where the embeddings come from at inference: the `embedder` config group (conf/embedder/) made into an embedder.
+
+Every pointer entry point (eval, track, track-points, colorize, embed-pca) calls `from_config(cfg)`; it returns
+``(embedder, centroids or None)``. Kinds (``embedder.kind``):
+- ``vidcolor``: a checkpoint from `vidcolor train` (default: the shipped model);
+- ``random``: the same net with random weights (the paper's no-learning reference): the paper net built from
+  ``embedder.net``, or, with ``embedder.ckpt``, that checkpoint's architecture (its color bins kept);
+- ``export`` / ``torchscript`` / ``onnx``: a folder written by ``vidcolor export format=...`` (backbone + clip-wise 3D
+  head, its embedder.json declares the input), or for torchscript / onnx also a single file of your own 2D frame
+  network ``N C H W -> N D h w`` (declare it: ``input``, ``mean`` / ``std``, ``stride``); no training code runs;
+- ``module``: any Hydra ``_target_`` that returns a frame network (a torch module ``N C H W -> N D h w``), optionally
+  loaded from a local weights file and truncated to a feature map by ``layers``; or an object that already has the
+  embedder interface (``backbone`` / ``head`` or ``embed_frames``).
+
+What an embedder is fed is declared, and `vidcolor.propagate.embedder_input` feeds it that (the one inference rule):
+``input_kind`` gray (L/50 - 1 in [-1, 1]) or rgb (``input_mean`` / ``input_std``), ``stride``, and 2D frame-wise
+(``embed_frames``) or clip-wise 3D (``backbone`` + ``head``). `FrameEmbedder` gives a plain 2D network that
+interface and checks, on its first frames, that it returns a feature map at the declared stride.
+
+The older short keys map onto the group (`from_config`): ``ckpt=PATH`` is ``embedder.ckpt`` (an export folder there
+loads that export), ``ckpt=random`` is ``embedder=random``, ``random_weights=true`` is ``embedder=random`` with that
+checkpoint, ``net`` / ``random_seed`` are the random net's arguments and seed.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+
+from vidcolor.errors import CheckpointError, InputError
+from vidcolor.propagate import INPUT_KINDS, feature_grid
+
+KINDS = ("vidcolor", "random", "export", "torchscript", "onnx", "module")
+IMAGENET_MEAN, IMAGENET_STD = (0.485, 0.456, 0.406), (0.229, 0.224, 0.225)
+
+
+class FrameEmbedder(torch.nn.Module):
+    """A 2D frame network as a propagator embedder: ``embed_frames(x N C H W) -> N D h w`` with the declared
+    ``input_kind`` / ``input_mean`` / ``input_std`` / ``stride``. The first call checks that the network takes that
+    input and returns a feature map ``N D h w`` at the stride (h, w = ceil(H / stride), ceil(W / stride)); a network
+    that fails on it, or returns anything else (e.g. a class vector), is one InputError naming it."""
+
+    def __init__(self, net, input: str = "rgb", mean: Sequence[float] | None = IMAGENET_MEAN,
+                 std: Sequence[float] | None = IMAGENET_STD, stride: int = 8, output=None, name: str = "module"):
+        super().__init__()
+        if input not in INPUT_KINDS:
+            raise InputError(f"{name}: embedder.input={input!r} is not known: choose gray (L in [-1, 1]) or rgb")
+        if input == "rgb":
+            mean = IMAGENET_MEAN if mean is None else tuple(float(v) for v in mean)
+            std = IMAGENET_STD if std is None else tuple(float(v) for v in std)
+            if len(mean) != 3 or len(std) != 3 or min(std) <= 0:
+                raise InputError(f"{name}: embedder.mean / std must be 3 values per RGB channel (std > 0), "
+                                 f"got {list(mean)} / {list(std)}")
+        if not int(stride) >= 1:
+            raise InputError(f"{name}: embedder.stride must be >= 1, got {stride}")
+        self.net, self.name, self.output = net, name, output
+        self.input_kind, self.stride = input, int(stride)
+        self.input_mean, self.input_std = (mean, std) if input == "rgb" else (None, None)
+        self.checked = False
+
+    def embed_frames(self, x: torch.Tensor) -> torch.Tensor:
+        """``x N C H W`` (as declared) -> ``N D h w``."""
+        if self.checked:
+            return select_output(self.net(x), self.output, self.name)
+        try:
+            out = select_output(self.net(x), self.output, self.name)
+        except (RuntimeError, ValueError, TypeError) as err:
+            first = str(err).strip().splitlines()[0][:160] if str(err).strip() else type(err).__name__
+            raise InputError(f"{self.name} failed on {self.input_kind} frames {tuple(x.shape)} (N C H W): {first}; "
+                             "declare what it takes with embedder.input / mean / std") from err
+        grid = feature_grid(tuple(x.shape[-2:]), self.stride)
+        if not (torch.is_tensor(out) and out.ndim == 4 and out.shape[0] == x.shape[0]
+                and tuple(out.shape[-2:]) == grid):
+            got = tuple(out.shape) if torch.is_tensor(out) else type(out).__name__
+            raise InputError(f"{self.name} returns {got} for frames {tuple(x.shape)}, not a feature map N D h w at "
+                             f"stride {self.stride} (h w = {grid[0]} {grid[1]}): truncate it (embedder.layers, "
+                             "embedder.output) or declare its embedder.stride")
+        self.checked = True
+        return out
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.embed_frames(x)
+
+    @torch.no_grad()
+    def probe(self, size: int = 128) -> "FrameEmbedder":
+        """Check the declaration on a blank ``1 C size size`` input now, before any video is read (the first real
+        frames are checked again)."""
+        device = next(self.parameters(), torch.empty(0)).device
+        self.embed_frames(torch.zeros(1, 3 if self.input_kind == "rgb" else 1, size, size, device=device))
+        self.checked = False
+        return self
+
+
+def select_output(out, output, name: str = "module"):
+    """The feature map of a network's output: itself, or ``out[output]`` for a tuple / list / dict / ModelOutput."""
+    if output is None:
+        return out
+    try:
+        return out[output] if not hasattr(out, str(output)) else getattr(out, str(output))
+    except (KeyError, IndexError, TypeError) as err:
+        raise InputError(f"{name}: embedder.output={output!r} is not in its output ({type(out).__name__})") from err
+
+
+def truncate(net: torch.nn.Module, layers: Sequence[str], name: str = "module") -> torch.nn.Sequential:
+    """The named submodules of `net` (dotted paths, e.g. ``layer2`` or ``encoder.stages.1``) run one after the
+    other: a classifier cut to a feature map (torchvision ResNet-18 to stride 8: conv1 bn1 relu maxpool layer1
+    layer2)."""
+    mods = []
+    for layer in layers:
+        try:
+            mods.append(net.get_submodule(str(layer)))
+        except AttributeError as err:
+            children = ", ".join(n for n, _ in net.named_children())
+            raise InputError(f"{name}: embedder.layers names {layer!r}, which it does not have (its children: "
+                             f"{children})") from err
+    return torch.nn.Sequential(*mods)
+
+
+def load_weights(net: torch.nn.Module, path: str | os.PathLike, name: str = "module") -> None:
+    """Load a local state_dict file (torch.save'd, read as data only, or .safetensors) into `net`, strictly."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such weights file (embedder.weights)")
+    try:
+        if path.suffix == ".safetensors":
+            from safetensors.torch import load_file
+
+            state = load_file(str(path))
+        else:
+            state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # unpickling data-only raises UnpicklingError, RuntimeError, ...
+        raise CheckpointError(f"{path}: not a readable weights file ({type(err).__name__}); save one with "
+                              "torch.save(net.state_dict(), path)") from err
+    if isinstance(state, dict) and isinstance(state.get("state_dict"), dict):
+        state = state["state_dict"]
+    try:
+        net.load_state_dict(state, strict=True)
+    except (RuntimeError, TypeError, AttributeError) as err:
+        first = str(err).strip().splitlines()[0][:160]
+        raise CheckpointError(f"{path}: does not fit {name} ({first})") from err
+
+
+def has_embedder_interface(obj) -> bool:
+    return (hasattr(obj, "backbone") and hasattr(obj, "head")) or hasattr(obj, "embed_frames")
+
+
+def resolve(cfg) -> dict:
+    """The embedder spec (a plain dict with ``kind``) of a command config, the older short keys mapped onto it."""
+    from omegaconf import OmegaConf
+
+    spec = dict(OmegaConf.to_container(cfg.embedder, resolve=True)) if "embedder" in cfg else {"kind": "vidcolor"}
+    kind = spec.get("kind", "vidcolor")
+    if kind not in KINDS:
+        raise InputError(f"embedder.kind={kind!r} is not known: choose one of {', '.join(KINDS)}")
+    if kind == "vidcolor":
+        from vidcolor.export import exported_format, is_exported
+
+        ckpt = spec.get("ckpt")
+        if ckpt in (None, "", "none"):
+            raise InputError("embedder=vidcolor needs ckpt=PATH (a .ckpt from `vidcolor train`) or ckpt=random")
+        rnd = {"kind": "random", "seed": spec.get("seed", 0), "net": spec.get("net") or {}}
+        if str(ckpt) == "random":
+            return {**rnd, "ckpt": None}
+        if is_exported(ckpt):  # a folder written by `vidcolor export`: its programs, no training code
+            if spec.get("random_weights"):
+                raise InputError(f"{ckpt}: random_weights needs a checkpoint, not an exported embedder")
+            return {"kind": exported_format(ckpt), "path": str(ckpt)}
+        if spec.get("random_weights"):
+            return {**rnd, "ckpt": str(ckpt)}
+    return spec
+
+
+def build(spec: dict, device: str = "cpu"):
+    """(embedder on `device`, centroids ``K 2`` or None) from a resolved spec (see `resolve`)."""
+    from vidcolor.checkpoint import load_checkpoint, random_embedder
+
+    kind = spec["kind"]
+    if kind == "vidcolor":
+        loaded = load_checkpoint(spec["ckpt"])
+        return loaded.net.to(device), loaded.centroids
+    if kind == "random":
+        if spec.get("ckpt"):
+            loaded = load_checkpoint(spec["ckpt"])
+            return random_embedder(seed=int(spec.get("seed", 0)), **loaded.net.config).to(device), loaded.centroids
+        return random_embedder(seed=int(spec.get("seed", 0)), **(spec.get("net") or {})).to(device), None
+    if kind in ("export", "torchscript", "onnx"):
+        return _exported(spec, kind).to(device), None
+    return _module(spec).to(device), None
+
+
+def from_config(cfg, device: str = "cpu"):
+    """(embedder, centroids or None) for a command config: `resolve` then `build`."""
+    return build(resolve(cfg), device)
+
+
+def describe(spec: dict) -> str:
+    """One short name of what embeds: the checkpoint, export or module (summaries, logs)."""
+    kind = spec["kind"]
+    if kind == "random":
+        return f"random (seed {spec.get('seed', 0)}{', ' + str(spec['ckpt']) if spec.get('ckpt') else ''})"
+    if kind == "module":
+        return f"module {(spec.get('net') or {}).get('_target_', '?')}"
+    return f"{kind} {spec.get('ckpt') or spec.get('path')}"
+
+
+def _exported(spec: dict, kind: str):
+    from vidcolor.export import OnnxProgram, exported_format, is_exported, load_exported, load_torchscript
+
+    path = spec.get("path")
+    if path in (None, "", "???"):
+        raise InputError(f"embedder={kind} needs embedder.path=<a folder from `vidcolor export format={kind}`>")
+    path = Path(str(path))
+    if path.is_file() and path.name == "embedder.json":
+        path = path.parent
+    if is_exported(path):
+        found = exported_format(path)
+        if found != kind:
+            raise InputError(f"{path}: holds a format={found} export, not {kind}: use embedder={found}")
+        return load_exported(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such export folder or file (embedder.path)")
+    if kind == "export" or path.is_dir():
+        raise InputError(f"{path}: not an export folder (no embedder.json); write one with "
+                         f"`vidcolor export format={kind}`")
+    net = OnnxProgram(path) if kind == "onnx" else load_torchscript(path)  # your own 2D frame network, one file
+    return FrameEmbedder(net, spec.get("input", "gray"), spec.get("mean"), spec.get("std"),
+                         int(spec.get("stride") or 8), name=str(path)).probe()
+
+
+def _module(spec: dict):
+    from hydra.utils import instantiate
+
+    target_cfg = spec.get("net") or {}
+    target = target_cfg.get("_target_") if isinstance(target_cfg, dict) else None
+    if target in (None, "", "???"):
+        raise InputError("embedder=module needs embedder.net._target_=<a callable returning your torch network>")
+    try:
+        net = instantiate(target_cfg)
+    except Exception as err:  # a wrong path or arguments: Hydra wraps whatever the target raised
+        cause = err.__cause__ or err
+        first = str(cause).strip().splitlines()[0][:160] if str(cause).strip() else type(cause).__name__
+        raise InputError(f"embedder.net._target_={target}: could not build it ({first})") from err
+    if spec.get("weights"):
+        load_weights(net, spec["weights"], target)
+    if has_embedder_interface(net) and not spec.get("layers"):
+        return net.eval() if isinstance(net, torch.nn.Module) else net
+    if not callable(net):
+        raise InputError(f"embedder.net._target_={target} returned {type(net).__name__}, not a network")
+    if spec.get("layers"):
+        if not isinstance(net, torch.nn.Module):
+            raise InputError(f"embedder.layers needs a torch module, {target} returned {type(net).__name__}")
+        net = truncate(net, list(spec["layers"]), target)
+    if isinstance(net, torch.nn.Module):
+        net = net.eval()
+    return FrameEmbedder(net, spec.get("input", "rgb"), spec.get("mean"), spec.get("std"),
+                         int(spec.get("stride") or 8), spec.get("output"), name=str(target)).probe()
