@@ -6,6 +6,9 @@ VENV ?= .venv
 PY := $(VENV)/bin/python
 VIDCOLOR := $(VENV)/bin/vidcolor
 ARGS ?=
+# make bench runs bench_stream on short 720p videos (15 s and 60 s at 10 fps); the script's own defaults are the
+# issue's 1- and 5-minute videos at 30 fps (about an hour here): make bench BENCH_STREAM_ARGS=
+BENCH_STREAM_ARGS ?= --minutes 0.25 1 --fps 10
 
 .PHONY: install test test-all train eval demo bench results clean
 
@@ -39,6 +42,8 @@ bench: install
 	$(PY) scripts/bench_data.py
 	$(PY) scripts/bench_propagate.py
 	$(PY) scripts/bench_metrics.py
+	$(PY) scripts/bench_track.py
+	$(PY) scripts/bench_stream.py $(BENCH_STREAM_ARGS)
 
 results: install
 	bash scripts/results.sh $(ARGS)

@@ -154,13 +154,13 @@ def make_davis(root: Path, seqs=("alpha", "beta", "gamma"), num_frames=6) -> Pat
 
 
 def test_folder_run_loads_the_model_once_and_resumes_after_an_interruption(tmp_path, monkeypatch):
-    from vidcolor import trackers
+    from vidcolor.cli import track
     from vidcolor.cli.track import run
     from vidcolor.evaluation import videos
 
     root, out = make_davis(tmp_path / "davis"), tmp_path / "out"
-    loads, real_load = [], trackers.load_embedder
-    monkeypatch.setattr(trackers, "load_embedder", lambda *a, **k: loads.append(1) or real_load(*a, **k))
+    loads, real_build = [], track.build_tracker                             # builds the tracker, loads the model
+    monkeypatch.setattr(track, "build_tracker", lambda cfg: loads.append(1) or real_build(cfg))
     real_track, seen = videos.track_video, []
 
     def interrupted(tracker, opened, dest, *args, **kwargs):                # Ctrl-C during the second video
@@ -241,3 +241,44 @@ def test_folder_bad_input_is_one_line_exit_2(tmp_path, case):
     assert len(lines) == 1, res.stderr
     assert lines[0].startswith("vidcolor track: error: ") and str(named) in lines[0]
     assert not [p for p in (tmp_path / "out").iterdir()]                  # nothing written
+
+
+# ---- fast paths against their references --------------------------------------------------------------------
+
+def test_first_argmax_equals_torch_argmax_with_ties():
+    from vidcolor.propagate import first_argmax
+
+    g = torch.Generator().manual_seed(0)
+    for K in (1, 2, 5):
+        scores = torch.rand(K, 37, 53, generator=g)
+        scores[:, :5] = 0.5                                                 # ties: the first channel wins
+        scores[-1, 7:9] = scores[0, 7:9]
+        assert torch.equal(first_argmax(scores), scores.argmax(0))
+
+
+def test_overlay_equals_the_every_pixel_reference():
+    from vidcolor.viz.overlay import overlay, overlay_reference
+
+    rng = np.random.default_rng(0)
+    frame = rng.integers(0, 256, (48, 80, 3)).astype(np.uint8)
+    mask = np.zeros((48, 80), np.uint8)
+    mask[5:30, 10:40], mask[20:45, 50:75] = 1, 3
+    for alpha in (0.5, 0.3):
+        np.testing.assert_array_equal(overlay(frame, mask, alpha), overlay_reference(frame, mask, alpha))
+    np.testing.assert_array_equal(overlay(frame, mask * 0), frame)
+
+
+def test_cached_local_tile_masks_give_the_uncached_result():
+    from vidcolor import pointer
+
+    g = torch.Generator().manual_seed(0)
+    feats, labels, tgt = torch.randn(4, 8, 13, 19, generator=g), torch.rand(4, 3, 13, 19, generator=g), \
+        torch.randn(8, 13, 19, generator=g)
+    args = (feats, labels, tgt, 0.1, 4, 5, "disc", 1, 8)
+    cached = pointer.copy_labels_local(*args)
+    assert pointer.local_tile_bias.cache_info().currsize > 0
+    fresh, pointer.local_tile_bias = pointer.local_tile_bias, pointer.local_tile_bias.__wrapped__
+    try:
+        assert torch.equal(pointer.copy_labels_local(*args), cached)
+    finally:
+        pointer.local_tile_bias = fresh

@@ -8,6 +8,8 @@ i runs over all positions of all reference frames, j over target positions. T = 
 
 from __future__ import annotations
 
+import functools
+
 import torch
 
 
@@ -163,10 +165,7 @@ def copy_labels_local(f_ref: torch.Tensor, labels_ref: torch.Tensor, f_tgt: torc
             q = f_tgt[:, y0:y1, x0:x1].reshape(D, -1)                      # D q
             nq, nb = q.shape[1], (by1 - by0) * (bx1 - bx0)
             logits = q.T @ loc_f[:, :, by0:by1, bx0:bx1].reshape(D, L * nb)  # q L*b
-            qy, qx = _coords(y0, y1, x0, x1)
-            cy, cx = _coords(by0, by1, bx0, bx1)
-            near = _near(qy[:, None] - cy[None], qx[:, None] - cx[None], r, shape)   # q b
-            bias = torch.zeros(nq, 1, nb, dtype=logits.dtype).masked_fill_(~near[:, None], float("-inf"))
+            bias = local_tile_bias((y0, y1, x0, x1), (by0, by1, bx0, bx1), r, shape, logits.dtype)   # q 1 b
             logits = logits.view(nq, L, nb).add_(bias).view(nq, L * nb)    # outside the radius: -inf
             labels = loc_l[:, :, by0:by1, bx0:bx1].reshape(K, L * nb)      # K L*b
             if num_global:
@@ -175,6 +174,19 @@ def copy_labels_local(f_ref: torch.Tensor, labels_ref: torch.Tensor, f_tgt: torc
             y = _copy_from_logits(logits[None], labels[None], topk)[0]     # K q
             out[:, y0:y1, x0:x1] = y.reshape(K, y1 - y0, x1 - x0)
     return out
+
+
+@functools.lru_cache(maxsize=4096)
+def local_tile_bias(tile: tuple[int, int, int, int], band: tuple[int, int, int, int], radius: int, shape: str,
+                    dtype: torch.dtype) -> torch.Tensor:
+    """``q 1 b``: 0 where a target cell of `tile` (y0, y1, x0, x1) may attend to a cell of `band`, -inf elsewhere.
+
+    The same for every frame of a video (it depends only on the geometry), so it is built once and cached:
+    `local_tile_bias.__wrapped__` is the uncached form (benchmarks)."""
+    qy, qx = _coords(*tile)
+    cy, cx = _coords(*band)
+    near = _near(qy[:, None] - cy[None], qx[:, None] - cx[None], radius, shape)      # q b
+    return torch.zeros(len(qy), 1, len(cy), dtype=dtype).masked_fill_(~near[:, None], float("-inf"))
 
 
 def _coords(y0: int, y1: int, x0: int, x1: int) -> tuple[torch.Tensor, torch.Tensor]:

@@ -38,7 +38,6 @@ Inference input, decided once (`embedder_input`): an embedder declares what it i
 std with `input_mean` / `input_std`, ``T 3 H W``) and `stride` (default 8); frames are resized to the propagator's
 `input_size` first (area). Every task (segments, keypoints, colors, PCA) builds its input with it.
 
-
 Resolution: `labels_to_grid` (area: the mean over each cell's stride x stride pixel block) and `grid_to_image`
 (bilinear, cell centres at stride*j + (stride-1)/2) are the ONE place labels change resolution. The network
 rounds up (every stride-2 layer of the ResNet has padding so out = ceil(in / 2)), so a 854x480 frame gives a 107x60
@@ -341,3 +340,14 @@ def grid_to_image(probs: torch.Tensor, image_hw: tuple[int, int]) -> torch.Tenso
     h, w = probs.shape[-2:]
     up = F.interpolate(probs[None].float(), size=(h * s[0], w * s[1]), mode="bilinear", align_corners=False)[0]
     return up[:, :image_hw[0], :image_hw[1]]
+
+
+def first_argmax(scores: torch.Tensor) -> torch.Tensor:
+    """``K H W`` -> ``long H W``: the same as ``scores.argmax(0)`` (the first maximal channel wins), a running
+    maximum over the K channels: on CPU an order of magnitude faster for a few channels over many pixels."""
+    best, idx = scores[0].clone(), torch.zeros(scores.shape[1:], dtype=torch.long)
+    for k in range(1, scores.shape[0]):
+        better = scores[k] > best                                                       # H W
+        best = torch.where(better, scores[k], best)
+        idx.masked_fill_(better, k)
+    return idx

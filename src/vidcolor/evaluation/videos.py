@@ -33,7 +33,7 @@ from vidcolor.io.atomic import atomic_dir, write_strict_json
 from vidcolor.io.davis import write_result
 from vidcolor.io.images import read_label_png, write_rgb
 from vidcolor.io.video import VIDEO_EXTS, VideoWriter, iter_video, list_frames, probe
-from vidcolor.viz.overlay import join_tiles, overlay, strip_indices
+from vidcolor.viz.overlay import OVERLAY_PRESET, join_tiles, overlay, strip_indices
 
 log = logging.getLogger(__name__)
 
@@ -121,7 +121,7 @@ def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: floa
         from tqdm.auto import tqdm
 
         pairs = tqdm(pairs, total=num_frames, desc=desc, leave=False)
-    with atomic_dir(out / "masks") as masks_tmp, VideoWriter(out / "overlay.mp4", fps) as video:
+    with atomic_dir(out / "masks") as masks_tmp, VideoWriter(out / "overlay.mp4", fps, preset=OVERLAY_PRESET) as video:
         for t, (frame, mask) in enumerate(pairs):
             t0 = time.perf_counter()
             write_result(masks_tmp.parent, masks_tmp.name, names[t] if names else f"{t:05d}", mask)

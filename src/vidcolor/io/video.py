@@ -305,8 +305,10 @@ class VideoWriter:
     needs even sizes. `write_video` is this over an array.
     """
 
-    def __init__(self, path: str | os.PathLike, fps: float, codec: str = "libx264", crf: int = 18):
-        self.path, self.fps, self.codec, self.crf = Path(path), fps, codec, crf
+    def __init__(self, path: str | os.PathLike, fps: float, codec: str = "libx264", crf: int = 18,
+                 preset: str | None = None):
+        """preset: libx264's speed preset (None: its default, "medium"; "veryfast" encodes 3-4x faster)."""
+        self.path, self.fps, self.codec, self.crf, self.preset = Path(path), fps, codec, crf, preset
         self.frames = 0
         self._atomic = self._container = self._stream = None
 
@@ -336,7 +338,7 @@ class VideoWriter:
             stream.width, stream.height = w, h
             stream.pix_fmt = "yuv444p" if odd else "yuv420p"
             if self.codec == "libx264":
-                stream.options = {"crf": str(self.crf)}
+                stream.options = {"crf": str(self.crf), **({"preset": self.preset} if self.preset else {})}
             else:
                 stream.bit_rate = 8_000_000
             self._stream = stream
@@ -365,7 +367,7 @@ class VideoWriter:
 
 
 def write_video(path: str | os.PathLike, frames: np.ndarray, fps: float, codec: str = "libx264",
-                crf: int = 18) -> Path:
+                crf: int = 18, preset: str | None = None) -> Path:
     """Write ``np.uint8 T H W 3`` RGB frames with PyAV (atomic, through `VideoWriter`). Odd sizes use yuv444p with
     libx264 (yuv420p needs even sizes); mpeg4 needs even sizes."""
     frames = np.asarray(frames)
@@ -374,7 +376,7 @@ def write_video(path: str | os.PathLike, frames: np.ndarray, fps: float, codec: 
     t, h, w, _ = frames.shape
     if (h % 2 or w % 2) and codec != "libx264":
         raise InputError(f"{path}: codec {codec} needs even width and height, got {w}x{h}; crop or pad the frames")
-    with VideoWriter(path, fps, codec, crf) as out:
+    with VideoWriter(path, fps, codec, crf, preset) as out:
         for image in frames:
             out.write(image)
     return Path(path)

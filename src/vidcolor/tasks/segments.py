@@ -15,7 +15,8 @@ import numpy as np
 import torch
 
 from vidcolor.errors import InputError
-from vidcolor.propagate import Propagator, embedder_input, grid_to_image, labels_to_grid, propagate_video
+from vidcolor.propagate import (Propagator, embedder_input, first_argmax, grid_to_image, labels_to_grid,
+                               propagate_video)
 
 
 def mask_to_onehot(mask, num_objects: int) -> torch.Tensor:
@@ -87,7 +88,7 @@ class PointerSegmentTracker:
         yield pending.popleft(), first_mask.astype(np.uint8)
         for probs in stream:                                                     # K h w
             t0 = time.perf_counter()
-            mask = grid_to_image(probs, image_hw).argmax(0).numpy().astype(np.uint8)   # H W
+            mask = first_argmax(grid_to_image(probs, image_hw)).numpy().astype(np.uint8)   # H W
             times["upsample"] = times.get("upsample", 0.0) + time.perf_counter() - t0
             yield pending.popleft(), mask
 

@@ -16,9 +16,25 @@ def overlay(frame: np.ndarray, mask: np.ndarray, alpha: float = 0.5, contour_px:
     """Blend `uint8 H W 3` RGB with the palette color of each object id in `int H W`; draw each object's contour."""
     frame = np.asarray(frame, dtype=np.uint8)
     mask = np.asarray(mask)
+    fg = mask > 0                                                        # H W
+    out = frame.copy()
+    colors = DAVIS_PALETTE[mask[fg].astype(np.uint8)].astype(np.float32)  # N 3, the foreground pixels only
+    out[fg] = ((1 - alpha) * frame[fg] + alpha * colors).astype(np.uint8)
+    return _contours(out, mask, contour_px)
+
+
+def overlay_reference(frame: np.ndarray, mask: np.ndarray, alpha: float = 0.5, contour_px: int = 2) -> np.ndarray:
+    """`overlay` blending every pixel (the reference the foreground-only `overlay` is tested against)."""
+    frame = np.asarray(frame, dtype=np.uint8)
+    mask = np.asarray(mask)
     colors = DAVIS_PALETTE[mask.astype(np.uint8)].astype(np.float32)  # H W 3
     fg = (mask > 0)[..., None]
     out = np.where(fg, (1 - alpha) * frame + alpha * colors, frame).astype(np.uint8)
+    return _contours(out, mask, contour_px)
+
+
+def _contours(out: np.ndarray, mask: np.ndarray, contour_px: int) -> np.ndarray:
+    """Draw each object's outer contour in its palette color onto `out` ``uint8 H W 3`` (in place)."""
     for k in np.unique(mask):
         if k == 0:
             continue
@@ -64,4 +80,8 @@ def write_overlay_video(path: str | os.PathLike, frames: np.ndarray, masks: np.n
     """MP4 of the overlays through `vidcolor.io.video.write_video` (the one video writer; atomic)."""
     from vidcolor.io.video import write_video
 
-    write_video(path, np.stack([overlay(f, m) for f, m in zip(frames, masks)]), fps)   # T H W 3
+    write_video(path, np.stack([overlay(f, m) for f, m in zip(frames, masks)]), fps,
+                preset=OVERLAY_PRESET)                                                          # T H W 3
+
+
+OVERLAY_PRESET = "veryfast"   # x264 preset of overlay videos: 3-4x faster to encode than "medium", a preview

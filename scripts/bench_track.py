@@ -1,0 +1,153 @@
+"""Benchmark `vidcolor track` end to end on a real 480p DAVIS sequence: frames/s and each stage's share.
+
+    python scripts/bench_track.py [--root ../shared/data/davis-mini] [--seq dog] [--frames 0] \
+        [--presets paper crw] [--threads 2] [--out bench_results/track.json]
+
+The streaming path of `vidcolor track` (evaluation/videos.track_video with the shipped model) with the stages
+timed: decode (JPEG / video decoding), input (resize + Lab to the network input), embed (backbone + 3D head),
+propagate (the pointer step and the context bookkeeping: the rest of the loop), upsample (label maps to the
+image + arg-max), write (palette PNGs, overlay drawing + H.264 encoding, strip). Each preset runs twice in the
+same process, the fast paths on and off ("new" / "old": `--no-compare` for new only), and the two runs' masks
+must be identical (checked, reported as `identical`). `--frames 0` tracks the whole sequence.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+STAGES = ("decode", "input", "embed", "propagate", "upsample", "write")
+
+
+class TimedEmbedder:
+    """The embedder with its calls timed into ``times["embed"]`` (everything else passes through)."""
+
+    def __init__(self, embedder, times: dict):
+        self._embedder, self._times = embedder, times
+
+    def __getattr__(self, name):
+        attr = getattr(self._embedder, name)
+        if name not in ("backbone", "head", "embed_frames"):
+            return attr
+
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            out = attr(*args, **kwargs)
+            self._times["embed"] = self._times.get("embed", 0.0) + time.perf_counter() - t0
+            return out
+
+        return timed
+
+
+def propagator_config(preset: str):
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
+        return compose("track", overrides=["video=v", f"propagator={preset}"]).propagator
+
+
+def use_fast_paths(fast: bool) -> None:
+    """Switch the fast paths of this issue on (new) or back to the code they replaced (old), in this process:
+    the arg-max (channel loop vs torch argmax), the overlay (foreground-only vs every pixel blended), the overlay
+    video's x264 preset (veryfast vs the default medium), the local pointer's tile masks (cached vs rebuilt)."""
+    from vidcolor import pointer
+    from vidcolor.evaluation import videos
+    from vidcolor.propagate import first_argmax
+    from vidcolor.tasks import segments
+    from vidcolor.viz.overlay import OVERLAY_PRESET, overlay, overlay_reference
+
+    bias = pointer.local_tile_bias
+    bias = bias if hasattr(bias, "cache_clear") else FAST["local_tile_bias"]
+    FAST.setdefault("local_tile_bias", bias)
+    segments.first_argmax = first_argmax if fast else (lambda scores: scores.argmax(0))
+    videos.overlay = overlay if fast else overlay_reference
+    videos.OVERLAY_PRESET = OVERLAY_PRESET if fast else None
+    pointer.local_tile_bias = bias if fast else bias.__wrapped__
+
+
+FAST: dict = {}
+
+
+def run_preset(preset: str, fast: bool, video: Path, mask: Path, frames: int | None, out: Path) -> dict:
+    from hydra.utils import instantiate
+
+    from vidcolor.evaluation import videos
+    from vidcolor.tasks.segments import PointerSegmentTracker
+    from vidcolor.trackers import load_embedder
+
+    use_fast_paths(fast)
+    net, _ = load_embedder(str(REPO / "assets" / "models" / "cpu_track" / "model.ckpt"))
+    times: dict[str, float] = {}
+    tracker = PointerSegmentTracker(TimedEmbedder(net, times), instantiate(propagator_config(preset)))
+    opened = videos.open_video(video, mask, 24.0, frames)
+    start = time.perf_counter()
+    count = videos.track_video(tracker, opened, out, frames, times=times, folder_fps=24.0)
+    total = time.perf_counter() - start
+    use_fast_paths(True)
+    times["propagate"] = total - sum(times.get(s, 0.0) for s in STAGES if s != "propagate")
+    row = dict(preset=preset, path="new" if fast else "old", frames=count, seconds=round(total, 3),
+               frames_per_sec=round(count / total, 3))
+    for s in STAGES:
+        row[f"{s}_sec_per_frame"] = round(times.get(s, 0.0) / count, 4)
+        row[f"{s}_share"] = round(times.get(s, 0.0) / total, 3)
+    # the propagation step alone, per propagated frame (what the issue's 0.25 s/frame target is about)
+    row["propagate_sec_per_step"] = round(times["propagate"] / max(count - 1, 1), 4)
+    return row
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--root", default=str(REPO.parent / "shared" / "data" / "davis-mini"))
+    ap.add_argument("--seq", default="dog")
+    ap.add_argument("--frames", type=int, default=0, help="frames to track (0: the whole sequence)")
+    ap.add_argument("--presets", nargs="+", default=["paper", "crw"])
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--no-compare", action="store_true", help="time the fast paths only (no old-path run)")
+    ap.add_argument("--out", default="bench_results/track.json")
+    args = ap.parse_args()
+
+    import numpy as np
+    import torch
+
+    from vidcolor.io.images import read_label_png
+
+    torch.set_num_threads(args.threads)
+    root = Path(args.root)
+    video = root / "JPEGImages" / "480p" / args.seq
+    mask = root / "Annotations" / "480p" / args.seq / "00000.png"
+    if not video.is_dir():
+        sys.exit(f"bench_track: {video}: not found; pass --root (a DAVIS root) and --seq")
+    frames = args.frames or None
+    rows = []
+    heads = ("frames/s", *(f"{s[:6]}" for s in STAGES), "prop s/step")
+    print(f"{'preset':8s} {'path':4s} " + " ".join(f"{h:>11s}" for h in heads))
+    with tempfile.TemporaryDirectory() as tmp:
+        for preset in args.presets:
+            outs = {}
+            for fast in ([True] if args.no_compare else [False, True]):
+                out = Path(tmp) / f"{preset}_{fast}"
+                row = run_preset(preset, fast, video, mask, frames, out)
+                outs[fast] = np.stack([read_label_png(p) for p in sorted((out / "masks").glob("*.png"))])
+                shares = " ".join(f"{row[f'{s}_sec_per_frame']:6.3f} {100 * row[f'{s}_share']:3.0f}%" for s in STAGES)
+                print(f"{preset:8s} {row['path']:4s} {row['frames_per_sec']:11.2f} {shares} "
+                      f"{row['propagate_sec_per_step']:11.3f}", flush=True)
+                rows.append(row)
+            if len(outs) == 2:
+                same = bool(np.array_equal(outs[False], outs[True]))
+                rows[-1]["identical_to_old"] = same
+                print(f"{preset}: new masks identical to old: {same}")
+    from vidcolor.io.atomic import atomic_path
+
+    with atomic_path(Path(args.out)) as tmp:
+        tmp.write_text(json.dumps(dict(command=" ".join(sys.argv), sequence=args.seq, threads=args.threads,
+                                       stages=list(STAGES), results=rows), indent=2) + "\n")
+    print(f"wrote {args.out} (cells: s/frame and share of the wall time per stage)")
+
+
+if __name__ == "__main__":
+    main()
