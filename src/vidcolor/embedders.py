@@ -64,9 +64,9 @@ class FrameEmbedder(torch.nn.Module):
     def embed_frames(self, x: torch.Tensor) -> torch.Tensor:
         """``x N C H W`` (as declared) -> ``N D h w``."""
         if self.checked:
-            return select_output(self.net(x), self.output, self.name)
+            return select_output(self.net(x), self.output, self.name)                  # N D h w
         try:
-            out = select_output(self.net(x), self.output, self.name)
+            out = select_output(self.net(x), self.output, self.name)                   # N D h w (to be checked)
         except (RuntimeError, ValueError, TypeError) as err:
             first = str(err).strip().splitlines()[0][:160] if str(err).strip() else type(err).__name__
             raise InputError(f"{self.name} failed on {self.input_kind} frames {tuple(x.shape)} (N C H W): {first}; "
@@ -89,7 +89,8 @@ class FrameEmbedder(torch.nn.Module):
         """Check the declaration on a blank ``1 C size size`` input now, before any video is read (the first real
         frames are checked again)."""
         device = next(self.parameters(), torch.empty(0)).device
-        self.embed_frames(torch.zeros(1, 3 if self.input_kind == "rgb" else 1, size, size, device=device))
+        blank = torch.zeros(1, 3 if self.input_kind == "rgb" else 1, size, size, device=device)   # 1 C H W
+        self.embed_frames(blank)
         self.checked = False
         return self
 
