@@ -14,7 +14,8 @@ import torch
 
 from vidcolor.checkpoint import load_checkpoint
 from vidcolor.io.davis import DavisRoot
-from vidcolor.propagate import Propagator, grid_to_image, labels_to_grid, network_input
+from vidcolor.inference import network_input
+from vidcolor.propagate import Propagator, grid_to_image, labels_to_grid
 from vidcolor.tasks.segments import mask_to_onehot
 
 

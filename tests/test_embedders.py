@@ -45,7 +45,7 @@ def compose(name: str, overrides: list[str]):
 def real_clip(num_frames: int, size_hw=(256, 256)) -> torch.Tensor:
     """The bundled DAVIS dog clip as the net sees it: ``1 T 1 H W`` gray in [-1, 1]."""
     from vidcolor.io.video import read_video
-    from vidcolor.propagate import network_input
+    from vidcolor.inference import network_input
 
     frames, _ = read_video(CLIP)
     gray, _ = network_input(frames[:num_frames], size_hw)                              # T 1 H W
@@ -160,7 +160,7 @@ def test_short_keys_map_onto_the_group(exports):
 
 def test_rgb_input_is_normalised_as_declared():
     from vidcolor.embedders import FrameEmbedder
-    from vidcolor.propagate import embedder_input
+    from vidcolor.inference import embedder_input
 
     frames = np.random.default_rng(0).integers(0, 256, (2, 16, 24, 3), dtype=np.uint8)
     emb = FrameEmbedder(torch.nn.AvgPool2d(8, ceil_mode=True), "rgb", (0.5, 0.4, 0.3), (0.2, 0.25, 0.5), 8)
@@ -223,7 +223,7 @@ def test_resnet18_module_in_process_matches_its_own_features(resnet18_dir):
     """The embedder is the truncated network itself: its embeddings are the library's stage-2 hidden state."""
     transformers = pytest.importorskip("transformers")
     from vidcolor import embedders
-    from vidcolor.propagate import embedder_input
+    from vidcolor.inference import embedder_input
 
     emb, centroids = embedders.from_config(compose("track", resnet18_module(resnet18_dir)))
     assert centroids is None and emb.input_kind == "rgb" and emb.stride == 8

@@ -14,7 +14,8 @@ import torch.nn.functional as F
 
 from synthetic import moving_texture_frames
 from vidcolor.errors import InputError
-from vidcolor.propagate import Propagator, feature_grid, grid_to_image
+from vidcolor.inference import feature_grid
+from vidcolor.propagate import Propagator, grid_to_image
 from vidcolor.tasks.keypoints import (IdentityKeypointTracker, PointerKeypointTracker, decode_keypoints,
                                       encode_keypoints, grid_to_image_xy, image_to_grid)
 

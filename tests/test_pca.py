@@ -6,7 +6,8 @@ import cv2
 import numpy as np
 import torch
 
-from vidcolor.viz.pca import column_indices, embed_video, pca_rgb, side_by_side, strip, write_mp4, write_png
+from vidcolor.inference import embed_video
+from vidcolor.viz.pca import column_indices, pca_rgb, side_by_side, strip, write_mp4, write_png
 
 
 def random_embeddings(T=3, D=16, h=4, w=6, seed=0):

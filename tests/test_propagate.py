@@ -7,7 +7,8 @@ import pytest
 import torch
 
 from vidcolor.errors import InputError
-from vidcolor.propagate import (Propagator, feature_grid, grid_to_image, labels_to_grid, propagate_video)
+from vidcolor.inference import feature_grid
+from vidcolor.propagate import Propagator, grid_to_image, labels_to_grid, propagate_video
 from vidcolor.tasks import segments
 from vidcolor.tasks.segments import PointerSegmentTracker, mask_to_onehot
 
@@ -246,7 +247,7 @@ def test_presets_instantiate():
     assert (paper.window, paper.temperature, paper.keep_first, paper.topk, paper.radius, paper.embed_mode) == \
         (3, 0.5, False, None, None, "clip")
     assert (crw.window, crw.temperature, crw.keep_first, crw.topk, crw.radius) == (20, 0.05, True, 10, 12)
-    assert crw._num_global(crw.context(25)) == 1 and len(crw.context(25)) == 21
+    assert crw.plan(25).num_global == 1 and len(crw.plan(25).context) == 21
 
 
 # ---- segment tracker ----------------------------------------------------------------------------------------------
@@ -328,7 +329,7 @@ def test_segment_tracker_runs_with_the_real_network():
 
 def test_network_input_resizes_and_gives_its_grid():
     from vidcolor.data.color import gray_input
-    from vidcolor.propagate import network_input
+    from vidcolor.inference import network_input
 
     frames = (np.random.default_rng(0).random((2, 48, 80, 3)) * 255).astype(np.uint8)
     gray, grid = network_input(frames, None, 8)
@@ -354,15 +355,15 @@ def test_segment_tracker_with_input_size_returns_image_size_masks():
 
 def test_frame_mode_embeds_each_frame_alone():
     from vidcolor.model.embed import EmbeddingNet
-    from vidcolor.propagate import _Embeddings
+    from vidcolor.inference import Embeddings
 
     torch.manual_seed(0)
     net = EmbeddingNet(dim=8, backbone_channels=8, head_channels=8).eval()
     gray = torch.rand(5, 1, 32, 32) * 2 - 1
     with torch.no_grad():
-        ctx, tgt = _Embeddings(net, gray, "frame").for_target([1, 2, 3], 4)
+        ctx, tgt = Embeddings(net, gray, "frame").for_target([1, 2, 3], 4)
         for i, s in enumerate([1, 2, 3]):
             torch.testing.assert_close(ctx[i], net(gray[s:s + 1][None])[0, 0])
         torch.testing.assert_close(tgt, net(gray[4:5][None])[0, 0])
-        clip_ctx, _ = _Embeddings(net, gray, "clip").for_target([1, 2, 3], 4)
+        clip_ctx, _ = Embeddings(net, gray, "clip").for_target([1, 2, 3], 4)
     assert not torch.allclose(clip_ctx[0], ctx[0])  # the clip mode mixes time, the frame mode does not

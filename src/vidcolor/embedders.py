@@ -12,7 +12,7 @@ Every pointer entry point (eval, track, track-points, colorize, embed-pca) calls
   loaded from a local weights file and truncated to a feature map by ``layers``; or an object that already has the
   embedder interface (``backbone`` / ``head`` or ``embed_frames``).
 
-What an embedder is fed is declared, and `vidcolor.propagate.embedder_input` feeds it that (the one inference rule):
+What an embedder is fed is declared, and `vidcolor.inference.embedder_input` feeds it that (the one inference rule):
 ``input_kind`` gray (L/50 - 1 in [-1, 1]) or rgb (``input_mean`` / ``input_std``), ``stride``, and 2D frame-wise
 (``embed_frames``) or clip-wise 3D (``backbone`` + ``head``). `FrameEmbedder` gives a plain 2D network that
 interface and checks, on its first frames, that it returns a feature map at the declared stride.
@@ -31,7 +31,7 @@ from pathlib import Path
 import torch
 
 from vidcolor.errors import CheckpointError, InputError
-from vidcolor.propagate import INPUT_KINDS, feature_grid
+from vidcolor.inference import INPUT_KINDS, feature_grid
 
 KINDS = ("vidcolor", "random", "export", "torchscript", "onnx", "module")
 IMAGENET_MEAN, IMAGENET_STD = (0.485, 0.456, 0.406), (0.229, 0.224, 0.225)

@@ -18,8 +18,8 @@ from vidcolor.cli.colorize import load_frames, load_net
 def run(cfg: DictConfig) -> Path:
     import torch
 
-    from vidcolor.propagate import embedder_input
-    from vidcolor.viz.pca import embed_video, pca_rgb, side_by_side, strip, write_mp4, write_png
+    from vidcolor.inference import embed_video, embedder_input
+    from vidcolor.viz.pca import pca_rgb, side_by_side, strip, write_mp4, write_png
 
     torch.manual_seed(int(cfg.random_seed))
     frames, fps = load_frames(cfg)                                                # T H W 3

@@ -20,7 +20,7 @@ def run(cfg: DictConfig) -> float:
     from vidcolor.checkpoint import load_checkpoint
     from vidcolor.export import export_embedder, load_exported, parity
     from vidcolor.io.video import read_video
-    from vidcolor.propagate import network_input
+    from vidcolor.inference import network_input
 
     net = load_checkpoint(cfg.ckpt).net
     out = export_embedder(net, cfg.out, source=str(cfg.ckpt), format=str(cfg.format))

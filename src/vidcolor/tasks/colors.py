@@ -19,7 +19,8 @@ import torch
 
 from vidcolor.data.color import ColorQuantizer, lab_to_rgb, rgb_to_lab
 from vidcolor.errors import InputError
-from vidcolor.propagate import embedder_input, grid_to_image, labels_to_grid, propagate_video
+from vidcolor.inference import embedder_input, input_kind
+from vidcolor.propagate import grid_to_image, labels_to_grid, propagate_video
 
 Decode = Literal["expected", "argmax"]
 
@@ -40,7 +41,7 @@ class Colorizer:
     """Colorize a gray video from color reference frames through the shared propagator.
 
     embedder: an EmbeddingNet (``gray B T 1 H W -> B T D h w``) or a 2D embedder with ``embed_frames`` and
-    ``stride`` (see `vidcolor.propagate`, which decides how frames are embedded at inference);
+    ``stride`` (see `vidcolor.inference`, which decides how frames are embedded at inference);
     propagator: a `vidcolor.propagate.Propagator` (window N, temperature T, ...);
     centroids: ``K 2`` Lab ab color-bin centres (the k-means bins the net was trained with).
     """
@@ -48,7 +49,7 @@ class Colorizer:
     def __init__(self, embedder, propagator, centroids, decode: Decode = "expected", progress: bool = False):
         if decode not in ("expected", "argmax"):
             raise InputError(f"decode={decode!r} is not known: use decode=expected or decode=argmax")
-        if getattr(embedder, "input_kind", "gray") != "gray":  # it would see the colors it is asked to predict
+        if input_kind(embedder) != "gray":  # it would see the colors it is asked to predict
             raise InputError("colorization needs an embedder fed gray frames (embedder.input=gray): an rgb "
                              "embedder sees the colors it is to predict")
         self.embedder = embedder
@@ -76,8 +77,7 @@ class Colorizer:
                 raise InputError(f"reference frame {t} is outside the video (0..{T - 1}): fix reference_frames")
             if np.asarray(ref).shape != (H, W, 3):
                 raise InputError(f"reference frame {t} is {np.asarray(ref).shape}, the video is {(H, W, 3)}")
-        gray, grid_hw = embedder_input(self.embedder, frames,
-                                       getattr(self.propagator, "input_size", None))  # T 1 H' W' in [-1, 1]
+        gray, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)  # T 1 H' W' in [-1, 1]
         starts = sorted(refs)
         out: list[torch.Tensor | None] = [None] * T
         with torch.no_grad():

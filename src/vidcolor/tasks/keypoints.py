@@ -29,7 +29,6 @@ the label values; recovers sub-cell positions from a Gaussian encoding).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Literal
 
@@ -37,7 +36,8 @@ import numpy as np
 import torch
 
 from vidcolor.errors import InputError
-from vidcolor.propagate import embedder_input, propagate_video
+from vidcolor.inference import embedder_input
+from vidcolor.propagate import cell_strides, propagate_video
 
 Encode = Literal["binary", "gaussian"]
 Decode = Literal["argmax", "soft_topk"]
@@ -45,11 +45,9 @@ Decode = Literal["argmax", "soft_topk"]
 
 def cell_size(image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> tuple[float, float]:
     """(sx, sy): image px per grid cell, the integer stride when grid = ceil(image / stride), else W / w, H / h."""
-    out = []
-    for n, g in zip(image_hw[::-1], grid_hw[::-1]):                                   # (W, w), (H, h)
-        s = math.ceil(n / g)
-        out.append(float(s) if math.ceil(n / s) == g else n / g)
-    return out[0], out[1]
+    sy, sx = cell_strides(image_hw, grid_hw)
+    (H, W), (h, w) = image_hw, grid_hw
+    return float(sx) if sx is not None else W / w, float(sy) if sy is not None else H / h
 
 
 def image_to_grid(xy: torch.Tensor, image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> torch.Tensor:
@@ -158,8 +156,7 @@ class PointerKeypointTracker:
         frames, kp0, vis0 = _check_inputs(frames, keypoints0, visible0)
         T, H, W = frames.shape[:3]
         J = len(kp0)
-        gray, grid_hw = embedder_input(self.embedder, frames,
-                                       getattr(self.propagator, "input_size", None))    # T C H' W'
+        gray, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)   # T C H' W'
         labels0 = encode_keypoints(torch.from_numpy(kp0), torch.from_numpy(vis0), (H, W), grid_hw,
                                    self.encode, self.sigma)                              # J+1 h w
         xy = np.full((T, J, 2), np.nan, np.float32)

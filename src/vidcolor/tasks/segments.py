@@ -15,8 +15,8 @@ import numpy as np
 import torch
 
 from vidcolor.errors import InputError
-from vidcolor.propagate import (Propagator, embedder_input, first_argmax, grid_to_image, labels_to_grid,
-                               propagate_video)
+from vidcolor.inference import embedder_input
+from vidcolor.propagate import Propagator, first_argmax, grid_to_image, labels_to_grid, propagate_video
 
 
 def mask_to_onehot(mask, num_objects: int) -> torch.Tensor:

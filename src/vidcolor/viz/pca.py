@@ -93,25 +93,3 @@ def side_by_side(*videos: np.ndarray, gap_px: int = 2) -> np.ndarray:
     for v in videos[1:]:
         parts += [gap, v]
     return np.concatenate(parts, axis=2)
-
-
-@torch.no_grad()
-def embed_video(embedder, gray: torch.Tensor, clip_len: int = 4, progress: bool = False) -> torch.Tensor:
-    """Embeddings of every frame, ``gray T 1 H W -> T D h w``, in consecutive clips of `clip_len` frames (the
-    training clip length: the 3D head sees the same temporal extent as in training; clips do not overlap).
-    A 2D embedder (with ``embed_frames``, see `vidcolor.propagate`) embeds each frame alone."""
-    from tqdm.auto import tqdm
-
-    if hasattr(embedder, "embed_frames"):
-        clip_len = 1
-    starts = range(0, len(gray), clip_len)
-    try:
-        device = next(embedder.parameters()).device
-    except (AttributeError, StopIteration, TypeError):
-        device = torch.device("cpu")
-    if hasattr(embedder, "embed_frames"):
-        return torch.cat([embedder.embed_frames(gray[s: s + 1].to(device)).float().cpu()
-                          for s in tqdm(starts, desc="embed", disable=not progress, unit="frame")])
-    feats = [embedder(gray[s: s + clip_len][None].to(device))[0].float().cpu()
-             for s in tqdm(starts, desc="embed", disable=not progress, unit="clip")]
-    return torch.cat(feats)                                                # T D h w
