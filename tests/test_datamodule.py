@@ -139,3 +139,22 @@ def test_lightning_fit_sets_epochs(synth_root, tmp_path):
                             enable_progress_bar=False, enable_model_summary=False)
         trainer.fit(Probe(), datamodule=dm)
     assert [e for e, _ in seen] == [0, 1] and seen[0][1] != seen[1][1]
+
+
+def test_recipe_lists_from_hydra_are_stored_as_plain_data(synth_root, tmp_path):
+    """A checkpoint stores the datamodule's hyper-parameters and is read with weights_only=True: an OmegaConf
+    ListConfig (how Hydra passes data.rescale=[a,b]) in them would make the checkpoint unreadable."""
+    import io
+
+    from omegaconf import OmegaConf
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SkippedVideoWarning)
+        dm = _dm(synth_root, tmp_path, rescale=OmegaConf.create([32, 40]), augment=True, val_fraction=0)
+        batch = _first_batch(dm)
+    assert type(dm.hparams.rescale) is list and dm.train_set.rescale == (32.0, 40.0)
+    assert batch["gray"].shape == (2, 4, 1, 32, 32)
+    buf = io.BytesIO()
+    torch.save({"datamodule_hyper_parameters": dict(dm.hparams)}, buf)
+    buf.seek(0)
+    assert torch.load(buf, weights_only=True)["datamodule_hyper_parameters"]["rescale"] == [32.0, 40.0]

@@ -68,6 +68,7 @@ class KineticsClips(L.LightningDataModule):
                  photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
                  rescale: Sequence[float] | None = None):
         super().__init__()
+        rescale = None if rescale is None else [float(v) for v in rescale]  # plain list: checkpoints stay data only
         self.save_hyperparameters()
         self.root = Path(root)
         self.train_videos: list[VideoInfo] = []
@@ -131,7 +132,7 @@ class KineticsClips(L.LightningDataModule):
         # recipe options (all off in the paper): the target's own crop, clips made from one frame under known motion
         recipe = dict(target_shift=hp.target_shift, target_scale=hp.target_scale, photo_prob=hp.photo_prob,
                       photo_shift=hp.photo_shift, photo_scale=hp.photo_scale, gray_jitter=hp.gray_jitter,
-                      rescale=None if hp.rescale is None else list(hp.rescale))
+                      rescale=hp.rescale)
         self.train_set = ClipDataset(train, hp.clips_per_epoch, augment=hp.augment, order="random", **common,
                                      **recipe)
         if val:
