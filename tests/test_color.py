@@ -96,7 +96,7 @@ def test_save_load_centroids(tmp_path):
 
 def test_fit_colors_from_videos_finds_the_tints(tmp_path):
     from synthetic import make_kinetics_root
-    from vidcolor.cli.fit_colors import fit_and_save_colors, fit_colors_from_videos
+    from vidcolor.data.bins import fit_and_save_colors, fit_colors_from_videos
 
     # blocks are black or one of three tints (see synthetic.index_frames); size 32 / stride 8 aligns cells to blocks
     make_kinetics_root(tmp_path / "root", num_videos=3, num_frames=30, fps=30.0, size=64)
@@ -114,7 +114,7 @@ def test_fit_colors_from_videos_finds_the_tints(tmp_path):
 
 @pytest.mark.shared_data
 def test_fit_colors_on_real_videos(kinetics_root, tmp_path):
-    from vidcolor.cli.fit_colors import fit_colors_from_videos
+    from vidcolor.data.bins import fit_colors_from_videos
 
     c = fit_colors_from_videos(kinetics_root, k=16, clips=6, pixels_per_clip=300, size=64, cache_dir=tmp_path)
     assert c.shape == (16, 2) and np.isfinite(c).all() and np.abs(c).max() < 128
@@ -125,7 +125,7 @@ def test_fit_colors_says_how_many_videos_it_skipped(tmp_path, caplog):
     import logging
 
     from synthetic import make_corrupt_video, make_kinetics_root
-    from vidcolor.cli.fit_colors import fit_colors_from_videos
+    from vidcolor.data.bins import fit_colors_from_videos
 
     make_kinetics_root(tmp_path / "root", num_videos=2, num_frames=30, fps=30.0, size=64)
     make_corrupt_video(tmp_path / "root" / "train" / "x" / "broken.mp4")

@@ -14,7 +14,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader, Dataset
 
-from vidcolor.checkpoint import load_checkpoint, random_embedder
+from vidcolor.checkpoint import centroids_of, load_checkpoint, random_embedder
 from vidcolor.cli import CONF_DIR
 from vidcolor.cli.train import train
 from vidcolor.errors import CheckpointError
@@ -198,7 +198,7 @@ def test_fits_centroids_when_missing(tmp_path, monkeypatch):
         calls.append((root, k, kw))
         return np.random.default_rng(1).normal(0, 40, (k, 2)).astype(np.float32)
 
-    monkeypatch.setitem(sys.modules, "vidcolor.cli.fit_colors",
+    monkeypatch.setitem(sys.modules, "vidcolor.data.bins",
                         types.SimpleNamespace(fit_colors_from_videos=fake_fit))
     out = tmp_path / "run"
     cfg = compose_train(tiny_overrides(out, out / "centroids.npy", 1, ["data.root=/videos", "+colors.fit.seed=5"]))
@@ -206,7 +206,7 @@ def test_fits_centroids_when_missing(tmp_path, monkeypatch):
     assert calls == [("/videos", 16, {"seed": 5})]
     saved = np.load(out / "centroids.npy")
     assert saved.shape == (16, 2)
-    assert np.array_equal(_ckpt(out / "checkpoints" / "last.ckpt")["centroids"].numpy(), saved)
+    assert np.array_equal(centroids_of(_ckpt(out / "checkpoints" / "last.ckpt")).numpy(), saved)
 
 
 def test_atomic_checkpoint_io_keeps_old_file_on_failure(tmp_path, monkeypatch):

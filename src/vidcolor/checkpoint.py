@@ -1,9 +1,12 @@
 """Checkpoints: load a trained embedder from the checkpoint alone, the random-weights baseline, atomic saving.
 
-A checkpoint written by `vidcolor.lit.module.ColorizationModule` holds, besides Lightning's own keys:
-``state_dict`` (``net.*`` weights, ``criterion.centroids``), ``hyper_parameters`` (incl. ``net``: the model
-config), ``centroids`` (K 2 Lab (a, b)) and ``vidcolor`` (model config, input normalisation, stride,
-num_colors, git commit, package version).
+A checkpoint written by `vidcolor.lit.module.ColorizationModule` holds each thing once, besides Lightning's own
+keys: ``state_dict`` (``net.*`` weights and ``criterion.centroids``: the color bins, K 2 Lab (a, b)),
+``hyper_parameters`` (incl. ``net``: the model config) and ``vidcolor`` (input normalisation, stride, num_colors,
+reference_frames, git commit, package version; slim ones also global_step and the model card). Older checkpoints
+(the shipped assets/models/cpu_track/model.ckpt among them) also carry a top-level ``centroids`` and
+``vidcolor.model``; they load unchanged (`centroids_of`, `net_config`). This module is the only reader of checkpoint
+and weight files.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import torch
 from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.plugins.io import TorchCheckpointIO
 
-from vidcolor.errors import CheckpointError
+from vidcolor.errors import CheckpointError, InputError
 from vidcolor.io.atomic import atomic_path
 from vidcolor.model.embed import EmbeddingNet
 
@@ -29,7 +32,21 @@ class Loaded(NamedTuple):
     config: dict  # checkpoint["vidcolor"]: model config, normalisation, stride, num_colors, commit, version
 
 
-def _net_config(ckpt: dict) -> dict | None:
+CENTROIDS_KEY = "criterion.centroids"  # the color bins in the state dict (the loss's buffer)
+
+
+def centroids_of(ckpt: dict) -> torch.Tensor | None:
+    """The color bins ``K 2`` of a checkpoint's dict: the loss's buffer, or an older checkpoint's top-level key."""
+    state = ckpt.get("state_dict")
+    if isinstance(state, dict) and CENTROIDS_KEY in state:
+        return torch.as_tensor(state[CENTROIDS_KEY], dtype=torch.float32)
+    if "centroids" in ckpt:
+        return torch.as_tensor(ckpt["centroids"], dtype=torch.float32)
+    return None
+
+
+def net_config(ckpt: dict) -> dict | None:
+    """The model config of a checkpoint's dict (``hyper_parameters.net``; older ones: ``vidcolor.model``)."""
     meta = ckpt.get("vidcolor")
     if isinstance(meta, dict) and isinstance(meta.get("model"), dict):
         return meta["model"]
@@ -57,10 +74,33 @@ def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
     return ckpt
 
 
+def read_weights(path: str | os.PathLike) -> dict:
+    """A local state_dict file (torch.save'd, read as data only, or .safetensors; a checkpoint's ``state_dict`` is
+    taken out of it) for `embedder.weights`; a missing or unreadable file is one error naming it."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: no such weights file (embedder.weights)")
+    try:
+        if path.suffix == ".safetensors":
+            from safetensors.torch import load_file
+
+            state = load_file(str(path))
+        else:
+            state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as err:  # unpickling data-only raises UnpicklingError, RuntimeError, ...
+        raise CheckpointError(f"{path}: not a readable weights file ({type(err).__name__}); save one with "
+                              "torch.save(net.state_dict(), path)") from err
+    if isinstance(state, dict) and isinstance(state.get("state_dict"), dict):
+        state = state["state_dict"]
+    return state
+
+
 def check_resumable(path: str | os.PathLike) -> dict:
     """The checkpoint a training run resumes from: readable as data only and holding the training state."""
     ckpt = read_checkpoint(path)
-    missing = [k for k in ("state_dict", "optimizer_states", "loops", "centroids") if k not in ckpt]
+    missing = [k for k in ("state_dict", "optimizer_states", "loops") if k not in ckpt]
+    if centroids_of(ckpt) is None:
+        missing.append("centroids")
     if missing:
         raise CheckpointError(f"{path}: not a training checkpoint of `vidcolor train` (no {', '.join(missing)}; "
                               "a slim inference checkpoint cannot be resumed); give <run>/checkpoints/last.ckpt")
@@ -71,8 +111,9 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
     """Rebuild the embedding net from the config stored in the checkpoint (no training config needed)."""
     path = Path(path)
     ckpt = read_checkpoint(path, map_location)
-    cfg = _net_config(ckpt)
-    missing = [k for k, ok in (("state_dict", "state_dict" in ckpt), ("centroids", "centroids" in ckpt),
+    cfg = net_config(ckpt)
+    centroids = centroids_of(ckpt)
+    missing = [k for k, ok in (("state_dict", "state_dict" in ckpt), ("centroids", centroids is not None),
                                ("model config", cfg is not None)) if not ok]
     if missing:
         raise CheckpointError(f"{path}: checkpoint lacks {', '.join(missing)}; it was not written by "
@@ -84,23 +125,24 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
     except RuntimeError as err:
         first = str(err).strip().splitlines()[0]
         raise CheckpointError(f"{path}: weights do not match the stored model config ({first})") from err
-    config = dict(ckpt.get("vidcolor") or {"model": cfg})
-    return Loaded(net.eval(), torch.as_tensor(ckpt["centroids"], dtype=torch.float32), config)
+    config = {**(ckpt.get("vidcolor") or {}), "model": cfg}
+    return Loaded(net.eval(), centroids, config)
 
 
 def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike, card: dict | None = None) -> Path:
     """Write the inference part of a training checkpoint to `dst` (atomically): the net's weights, the color
     centroids, the model config and `vidcolor` metadata (+ `card`: how it was trained), no optimizer or loop state.
-    The result loads with `load_checkpoint` like the original, a few MB instead of three times that."""
+    The result loads with `load_checkpoint` like the original, a few MB instead of three times that; each thing is
+    stored once (the bins in the state dict, the model config in hyper_parameters)."""
     loaded = load_checkpoint(src)  # validates the source
     ckpt = read_checkpoint(src)  # its metadata and step (load_checkpoint keeps only what inference needs)
-    meta = dict(ckpt.get("vidcolor") or {"model": loaded.net.config})
+    meta = {k: v for k, v in (ckpt.get("vidcolor") or {}).items() if k != "model"}
     meta["global_step"] = int(ckpt.get("global_step", 0))
     if card:
         meta["card"] = dict(card)
-    slim = {"state_dict": {f"net.{k}": v.clone() for k, v in loaded.net.state_dict().items()},
-            "centroids": loaded.centroids.clone(), "vidcolor": meta,
-            "hyper_parameters": {"net": dict(loaded.net.config)}}
+    state = {f"net.{k}": v.clone() for k, v in loaded.net.state_dict().items()}
+    state[CENTROIDS_KEY] = loaded.centroids.clone()
+    slim = {"state_dict": state, "vidcolor": meta, "hyper_parameters": {"net": dict(loaded.net.config)}}
     with atomic_path(dst) as tmp:
         torch.save(slim, tmp)
     return Path(dst)

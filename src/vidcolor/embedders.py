@@ -121,22 +121,10 @@ def truncate(net: torch.nn.Module, layers: Sequence[str], name: str = "module") 
 
 
 def load_weights(net: torch.nn.Module, path: str | os.PathLike, name: str = "module") -> None:
-    """Load a local state_dict file (torch.save'd, read as data only, or .safetensors) into `net`, strictly."""
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no such weights file (embedder.weights)")
-    try:
-        if path.suffix == ".safetensors":
-            from safetensors.torch import load_file
+    """Load a local state_dict file (`vidcolor.checkpoint.read_weights`) into `net`, strictly."""
+    from vidcolor.checkpoint import read_weights
 
-            state = load_file(str(path))
-        else:
-            state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as err:  # unpickling data-only raises UnpicklingError, RuntimeError, ...
-        raise CheckpointError(f"{path}: not a readable weights file ({type(err).__name__}); save one with "
-                              "torch.save(net.state_dict(), path)") from err
-    if isinstance(state, dict) and isinstance(state.get("state_dict"), dict):
-        state = state["state_dict"]
+    state = read_weights(path)
     try:
         net.load_state_dict(state, strict=True)
     except (RuntimeError, TypeError, AttributeError) as err:

@@ -16,7 +16,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from vidcolor.data.color import ColorQuantizer
+from vidcolor.data.color import nearest_bin
 from vidcolor.pointer import affinity_logits, copy_labels, masked_pointer, pointer, radius_mask
 
 
@@ -86,8 +86,8 @@ def regression_loss(emb: torch.Tensor, ab: torch.Tensor, centroids: torch.Tensor
         y = copy_labels(A, ab_ref)  # B 2 Q
         target = ab[:, -1].float().reshape(b, 2, h * w)  # B 2 Q
         loss = F.smooth_l1_loss(y / AB_SCALE, target / AB_SCALE)
-        quantizer = ColorQuantizer(centroids)
-        acc = (quantizer.assign(y.transpose(1, 2)) == quantizer.assign(target.transpose(1, 2))).float().mean()
+        c = centroids.float()  # K 2
+        acc = (nearest_bin(y.transpose(1, 2), c) == nearest_bin(target.transpose(1, 2), c)).float().mean()
     return LossOutput(loss, acc)
 
 
@@ -111,7 +111,7 @@ def match_loss(emb: torch.Tensor, match: torch.Tensor, reference_frames: int = 3
 
 def assign_bins(ab: torch.Tensor, centroids: torch.Tensor) -> torch.Tensor:
     """ab: ``... 2 h w`` Lab (a, b); centroids ``K 2`` -> nearest-centroid bin ``... h w`` long."""
-    return ColorQuantizer(centroids).assign(ab.movedim(-3, -1))
+    return nearest_bin(ab.movedim(-3, -1), centroids.float())
 
 
 class ColorizationLoss(nn.Module):

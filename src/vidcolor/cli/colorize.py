@@ -53,7 +53,8 @@ def load_net(cfg: DictConfig):
 def run(cfg: DictConfig) -> dict:
     import torch
 
-    from vidcolor.data.color import fit_centroids, lab_to_rgb, rgb_to_lab
+    from vidcolor.data.bins import fit_colors_from_frames
+    from vidcolor.data.color import lab_to_rgb, rgb_to_lab
     from vidcolor.io.atomic import atomic_path
     from vidcolor.tasks.colors import Colorizer, color_error
     from vidcolor.trackers import embedder_name
@@ -67,8 +68,7 @@ def run(cfg: DictConfig) -> dict:
     net, centroids = load_net(cfg)
     lab = rgb_to_lab(frames)                                                      # T H W 3
     if centroids is None:                                                         # ckpt=random: bins of the refs
-        centroids = fit_centroids(lab[refs][..., 1:].reshape(-1, 2), k=int(cfg.num_colors),
-                                  seed=int(cfg.random_seed))
+        centroids = fit_colors_from_frames([frames[refs]], k=int(cfg.num_colors), seed=int(cfg.random_seed))
     colorizer = Colorizer(net, instantiate(cfg.propagator), centroids, decode=cfg.decode,
                           progress=bool(cfg.progress))
     colorized = colorizer(frames, {t: frames[t] for t in refs})                   # T H W 3

@@ -33,7 +33,7 @@ def ensure_centroids(cfg: DictConfig, resumed: dict | None = None) -> Path:
     """The centroids file `colors.path`: used if present; else taken from the resumed checkpoint (`resumed`, its
     dict when the caller has read it, else read from ``cfg.ckpt_path``), else fitted by k-means on the training
     videos (rank 0 only; other ranks wait for it). Saved atomically."""
-    from vidcolor.checkpoint import check_resumable
+    from vidcolor.checkpoint import centroids_of, check_resumable
     from vidcolor.data.color import save_centroids
 
     path = Path(cfg.colors.path)
@@ -50,8 +50,8 @@ def ensure_centroids(cfg: DictConfig, resumed: dict | None = None) -> Path:
     if cfg.get("ckpt_path"):  # resuming: keep the bins the run was trained with
         ckpt = resumed if resumed is not None else check_resumable(cfg.ckpt_path)  # data only
         log.info("centroids from %s -> %s", cfg.ckpt_path, path)
-        return save_centroids(path, ckpt["centroids"])
-    from vidcolor.cli.fit_colors import fit_colors_from_videos
+        return save_centroids(path, centroids_of(ckpt))
+    from vidcolor.data.bins import fit_colors_from_videos
 
     log.info("fitting %d color bins on %s -> %s", cfg.colors.k, cfg.data.root, path)
     fit = cfg.colors.get("fit")

@@ -64,6 +64,14 @@ def ab_at_resolution(lab: np.ndarray, grid_hw: tuple[int, int]) -> np.ndarray:
     return np.ascontiguousarray(np.stack(ab).transpose(0, 3, 1, 2))
 
 
+def nearest_bin(ab, centroids: torch.Tensor) -> torch.Tensor:
+    """ab ``... 2`` (channels last) -> ``long ...`` index of the nearest of the ``float32 K 2`` centroids (squared
+    Euclidean in ab): the bin rule of `ColorQuantizer.assign`, for callers that hold the centroids tensor (the loss)."""
+    ab = torch.as_tensor(ab, dtype=torch.float32, device=centroids.device)
+    d2 = ((ab[..., None, :] - centroids) ** 2).sum(-1)  # ... K
+    return d2.argmin(-1)
+
+
 class ColorQuantizer:
     """Nearest-centroid color bins over ab (the paper's quantized color space for the cross-entropy loss).
 
@@ -86,9 +94,7 @@ class ColorQuantizer:
 
     def assign(self, ab) -> torch.Tensor:
         """ab ``... 2`` (channels last) -> ``long ...`` index of the nearest centroid (squared Euclidean in ab)."""
-        ab = torch.as_tensor(ab, dtype=torch.float32, device=self.centroids.device)
-        d2 = ((ab[..., None, :] - self.centroids) ** 2).sum(-1)  # ... K
-        return d2.argmin(-1)
+        return nearest_bin(ab, self.centroids)
 
     def one_hot(self, ab) -> torch.Tensor:
         """ab ``B 2 h w`` (channels first, as in a batch) -> ``float32 B K h w`` one-hot of the nearest bin."""

@@ -46,17 +46,11 @@ def first_frame_centroids(davis_root, sequences: Sequence[str] | None = None, k:
                           max_samples: int = 200_000) -> np.ndarray:
     """k-means color bins ``float32 K 2`` (Lab ab) fitted on the first frames of the sequences: the bins for a
     random-weights net, which has none of its own (as `vidcolor colorize ckpt=random` fits them on its references)."""
-    from vidcolor.data.color import fit_centroids, rgb_to_lab
+    from vidcolor.data.bins import fit_colors_from_frames
 
     root = as_davis_root(davis_root)
-    ab = []
-    for seq in (list(sequences) if sequences else root.sequences()):
-        first = root.read_frames(seq)[:1]                                             # 1 H W 3
-        ab.append(rgb_to_lab(first)[..., 1:].reshape(-1, 2))                          # HW 2
-    ab = np.concatenate(ab)
-    if len(ab) > max_samples:                                                         # k-means cost, not accuracy
-        ab = ab[np.random.default_rng(seed).choice(len(ab), max_samples, replace=False)]
-    return fit_centroids(ab, k=k, seed=seed)
+    firsts = [root.read_frames(seq)[:1] for seq in (list(sequences) if sequences else root.sequences())]
+    return fit_colors_from_frames(firsts, k=k, seed=seed, max_samples=max_samples)    # 1 H W 3 each
 
 
 def sequence_events(tracker, colorizer, frames: np.ndarray, gt: np.ndarray) -> tuple[list[int], np.ndarray, np.ndarray]:

@@ -182,9 +182,8 @@ class ColorizationModule(L.LightningModule):
                 "lr_scheduler": {"scheduler": scheduler, "interval": self.scheduler_interval, "frequency": 1}}
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
-        checkpoint["centroids"] = self.centroids.detach().cpu().clone()  # K 2 (a, b)
+        # the bins are in the state dict (criterion.centroids), the model config in hyper_parameters: once each
         checkpoint["vidcolor"] = {
-            "model": dict(self.net.config),
             "input_normalisation": INPUT_NORMALISATION,
             "stride": self.net.stride,
             "num_colors": int(self.centroids.shape[0]),
