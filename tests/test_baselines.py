@@ -14,7 +14,8 @@ from vidcolor.baselines.identity import IdentitySegmentTracker
 from vidcolor.evaluation.davis import evaluate_tracker
 from vidcolor.io.davis import DavisRoot
 from vidcolor.io.images import DAVIS_PALETTE, write_label_png
-from vidcolor.viz.overlay import overlay, strip, write_overlay_video
+from vidcolor.io.davis import read_attributes
+from vidcolor.viz.overlay import overlay, overlay_strip, write_overlay_video
 from vidcolor.viz.plots import attribute_scores, curve_over_time, plot_over_time, plot_per_attribute
 
 
@@ -126,7 +127,8 @@ def test_evaluate_tracker_writes_metrics_results_pictures(tmp_path):
     assert not list(out.glob("**/.*tmp-*"))  # atomic writes left nothing behind
     # several methods on one figure
     plot_over_time({"flow": flow, "identity": ident}, tmp_path / "both.png", normalized=True)
-    plot_per_attribute({"flow": flow, "identity": ident}, root.root / "db_info_davis2016.yml", tmp_path / "attr.png",
+    plot_per_attribute({"flow": flow, "identity": ident}, read_attributes(root.root / "db_info_davis2016.yml"),
+                       tmp_path / "attr.png",
                        baseline="identity")
     assert (tmp_path / "both.png").stat().st_size > 1000 and (tmp_path / "attr.png").stat().st_size > 1000
 
@@ -143,7 +145,7 @@ def test_curves_and_attributes(tmp_path):
     info = tmp_path / "db.yml"
     info.write_text("attributes: [FM, OCC, SV]\nsequences:\n- {name: a, attributes: [FM, OCC]}\n"
                     "- {name: b, attributes: [FM]}\n- {name: z, attributes: [SV]}\n")
-    assert attribute_scores(results, info) == {"FM": pytest.approx(0.5), "OCC": pytest.approx(0.5)}
+    assert attribute_scores(results, read_attributes(info)) == {"FM": pytest.approx(0.5), "OCC": pytest.approx(0.5)}
 
 
 def test_overlay_colors_objects_and_draws_contours(tmp_path):
@@ -155,6 +157,6 @@ def test_overlay_colors_objects_and_draws_contours(tmp_path):
     assert out[10, 10].tolist() == ((frame[0, 0] + DAVIS_PALETTE[2]) // 2).tolist()  # 50 % blend, inside
     assert out[5, 10].tolist() == DAVIS_PALETTE[2].tolist()  # the contour in the object's color
     frames = np.repeat(frame[None], 4, 0)
-    assert strip(frames, np.repeat(mask[None], 4, 0)).shape == (20, 3 * 20 + 2 * 4, 3)
+    assert overlay_strip(frames, np.repeat(mask[None], 4, 0)).shape == (20, 3 * 20 + 2 * 4, 3)
     write_overlay_video(tmp_path / "v.mp4", frames, np.repeat(mask[None], 4, 0), fps=5)
     assert (tmp_path / "v.mp4").stat().st_size > 0

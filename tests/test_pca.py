@@ -7,7 +7,9 @@ import numpy as np
 import torch
 
 from vidcolor.inference import embed_video
-from vidcolor.viz.pca import column_indices, pca_rgb, side_by_side, strip, write_mp4, write_png
+from vidcolor.io.images import write_rgb
+from vidcolor.viz.pca import pca_rgb, write_mp4
+from vidcolor.viz.tiles import column_indices, side_by_side, strip
 
 
 def random_embeddings(T=3, D=16, h=4, w=6, seed=0):
@@ -65,7 +67,7 @@ def test_strip_and_writers(tmp_path):
     assert list(column_indices(5, 3)) == [0, 2, 4]
     assert pic.shape == (2 * 16 + 2, 3 * 24 + 2 * 2, 3)
     np.testing.assert_array_equal(pic[18:34, 26:50], pca[2])               # row 2, column 2 = PCA of frame 2
-    png = write_png(tmp_path / "strip.png", pic)
+    write_rgb(png := tmp_path / "strip.png", pic)
     back = cv2.cvtColor(cv2.imread(str(png)), cv2.COLOR_BGR2RGB)
     np.testing.assert_array_equal(back, pic)
     both = side_by_side(frames, pca)

@@ -58,7 +58,9 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor.io.atomic import atomic_path
     from vidcolor.tasks.colors import Colorizer, color_error
     from vidcolor.trackers import embedder_name
-    from vidcolor.viz.pca import strip, write_mp4, write_png
+    from vidcolor.io.images import write_rgb
+    from vidcolor.viz.pca import write_mp4
+    from vidcolor.viz.tiles import strip
 
     torch.manual_seed(int(cfg.random_seed))
     frames, fps = load_frames(cfg)
@@ -78,7 +80,7 @@ def run(cfg: DictConfig) -> dict:
     in_color = float(np.abs(lab[..., 1:]).mean()) > COLOR_VIDEO_MIN_AB
     write_mp4(out / "colorized.mp4", colorized, fps)
     rows = [gray, colorized] + ([frames] if in_color else [])
-    write_png(out / "strip.png", strip(rows, max_columns=int(cfg.strip_columns)))
+    write_rgb(out / "strip.png", strip(rows, max_columns=int(cfg.strip_columns)))
     report = {"video": str(cfg.video), "ckpt": str(cfg.ckpt), "embedder": embedder_name(cfg), "num_frames": len(frames), "fps": fps,
               "size_hw": list(frames.shape[1:3]), "reference_frames": refs, "decode": cfg.decode,
               "num_colors": int(len(centroids)),

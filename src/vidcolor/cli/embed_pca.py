@@ -19,7 +19,9 @@ def run(cfg: DictConfig) -> Path:
     import torch
 
     from vidcolor.inference import embed_video, embedder_input
-    from vidcolor.viz.pca import pca_rgb, side_by_side, strip, write_mp4, write_png
+    from vidcolor.io.images import write_rgb
+    from vidcolor.viz.pca import pca_rgb, write_mp4
+    from vidcolor.viz.tiles import side_by_side, strip
 
     torch.manual_seed(int(cfg.random_seed))
     frames, fps = load_frames(cfg)                                                # T H W 3
@@ -29,7 +31,7 @@ def run(cfg: DictConfig) -> Path:
     pca = pca_rgb(feats, image_hw=frames.shape[1:3], percentiles=tuple(cfg.percentiles), seed=int(cfg.random_seed))
     out = Path(str(cfg.out))
     write_mp4(out / "pca.mp4", side_by_side(frames, pca), fps)
-    write_png(out / "pca_strip.png", strip([frames, pca], max_columns=int(cfg.strip_columns)))
+    write_rgb(out / "pca_strip.png", strip([frames, pca], max_columns=int(cfg.strip_columns)))
     print(f"wrote {out / 'pca.mp4'}, {out / 'pca_strip.png'} ({len(frames)} frames, embeddings {tuple(feats.shape)})")
     return out
 

@@ -25,6 +25,7 @@ def run(cfg: DictConfig):
     from vidcolor.io.video import read_video, write_video
     from vidcolor.tasks.keypoints import PointerKeypointTracker
     from vidcolor.viz.skeleton import draw_tracks
+    from vidcolor.viz.tiles import strip
 
     out = writable_dir(cfg.out)
     names, xy0 = read_points(cfg.points)
@@ -53,8 +54,7 @@ def run(cfg: DictConfig):
     csv_path, json_path = write_tracks(out, names, xy, visible, score)
     drawn = draw_tracks(frames, xy, trail=int(cfg.trail))
     write_video(out / "overlay.mp4", drawn, fps)
-    idx = np.unique(np.linspace(0, len(frames) - 1, num=min(5, len(frames))).round().astype(int))
-    write_rgb(out / "strip.png", np.concatenate(list(drawn[idx]), axis=1))
+    write_rgb(out / "strip.png", strip([drawn], max_columns=5, gap_px=0))
     log.info("tracked %d points over %d frames of %s -> %s, %s, overlay.mp4", len(names), len(frames), cfg.video,
              csv_path, json_path.name)
     return xy

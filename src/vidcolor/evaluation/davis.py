@@ -17,7 +17,7 @@ import numpy as np
 
 from vidcolor.errors import InputError
 from vidcolor.io.atomic import atomic_path
-from vidcolor.io.davis import DavisRoot, read_results, write_results
+from vidcolor.io.davis import DavisRoot, read_attributes, read_results, write_results
 from vidcolor.metrics.davis import sequence_jf, summarize
 
 SegmentTracker = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -115,7 +115,7 @@ def evaluate_tracker(
     plot_over_time({method: scores}, out_dir / "j_over_time.png")
     db_info = Path(db_info) if db_info else root.root / "db_info_davis2016.yml"
     if db_info.is_file():
-        plot_per_attribute({method: scores}, db_info, out_dir / "j_per_attribute.png")
+        plot_per_attribute({method: scores}, read_attributes(db_info), out_dir / "j_per_attribute.png")
     if overlays:
         for seq in sequences:
             frames = root.read_frames(seq)

@@ -22,7 +22,6 @@ from typing import Sequence
 import numpy as np
 
 from vidcolor.errors import InputError
-from vidcolor.io.atomic import atomic_path
 from vidcolor.evaluation.davis import as_davis_root, progress_bar, write_json
 from vidcolor.io.davis import DavisRoot
 from vidcolor.metrics.colorization import OddsRatio, failure_odds_ratio, frame_object_events
@@ -77,6 +76,7 @@ def evaluate_failures(embedder, centroids, propagator, davis_root, sequences: Se
     """
     from vidcolor.tasks.colors import Colorizer
     from vidcolor.tasks.segments import PointerSegmentTracker
+    from vidcolor.viz.plots import plot_failures
 
     root = as_davis_root(davis_root)
     sequences = list(sequences) if sequences else root.sequences()
@@ -115,29 +115,3 @@ def rule(r: OddsRatio) -> str:
             f"tracking fails: J < {r.j_threshold:g}; colorization fails: mean ab error (Lab) inside the ground-truth "
             f"mask > {thr}; odds ratio (a d)/(b c), Woolf 95% CI" +
             ("; Haldane-Anscombe +0.5 (a cell was 0)" if r.corrected else ""))
-
-
-def plot_failures(report: dict, path: str | os.PathLike) -> None:
-    """Scatter of J (x) vs color error (y) per event, the two thresholds as lines, the table as the title."""
-    from vidcolor.viz.plots import pyplot
-
-    plt = pyplot()
-    j = np.array([e["J"] for e in report["events"]], np.float64)
-    err = np.array([e["color_error"] for e in report["events"]], np.float64)
-    fig, ax = plt.subplots(figsize=(5, 4), dpi=100)
-    try:
-        ax.scatter(j, err, s=8, alpha=0.5, color="tab:blue", edgecolors="none")
-        ax.axvline(report["j_threshold"], color="tab:red", lw=1, label=f"J = {report['j_threshold']:g}")
-        ax.axhline(report["color_threshold"], color="tab:orange", lw=1,
-                   label=f"color error = {report['color_threshold']:.2f} ({report['color_threshold_rule']})")
-        ax.set_xlim(-0.02, 1.02)
-        ax.set_xlabel("J (tracking)")
-        ax.set_ylabel("mean ab error in GT mask (colorization)")
-        ax.set_title(f"odds ratio {report['odds_ratio']:.2f} [{report['ci_low']:.2f}, {report['ci_high']:.2f}]  "
-                     f"a={report['a']} b={report['b']} c={report['c']} d={report['d']}", fontsize=9)
-        ax.legend(fontsize=7, loc="best")
-        fig.tight_layout()
-        with atomic_path(path) as tmp:
-            fig.savefig(tmp)
-    finally:
-        plt.close(fig)

@@ -33,7 +33,8 @@ from vidcolor.io.atomic import atomic_dir, write_strict_json
 from vidcolor.io.davis import write_result
 from vidcolor.io.images import read_label_png, write_rgb
 from vidcolor.io.video import VIDEO_EXTS, VideoWriter, iter_video, list_frames, probe
-from vidcolor.viz.overlay import OVERLAY_PRESET, join_tiles, overlay, strip_indices
+from vidcolor.viz.overlay import OVERLAY_PRESET, overlay, strip_indices
+from vidcolor.viz.tiles import join_tiles
 
 log = logging.getLogger(__name__)
 

@@ -141,3 +141,20 @@ def read_results(results_dir: str | os.PathLike, seq: str, frame_names: list[str
             )
         masks.append(mask)
     return np.stack(masks)
+
+
+Attributes = tuple[list[str], dict[str, list[str]]]  # (attribute names in file order, {sequence: [attributes]})
+
+
+def read_attributes(db_info: str | os.PathLike) -> Attributes:
+    """Read db_info_davis2016.yml -> (attribute names in file order, {sequence: [attributes]})."""
+    import yaml
+
+    path = Path(db_info)
+    if not path.is_file():
+        raise InputError(f"{path}: DAVIS attribute file not found (db_info_davis2016.yml)")
+    info = yaml.safe_load(path.read_text())
+    try:
+        return list(info["attributes"]), {s["name"]: list(s["attributes"]) for s in info["sequences"]}
+    except (KeyError, TypeError) as err:
+        raise InputError(f"{path}: expected keys 'attributes' and 'sequences' [{{name, attributes}}]") from err

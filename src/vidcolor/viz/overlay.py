@@ -10,6 +10,7 @@ import cv2
 import numpy as np
 
 from vidcolor.io.images import DAVIS_PALETTE, write_rgb
+from vidcolor.viz.tiles import join_tiles
 
 
 def overlay(frame: np.ndarray, mask: np.ndarray, alpha: float = 0.5, contour_px: int = 2) -> np.ndarray:
@@ -51,7 +52,8 @@ def write_overlays(folder: str | os.PathLike, frames: np.ndarray, masks: np.ndar
         write_rgb(Path(folder) / f"{name}.png", overlay(frame, mask))
 
 
-def strip(frames: np.ndarray, masks: np.ndarray, indices: Sequence[int] | None = None, gap_px: int = 4) -> np.ndarray:
+def overlay_strip(frames: np.ndarray, masks: np.ndarray, indices: Sequence[int] | None = None,
+                  gap_px: int = 4) -> np.ndarray:
     """Overlays of a few frames side by side (default first, middle, last) -> `uint8 H W' 3`."""
     if indices is None:
         indices = strip_indices(len(frames))
@@ -63,17 +65,8 @@ def strip_indices(num_frames: int) -> list[int]:
     return sorted({0, num_frames // 2, num_frames - 1})
 
 
-def join_tiles(tiles: Sequence[np.ndarray], gap_px: int = 4) -> np.ndarray:
-    """Images ``uint8 H W 3`` of one height side by side with white gaps -> ``uint8 H W' 3``."""
-    gap = np.full((tiles[0].shape[0], gap_px, 3), 255, dtype=np.uint8)
-    parts = [tiles[0]]
-    for tile in tiles[1:]:
-        parts += [gap, tile]
-    return np.concatenate(parts, axis=1)
-
-
 def write_strip(path: str | os.PathLike, frames: np.ndarray, masks: np.ndarray, indices=None) -> None:
-    write_rgb(path, strip(frames, masks, indices))
+    write_rgb(path, overlay_strip(frames, masks, indices))
 
 
 def write_overlay_video(path: str | os.PathLike, frames: np.ndarray, masks: np.ndarray, fps: float = 10.0) -> None:

@@ -1,5 +1,6 @@
 """Embeddings as RGB (paper Sec. 4.5, Fig. 7): PCA to 3 components, fitted jointly over all frames of a video so
-that a color means the same embedding direction in every frame; plus the picture writers (PNG strip, MP4).
+that a color means the same embedding direction in every frame; plus the MP4 writer of such pictures (strips:
+`viz.tiles`, PNGs: `io.images.write_rgb`). The embeddings come from `vidcolor.inference.embed_video`.
 
 Images are ``H W`` in (row, col) order, RGB channel order, uint8.
 """
@@ -14,7 +15,6 @@ import numpy as np
 import torch
 
 from vidcolor.errors import InputError
-from vidcolor.io.atomic import atomic_path
 
 
 def pca_rgb(embeddings, image_hw: tuple[int, int] | None = None, percentiles: tuple[float, float] = (1.0, 99.0),
@@ -45,34 +45,6 @@ def pca_rgb(embeddings, image_hw: tuple[int, int] | None = None, percentiles: tu
     return np.stack([cv2.resize(im, (W, H), interpolation=cv2.INTER_NEAREST) for im in rgb])
 
 
-def column_indices(num_frames: int, max_columns: int) -> np.ndarray:
-    """Up to `max_columns` evenly spaced frame indices, first and last included."""
-    return np.unique(np.linspace(0, num_frames - 1, min(num_frames, max_columns)).round().astype(int))
-
-
-def strip(rows: list[np.ndarray], max_columns: int = 8, gap_px: int = 2) -> np.ndarray:
-    """A picture of a few frames: each row a video ``uint8 T H W 3`` (e.g. frames | PCA), columns evenly spaced
-    frames, white gaps between tiles -> ``uint8 H' W' 3``."""
-    T, H, W = rows[0].shape[:3]
-    if any(r.shape != rows[0].shape for r in rows):
-        raise InputError(f"strip rows differ in shape: {[r.shape for r in rows]}")
-    cols = column_indices(T, max_columns)
-    out = np.full((len(rows) * (H + gap_px) - gap_px, len(cols) * (W + gap_px) - gap_px, 3), 255, np.uint8)
-    for i, r in enumerate(rows):
-        for j, t in enumerate(cols):
-            out[i * (H + gap_px): i * (H + gap_px) + H, j * (W + gap_px): j * (W + gap_px) + W] = r[t]
-    return out
-
-
-def write_png(path: str | os.PathLike, image: np.ndarray) -> Path:
-    """An RGB ``uint8 H W 3`` image as PNG, atomically."""
-    path = Path(path)
-    with atomic_path(path) as tmp:
-        if not cv2.imwrite(str(tmp), cv2.cvtColor(np.ascontiguousarray(image), cv2.COLOR_RGB2BGR)):
-            raise InputError(f"{path}: could not write the PNG; check the folder is writable")
-    return path
-
-
 def write_mp4(path: str | os.PathLike, frames: np.ndarray, fps: float) -> Path:
     """``uint8 T H W 3`` RGB as MP4, atomically, through `vidcolor.io.video.write_video` (PyAV). Odd sizes are
     padded by one pixel (edge copy), which every codec accepts."""
@@ -83,13 +55,3 @@ def write_mp4(path: str | os.PathLike, frames: np.ndarray, fps: float) -> Path:
     if H % 2 or W % 2:
         frames = np.pad(frames, ((0, 0), (0, H % 2), (0, W % 2), (0, 0)), mode="edge")
     return write_video(path, frames, fps)
-
-
-def side_by_side(*videos: np.ndarray, gap_px: int = 2) -> np.ndarray:
-    """Videos ``uint8 T H W 3`` of one size next to each other (white gap) -> ``uint8 T H W' 3``."""
-    T, H = videos[0].shape[:2]
-    gap = np.full((T, H, gap_px, 3), 255, np.uint8)
-    parts = [videos[0]]
-    for v in videos[1:]:
-        parts += [gap, v]
-    return np.concatenate(parts, axis=2)

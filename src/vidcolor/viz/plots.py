@@ -1,19 +1,18 @@
 """Plots of DAVIS scores (matplotlib, Agg): J over time in the video (paper Fig. 5) and per attribute (Fig. 6).
 
 `results` is what evaluation.davis.score_results returns (needs "per_frame"); several methods go on one figure
-as {method_name: results}. Figures are written atomically as PNG.
+as {method_name: results}. Attributes are read by `vidcolor.io.davis.read_attributes`. Also the failure analysis'
+scatter (paper Fig. 8, `plot_failures`). Figures are written atomically as PNG.
 """
 
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import numpy as np
-import yaml
 
-from vidcolor.errors import InputError
 from vidcolor.io.atomic import atomic_path
+from vidcolor.io.davis import Attributes
 
 
 def pyplot():
@@ -41,21 +40,10 @@ def curve_over_time(results: dict, measure: str = "J", normalized: bool = False,
     return np.arange(1, length + 1), y  # frame 0 is the given mask: scored frames start at 1
 
 
-def sequence_attributes(db_info: str | os.PathLike) -> tuple[list[str], dict[str, list[str]]]:
-    """Read db_info_davis2016.yml -> (attribute names in file order, {sequence: [attributes]})."""
-    path = Path(db_info)
-    if not path.is_file():
-        raise InputError(f"{path}: DAVIS attribute file not found (db_info_davis2016.yml)")
-    info = yaml.safe_load(path.read_text())
-    try:
-        return list(info["attributes"]), {s["name"]: list(s["attributes"]) for s in info["sequences"]}
-    except (KeyError, TypeError) as err:
-        raise InputError(f"{path}: expected keys 'attributes' and 'sequences' [{{name, attributes}}]") from err
-
-
-def attribute_scores(results: dict, db_info, measure: str = "J") -> dict[str, float]:
-    """{attribute: mean over the scored sequences having it of the sequence's mean (over objects) measure}."""
-    names, seq_attrs = sequence_attributes(db_info)
+def attribute_scores(results: dict, attributes: Attributes, measure: str = "J") -> dict[str, float]:
+    """{attribute: mean over the scored sequences having it of the sequence's mean (over objects) measure};
+    attributes: `vidcolor.io.davis.read_attributes` of a db_info_davis2016.yml."""
+    names, seq_attrs = attributes
     per_seq: dict[str, list[float]] = {}
     for obj, scores in results["per_object"].items():
         per_seq.setdefault(obj.rsplit("_", 1)[0], []).append(scores[measure])
@@ -88,11 +76,12 @@ def plot_over_time(methods: dict[str, dict], path, measure: str = "J", normalize
     _save(fig, path)
 
 
-def plot_per_attribute(methods: dict[str, dict], db_info, path, measure: str = "J", baseline: str | None = None) -> None:
+def plot_per_attribute(methods: dict[str, dict], attributes: Attributes, path, measure: str = "J",
+                       baseline: str | None = None) -> None:
     """Fig. 6: mean measure per DAVIS attribute, grouped bars per method. With `baseline` (a method name, e.g. the
     flow tracker) attributes are sorted by the first other method's relative gain over it, as in the paper."""
     plt = pyplot()
-    scores = {name: attribute_scores(r, db_info, measure) for name, r in methods.items()}
+    scores = {name: attribute_scores(r, attributes, measure) for name, r in methods.items()}
     attrs = sorted(set().union(*[s.keys() for s in scores.values()]))
     if baseline is not None and baseline in scores:
         others = [n for n in scores if n != baseline]
@@ -109,3 +98,27 @@ def plot_per_attribute(methods: dict[str, dict], db_info, path, measure: str = "
     ax.set_ylim(0, 1)
     ax.legend()
     _save(fig, path)
+
+
+def plot_failures(report: dict, path: str | os.PathLike) -> None:
+    """Scatter of J (x) vs color error (y) per event, the two thresholds as lines, the table as the title."""
+    plt = pyplot()
+    j = np.array([e["J"] for e in report["events"]], np.float64)
+    err = np.array([e["color_error"] for e in report["events"]], np.float64)
+    fig, ax = plt.subplots(figsize=(5, 4), dpi=100)
+    try:
+        ax.scatter(j, err, s=8, alpha=0.5, color="tab:blue", edgecolors="none")
+        ax.axvline(report["j_threshold"], color="tab:red", lw=1, label=f"J = {report['j_threshold']:g}")
+        ax.axhline(report["color_threshold"], color="tab:orange", lw=1,
+                   label=f"color error = {report['color_threshold']:.2f} ({report['color_threshold_rule']})")
+        ax.set_xlim(-0.02, 1.02)
+        ax.set_xlabel("J (tracking)")
+        ax.set_ylabel("mean ab error in GT mask (colorization)")
+        ax.set_title(f"odds ratio {report['odds_ratio']:.2f} [{report['ci_low']:.2f}, {report['ci_high']:.2f}]  "
+                     f"a={report['a']} b={report['b']} c={report['c']} d={report['d']}", fontsize=9)
+        ax.legend(fontsize=7, loc="best")
+        fig.tight_layout()
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp)
+    finally:
+        plt.close(fig)

@@ -12,7 +12,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from vidcolor.io.atomic import atomic_path
+from vidcolor.io.images import write_rgb
+from vidcolor.viz.tiles import column_indices, join_tiles
 
 GT_COLOR = (40, 220, 40)      # green
 PRED_COLOR = (240, 40, 40)    # red
@@ -59,17 +60,11 @@ def save_strip(path: str | Path, frames: np.ndarray, pred: np.ndarray | None = N
                edges: Sequence[tuple[int, int]] = (), visible: np.ndarray | None = None,
                max_frames: int = 6, indices: Sequence[int] | None = None) -> Path:
     """A PNG with up to `max_frames` evenly spaced frames side by side (or the given `indices`); atomic."""
-    T = len(frames)
-    if indices is None:
-        indices = np.unique(np.linspace(0, T - 1, num=min(max_frames, T)).round().astype(int))
-    idx = list(indices)
+    idx = list(column_indices(len(frames), max_frames) if indices is None else indices)
     drawn = draw_frames(frames[idx], None if pred is None else pred[idx], None if gt is None else gt[idx],
                         edges, None if visible is None else visible[idx])
-    strip = np.concatenate(list(drawn), axis=1)                         # H (n W) 3
     path = Path(path)
-    with atomic_path(path) as tmp:
-        if not cv2.imwrite(str(tmp), cv2.cvtColor(strip, cv2.COLOR_RGB2BGR)):
-            raise OSError(f"{path}: cv2 could not write the PNG")
+    write_rgb(path, join_tiles(list(drawn), gap_px=0))                  # H (n W) 3
     return path
 
 
