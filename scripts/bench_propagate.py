@@ -43,21 +43,21 @@ def _dense_rows_crw(feats, labels, tgt, rows=256):
     import torch
     import torch.nn.functional as F
 
-    from vidcolor.pointer import _copy_from_logits, _coords, _near
+    from vidcolor.pointer import copy_from_logits, grid_coords, within_radius
 
     N, _, h, w = feats.shape
     feats, tgt = F.normalize(feats, dim=1), F.normalize(tgt, dim=0)
     f_ref = feats.permute(1, 0, 2, 3).reshape(D, -1)                        # D M
     lab = labels.permute(1, 0, 2, 3).reshape(1, K, -1)                      # 1 K M
     f_tgt = tgt.reshape(D, -1)                                              # D Q
-    cy, cx = _coords(0, h, 0, w)
+    cy, cx = grid_coords(0, h, 0, w)
     out = torch.empty(K, h * w)
     for q0 in range(0, h * w, rows):
         qy, qx = cy[q0:q0 + rows], cx[q0:q0 + rows]
-        near = _near(qy[:, None] - cy[None], qx[:, None] - cx[None], 12, "disc")            # q P
+        near = within_radius(qy[:, None] - cy[None], qx[:, None] - cx[None], 12, "disc")     # q P
         mask = torch.cat([torch.ones_like(near)] + [near] * (N - 1), dim=1)                 # q M
         logits = (f_tgt[:, q0:q0 + rows].T @ f_ref / 0.05).masked_fill_(~mask, float("-inf"))
-        out[:, q0:q0 + rows] = _copy_from_logits(logits[None], lab, 10)[0]
+        out[:, q0:q0 + rows] = copy_from_logits(logits[None], lab, 10)[0]
     return out.reshape(K, h, w)
 
 

@@ -148,7 +148,8 @@ def test_median_rule_and_max_frames_match_a_hand_count(root):
 
 def test_events_are_frame_object_events_of_the_outputs(root):
     """The J / error of an event are those of frame_object_events on the tracker's and colorizer's outputs."""
-    from vidcolor.tasks.colors import Colorizer, ab_error_map
+    from vidcolor.metrics.colorization import ab_error_map
+    from vidcolor.tasks.colors import Colorizer
     from vidcolor.tasks.segments import PointerSegmentTracker
 
     frames, gt = sequence("recolor", LENGTHS["recolor"])

@@ -109,7 +109,7 @@ def test_evaluate_jhmdb_oracle_and_identity(jhmdb_root, tmp_path):
 
     from vidcolor.evaluation.keypoints import evaluate_jhmdb
     from vidcolor.metrics.pck import pck
-    from vidcolor.tasks.keypoints import IdentityKeypointTracker
+    from vidcolor.baselines.identity import IdentityKeypointTracker
 
     s = jhmdb.read_sample(jhmdb_root, jhmdb.list_videos(jhmdb_root)[0])
     oracle = lambda frames, kp0, vis0: s.keypoints + 0.0                             # the GT itself: frames aligned?

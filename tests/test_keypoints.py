@@ -16,7 +16,8 @@ from synthetic import moving_texture_frames
 from vidcolor.errors import InputError
 from vidcolor.inference import feature_grid
 from vidcolor.propagate import Propagator, grid_to_image
-from vidcolor.tasks.keypoints import (IdentityKeypointTracker, PointerKeypointTracker, decode_keypoints,
+from vidcolor.baselines.identity import IdentityKeypointTracker
+from vidcolor.tasks.keypoints import (PointerKeypointTracker, decode_keypoints,
                                       encode_keypoints, grid_to_image_xy, image_to_grid)
 
 

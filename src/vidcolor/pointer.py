@@ -33,13 +33,6 @@ def copy_labels(A: torch.Tensor, labels_ref: torch.Tensor) -> torch.Tensor:
     return torch.einsum("bqm,bkm->bkq", A, labels_ref)
 
 
-def log_copy_labels(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torch.Tensor,
-                    temperature: float = 1.0, eps: float = 1e-8) -> torch.Tensor:
-    """log y_j for the loss: ``B K Q`` (clamped at eps so a bin with no mass gives a finite loss)."""
-    y = copy_labels(pointer(f_ref, f_tgt, temperature), labels_ref)
-    return y.clamp_min(eps).log()
-
-
 def perplexity(A: torch.Tensor, eps: float = 1e-12) -> torch.Tensor:
     """exp(entropy) of each pointer row: ``... M`` distributions -> ``...`` (1 = one position, M = uniform).
 
@@ -78,12 +71,13 @@ def radius_mask(grid_hw: tuple[int, int], num_frames: int, radius: int, shape: s
     yy, xx = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
     dy = yy.reshape(-1, 1) - yy.reshape(1, -1)                   # Q P
     dx = xx.reshape(-1, 1) - xx.reshape(1, -1)
-    near = _near(dy, dx, radius, shape)                          # Q P
+    near = within_radius(dy, dx, radius, shape)                   # Q P
     frames = [torch.ones_like(near)] * num_global + [near] * (num_frames - num_global)
     return torch.cat(frames, dim=1)                              # Q M
 
 
-def _near(dy: torch.Tensor, dx: torch.Tensor, radius: int, shape: str) -> torch.Tensor:
+def within_radius(dy: torch.Tensor, dx: torch.Tensor, radius: int, shape: str) -> torch.Tensor:
+    """Offsets (dy, dx) in grid cells -> bool: inside the square |dy|, |dx| <= r or the disc dy^2 + dx^2 <= r^2."""
     if shape == "square":
         return (dy.abs() <= radius) & (dx.abs() <= radius)
     if shape == "disc":
@@ -122,11 +116,11 @@ def copy_labels_chunked(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: to
     out = labels_ref.new_empty(B, K, f_tgt.shape[-1])            # B K Q
     for q0 in range(0, f_tgt.shape[-1], rows):
         logits = affinity_logits(f_ref, f_tgt[:, :, q0:q0 + rows], temperature)   # B q M
-        out[:, :, q0:q0 + rows] = _copy_from_logits(logits, labels_ref, topk)
+        out[:, :, q0:q0 + rows] = copy_from_logits(logits, labels_ref, topk)
     return out
 
 
-def _copy_from_logits(logits: torch.Tensor, labels: torch.Tensor, topk: int | None) -> torch.Tensor:
+def copy_from_logits(logits: torch.Tensor, labels: torch.Tensor, topk: int | None) -> torch.Tensor:
     """logits ``B q M``, labels ``B K M`` -> ``B K q``; with top-k, gather only the k kept labels."""
     if topk is None or topk >= logits.shape[-1]:
         return torch.einsum("bqm,bkm->bkq", logits.softmax(dim=-1), labels)
@@ -171,7 +165,7 @@ def copy_labels_local(f_ref: torch.Tensor, labels_ref: torch.Tensor, f_tgt: torc
             if num_global:
                 logits = torch.cat([q.T @ glob_f / temperature, logits], dim=1)   # q G*h*w + L*b
                 labels = torch.cat([glob_l, labels], dim=1)
-            y = _copy_from_logits(logits[None], labels[None], topk)[0]     # K q
+            y = copy_from_logits(logits[None], labels[None], topk)[0]     # K q
             out[:, y0:y1, x0:x1] = y.reshape(K, y1 - y0, x1 - x0)
     return out
 
@@ -183,13 +177,13 @@ def local_tile_bias(tile: tuple[int, int, int, int], band: tuple[int, int, int, 
 
     The same for every frame of a video (it depends only on the geometry), so it is built once and cached:
     `local_tile_bias.__wrapped__` is the uncached form (benchmarks)."""
-    qy, qx = _coords(*tile)
-    cy, cx = _coords(*band)
-    near = _near(qy[:, None] - cy[None], qx[:, None] - cx[None], radius, shape)      # q b
+    qy, qx = grid_coords(*tile)
+    cy, cx = grid_coords(*band)
+    near = within_radius(qy[:, None] - cy[None], qx[:, None] - cx[None], radius, shape)   # q b
     return torch.zeros(len(qy), 1, len(cy), dtype=dtype).masked_fill_(~near[:, None], float("-inf"))
 
 
-def _coords(y0: int, y1: int, x0: int, x1: int) -> tuple[torch.Tensor, torch.Tensor]:
+def grid_coords(y0: int, y1: int, x0: int, x1: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Row-major (y, x) of the grid cells of [y0, y1) x [x0, x1), flattened."""
     yy, xx = torch.meshgrid(torch.arange(y0, y1), torch.arange(x0, x1), indexing="ij")
     return yy.reshape(-1), xx.reshape(-1)

@@ -82,7 +82,9 @@ def keypoint_tracker(method: str, propagator=None, embedder=None, keypoints: dic
     if method == "pointer":
         return kp.PointerKeypointTracker(embedder, propagator, **(keypoints or {}))
     if method == "identity":
-        return kp.IdentityKeypointTracker()
+        from vidcolor.baselines.identity import IdentityKeypointTracker
+
+        return IdentityKeypointTracker()
     if method == "flow":
         from vidcolor.baselines.flow_keypoints import FlowKeypointTracker
 

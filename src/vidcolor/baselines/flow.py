@@ -40,6 +40,25 @@ def warp(labels: np.ndarray, flow: np.ndarray) -> np.ndarray:
     return out
 
 
+FLOW_METHODS = ("farneback", "dis")
+
+
+class DenseFlow:
+    """THE dense optical flow of both flow baselines (OpenCV, gray ``uint8 H W`` frames): "farneback" or "dis"."""
+
+    def __init__(self, method: str = "farneback"):
+        if method not in FLOW_METHODS:
+            raise ValueError(f"unknown flow method {method!r}; use 'farneback' or 'dis'")
+        self.method = method
+        self._dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM) if method == "dis" else None
+
+    def __call__(self, gray_tgt: np.ndarray, gray_src: np.ndarray) -> np.ndarray:
+        """Dense flow `float32 H W 2` (dx, dy) such that tgt(x, y) ~ src(x + dx, y + dy)."""
+        if self._dis is not None:
+            return self._dis.calc(gray_tgt, gray_src, None)
+        return cv2.calcOpticalFlowFarneback(gray_tgt, gray_src, None, 0.5, 3, 15, 3, 5, 1.2, 0)
+
+
 class FlowSegmentTracker:
     """SegmentTracker by dense optical flow.
 
@@ -49,18 +68,10 @@ class FlowSegmentTracker:
     """
 
     def __init__(self, method: str = "farneback", threshold: float = 0.5, recursive: bool = True):
-        if method not in ("farneback", "dis"):
-            raise ValueError(f"unknown flow method {method!r}; use 'farneback' or 'dis'")
+        self.flow = DenseFlow(method)
         self.method = method
         self.threshold = threshold
         self.recursive = recursive
-        self._dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM) if method == "dis" else None
-
-    def flow(self, gray_tgt: np.ndarray, gray_src: np.ndarray) -> np.ndarray:
-        """Dense flow `float32 H W 2` (dx, dy) such that tgt(x, y) ~ src(x + dx, y + dy)."""
-        if self._dis is not None:
-            return self._dis.calc(gray_tgt, gray_src, None)
-        return cv2.calcOpticalFlowFarneback(gray_tgt, gray_src, None, 0.5, 3, 15, 3, 5, 1.2, 0)
 
     def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
         frames = np.asarray(frames, dtype=np.uint8)  # T H W 3 RGB

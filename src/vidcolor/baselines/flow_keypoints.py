@@ -10,7 +10,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from vidcolor.baselines.flow import FlowSegmentTracker
+from vidcolor.baselines.flow import DenseFlow
 
 
 def sample_flow(flow: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -29,7 +29,7 @@ class FlowKeypointTracker:
     """KeypointTracker by dense optical flow: ``(frames T H W 3, keypoints0 J 2 (x, y), visible0 J) -> T J 2``."""
 
     def __init__(self, method: str = "farneback", **_ignored):
-        self._flow = FlowSegmentTracker(method=method)  # reuses its flow estimator only
+        self.flow = DenseFlow(method)
 
     def __call__(self, frames: np.ndarray, keypoints0: np.ndarray, visible0: np.ndarray | None = None) -> np.ndarray:
         frames = np.asarray(frames, dtype=np.uint8)
@@ -41,7 +41,7 @@ class FlowKeypointTracker:
         out = np.empty((len(frames), *kp.shape), np.float32)  # T J 2
         out[0] = kp
         for t in range(1, len(frames)):
-            kp = kp + sample_flow(self._flow.flow(gray[t - 1], gray[t]), kp)
+            kp = kp + sample_flow(self.flow(gray[t - 1], gray[t]), kp)
             outside = (kp[:, 0] < 0) | (kp[:, 1] < 0) | (kp[:, 0] > width - 1) | (kp[:, 1] > height - 1)
             kp[outside] = np.nan
             out[t] = kp

@@ -1,8 +1,11 @@
-"""Identity baseline (paper Table 1): the first-frame label is the prediction for every frame."""
+"""Identity baselines (paper Tables 1 and 2): the first-frame labels (mask, keypoints) are the prediction for every
+frame."""
 
 from __future__ import annotations
 
 import numpy as np
+
+from vidcolor.tasks.keypoints import check_keypoint_inputs
 
 
 class IdentitySegmentTracker:
@@ -17,3 +20,12 @@ class IdentitySegmentTracker:
         first_mask = np.asarray(first_mask).astype(np.uint8)
         for frame in frames:
             yield frame, first_mask
+
+
+class IdentityKeypointTracker:
+    """Baseline: the first-frame keypoints repeated on every frame (NaN where not visible in frame 0)."""
+
+    def __call__(self, frames: np.ndarray, keypoints0: np.ndarray, visible0: np.ndarray | None = None) -> np.ndarray:
+        frames, kp0, vis0 = check_keypoint_inputs(frames, keypoints0, visible0)
+        xy = np.where(vis0[:, None], kp0, np.nan).astype(np.float32)
+        return np.broadcast_to(xy, (len(frames), *xy.shape)).copy()

@@ -56,7 +56,8 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor.data.bins import fit_colors_from_frames
     from vidcolor.data.color import lab_to_rgb, rgb_to_lab
     from vidcolor.io.atomic import atomic_path
-    from vidcolor.tasks.colors import Colorizer, color_error
+    from vidcolor.metrics.colorization import color_error
+    from vidcolor.tasks.colors import Colorizer
     from vidcolor.trackers import embedder_name
     from vidcolor.io.images import write_rgb
     from vidcolor.viz.pca import write_mp4

@@ -37,7 +37,7 @@ def davis_sequences(cfg: DictConfig) -> list[str]:
 
 def run(cfg: DictConfig) -> dict:
     from vidcolor import trackers
-    from vidcolor.evaluation.davis import write_json
+    from vidcolor.io.atomic import write_strict_json
 
     out = Path(cfg.paths.output_dir)
     device = trackers.pick_device(cfg.device)
@@ -84,7 +84,7 @@ def run(cfg: DictConfig) -> dict:
             raise InputError(f"unknown task {task!r}; choose from davis, jhmdb, badja, failures")
         summary["tasks"][task] = headline(scores)
         log.info("%s %s: %s", cfg.name, task, ", ".join(f"{k} {v:.4f}" for k, v in headline(scores).items()))
-    write_json(out / "summary.json", summary)
+    write_strict_json(out / "summary.json", summary)
     return summary
 
 

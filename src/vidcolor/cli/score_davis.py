@@ -42,14 +42,15 @@ def main(argv: list[str] | None = None) -> dict:
         print(USAGE)
         return {}
     args = parse(argv)
-    from vidcolor.evaluation.davis import score_results, write_json
+    from vidcolor.evaluation.davis import score_results
+    from vidcolor.io.atomic import write_strict_json
 
     sequences = [s for s in args.get("sequences", "").split(",") if s] or None
     scores = score_results(args["root"], args["results"], sequences)
     print(format_table(scores))
     print(f"\n{len(scores['per_object'])} objects, {scores['seconds']:.1f} s")
     if args.get("out"):
-        write_json(args["out"], scores)
+        write_strict_json(args["out"], scores)
     return scores
 
 

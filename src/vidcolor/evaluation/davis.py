@@ -7,7 +7,6 @@ mask (all objects at once).
 
 from __future__ import annotations
 
-import json
 import os
 import time
 from pathlib import Path
@@ -16,7 +15,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from vidcolor.errors import InputError
-from vidcolor.io.atomic import atomic_path
+from vidcolor.io.atomic import write_strict_json
 from vidcolor.io.davis import DavisRoot, read_attributes, read_results, write_results
 from vidcolor.metrics.davis import sequence_jf, summarize
 
@@ -27,12 +26,13 @@ def as_davis_root(root) -> DavisRoot:
     return root if isinstance(root, DavisRoot) else DavisRoot(root)
 
 
-def progress_bar(items, enabled: bool, desc: str):
+def progress_bar(items, enabled: bool, desc: str, **kwargs):
+    """`items` under a tqdm bar named `desc` when enabled (kwargs: total, leave, ...), else `items` itself."""
     if not enabled:
         return items
-    from tqdm import tqdm
+    from tqdm.auto import tqdm
 
-    return tqdm(items, desc=desc)
+    return tqdm(items, desc=desc, **kwargs)
 
 
 def score_results(root, results_dir, sequences: Sequence[str] | None = None, progress: bool = False) -> dict:
@@ -82,12 +82,6 @@ def run_tracker(
         write_results(results_dir, seq, root.frame_names(seq), masks.astype(np.uint8))
 
 
-def write_json(path: str | os.PathLike, data: dict) -> None:
-    """JSON with indent, written atomically."""
-    with atomic_path(path) as tmp:
-        Path(tmp).write_text(json.dumps(data, indent=1))
-
-
 def evaluate_tracker(
     tracker: SegmentTracker,
     root,
@@ -111,7 +105,7 @@ def evaluate_tracker(
     run_tracker(tracker, root, sequences, results_dir, progress)
     scores = score_results(root, results_dir, sequences, progress)
     scores["method"] = method
-    write_json(out_dir / "metrics.json", scores)
+    write_strict_json(out_dir / "metrics.json", scores)
     plot_over_time({method: scores}, out_dir / "j_over_time.png")
     db_info = Path(db_info) if db_info else root.root / "db_info_davis2016.yml"
     if db_info.is_file():

@@ -22,9 +22,10 @@ from typing import Sequence
 import numpy as np
 
 from vidcolor.errors import InputError
-from vidcolor.evaluation.davis import as_davis_root, progress_bar, write_json
+from vidcolor.evaluation.davis import as_davis_root, progress_bar
+from vidcolor.io.atomic import write_strict_json
 from vidcolor.io.davis import DavisRoot
-from vidcolor.metrics.colorization import OddsRatio, failure_odds_ratio, frame_object_events
+from vidcolor.metrics.colorization import OddsRatio, ab_error_map, failure_odds_ratio, frame_object_events
 
 
 def _read(root: DavisRoot, seq: str, max_frames: int | None) -> tuple[np.ndarray, np.ndarray]:
@@ -54,7 +55,6 @@ def first_frame_centroids(davis_root, sequences: Sequence[str] | None = None, k:
 
 def sequence_events(tracker, colorizer, frames: np.ndarray, gt: np.ndarray) -> tuple[list[int], np.ndarray, np.ndarray]:
     """(object ids, J ``E``, color error ``E``) of one sequence, E = (T-1) x objects, frame-major (frames 1..T-1)."""
-    from vidcolor.tasks.colors import ab_error_map
 
     ids = [int(i) for i in np.unique(gt[0]) if i != 0]
     pred = np.asarray(tracker(frames, gt[0]))                                         # T H W ids
@@ -98,7 +98,7 @@ def evaluate_failures(embedder, centroids, propagator, davis_root, sequences: Se
                   max_frames=max_frames, events=events)
     if out_dir is not None:
         out_dir = Path(out_dir)
-        write_json(out_dir / "failures.json", report)
+        write_strict_json(out_dir / "failures.json", report)
         plot_failures(report, out_dir / "failures.png")
     return report
 

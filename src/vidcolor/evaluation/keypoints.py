@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError
-from vidcolor.evaluation.davis import progress_bar
+from vidcolor.evaluation.davis import as_davis_root, progress_bar
 from vidcolor.io import badja, jhmdb
 from vidcolor.io.atomic import write_strict_json
 from vidcolor.metrics.pck import DEFAULT_ALPHAS, PCK, pck
@@ -83,8 +83,8 @@ def evaluate_badja(tracker: KeypointTracker, badja_root, davis_root, sequences: 
     if sequences:
         names = list(sequences)
     else:
-        frames_root = Path(davis_root) / "JPEGImages" / "480p"
-        names = [n for n in badja.list_sequences(badja_root) if (frames_root / n).is_dir()]
+        davis = as_davis_root(davis_root)
+        names = [n for n in badja.list_sequences(badja_root) if davis.frames_dir(n).is_dir()]
     if not names:
         raise InputError(f"{badja_root}: no BADJA sequence with DAVIS frames under {davis_root}")
     metric = PCK(num_joints=badja.NUM_JOINT_SLOTS, protocol=protocol, alphas=alphas)

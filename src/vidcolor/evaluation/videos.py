@@ -29,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError, VidcolorError
+from vidcolor.evaluation.davis import progress_bar
 from vidcolor.io.atomic import atomic_dir, write_strict_json
 from vidcolor.io.davis import write_result
 from vidcolor.io.images import read_label_png, write_rgb
@@ -118,10 +119,7 @@ def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: floa
     want = set(strip_indices(num_frames)) if num_frames else {0}
     tiles: dict[int, np.ndarray] = {}                                            # t -> H W 3 overlay
     count = 0
-    if progress:
-        from tqdm.auto import tqdm
-
-        pairs = tqdm(pairs, total=num_frames, desc=desc, leave=False)
+    pairs = progress_bar(pairs, progress, desc, total=num_frames, leave=False)
     with atomic_dir(out / "masks") as masks_tmp, VideoWriter(out / "overlay.mp4", fps, preset=OVERLAY_PRESET) as video:
         for t, (frame, mask) in enumerate(pairs):
             t0 = time.perf_counter()
@@ -239,12 +237,7 @@ def track_folder(tracker, jobs: list[VideoJob], out, folder_fps: float = 30.0, m
     fails is reported in one line through `report` and the rest go on. settings go into done.json."""
     out = Path(out)
     result = FolderReport()
-    videos = jobs
-    if progress:
-        from tqdm.auto import tqdm
-
-        videos = tqdm(jobs, desc="videos")
-    for job in videos:
+    for job in progress_bar(jobs, progress, "videos"):
         dest = out / job.name
         if (dest / DONE_MARKER).is_file():
             result.skipped.append(job.name)

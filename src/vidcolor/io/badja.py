@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError
+from vidcolor.io.davis import DavisRoot
 
 FULL_RES_TO_480P = 480.0 / 1080.0
 NUM_JOINT_SLOTS = 37
@@ -100,12 +101,11 @@ def _read_mask(path: Path) -> np.ndarray:
 
 def read_sequence(badja_root: str | Path, davis_root: str | Path, seq: str) -> BadjaSequence:
     numbers, keypoints, visible = read_annotations(Path(badja_root) / "joint_annotations" / f"{seq}.json")
-    davis_root = Path(davis_root)
+    davis = davis_root if isinstance(davis_root, DavisRoot) else DavisRoot(davis_root)            # 480p
     frame_numbers = np.arange(numbers[0], numbers[-1] + 1)
-    frames = np.stack([_read_rgb(davis_root / "JPEGImages" / "480p" / seq / f"{n:05d}.jpg") for n in frame_numbers])
-    masks = np.stack([_read_mask(davis_root / "Annotations" / "480p" / seq / f"{n:05d}.png") for n in numbers])
+    frames = np.stack([_read_rgb(davis.frames_dir(seq) / f"{n:05d}.jpg") for n in frame_numbers])
+    masks = np.stack([_read_mask(davis.masks_dir(seq) / f"{n:05d}.png") for n in numbers])
     if masks.shape[1:] != frames.shape[1:3]:
-        raise InputError(f"{davis_root / 'Annotations' / '480p' / seq}: masks {masks.shape[1:]} but frames "
-                         f"{frames.shape[1:3]}")
+        raise InputError(f"{davis.masks_dir(seq)}: masks {masks.shape[1:]} but frames {frames.shape[1:3]}")
     return BadjaSequence(seq, frames, frame_numbers, numbers - numbers[0], keypoints, visible, masks,
                          masks.sum(axis=(1, 2)).astype(np.float64))

@@ -14,7 +14,8 @@ Contingency table (rows: tracking, columns: colorization):
 
 odds ratio = (a d) / (b c); 1 means independent events. Zero cells: the Haldane-Anscombe correction adds 0.5 to
 every cell when any cell is 0 (the estimate and its CI are then finite). 95% CI: exp(log OR +- 1.96 SE) with
-SE = sqrt(1/a + 1/b + 1/c + 1/d) (Woolf). Pure arrays in, numbers out; no disk.
+SE = sqrt(1/a + 1/b + 1/c + 1/d) (Woolf). Also the color errors of colorization (`ab_error_map`, `color_error`).
+Pure arrays in, numbers out; no disk.
 """
 
 from __future__ import annotations
@@ -23,6 +24,9 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+
+from vidcolor.data.color import rgb_to_lab
+from vidcolor.errors import InputError
 
 Z95 = 1.959963984540054
 
@@ -101,7 +105,7 @@ def frame_object_events(pred_masks: np.ndarray, gt_masks: np.ndarray, ab_error: 
     """Per (frame, object) J and mean colorization error inside the GT mask.
 
     pred_masks, gt_masks: ``int T H W`` object ids (0 = background); ab_error: ``float T H W`` per-pixel ab
-    distance of the colorized video to the true colors (`vidcolor.tasks.colors.ab_error_map`).
+    distance of the colorized video to the true colors (`ab_error_map`).
     Returns (j, color_err), each ``float64 E`` with E = frames x objects, frame-major; an object absent from a
     frame's ground truth gives NaN (dropped by `failure_odds_ratio`).
     """
@@ -120,3 +124,16 @@ def frame_object_events(pred_masks: np.ndarray, gt_masks: np.ndarray, ab_error: 
             js.append(jaccard(pred_masks[t] == k, gt))
             errs.append(float(ab_error[t][gt].mean()))
     return np.array(js, np.float64), np.array(errs, np.float64)
+
+
+def ab_error_map(pred_rgb: np.ndarray, true_rgb: np.ndarray) -> np.ndarray:
+    """Per-pixel L2 distance in Lab ab between two videos ``uint8 T H W 3`` -> ``float32 T H W``."""
+    if pred_rgb.shape != true_rgb.shape:
+        raise InputError(f"colorized {pred_rgb.shape} and ground truth {true_rgb.shape} differ in shape")
+    d = rgb_to_lab(pred_rgb)[..., 1:] - rgb_to_lab(true_rgb)[..., 1:]
+    return np.sqrt((d.astype(np.float32) ** 2).sum(-1))
+
+
+def color_error(pred_rgb: np.ndarray, true_rgb: np.ndarray) -> np.ndarray:
+    """Mean ab L2 distance per frame: ``float64 T`` (Lab units; ab spans about [-110, 110])."""
+    return ab_error_map(pred_rgb, true_rgb).reshape(len(pred_rgb), -1).mean(1).astype(np.float64)

@@ -109,16 +109,3 @@ class Colorizer:
             ab = decode_ab(grid_to_image(probs[t], (H, W)), self.quantizer, self.decode)   # H W 2
             out[t] = lab_to_rgb(np.concatenate([L[t], ab.cpu().numpy()], axis=-1).astype(np.float32))
         return out
-
-
-def ab_error_map(pred_rgb: np.ndarray, true_rgb: np.ndarray) -> np.ndarray:
-    """Per-pixel L2 distance in Lab ab between two videos ``uint8 T H W 3`` -> ``float32 T H W``."""
-    if pred_rgb.shape != true_rgb.shape:
-        raise InputError(f"colorized {pred_rgb.shape} and ground truth {true_rgb.shape} differ in shape")
-    d = rgb_to_lab(pred_rgb)[..., 1:] - rgb_to_lab(true_rgb)[..., 1:]
-    return np.sqrt((d.astype(np.float32) ** 2).sum(-1))
-
-
-def color_error(pred_rgb: np.ndarray, true_rgb: np.ndarray) -> np.ndarray:
-    """Mean ab L2 distance per frame: ``float64 T`` (Lab units; ab spans about [-110, 110])."""
-    return ab_error_map(pred_rgb, true_rgb).reshape(len(pred_rgb), -1).mean(1).astype(np.float64)

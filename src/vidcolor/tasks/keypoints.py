@@ -119,7 +119,7 @@ class KeypointTrack:
     score: np.ndarray
 
 
-def _check_inputs(frames, keypoints0, visible0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def check_keypoint_inputs(frames, keypoints0, visible0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     frames = np.asarray(frames)
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
         raise InputError(f"frames {frames.shape} {frames.dtype}: expected uint8 T H W 3 RGB with T >= 1")
@@ -153,7 +153,7 @@ class PointerKeypointTracker:
 
     @torch.no_grad()
     def track(self, frames: np.ndarray, keypoints0: np.ndarray, visible0: np.ndarray | None = None) -> KeypointTrack:
-        frames, kp0, vis0 = _check_inputs(frames, keypoints0, visible0)
+        frames, kp0, vis0 = check_keypoint_inputs(frames, keypoints0, visible0)
         T, H, W = frames.shape[:3]
         J = len(kp0)
         gray, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)   # T C H' W'
@@ -172,12 +172,3 @@ class PointerKeypointTracker:
 
     def __call__(self, frames: np.ndarray, keypoints0: np.ndarray, visible0: np.ndarray | None = None) -> np.ndarray:
         return self.track(frames, keypoints0, visible0).xy
-
-
-class IdentityKeypointTracker:
-    """Baseline: the first-frame keypoints repeated on every frame (NaN where not visible in frame 0)."""
-
-    def __call__(self, frames: np.ndarray, keypoints0: np.ndarray, visible0: np.ndarray | None = None) -> np.ndarray:
-        frames, kp0, vis0 = _check_inputs(frames, keypoints0, visible0)
-        xy = np.where(vis0[:, None], kp0, np.nan).astype(np.float32)
-        return np.broadcast_to(xy, (len(frames), *xy.shape)).copy()
