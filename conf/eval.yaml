@@ -7,6 +7,8 @@ defaults:
   - paths: default
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
   - propagator: paper
+  - keypoints: default     # conf/keypoints/: label encoding of keypoints (jhmdb, badja)
+  - flow: default          # conf/flow/: the optical-flow baseline (method=flow)
   - hydra: default
   - _self_
 
@@ -39,16 +41,6 @@ failures:                # tracking vs colorization failures on the DAVIS sequen
   color_threshold: null  # colorization fails when the mean ab error in the GT mask > this; null = the median
   max_frames: null       # only the first N frames of each sequence
   num_colors: 16         # ckpt=random only: k-means bins fitted on the first frames
-
-keypoints:               # how keypoints become label channels and come back (Section 3.3)
-  encode: binary         # binary (the paper) | gaussian
-  sigma: 1.0             # gaussian width in feature-grid cells
-  decode: argmax         # argmax | soft_topk
-
-flow:                    # optical-flow baseline
-  method: farneback      # farneback | dis
-  threshold: 0.5
-  recursive: true
 
 hydra:
   callbacks:

@@ -4,20 +4,21 @@
 #   Pass the result to training with colors.path=<out>.
 defaults:
   - paths: default
+  - data: kinetics_mini    # the training clips' settings (data.*): the bins are fitted on clips made as they are
   - hydra: default
   - _self_
 
-root: ${paths.data_dir}/kinetics-mini
-split: train
+root: ${data.root}
+split: ${data.split}
 k: 16                    # num_colors
 clips: 200               # random training clips sampled
 pixels_per_clip: 1000    # ab values drawn per clip, at the feature resolution
 seed: 0
-# the clips as the training pipeline makes them (keep equal to data.* of the training run)
-num_frames: 4
-fps: 6.0
-size: 256
-stride: 8
+# the clips as the training pipeline makes them (data=..., or data.size=... as for the training run)
+num_frames: ${data.num_frames}
+fps: ${data.fps}
+size: ${data.size}
+stride: ${data.stride}
 folder_fps: 30.0
 cache_dir: null          # where the video index is cached (default: <root>/.vidcolor_index.json)
 out: ${paths.output_dir}/centroids.npy

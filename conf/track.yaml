@@ -10,6 +10,7 @@ defaults:
   - paths: default
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
   - propagator: cpu_track   # the shipped model's setting (chosen on davis-tune); propagator=paper for the paper's
+  - flow: default           # conf/flow/: the optical-flow baseline (method=flow)
   - hydra: default
   - _self_
 
@@ -20,6 +21,5 @@ method: pointer         # pointer | identity | flow (baselines need no ckpt)
 max_frames: null        # track only the first N frames
 folder_fps: 30.0        # frame rate of a frame folder (for the overlay video)
 out: ${paths.output_dir}
-flow: {method: farneback, threshold: 0.5, recursive: true}
 stream: true            # false: the in-memory reference path (whole video decoded, all masks held)
 davis_resolution: 480p  # the JPEGImages/<resolution>/ of a DAVIS root given as video=

@@ -5,6 +5,8 @@ defaults:
   - paths: default
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
   - propagator: cpu_track   # the shipped model's setting, as `track`
+  - keypoints: default      # conf/keypoints/: how points become label channels and come back (as eval)
+  - flow: default           # conf/flow/: the optical-flow baseline (method=flow; its method only)
   - hydra: default
   - _self_
 
@@ -16,8 +18,3 @@ max_frames: null
 folder_fps: 30.0
 trail: 12               # frames of trail drawn behind each point in the overlay
 out: ${paths.output_dir}
-keypoints:              # how points become label channels and come back (as eval's keypoints block)
-  encode: binary
-  sigma: 1.0
-  decode: argmax
-flow: {method: farneback}

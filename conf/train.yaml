@@ -22,5 +22,5 @@ ckpt_path: null           # a .ckpt to resume from: global step, optimizer and s
 colors:                   # the k-means color bins of Sec. 3.3 (num_colors = 16)
   path: ${paths.output_dir}/centroids.npy   # used if it exists; else fitted on data.root and saved here
   k: 16
-  fit: {}                 # extra keyword arguments of vidcolor.cli.fit_colors.fit_colors_from_videos
+  fit: {}                 # extra keyword arguments of vidcolor.data.bins.fit_colors_from_videos
   wait_sec: 3600          # ranks > 0 of a multi-process launch wait this long for rank 0's fit

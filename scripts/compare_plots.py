@@ -3,7 +3,8 @@
     python scripts/compare_plots.py OUT_DIR RUN_DIR [RUN_DIR ...]
 RUN_DIR: run dirs of `vidcolor eval` that scored DAVIS (RUN_DIR/davis/metrics.json). Writes OUT_DIR/j_over_time.png
 and OUT_DIR/j_per_attribute.png, attributes sorted by relative gain over the first run, as the paper sorts them
-by gain over optical flow. Attributes: $VIDCOLOR_DB_INFO, else ../shared/data/davis-mini/db_info_davis2016.yml.
+by gain over optical flow. Attributes: $VIDCOLOR_DB_INFO, else <data>/davis-mini/db_info_davis2016.yml with <data> =
+$VIDCOLOR_DATA or ../shared/data (the data folder of conf/paths/default.yaml).
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ from vidcolor.io.davis import read_attributes
 from vidcolor.viz.plots import plot_over_time, plot_per_attribute
 
 REPO = Path(__file__).resolve().parents[1]
-DB_INFO = Path(os.environ.get("VIDCOLOR_DB_INFO", REPO.parent / "shared/data/davis-mini/db_info_davis2016.yml"))
+DATA_DIR = Path(os.environ.get("VIDCOLOR_DATA", REPO.parent / "shared" / "data"))
+DB_INFO = Path(os.environ.get("VIDCOLOR_DB_INFO", DATA_DIR / "davis-mini" / "db_info_davis2016.yml"))
 
 
 def main(out: str, runs: list[str]) -> None:

@@ -1,29 +1,28 @@
 """Print one Markdown table from the summary.json of several `vidcolor eval` run dirs.
 
     python scripts/results_table.py outputs/demo/eval_*        (also writes nothing: redirect or tee it)
+
+Rows are read as the sweep table reads them (`vidcolor.cli.sweep_table.summary_row`); figures in percent.
 """
 
 from __future__ import annotations
 
-import json
 import sys
 from pathlib import Path
 
-COLUMNS = [("davis", "J&F-Mean"), ("davis", "J-Mean"), ("davis", "F-Mean"),
-           ("jhmdb", "pck@0.1"), ("jhmdb", "pck@0.2"), ("badja", "pck@0.1"), ("badja", "pck@0.2")]
+from vidcolor.cli.sweep_table import summary_row
+
+COLUMNS = ["davis/J&F-Mean", "davis/J-Mean", "davis/F-Mean",
+           "jhmdb/pck@0.1", "jhmdb/pck@0.2", "badja/pck@0.1", "badja/pck@0.2"]
 
 
 def main(run_dirs: list[str]) -> None:
-    rows = []
-    for run in run_dirs:
-        path = Path(run) / "summary.json"
-        if path.is_file():
-            rows.append(json.loads(path.read_text()))
-    used = [(t, k) for t, k in COLUMNS if any(k in r["tasks"].get(t, {}) for r in rows)]
-    print("| method | " + " | ".join(f"{t} {k}" for t, k in used) + " |")
+    rows = [summary_row(path) for run in run_dirs if (path := Path(run) / "summary.json").is_file()]
+    used = [c for c in COLUMNS if any(c in r for r in rows)]
+    print("| method | " + " | ".join(c.replace("/", " ", 1) for c in used) + " |")
     print("|---|" + "---|" * len(used))
     for r in rows:
-        cells = [r["tasks"].get(t, {}).get(k) for t, k in used]
+        cells = [r.get(c) for c in used]
         print(f"| {r['name']} | " + " | ".join("" if c is None else f"{100 * c:.1f}" for c in cells) + " |")
 
 

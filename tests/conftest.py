@@ -1,4 +1,4 @@
-"""Shared fixtures: the real data in ../shared/data (or $VIDCOLOR_SHARED_DATA), skipped with a reason when absent."""
+"""Shared fixtures: the real data in ../shared/data (or $VIDCOLOR_DATA), skipped with a reason when absent."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 import torch
 
 ROOT = Path(__file__).resolve().parents[1]
-SHARED_DATA = Path(os.environ.get("VIDCOLOR_SHARED_DATA", ROOT.parent / "shared" / "data"))
+SHARED_DATA = Path(os.environ.get("VIDCOLOR_DATA", ROOT.parent / "shared" / "data"))
 
 torch.set_num_threads(min(2, torch.get_num_threads()))
 
@@ -17,7 +17,7 @@ torch.set_num_threads(min(2, torch.get_num_threads()))
 def _need(sub: str) -> Path:
     path = SHARED_DATA / sub
     if not path.exists():
-        pytest.skip(f"real data not found at {path} (set VIDCOLOR_SHARED_DATA to the shared data folder)")
+        pytest.skip(f"real data not found at {path} (set VIDCOLOR_DATA to the shared data folder)")
     return path
 
 

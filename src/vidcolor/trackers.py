@@ -19,12 +19,13 @@ from vidcolor.errors import InputError
 METHODS = ("pointer", "identity", "flow")
 
 
-def embedder_from_config(cfg, device: str = "cpu"):
+def embedder_from_config(cfg, device: str | None = None):
     """(embedder, centroids or None) from a command config's `embedder` group and the short keys mapped onto it
-    (ckpt=, random_weights=, net=, random_seed=): see `vidcolor.embedders`."""
+    (ckpt=, random_weights=, net=, random_seed=): see `vidcolor.embedders`. device None: `cfg.device` (auto:
+    cuda when available)."""
     from vidcolor.embedders import from_config
 
-    return from_config(cfg, device)
+    return from_config(cfg, pick_device(cfg.device) if device is None else device)
 
 
 def embedder_name(cfg) -> str:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import cv2
 import hydra
 from hydra.utils import instantiate
 import numpy as np
@@ -26,30 +25,6 @@ from vidcolor.errors import InputError
 COLOR_VIDEO_MIN_AB = 2.0
 
 
-def load_frames(cfg: DictConfig) -> tuple[np.ndarray, float]:
-    """The video as ``uint8 T H W 3`` (first `max_frames`, longer side resized to at most `max_side`) and its fps."""
-    from vidcolor.io.video import read_video
-
-    path = Path(str(cfg.video))
-    if not path.exists():
-        raise InputError(f"{path}: no such video or frame folder; pass video=PATH")
-    frames, fps = read_video(path, folder_fps=float(cfg.folder_fps))
-    if cfg.max_frames:
-        frames = frames[: int(cfg.max_frames)]
-    if cfg.max_side and max(frames.shape[1:3]) > int(cfg.max_side):
-        s = int(cfg.max_side) / max(frames.shape[1:3])
-        size = (max(1, round(frames.shape[2] * s)), max(1, round(frames.shape[1] * s)))      # (W, H) for cv2
-        frames = np.stack([cv2.resize(f, size, interpolation=cv2.INTER_AREA) for f in frames])
-    return frames, fps or float(cfg.folder_fps)
-
-
-def load_net(cfg: DictConfig):
-    """(embedder on cfg.device, centroids ``K 2`` or None when it has none: random weights, an export, a module)."""
-    from vidcolor.trackers import embedder_from_config, pick_device
-
-    return embedder_from_config(cfg, pick_device(cfg.device))
-
-
 def run(cfg: DictConfig) -> dict:
     import torch
 
@@ -58,17 +33,18 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor.io.atomic import atomic_path
     from vidcolor.metrics.colorization import color_error
     from vidcolor.tasks.colors import Colorizer
-    from vidcolor.trackers import embedder_name
+    from vidcolor.io.video import read_video_limited
+    from vidcolor.trackers import embedder_from_config, embedder_name
     from vidcolor.io.images import write_rgb
     from vidcolor.viz.pca import write_mp4
     from vidcolor.viz.tiles import strip
 
     torch.manual_seed(int(cfg.random_seed))
-    frames, fps = load_frames(cfg)
+    frames, fps = read_video_limited(cfg.video, cfg.folder_fps, cfg.max_frames, cfg.max_side)
     refs = [int(t) for t in cfg.reference_frames]
     if not refs or not all(0 <= t < len(frames) for t in refs):
         raise InputError(f"{cfg.video}: reference_frames={refs} must be frame indices in 0..{len(frames) - 1}")
-    net, centroids = load_net(cfg)
+    net, centroids = embedder_from_config(cfg)
     lab = rgb_to_lab(frames)                                                      # T H W 3
     if centroids is None:                                                         # ckpt=random: bins of the refs
         centroids = fit_colors_from_frames([frames[refs]], k=int(cfg.num_colors), seed=int(cfg.random_seed))

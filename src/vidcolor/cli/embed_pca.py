@@ -12,20 +12,21 @@ import hydra
 from omegaconf import DictConfig
 
 from vidcolor.cli import CONF_DIR, user_errors
-from vidcolor.cli.colorize import load_frames, load_net
 
 
 def run(cfg: DictConfig) -> Path:
     import torch
 
     from vidcolor.inference import embed_video, embedder_input
+    from vidcolor.io.video import read_video_limited
+    from vidcolor.trackers import embedder_from_config
     from vidcolor.io.images import write_rgb
     from vidcolor.viz.pca import pca_rgb, write_mp4
     from vidcolor.viz.tiles import side_by_side, strip
 
     torch.manual_seed(int(cfg.random_seed))
-    frames, fps = load_frames(cfg)                                                # T H W 3
-    net, _ = load_net(cfg)
+    frames, fps = read_video_limited(cfg.video, cfg.folder_fps, cfg.max_frames, cfg.max_side)     # T H W 3
+    net, _ = embedder_from_config(cfg)
     x, _ = embedder_input(net, frames)                                            # T C H W, as it declares
     feats = embed_video(net, x, clip_len=int(cfg.clip_len), progress=bool(cfg.progress))
     pca = pca_rgb(feats, image_hw=frames.shape[1:3], percentiles=tuple(cfg.percentiles), seed=int(cfg.random_seed))

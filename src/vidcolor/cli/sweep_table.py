@@ -18,6 +18,15 @@ from vidcolor.io.atomic import atomic_path
 log = logging.getLogger(__name__)
 
 
+def summary_row(summary: Path) -> dict:
+    """One run's summary.json (written by `vidcolor eval`) as a flat row: {"name": ..., "<task>/<figure>": value}."""
+    data = json.loads(Path(summary).read_text())
+    row = {"name": data.get("name")}
+    for task, figures in data["tasks"].items():
+        row.update({f"{task}/{k}": v for k, v in figures.items()})
+    return row
+
+
 def collect(sweep_dir: Path) -> tuple[list[str], list[dict]]:
     """(columns, rows): one row per job, its `setting` the overrides that differ between jobs."""
     rows = []
@@ -27,17 +36,14 @@ def collect(sweep_dir: Path) -> tuple[list[str], list[dict]]:
         return (0, int(p.parent.name), "") if p.parent.name.isdigit() else (1, 0, p.parent.name)
 
     for summary in sorted(sweep_dir.glob("*/summary.json"), key=job_order):
-        data = json.loads(summary.read_text())
         overrides_file = summary.parent / ".hydra" / "overrides.yaml"
         overrides = []
         if overrides_file.is_file():
             import yaml
 
             overrides = yaml.safe_load(overrides_file.read_text()) or []
-        row = {"job": summary.parent.name, "setting": overrides}
-        for task, figures in data["tasks"].items():
-            row.update({f"{task}/{k}": v for k, v in figures.items()})
-        rows.append(row)
+        figures = {k: v for k, v in summary_row(summary).items() if k != "name"}
+        rows.append({"job": summary.parent.name, "setting": overrides, **figures})
     # the setting column shows what varies between jobs; overrides shared by every job go in the table's title
     shared = set.intersection(*(set(r["setting"]) for r in rows)) if rows else set()
     for r in rows:

@@ -35,7 +35,7 @@ def run(cfg: DictConfig):
     check_inside(xy0, names, frames.shape[1:3], cfg.points)
     embedder = propagator = None
     if cfg.method == "pointer":
-        embedder, _ = trackers.embedder_from_config(cfg, trackers.pick_device(cfg.device))
+        embedder, _ = trackers.embedder_from_config(cfg)
         propagator = instantiate(cfg.propagator)
     tracker = trackers.keypoint_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.keypoints),
                                         OmegaConf.to_container(cfg.flow))

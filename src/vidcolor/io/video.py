@@ -251,6 +251,23 @@ def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) 
         container.close()
 
 
+def read_video_limited(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS, max_frames: int | None = None,
+                       max_side: int | None = None) -> tuple[np.ndarray, float]:
+    """The first `max_frames` frames of a video (``np.uint8 T H W 3``), the longer side resized (area) to at most
+    `max_side`, and its fps (a frame folder's `folder_fps`): the input of `vidcolor colorize` / `embed-pca`."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"{path}: no such video or frame folder; pass video=PATH")
+    frames, fps = read_video(path, folder_fps=float(folder_fps))
+    if max_frames:
+        frames = frames[: int(max_frames)]
+    if max_side and max(frames.shape[1:3]) > int(max_side):
+        s = int(max_side) / max(frames.shape[1:3])
+        size = (max(1, round(frames.shape[2] * s)), max(1, round(frames.shape[1] * s)))      # (W, H) for cv2
+        frames = np.stack([cv2.resize(f, size, interpolation=cv2.INTER_AREA) for f in frames])
+    return frames, fps or float(folder_fps)
+
+
 def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
                max_frames: int | None = None) -> Iterator[np.ndarray]:
     """The frames of a video one at a time, ``np.uint8 H W 3`` each (streaming: memory does not grow with the
