@@ -18,7 +18,7 @@ seed: 0
 num_frames: ${data.num_frames}
 fps: ${data.fps}
 size: ${data.size}
-stride: ${data.stride}
+stride: 8                 # ab averaged over stride x stride cells: the net's output stride (EmbeddingNet.stride)
 folder_fps: 30.0
 cache_dir: null          # where the video index is cached (default: <root>/.vidcolor_index.json)
 out: ${paths.output_dir}/centroids.npy

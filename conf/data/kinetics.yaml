@@ -5,8 +5,7 @@ split: train
 val_fraction: 0.1         # held-out videos for val/loss, val/acc (0: no validation)
 num_frames: 4             # reference_frames (3) + the target
 fps: 6.0
-size: 256                 # network input H = W; the ab targets are at size / stride
-stride: 8
+size: 256                 # network input H = W; the ab targets are at size / the net's stride (train passes it)
 batch_size: 32
 clips_per_epoch: 32000    # an "epoch" (validation period) = 1000 iterations at batch 32
 num_workers: 8

@@ -80,8 +80,8 @@ def train(cfg: DictConfig) -> dict[str, float]:
     writable_dir(cfg.paths.output_dir)
     L.seed_everything(cfg.seed, workers=True)
     centroids_path = ensure_centroids(cfg, resumed)
-    datamodule = hydra.utils.instantiate(cfg.data)
     model = hydra.utils.instantiate(cfg.model, centroids_path=str(centroids_path))
+    datamodule = hydra.utils.instantiate(cfg.data, stride=model.net.stride)  # ab targets on the net's grid
     callbacks = _instantiate_all(cfg.get("callbacks"))
     loggers = _instantiate_all(cfg.get("logger"))
     if not loggers:  # LearningRateMonitor refuses to run without a logger
