@@ -79,7 +79,7 @@ def test_experiments_compose():
     assert paper.model.num_colors == 16 and paper.model.reference_frames == 3
     # every recipe option of the tracking study is off in the paper's setting
     assert paper.data.target_shift == 0 and paper.data.target_scale == 0 and paper.data.photo_prob == 0
-    assert paper.data.gray_jitter == 0
+    assert paper.data.gray_jitter == 0 and paper.data.rescale is None and paper.model.match_weight == 0
     assert not paper.data.augment and paper.model.net.coords and paper.model.radius is None
     assert paper.model.objective == "pointer" and paper.model.temperature == 1.0
     track = compose_train(["experiment=cpu_track"])  # the shipped model's recipe: cpu_emerge + the study's changes
