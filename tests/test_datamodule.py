@@ -150,11 +150,14 @@ def test_recipe_lists_from_hydra_are_stored_as_plain_data(synth_root, tmp_path):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SkippedVideoWarning)
-        dm = _dm(synth_root, tmp_path, rescale=OmegaConf.create([32, 40]), augment=True, val_fraction=0)
+        dm = _dm(synth_root, tmp_path, rescale=OmegaConf.create([32, 40]), augment=True,
+                 val_videos=OmegaConf.create(["a/v00.mp4"]))
         batch = _first_batch(dm)
     assert type(dm.hparams.rescale) is list and dm.train_set.rescale == (32.0, 40.0)
+    assert type(dm.hparams.val_videos) is list and len(dm.val_videos) == 1
     assert batch["gray"].shape == (2, 4, 1, 32, 32)
     buf = io.BytesIO()
     torch.save({"datamodule_hyper_parameters": dict(dm.hparams)}, buf)
     buf.seek(0)
-    assert torch.load(buf, weights_only=True)["datamodule_hyper_parameters"]["rescale"] == [32.0, 40.0]
+    stored = torch.load(buf, weights_only=True)["datamodule_hyper_parameters"]
+    assert stored["rescale"] == [32, 40] and stored["val_videos"] == ["a/v00.mp4"]

@@ -20,6 +20,7 @@ from typing import Sequence
 import lightning as L
 import numpy as np
 import torch
+from omegaconf import OmegaConf
 from torch.utils.data import DataLoader
 
 from vidcolor.data.clips import ClipDataset, EpochSampler, ResumableLoader, build_index, clip_span_sec, default_cache_path
@@ -68,8 +69,12 @@ class KineticsClips(L.LightningDataModule):
                  photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
                  rescale: Sequence[float] | None = None):
         super().__init__()
-        rescale = None if rescale is None else [float(v) for v in rescale]  # plain list: checkpoints stay data only
         self.save_hyperparameters()
+        # Hydra passes lists as OmegaConf containers; checkpoints store these hyper-parameters and are read with
+        # weights_only=True, which refuses them: keep plain data (rescale, val_videos, ...)
+        for key, value in self.hparams.items():
+            if OmegaConf.is_config(value):
+                self.hparams[key] = OmegaConf.to_container(value, resolve=True)
         self.root = Path(root)
         self.train_videos: list[VideoInfo] = []
         self.val_videos: list[VideoInfo] = []
