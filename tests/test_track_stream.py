@@ -70,12 +70,18 @@ def read_outputs(out: Path):
     ["propagator=crw", "propagator.window=4", "propagator.radius=4",               # causal, keep first, radius,
      "propagator.input_size=[128,128]"],                                           # top-k
 ])
-def test_streaming_track_equals_in_memory_frame_for_frame(tmp_path, preset):
+def test_streaming_track_equals_in_memory_frame_for_frame(tmp_path, preset, monkeypatch):
+    import functools
+
     from vidcolor.cli.track import run
-    from vidcolor.io.video import read_video
+    from vidcolor.evaluation import videos
+    from vidcolor.io.video import VideoWriter, read_video
     from vidcolor.tasks.segments import PointerSegmentTracker
     from vidcolor.trackers import load_embedder
     from hydra.utils import instantiate
+
+    # one encoder thread: libx264's frame threads are not bit-reproducible on a loaded machine (io.video.VideoWriter)
+    monkeypatch.setattr(videos, "VideoWriter", functools.partial(VideoWriter, threads=1))
 
     video, mask = make_video(tmp_path / "clip.mp4")
     common = [f"video={video}", f"mask={mask}", "device=cpu", *preset]      # the shipped model
@@ -126,8 +132,8 @@ def test_video_writer_is_atomic_and_equals_write_video(tmp_path):
     from vidcolor.io.video import VideoWriter, read_video, write_video
 
     frames, _ = moving_texture_frames(5)
-    write_video(tmp_path / "a.mp4", frames, 10)
-    with VideoWriter(tmp_path / "b.mp4", 10) as out:
+    write_video(tmp_path / "a.mp4", frames, 10, threads=1)  # 1 encoder thread: bit-reproducible under load
+    with VideoWriter(tmp_path / "b.mp4", 10, threads=1) as out:
         for f in frames:
             out.write(f)
     np.testing.assert_array_equal(read_video(tmp_path / "a.mp4")[0], read_video(tmp_path / "b.mp4")[0])

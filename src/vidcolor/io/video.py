@@ -344,9 +344,12 @@ class VideoWriter:
     """
 
     def __init__(self, path: str | os.PathLike, fps: float, codec: str = "libx264", crf: int = 18,
-                 preset: str | None = None):
-        """preset: libx264's speed preset (None: its default, "medium"; "veryfast" encodes 3-4x faster)."""
+                 preset: str | None = None, threads: int | None = None):
+        """preset: libx264's speed preset (None: its default, "medium"; "veryfast" encodes 3-4x faster).
+        threads: encoder threads (None: FFmpeg's choice; its frame-threaded libx264 is not bit-reproducible on a
+        loaded machine, measured: 3 distinct encodings of 60 of the same frames; 1: the same bytes every time)."""
         self.path, self.fps, self.codec, self.crf, self.preset = Path(path), fps, codec, crf, preset
+        self.threads = threads
         self.frames = 0
         self._atomic = self._container = self._stream = None
 
@@ -375,6 +378,8 @@ class VideoWriter:
             stream = self._container.add_stream(self.codec, rate=Fraction(self.fps).limit_denominator(1001))
             stream.width, stream.height = w, h
             stream.pix_fmt = "yuv444p" if odd else "yuv420p"
+            if self.threads is not None:
+                stream.codec_context.thread_count = int(self.threads)
             if self.codec == "libx264":
                 stream.options = {"crf": str(self.crf), **({"preset": self.preset} if self.preset else {})}
             else:
@@ -405,7 +410,7 @@ class VideoWriter:
 
 
 def write_video(path: str | os.PathLike, frames: np.ndarray, fps: float, codec: str = "libx264",
-                crf: int = 18, preset: str | None = None) -> Path:
+                crf: int = 18, preset: str | None = None, threads: int | None = None) -> Path:
     """Write ``np.uint8 T H W 3`` RGB frames with PyAV (atomic, through `VideoWriter`). Odd sizes use yuv444p with
     libx264 (yuv420p needs even sizes); mpeg4 needs even sizes."""
     frames = np.asarray(frames)
@@ -414,7 +419,7 @@ def write_video(path: str | os.PathLike, frames: np.ndarray, fps: float, codec: 
     t, h, w, _ = frames.shape
     if (h % 2 or w % 2) and codec != "libx264":
         raise InputError(f"{path}: codec {codec} needs even width and height, got {w}x{h}; crop or pad the frames")
-    with VideoWriter(path, fps, codec, crf, preset) as out:
+    with VideoWriter(path, fps, codec, crf, preset, threads) as out:
         for image in frames:
             out.write(image)
     return Path(path)
