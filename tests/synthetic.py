@@ -6,10 +6,16 @@
 - `moving_texture_frames` / `make_moving_texture_video`: a random textured patch moving by a known shift per frame
   over a static textured background; returns the patch's top-left `(x, y)` per frame.
 - `make_frame_folder`, `make_corrupt_video`, `make_short_video`, `make_kinetics_root`: small dataset layouts.
+- `kill_at_callback`: a crash mid-run; `run_process_group`: a multi-process command whose hang fails with stacks.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import subprocess
+import time
 from pathlib import Path
 
 import cv2
@@ -136,3 +142,26 @@ def kill_at_callback(step: int):
                 os.kill(os.getpid(), signal.SIGKILL)
 
     return KillAt()
+
+
+def run_process_group(cmd: list[str], env: dict, timeout: float) -> subprocess.CompletedProcess:
+    """`subprocess.run` for a command that starts processes of its own (DDP ranks, data-loader workers): it runs
+    in a process group of its own with faulthandler on; past `timeout` every process of the group prints the
+    Python stacks of all its threads (SIGABRT), all are killed, and the test fails with those stacks: a hang says
+    where each process waited. Whatever of the group outlives the command is killed too: no rank or loader worker
+    is left to disturb later tests."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**env, "PYTHONFAULTHANDLER": "1"}, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGABRT)
+        time.sleep(2)
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        raise AssertionError(f"{' '.join(cmd[:2])} timed out after {timeout} s; the stacks of its processes:\n"
+                             f"{err[-30000:]}") from None
+    with contextlib.suppress(ProcessLookupError):  # what outlived it (a killed run's loader worker)
+        os.killpg(proc.pid, signal.SIGKILL)
+    return subprocess.CompletedProcess(cmd, proc.returncode, out, err)

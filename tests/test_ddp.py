@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import csv
 import os
-import subprocess
 import sys
 from pathlib import Path
 
@@ -19,6 +18,7 @@ import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
 
+from synthetic import run_process_group
 from vidcolor.metrics.davis import DavisJF
 
 VIDCOLOR = str(Path(sys.executable).with_name("vidcolor"))
@@ -77,8 +77,7 @@ def test_ddp_training_starts_from_the_console_script(tmp_path, davis_root, kinet
     runs = {}
     for name, extra in (("ddp", ["trainer=ddp", "trainer.accelerator=cpu", "trainer.devices=2"]), ("one", [])):
         run = tmp_path / name
-        proc = subprocess.run([VIDCOLOR, "train", *common, *extra, f"hydra.run.dir={run}"], capture_output=True,
-                              text=True, env=env, timeout=600)
+        proc = run_process_group([VIDCOLOR, "train", *common, *extra, f"hydra.run.dir={run}"], env, timeout=300)
         assert proc.returncode == 0, proc.stderr[-3000:]
         runs[name] = run
     assert (runs["ddp"] / "train_ddp_process_1.log").is_file()  # rank 1 really ran, as its own process
@@ -86,3 +85,26 @@ def test_ddp_training_starts_from_the_console_script(tmp_path, davis_root, kinet
     assert torch.load(runs["ddp"] / "checkpoints" / "last.ckpt", weights_only=True)["global_step"] == 1
     ddp, one = _logged(runs["ddp"], "val/davis/JF"), _logged(runs["one"], "val/davis/JF")
     assert ddp[0] == pytest.approx(one[0], abs=1e-6) and ddp[0] > 0.05
+
+
+def test_a_hung_multi_process_command_fails_with_every_process_stack():
+    """The harness of the DDP tests: a command whose child hangs too (as a rank would) fails within its timeout,
+    with both processes' Python stacks, and leaves no process behind."""
+    script = ("import os, time\n"
+              "def parent_waits(): time.sleep(600)\n"
+              "def child_waits(): time.sleep(600)\n"
+              "pid = os.fork()\n"
+              "child_waits() if pid == 0 else parent_waits()\n")
+    with pytest.raises(AssertionError, match="timed out after 3 s") as err:
+        run_process_group([sys.executable, "-c", script], dict(os.environ), timeout=3)
+    assert "parent_waits" in str(err.value) and "child_waits" in str(err.value)
+    pids = [p for p in os.listdir("/proc") if p.isdigit()]
+    leftovers = [p for p in pids if "child_waits" in _cmdline(p)]
+    assert not leftovers
+
+
+def _cmdline(pid: str) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+    except OSError:
+        return ""

@@ -4,14 +4,13 @@ last.ckpt, ends with the uninterrupted run's weights bit for bit (the clips afte
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 import torch
 
-from synthetic import make_kinetics_root
+from synthetic import make_kinetics_root, run_process_group
 from test_train import ROOT, _assert_same, centroids_file, compose_train  # noqa: F401 (fixture)
 from vidcolor.cli.train import train
 
@@ -50,9 +49,9 @@ def test_killed_run_resumes_with_the_same_clips(tmp_path, video_root, centroids_
     killed = tmp_path / "killed"
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
            "OMP_NUM_THREADS": str(torch.get_num_threads())}  # float sums depend on the thread count
-    run = subprocess.run([VIDCOLOR, "train", *_overrides(video_root, killed, centroids_file, steps, [
+    run = run_process_group([VIDCOLOR, "train", *_overrides(video_root, killed, centroids_file, steps, [
         "+callbacks.kill._target_=synthetic.kill_at_callback", f"+callbacks.kill.step={kill_step}",
-        f"hydra.run.dir={killed}"])], capture_output=True, text=True, env=env, timeout=300)
+        f"hydra.run.dir={killed}"])], env, timeout=300)
     assert run.returncode == -9, run.stderr[-2000:]  # really killed, mid-run
     last = killed / "checkpoints" / "last.ckpt"
     assert _weights(last)["global_step"] == resume_step
@@ -102,8 +101,7 @@ def test_ddp_resume_mid_epoch_continues_exactly(tmp_path, video_root, centroids_
     def ddp_run(out: Path, steps: int, extra=()):
         over = _overrides(video_root, out, centroids_file, steps, ["trainer=ddp", "trainer.accelerator=cpu",
                                                                     "trainer.devices=2", *extra])
-        proc = subprocess.run([VIDCOLOR, "train", *over, f"hydra.run.dir={out}"], capture_output=True, text=True,
-                              env=env, timeout=600)
+        proc = run_process_group([VIDCOLOR, "train", *over, f"hydra.run.dir={out}"], env, timeout=300)
         assert proc.returncode == 0, proc.stderr[-3000:]
         return _weights(out / "checkpoints" / "last.ckpt")
 
