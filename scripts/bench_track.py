@@ -18,6 +18,7 @@ import json
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -54,20 +55,64 @@ def propagator_config(preset: str):
 def use_fast_paths(fast: bool) -> None:
     """Switch the fast paths of this issue on (new) or back to the code they replaced (old), in this process:
     the arg-max (channel loop vs torch argmax), the overlay (foreground-only vs every pixel blended), the overlay
-    video's x264 preset (veryfast vs the default medium), the local pointer's tile masks (cached vs rebuilt)."""
-    from vidcolor import pointer
+    video's x264 preset (veryfast vs the default medium), the local pointer's tile masks (cached vs rebuilt), the
+    local pointer itself (grouped top-k on a position-major context vs the tiles as of commit POINTER_BEFORE, read
+    from git) and the unit-length embeddings (once per frame vs the whole context in every step)."""
+    from vidcolor import pointer, propagate
     from vidcolor.evaluation import videos
+    from vidcolor.inference import Embeddings
     from vidcolor.propagate import first_argmax
     from vidcolor.tasks import segments
     from vidcolor.viz.overlay import OVERLAY_PRESET, overlay, overlay_reference
 
-    bias = pointer.local_tile_bias
-    bias = bias if hasattr(bias, "cache_clear") else FAST["local_tile_bias"]
-    FAST.setdefault("local_tile_bias", bias)
+    if not FAST:
+        FAST.update(local_tile_bias=pointer.local_tile_bias, copy_labels_local=pointer.copy_labels_local,
+                    before=pointer_before())
+        if FAST["before"] is not None:                  # the old pointer with its tile masks rebuilt, as it was
+            FAST["before"].local_tile_bias = FAST["before"].local_tile_bias.__wrapped__
+    before, EmbeddingsBefore = FAST["before"], FAST.setdefault("embeddings_before", _embeddings_before())
     segments.first_argmax = first_argmax if fast else (lambda scores: scores.argmax(0))
     videos.overlay = overlay if fast else overlay_reference
     videos.OVERLAY_PRESET = OVERLAY_PRESET if fast else None
-    pointer.local_tile_bias = bias if fast else bias.__wrapped__
+    old_bias = FAST["local_tile_bias"] if before is not None else FAST["local_tile_bias"].__wrapped__
+    pointer.local_tile_bias = FAST["local_tile_bias"] if fast else old_bias
+    propagate.copy_labels_local = FAST["copy_labels_local"] if fast or before is None else before.copy_labels_local
+    propagate.Embeddings = Embeddings if fast else EmbeddingsBefore
+    propagate.replace = replace if fast else (lambda propagator, **changes: propagator)
+
+
+def _embeddings_before():
+    from vidcolor.inference import Embeddings
+
+    class EmbeddingsBefore(Embeddings):
+        """Embeddings as before: not normalized when made (each step normalizes its context), ``N D h w`` memory."""
+
+        def __init__(self, embedder, gray, mode, normalize=False):
+            super().__init__(embedder, gray, mode)
+
+        def for_target(self, ctx, t):
+            feats_ctx, feat_tgt = super().for_target(ctx, t)
+            return feats_ctx.contiguous(), feat_tgt.contiguous()
+
+    return EmbeddingsBefore
+
+
+POINTER_BEFORE = "e35db5e"     # the last commit with the local pointer this issue replaced (concatenated top-k)
+
+
+def pointer_before():
+    """vidcolor/pointer.py as of POINTER_BEFORE, as a module (None, with a note, where git cannot show it)."""
+    import subprocess
+    import types
+
+    run = subprocess.run(["git", "-C", str(REPO), "show", f"{POINTER_BEFORE}:src/vidcolor/pointer.py"],
+                         capture_output=True, text=True)
+    if run.returncode != 0:
+        print(f"bench_track: no git history ({run.stderr.strip()[:80]}): 'old' keeps the new local pointer")
+        return None
+    module = types.ModuleType("pointer_before")
+    exec(compile(run.stdout, f"pointer.py@{POINTER_BEFORE}", "exec"), module.__dict__)
+    return module
 
 
 FAST: dict = {}

@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from vidcolor.pointer import (copy_labels, copy_labels_chunked, copy_labels_local, masked_pointer, pointer,
-                              radius_mask)
+                              radius_mask, topk_by_groups)
 
 
 def _flat(x):
@@ -57,9 +57,9 @@ def test_radius_mask_global_frames_see_everything():
     assert m[:, :30].all() and not m[:, 30:].all()
 
 
-@pytest.mark.parametrize("topk", [None, 5])
+@pytest.mark.parametrize("topk", [None, 1, 5])    # 1: the bands of radius >= 2 are searched by groups
 @pytest.mark.parametrize("shape", ["square", "disc"])
-@pytest.mark.parametrize("num_global", [0, 1])
+@pytest.mark.parametrize("num_global", [0, 1, 3])   # 3: every context frame global (the second frame of a video)
 @pytest.mark.parametrize("radius,tile", [(0, 3), (1, 4), (2, 3), (3, 8), (20, 5)])
 def test_local_matches_dense_with_mask(topk, shape, num_global, radius, tile):
     # 11 x 13 grid, tiles that do not divide it: exercises every border
@@ -85,3 +85,51 @@ def test_local_recovers_the_masked_pointer_exactly():
     assert ((got > 0).sum(-1) == 4).all()                                 # top-k keeps exactly k
     assert not (got > 0)[~radius_mask((h, w), N, r)].any()                # nothing outside the radius
     torch.testing.assert_close(got.sum(-1), torch.ones(h * w))           # rows sum to one
+
+
+@pytest.mark.parametrize("k,N", [(1, 64), (2, 384), (3, 960), (3, 97), (5, 5), (4, 3)])  # 97: prime, no groups
+def test_topk_by_groups_is_torch_topk(k, N):
+    q = 6
+    g = torch.Generator().manual_seed(k * 1000 + N)
+    logits = torch.randn(N, q, generator=g)
+    logits[:, 0] = float("-inf")                                           # a target with nothing admitted
+    logits[1:, 1] = float("-inf")                                          # one entry admitted: fewer than k
+    if N >= 64:
+        logits[N // 2:N // 2 + k, 2] = 9.0 + torch.arange(float(k))         # the k best side by side
+        logits[::N // k, 3][:k] = 9.0 + torch.arange(float(k))              # the k best in k different groups
+    vals, idx = topk_by_groups(logits, k)
+    want_vals, want_idx = logits.T.topk(min(k, N), dim=-1)
+    assert torch.equal(vals, want_vals)
+    assert torch.equal(logits.T.gather(1, idx), vals)                      # the indices point at those values
+    finite = want_vals.isfinite()
+    assert torch.equal(idx[finite].sort().values, want_idx[finite].sort().values)   # no ties: the same entries
+
+
+def test_group_size_leaves_enough_groups():
+    from vidcolor.pointer import group_size
+
+    assert group_size(6420, 10) == 10 and group_size(20480, 10) == 32     # the CRW preset's global / local sizes
+    assert group_size(97, 1) == 1 and group_size(640, 10) == 1            # prime / too few entries: no groups
+    assert group_size(0, 0) == 1                                           # no local frame yet: nothing to search
+    for N, k in ((6420, 10), (12800, 10), (1 << 16, 7), (3000, 3)):
+        S = group_size(N, k)
+        assert N % S == 0 and N // S >= 64 * k and not any(N % s == 0 for s in range(S + 1, N // (64 * k) + 1))
+
+
+def test_local_top_k_with_the_k_best_in_the_global_frame_and_spread_over_band_rows():
+    """The merge of the global frames' k best with a tile's local k best, where the k best are all global, all
+    local, or both, through copy_labels_local at sizes where both searches go by groups."""
+    from vidcolor.pointer import group_size
+
+    g = torch.Generator().manual_seed(7)
+    N, D, K, h, w, r, k = 6, 5, 3, 16, 20, 3, 2
+    assert group_size(h * w, k) > 1 and group_size((4 + 2 * r) ** 2 * (N - 1), k) > 1   # grouped, not plain
+    f_ref, f_tgt = torch.randn(N, D, h, w, generator=g), torch.randn(D, h, w, generator=g)
+    labels = torch.rand(N, K, h, w, generator=g)
+    for scale in (5.0, 0.2, 1.0):                                          # global frame dominant / weak / mixed
+        f = f_ref.clone()
+        f[0] *= scale
+        mask = radius_mask((h, w), N, r, "disc", 1)
+        want = copy_labels(masked_pointer(_flat(f), f_tgt.reshape(1, D, -1), 0.5, topk=k, mask=mask), _flat(labels))
+        got = copy_labels_local(f, labels, f_tgt, 0.5, r, topk=k, shape="disc", num_global=1, tile=4)
+        torch.testing.assert_close(got, want[0].reshape(K, h, w), rtol=1e-5, atol=1e-6)

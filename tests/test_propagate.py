@@ -391,3 +391,29 @@ def test_frame_mode_embeds_each_frame_alone():
         torch.testing.assert_close(tgt, net(gray[4:5][None])[0, 0])
         clip_ctx, _ = Embeddings(net, gray, "clip").for_target([1, 2, 3], 4)
     assert not torch.allclose(clip_ctx[0], ctx[0])  # the clip mode mixes time, the frame mode does not
+
+
+@pytest.mark.parametrize("mode", ["causal", "clip"])
+def test_normalized_once_per_frame_equals_normalized_in_every_step(mode):
+    """With `normalize`, propagate_video makes each embedding a unit vector once (Embeddings) and runs the steps
+    with normalize off; the labels are those of the step that normalizes its whole context every time (on the
+    ``N D h w`` memory it had before contexts were stacked position-major)."""
+    from vidcolor.inference import Embeddings
+
+    net = _small_net()
+    gray = torch.rand(7, 1, 32, 40, generator=torch.Generator().manual_seed(1)) * 2 - 1
+    prop = Propagator(window=3, keep_first=True, radius=2, radius_first=False, topk=3, temperature=0.1,
+                      normalize=True, embed_mode=mode)
+    labels0 = torch.rand(3, 4, 5, generator=torch.Generator().manual_seed(2))
+    got = list(propagate_video(net, gray, labels0, prop))
+    raw = Embeddings(net, gray, mode)                                       # not normalized
+    want = {0: labels0}
+    with torch.no_grad():
+        for t in range(1, 7):
+            plan = prop.plan(t, 7)
+            feats_ctx, feat_tgt = (x.contiguous() for x in raw.for_target(plan.context, t))   # N D h w memory
+            want[t] = prop.step(feats_ctx, torch.stack([want[s] for s in plan.context]), feat_tgt, plan.num_global)
+    for t in range(7):
+        assert torch.equal(got[t], want[t]), f"frame {t}"                  # the same unit vectors, bit for bit
+    unnormalized = list(propagate_video(net, gray, labels0, Propagator(**{**vars(prop), "normalize": False})))
+    assert not torch.allclose(unnormalized[6], got[6], atol=1e-4)         # the normalization is not a no-op here

@@ -33,6 +33,7 @@ import math
 from collections.abc import Sequence
 
 import torch
+import torch.nn.functional as F
 
 from vidcolor.errors import InputError
 
@@ -142,9 +143,11 @@ class Embeddings:
     """Per-frame embeddings for the targets of one video, computed lazily and cached (rules in the module
     docstring)."""
 
-    def __init__(self, embedder, gray: torch.Tensor | dict[int, torch.Tensor], mode: str):
-        """gray: ``T C H W``, or a dict s -> ``C H W`` that the caller fills as frames arrive (streaming)."""
-        self.embedder, self.gray, self.mode = embedder, gray, mode
+    def __init__(self, embedder, gray: torch.Tensor | dict[int, torch.Tensor], mode: str, normalize: bool = False):
+        """gray: ``T C H W``, or a dict s -> ``C H W`` that the caller fills as frames arrive (streaming).
+        normalize: unit-length embeddings over D (a propagator's `normalize`), made as each embedding is made: a
+        cached frame is normalized once, not once for every target whose context it is in."""
+        self.embedder, self.gray, self.mode, self.normalize = embedder, gray, mode, normalize
         self.is_3d = is_clipwise(embedder)
         self.device = device_of(embedder)
         self.backbone_cache: dict[int, torch.Tensor] = {}                           # s -> C h w
@@ -165,18 +168,26 @@ class Embeddings:
             if self.is_3d:
                 first = s if self.mode == "frame" else max(0, s - CAUSAL_CLIP + 1)
                 clip = torch.stack([self._backbone(u) for u in range(first, s + 1)])
-                self.embed_cache[s] = self.embedder.head(clip[None])[0, -1]          # T C h w -> D h w
+                emb = self.embedder.head(clip[None])[0, -1]                          # T C h w -> D h w
             else:
-                self.embed_cache[s] = self.embedder.embed_frames(self._frame(s).to(self.device))[0]
+                emb = self.embedder.embed_frames(self._frame(s).to(self.device))[0]
+            emb = F.normalize(emb, dim=0) if self.normalize else emb
+            self.embed_cache[s] = emb.permute(1, 2, 0).contiguous().permute(2, 0, 1)    # D h w, h w D memory
         return self.embed_cache[s]
 
     def for_target(self, ctx: list[int], t: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """(context embeddings ``N D h w``, target embedding ``D h w``)."""
+        """(context embeddings ``N D h w``, target embedding ``D h w``).
+
+        Cached embeddings are held position-major (``h w D`` in memory) and a context is stacked into ``h w N D``
+        memory; the tensors are ``N D h w`` / ``D h w`` views of it, so the local pointer (`copy_labels_local`),
+        which works position-major, reads them without a transposing copy."""
         if self.is_3d and self.mode == "clip":
             clip = torch.stack([self._backbone(s) for s in ctx + [t]])              # N+1 C h w
             emb = self.embedder.head(clip[None])[0]                                   # N+1 D h w
+            emb = F.normalize(emb, dim=1) if self.normalize else emb
             return emb[:-1], emb[-1]
-        return torch.stack([self._single(s) for s in ctx]), self._single(t)
+        ctx_f = torch.stack([self._single(s).permute(1, 2, 0) for s in ctx], dim=2)   # h w N D
+        return ctx_f.permute(2, 3, 0, 1), self._single(t)
 
     def keep_only(self, keep: set[int]) -> None:
         """Drop cached frames that no later target needs (bounded memory on long videos)."""

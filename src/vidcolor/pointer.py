@@ -141,46 +141,117 @@ def copy_labels_local(f_ref: torch.Tensor, labels_ref: torch.Tensor, f_tgt: torc
     `num_global` frames, which it attends to everywhere. Works per tile of tile x tile target positions against
     the band of context rows/columns it can reach, so the cost grows with the radius, not with the frame size.
     Same result as the dense `masked_pointer` with `radius_mask` (and top-k over the whole admitted context).
+
+    The context is held position-major (``h w N D``): a band's rows are then contiguous ``(b_w N) x D`` blocks,
+    so a tile's logits ``b_h b_w L q`` come from one batched GEMM without copying the band. With top-k, each
+    tile's k best come from `topk_by_groups`, the global frames' k best from one pass over all targets
+    (`global_topk`), and the k best of those 2k are kept: the top-k of the whole admitted context.
     """
     N, D, h, w = f_ref.shape
     K = labels_ref.shape[1]
     r = int(radius)
-    glob_f = f_ref[:num_global].permute(1, 0, 2, 3).reshape(D, -1)        # D G*h*w
-    glob_l = labels_ref[:num_global].permute(1, 0, 2, 3).reshape(K, -1)   # K G*h*w
-    # D L h w / K L h w: one band slice then is a single D x (L*b) matrix, so each tile is one GEMM
-    loc_f = f_ref[num_global:].permute(1, 0, 2, 3).contiguous() / temperature
-    loc_l = labels_ref[num_global:].permute(1, 0, 2, 3).contiguous()
-    L = loc_f.shape[1]
+    f_ref, labels_ref = f_ref.permute(2, 3, 0, 1), labels_ref.permute(2, 3, 0, 1)    # h w N D / h w N K
+    glob_f = f_ref[:, :, :num_global].reshape(-1, D)                     # h*w*G D
+    glob_l = labels_ref[:, :, :num_global].reshape(-1, K)                # h*w*G K
+    loc_f = f_ref[:, :, num_global:].contiguous()                        # h w L D
+    loc_l = labels_ref[:, :, num_global:].contiguous()                   # h w L K
+    L = loc_f.shape[2]
+    f_tgt = f_tgt / temperature                                          # D h w: logits = f_i . (f_j / T)
+    if topk is not None and num_global:
+        glob_v, glob_y = global_topk(f_tgt.reshape(D, -1), glob_f, glob_l, topk)
+        glob_v, glob_y = glob_v.view(h, w, -1), glob_y.view(h, w, -1, K)  # h w k / h w k K
     out = labels_ref.new_empty(K, h, w)
     for y0 in range(0, h, tile):
         y1, by0, by1 = min(y0 + tile, h), max(0, y0 - r), min(h, y0 + tile + r)
         for x0 in range(0, w, tile):
             x1, bx0, bx1 = min(x0 + tile, w), max(0, x0 - r), min(w, x0 + tile + r)
             q = f_tgt[:, y0:y1, x0:x1].reshape(D, -1)                      # D q
-            nq, nb = q.shape[1], (by1 - by0) * (bx1 - bx0)
-            logits = q.T @ loc_f[:, :, by0:by1, bx0:bx1].reshape(D, L * nb)  # q L*b
-            bias = local_tile_bias((y0, y1, x0, x1), (by0, by1, bx0, bx1), r, shape, logits.dtype)   # q 1 b
-            logits = logits.view(nq, L, nb).add_(bias).view(nq, L * nb)    # outside the radius: -inf
-            labels = loc_l[:, :, by0:by1, bx0:bx1].reshape(K, L * nb)      # K L*b
-            if num_global:
-                logits = torch.cat([q.T @ glob_f / temperature, logits], dim=1)   # q G*h*w + L*b
-                labels = torch.cat([glob_l, labels], dim=1)
-            y = copy_from_logits(logits[None], labels[None], topk)[0]     # K q
+            nq, bh, bw = q.shape[1], by1 - by0, bx1 - bx0
+            band = loc_f[by0:by1, bx0:bx1].reshape(bh, bw * L, D)          # a view: rows of b_w*L x D
+            logits = torch.matmul(band, q).view(bh, bw, L, nq)             # b_h b_w L q
+            logits.add_(local_tile_bias((y0, y1, x0, x1), (by0, by1, bx0, bx1), r, shape, logits.dtype))
+            if topk is None:                                               # outside the radius: -inf
+                logits = logits.view(-1, nq)                               # b q
+                labels = loc_l[by0:by1, bx0:bx1].reshape(-1, K)            # b K
+                if num_global:
+                    logits = torch.cat([glob_f @ q, logits])               # h*w*G + b, q
+                    labels = torch.cat([glob_l, labels])
+                y = labels.T @ logits.softmax(dim=0)                       # K q
+            else:
+                vals, idx = topk_by_groups(logits.view(-1, nq), topk)      # q k: entries (r, c, f) of the band
+                picked = rows_at(loc_l[by0:by1, bx0:bx1], idx)             # q k K
+                if num_global:
+                    vals = torch.cat([glob_v[y0:y1, x0:x1].reshape(nq, -1), vals], dim=1)              # q 2k
+                    picked = torch.cat([glob_y[y0:y1, x0:x1].reshape(nq, -1, K), picked], dim=1)       # q 2k K
+                    vals, j = vals.topk(min(topk, vals.shape[1]), dim=-1)  # q k
+                    picked = picked.gather(1, j.unsqueeze(-1).expand(-1, -1, K))                       # q k K
+                y = (picked * vals.softmax(dim=-1).unsqueeze(-1)).sum(1).T  # K q
             out[:, y0:y1, x0:x1] = y.reshape(K, y1 - y0, x1 - x0)
     return out
+
+
+def topk_by_groups(logits: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """``torch.topk`` of every column of ``N q`` logits (N entries of each of q targets) -> values ``q k`` and
+    their entry indices ``q k`` in [0, N) (ties aside, the same k entries; rows of -inf stay -inf).
+
+    Searched by groups: the N entries are split into N/S groups of S (group g = entries g, g + N/S, ...); the k
+    largest entries lie in the k groups with the largest maxima (each group holding one of them has its maximum
+    >= the k-th largest, and at most k groups do). So one max-reduction over S, a top-k over the N/S group maxima
+    and a top-k over the S*k entries of the chosen groups replace a selection over all N entries. S: the largest
+    divisor of N that leaves >= 64 k groups (torch.topk's faster partial-sort path); 1 (the plain top-k) if none.
+    """
+    N, q = logits.shape
+    k = min(k, N)
+    S = group_size(N, k)
+    if S == 1:
+        return logits.T.topk(k, dim=-1)                                 # q k
+    G = N // S
+    groups = logits.view(S, G, q)
+    best = groups.amax(dim=0).T.topk(k, dim=-1).indices                 # q k: the groups to search
+    cand = groups.gather(1, best.T.unsqueeze(0).expand(S, k, q))        # S k q: their entries
+    vals, j = cand.view(S * k, q).T.topk(k, dim=-1)                     # q k
+    return vals, j // k * G + best.gather(1, j % k)
+
+
+@functools.lru_cache(maxsize=256)
+def group_size(N: int, k: int) -> int:
+    """The largest divisor S of N with N / S >= 64 k (1 if none): the group size of `topk_by_groups`."""
+    return next(s for s in range(max(1, N // (64 * max(k, 1))), 0, -1) if N % s == 0)
+
+
+def global_topk(f_tgt: torch.Tensor, glob_f: torch.Tensor, glob_l: torch.Tensor,
+                topk: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Every target's k best over the global frames, in chunks of ~2 MiB of logits (they stay in cache for the
+    max-reduction): f_tgt ``D Q`` (already / T); glob_f ``M D`` (M = h*w*G context positions), glob_l ``M K``
+    -> logits ``Q k``, labels ``Q k K``."""
+    vals, labels = [], []
+    rows = _auto_rows(glob_f.shape[0], 1 << 19)
+    for q0 in range(0, f_tgt.shape[1], rows):
+        v, idx = topk_by_groups(glob_f @ f_tgt[:, q0:q0 + rows], topk)          # q k: entries of M
+        vals.append(v)
+        labels.append(rows_at(glob_l, idx))                                      # q k K
+    return torch.cat(vals), torch.cat(labels)
+
+
+def rows_at(table: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
+    """table ``... K`` (rows of K), idx ``q k`` flat row indices -> ``q k K`` (index_select: no advanced indexing)."""
+    K = table.shape[-1]
+    return table.reshape(-1, K).index_select(0, idx.reshape(-1)).view(*idx.shape, K)
 
 
 @functools.lru_cache(maxsize=4096)
 def local_tile_bias(tile: tuple[int, int, int, int], band: tuple[int, int, int, int], radius: int, shape: str,
                     dtype: torch.dtype) -> torch.Tensor:
-    """``q 1 b``: 0 where a target cell of `tile` (y0, y1, x0, x1) may attend to a cell of `band`, -inf elsewhere.
+    """``b_h b_w 1 q``: 0 where a target cell of `tile` (y0, y1, x0, x1) may attend to a cell of `band`, -inf
+    elsewhere.
 
     The same for every frame of a video (it depends only on the geometry), so it is built once and cached:
     `local_tile_bias.__wrapped__` is the uncached form (benchmarks)."""
     qy, qx = grid_coords(*tile)
     cy, cx = grid_coords(*band)
-    near = within_radius(qy[:, None] - cy[None], qx[:, None] - cx[None], radius, shape)   # q b
-    return torch.zeros(len(qy), 1, len(cy), dtype=dtype).masked_fill_(~near[:, None], float("-inf"))
+    near = within_radius(cy[:, None] - qy[None], cx[:, None] - qx[None], radius, shape)   # b q
+    bias = torch.zeros(len(cy), len(qy), dtype=dtype).masked_fill_(~near, float("-inf"))
+    return bias.view(band[1] - band[0], band[3] - band[2], 1, len(qy))
 
 
 def grid_coords(y0: int, y1: int, x0: int, x1: int) -> tuple[torch.Tensor, torch.Tensor]:

@@ -39,7 +39,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import torch
 import torch.nn.functional as F
@@ -175,14 +175,16 @@ def propagate_video(embedder, gray: torch.Tensor | Iterable[torch.Tensor], label
     dropped when no later target needs it, so memory is bounded by the context, not by the video's length
     (num_frames, if known, only sizes the progress bar). The labels are the same as for the stacked tensor.
     labels0 ``K h w`` lies on the embedder's feature grid (`labels_to_grid`). Predictions are fed back as the
-    context of later frames (recursive, Section 3.3).
+    context of later frames (recursive, Section 3.3). With the propagator's `normalize`, each embedding is made a
+    unit vector once, as it is made (`Embeddings`), and the steps take them as they are.
     """
     from tqdm.auto import tqdm
 
     T = gray.shape[0] if isinstance(gray, torch.Tensor) else num_frames
     frames = iter(gray)                                                              # each C H W
     buffer: dict[int, torch.Tensor] = {}                                             # s -> C H W
-    emb = Embeddings(embedder, buffer, propagator.embed_mode)
+    emb = Embeddings(embedder, buffer, propagator.embed_mode, propagator.normalize)   # unit vectors: made once
+    step = replace(propagator, normalize=False).step if propagator.normalize else propagator.step
     labels = {0: labels0.float()}                                                    # s -> K h w
     first = next(frames, None)
     if first is None:
@@ -198,7 +200,7 @@ def propagate_video(embedder, gray: torch.Tensor | Iterable[torch.Tensor], label
             raise InputError(f"labels0 grid {tuple(labels0.shape[-2:])} != embedding grid "
                              f"{tuple(feat_tgt.shape[-2:])}: pass labels through labels_to_grid(labels, grid)")
         labels_ctx = torch.stack([labels[s] for s in plan.context]).to(feats_ctx.device)   # N K h w
-        labels[t] = propagator.step(feats_ctx, labels_ctx, feat_tgt, plan.num_global).cpu()
+        labels[t] = step(feats_ctx, labels_ctx, feat_tgt, plan.num_global).cpu()
         bar.update()
         yield labels[t]
         emb.keep_only(plan.keep)
