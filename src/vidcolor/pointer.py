@@ -153,12 +153,12 @@ def copy_labels_local(f_ref: torch.Tensor, labels_ref: torch.Tensor, f_tgt: torc
     f_ref, labels_ref = f_ref.permute(2, 3, 0, 1), labels_ref.permute(2, 3, 0, 1)    # h w N D / h w N K
     glob_f = f_ref[:, :, :num_global].reshape(-1, D)                     # h*w*G D
     glob_l = labels_ref[:, :, :num_global].reshape(-1, K)                # h*w*G K
-    loc_f = f_ref[:, :, num_global:].contiguous()                        # h w L D
+    loc_f = f_ref.new_empty(h, w, N - num_global, D)                     # h w L D, contiguous whatever f_ref's memory
+    torch.div(f_ref[:, :, num_global:], temperature, out=loc_f)          # (f_i / T) . f_j, as the dense reference
     loc_l = labels_ref[:, :, num_global:].contiguous()                   # h w L K
     L = loc_f.shape[2]
-    f_tgt = f_tgt / temperature                                          # D h w: logits = f_i . (f_j / T)
     if topk is not None and num_global:
-        glob_v, glob_y = global_topk(f_tgt.reshape(D, -1), glob_f, glob_l, topk)
+        glob_v, glob_y = global_topk(f_tgt.reshape(D, -1), glob_f, glob_l, temperature, topk)
         glob_v, glob_y = glob_v.view(h, w, -1), glob_y.view(h, w, -1, K)  # h w k / h w k K
     out = labels_ref.new_empty(K, h, w)
     for y0 in range(0, h, tile):
@@ -174,7 +174,7 @@ def copy_labels_local(f_ref: torch.Tensor, labels_ref: torch.Tensor, f_tgt: torc
                 logits = logits.view(-1, nq)                               # b q
                 labels = loc_l[by0:by1, bx0:bx1].reshape(-1, K)            # b K
                 if num_global:
-                    logits = torch.cat([glob_f @ q, logits])               # h*w*G + b, q
+                    logits = torch.cat([glob_f @ q / temperature, logits])  # h*w*G + b, q
                     labels = torch.cat([glob_l, labels])
                 y = labels.T @ logits.softmax(dim=0)                       # K q
             else:
@@ -185,7 +185,7 @@ def copy_labels_local(f_ref: torch.Tensor, labels_ref: torch.Tensor, f_tgt: torc
                     picked = torch.cat([glob_y[y0:y1, x0:x1].reshape(nq, -1, K), picked], dim=1)       # q 2k K
                     vals, j = vals.topk(min(topk, vals.shape[1]), dim=-1)  # q k
                     picked = picked.gather(1, j.unsqueeze(-1).expand(-1, -1, K))                       # q k K
-                y = (picked * vals.softmax(dim=-1).unsqueeze(-1)).sum(1).T  # K q
+                y = (picked.permute(2, 0, 1).contiguous() * vals.softmax(dim=-1)).sum(-1)  # K q
             out[:, y0:y1, x0:x1] = y.reshape(K, y1 - y0, x1 - x0)
     return out
 
@@ -219,16 +219,16 @@ def group_size(N: int, k: int) -> int:
     return next(s for s in range(max(1, N // (64 * max(k, 1))), 0, -1) if N % s == 0)
 
 
-def global_topk(f_tgt: torch.Tensor, glob_f: torch.Tensor, glob_l: torch.Tensor,
+def global_topk(f_tgt: torch.Tensor, glob_f: torch.Tensor, glob_l: torch.Tensor, temperature: float,
                 topk: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Every target's k best over the global frames, in chunks of ~2 MiB of logits (they stay in cache for the
-    max-reduction): f_tgt ``D Q`` (already / T); glob_f ``M D`` (M = h*w*G context positions), glob_l ``M K``
-    -> logits ``Q k``, labels ``Q k K``."""
+    """Every target's k best over the global frames, in chunks of 64 targets (their logits, 64 x M, stay in cache
+    for the max-reduction): f_tgt ``D Q``; glob_f ``M D`` (M = h*w*G context positions), glob_l ``M K`` -> logits
+    ``Q k`` (/ T), labels ``Q k K``. Selected before the division by T (which keeps the order), so only the k
+    chosen logits are divided: (f_i . f_j) / T, as the dense reference computes them."""
     vals, labels = [], []
-    rows = _auto_rows(glob_f.shape[0], 1 << 19)
-    for q0 in range(0, f_tgt.shape[1], rows):
-        v, idx = topk_by_groups(glob_f @ f_tgt[:, q0:q0 + rows], topk)          # q k: entries of M
-        vals.append(v)
+    for q0 in range(0, f_tgt.shape[1], 64):
+        v, idx = topk_by_groups(glob_f @ f_tgt[:, q0:q0 + 64], topk)             # q k: entries of M
+        vals.append(v / temperature)
         labels.append(rows_at(glob_l, idx))                                      # q k K
     return torch.cat(vals), torch.cat(labels)
 
