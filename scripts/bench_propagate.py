@@ -9,6 +9,9 @@ The dense reference of the CRW preset (21 x 6420 context positions) would hold a
 (> 10 GB), so its reference here is "dense_rows": every logit of the whole context computed, masked to the radius
 and top-k'ed, in chunks of target rows (what a non-local implementation costs); --full-dense adds the true dense
 path where it fits in half the available memory.
+crw_local is the step as `propagate_video` runs it (embeddings made unit vectors once per frame and stacked
+position-major, see vidcolor.inference.Embeddings); crw_local_before the step as it ran before (the local pointer
+as of bench_track.POINTER_BEFORE, read from git, normalizing the whole ``N D h w`` context in every step).
 """
 
 from __future__ import annotations
@@ -28,6 +31,7 @@ CONFIGS = {
     "paper_dense": (dict(window=3, temperature=0.5, dense=True), 3, 0),
     "crw_local": (dict(window=20, keep_first=True, radius=12, radius_shape="disc", radius_first=False, topk=10,
                        temperature=0.05, normalize=True), 21, 1),
+    "crw_local_before": ("before", 21, 1),     # the step before (bench_track.POINTER_BEFORE): N D h w, normalized
     "crw_dense_rows": (None, 21, 1),
     "crw_dense": (dict(window=20, keep_first=True, radius=12, radius_shape="disc", radius_first=False, topk=10,
                        temperature=0.05, normalize=True, dense=True), 21, 1),
@@ -61,6 +65,20 @@ def _dense_rows_crw(feats, labels, tgt, rows=256):
     return out.reshape(K, h, w)
 
 
+def _before_crw(feats, labels, tgt):
+    """The CRW step through the local pointer as of bench_track.POINTER_BEFORE (read from git), on the same
+    inputs; the propagator's normalization as it was (each step, the whole context)."""
+    import torch.nn.functional as F
+
+    from bench_track import pointer_before
+
+    before = pointer_before()
+    if before is None:
+        raise SystemExit("no git history: the old local pointer cannot be shown")
+    return lambda: before.copy_labels_local(F.normalize(feats, dim=1), labels, F.normalize(tgt, dim=0), 0.05, 12, 10,
+                                            "disc", 1)
+
+
 def worker(name: str, frames: int, threads: int, save: str | None = None) -> dict:
     import torch
 
@@ -74,6 +92,17 @@ def worker(name: str, frames: int, threads: int, save: str | None = None) -> dic
     tgt = torch.randn(D, *GRID, generator=g)                               # D h w
     if kwargs is None:
         step = lambda: _dense_rows_crw(feats, labels, tgt)                 # noqa: E731
+    elif kwargs == "before":
+        step = _before_crw(feats, labels, tgt)
+    elif kwargs.get("normalize") and not kwargs.get("dense"):
+        # as propagate_video runs it: unit vectors made once per frame (Embeddings), the context stacked
+        # position-major (h w N D memory), the step's own normalization off
+        import torch.nn.functional as F
+
+        unit = F.normalize(feats, dim=1).permute(2, 3, 0, 1).contiguous().permute(2, 3, 0, 1)    # N D h w view
+        unit_tgt = F.normalize(tgt, dim=0)
+        prop = Propagator(**{**kwargs, "normalize": False})
+        step = lambda: prop.step(unit, labels, unit_tgt, num_global)       # noqa: E731
     else:
         prop = Propagator(**kwargs)
         step = lambda: prop.step(feats, labels, tgt, num_global)           # noqa: E731
@@ -141,7 +170,8 @@ def main() -> None:
     # the fast paths must give the reference's labels (float32 tolerance)
     done = {r["name"] for r in results}
     for r in results:
-        ref = {"paper_chunked": "paper_dense", "crw_local": "crw_dense_rows"}.get(r["name"])
+        ref = {"paper_chunked": "paper_dense", "crw_local": "crw_dense_rows",
+               "crw_local_before": "crw_dense_rows"}.get(r["name"])
         if ref in done:
             got, want = (torch.load(f"{tmpdir.name}/{n}.pt") for n in (r["name"], ref))
             diff = (got - want).abs().max()

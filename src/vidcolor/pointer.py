@@ -221,13 +221,14 @@ def group_size(N: int, k: int) -> int:
 
 def global_topk(f_tgt: torch.Tensor, glob_f: torch.Tensor, glob_l: torch.Tensor, temperature: float,
                 topk: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Every target's k best over the global frames, in chunks of 64 targets (their logits, 64 x M, stay in cache
-    for the max-reduction): f_tgt ``D Q``; glob_f ``M D`` (M = h*w*G context positions), glob_l ``M K`` -> logits
-    ``Q k`` (/ T), labels ``Q k K``. Selected before the division by T (which keeps the order), so only the k
-    chosen logits are divided: (f_i . f_j) / T, as the dense reference computes them."""
+    """Every target's k best over the global frames, in chunks of up to 256 targets (~8 MiB of logits at most):
+    f_tgt ``D Q``; glob_f ``M D`` (M = h*w*G context positions), glob_l ``M K`` -> logits ``Q k`` (/ T), labels
+    ``Q k K``. Selected before the division by T (which keeps the order), so only the k chosen logits are divided:
+    (f_i . f_j) / T, as the dense reference computes them."""
     vals, labels = [], []
-    for q0 in range(0, f_tgt.shape[1], 64):
-        v, idx = topk_by_groups(glob_f @ f_tgt[:, q0:q0 + 64], topk)             # q k: entries of M
+    rows = max(16, min(256, (1 << 21) // max(1, glob_f.shape[0])))
+    for q0 in range(0, f_tgt.shape[1], rows):
+        v, idx = topk_by_groups(glob_f @ f_tgt[:, q0:q0 + rows], topk)          # q k: entries of M
         vals.append(v / temperature)
         labels.append(rows_at(glob_l, idx))                                      # q k K
     return torch.cat(vals), torch.cat(labels)
