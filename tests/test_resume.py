@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from synthetic import make_kinetics_root, run_process_group
-from test_train import ROOT, _assert_same, centroids_file, compose_train  # noqa: F401 (fixture)
+from test_train import ROOT, assert_same, centroids_file, compose_train  # noqa: F401 (fixture)
 from vidcolor.cli.train import train
 
 TESTS = Path(__file__).resolve().parent
@@ -67,8 +67,8 @@ def test_killed_run_resumes_with_the_same_clips(tmp_path, video_root, centroids_
         train(compose_train(_overrides(video_root, resumed, centroids_file, steps, [f"ckpt_path={ckpt_path}"])))
         b = _weights(resumed / "checkpoints" / "last.ckpt")
         assert b["global_step"] == steps
-        _assert_same(a["state_dict"], b["state_dict"], f"{name}.state_dict")
-        _assert_same(a["optimizer_states"], b["optimizer_states"], f"{name}.optimizer")
+        assert_same(a["state_dict"], b["state_dict"], f"{name}.state_dict")
+        assert_same(a["optimizer_states"], b["optimizer_states"], f"{name}.optimizer")
 
 
 def test_skipped_videos_are_counted_where_a_user_sees_them(tmp_path, centroids_file, caplog):
@@ -111,8 +111,8 @@ def test_ddp_resume_mid_epoch_continues_exactly(tmp_path, video_root, centroids_
     assert first["loops"]["fit_loop"]["state_dict"]["combined_loader"][0]["batches_per_epoch"] == 2  # per rank
     resumed = ddp_run(tmp_path / "resumed", 6, [f"ckpt_path={tmp_path / 'first' / 'checkpoints' / 'last.ckpt'}"])
     assert straight["global_step"] == resumed["global_step"] == 6
-    _assert_same(straight["state_dict"], resumed["state_dict"], "state_dict")
-    _assert_same(straight["optimizer_states"], resumed["optimizer_states"], "optimizer")
+    assert_same(straight["state_dict"], resumed["state_dict"], "state_dict")
+    assert_same(straight["optimizer_states"], resumed["optimizer_states"], "optimizer")
 
 
 def test_lab_input_stride_4_net_trains_and_tracks(tmp_path, video_root, centroids_file):

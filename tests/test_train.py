@@ -114,17 +114,17 @@ def _ckpt(path):
     return torch.load(path, map_location="cpu", weights_only=False)
 
 
-def _assert_same(a, b, where=""):
+def assert_same(a, b, where=""):
     if isinstance(a, torch.Tensor):
         assert torch.equal(a, b), where
     elif isinstance(a, dict):
         assert a.keys() == b.keys(), where
         for k in a:
-            _assert_same(a[k], b[k], f"{where}.{k}")
+            assert_same(a[k], b[k], f"{where}.{k}")
     elif isinstance(a, (list, tuple)):
         assert len(a) == len(b), where
         for i, (x, y) in enumerate(zip(a, b)):
-            _assert_same(x, y, f"{where}[{i}]")
+            assert_same(x, y, f"{where}[{i}]")
     else:
         assert a == b, where
 
@@ -142,9 +142,9 @@ def test_resume_continues_exactly(tmp_path, centroids_file):
     assert np.isfinite(metrics["train/loss"])
     a, b = _ckpt(straight / "checkpoints" / "last.ckpt"), _ckpt(resumed / "checkpoints" / "last.ckpt")
     assert a["global_step"] == b["global_step"] == 6
-    _assert_same(a["state_dict"], b["state_dict"], "state_dict")
-    _assert_same(a["optimizer_states"], b["optimizer_states"], "optimizer")
-    _assert_same(a["lr_schedulers"], b["lr_schedulers"], "scheduler")
+    assert_same(a["state_dict"], b["state_dict"], "state_dict")
+    assert_same(a["optimizer_states"], b["optimizer_states"], "optimizer")
+    assert_same(a["lr_schedulers"], b["lr_schedulers"], "scheduler")
     assert a["lr_schedulers"][0]["last_epoch"] == 6  # stepped per iteration, milestone 3 passed
     assert b["optimizer_states"][0]["param_groups"][0]["lr"] == pytest.approx(1e-3)
     assert np.array_equal(np.load(resumed / "centroids.npy"), np.load(centroids_file))
@@ -158,7 +158,7 @@ def test_resume_continues_exactly(tmp_path, centroids_file):
     assert meta["input_normalisation"] == "L/50-1" and meta["stride"] == 8 and meta["num_colors"] == 16
     assert meta["model"] == loaded.net.config and "version" in meta and "git_commit" in meta
     weights = {k[4:]: v for k, v in b["state_dict"].items() if k.startswith("net.")}
-    _assert_same(loaded.net.state_dict(), weights, "net")
+    assert_same(loaded.net.state_dict(), weights, "net")
 
 
 def test_checkpoint_errors(tmp_path):
@@ -187,7 +187,7 @@ def test_random_embedder_is_seeded():
     cfg = dict(dim=8, backbone_channels=8, head_channels=8)
     a, b, c = random_embedder(0, **cfg), random_embedder(0, **cfg), random_embedder(1, **cfg)
     assert not a.training
-    _assert_same(a.state_dict(), b.state_dict())
+    assert_same(a.state_dict(), b.state_dict())
     assert not torch.equal(a.head.embed.weight, c.head.embed.weight)
 
 
