@@ -75,8 +75,10 @@ def _before_crw(feats, labels, tgt):
     before = pointer_before()
     if before is None:
         raise SystemExit("no git history: the old local pointer cannot be shown")
-    return lambda: before.copy_labels_local(F.normalize(feats, dim=1), labels, F.normalize(tgt, dim=0), 0.05, 12, 10,
-                                            "disc", 1)
+    crw, _, num_global = CONFIGS["crw_local"]                               # the same settings as crw_local
+    return lambda: before.copy_labels_local(F.normalize(feats, dim=1), labels, F.normalize(tgt, dim=0),
+                                            crw["temperature"], crw["radius"], crw["topk"], crw["radius_shape"],
+                                            num_global)
 
 
 def worker(name: str, frames: int, threads: int, save: str | None = None) -> dict:
