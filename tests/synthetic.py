@@ -144,24 +144,47 @@ def kill_at_callback(step: int):
     return KillAt()
 
 
+def _group_members(pgid: int) -> list[tuple[int, str]]:
+    """The processes of process group `pgid`: (pid, "pid parent: command line"), by pid."""
+    members = []
+    for entry in os.listdir("/proc"):
+        try:
+            stat = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
+            cmdline = Path(f"/proc/{entry}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except (OSError, IndexError):
+            continue  # not a process, or gone
+        if entry.isdigit() and int(stat[2]) == pgid:
+            members.append((int(entry), f"{entry} {stat[1]}: {cmdline[:300]}"))
+    return sorted(members)
+
+
 def run_process_group(cmd: list[str], env: dict, timeout: float) -> subprocess.CompletedProcess:
     """`subprocess.run` for a command that starts processes of its own (DDP ranks, data-loader workers): it runs
-    in a process group of its own with faulthandler on; past `timeout` every process of the group prints the
-    Python stacks of all its threads (SIGABRT), all are killed, and the test fails with those stacks: a hang says
-    where each process waited. Whatever of the group outlives the command is killed too: no rank or loader worker
-    is left to disturb later tests."""
+    in a process group of its own with faulthandler on; past `timeout` each process of the group in turn prints the
+    Python stacks of all its threads (SIGABRT, one process a second so that the dumps do not interleave), all are
+    killed, and the test fails with each process's command line and stacks: a hang says where each process waited.
+    Whatever of the group outlives the command is killed too: no rank or loader worker is left to disturb later
+    tests."""
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**env, "PYTHONFAULTHANDLER": "1"}, start_new_session=True)
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
-        os.killpg(proc.pid, signal.SIGABRT)
-        time.sleep(2)
+        members = _group_members(proc.pid)
+        for pid, _ in members:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGABRT)
+            time.sleep(1)
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
         out, err = proc.communicate()
-        raise AssertionError(f"{' '.join(cmd[:2])} timed out after {timeout} s; the stacks of its processes:\n"
-                             f"{err[-30000:]}") from None
+        log, *dumps = err.split("Fatal Python error: Aborted")
+        stacks = ["\n".join(line for line in dump.splitlines() if not line.startswith("Extension modules:"))
+                  for dump in dumps]  # in the order of the signals, when every process is Python
+        listing = "\n".join(f"  {k}: {desc}" for k, (_, desc) in enumerate(members))
+        raise AssertionError(f"{' '.join(cmd[:2])} timed out after {timeout} s; its processes (pid, parent, "
+                             f"command):\n{listing}\nthe end of its log:\n{log[-3000:]}\n"
+                             + "".join(f"--- stacks {k} ---{dump}\n" for k, dump in enumerate(stacks))) from None
     with contextlib.suppress(ProcessLookupError):  # what outlived it (a killed run's loader worker)
         os.killpg(proc.pid, signal.SIGKILL)
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)

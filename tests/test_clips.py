@@ -127,6 +127,25 @@ def test_failed_decode_retries_another_video_and_counts(tmp_path):
         C.ClipDataset([gone], num_clips=1, size=32, max_retries=2)[0]
 
 
+@pytest.mark.parametrize("method", ["spawn", "forkserver", "fork"])
+def test_workers_of_every_start_method_give_the_same_clips_and_count_failures(tmp_path, method):
+    """Loader workers started by any method: the clips of the single-process loader, and the failed decodes of
+    all workers counted in the dataset the main process holds (the counter's lock must reach spawned workers)."""
+    good = C.probe(make_index_video(tmp_path / "good.mp4", 30, 30.0))
+    gone = VideoInfo(str(tmp_path / "gone.mp4"), 30.0, 30, 1.0, 64, 64)  # indexed, then deleted
+    args = dict(num_clips=8, size=32, seed=1)
+    alone = C.ClipDataset([gone, good], **args)
+    with pytest.warns(C.SkippedVideoWarning):
+        expected = [alone[k]["gray"] for k in range(8)]
+    assert alone.num_failures > 0
+    ds = C.ClipDataset([gone, good], **args)
+    loader = torch.utils.data.DataLoader(ds, batch_size=2, num_workers=2, multiprocessing_context=method,
+                                         worker_init_fn=C.worker_init)
+    got = torch.cat([batch["gray"] for batch in loader])
+    assert torch.equal(got, torch.stack(expected))
+    assert ds.num_failures == alone.num_failures
+
+
 def test_epoch_sampler_keys_differ_per_epoch():
     s = C.EpochSampler(3)
     assert list(s) == [0, 1, 2] and list(s) == [3, 4, 5]  # advances by itself

@@ -69,6 +69,8 @@ def test_named_val_videos_and_val_split(synth_root, tmp_path):
         assert len(dm.val_videos) == len(dm.train_videos) == 6
         with pytest.raises(InputError, match="missing"):
             _dm(synth_root, tmp_path, val_split="missing").setup()
+    with pytest.raises(InputError, match="multiprocessing_context=thread"):
+        _dm(synth_root, tmp_path, multiprocessing_context="thread")
 
 
 def test_same_seed_same_clips_new_epoch_new_clips(synth_root, tmp_path):
@@ -95,7 +97,9 @@ def test_real_data_batches_workers_agree(kinetics_root, tmp_path):
     batches0 = list(dm0.train_dataloader())
     assert dm0.num_skipped == 0 and len(dm0.train_videos) + len(dm0.val_videos) == 36
     dm2 = _dm(kinetics_root, tmp_path, num_workers=2, **kw)
-    batches2 = list(dm2.train_dataloader())
+    loader2 = dm2.train_dataloader()
+    assert loader2.multiprocessing_context.get_start_method() == "spawn"  # the default (START_METHODS)
+    batches2 = list(loader2)
     assert len(batches0) == len(batches2) == 2
     for x, y in zip(batches0, batches2):
         _check_batch(x, 3, 4, 64, 8)

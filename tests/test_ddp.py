@@ -89,7 +89,8 @@ def test_ddp_training_starts_from_the_console_script(tmp_path, davis_root, kinet
 
 def test_a_hung_multi_process_command_fails_with_every_process_stack():
     """The harness of the DDP tests: a command whose child hangs too (as a rank would) fails within its timeout,
-    with both processes' Python stacks, and leaves no process behind."""
+    with both processes listed and their Python stacks one after the other (not interleaved), and leaves no process
+    behind."""
     script = ("import os, time\n"
               "def parent_waits(): time.sleep(600)\n"
               "def child_waits(): time.sleep(600)\n"
@@ -97,7 +98,11 @@ def test_a_hung_multi_process_command_fails_with_every_process_stack():
               "child_waits() if pid == 0 else parent_waits()\n")
     with pytest.raises(AssertionError, match="timed out after 3 s") as err:
         run_process_group([sys.executable, "-c", script], dict(os.environ), timeout=3)
-    assert "parent_waits" in str(err.value) and "child_waits" in str(err.value)
+    message = str(err.value)
+    parent, child = message.split("--- stacks 0 ---")[1].split("--- stacks 1 ---")  # by pid: the parent first
+    assert "parent_waits" in parent and "child_waits" not in parent
+    assert "child_waits" in child and "parent_waits" not in child
+    assert message.count(" -c import os") == 2  # both processes listed with their command line
     pids = [p for p in os.listdir("/proc") if p.isdigit()]
     leftovers = [p for p in pids if "child_waits" in _cmdline(p)]
     assert not leftovers

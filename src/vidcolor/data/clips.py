@@ -12,6 +12,7 @@ import hashlib
 import json
 import multiprocessing
 import os
+import random
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -364,6 +365,19 @@ class EpochSampler(Sampler[int]):
         return iter(keys[offset:])
 
 
+def worker_init(worker_id: int) -> None:
+    """A DataLoader worker's start: one torch thread (workers already run in parallel) and global RNGs seeded from
+    the worker seed (PyTorch's base seed, drawn anew each epoch, + worker id). Clip sampling itself does not use
+    global RNGs. Kept here, beside the dataset, so that a spawned worker imports no more than the data code.
+
+    cv2.setNumThreads is NOT called here: in a worker forked after the parent used OpenCV it deadlocks.
+    """
+    torch.set_num_threads(1)
+    seed = torch.utils.data.get_worker_info().seed
+    np.random.seed(seed % 2**32)
+    random.seed(seed)
+
+
 class ResumableLoader(DataLoader):
     """A DataLoader over an `EpochSampler` whose position is part of the checkpoint: Lightning stores
     `state_dict()` with its loops and, on resume, calls `load_state_dict` before iterating and then expects only the
@@ -454,7 +468,9 @@ class ClipDataset(Dataset):
         self.rescale = None if rescale is None else (float(rescale[0]), float(rescale[1]))
         self.target_shift, self.target_scale = float(target_shift), float(target_scale)
         self.photo_prob, self.photo_shift, self.photo_scale = float(photo_prob), float(photo_shift), float(photo_scale)
-        self._failures = multiprocessing.Value("i", 0)  # inherited by workers (fork and spawn alike)
+        # shared with the DataLoader workers: a lock of the spawn context can be handed to workers started by any
+        # method (one of the fork context cannot go to spawned workers)
+        self._failures = multiprocessing.get_context("spawn").Value("i", 0)
         self._warned: set[str] = set()
 
     @property

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import hashlib
 import math
-import random
 from pathlib import Path
 from typing import Sequence
 
@@ -24,21 +23,18 @@ import torch
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader
 
-from vidcolor.data.clips import ClipDataset, EpochSampler, ResumableLoader, build_index, clip_span_sec, default_cache_path
+from vidcolor.data.clips import (ClipDataset, EpochSampler, ResumableLoader, build_index, clip_span_sec,
+                                 default_cache_path, worker_init)
 from vidcolor.errors import InputError
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoInfo
 
 
-def worker_init(worker_id: int) -> None:
-    """One torch thread per worker (workers already run in parallel) and global RNGs seeded from the worker seed
-    (PyTorch's base seed, drawn anew each epoch, + worker id). Clip sampling itself does not use global RNGs.
-
-    cv2.setNumThreads is NOT called here: in a worker forked after the parent used OpenCV it deadlocks.
-    """
-    torch.set_num_threads(1)
-    seed = torch.utils.data.get_worker_info().seed
-    np.random.seed(seed % 2**32)
-    random.seed(seed)
+# How DataLoader workers start (None: the platform's default, fork on Linux). Spawn by default: when the workers of
+# an epoch start, the training process already runs threads (gloo's and the TCP store's under DDP, OpenCV's and
+# torch's pools); a forked worker inherits their locks in whatever state they were, and one found held is never
+# released: the worker waits forever, and under DDP every rank with it (the likely cause of a rare DDP hang in CI,
+# one rank waiting for its worker's batch, the other in the next collective).
+START_METHODS = ("spawn", "forkserver", "fork", None)
 
 
 def _stable_rank(name: str, seed: int) -> str:
@@ -58,6 +54,8 @@ class KineticsClips(L.LightningDataModule):
     Validation videos: ``val_split`` (a folder ``<root>/<val_split>``) if given; else ``val_videos`` (names:
     ``class/video.mp4``, ``video.mp4`` or ``video``) held out of the training split; else a fixed fraction
     ``val_fraction`` of the training videos (chosen by a hash of their path; 0 disables validation).
+    Loader workers (``num_workers`` > 0) start by ``multiprocessing_context``: spawn unless asked otherwise (see
+    `START_METHODS`); the clips do not depend on it.
     """
 
     def __init__(self, root: str, split: str = "train", val_split: str | None = None, val_fraction: float = 0.1,
@@ -65,11 +63,15 @@ class KineticsClips(L.LightningDataModule):
                  stride: int = 8, batch_size: int = 8, num_workers: int = 0, clips_per_epoch: int = 1000,
                  val_clips_per_video: int = 1, seed: int = 0, augment: bool = False,
                  persistent_workers: bool = False, pin_memory: bool = False,
+                 multiprocessing_context: str | None = "spawn",
                  folder_fps: float = DEFAULT_FOLDER_FPS, cache_dir: str | None = None, max_retries: int = 10,
                  target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
                  photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
                  rescale: Sequence[float] | None = None, input: str = "gray", channel_dropout: float = 0.0):
         super().__init__()
+        if multiprocessing_context not in START_METHODS:
+            raise InputError(f"data.multiprocessing_context={multiprocessing_context}: must be one of "
+                             f"{', '.join(str(m) for m in START_METHODS)} (how loader workers start)")
         self.save_hyperparameters()
         # Hydra passes lists as OmegaConf containers; checkpoints store these hyper-parameters and are read with
         # weights_only=True, which refuses them: keep plain data (rescale, val_videos, ...)
@@ -150,7 +152,8 @@ class KineticsClips(L.LightningDataModule):
         hp = self.hparams
         return loader_cls(dataset, batch_size=hp.batch_size, shuffle=False, num_workers=hp.num_workers,
                           persistent_workers=hp.persistent_workers and hp.num_workers > 0, pin_memory=hp.pin_memory,
-                          worker_init_fn=worker_init if hp.num_workers > 0 else None, **kwargs)
+                          worker_init_fn=worker_init if hp.num_workers > 0 else None,
+                          multiprocessing_context=hp.multiprocessing_context if hp.num_workers > 0 else None, **kwargs)
 
     def _batches_done(self) -> int | None:
         """Training batches consumed so far (the resume position), from the attached trainer."""
