@@ -10,6 +10,7 @@ batch_size: 32
 clips_per_epoch: 32000    # an "epoch" (validation period) = 1000 iterations at batch 32
 num_workers: 8
 multiprocessing_context: spawn  # how workers start: spawn, forkserver or fork (fork can hang: datamodule.py)
+persistent_workers: true  # spawned workers start once per run, not every epoch (the clips are the same)
 augment: false            # the paper mentions no augmentation
 seed: ${seed}
 # Recipe options, all off here (the paper's setting); see conf/experiment/ for the runs that use them.
