@@ -367,8 +367,9 @@ class EpochSampler(Sampler[int]):
 
 def worker_init(worker_id: int) -> None:
     """A DataLoader worker's start: one torch thread (workers already run in parallel) and global RNGs seeded from
-    the worker seed (PyTorch's base seed, drawn anew each epoch, + worker id). Clip sampling itself does not use
-    global RNGs. Kept here, beside the dataset, so that a spawned worker imports no more than the data code.
+    the worker seed (PyTorch's base seed, drawn anew whenever workers start: each epoch, or once with persistent
+    workers, + worker id). Clip sampling itself does not use global RNGs, so the clips are the same either way.
+    Kept here, beside the dataset, so that a spawned worker imports no more than the data code.
 
     cv2.setNumThreads is NOT called here: in a worker forked after the parent used OpenCV it deadlocks.
     """
