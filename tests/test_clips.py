@@ -127,8 +127,8 @@ def test_failed_decode_retries_another_video_and_counts(tmp_path):
         C.ClipDataset([gone], num_clips=1, size=32, max_retries=2)[0]
 
 
-@pytest.mark.parametrize("method", ["spawn", "forkserver"])  # not fork: forking this many-threaded test process
-def test_workers_started_by_spawn_or_forkserver_give_the_same_clips_and_count_failures(tmp_path, method):  # can hang
+@pytest.mark.parametrize("method", ["spawn", "forkserver"])  # not fork: forking this many-threaded process can hang
+def test_workers_started_by_spawn_or_forkserver_give_the_same_clips_and_count_failures(tmp_path, method):
     """Loader workers not forked from this process: the clips of the single-process loader, and the failed decodes
     of all workers counted in the dataset the main process holds (the counter's lock must reach spawned workers)."""
     good = C.probe(make_index_video(tmp_path / "good.mp4", 30, 30.0))
