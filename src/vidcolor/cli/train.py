@@ -99,7 +99,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
     # every_n_train_steps need not divide max_steps: leave the final state as last.ckpt too
     ckpt_cb = trainer.checkpoint_callback
     if ckpt_cb is not None and ckpt_cb.dirpath and not trainer.interrupted and trainer.global_step > 0:
-        trainer.save_checkpoint(Path(ckpt_cb.dirpath) / "last.ckpt")
+        trainer.save_checkpoint(Path(ckpt_cb.dirpath) / "last.ckpt", weights_only=False)  # all of it: resumable
     if (counts := DataCounts.counts(trainer)) is not None:
         log.info("done at step %d: %d training videos, %d skipped, %d clip decodes failed and were replaced",
                  trainer.global_step, counts["train_videos"], counts["skipped_videos"], counts["decode_failures"])
