@@ -183,8 +183,9 @@ def run_process_group(cmd: list[str], env: dict, timeout: float) -> subprocess.C
                   for dump in dumps]  # in the order of the signals, when every process is Python
         listing = "\n".join(f"  {k}: {desc}" for k, (_, desc) in enumerate(members))
         raise AssertionError(f"{' '.join(cmd[:2])} timed out after {timeout} s; its processes (pid, parent, "
-                             f"command):\n{listing}\nthe end of its log:\n{log[-3000:]}\n"
-                             + "".join(f"--- stacks {k} ---{dump}\n" for k, dump in enumerate(stacks))) from None
+                             f"command):\n{listing}\n"
+                             + "".join(f"--- stacks {k} ---{dump}\n" for k, dump in enumerate(stacks))
+                             + f"--- the end of its log ---\n{log[-2000:]}") from None
     with contextlib.suppress(ProcessLookupError):  # what outlived it (a killed run's loader worker)
         os.killpg(proc.pid, signal.SIGKILL)
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)
