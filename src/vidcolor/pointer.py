@@ -176,7 +176,7 @@ def copy_labels_local(f_ref: torch.Tensor, labels_ref: torch.Tensor, f_tgt: torc
                 if num_global:
                     logits = torch.cat([glob_f @ q / temperature, logits])  # h*w*G + b, q
                     labels = torch.cat([glob_l, labels])
-                y = labels.T @ logits.softmax(dim=0)                       # K q
+                y = copy_from_logits(logits.T[None], labels.T[None], None)[0]   # K q
             else:
                 vals, idx = topk_by_groups(logits.view(-1, nq), topk)      # q k: entries (r, c, f) of the band
                 picked = rows_at(loc_l[by0:by1, bx0:bx1], idx)             # q k K
