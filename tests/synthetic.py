@@ -147,13 +147,13 @@ def kill_at_callback(step: int):
 def _group_members(pgid: int) -> list[tuple[int, str]]:
     """The processes of process group `pgid`: (pid, "pid parent: command line"), by pid."""
     members = []
-    for entry in os.listdir("/proc"):
+    for entry in filter(str.isdigit, os.listdir("/proc")):
         try:
             stat = Path(f"/proc/{entry}/stat").read_text().rsplit(")", 1)[1].split()
             cmdline = Path(f"/proc/{entry}/cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
         except (OSError, IndexError):
-            continue  # not a process, or gone
-        if entry.isdigit() and int(stat[2]) == pgid:
+            continue  # gone
+        if int(stat[2]) == pgid:
             members.append((int(entry), f"{entry} {stat[1]}: {cmdline[:300]}"))
     return sorted(members)
 

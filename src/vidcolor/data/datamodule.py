@@ -150,10 +150,11 @@ class KineticsClips(L.LightningDataModule):
 
     def _loader(self, dataset, loader_cls=DataLoader, **kwargs) -> DataLoader:
         hp = self.hparams
+        # the worker options: DataLoader refuses persistent workers and a start method without workers
+        workers = dict(persistent_workers=hp.persistent_workers, worker_init_fn=worker_init,
+                       multiprocessing_context=hp.multiprocessing_context) if hp.num_workers > 0 else {}
         return loader_cls(dataset, batch_size=hp.batch_size, shuffle=False, num_workers=hp.num_workers,
-                          persistent_workers=hp.persistent_workers and hp.num_workers > 0, pin_memory=hp.pin_memory,
-                          worker_init_fn=worker_init if hp.num_workers > 0 else None,
-                          multiprocessing_context=hp.multiprocessing_context if hp.num_workers > 0 else None, **kwargs)
+                          pin_memory=hp.pin_memory, **workers, **kwargs)
 
     def _batches_done(self) -> int | None:
         """Training batches consumed so far (the resume position), from the attached trainer."""
