@@ -24,3 +24,5 @@ rescale: null             # [min, max]: each clip rescaled (aspect kept) to a ra
                           # square crops of `size` px with no resize (objects at the scale of frames as read)
 channel_dropout: 0.0      # with model.net.input=lab: each training frame, with this probability, has one of its
                           # three Lab input channels zeroed (an information bottleneck of later trackers; 0: off)
+flow_teacher: null        # dis | farneback: real clips also get flow-taught matches (OpenCV flow, forward-backward
+                          # checked; data.flow_teacher): the pointer's cross-entropy at them with model.match_weight

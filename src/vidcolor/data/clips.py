@@ -24,6 +24,7 @@ import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
 from vidcolor.data.color import ab_at_resolution, lab_to_input, lightness_to_input, rgb_to_lab
+from vidcolor.data.flow_teacher import FlowTeacher, input_to_uint8
 from vidcolor.errors import InputError
 from vidcolor.io.atomic import atomic_path
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VIDEO_EXTS, VideoInfo, list_frames, probe, read_frames_at
@@ -425,7 +426,11 @@ class ResumableLoader(DataLoader):
 
 class ClipDataset(Dataset):
     """Random clips of a list of videos. Item ``key`` -> {"gray" T 1 H W, "ab" T 2 h w, "video_idx" long} (+ "lab"
-    T 3 H W with input="lab", + "match" with photo_prob > 0).
+    T 3 H W with input="lab", + "match" with photo_prob > 0 or a flow_teacher).
+
+    flow_teacher ("dis" | "farneback", off in the paper): every clip that is not a moved-photo clip gets the
+    flow-taught matches of its target cells in the last reference (`flow_teacher.FlowTeacher`, computed on the
+    gray input as the net sees it, after augmentation and jitter).
 
     ``order="random"``: each key draws a video uniformly and a start time, from ``np.random.default_rng([seed, key])``
     (training; keys come from `EpochSampler`). ``order="cycle"``: key k uses video ``k % len(videos)`` (a fixed
@@ -438,7 +443,8 @@ class ClipDataset(Dataset):
                  folder_fps: float = DEFAULT_FOLDER_FPS, order: str = "random", max_retries: int = 10,
                  target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
                  photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
-                 rescale: Sequence[float] | None = None, input: str = "gray", channel_dropout: float = 0.0):
+                 rescale: Sequence[float] | None = None, input: str = "gray", channel_dropout: float = 0.0,
+                 flow_teacher: str | None = None):
         if not videos:
             raise InputError("no usable videos for clips: check the dataset root and split (see skipped warnings)")
         if size % stride:
@@ -469,6 +475,7 @@ class ClipDataset(Dataset):
         self.rescale = None if rescale is None else (float(rescale[0]), float(rescale[1]))
         self.target_shift, self.target_scale = float(target_shift), float(target_scale)
         self.photo_prob, self.photo_shift, self.photo_scale = float(photo_prob), float(photo_shift), float(photo_scale)
+        self.teacher = None if flow_teacher is None else FlowTeacher(str(flow_teacher), self.stride)
         # shared with the DataLoader workers: a lock of the spawn context can be handed to workers started by any
         # method (one of the fork context cannot go to spawned workers)
         self._failures = multiprocessing.get_context("spawn").Value("i", 0)
@@ -524,7 +531,10 @@ class ClipDataset(Dataset):
             frames = crop_frames(frames, boxes)
         item = clip_tensors(frames, self.size, self.stride, self.gray_jitter, rng, self.input, self.channel_dropout)
         item["video_idx"] = torch.tensor(video_idx, dtype=torch.long)
-        if self.photo_prob > 0:  # the true match of each target cell in the last reference (-1: unknown)
+        if match is None and self.teacher is not None:  # a real clip: the flow teacher's matches, target -> last ref
+            gray = item["gray"][:, 0].numpy()  # T S S, the net's input
+            match = self.teacher(input_to_uint8(gray[-1]), input_to_uint8(gray[-2]))
+        if self.photo_prob > 0 or self.teacher is not None:  # each target cell's match in the last reference (-1: unknown)
             cells = (self.size // self.stride) ** 2
             item["match"] = torch.from_numpy(match) if match is not None else torch.full((cells,), -1)
         return item
