@@ -2,7 +2,8 @@
 defaults:
   - paths: default             # paths.default_model: the shipped model
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
-  - propagator: paper          # window N=3, temperature T=0.5 (paper Sec. 3.3); conf/propagator/*.yaml
+  - propagator: paper          # N=3, T=0.5 (paper Sec. 3.3), for models storing no preset: a model's stored
+                               # preset (the shipped one: cpu_track) wins unless propagator= is given
   - _self_
 
 video: ???                     # a video file or a folder of frame images

@@ -3,10 +3,13 @@
 #   vidcolor eval method=identity            (Table 1 baselines: identity, flow; ckpt=random for random weights)
 #   vidcolor eval embedder=onnx embedder.path=EXPORT_DIR     (any embedder of conf/embedder/)
 #   vidcolor eval -m propagator.temperature=0.25,0.5,1.0 propagator.window=1,3,5   (sweep -> sweep_table.md)
+# The propagator: a model that stores its inference preset (the shipped one: cpu_track, T 0.05) runs with it unless
+# the command line gives propagator=NAME; propagator.KEY=VALUE changes the stored preset. The default below is for
+# models that store none (older checkpoints, ckpt=random, embedder=module). See vidcolor/presets.py.
 defaults:
   - paths: default
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
-  - propagator: paper
+  - propagator: paper       # unless the model stores its preset (above); conf/propagator/*.yaml
   - keypoints: default     # conf/keypoints/: label encoding of keypoints (jhmdb, badja)
   - flow: default          # conf/flow/: the optical-flow baseline (method=flow)
   - hydra: default

@@ -6,10 +6,12 @@
 #   FOLDER: a DAVIS root (JPEGImages/480p/<seq>/, Annotations/480p/<seq>/00000.png) or videos / frame folders each
 #   with its first-frame mask beside it (<name>.mp4 + <name>.png). Writes <out>/<name>/ per video (done.json last;
 #   a rerun skips finished videos); a failed video is one line, the rest go on, exit status 1 if any failed.
+# The propagator: the model's stored inference preset (the shipped model: cpu_track) unless the command line gives
+# propagator=NAME (propagator.KEY=VALUE changes the stored one); the default below for models that store none.
 defaults:
   - paths: default
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
-  - propagator: cpu_track   # the shipped model's setting (chosen on davis-tune); propagator=paper for the paper's
+  - propagator: cpu_track   # for models storing no preset; a model's stored preset wins unless propagator= is given
   - flow: default           # conf/flow/: the optical-flow baseline (method=flow)
   - hydra: default
   - _self_

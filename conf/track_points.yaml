@@ -4,7 +4,7 @@
 defaults:
   - paths: default
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
-  - propagator: cpu_track   # the shipped model's setting, as `track`
+  - propagator: cpu_track   # as `track`: a model's stored preset wins unless propagator= is given
   - keypoints: default      # conf/keypoints/: how points become label channels and come back (as eval)
   - flow: default           # conf/flow/: the optical-flow baseline (method=flow; its method only)
   - hydra: default

@@ -73,6 +73,7 @@ def read_outputs(out: Path):
 def test_streaming_track_equals_in_memory_frame_for_frame(tmp_path, preset, monkeypatch):
     import functools
 
+    from vidcolor import presets
     from vidcolor.cli.track import run
     from vidcolor.evaluation import videos
     from vidcolor.io.video import VideoWriter, read_video
@@ -82,6 +83,8 @@ def test_streaming_track_equals_in_memory_frame_for_frame(tmp_path, preset, monk
 
     # one encoder thread: libx264's frame threads are not bit-reproducible on a loaded machine (io.video.VideoWriter)
     monkeypatch.setattr(videos, "VideoWriter", functools.partial(VideoWriter, threads=1))
+    # the preset as if given on the command line (in process there is none: the shipped model's stored one would win)
+    monkeypatch.setattr(presets, "command_line_overrides", lambda cfg=None: list(preset))
 
     video, mask = make_video(tmp_path / "clip.mp4")
     common = [f"video={video}", f"mask={mask}", "device=cpu", *preset]      # the shipped model

@@ -7,6 +7,11 @@ reference_frames, git commit, package version; slim ones also global_step and th
 (the shipped assets/models/cpu_track/model.ckpt among them) also carry a top-level ``centroids`` and
 ``vidcolor.model``; they load unchanged (`centroids_of`, `net_config`). This module is the only reader of checkpoint
 and weight files.
+
+A checkpoint may also store its inference preset, ``vidcolor.preset`` = ``{"name": "cpu_track", "propagator":
+{window, temperature, input_size, embed_mode, ...}, "overrides": ["temperature=0.1", ...] (optional)}``: plain
+`vidcolor.propagate.Propagator` arguments (no ``_target_``: a checkpoint names no code), read by
+`inference_preset` and used by the commands when the command line gives no ``propagator`` (vidcolor.presets).
 """
 
 from __future__ import annotations
@@ -33,6 +38,8 @@ class Loaded(NamedTuple):
 
 
 CENTROIDS_KEY = "criterion.centroids"  # the color bins in the state dict (the loss's buffer)
+PRESET_KEY = "preset"  # checkpoint["vidcolor"]["preset"]: the stored inference preset (see the module docstring)
+PRESET_FIX = "re-ship it with scripts/ship_model.py --preset NAME"
 
 
 def centroids_of(ckpt: dict) -> torch.Tensor | None:
@@ -54,6 +61,58 @@ def net_config(ckpt: dict) -> dict | None:
     if isinstance(hp, dict) and isinstance(hp.get("net"), dict):
         return hp["net"]
     return None
+
+
+def is_plain(value) -> bool:
+    """A config value a checkpoint may hold: None, bool, int, float, str, or a list / tuple of those."""
+    if isinstance(value, (list, tuple)):
+        return all(is_plain(v) for v in value)
+    return value is None or isinstance(value, (bool, int, float, str))
+
+
+def check_preset(preset, source: str) -> dict:
+    """`preset` as a plain dict if it is a well-formed inference preset (a name; `Propagator` arguments of plain
+    values that build a Propagator; optional overrides, a list of str), else one InputError naming `source`."""
+    from dataclasses import fields
+
+    from vidcolor.propagate import Propagator
+
+    if not (isinstance(preset, dict) and isinstance(preset.get("name"), str) and preset["name"]
+            and isinstance(preset.get("propagator"), dict)):
+        raise InputError(f"{source}: the stored inference preset is malformed (a {type(preset).__name__}, not "
+                         f"{{name: str, propagator: dict}}); {PRESET_FIX}")
+    name, values, overrides = preset["name"], dict(preset["propagator"]), preset.get("overrides") or []
+    problems = {"unknown propagator keys": sorted(str(k) for k in values
+                                                 if k not in {f.name for f in fields(Propagator)}),
+                "values that are not plain data": sorted(str(k) for k, v in values.items() if not is_plain(v)),
+                "overrides that are not a list of str": [] if isinstance(overrides, list) and all(
+                    isinstance(o, str) for o in overrides) else [type(overrides).__name__]}
+    for what, found in problems.items():
+        if found:
+            raise InputError(f"{source}: the stored inference preset {name!r} has {what} {found}; {PRESET_FIX}")
+    try:
+        Propagator(**values)
+    except (InputError, TypeError, ValueError) as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({first}); {PRESET_FIX}") from err
+    return {"name": name, "propagator": values, **({"overrides": list(overrides)} if overrides else {})}
+
+
+def make_preset(name: str, values: dict, overrides=()) -> dict:
+    """The stored form of an inference preset: `name`, the propagator config `values` without ``_target_``, and the
+    `overrides` applied to the named preset (checked by `check_preset`)."""
+    plain = {str(k): v for k, v in values.items() if k != "_target_"}
+    return check_preset({"name": str(name), "propagator": plain, "overrides": [str(o) for o in overrides]},
+                        f"preset {name}")
+
+
+def inference_preset(ckpt: dict, source: str | os.PathLike = "checkpoint") -> dict | None:
+    """The inference preset stored in a checkpoint's dict (``vidcolor.preset``: name, propagator values, overrides)
+    or None when it stores none (older checkpoints); a malformed one is one InputError naming `source`."""
+    meta = ckpt.get("vidcolor")
+    if not isinstance(meta, dict) or meta.get(PRESET_KEY) is None:
+        return None
+    return check_preset(meta[PRESET_KEY], str(source))
 
 
 def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
@@ -129,22 +188,45 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
     return Loaded(net.eval(), centroids, config)
 
 
-def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike, card: dict | None = None) -> Path:
+def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike, card: dict | None = None,
+                    preset: dict | None = None) -> Path:
     """Write the inference part of a training checkpoint to `dst` (atomically): the net's weights, the color
-    centroids, the model config and `vidcolor` metadata (+ `card`: how it was trained), no optimizer or loop state.
+    centroids, the model config and `vidcolor` metadata (+ `card`: how it was trained; + `preset`: the inference
+    preset, `make_preset`; else the source's stored one is kept), no optimizer or loop state.
     The result loads with `load_checkpoint` like the original, a few MB instead of three times that; each thing is
     stored once (the bins in the state dict, the model config in hyper_parameters)."""
     loaded = load_checkpoint(src)  # validates the source
     ckpt = read_checkpoint(src)  # its metadata and step (load_checkpoint keeps only what inference needs)
     meta = {k: v for k, v in (ckpt.get("vidcolor") or {}).items() if k != "model"}
-    meta["global_step"] = int(ckpt.get("global_step", 0))
+    meta["global_step"] = int(ckpt.get("global_step", meta.get("global_step", 0)))  # a slim source keeps its step
     if card:
         meta["card"] = dict(card)
+    kept = check_preset(preset, "preset") if preset is not None else inference_preset(ckpt, src)
+    meta.pop(PRESET_KEY, None)
+    if kept is not None:
+        meta[PRESET_KEY] = kept
     state = {f"net.{k}": v.clone() for k, v in loaded.net.state_dict().items()}
     state[CENTROIDS_KEY] = loaded.centroids.clone()
     slim = {"state_dict": state, "vidcolor": meta, "hyper_parameters": {"net": dict(loaded.net.config)}}
     with atomic_path(dst) as tmp:
         torch.save(slim, tmp)
+    return Path(dst)
+
+
+def rewrite_metadata(src: str | os.PathLike, dst: str | os.PathLike, card: dict | None = None,
+                     preset: dict | None = None) -> Path:
+    """Write the checkpoint `src` as it is (every key, the state dict untouched) to `dst` (atomically), with its
+    `card` and / or inference `preset` set: re-tags a shipped model without re-slimming it."""
+    load_checkpoint(src)  # validates the source
+    ckpt = read_checkpoint(src)
+    meta = dict(ckpt.get("vidcolor") or {})
+    if card:
+        meta["card"] = dict(card)
+    if preset is not None:
+        meta[PRESET_KEY] = check_preset(preset, "preset")
+    ckpt["vidcolor"] = meta
+    with atomic_path(dst) as tmp:
+        torch.save(ckpt, tmp)
     return Path(dst)
 
 

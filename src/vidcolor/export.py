@@ -3,7 +3,8 @@
 `export_embedder(net, out_dir, format=...)` writes ``out_dir/backbone.<ext>`` (gray ``N 1 H W`` -> ``N C h w``, the
 2D ResNet shared over frames), ``out_dir/head.<ext>`` (``B T C h w`` -> ``B T D h w``, the 3D head) and
 ``out_dir/embedder.json`` (the format, what the propagator must feed it: gray L/50 - 1 in [-1, 1], stride 8, the
-clip-wise 3D head, and the source checkpoint). Formats: ``export`` (`torch.export` programs, .pt2), ``torchscript``
+clip-wise 3D head, the source checkpoint and its stored inference preset, "preset", when it has one: read back by
+`exported_preset`). Formats: ``export`` (`torch.export` programs, .pt2), ``torchscript``
 (`torch.jit.trace`, .pt: the traced graph keeps N, T, H, W dynamic) and ``onnx`` (torch's ONNX exporter with
 dynamic axes, .onnx, run by onnxruntime). The two parts are exported apart because inference embeds each frame's
 backbone once and runs the head per clip (vidcolor.propagate's embedding rules), exactly as with the eager net.
@@ -33,9 +34,10 @@ SUFFIX = {"torch.export": "pt2", "torchscript": "pt", "onnx": "onnx"}
 
 
 def export_embedder(net, out_dir: str | os.PathLike, source: str = "", example_hw: tuple[int, int] = (256, 256),
-                    format: str = "export") -> Path:
+                    format: str = "export", preset: dict | None = None) -> Path:
     """Write the exported backbone and head of `net` (an `EmbeddingNet`, eval mode) to `out_dir` (atomic folder)
-    in `format` (export | torchscript | onnx)."""
+    in `format` (export | torchscript | onnx); `preset` (the checkpoint's `inference_preset`) goes into the
+    manifest."""
     if format not in FORMATS:
         raise InputError(f"format={format!r} is not known: choose one of {', '.join(FORMATS)}")
     kind = FORMATS[format]
@@ -49,6 +51,8 @@ def export_embedder(net, out_dir: str | os.PathLike, source: str = "", example_h
                 "range": [-1.0, 1.0],
                 "stride": int(net.stride), "dim": int(net.config["dim"]), "temporal": "clip-wise 3D head",
                 "model": dict(net.config), "source": str(source), "torch": torch.__version__}
+    if preset is not None:
+        manifest["preset"] = preset
     with atomic_dir(out_dir) as tmp, torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # jit.trace and the TorchScript-based ONNX exporter warn of deprecation
         files = {part: tmp / f"{part}.{SUFFIX[kind]}" for part in ("backbone", "head")}
@@ -156,6 +160,21 @@ def exported_format(path: str | os.PathLike) -> str:
     if kind not in names:
         raise CheckpointError(f"{Path(path) / MANIFEST}: unknown format {kind!r}; write it with `vidcolor export`")
     return names[kind]
+
+
+def exported_preset(path: str | os.PathLike) -> dict | None:
+    """The inference preset an export folder's embedder.json carries (its checkpoint's), or None; a malformed one
+    is one InputError naming the manifest."""
+    from vidcolor.checkpoint import check_preset
+
+    manifest_path = Path(path) / MANIFEST
+    try:
+        manifest = json.loads(manifest_path.read_text())
+    except (OSError, ValueError) as err:
+        raise CheckpointError(f"{manifest_path}: not a readable embedder manifest ({type(err).__name__}); "
+                              "write the folder with `vidcolor export`") from err
+    preset = manifest.get("preset") if isinstance(manifest, dict) else None
+    return None if preset is None else check_preset(preset, str(manifest_path))
 
 
 def load_exported(path: str | os.PathLike) -> ExportedEmbedder:

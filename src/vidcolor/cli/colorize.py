@@ -14,9 +14,8 @@ import json
 from pathlib import Path
 
 import hydra
-from hydra.utils import instantiate
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from vidcolor.cli import CONF_DIR, user_errors
 from vidcolor.errors import InputError
@@ -32,6 +31,7 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor.data.color import lab_to_rgb, rgb_to_lab
     from vidcolor.io.atomic import atomic_path
     from vidcolor.metrics.colorization import color_error
+    from vidcolor.presets import build_propagator
     from vidcolor.tasks.colors import Colorizer
     from vidcolor.io.video import read_video_limited
     from vidcolor.trackers import embedder_from_config, embedder_name
@@ -48,8 +48,8 @@ def run(cfg: DictConfig) -> dict:
     lab = rgb_to_lab(frames)                                                      # T H W 3
     if centroids is None:                                                         # ckpt=random: bins of the refs
         centroids = fit_colors_from_frames([frames[refs]], k=int(cfg.num_colors), seed=int(cfg.random_seed))
-    colorizer = Colorizer(net, instantiate(cfg.propagator), centroids, decode=cfg.decode,
-                          progress=bool(cfg.progress))
+    propagator, chosen = build_propagator(cfg)  # the model's stored preset unless the command line says
+    colorizer = Colorizer(net, propagator, centroids, decode=cfg.decode, progress=bool(cfg.progress))
     colorized = colorizer(frames, {t: frames[t] for t in refs})                   # T H W 3
     gray = lab_to_rgb(np.concatenate([lab[..., :1], np.zeros_like(lab[..., 1:])], -1))
 
@@ -61,7 +61,7 @@ def run(cfg: DictConfig) -> dict:
     report = {"video": str(cfg.video), "ckpt": str(cfg.ckpt), "embedder": embedder_name(cfg), "num_frames": len(frames), "fps": fps,
               "size_hw": list(frames.shape[1:3]), "reference_frames": refs, "decode": cfg.decode,
               "num_colors": int(len(centroids)),
-              "propagator": OmegaConf.to_container(cfg.propagator, resolve=True), "in_color": in_color}
+              "propagator": chosen.config, "preset": chosen.describe(), "in_color": in_color}
     if in_color:
         err = color_error(colorized, frames)                                      # T, Lab ab units
         others = [t for t in range(len(frames)) if t not in refs]

@@ -11,7 +11,6 @@ import logging
 from pathlib import Path
 
 import hydra
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from vidcolor.cli import CONF_DIR, user_errors
@@ -38,16 +37,18 @@ def davis_sequences(cfg: DictConfig) -> list[str]:
 def run(cfg: DictConfig) -> dict:
     from vidcolor import trackers
     from vidcolor.io.atomic import write_strict_json
+    from vidcolor.presets import build_propagator
 
     out = Path(cfg.paths.output_dir)
     device = trackers.pick_device(cfg.device)
-    propagator = embedder = centroids = None
+    propagator = embedder = centroids = chosen = None
     if cfg.method == "pointer":
         embedder, centroids = trackers.embedder_from_config(cfg, device)
-        propagator = instantiate(cfg.propagator)
+        propagator, chosen = build_propagator(cfg)  # the model's stored preset unless the command line says
     summary = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt, "random_weights": cfg.random_weights,
                "embedder": trackers.embedder_name(cfg) if cfg.method == "pointer" else None,
-               "propagator": OmegaConf.to_container(cfg.propagator), "tasks": {}}
+               "propagator": chosen.config if chosen else OmegaConf.to_container(cfg.propagator),
+               "preset": chosen.describe() if chosen else None, "tasks": {}}
     for task in cfg.tasks:
         if task == "davis":
             from vidcolor.evaluation.davis import evaluate_tracker

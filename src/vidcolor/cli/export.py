@@ -1,7 +1,8 @@
 """`vidcolor export [ckpt=...] [format=export|torchscript|onnx] out=DIR`: the embedding net as exported programs
 (vidcolor/export.py: torch.export, TorchScript or ONNX), then a parity check on a real clip: exported vs eager
 embeddings (the exported files loaded back, ONNX through onnxruntime), max abs difference printed (must be
-<= `tolerance`)."""
+<= `tolerance`). The checkpoint's stored inference preset goes into embedder.json (tracking with the export uses
+it as the checkpoint's would be)."""
 
 from __future__ import annotations
 
@@ -17,13 +18,14 @@ log = logging.getLogger(__name__)
 
 
 def run(cfg: DictConfig) -> float:
-    from vidcolor.checkpoint import load_checkpoint
+    from vidcolor.checkpoint import inference_preset, load_checkpoint, read_checkpoint
     from vidcolor.export import export_embedder, load_exported, parity
     from vidcolor.io.video import read_video
     from vidcolor.inference import embedder_input
 
     net = load_checkpoint(cfg.ckpt).net
-    out = export_embedder(net, cfg.out, source=str(cfg.ckpt), format=str(cfg.format))
+    preset = inference_preset(read_checkpoint(cfg.ckpt), cfg.ckpt)          # carried into embedder.json
+    out = export_embedder(net, cfg.out, source=str(cfg.ckpt), format=str(cfg.format), preset=preset)
     frames, _ = read_video(cfg.parity_video)
     gray, _ = embedder_input(net, frames[: int(cfg.parity_frames)], list(cfg.parity_size) if cfg.parity_size else None)
     diff = parity(net, load_exported(out), gray[None])                                  # 1 T C H W

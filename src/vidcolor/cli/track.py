@@ -12,7 +12,6 @@ import sys
 from pathlib import Path
 
 import hydra
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from vidcolor.cli import CONF_DIR, user_errors
@@ -22,14 +21,15 @@ log = logging.getLogger(__name__)
 
 
 def build_tracker(cfg: DictConfig):
-    """The segment tracker of `cfg.method`, with the model loaded once."""
+    """The segment tracker of `cfg.method`, with the model loaded once (the propagator: vidcolor.presets)."""
     from vidcolor import trackers
+    from vidcolor.presets import build_propagator
 
     embedder = propagator = None
     if cfg.method == "pointer":
         device = trackers.pick_device(cfg.device)
         embedder, _ = trackers.embedder_from_config(cfg, device)
-        propagator = instantiate(cfg.propagator)
+        propagator, _ = build_propagator(cfg)
     return trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow))
 
 
@@ -64,13 +64,21 @@ def run_folder(cfg: DictConfig, out: Path):
     jobs = videos.find_videos(cfg.video, cfg.davis_resolution)
     tracker = build_tracker(cfg)  # once for all videos
     settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames,
-                    propagator=OmegaConf.to_container(cfg.propagator) if cfg.method == "pointer" else None)
+                    propagator=propagator_settings(tracker))
     report = videos.track_folder(tracker, jobs, out, cfg.folder_fps, cfg.max_frames, progress=True,
                                  report=lambda line: tqdm.write(f"{_prog()}: {line}", file=sys.stderr),
                                  settings=settings)
     log.info("%d videos tracked, %d skipped (finished before), %d failed -> %s", len(report.done),
              len(report.skipped), len(report.failed), out)
     return report
+
+
+def propagator_settings(tracker) -> dict | None:
+    """The propagator a tracker runs with, as plain data (done.json), or None for the baselines."""
+    import dataclasses
+
+    propagator = getattr(tracker, "propagator", None)
+    return dataclasses.asdict(propagator) if dataclasses.is_dataclass(propagator) else None
 
 
 def run_in_memory(cfg: DictConfig, tracker, opened, out: Path) -> Path:

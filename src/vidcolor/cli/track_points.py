@@ -7,7 +7,6 @@ import logging
 
 import hydra
 import numpy as np
-from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from vidcolor.cli import CONF_DIR, user_errors
@@ -23,6 +22,7 @@ def run(cfg: DictConfig):
     from vidcolor.io.images import write_rgb
     from vidcolor.io.points import check_inside, read_points, write_tracks
     from vidcolor.io.video import read_video, write_video
+    from vidcolor.presets import build_propagator
     from vidcolor.tasks.keypoints import PointerKeypointTracker
     from vidcolor.viz.skeleton import draw_tracks
     from vidcolor.viz.tiles import strip
@@ -36,7 +36,7 @@ def run(cfg: DictConfig):
     embedder = propagator = None
     if cfg.method == "pointer":
         embedder, _ = trackers.embedder_from_config(cfg)
-        propagator = instantiate(cfg.propagator)
+        propagator, _ = build_propagator(cfg)  # the model's stored preset unless the command line says
     tracker = trackers.keypoint_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.keypoints),
                                         OmegaConf.to_container(cfg.flow))
     visible0 = np.ones(len(xy0), bool)
