@@ -270,3 +270,44 @@ def test_load_photos_skips_unreadable_with_one_warning_and_errors_on_missing_or_
 def test_size_must_be_a_multiple_of_the_stride():
     with pytest.raises(InputError, match="multiple"):
         Ly.layered_clip(texture(64, 64, 0), texture(64, 64, 1), 4, 100, 8, np.random.default_rng(0))
+
+
+# ---------------------------------------------------------------------------------------- in the clip dataset
+
+
+def test_dataset_layered_clips_carry_their_exact_match(tmp_path):
+    from synthetic import make_kinetics_root
+    from vidcolor.data import clips as C
+
+    infos = [C.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=2, size=96)]
+    ds = C.ClipDataset(infos, num_clips=4, size=64, stride=8, layered_prob=1.0)
+    for key in range(4):
+        item = ds[key]
+        match = item["match"]
+        assert match.shape == (64,) and bool((match >= 0).any())
+        assert bool((ds[key]["match"] == match).all()) and bool((ds[key]["gray"] == item["gray"]).all())
+        # the gray input of a matched target cell is that of its match in the last reference (lighting aside)
+        g_t = item["gray"][3, 0].reshape(8, 8, 8, 8).mean((1, 3)).reshape(-1)
+        g_r = item["gray"][2, 0].reshape(8, 8, 8, 8).mean((1, 3)).reshape(-1)
+        ok = match >= 0
+        assert (g_t[ok] - g_r[match[ok]]).abs().mean() < 0.2
+    off = C.ClipDataset(infos, num_clips=2, size=64, stride=8)
+    assert "match" not in off[0]  # off: the paper's batch has no match key
+
+
+def test_dataset_layered_clips_take_foregrounds_from_a_photo_folder(tmp_path):
+    from synthetic import make_kinetics_root
+    from vidcolor.data import clips as C
+
+    infos = [C.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=1, size=96)]
+    photos = tmp_path / "photos"
+    photos.mkdir()
+    cv2.imwrite(str(photos / "a.png"), texture(80, 120, 1, sigma=2))
+    with_photos = C.ClipDataset(infos, num_clips=2, size=64, stride=8, layered_prob=1.0, layered_photos=str(photos))
+    plain = C.ClipDataset(infos, num_clips=2, size=64, stride=8, layered_prob=1.0)
+    assert with_photos.photos == [photos / "a.png"]
+    assert not bool((with_photos[0]["gray"] == plain[0]["gray"]).all())  # other foregrounds
+    with pytest.raises(InputError, match="no such photo folder"):
+        C.ClipDataset(infos, num_clips=2, layered_prob=0.5, layered_photos=str(tmp_path / "missing"))
+    with pytest.raises(InputError, match="layered_prob"):
+        C.ClipDataset(infos, num_clips=2, layered_prob=1.5)

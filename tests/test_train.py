@@ -84,6 +84,7 @@ def test_experiments_compose():
     assert paper.model.objective == "pointer" and paper.model.temperature == 1.0
     assert paper.model.net.stride == 8 and paper.model.net.input == "gray" and paper.data.channel_dropout == 0
     assert paper.data.flow_teacher is None  # no flow-taught matches: the paper's pure colorization
+    assert paper.data.layered_prob == 0  # no layered synthetic clips
     track = compose_train(["experiment=cpu_track"])  # the shipped model's recipe: cpu_emerge + the study's changes
     assert track.data.target_shift > 0 and track.data.photo_prob > 0 and not track.model.net.coords
     assert track.model.match_weight > 0 and not track.model.net.temporal and track.data.size == 256 and track.model.net.backbone_channels == 64

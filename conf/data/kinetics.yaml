@@ -26,3 +26,6 @@ channel_dropout: 0.0      # with model.net.input=lab: each training frame, with 
                           # three Lab input channels zeroed (an information bottleneck of later trackers; 0: off)
 flow_teacher: null        # dis | farneback: real clips also get flow-taught matches (OpenCV flow, forward-backward
                           # checked; data.flow_teacher): the pointer's cross-entropy at them with model.match_weight
+layered_prob: 0.0         # fraction of clips made of layered synthetic motion (data.layered: segments of a photo
+                          # moving over a frame of the clip, exact matches; the match loss with model.match_weight)
+layered_photos: null      # their foreground photos: a folder (scripts/fetch_package_photos.sh), else video frames

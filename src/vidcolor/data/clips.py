@@ -25,6 +25,7 @@ from torch.utils.data import DataLoader, Dataset, Sampler
 
 from vidcolor.data.color import ab_at_resolution, lab_to_input, lightness_to_input, rgb_to_lab
 from vidcolor.data.flow_teacher import FlowTeacher, input_to_uint8
+from vidcolor.data.layered import layered_clip, load_photos, read_photo
 from vidcolor.errors import InputError
 from vidcolor.io.atomic import atomic_path
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VIDEO_EXTS, VideoInfo, list_frames, probe, read_frames_at
@@ -428,9 +429,12 @@ class ClipDataset(Dataset):
     """Random clips of a list of videos. Item ``key`` -> {"gray" T 1 H W, "ab" T 2 h w, "video_idx" long} (+ "lab"
     T 3 H W with input="lab", + "match" with photo_prob > 0 or a flow_teacher).
 
-    flow_teacher ("dis" | "farneback", off in the paper): every clip that is not a moved-photo clip gets the
-    flow-taught matches of its target cells in the last reference (`flow_teacher.FlowTeacher`, computed on the
-    gray input as the net sees it, after augmentation and jitter).
+    flow_teacher ("dis" | "farneback", off in the paper): every clip that is not a synthetic one (moved photo,
+    layered) gets the flow-taught matches of its target cells in the last reference (`flow_teacher.FlowTeacher`,
+    computed on the gray input as the net sees it, after augmentation and jitter).
+    layered_prob (off in the paper): this fraction of clips is layered synthetic motion (`layered.layered_clip`):
+    a frame of the clip as the background, segments of a photo of `layered_photos` (a folder) or, without one,
+    of a frame of another random video moving over it, with the exact match; photo_prob then applies to the rest.
 
     ``order="random"``: each key draws a video uniformly and a start time, from ``np.random.default_rng([seed, key])``
     (training; keys come from `EpochSampler`). ``order="cycle"``: key k uses video ``k % len(videos)`` (a fixed
@@ -444,7 +448,7 @@ class ClipDataset(Dataset):
                  target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
                  photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
                  rescale: Sequence[float] | None = None, input: str = "gray", channel_dropout: float = 0.0,
-                 flow_teacher: str | None = None):
+                 flow_teacher: str | None = None, layered_prob: float = 0.0, layered_photos: str | None = None):
         if not videos:
             raise InputError("no usable videos for clips: check the dataset root and split (see skipped warnings)")
         if size % stride:
@@ -459,8 +463,13 @@ class ClipDataset(Dataset):
                             ("photo_shift", photo_shift), ("photo_scale", photo_scale)):
             if not 0 <= value < 1:
                 raise InputError(f"data.{name}={value}: must be in [0, 1) (a fraction of the crop's side)")
-        if not 0 <= photo_prob <= 1:
-            raise InputError(f"data.photo_prob={photo_prob}: must be a probability in [0, 1]")
+        for name, value in (("photo_prob", photo_prob), ("layered_prob", layered_prob)):
+            if not 0 <= value <= 1:
+                raise InputError(f"data.{name}={value}: must be a probability in [0, 1]")
+        self.layered_prob = float(layered_prob)
+        # the layered clips' foreground photos: a folder (scripts/fetch_package_photos.sh) or, if none, frames of
+        # another training video
+        self.photos = [] if layered_photos is None or self.layered_prob == 0 else load_photos(layered_photos).paths
         if not 0 <= gray_jitter <= 1:
             raise InputError(f"data.gray_jitter={gray_jitter}: must be in [0, 1] (0: off)")
         self.gray_jitter = float(gray_jitter)
@@ -494,6 +503,28 @@ class ClipDataset(Dataset):
         info = self.videos[video_idx]
         return read_frames_at(info.path, sample_clip_times(info, self.num_frames, self.fps, rng), self.folder_fps)
 
+    def foreground_photo(self, rng: np.random.Generator) -> np.ndarray:
+        """A layered clip's foreground ``uint8 H W 3`` RGB: a photo of the folder, else a frame of a random video (a
+        frame that fails to decode is counted as a decode failure and replaced by a frame of another video)."""
+        if self.photos:
+            return read_photo(self.photos[int(rng.integers(len(self.photos)))])
+        for _ in range(self.max_retries + 1):
+            info = self.videos[int(rng.integers(len(self.videos)))]
+            try:
+                return read_frames_at(info.path, [float(rng.uniform(0.0, info.last_frame_sec))], self.folder_fps)[0]
+            except (InputError, OSError, ValueError, RuntimeError) as err:
+                self.count_failure(info.path, err)
+        raise InputError(f"{self.max_retries + 1} frame decodes failed in a row (last: {info.path}); check the "
+                         "videos of this dataset")
+
+    def count_failure(self, path: str, err: Exception) -> None:
+        """One failed decode: counted over all workers, warned about once per video and process."""
+        with self._failures.get_lock():
+            self._failures.value += 1
+        if path not in self._warned:
+            self._warned.add(path)
+            warnings.warn(f"clip decode failed, using another video: {err}", SkippedVideoWarning)
+
     def __getitem__(self, key: int) -> dict[str, torch.Tensor]:
         rng = np.random.default_rng([self.seed, int(key)])
         n = len(self.videos)
@@ -503,12 +534,7 @@ class ClipDataset(Dataset):
                 frames = self.read_clip(video_idx, rng)
                 break
             except (InputError, OSError, ValueError, RuntimeError) as err:
-                with self._failures.get_lock():
-                    self._failures.value += 1
-                path = self.videos[video_idx].path
-                if path not in self._warned:
-                    self._warned.add(path)
-                    warnings.warn(f"clip decode failed, using another video: {err}", SkippedVideoWarning)
+                self.count_failure(self.videos[video_idx].path, err)
                 video_idx = int(rng.integers(n))
         else:
             raise InputError(f"{self.max_retries + 1} clip decodes failed in a row (last: "
@@ -517,7 +543,11 @@ class ClipDataset(Dataset):
         if self.rescale is not None:  # the clip at a random scale, then square crops of the input size (no resize)
             frames = rescale_frames(frames, rng.uniform(*self.rescale))
             side = self.size
-        if self.photo_prob > 0 and rng.random() < self.photo_prob:  # one frame of the clip under a known motion
+        if self.layered_prob > 0 and rng.random() < self.layered_prob:  # segments moving over a frame of the clip
+            background = frames[int(rng.integers(len(frames)))]
+            frames, match = layered_clip(background, self.foreground_photo(rng), self.num_frames, self.size,
+                                         self.stride, rng)
+        elif self.photo_prob > 0 and rng.random() < self.photo_prob:  # one frame of the clip under a known motion
             frames, boxes, mirror = photo_clip(frames[int(rng.integers(len(frames)))], self.num_frames, rng,
                                                self.photo_shift, self.photo_scale, side=side)
             match = box_correspondence(boxes[-1], boxes[-2], self.size, self.stride, mirror)
@@ -534,7 +564,7 @@ class ClipDataset(Dataset):
         if match is None and self.teacher is not None:  # a real clip: the flow teacher's matches, target -> last ref
             gray = item["gray"][:, 0].numpy()  # T S S, the net's input
             match = self.teacher(input_to_uint8(gray[-1]), input_to_uint8(gray[-2]))
-        if self.photo_prob > 0 or self.teacher is not None:  # each target cell's match in the last reference (-1: unknown)
+        if self.photo_prob > 0 or self.layered_prob > 0 or self.teacher is not None:  # -1: unknown
             cells = (self.size // self.stride) ** 2
             item["match"] = torch.from_numpy(match) if match is not None else torch.full((cells,), -1)
         return item

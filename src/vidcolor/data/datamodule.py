@@ -68,7 +68,7 @@ class KineticsClips(L.LightningDataModule):
                  target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
                  photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
                  rescale: Sequence[float] | None = None, input: str = "gray", channel_dropout: float = 0.0,
-                 flow_teacher: str | None = None):
+                 flow_teacher: str | None = None, layered_prob: float = 0.0, layered_photos: str | None = None):
         super().__init__()
         if multiprocessing_context not in START_METHODS:
             raise InputError(f"data.multiprocessing_context={multiprocessing_context}: must be one of "
@@ -141,7 +141,8 @@ class KineticsClips(L.LightningDataModule):
         # recipe options (all off in the paper): the target's own crop, clips made from one frame under known motion
         recipe = dict(target_shift=hp.target_shift, target_scale=hp.target_scale, photo_prob=hp.photo_prob,
                       photo_shift=hp.photo_shift, photo_scale=hp.photo_scale, gray_jitter=hp.gray_jitter,
-                      rescale=hp.rescale, channel_dropout=hp.channel_dropout, flow_teacher=hp.flow_teacher)
+                      rescale=hp.rescale, channel_dropout=hp.channel_dropout, flow_teacher=hp.flow_teacher,
+                      layered_prob=hp.layered_prob, layered_photos=hp.layered_photos)
         self.train_set = ClipDataset(train, hp.clips_per_epoch, augment=hp.augment, order="random", **common,
                                      **recipe)
         if val:
