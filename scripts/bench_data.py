@@ -4,6 +4,9 @@
 
 Both methods load the same clips (same videos and times, seeded) in one process, one thread, and must give
 identical frames; each is timed for decoding alone and for the whole item (decode + resize + Lab + tensors).
+Then the dataset's whole item under the recipes of the tracking studies, side by side: the paper's (no
+augmentation), the shipped cpu_track recipe (crops, target jitter, moved-photo clips), and that recipe with the
+flow teacher (DIS, Farneback) or layered synthetic clips: what the motion signals cost a loader worker.
 """
 
 from __future__ import annotations
@@ -39,7 +42,6 @@ def main() -> None:
     torch.set_num_threads(1)
 
     index = build_index(Path(args.root) / args.split, clip_span_sec(4, 6.0))
-    ds = ClipDataset(index.videos, args.clips, size=args.size, seed=args.seed)
     plan = []  # (video path, times): the clips both methods load
     for key in range(args.clips):
         rng = np.random.default_rng([args.seed, key])
@@ -58,18 +60,26 @@ def main() -> None:
         item_s = time.perf_counter() - t0
         results[name] = {"decode_clips_per_s": args.clips / decode_s, "item_clips_per_s": args.clips / item_s}
     identical = all(np.array_equal(a, b) for a, b in zip(*frames_by_method.values()))
-    t0 = time.perf_counter()
-    for key in range(args.clips):
-        ds[key]
-    results["ClipDataset.__getitem__"] = {"item_clips_per_s": args.clips / (time.perf_counter() - t0)}
+    track = dict(augment=True, target_shift=0.25, target_scale=0.15, photo_prob=0.5)  # conf/experiment/cpu_track
+    recipes = {"ClipDataset (paper)": {}, "  cpu_track recipe": track,
+               "  + flow teacher dis": {**track, "flow_teacher": "dis"},
+               "  + flow teacher farneback": {**track, "flow_teacher": "farneback"},
+               "  + layered 0.5 (photo 0)": {**track, "photo_prob": 0.0, "layered_prob": 0.5}}
+    for name, recipe in recipes.items():
+        ds = ClipDataset(index.videos, args.clips, size=args.size, seed=args.seed, **recipe)
+        ds[0]  # warm up
+        t0 = time.perf_counter()
+        for key in range(args.clips):
+            ds[key]
+        results[name] = {"item_clips_per_s": args.clips / (time.perf_counter() - t0)}
 
     seek, whole = results["seek (project)"], results["whole video"]
     print(f"{args.clips} clips of 4 frames at 6 fps, {args.size}x{args.size}, from {len(index.videos)} videos "
           f"in {args.root} (1 thread)")
-    print(f"{'method':<26}{'decode clips/s':>16}{'item clips/s':>14}")
+    print(f"{'method':<30}{'decode clips/s':>16}{'item clips/s':>14}")
     for name, r in results.items():
         decode = f"{r['decode_clips_per_s']:.1f}" if "decode_clips_per_s" in r else "-"
-        print(f"{name:<26}{decode:>16}{r['item_clips_per_s']:>14.1f}")
+        print(f"{name:<30}{decode:>16}{r['item_clips_per_s']:>14.1f}")
     print(f"speed-up (decode): {seek['decode_clips_per_s'] / whole['decode_clips_per_s']:.1f}x; "
           f"frames identical: {identical}")
     out = {"root": str(args.root), "clips": args.clips, "size": args.size, "num_videos": len(index.videos),
