@@ -427,7 +427,7 @@ class ResumableLoader(DataLoader):
 
 class ClipDataset(Dataset):
     """Random clips of a list of videos. Item ``key`` -> {"gray" T 1 H W, "ab" T 2 h w, "video_idx" long} (+ "lab"
-    T 3 H W with input="lab", + "match" with photo_prob > 0 or a flow_teacher).
+    T 3 H W with input="lab", + "match" with photo_prob > 0, layered_prob > 0 or a flow_teacher).
 
     flow_teacher ("dis" | "farneback", off in the paper): every clip that is not a synthetic one (moved photo,
     layered) gets the flow-taught matches of its target cells in the last reference (`flow_teacher.FlowTeacher`,
