@@ -7,4 +7,4 @@ sample_dir: ${paths.root_dir}/assets/sample
 output_dir: ${hydra:runtime.output_dir}
 # the model shipped with the repository (assets/models/cpu_track/card.md): the default ckpt of eval, track,
 # colorize and embed-pca
-default_model: ${paths.root_dir}/assets/models/cpu_track/model.ckpt
+default_model: ${shipped_model:}    # vidcolor.resources: $VIDCOLOR_MODEL, the package data, else assets/models/

@@ -120,6 +120,10 @@ def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
     anything else is one CheckpointError naming the file."""
     path = Path(path)
     if not path.is_file():
+        from vidcolor.resources import model_locations, shipped_model
+
+        if path in model_locations():  # the shipped model (the default ckpt): say every place it was looked for
+            shipped_model(required=True)
         raise CheckpointError(f"{path}: checkpoint not found; pass the .ckpt written by `vidcolor train` "
                               "(outputs/<run>/checkpoints/last.ckpt)")
     try:

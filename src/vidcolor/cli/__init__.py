@@ -1,9 +1,9 @@
 """Thin Hydra entry points: parse config, call library code, nothing else."""
 
-from pathlib import Path
+from vidcolor.resources import conf_dir, repo_root, shipped_model
 
-# conf/ lives at the repository root (lightning-hydra-template layout); the package is installed editable from it.
-CONF_DIR = str(Path(__file__).resolve().parents[3] / "conf")
+# The configs: the package data of a wheel install, else conf/ at the repository root (vidcolor.resources).
+CONF_DIR = conf_dir()
 PROG: str | None = None  # "vidcolor <command>" when started through `vidcolor` (cli/main.py sets it)
 
 
@@ -37,9 +37,13 @@ def user_errors(fn):
 def _register_resolvers() -> None:
     from omegaconf import OmegaConf
 
-    # ${repo_root:} -> the repository root, whatever the current directory (configs name data relative to it)
+    # ${repo_root:} -> the repository root, whatever the current directory (configs name data relative to it); an
+    # installed package outside a checkout: the current directory
     if not OmegaConf.has_resolver("repo_root"):
-        OmegaConf.register_new_resolver("repo_root", lambda: str(Path(CONF_DIR).parent))
+        OmegaConf.register_new_resolver("repo_root", repo_root)
+    # ${shipped_model:} -> the shipped checkpoint: package data, else the checkout's assets/models/ (paths.default_model)
+    if not OmegaConf.has_resolver("shipped_model"):
+        OmegaConf.register_new_resolver("shipped_model", shipped_model)
 
 
 _register_resolvers()

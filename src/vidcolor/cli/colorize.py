@@ -27,15 +27,13 @@ COLOR_VIDEO_MIN_AB = 2.0
 def run(cfg: DictConfig) -> dict:
     import torch
 
-    from vidcolor.data.bins import fit_colors_from_frames
+    from vidcolor.api import Model
     from vidcolor.data.color import lab_to_rgb, rgb_to_lab
     from vidcolor.io.atomic import atomic_path
-    from vidcolor.metrics.colorization import color_error
-    from vidcolor.presets import build_propagator
-    from vidcolor.tasks.colors import Colorizer
-    from vidcolor.io.video import read_video_limited
-    from vidcolor.trackers import embedder_from_config, embedder_name
     from vidcolor.io.images import write_rgb
+    from vidcolor.io.video import read_video_limited
+    from vidcolor.metrics.colorization import color_error
+    from vidcolor.trackers import embedder_name
     from vidcolor.viz.pca import write_mp4
     from vidcolor.viz.tiles import strip
 
@@ -44,13 +42,12 @@ def run(cfg: DictConfig) -> dict:
     refs = [int(t) for t in cfg.reference_frames]
     if not refs or not all(0 <= t < len(frames) for t in refs):
         raise InputError(f"{cfg.video}: reference_frames={refs} must be frame indices in 0..{len(frames) - 1}")
-    net, centroids = embedder_from_config(cfg)
+    model = Model.from_config(cfg)  # the model's stored preset unless the command line says
     lab = rgb_to_lab(frames)                                                      # T H W 3
-    if centroids is None:                                                         # ckpt=random: bins of the refs
-        centroids = fit_colors_from_frames([frames[refs]], k=int(cfg.num_colors), seed=int(cfg.random_seed))
-    propagator, chosen = build_propagator(cfg)  # the model's stored preset unless the command line says
-    colorizer = Colorizer(net, propagator, centroids, decode=cfg.decode, progress=bool(cfg.progress))
-    colorized = colorizer(frames, {t: frames[t] for t in refs})                   # T H W 3
+    # ckpt=random and embedders without color bins: k-means bins of the references (the API fits them)
+    colorized = model.colorize(frames, refs, decode=cfg.decode, num_colors=int(cfg.num_colors),
+                               seed=int(cfg.random_seed), progress=bool(cfg.progress))   # T H W 3
+    num_colors = len(model.centroids) if model.centroids is not None else int(cfg.num_colors)
     gray = lab_to_rgb(np.concatenate([lab[..., :1], np.zeros_like(lab[..., 1:])], -1))
 
     out = Path(str(cfg.out))
@@ -60,8 +57,8 @@ def run(cfg: DictConfig) -> dict:
     write_rgb(out / "strip.png", strip(rows, max_columns=int(cfg.strip_columns)))
     report = {"video": str(cfg.video), "ckpt": str(cfg.ckpt), "embedder": embedder_name(cfg), "num_frames": len(frames), "fps": fps,
               "size_hw": list(frames.shape[1:3]), "reference_frames": refs, "decode": cfg.decode,
-              "num_colors": int(len(centroids)),
-              "propagator": chosen.config, "preset": chosen.describe(), "in_color": in_color}
+              "num_colors": num_colors,
+              "propagator": model.chosen.config, "preset": model.preset, "in_color": in_color}
     if in_color:
         err = color_error(colorized, frames)                                      # T, Lab ab units
         others = [t for t in range(len(frames)) if t not in refs]

@@ -21,16 +21,15 @@ log = logging.getLogger(__name__)
 
 
 def build_tracker(cfg: DictConfig):
-    """The segment tracker of `cfg.method`, with the model loaded once (the propagator: vidcolor.presets)."""
+    """The segment tracker of `cfg.method`, with the model loaded once: method=pointer is the API's
+    (`vidcolor.api.Model.from_config(cfg).segment_tracker()`: the propagator of vidcolor.presets), the baselines
+    are vidcolor.trackers'."""
     from vidcolor import trackers
-    from vidcolor.presets import build_propagator
+    from vidcolor.api import Model
 
-    embedder = propagator = None
     if cfg.method == "pointer":
-        device = trackers.pick_device(cfg.device)
-        embedder, _ = trackers.embedder_from_config(cfg, device)
-        propagator, _ = build_propagator(cfg)
-    return trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow))
+        return Model.from_config(cfg).segment_tracker()
+    return trackers.segment_tracker(cfg.method, flow=OmegaConf.to_container(cfg.flow))
 
 
 def run(cfg: DictConfig):

@@ -13,17 +13,14 @@ from vidcolor.cli import CONF_DIR, user_errors
 
 log = logging.getLogger(__name__)
 
-LOST_SCORE = 1e-3  # a point whose label peak fell below this has lost its mass: its arg-max is an arbitrary cell
-
 
 def run(cfg: DictConfig):
     from vidcolor import trackers
+    from vidcolor.api import Model
     from vidcolor.io.atomic import writable_dir
     from vidcolor.io.images import write_rgb
     from vidcolor.io.points import check_inside, read_points, write_tracks
     from vidcolor.io.video import read_video, write_video
-    from vidcolor.presets import build_propagator
-    from vidcolor.tasks.keypoints import PointerKeypointTracker
     from vidcolor.viz.skeleton import draw_tracks
     from vidcolor.viz.tiles import strip
 
@@ -33,22 +30,14 @@ def run(cfg: DictConfig):
     if cfg.max_frames:
         frames = frames[: cfg.max_frames]
     check_inside(xy0, names, frames.shape[1:3], cfg.points)
-    embedder = propagator = None
-    if cfg.method == "pointer":
-        embedder, _ = trackers.embedder_from_config(cfg)
-        propagator, _ = build_propagator(cfg)  # the model's stored preset unless the command line says
-    tracker = trackers.keypoint_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.keypoints),
-                                        OmegaConf.to_container(cfg.flow))
-    visible0 = np.ones(len(xy0), bool)
-    if isinstance(tracker, PointerKeypointTracker):
-        tracker.progress = True
-        track = tracker.track(frames, xy0, visible0)
-        xy, visible, score = track.xy, track.visible.copy(), track.score
-        lost = score < LOST_SCORE
-        lost[0] = False
-        visible[lost], xy[lost] = False, np.nan
+    if cfg.method == "pointer":  # the API (the model's stored preset unless the command line says; the lost rule)
+        model = Model.from_config(cfg)
+        tracks = model.track_points(frames, dict(zip(names, xy0)), keypoints=OmegaConf.to_container(cfg.keypoints),
+                                    progress=True)
+        xy, visible, score = tracks.xy, tracks.visible, tracks.score
     else:  # baselines give positions only
-        xy = np.asarray(tracker(frames, xy0, visible0), np.float32)
+        tracker = trackers.keypoint_tracker(cfg.method, flow=OmegaConf.to_container(cfg.flow))
+        xy = np.asarray(tracker(frames, xy0, np.ones(len(xy0), bool)), np.float32)
         visible = np.isfinite(xy).all(-1)
         score = visible.astype(np.float32)
     csv_path, json_path = write_tracks(out, names, xy, visible, score)

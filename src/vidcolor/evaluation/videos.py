@@ -69,8 +69,21 @@ class OpenedVideo:
 
 def read_first_mask(mask_path, size_hw: tuple[int, int]) -> np.ndarray:
     """The first-frame mask ``uint8 H W`` as the scorer reads it (255 = void -> background), checked: the video's
-    size, at least one object."""
-    mask = read_label_png(mask_path)
+    size, at least one object (`check_first_mask`)."""
+    return check_first_mask(read_label_png(mask_path), size_hw, mask_path)
+
+
+def check_first_mask(mask: np.ndarray, size_hw: tuple[int, int], mask_path="first mask") -> np.ndarray:
+    """A first-frame mask of object ids (``int H W``, 0..255) checked as `vidcolor track` checks it: the video's
+    size, at least one object; 255 (DAVIS void) becomes background. Returns ``uint8 H W``; `mask_path` names it in
+    the one-line InputError."""
+    mask = np.asarray(mask)
+    if mask.ndim != 2 or not (np.issubdtype(mask.dtype, np.integer) or mask.dtype == bool):
+        raise InputError(f"{mask_path}: a first-frame mask is H W integer object ids, got {mask.dtype} {mask.shape}")
+    if mask.size and (int(mask.min()) < 0 or int(mask.max()) > 255):
+        raise InputError(f"{mask_path}: object ids must lie in 0..255 (255 = void), got "
+                         f"{int(mask.min())}..{int(mask.max())}")
+    mask = mask.astype(np.uint8, copy=False)
     if mask.shape != tuple(size_hw):
         raise InputError(f"{mask_path}: mask is {mask.shape[1]}x{mask.shape[0]} but the video is "
                          f"{size_hw[1]}x{size_hw[0]}; give the first frame's mask at the video's size")
@@ -84,13 +97,16 @@ def read_first_mask(mask_path, size_hw: tuple[int, int]) -> np.ndarray:
 
 def open_video(video, mask_path, folder_fps: float = 30.0, max_frames: int | None = None) -> OpenedVideo:
     """Probe a video and read its first-frame mask (before any model work): one InputError for a missing or
-    unreadable video or a bad mask."""
+    unreadable video or a bad mask. mask_path: a PNG (`read_first_mask`) or an array of ids (`check_first_mask`)."""
     video = Path(video)
     if not video.exists():
         raise InputError(f"{video}: does not exist; give a video file, a folder of frames, a folder of videos "
                          "or a DAVIS root")
     info = probe(video, folder_fps=folder_fps)
-    mask = read_first_mask(mask_path, (info.height, info.width))
+    if isinstance(mask_path, np.ndarray):
+        mask = check_first_mask(mask_path, (info.height, info.width))
+    else:
+        mask = read_first_mask(mask_path, (info.height, info.width))
     num_frames = min(info.num_frames, max_frames) if max_frames else info.num_frames
     return OpenedVideo(video, info.fps, num_frames, mask)
 

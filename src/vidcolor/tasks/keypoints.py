@@ -110,6 +110,9 @@ def decode_keypoints(labels: torch.Tensor, image_hw: tuple[int, int], decode: De
     return grid_to_image_xy(uv, image_hw, (h, w)).float(), score
 
 
+LOST_SCORE = 1e-3  # a point whose label peak fell below this has lost its mass: its arg-max is an arbitrary cell
+
+
 @dataclass
 class KeypointTrack:
     """xy: float32 T J 2 (x, y) image px, NaN where not tracked; visible: bool T J; score: float32 T J (peak value)."""
@@ -117,6 +120,15 @@ class KeypointTrack:
     xy: np.ndarray
     visible: np.ndarray
     score: np.ndarray
+
+    def without_lost(self, min_score: float = LOST_SCORE) -> "KeypointTrack":
+        """The rule of `vidcolor track-points` and the API: after frame 0, a point whose score fell below
+        `min_score` is not visible and has no position (NaN) in that frame. A new track; this one is unchanged."""
+        xy, visible = self.xy.copy(), self.visible.copy()
+        lost = self.score < min_score                                                    # T J
+        lost[0] = False
+        visible[lost], xy[lost] = False, np.nan
+        return KeypointTrack(xy, visible, self.score)
 
 
 def check_keypoint_inputs(frames, keypoints0, visible0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

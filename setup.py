@@ -1,0 +1,33 @@
+"""Build hook: a wheel carries the Hydra configs and the shipped model as package data (vidcolor.resources).
+
+The repository keeps them at its root (conf/, assets/models/cpu_track/); a wheel built from it gets copies under
+vidcolor/conf/ and vidcolor/models/cpu_track/. An editable install copies nothing: it runs from the checkout,
+whose folders vidcolor.resources finds directly. Everything else is in pyproject.toml.
+"""
+
+import shutil
+from pathlib import Path
+
+from setuptools import setup
+from setuptools.command.build_py import build_py
+
+ROOT = Path(__file__).resolve().parent
+MODEL = ROOT / "assets" / "models" / "cpu_track"
+MODEL_FILES = ("model.ckpt", "card.md", "card.json")
+
+
+class build_py_with_data(build_py):  # noqa: N801 - setuptools' command naming
+    def run(self):
+        super().run()
+        if getattr(self, "editable_mode", False):
+            return
+        package = Path(self.build_lib) / "vidcolor"
+        shutil.copytree(ROOT / "conf", package / "conf", dirs_exist_ok=True,
+                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        (package / "models" / "cpu_track").mkdir(parents=True, exist_ok=True)
+        for name in MODEL_FILES:
+            if (MODEL / name).is_file():
+                shutil.copy2(MODEL / name, package / "models" / "cpu_track" / name)
+
+
+setup(cmdclass={"build_py": build_py_with_data})

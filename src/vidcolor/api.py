@@ -1,0 +1,420 @@
+"""The Python API: load a model once, then track masks and points, colorize and embed any video.
+
+    import vidcolor
+
+    model = vidcolor.load()                              # the shipped model, with its stored preset (cpu_track)
+    masks = model.track("dog.mp4", "dog_first_mask.png")     # np.uint8 T H W object ids (0 = background)
+    for mask in model.stream("long.mp4", first_mask):    # one np.uint8 H W mask per frame, as they come
+        ...
+    tracks = model.track_points("dog.mp4", [[120.0, 85.5]])  # (x, y) pixels of frame 0 -> PointTracks
+    colors = model.colorize("gray.mp4", reference_frames=[0])  # np.uint8 T H W 3
+    feats = model.embed(frames)                          # torch.float32 T D h w
+
+Conventions (as everywhere in vidcolor):
+- ``video``: a video file (mp4/avi/mkv/webm/mov), a folder of frame images, an array ``np.uint8 T H W 3`` RGB, or
+  an iterable of ``np.uint8 H W 3`` RGB frames (an iterator is read once, frame by frame).
+- masks: ``int H W`` object ids 1..K, 0 background; 255 in a mask (DAVIS void) counts as background. A mask is an
+  array or a PNG path (palette or gray ids, or a 0/255 binary PNG), read as `vidcolor track` reads it.
+- points: ``(x, y)`` pixels of the first frame as read, 0-based, x to the right and y down; ``J 2`` array-like,
+  a mapping ``{name: (x, y)}`` or a .json / .csv path (`vidcolor.io.points`).
+- presets: ``propagator=None`` (the model's own: its stored preset, else `cpu_track`), a preset name of
+  ``conf/propagator/`` (``"paper"``, ``"crw"``, ``"local"``, ...), a mapping of `Propagator` fields changed on the
+  model's own (``{"temperature": 0.1}``: the command line's ``propagator.temperature=0.1``), or a `Propagator`.
+- bad input (a missing file, a mask of the wrong size, a point outside the frame) raises one-line
+  `vidcolor.InputError` / `vidcolor.CheckpointError`.
+
+The same code runs the commands: `vidcolor track`, `track-points` and `colorize` build their `Model` with
+`Model.from_config` and give the same masks, points and colors bit for bit at the same settings.
+
+Heavy imports (torch, Hydra, the model code) are made inside the functions that need them, so that
+``import vidcolor`` stays light; this module itself imports only the standard library and numpy.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import os
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Union
+
+import numpy as np
+
+from vidcolor.errors import InputError
+
+if TYPE_CHECKING:
+    import torch
+    from omegaconf import DictConfig
+
+    from vidcolor.presets import Chosen
+    from vidcolor.propagate import Propagator
+    from vidcolor.tasks.segments import PointerSegmentTracker
+
+VideoLike = Union[str, os.PathLike, np.ndarray, Iterable[np.ndarray]]
+MaskLike = Union[str, os.PathLike, np.ndarray]
+PointsLike = Union[str, os.PathLike, np.ndarray, Sequence[Sequence[float]], Mapping[str, Sequence[float]]]
+PropagatorLike = Union[None, str, Mapping[str, Any], "Propagator"]
+DEFAULT_FOLDER_FPS = 30.0  # frame rate given to a folder of frames (the commands' folder_fps)
+
+__all__ = ["Model", "PointTracks", "load"]
+
+
+@dataclass
+class PointTracks:
+    """Tracks of J points over T frames (as `vidcolor track-points` writes them to points.csv / points.json).
+
+    names: J point names (from the file, else "0", "1", ...);
+    xy: ``float32 T J 2`` (x, y) pixels, NaN where a point is not visible; frame 0 is the given points exactly;
+    visible: ``bool T J`` (carried from frame 0; False from the frame a point's label mass vanished, score < 0.001);
+    score: ``float32 T J`` the peak of each point's propagated label map.
+    """
+
+    names: list[str]
+    xy: np.ndarray
+    visible: np.ndarray
+    score: np.ndarray
+
+
+def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str, Any] | None = None,
+         propagator: PropagatorLike = None, device: str = "auto") -> Model:
+    """A `Model`: the embedding network loaded once, with the propagator it tracks with by default.
+
+    model: None (the shipped model, `vidcolor.resources.shipped_model`), a checkpoint from `vidcolor train`, a
+      folder from `vidcolor export`, or ``"random"`` (the paper net with random weights, the no-learning reference);
+    embedder: an ``embedder=`` option of the commands (``"onnx"``, ``"module"``, ...; `model` is then its
+      ``path``), or a mapping with its ``kind`` and fields, e.g. ``{"kind": "module", "net": {"_target_": ...},
+      "layers": [...], "input": "rgb"}`` (conf/embedder/<kind>.yaml fills in the rest);
+    propagator: the default of every call (module docstring); None: the model's stored preset, else `cpu_track`
+      (the `track` command's default);
+    device: "auto" (cuda when available), "cpu", "cuda", ...
+    """
+    from omegaconf import OmegaConf
+
+    overrides: list[str] = []
+    fields: dict[str, Any] = {}
+    if isinstance(embedder, str):
+        overrides.append(f"embedder={embedder}")
+    elif isinstance(embedder, Mapping):
+        fields = {str(k): v for k, v in embedder.items() if k != "kind"}
+        if "kind" in embedder:
+            overrides.append(f"embedder={embedder['kind']}")
+    elif embedder is not None:
+        raise InputError(f"embedder={embedder!r}: give an embedder= option name or a mapping of its fields")
+    cfg = compose("track", overrides)
+    with _open_struct(cfg):
+        if model is not None:
+            key = "embedder.path" if "path" in cfg.embedder else "ckpt"
+            OmegaConf.update(cfg, key, str(model), merge=False)
+        if fields:
+            cfg.embedder = OmegaConf.merge(cfg.embedder, fields)
+        cfg.device = device
+    loaded = Model.from_config(cfg, overrides=[])  # no command line: the stored preset wins, as in the commands
+    if propagator is not None:
+        loaded.propagator = loaded.resolve_propagator(propagator)
+        loaded.preset, loaded.chosen = _describe(propagator), None
+    return loaded
+
+
+class Model:
+    """An embedding network and its default propagator; every method is stateless between calls.
+
+    embedder: the network (`vidcolor.inference` states what it is fed: gray L/50 - 1, lab or rgb, and its
+      stride); centroids: ``float32 K 2`` Lab ab color bins it was trained with, or None (exports, modules,
+      random weights without a checkpoint); propagator: the `Propagator` used when a call gives none; preset: one
+      line saying which propagator that is and why (e.g. ``cpu_track (stored in the model ...)``).
+    """
+
+    def __init__(self, embedder: Any, propagator: Propagator, centroids: Any = None, preset: str = "",
+                 chosen: Chosen | None = None):
+        self.embedder, self.propagator, self.centroids, self.preset = embedder, propagator, centroids, preset
+        self.chosen = chosen  # how vidcolor.presets chose the propagator (config, name, why); None when given
+
+    @classmethod
+    def from_config(cls, cfg: DictConfig, overrides: Sequence[str] | None = None) -> Model:
+        """The model of a command config (conf/track.yaml, track_points.yaml, colorize.yaml, ...): its ``embedder``
+        group and short keys (``ckpt=``, ``device=``), and the propagator `vidcolor.presets.build_propagator`
+        chooses (overrides None: the running Hydra job's command line)."""
+        from vidcolor.embedders import from_config
+        from vidcolor.presets import build_propagator
+        from vidcolor.trackers import pick_device
+
+        embedder, centroids = from_config(cfg, pick_device(cfg.device))
+        propagator, chosen = build_propagator(cfg, overrides)
+        return cls(embedder, propagator, centroids, chosen.describe(), chosen)
+
+    def __repr__(self) -> str:
+        return f"Model({type(self.embedder).__name__}, propagator={self.preset or self.propagator!r})"
+
+    # -- presets ---------------------------------------------------------------------------------------------------
+
+    def resolve_propagator(self, propagator: PropagatorLike = None) -> Propagator:
+        """The `Propagator` a call runs with: None -> the model's; a name -> conf/propagator/<name>.yaml; a mapping ->
+        the model's with those fields changed; a Propagator -> itself."""
+        from vidcolor.propagate import Propagator
+
+        if propagator is None:
+            return self.propagator
+        if isinstance(propagator, Propagator):
+            return propagator
+        if isinstance(propagator, str):
+            from vidcolor.presets import compose_preset
+
+            return Propagator(**compose_preset(propagator)["propagator"])
+        if isinstance(propagator, Mapping):
+            known = {f.name for f in dataclasses.fields(Propagator)}
+            unknown = sorted(str(k) for k in propagator if k not in known)
+            if unknown:
+                raise InputError(f"propagator fields {unknown} are not known; choose among {', '.join(sorted(known))}")
+            return dataclasses.replace(self.propagator, **propagator)
+        raise InputError(f"propagator={propagator!r}: give a preset name, a mapping of fields or a Propagator")
+
+    # -- masks ------------------------------------------------------------------------------------------------------
+
+    def segment_tracker(self, propagator: PropagatorLike = None, progress: bool = False) -> PointerSegmentTracker:
+        """The SegmentTracker behind `track` / `stream` (`vidcolor.tasks.segments.PointerSegmentTracker`):
+        ``tracker(frames uint8 T H W 3, first_mask int H W) -> uint8 T H W`` and ``tracker.stream(frames,
+        first_mask)`` yielding ``(frame, mask)`` pairs."""
+        from vidcolor.tasks.segments import PointerSegmentTracker
+
+        return PointerSegmentTracker(self.embedder, self.resolve_propagator(propagator), progress=progress)
+
+    def stream(self, video: VideoLike, first_mask: MaskLike, *, propagator: PropagatorLike = None,
+               max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
+               progress: bool = False) -> Iterator[np.ndarray]:
+        """Track the objects of `first_mask` through `video`, yielding one ``np.uint8 H W`` mask of object ids per
+        frame as soon as it exists (frame 0: the given mask, void as background). Frames are read, embedded and
+        propagated one at a time: memory does not grow with the video's length. max_frames: only the first N."""
+        frames, mask, num_frames = _open_frames(video, first_mask, max_frames, folder_fps)
+        tracker = self.segment_tracker(propagator, progress)
+        for _, out in tracker.stream(frames, mask, num_frames=num_frames):
+            yield out
+
+    def track(self, video: VideoLike, first_mask: MaskLike, *, propagator: PropagatorLike = None,
+              max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
+              progress: bool = False) -> np.ndarray:
+        """Track the objects of `first_mask` through `video`: ``np.uint8 T H W`` object ids (0 = background), the
+        masks `vidcolor track` writes (masks/<t>.png). The masks are held; frames are not (see `stream`)."""
+        masks = list(self.stream(video, first_mask, propagator=propagator, max_frames=max_frames,
+                                 folder_fps=folder_fps, progress=progress))
+        return np.stack(masks)                                                   # T H W
+
+    def track_to(self, video: str | os.PathLike, first_mask: MaskLike, out: str | os.PathLike, *,
+                 propagator: PropagatorLike = None, max_frames: int | None = None,
+                 folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False) -> Path:
+        """Track a video file or frame folder and write what `vidcolor track` writes into `out`, frame by frame:
+        ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4`` and
+        ``strip.png``. Returns `out`."""
+        from vidcolor.evaluation import videos
+        from vidcolor.io.atomic import writable_dir
+
+        out = writable_dir(out)
+        opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
+        videos.track_video(self.segment_tracker(propagator), opened, out, max_frames, progress=progress,
+                           folder_fps=folder_fps)
+        return out
+
+    # -- points -----------------------------------------------------------------------------------------------------
+
+    def track_points(self, video: VideoLike, points: PointsLike, *, propagator: PropagatorLike = None,
+                     max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
+                     keypoints: Mapping[str, Any] | None = None, progress: bool = False) -> PointTracks:
+        """Track first-frame points through `video` (read whole): `PointTracks` with ``xy float32 T J 2`` (x, y)
+        pixels. A point whose label mass vanishes (score < 0.001) is not visible from then on (NaN position);
+        occlusion is otherwise not detected. keypoints: how points become labels (conf/keypoints/default.yaml:
+        encode binary | gaussian, sigma, decode argmax | soft_topk)."""
+        from vidcolor.io.points import check_inside
+        from vidcolor.tasks.keypoints import PointerKeypointTracker
+
+        frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
+        names, xy0, source = _read_points(points)
+        check_inside(xy0, names, frames.shape[1:3], source)
+        tracker = PointerKeypointTracker(self.embedder, self.resolve_propagator(propagator), **dict(keypoints or {}),
+                                         progress=progress)
+        track = tracker.track(frames, xy0, np.ones(len(xy0), bool)).without_lost()
+        return PointTracks(names, track.xy, track.visible, track.score)
+
+    # -- colors -----------------------------------------------------------------------------------------------------
+
+    def colorize(self, video: VideoLike, reference_frames: Sequence[int] | Mapping[int, np.ndarray] = (0,), *,
+                 decode: str = "expected", propagator: PropagatorLike = None, max_frames: int | None = None,
+                 folder_fps: float = DEFAULT_FOLDER_FPS, num_colors: int = 16, seed: int = 0,
+                 progress: bool = False) -> np.ndarray:
+        """Colorize `video` (read whole; only each frame's L is used) from the true colors of its reference frames:
+        ``np.uint8 T H W 3`` RGB, each frame's own L with propagated ab (paper Sec. 4.2).
+
+        reference_frames: frame indices whose own colors are given (the paper: [0]), or {index: ``uint8 H W 3``
+        RGB image}; decode: "expected" (sum_k p_k centroid_k) or "argmax". A model without color bins (random
+        weights, exports, modules) gets `num_colors` k-means bins fitted on the references (seeded by `seed`)."""
+        from vidcolor.data.bins import fit_colors_from_frames
+        from vidcolor.tasks.colors import Colorizer
+
+        frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
+        if isinstance(reference_frames, Mapping):
+            refs = {int(t): np.asarray(image) for t, image in reference_frames.items()}
+            references = np.stack(list(refs.values())) if refs else np.zeros((0, 1, 1, 3), np.uint8)   # R H W 3
+        else:
+            indices = [int(t) for t in reference_frames]
+            if not indices or not all(0 <= t < len(frames) for t in indices):
+                raise InputError(f"reference_frames={indices} must be frame indices in 0..{len(frames) - 1}")
+            refs, references = {t: frames[t] for t in indices}, frames[indices]                  # R H W 3
+        centroids = self.centroids
+        if centroids is None:                                                    # no bins of its own: the refs'
+            centroids = fit_colors_from_frames([references], k=int(num_colors), seed=int(seed))
+        colorizer = Colorizer(self.embedder, self.resolve_propagator(propagator), centroids, decode=decode,  # type: ignore[arg-type]
+                              progress=progress)
+        return colorizer(frames, refs)                                           # T H W 3
+
+    # -- embeddings -------------------------------------------------------------------------------------------------
+
+    def embed(self, frames: VideoLike, *, clip_len: int = 4, max_frames: int | None = None,
+              folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False) -> torch.Tensor:
+        """Embeddings of every frame as read (no resize): ``torch.float32 T D h w`` on the CPU, h w = ceil(H / s),
+        ceil(W / s) for the net's stride s (8); a clip-wise net embeds consecutive clips of `clip_len` frames, as
+        `vidcolor embed-pca` does."""
+        from vidcolor.inference import embed_video, embedder_input
+
+        video = _read_frames(frames, max_frames, folder_fps)                     # T H W 3
+        x, _ = embedder_input(self.embedder, video)                              # T C H W, as the net declares
+        return embed_video(self.embedder, x, clip_len=int(clip_len), progress=progress)   # T D h w
+
+
+# -- configs ----------------------------------------------------------------------------------------------------------
+
+def compose(config_name: str, overrides: Sequence[str] = ()) -> DictConfig:
+    """A command's config (conf/<config_name>.yaml) composed by Hydra with `overrides`, as its command line would;
+    safe to call inside a running Hydra app (its global state is put back)."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.errors import HydraException
+
+    from vidcolor.cli import CONF_DIR
+
+    state = GlobalHydra.instance()
+    saved = state.hydra if state.is_initialized() else None
+    state.clear()
+    try:
+        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+            return hydra_compose(config_name, overrides=list(overrides))
+    except HydraException as err:
+        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        raise InputError(f"{' '.join(overrides) or config_name}: {first}") from err
+    finally:
+        if saved is not None:
+            state.clear()
+            state.initialize(saved)
+
+
+class _open_struct:  # noqa: N801 - a context manager used like a function
+    """Lift a composed config's struct flag for the block (keys it does not have may be added)."""
+
+    def __init__(self, cfg: DictConfig):
+        self.cfg = cfg
+
+    def __enter__(self) -> DictConfig:
+        from omegaconf import OmegaConf
+
+        OmegaConf.set_struct(self.cfg, False)
+        return self.cfg
+
+    def __exit__(self, *exc: object) -> None:
+        from omegaconf import OmegaConf
+
+        OmegaConf.set_struct(self.cfg, True)
+
+
+def _describe(propagator: PropagatorLike) -> str:
+    if isinstance(propagator, str):
+        return f"{propagator} (given to vidcolor.load)"
+    if isinstance(propagator, Mapping):
+        return f"the model's with {dict(propagator)} (given to vidcolor.load)"
+    return f"{propagator!r} (given to vidcolor.load)"
+
+
+# -- inputs -----------------------------------------------------------------------------------------------------------
+
+def _check_frames(frames: np.ndarray, what: str = "video") -> np.ndarray:
+    if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
+        raise InputError(f"{what}: frames must be uint8 T H W 3 RGB with T >= 1, got {frames.dtype} {frames.shape}")
+    return frames
+
+
+def _is_path(video: object) -> bool:
+    return isinstance(video, (str, os.PathLike))
+
+
+def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
+                 folder_fps: float) -> tuple[Iterator[np.ndarray], np.ndarray, int | None]:
+    """(frames one at a time ``uint8 H W 3``, the checked first mask ``uint8 H W``, the frame count if known)."""
+    from vidcolor.evaluation import videos
+    from vidcolor.io.video import iter_video
+
+    if _is_path(video):
+        opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
+        return iter_video(opened.video, folder_fps, max_frames), opened.mask, opened.num_frames
+    if isinstance(video, np.ndarray):
+        array = _check_frames(video[:max_frames] if max_frames else video)
+        frames: Iterator[np.ndarray] = iter(array)
+        num_frames: int | None = len(array)
+    else:
+        frames = iter(itertools.islice(video, max_frames) if max_frames else video)
+        num_frames = None
+    first = next(frames, None)
+    if first is None:
+        raise InputError("video: holds no frames")
+    first = np.asarray(first)
+    _check_frames(first[None], "video")
+    frames = itertools.chain([first], frames)
+    size_hw = (int(first.shape[0]), int(first.shape[1]))
+    mask_arg = _mask_arg(first_mask)
+    if isinstance(mask_arg, np.ndarray):
+        mask = videos.check_first_mask(mask_arg, size_hw)
+    else:
+        mask = videos.read_first_mask(mask_arg, size_hw)
+    return frames, mask, num_frames
+
+
+def _mask_arg(first_mask: MaskLike) -> str | os.PathLike | np.ndarray:
+    """A mask path as given, anything else as an array (`evaluation.videos.open_video` takes both)."""
+    return first_mask if _is_path(first_mask) else np.asarray(first_mask)
+
+
+def _read_frames(video: VideoLike, max_frames: int | None, folder_fps: float) -> np.ndarray:
+    """A whole video ``np.uint8 T H W 3`` (the first `max_frames`)."""
+    from vidcolor.io.video import read_video_limited
+
+    if _is_path(video):
+        frames, _ = read_video_limited(video, folder_fps, max_frames)            # type: ignore[arg-type]
+        return frames
+    if isinstance(video, np.ndarray):
+        return _check_frames(video[:max_frames] if max_frames else video)
+    frames_list = [np.asarray(f) for f in (itertools.islice(video, max_frames) if max_frames else video)]
+    if not frames_list:
+        raise InputError("video: holds no frames")
+    return _check_frames(np.stack(frames_list))
+
+
+def _read_points(points: PointsLike) -> tuple[list[str], np.ndarray, str]:
+    """(names, ``float64 J 2`` (x, y), where they came from) from a file, a mapping or an array-like."""
+    from vidcolor.io.points import read_points
+
+    if _is_path(points):
+        names, xy = read_points(points)                                          # type: ignore[arg-type]
+        return names, xy, str(points)
+    if isinstance(points, Mapping):
+        names = [str(k) for k in points]
+        values: Any = [points[k] for k in points]
+    else:
+        values = points
+        names = []
+    try:
+        xy = np.asarray(values, dtype=np.float64)                                # J 2 (x, y)
+    except (TypeError, ValueError) as err:
+        raise InputError(f"points: expected J 2 (x, y) pixels, got {type(points).__name__} ({err})") from None
+    if xy.ndim != 2 or xy.shape[1] != 2 or not len(xy):
+        raise InputError(f"points: expected J 2 (x, y) pixels with J >= 1, got shape {xy.shape}")
+    if not np.isfinite(xy).all():
+        raise InputError("points: every (x, y) must be a finite number of pixels")
+    return names or [str(j) for j in range(len(xy))], xy, "points"

@@ -1,0 +1,66 @@
+"""Where the package finds its configs and its shipped model, installed from a wheel or run from a checkout.
+
+A wheel carries both as package data (`setup.py` copies them in at build time): ``vidcolor/conf/`` (the Hydra
+configs, the repository's ``conf/``) and ``vidcolor/models/cpu_track/`` (the shipped model, the repository's
+``assets/models/cpu_track/``). A checkout (an editable install, or ``PYTHONPATH=src``) has neither inside the
+package and uses the repository's folders instead. Nothing here imports more than the standard library.
+
+- `conf_dir()`: the configs (absolute path, for ``hydra.main(config_path=...)`` and the compose API);
+- `repo_root()`: the checkout the package runs from, else the current directory (``paths.root_dir``: where the
+  configs look for ``../shared/data`` and the bundled sample);
+- `shipped_model()`: the shipped checkpoint (``paths.default_model``); `shipped_model(required=True)` raises one
+  `CheckpointError` listing every place it looked.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+PACKAGE_DIR = Path(__file__).resolve().parent
+CHECKOUT_ROOT = PACKAGE_DIR.parents[1]  # src/vidcolor -> the repository root (when run from a checkout)
+MODEL_NAME = "cpu_track"
+MODEL_FILE = "model.ckpt"
+MODEL_ENV = "VIDCOLOR_MODEL"  # a checkpoint to use as the shipped model (overrides the places below)
+
+
+def is_checkout() -> bool:
+    """True when the package runs from a repository checkout (its conf/ beside src/), not from an install."""
+    return (CHECKOUT_ROOT / "conf" / "track.yaml").is_file() and (CHECKOUT_ROOT / "src" / "vidcolor").is_dir()
+
+
+def conf_dir() -> str:
+    """The Hydra config folder: the package's own ``conf/`` (a wheel install), else the checkout's ``conf/``."""
+    packaged = PACKAGE_DIR / "conf"
+    if (packaged / "track.yaml").is_file():
+        return str(packaged)
+    return str(CHECKOUT_ROOT / "conf")
+
+
+def repo_root() -> str:
+    """The repository root when run from a checkout, else the current directory (the configs' ``${repo_root:}``)."""
+    return str(CHECKOUT_ROOT) if is_checkout() else os.getcwd()
+
+
+def model_locations() -> list[Path]:
+    """Where the shipped model is looked for, in order: ``$VIDCOLOR_MODEL``, the package data
+    (``vidcolor/models/cpu_track/model.ckpt``), the checkout's ``assets/models/cpu_track/model.ckpt``."""
+    places = [Path(os.environ[MODEL_ENV])] if os.environ.get(MODEL_ENV) else []
+    places.append(PACKAGE_DIR / "models" / MODEL_NAME / MODEL_FILE)
+    places.append(CHECKOUT_ROOT / "assets" / "models" / MODEL_NAME / MODEL_FILE)
+    return places
+
+
+def shipped_model(required: bool = False) -> str:
+    """The shipped checkpoint: the first of `model_locations` that exists. None exists: with ``required`` one
+    `CheckpointError` naming every place looked in; else the last place (the error comes when it is read)."""
+    places = model_locations()
+    for place in places:
+        if place.is_file():
+            return str(place)
+    if required:
+        from vidcolor.errors import CheckpointError
+
+        raise CheckpointError(f"the shipped model is not installed: looked in {', '.join(map(str, places))}; "
+                              f"reinstall vidcolor, set {MODEL_ENV}=PATH or pass a checkpoint")
+    return str(places[-1])
