@@ -1,6 +1,7 @@
 # vidcolor: every target sets up what it needs (a venv in .venv) and then runs.
 #   make demo   train briefly on the bundled (or ../shared) video, then track, score and draw pictures
-#   make test   install and run the default test suite (what CI runs)
+#   make test   install and run the default test suite (what CI runs, after make lint)
+#   make lint   ruff over the tree (+ import order on the newer modules) and mypy on the public API
 SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -10,7 +11,13 @@ ARGS ?=
 # issue's 1- and 5-minute videos at 30 fps (about an hour here): make bench BENCH_STREAM_ARGS=
 BENCH_STREAM_ARGS ?= --minutes 0.25 1 --fps 10
 
-.PHONY: install test test-all train eval demo bench results clean
+# files held to import order and line length too (the rest of the tree: pyproject's [tool.ruff.lint] only)
+LINT_STRICT := setup.py src/vidcolor/__init__.py src/vidcolor/api.py src/vidcolor/resources.py \
+	tests/test_api.py tests/test_docs.py
+# the type-checked public surface (pyproject's [tool.mypy])
+TYPED := src/vidcolor/__init__.py src/vidcolor/api.py src/vidcolor/resources.py
+
+.PHONY: install lint test test-all train eval demo bench results clean
 
 install: $(VENV)/.installed
 
@@ -20,8 +27,13 @@ $(VENV)/.installed: pyproject.toml
 	# torch first and pinned: this spec resolves to the CPU wheel; anything else pulls a CUDA build.
 	$(PY) -m pip install -q torch==2.13.0
 	# onnx: the ONNX export and runtime; external: the ResNet-18 (transformers) that tests embedder=module
-	$(PY) -m pip install -q -e '.[test,cluster,tensorboard,onnx,external]'
+	$(PY) -m pip install -q -e '.[test,dev,cluster,tensorboard,onnx,external]'
 	touch $@
+
+lint: install
+	$(VENV)/bin/ruff check src tests scripts setup.py
+	$(VENV)/bin/ruff check --select I,E501 $(LINT_STRICT)
+	MYPYPATH=src $(VENV)/bin/mypy $(TYPED)
 
 test: install
 	$(PY) -m pytest -q
@@ -49,4 +61,4 @@ results: install
 	bash scripts/results.sh $(ARGS)
 
 clean:
-	rm -rf outputs multirun bench_results .pytest_cache
+	rm -rf outputs multirun bench_results .pytest_cache .mypy_cache .ruff_cache build

@@ -60,10 +60,9 @@ def test_track_equals_the_track_command_bit_for_bit(tmp_path, model, dog, preset
     if preset is None:  # the five-module recipe (the in-memory reference path) gives the same masks
         from vidcolor.io.video import read_video
         from vidcolor.propagate import Propagator
+        from vidcolor.resources import shipped_model
         from vidcolor.tasks.segments import PointerSegmentTracker
         from vidcolor.trackers import load_embedder
-
-        from vidcolor.resources import shipped_model
 
         embedder, _ = load_embedder(shipped_model())
         tracker = PointerSegmentTracker(embedder, Propagator(temperature=0.05, input_size=(256, 256)))

@@ -13,7 +13,7 @@ import pytest
 import torch
 
 from test_cli import TINY_NET, compose_track, davis_root, vidcolor  # noqa: F401  (davis_root: a fixture)
-from vidcolor.checkpoint import (CENTROIDS_KEY, inference_preset, read_checkpoint, random_embedder, rewrite_metadata,
+from vidcolor.checkpoint import (CENTROIDS_KEY, inference_preset, read_checkpoint, random_embedder,
                                  slim_checkpoint)
 from vidcolor.cli import CONF_DIR
 from vidcolor.errors import InputError

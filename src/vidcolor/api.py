@@ -38,7 +38,7 @@ import os
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Union
+from typing import TYPE_CHECKING, Any, Literal, Union
 
 import numpy as np
 
@@ -238,9 +238,9 @@ class Model:
     # -- colors -----------------------------------------------------------------------------------------------------
 
     def colorize(self, video: VideoLike, reference_frames: Sequence[int] | Mapping[int, np.ndarray] = (0,), *,
-                 decode: str = "expected", propagator: PropagatorLike = None, max_frames: int | None = None,
-                 folder_fps: float = DEFAULT_FOLDER_FPS, num_colors: int = 16, seed: int = 0,
-                 progress: bool = False) -> np.ndarray:
+                 decode: Literal["expected", "argmax"] = "expected", propagator: PropagatorLike = None,
+                 max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS, num_colors: int = 16,
+                 seed: int = 0, progress: bool = False) -> np.ndarray:
         """Colorize `video` (read whole; only each frame's L is used) from the true colors of its reference frames:
         ``np.uint8 T H W 3`` RGB, each frame's own L with propagated ab (paper Sec. 4.2).
 
@@ -262,7 +262,7 @@ class Model:
         centroids = self.centroids
         if centroids is None:                                                    # no bins of its own: the refs'
             centroids = fit_colors_from_frames([references], k=int(num_colors), seed=int(seed))
-        colorizer = Colorizer(self.embedder, self.resolve_propagator(propagator), centroids, decode=decode,  # type: ignore[arg-type]
+        colorizer = Colorizer(self.embedder, self.resolve_propagator(propagator), centroids, decode=decode,
                               progress=progress)
         return colorizer(frames, refs)                                           # T H W 3
 
@@ -341,17 +341,13 @@ def _check_frames(frames: np.ndarray, what: str = "video") -> np.ndarray:
     return frames
 
 
-def _is_path(video: object) -> bool:
-    return isinstance(video, (str, os.PathLike))
-
-
 def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
                  folder_fps: float) -> tuple[Iterator[np.ndarray], np.ndarray, int | None]:
     """(frames one at a time ``uint8 H W 3``, the checked first mask ``uint8 H W``, the frame count if known)."""
     from vidcolor.evaluation import videos
     from vidcolor.io.video import iter_video
 
-    if _is_path(video):
+    if isinstance(video, (str, os.PathLike)):
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
         return iter_video(opened.video, folder_fps, max_frames), opened.mask, opened.num_frames
     if isinstance(video, np.ndarray):
@@ -378,15 +374,15 @@ def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
 
 def _mask_arg(first_mask: MaskLike) -> str | os.PathLike | np.ndarray:
     """A mask path as given, anything else as an array (`evaluation.videos.open_video` takes both)."""
-    return first_mask if _is_path(first_mask) else np.asarray(first_mask)
+    return first_mask if isinstance(first_mask, (str, os.PathLike)) else np.asarray(first_mask)
 
 
 def _read_frames(video: VideoLike, max_frames: int | None, folder_fps: float) -> np.ndarray:
     """A whole video ``np.uint8 T H W 3`` (the first `max_frames`)."""
     from vidcolor.io.video import read_video_limited
 
-    if _is_path(video):
-        frames, _ = read_video_limited(video, folder_fps, max_frames)            # type: ignore[arg-type]
+    if isinstance(video, (str, os.PathLike)):
+        frames, _ = read_video_limited(video, folder_fps, max_frames)
         return frames
     if isinstance(video, np.ndarray):
         return _check_frames(video[:max_frames] if max_frames else video)
@@ -400,8 +396,8 @@ def _read_points(points: PointsLike) -> tuple[list[str], np.ndarray, str]:
     """(names, ``float64 J 2`` (x, y), where they came from) from a file, a mapping or an array-like."""
     from vidcolor.io.points import read_points
 
-    if _is_path(points):
-        names, xy = read_points(points)                                          # type: ignore[arg-type]
+    if isinstance(points, (str, os.PathLike)):
+        names, xy = read_points(points)
         return names, xy, str(points)
     if isinstance(points, Mapping):
         names = [str(k) for k in points]

@@ -18,8 +18,6 @@ from pathlib import Path
 from typing import Sequence
 
 import lightning as L
-import numpy as np
-import torch
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader
 

@@ -302,6 +302,7 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
         names = list_frames(path)
         if not names:
             raise InputError(f"{path}: frame folder holds no images; add frames or remove it")
+        first_shape: tuple[int, ...] = ()
         for name in names[:max_frames]:
             frame = _read_image(name)                                            # H W 3
             if count and frame.shape != first_shape:
