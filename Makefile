@@ -13,7 +13,7 @@ BENCH_STREAM_ARGS ?= --minutes 0.25 1 --fps 10
 
 # files held to import order and line length too (the rest of the tree: pyproject's [tool.ruff.lint] only)
 LINT_STRICT := setup.py src/vidcolor/__init__.py src/vidcolor/api.py src/vidcolor/resources.py \
-	tests/test_api.py tests/test_docs.py
+	tests/test_api.py tests/test_docs.py tests/test_wheel.py scripts/find_duplicates.py
 # the type-checked public surface (pyproject's [tool.mypy])
 TYPED := src/vidcolor/__init__.py src/vidcolor/api.py src/vidcolor/resources.py
 

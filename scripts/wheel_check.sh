@@ -79,11 +79,8 @@ echo '[{"name": "a", "x": 330, "y": 150}]' > points.json
 "$V/vidcolor" track video=missing.mp4 mask=$MASK out=outputs/bad 2>&1 | tail -1 || true
 
 echo "== the same masks from the checkout"
-(cd "$REPO" && "$PY" -m vidcolor.cli.main track video="$WORK/run/$SEQ" mask="$WORK/run/$MASK" \
-  out="$WORK/run/outputs/track_checkout" max_frames=8) > /dev/null 2>&1 \
-  || (cd "$REPO" && PYTHONPATH="$REPO/src" "$PY" -c "import sys; sys.argv[1:1] = ['track']; \
-from vidcolor.cli.main import main; main()" video="$WORK/run/$SEQ" mask="$WORK/run/$MASK" \
-  out="$WORK/run/outputs/track_checkout" max_frames=8 > /dev/null 2>&1)
+(cd "$REPO" && PYTHONPATH="$REPO/src" "$PY" -m vidcolor.cli.main track video="$WORK/run/$SEQ" \
+  mask="$WORK/run/$MASK" out="$WORK/run/outputs/track_checkout" max_frames=8 > /dev/null 2>&1)
 cmp <(cd outputs/track/masks && sha256sum *.png) <(cd outputs/track_checkout/masks && sha256sum *.png)
 echo "   wheel and checkout: identical masks ($(ls outputs/track/masks | wc -l) frames)"
 echo "wheel_check: ok ($WORK)"

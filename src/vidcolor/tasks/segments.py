@@ -36,13 +36,8 @@ class PointerSegmentTracker:
     def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
         """The in-memory path (the reference of `stream`): the whole video in, all masks out."""
         frames, first_mask = np.asarray(frames), np.asarray(first_mask)
-        if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
-            raise InputError(f"frames must be uint8 T H W 3 RGB, got {frames.dtype} {frames.shape}")
-        if first_mask.shape != frames.shape[1:3]:
-            raise InputError(f"first mask is {first_mask.shape}, frames are {frames.shape[1:3]}: sizes must match")
+        check_frames_and_mask(frames, first_mask)
         num_objects = int(first_mask.max())
-        if num_objects > 255:
-            raise InputError(f"first mask has object id {num_objects}: at most 255 objects fit the uint8 output")
         image_hw = frames.shape[1:3]
         gray, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)
         labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects), grid_hw)             # K h w
