@@ -15,6 +15,7 @@ COMMANDS = {
     "colorize": ("vidcolor.cli.colorize", "colorize a gray video from color reference frames"),
     "export": ("vidcolor.cli.export", "export the embedding net (torch.export) with a parity check"),
     "embed-pca": ("vidcolor.cli.embed_pca", "PCA of embeddings to RGB for a video"),
+    "app": ("vidcolor.cli.app", "a local web page: mark a first frame, track it, browse eval runs"),
 }
 
 

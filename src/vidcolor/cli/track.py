@@ -20,8 +20,9 @@ from vidcolor.errors import InputError
 log = logging.getLogger(__name__)
 
 
-def build_tracker(cfg: DictConfig):
-    """The segment tracker of `cfg.method`, with the model loaded once (the propagator: vidcolor.presets)."""
+def build_tracker(cfg: DictConfig, overrides: list[str] | None = None):
+    """The segment tracker of `cfg.method`, with the model loaded once (the propagator: vidcolor.presets; overrides:
+    the command line when `cfg` was composed outside a Hydra run of `track`, e.g. by `vidcolor app`)."""
     from vidcolor import trackers
     from vidcolor.presets import build_propagator
 
@@ -29,7 +30,7 @@ def build_tracker(cfg: DictConfig):
     if cfg.method == "pointer":
         device = trackers.pick_device(cfg.device)
         embedder, _ = trackers.embedder_from_config(cfg, device)
-        propagator, _ = build_propagator(cfg)
+        propagator, _ = build_propagator(cfg, overrides)
     return trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow))
 
 

@@ -16,7 +16,9 @@ log = logging.getLogger(__name__)
 LOST_SCORE = 1e-3  # a point whose label peak fell below this has lost its mass: its arg-max is an arbitrary cell
 
 
-def run(cfg: DictConfig):
+def run(cfg: DictConfig, overrides: list[str] | None = None):
+    """Track `cfg.points` through `cfg.video` into `cfg.out`; overrides: the command line when `cfg` was composed
+    outside a Hydra run of `track-points` (None: the running job's), as `vidcolor.presets.build_propagator` takes."""
     from vidcolor import trackers
     from vidcolor.io.atomic import writable_dir
     from vidcolor.io.images import write_rgb
@@ -36,7 +38,7 @@ def run(cfg: DictConfig):
     embedder = propagator = None
     if cfg.method == "pointer":
         embedder, _ = trackers.embedder_from_config(cfg)
-        propagator, _ = build_propagator(cfg)  # the model's stored preset unless the command line says
+        propagator, _ = build_propagator(cfg, overrides)  # the model's stored preset unless the command line says
     tracker = trackers.keypoint_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.keypoints),
                                         OmegaConf.to_container(cfg.flow))
     visible0 = np.ones(len(xy0), bool)
