@@ -10,7 +10,7 @@ ARGS ?=
 # issue's 1- and 5-minute videos at 30 fps (about an hour here): make bench BENCH_STREAM_ARGS=
 BENCH_STREAM_ARGS ?= --minutes 0.25 1 --fps 10
 
-.PHONY: install test test-all train eval demo bench results clean
+.PHONY: install browser test test-all train eval demo bench results clean
 
 install: $(VENV)/.installed
 
@@ -19,9 +19,14 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q --upgrade pip
 	# torch first and pinned: this spec resolves to the CPU wheel; anything else pulls a CUDA build.
 	$(PY) -m pip install -q torch==2.13.0
-	# onnx: the ONNX export and runtime; external: the ResNet-18 (transformers) that tests embedder=module
-	$(PY) -m pip install -q -e '.[test,cluster,tensorboard,onnx,external]'
+	# onnx: the ONNX export and runtime; external: the ResNet-18 (transformers) that tests embedder=module;
+	# app: gradio for `vidcolor app`
+	$(PY) -m pip install -q -e '.[test,cluster,tensorboard,onnx,external,app]'
 	touch $@
+
+# Debian's chromium + chromium-driver for the app's browser tests (as root with apt-get; else they are skipped)
+browser:
+	bash scripts/install_browser.sh
 
 test: install
 	$(PY) -m pytest -q

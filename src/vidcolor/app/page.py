@@ -35,8 +35,11 @@ class AppConfig:
 
 
 def user_error(err: Exception) -> gr.Error:
-    """An input problem as a message in the page (one line, no traceback)."""
-    return gr.Error(str(err).splitlines()[0] if str(err) else type(err).__name__, print_exception=False)
+    """An input problem as a message in the page (one line, no traceback; the page shows it as HTML: escaped)."""
+    import html
+
+    line = str(err).splitlines()[0] if str(err) else type(err).__name__
+    return gr.Error(html.escape(line), print_exception=False)
 
 
 class Handlers:
@@ -123,7 +126,11 @@ class Handlers:
             shutil.copyfile(self.uploaded(mask_file), dest)
         elif mark == "paint":
             layers = (editor or {}).get("layers") or []
-            engine.write_mask(dest, marks.layers_to_mask(layers, tuple(video["size"])))
+            ids = marks.layers_to_mask(layers, tuple(video["size"]))
+            if not ids.any():
+                raise gr.Error("Nothing is painted: paint at least one object on the first frame (or choose "
+                               "another mark).", print_exception=False)
+            engine.write_mask(dest, ids)
         else:
             raise gr.Error(f"mark {mark!r} is for points; use Run points", print_exception=False)
         engine.check_mask(dest, video["path"])

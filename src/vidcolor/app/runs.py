@@ -1,7 +1,7 @@
 """Evaluation runs as the app's second tab shows them: `vidcolor eval` folders and multirun sweeps.
 
 A run is a folder with the ``summary.json`` that `vidcolor eval` writes (its DAVIS task in ``davis/``: metrics.json,
-j_over_time.png, j_per_attribute.png, overlays/<seq>.png); a sweep is a folder whose job folders are runs (its
+j_over_time.png, j_per_attribute.png, overlays/<seq>.png); a sweep is a Hydra multirun folder (multirun.yaml) whose job folders are runs (its
 table: `cli.sweep_table.collect`, what the sweep callback writes as sweep_table.md).
 """
 
@@ -16,6 +16,7 @@ from vidcolor.app.files import inside
 from vidcolor.errors import InputError
 
 SUMMARY = "summary.json"
+SWEEP_MARK = "multirun.yaml"  # Hydra writes it into every sweep folder
 MAX_DEPTH = 4
 
 
@@ -41,8 +42,8 @@ def find_runs(roots) -> list[Found]:
             if SUMMARY in filenames:
                 found.append(Found(label, here, False))
                 dirnames[:] = []
-            elif any((here / d / SUMMARY).is_file() for d in dirnames):
-                found.append(Found(f"{label} (sweep)", here, True))
+            elif SWEEP_MARK in filenames and any((here / d / SUMMARY).is_file() for d in dirnames):
+                found.append(Found(f"{label} (sweep)", here, True))  # its jobs are listed next, as runs
     return found
 
 
