@@ -28,7 +28,7 @@ $(VENV)/.installed: pyproject.toml
 browser:
 	bash scripts/install_browser.sh
 
-test: install
+test: install browser
 	$(PY) -m pytest -q
 
 test-all: install
