@@ -31,7 +31,7 @@ browser:
 test: install browser
 	$(PY) -m pytest -q
 
-test-all: install
+test-all: install browser
 	$(PY) -m pytest -q -m ''
 
 train: install
