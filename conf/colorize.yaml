@@ -4,6 +4,7 @@ defaults:
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
   - propagator: paper          # N=3, T=0.5 (paper Sec. 3.3), for models storing no preset: a model's stored
                                # preset (the shipped one: cpu_track) wins unless propagator= is given
+  - hydra: default          # the run folder checked before Hydra makes it (conf/hydra/)
   - _self_
 
 video: ???                     # a video file or a folder of frame images

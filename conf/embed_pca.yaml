@@ -2,6 +2,7 @@
 defaults:
   - paths: default             # paths.default_model: the shipped model
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
+  - hydra: default          # the run folder checked before Hydra makes it (conf/hydra/)
   - _self_
 
 video: ???                     # a video file or a folder of frame images

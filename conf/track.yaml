@@ -22,6 +22,10 @@ mask: null              # the first frame's mask (one video; a folder's masks li
 method: pointer         # pointer | identity | flow (baselines need no ckpt)
 max_frames: null        # track only the first N frames
 folder_fps: 30.0        # frame rate of a frame folder (for the overlay video)
-out: ${paths.output_dir}
+out: outputs/track/${now:%Y-%m-%d}_${now:%H-%M-%S}   # the run folder (below): out= needs no writable cwd
 stream: true            # false: the in-memory reference path (whole video decoded, all masks held)
 davis_resolution: 480p  # the JPEGImages/<resolution>/ of a DAVIS root given as video=
+
+hydra:
+  run:
+    dir: ${out}             # the composed config (.hydra/) and the log go next to the outputs

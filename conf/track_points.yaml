@@ -17,4 +17,8 @@ method: pointer         # pointer | identity | flow (baselines need no ckpt)
 max_frames: null
 folder_fps: 30.0
 trail: 12               # frames of trail drawn behind each point in the overlay
-out: ${paths.output_dir}
+out: outputs/track_points/${now:%Y-%m-%d}_${now:%H-%M-%S}   # the run folder (below): out= needs no writable cwd
+
+hydra:
+  run:
+    dir: ${out}             # the composed config (.hydra/) and the log go next to the outputs

@@ -7,3 +7,6 @@ sweep:
   subdir: ${hydra.job.num}
 job:
   chdir: false
+callbacks:
+  run_dir:                 # the run folder made and checked before Hydra's mkdir: one line if it cannot be made
+    _target_: vidcolor.cli.guards.RunDirCheck

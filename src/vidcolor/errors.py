@@ -11,3 +11,7 @@ class InputError(VidcolorError):
 
 class CheckpointError(VidcolorError):
     """A checkpoint is missing, unreadable or lacks what inference needs."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a long command; its text (optional) says how to go on. The CLI prints one line, exit 130."""

@@ -1,5 +1,8 @@
 """Thin Hydra entry points: parse config, call library code, nothing else."""
 
+import contextlib
+import functools
+import sys
 from pathlib import Path
 
 # conf/ lives at the repository root (lightning-hydra-template layout); the package is installed editable from it.
@@ -7,29 +10,40 @@ CONF_DIR = str(Path(__file__).resolve().parents[3] / "conf")
 PROG: str | None = None  # "vidcolor <command>" when started through `vidcolor` (cli/main.py sets it)
 
 
-def user_errors(fn):
-    """Wrap a Hydra task function: a VidcolorError becomes one line on stderr and exit status 2 (no traceback).
+INTERRUPTED = "interrupted; rerun to resume"   # what Ctrl-C prints when the command has nothing more to say
 
-    Hydra would otherwise print its own traceback for any exception raised inside the task function; an input error
-    raised while Hydra instantiates a config (e.g. a propagator with temperature -1) is unwrapped the same way.
-    """
-    import functools
-    import sys
 
-    from vidcolor.errors import VidcolorError
-
+@contextlib.contextmanager
+def one_line_errors():
+    """The one place input errors and Ctrl-C become one stderr line: a VidcolorError (also one raised while Hydra
+    instantiates a config, e.g. a propagator with temperature -1) -> ``<prog>: error: <text>``, exit status 2;
+    KeyboardInterrupt -> ``<prog>: interrupted; rerun to resume`` (an `Interrupted`'s own text), exit status 130.
+    Anything else (a bug, a config typo) goes on as it came."""
     from hydra.errors import InstantiationException
+
+    from vidcolor.errors import Interrupted, VidcolorError
+
+    try:
+        yield
+    except (VidcolorError, InstantiationException) as err:
+        cause = err if isinstance(err, VidcolorError) else err.__cause__
+        if not isinstance(cause, VidcolorError):  # a bug or a config typo: Hydra's own report
+            raise
+        print(f"{PROG or sys.argv[0]}: error: {cause}", file=sys.stderr, flush=True)
+        sys.exit(2)
+    except KeyboardInterrupt as err:
+        text = str(err) if isinstance(err, Interrupted) and str(err) else INTERRUPTED
+        print(f"{PROG or sys.argv[0]}: {text}", file=sys.stderr, flush=True)
+        sys.exit(130)
+
+
+def user_errors(fn):
+    """Wrap a task function in `one_line_errors` (Hydra would otherwise print its own traceback)."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
-        try:
+        with one_line_errors():
             return fn(*args, **kwargs)
-        except (VidcolorError, InstantiationException) as err:
-            cause = err if isinstance(err, VidcolorError) else err.__cause__
-            if not isinstance(cause, VidcolorError):  # a bug or a config typo: Hydra's own report
-                raise
-            print(f"{PROG or sys.argv[0]}: error: {cause}", file=sys.stderr)
-            sys.exit(2)
 
     return wrapper
 

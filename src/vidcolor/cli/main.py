@@ -43,13 +43,12 @@ def main() -> None:
     import vidcolor.cli
 
     vidcolor.cli.PROG = f"vidcolor {command}"
-    from vidcolor.errors import VidcolorError
+    with vidcolor.cli.one_line_errors():  # input problems and Ctrl-C outside the task function: one line too
+        if command != "score-davis":  # plain key=value arguments there, no Hydra grammar
+            from vidcolor.cli.guards import check_overrides
 
-    try:
+            check_overrides(sys.argv[1:])
         module.main()
-    except VidcolorError as err:  # input problems: one line, no traceback
-        print(f"vidcolor {command}: error: {err}", file=sys.stderr)
-        sys.exit(2)
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ import numpy as np
 
 from vidcolor.errors import InputError, VidcolorError
 from vidcolor.evaluation.davis import progress_bar
-from vidcolor.io.atomic import atomic_dir, write_strict_json
+from vidcolor.io.atomic import atomic_dir, partial_folders, write_strict_json
 from vidcolor.io.davis import write_result
 from vidcolor.io.images import read_label_png, write_rgb
 from vidcolor.io.video import VIDEO_EXTS, VideoWriter, iter_video, list_frames, probe
@@ -212,7 +212,7 @@ class FolderReport:
 
 def remove_stale_partials(dest: Path) -> None:
     """Remove ``.<name>.partial-<pid>`` folders left by a run that was killed (its pid is not running)."""
-    for tmp in dest.parent.glob(f".{dest.name}.partial-*"):
+    for tmp in partial_folders(dest):
         try:
             pid = int(tmp.name.rsplit("-", 1)[1])
             os.kill(pid, 0)                                   # raises when no such process

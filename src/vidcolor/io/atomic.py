@@ -8,6 +8,7 @@ folder before the work starts.
 from __future__ import annotations
 
 import contextlib
+import glob
 import json
 import math
 import os
@@ -21,6 +22,27 @@ def _write_error(path: Path, err: OSError) -> InputError:
     reason = err.strerror or type(err).__name__
     return InputError(f"{path}: cannot write ({reason}); free space, fix the folder's permissions or choose "
                       "another output path")
+
+
+def _discard(tmp: Path) -> None:
+    """Remove a temporary file or folder if it is there; a failure here never masks the error being raised."""
+    with contextlib.suppress(OSError):
+        if tmp.is_dir() and not tmp.is_symlink():
+            shutil.rmtree(tmp, ignore_errors=True)
+        elif tmp.exists() or tmp.is_symlink():
+            tmp.unlink()
+
+
+TMP_NAME_MAX = 200  # a temporary name longer than this is shortened (a file system takes names up to 255 bytes)
+
+
+def _tmp_name(name: str, tag: str, suffix: str = "") -> str:
+    """``.<name>.<tag>-<pid><suffix>``, `name` cut (with a hash of it) so that the whole stays short enough."""
+    if len(name.encode()) > TMP_NAME_MAX - 40:
+        import hashlib
+
+        name = f"{name[:80]}~{hashlib.sha1(name.encode()).hexdigest()[:10]}"
+    return f".{name}.{tag}-{os.getpid()}{suffix}"
 
 
 def writable_dir(path: str | os.PathLike) -> Path:
@@ -43,7 +65,7 @@ def atomic_path(path: str | os.PathLike):
     The temporary name keeps the suffix, so writers that pick a format from it (cv2, PIL, PyAV) still work.
     """
     path = Path(path)
-    tmp = path.with_name(f".{path.stem}.tmp-{os.getpid()}{path.suffix}")
+    tmp = path.with_name(_tmp_name(path.stem, "tmp", path.suffix))
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         yield tmp
@@ -51,8 +73,7 @@ def atomic_path(path: str | os.PathLike):
     except OSError as err:
         raise _write_error(path, err) from err
     finally:
-        if tmp.exists():
-            tmp.unlink()
+        _discard(tmp)
 
 
 @contextlib.contextmanager
@@ -60,7 +81,7 @@ def atomic_dir(path: str | os.PathLike):
     """Yield a temporary folder beside `path`; when the block ends without error it replaces `path` as a whole
     (an older `path` is removed first), else it is removed: a folder of outputs is complete or absent."""
     path = Path(path)
-    tmp = path.with_name(f".{path.name}.partial-{os.getpid()}")
+    tmp = path.with_name(_tmp_name(path.name, "partial"))
     try:
         if tmp.exists():
             shutil.rmtree(tmp)
@@ -72,8 +93,14 @@ def atomic_dir(path: str | os.PathLike):
     except OSError as err:
         raise _write_error(path, err) from err
     finally:
-        if tmp.exists():
-            shutil.rmtree(tmp, ignore_errors=True)
+        _discard(tmp)
+
+
+def partial_folders(path: str | os.PathLike) -> list[Path]:
+    """The temporary folders `atomic_dir(path)` of any process has left beside `path` (``.<name>.partial-<pid>``)."""
+    path = Path(path)
+    prefix = _tmp_name(path.name, "partial").rsplit("-", 1)[0]
+    return sorted(path.parent.glob(f"{glob.escape(prefix)}-*"))
 
 
 def finite_or_none(x):
