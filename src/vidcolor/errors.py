@@ -1,6 +1,15 @@
 """User-facing errors: one line that names the file and says what to do. The CLI prints them without a traceback."""
 
 
+SHOWN_MAX = 240  # characters of a path shown in a message; a longer one is cut in the middle
+
+
+def shown(path) -> str:
+    """`path` as a message shows it: whole, or for a very long one its ends and its length."""
+    text = str(path)
+    return text if len(text) <= SHOWN_MAX else f"{text[:120]}...{text[-80:]} ({len(text)} characters)"
+
+
 class VidcolorError(Exception):
     """Base class of errors caused by input (files, shapes, configs), not by a bug."""
 

@@ -3,7 +3,8 @@
 Colorizes the video from the true colors of its reference frames (paper Sec. 4.2, Fig. 4) and writes
   out/colorized.mp4     the colorized video (each frame's own L, propagated ab)
   out/strip.png         a few frames: gray input | colorized | ground truth (when the video is in color)
-  out/color_error.json  per-frame mean ab error against the true colors (when the video is in color), settings
+  out/color_error.json  per-frame mean ab error against the true colors (when the video is in color), settings;
+                        color_error_mean over the non-reference frames (null when every frame is a reference)
 `ckpt=random` uses a random-weights net and k-means color bins fitted on the reference frames (smoke runs); so
 does any embedder without color bins (an export, `embedder=module`), which must be fed gray frames.
 """
@@ -24,6 +25,18 @@ from vidcolor.errors import InputError
 COLOR_VIDEO_MIN_AB = 2.0
 
 
+def reference_frames(values, num_frames: int, video) -> list[int]:
+    """The `reference_frames` setting as frame indices, checked: a non-empty list of integers in 0..num_frames-1,
+    else one InputError showing the setting as given."""
+    from omegaconf import ListConfig
+
+    given = list(values) if isinstance(values, (list, tuple, ListConfig)) else [values]
+    if not given or not all(isinstance(t, int) and not isinstance(t, bool) and 0 <= t < num_frames for t in given):
+        raise InputError(f"{video}: reference_frames={given} must be a list of frame indices in 0..{num_frames - 1} "
+                         "(e.g. reference_frames=[0])")
+    return [int(t) for t in given]
+
+
 def run(cfg: DictConfig) -> dict:
     import torch
 
@@ -41,9 +54,7 @@ def run(cfg: DictConfig) -> dict:
 
     torch.manual_seed(int(cfg.random_seed))
     frames, fps = read_video_limited(cfg.video, cfg.folder_fps, cfg.max_frames, cfg.max_side)
-    refs = [int(t) for t in cfg.reference_frames]
-    if not refs or not all(0 <= t < len(frames) for t in refs):
-        raise InputError(f"{cfg.video}: reference_frames={refs} must be frame indices in 0..{len(frames) - 1}")
+    refs = reference_frames(cfg.reference_frames, len(frames), cfg.video)
     net, centroids = embedder_from_config(cfg)
     lab = rgb_to_lab(frames)                                                      # T H W 3
     if centroids is None:                                                         # ckpt=random: bins of the refs
@@ -66,10 +77,13 @@ def run(cfg: DictConfig) -> dict:
         err = color_error(colorized, frames)                                      # T, Lab ab units
         others = [t for t in range(len(frames)) if t not in refs]
         report["color_error_per_frame"] = [round(float(e), 4) for e in err]
-        report["color_error_mean"] = float(err[others].mean()) if others else 0.0   # references left out
+        # references left out; every frame a reference: no score (null), not a zero
+        report["color_error_mean"] = float(err[others].mean()) if others else None
     with atomic_path(out / "color_error.json") as tmp:
         tmp.write_text(json.dumps(report, indent=2))
-    if in_color:
+    if in_color and report["color_error_mean"] is None:
+        print("no frame to score: every frame is a reference frame (color_error_mean is null)")
+    elif in_color:
         print(f"mean ab error over {len(frames) - len(refs)} non-reference frames: {report['color_error_mean']:.2f}")
     print(f"wrote {out / 'colorized.mp4'}, {out / 'strip.png'}, {out / 'color_error.json'}")
     return report

@@ -38,7 +38,9 @@ def run(cfg: DictConfig):
     FolderReport: done, skipped, failed)."""
     from vidcolor.evaluation import videos
     from vidcolor.io.atomic import writable_dir
+    from vidcolor.io.video import frame_limit
 
+    frame_limit(cfg.max_frames)  # before the work: max_frames=0 is one line, not "no frames" about each video
     out = writable_dir(cfg.out)  # before the work: a read-only or full folder is one line now, not after tracking
     if videos.is_video_folder(cfg.video):
         return run_folder(cfg, out)

@@ -33,7 +33,7 @@ from vidcolor.evaluation.davis import progress_bar
 from vidcolor.io.atomic import atomic_dir, partial_folders, write_strict_json
 from vidcolor.io.davis import write_result
 from vidcolor.io.images import read_label_png, write_rgb
-from vidcolor.io.video import VIDEO_EXTS, VideoWriter, iter_video, list_frames, probe
+from vidcolor.io.video import VIDEO_EXTS, VideoWriter, frame_limit, input_path, iter_video, list_frames, probe
 from vidcolor.viz.overlay import OVERLAY_PRESET, overlay, strip_indices
 from vidcolor.viz.tiles import join_tiles
 
@@ -85,7 +85,7 @@ def read_first_mask(mask_path, size_hw: tuple[int, int]) -> np.ndarray:
 def open_video(video, mask_path, folder_fps: float = 30.0, max_frames: int | None = None) -> OpenedVideo:
     """Probe a video and read its first-frame mask (before any model work): one InputError for a missing or
     unreadable video or a bad mask."""
-    video = Path(video)
+    video, max_frames = input_path(video), frame_limit(max_frames)
     if not video.exists():
         raise InputError(f"{video}: does not exist; give a video file, a folder of frames, a folder of videos "
                          "or a DAVIS root")
@@ -158,7 +158,7 @@ def track_video(tracker, opened: OpenedVideo, out, max_frames: int | None = None
 def is_video_folder(path) -> bool:
     """True for a folder of many videos (a DAVIS root; video files or frame folders, with masks beside them) and
     for a folder with nothing to track; False for a frame folder (frame images and nothing else to track)."""
-    path = Path(path)
+    path = input_path(path)
     if not path.is_dir():
         return False
     if (path / "JPEGImages").is_dir() or not list_frames(path):

@@ -20,7 +20,7 @@ from typing import Iterator, Sequence
 import cv2
 import numpy as np
 
-from vidcolor.errors import InputError
+from vidcolor.errors import InputError, shown
 from vidcolor.io.atomic import atomic_path
 
 COUNT_PACKETS_MAX_BYTES = 1 << 30  # files without a stored frame count: count packets up to this size
@@ -47,6 +47,31 @@ class VideoInfo:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+
+def input_path(path: str | os.PathLike) -> Path:
+    """`path` as a Path, checked that the system can look it up (its name not too long, its folders searchable):
+    else one InputError naming it. A path that merely does not exist passes (the readers say so)."""
+    path = Path(path)
+    try:
+        path.stat()
+    except (FileNotFoundError, NotADirectoryError):
+        pass
+    except OSError as err:
+        raise InputError(f"{shown(path)}: cannot be looked up ({err.strerror or type(err).__name__}); give a "
+                         "shorter or accessible path") from None
+    except ValueError as err:  # an embedded NUL byte
+        raise InputError(f"{shown(path)}: not a valid path ({err})") from None
+    return path
+
+
+def frame_limit(max_frames) -> int | None:
+    """The `max_frames` setting checked: None (every frame) or an integer >= 1, else one InputError."""
+    if max_frames is None:
+        return None
+    if isinstance(max_frames, bool) or not isinstance(max_frames, int) or max_frames < 1:
+        raise InputError(f"max_frames={max_frames}: must be an integer >= 1 (or null for every frame)")
+    return int(max_frames)
 
 
 def is_video_path(path: str | os.PathLike) -> bool:
@@ -94,7 +119,7 @@ def probe(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) -> Vi
 
     Raises InputError for an unreadable, corrupt or empty video.
     """
-    path = Path(path)
+    path = input_path(path)
     if path.is_dir():
         frames = list_frames(path)
         if not frames:
@@ -252,7 +277,7 @@ def read_frames_at(path: str | os.PathLike, times_sec: Sequence[float], folder_f
 
 def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) -> tuple[np.ndarray, float]:
     """Every frame of a video: (``np.uint8 T H W 3``, fps)."""
-    path = Path(path)
+    path = input_path(path)
     if path.is_dir():
         frames = list_frames(path)
         if not frames:
@@ -276,7 +301,7 @@ def read_video_limited(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLD
                        max_side: int | None = None) -> tuple[np.ndarray, float]:
     """The first `max_frames` frames of a video (``np.uint8 T H W 3``), the longer side resized (area) to at most
     `max_side`, and its fps (a frame folder's `folder_fps`): the input of `vidcolor colorize` / `embed-pca`."""
-    path = Path(path)
+    path, max_frames = input_path(path), frame_limit(max_frames)
     if not path.exists():
         raise InputError(f"{path}: no such video or frame folder; pass video=PATH")
     frames, fps = read_video(path, folder_fps=float(folder_fps))
@@ -294,7 +319,7 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
     """The frames of a video one at a time, ``np.uint8 H W 3`` each (streaming: memory does not grow with the
     length). The same frames as `read_video`. Raises InputError for a missing, unreadable or empty video, a
     frame that fails to decode, or frame images of different sizes."""
-    path = Path(path)
+    path, max_frames = input_path(path), frame_limit(max_frames)
     if not path.exists():
         raise InputError(f"{path}: does not exist; give the path of a video file or of a folder of frames")
     count = 0
