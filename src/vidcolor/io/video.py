@@ -87,7 +87,29 @@ def list_frames(folder: str | os.PathLike) -> list[Path]:
     return sorted(p for p in Path(folder).iterdir() if p.suffix.lower() in FRAME_EXTS and not p.name.startswith("."))
 
 
+# the last bytes of a whole image file: JPEG's end-of-image marker, PNG's IEND chunk (padding after them allowed)
+IMAGE_END = {b"\xff\xd8": b"\xff\xd9", b"\x89PNG": b"IEND"}
+IMAGE_END_SEARCH_BYTES = 64
+
+
+def is_truncated_image(path: str | os.PathLike) -> bool:
+    """True for a JPEG or PNG file cut short (no end marker near its end; only its first and last bytes are read):
+    decoders half-decode such a file with only a warning on stderr (libjpeg's "Premature end of JPEG file")."""
+    with open(path, "rb") as f:
+        head = f.read(4)
+        f.seek(max(os.fstat(f.fileno()).st_size - IMAGE_END_SEARCH_BYTES, 0))
+        tail = f.read()
+    return any(head.startswith(start) and end not in tail for start, end in IMAGE_END.items())
+
+
 def _read_image(path: Path) -> np.ndarray:
+    try:
+        truncated = is_truncated_image(path)
+    except OSError as err:
+        raise InputError(f"{path}: cannot read this frame image ({err.strerror}); replace or remove it") from err
+    if truncated:
+        raise InputError(f"{path}: truncated frame image (the file ends before the image does); replace or "
+                         "remove it")
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
         raise InputError(f"{path}: cannot read this frame image; replace or remove it")
