@@ -119,6 +119,14 @@ def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
     """The checkpoint's dict, unpickled as data only (``weights_only=True``: a crafted file cannot run code);
     anything else is one CheckpointError naming the file."""
     path = Path(path)
+    if path.is_dir():  # not an export folder either (resolved before): say what it holds
+        found = sorted([*path.glob("*.ckpt"), *path.glob("checkpoints/*.ckpt")])
+        if found:
+            raise CheckpointError(f"{path}: a folder, not a checkpoint or an export (no embedder.json); it holds "
+                                  f"{len(found)} checkpoint(s): pass one, e.g. ckpt={found[-1]}")
+        raise CheckpointError(f"{path}: the folder holds no checkpoint or export (no .ckpt, no embedder.json); pass "
+                              "a .ckpt written by `vidcolor train` (<run>/checkpoints/last.ckpt) or a folder written "
+                              "by `vidcolor export`")
     if not path.is_file():
         raise CheckpointError(f"{path}: checkpoint not found; pass the .ckpt written by `vidcolor train` "
                               "(outputs/<run>/checkpoints/last.ckpt)")
