@@ -4,8 +4,9 @@
 #   frame by frame (memory does not grow with the video's length).
 # vidcolor track video=FOLDER [ckpt=PATH] out=DIR
 #   FOLDER: a DAVIS root (JPEGImages/480p/<seq>/, Annotations/480p/<seq>/00000.png) or videos / frame folders each
-#   with its first-frame mask beside it (<name>.mp4 + <name>.png). Writes <out>/<name>/ per video (done.json last;
-#   a rerun skips finished videos); a failed video is one line, the rest go on, exit status 1 if any failed.
+#   with its first-frame mask beside it (<name>.mp4 + <name>.png). Writes <out>/<name>/ per video (done.json last,
+#   with the settings; a rerun skips videos finished with the same settings and stops at those finished with other
+#   settings unless overwrite=true); a failed video is one line, the rest go on, exit status 1 if any failed.
 # The propagator: the model's stored inference preset (the shipped model: cpu_track) unless the command line gives
 # propagator=NAME (propagator.KEY=VALUE changes the stored one); the default below for models that store none.
 defaults:
@@ -25,6 +26,7 @@ folder_fps: 30.0        # frame rate of a frame folder (for the overlay video)
 out: outputs/track/${now:%Y-%m-%d}_${now:%H-%M-%S}   # the run folder (below): out= needs no writable cwd
 stream: true            # false: the in-memory reference path (whole video decoded, all masks held)
 davis_resolution: 480p  # the JPEGImages/<resolution>/ of a DAVIS root given as video=
+overwrite: false        # a folder rerun: true redoes the videos finished with other settings (else it stops, one line)
 
 hydra:
   run:

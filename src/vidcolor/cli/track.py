@@ -59,18 +59,21 @@ def run_folder(cfg: DictConfig, out: Path):
     from tqdm.auto import tqdm
 
     from vidcolor.evaluation import videos
+    from vidcolor.trackers import embedder_name
 
     if cfg.mask is not None:
         raise InputError(f"{cfg.mask}: mask= is for one video; in a folder each video's first-frame mask lies "
                          "beside it (<name>.png) or in Annotations/ (DAVIS)")
     jobs = videos.find_videos(cfg.video, cfg.davis_resolution)
     tracker = build_tracker(cfg)  # once for all videos
-    settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames,
+    settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames, folder_fps=cfg.folder_fps,
+                    embedder=embedder_name(cfg) if cfg.method == "pointer" else None,
                     propagator=propagator_settings(tracker))
     report = videos.track_folder(tracker, jobs, out, cfg.folder_fps, cfg.max_frames, progress=True,
                                  report=lambda line: tqdm.write(f"{_prog()}: {line}", file=sys.stderr),
-                                 settings=settings)
-    log.info("%d videos tracked, %d skipped (finished before), %d failed -> %s", len(report.done),
+                                 settings=settings, overwrite=bool(cfg.overwrite))
+    redone = f" ({len(report.redone)} redone: finished before with other settings)" if report.redone else ""
+    log.info("%d videos tracked%s, %d skipped (finished before), %d failed -> %s", len(report.done), redone,
              len(report.skipped), len(report.failed), out)
     return report
 

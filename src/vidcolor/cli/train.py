@@ -16,7 +16,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from vidcolor.cli import CONF_DIR, user_errors
-from vidcolor.errors import InputError
+from vidcolor.errors import InputError, Interrupted
 
 log = logging.getLogger(__name__)
 
@@ -95,7 +95,12 @@ def train(cfg: DictConfig) -> dict[str, float]:
     trainer = hydra.utils.instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False,
                                       plugins=[AtomicCheckpointIO()], **trainer_kwargs)
     # weights_only: the resumed checkpoint is unpickled as data only (a crafted .ckpt cannot run code)
-    trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"), weights_only=True)
+    try:
+        trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"), weights_only=True)
+    except SystemExit:
+        if trainer.interrupted:  # Lightning ends its Ctrl-C shutdown with sys.exit(1): say how to go on instead
+            raise interrupted(trainer) from None
+        raise
     # every_n_train_steps need not divide max_steps: leave the final state as last.ckpt too
     ckpt_cb = trainer.checkpoint_callback
     if ckpt_cb is not None and ckpt_cb.dirpath and not trainer.interrupted and trainer.global_step > 0:
@@ -104,6 +109,15 @@ def train(cfg: DictConfig) -> dict[str, float]:
         log.info("done at step %d: %d training videos, %d skipped, %d clip decodes failed and were replaced",
                  trainer.global_step, counts["train_videos"], counts["skipped_videos"], counts["decode_failures"])
     return {k: float(v) for k, v in trainer.callback_metrics.items() if torch.as_tensor(v).numel() == 1}
+
+
+def interrupted(trainer) -> Interrupted:
+    """Ctrl-C during fit: where the run stopped and the checkpoint to resume from (if one was saved)."""
+    cb = trainer.checkpoint_callback
+    last = Path(cb.dirpath) / "last.ckpt" if cb is not None and cb.dirpath else None
+    if last is not None and last.is_file():
+        return Interrupted(f"interrupted at step {trainer.global_step}; resume with ckpt_path={last}")
+    return Interrupted(f"interrupted at step {trainer.global_step}, before the first checkpoint; rerun to start again")
 
 
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="train")

@@ -10,8 +10,10 @@ absent).
 Many videos (`find_videos`, `track_folder`): a DAVIS root (`JPEGImages/480p/<seq>/`, first-frame masks
 `Annotations/480p/<seq>/<first frame>.png`) or a folder of videos each with its first-frame mask beside it
 (`<name>.mp4` + `<name>.png`; also avi/mkv/webm/mov and frame folders `<name>/`). Each video's outputs are written
-into a temporary folder renamed to `<out>/<name>/` with a `done.json` marker written last: a rerun skips the
-videos that have it, and a bad video is reported and the rest go on.
+into a temporary folder renamed to `<out>/<name>/` with a `done.json` marker written last, holding the run's
+settings: a rerun skips the videos finished with the same settings, stops (one line naming the setting) at those
+finished with other settings unless told `overwrite=true` (then redoes them), and a bad video is reported and the
+rest go on.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ import numpy as np
 
 from vidcolor.errors import InputError, VidcolorError
 from vidcolor.evaluation.davis import progress_bar
-from vidcolor.io.atomic import atomic_dir, partial_folders, write_strict_json
+from vidcolor.io.atomic import atomic_dir, finite_or_none, partial_folders, write_strict_json
 from vidcolor.io.davis import write_result
 from vidcolor.io.images import read_label_png, write_rgb
 from vidcolor.io.video import VIDEO_EXTS, VideoWriter, frame_limit, input_path, iter_video, list_frames, probe
@@ -206,8 +208,54 @@ def find_videos(root, resolution: str = "480p") -> list[VideoJob]:
 @dataclass
 class FolderReport:
     done: list[str] = field(default_factory=list)
-    skipped: list[str] = field(default_factory=list)        # finished by an earlier run (done.json present)
+    skipped: list[str] = field(default_factory=list)        # finished by an earlier run with the same settings
     failed: dict[str, str] = field(default_factory=dict)    # name -> one-line reason
+    redone: list[str] = field(default_factory=list)         # of done: finished before with other settings
+
+
+NOT_RECORDED = "(not recorded)"
+
+
+def flat_settings(settings: dict | None, prefix: str = "") -> dict:
+    """Settings as done.json stores them (JSON values, NaN -> null), nested dicts flattened to dotted keys."""
+    plain = json.loads(json.dumps(finite_or_none(settings or {})))
+    flat = {}
+    for key, value in plain.items():
+        if isinstance(value, dict) and value:
+            flat.update(flat_settings(value, f"{prefix}{key}."))
+        else:
+            flat[f"{prefix}{key}"] = value
+    return flat
+
+
+def settings_differences(old: dict | None, new: dict | None) -> list[tuple[str, object, object]]:
+    """The settings (dotted key, old value, new value) in which two done.json settings differ, new keys first."""
+    a, b = flat_settings(old), flat_settings(new)
+    keys = [*b, *(k for k in a if k not in b)]
+    return [(k, a.get(k, NOT_RECORDED), b.get(k, NOT_RECORDED)) for k in keys
+            if a.get(k, NOT_RECORDED) != b.get(k, NOT_RECORDED)]
+
+
+def finished_with_other_settings(jobs: list[VideoJob], out, settings: dict | None) -> dict[str, list[tuple]]:
+    """The jobs already finished under `out` (done.json) with settings other than `settings`: name -> the
+    differences (key, old, new); an unreadable done.json counts as settings not recorded."""
+    changed = {}
+    for job in jobs:
+        marker = Path(out) / job.name / DONE_MARKER
+        if not marker.is_file():
+            continue
+        try:
+            old = json.loads(marker.read_text()).get("settings")
+        except (OSError, ValueError, AttributeError):
+            old = {"settings": NOT_RECORDED}
+        diffs = settings_differences(old, settings)
+        if diffs:
+            changed[job.name] = diffs
+    return changed
+
+
+def shown_value(value) -> str:
+    return json.dumps(value) if value is None or isinstance(value, (bool, list, dict)) else str(value)
 
 
 def remove_stale_partials(dest: Path) -> None:
@@ -231,15 +279,25 @@ def _stderr(line: str) -> None:
 
 def track_folder(tracker, jobs: list[VideoJob], out, folder_fps: float = 30.0, max_frames: int | None = None,
                  progress: bool = False, report: Callable[[str], None] = _stderr,
-                 settings: dict | None = None) -> FolderReport:
+                 settings: dict | None = None, overwrite: bool = False) -> FolderReport:
     """Track every job with one tracker (the model is loaded once) into ``out/<name>/`` (masks/, overlay.mp4,
-    strip.png, done.json last), each folder atomically. Finished videos (done.json) are skipped; a video that
-    fails is reported in one line through `report` and the rest go on. settings go into done.json."""
+    strip.png, done.json last), each folder atomically. settings go into done.json. A video finished before with
+    the same settings is skipped; one finished with other settings stops the run before any work (one InputError
+    naming the first differing setting) unless `overwrite`, which redoes it. A video that fails is reported in
+    one line through `report` and the rest go on."""
     out = Path(out)
     result = FolderReport()
+    changed = finished_with_other_settings(jobs, out, settings)
+    if changed and not overwrite:
+        name, diffs = next(iter(changed.items()))
+        key, old, new = diffs[0]
+        also = f", also {', '.join(k for k, _, _ in diffs[1:4])}{' ...' if len(diffs) > 4 else ''}" if diffs[1:] else ""
+        raise InputError(f"{out / name / DONE_MARKER}: finished with {key}={shown_value(old)}, this run asks "
+                         f"{key}={shown_value(new)}{also} ({len(changed)} of {len(jobs)} videos were done with "
+                         "other settings); rerun with overwrite=true to redo them, or give another out=")
     for job in progress_bar(jobs, progress, "videos"):
         dest = out / job.name
-        if (dest / DONE_MARKER).is_file():
+        if (dest / DONE_MARKER).is_file() and job.name not in changed:
             result.skipped.append(job.name)
             continue
         remove_stale_partials(dest)
@@ -261,7 +319,10 @@ def track_folder(tracker, jobs: list[VideoJob], out, folder_fps: float = 30.0, m
             report(f"{job.name}: failed: {result.failed[job.name]}")
             continue
         result.done.append(job.name)
-    write_strict_json(out / "summary.json", dict(done=result.done, skipped=result.skipped, failed=result.failed))
+        if job.name in changed:
+            result.redone.append(job.name)
+    write_strict_json(out / "summary.json", dict(done=result.done, skipped=result.skipped, failed=result.failed,
+                                                 redone=result.redone))
     return result
 
 
