@@ -2,7 +2,9 @@
 
 Writes, under the Hydra run dir: ``<task>/metrics.json`` with its pictures (task ``failures``, tracking vs
 colorization failures on the DAVIS sequences: ``failures/failures.json`` and ``failures.png``), and
-``summary.json`` with the headline numbers of every task (what sweeps and the results table read).
+``summary.json`` with the headline numbers of every task (what sweeps and the results table read) and, for the
+DAVIS tasks, ``davis_sequences``: the sequences scored and why (a root without ``ImageSets/`` scores every sequence
+folder, with a warning line).
 """
 
 from __future__ import annotations
@@ -25,13 +27,24 @@ def headline(scores: dict) -> dict:
     return {k: scores[k] for k in HEADLINE if k in scores}
 
 
-def davis_sequences(cfg: DictConfig) -> list[str]:
-    """davis.sequences if given, else the list of ImageSets/2017/<davis.split>.txt (so that davis.split counts)."""
+def davis_selection(cfg: DictConfig) -> dict:
+    """The DAVIS sequences to score and why (summary.json's ``davis_sequences``): davis.sequences if given, else
+    the list of ImageSets/2017/<davis.split>.txt (so that davis.split counts), else (a root without ImageSets/)
+    every sequence folder, with a warning line."""
     from vidcolor.io.davis import DavisRoot
 
     if cfg.davis.sequences:
-        return list(cfg.davis.sequences)
-    return DavisRoot(cfg.davis.root).sequences(cfg.davis.split)
+        return {"names": list(cfg.davis.sequences), "why": "davis.sequences"}
+    names, fallback = DavisRoot(cfg.davis.root).select(cfg.davis.split)
+    if fallback:
+        log.warning("%s", fallback)
+        return {"names": names, "why": f"no ImageSets/2017/{cfg.davis.split}.txt: every sequence folder"}
+    return {"names": names, "why": f"ImageSets/2017/{cfg.davis.split}.txt"}
+
+
+def davis_sequences(cfg: DictConfig) -> list[str]:
+    """The names of `davis_selection`."""
+    return davis_selection(cfg)["names"]
 
 
 def run(cfg: DictConfig) -> dict:
@@ -49,13 +62,16 @@ def run(cfg: DictConfig) -> dict:
                "embedder": trackers.embedder_name(cfg) if cfg.method == "pointer" else None,
                "propagator": chosen.config if chosen else OmegaConf.to_container(cfg.propagator),
                "preset": chosen.describe() if chosen else None, "tasks": {}}
+    if {"davis", "failures"} & set(cfg.tasks):  # which sequences are scored, and why, in the summary
+        summary["davis_sequences"] = davis_selection(cfg)
     for task in cfg.tasks:
         if task == "davis":
             from vidcolor.evaluation.davis import evaluate_tracker
 
             tracker = trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow))
-            scores = evaluate_tracker(tracker, cfg.davis.root, davis_sequences(cfg), out / "davis", method=cfg.name,
-                                      db_info=cfg.davis.db_info, overlays=cfg.davis.overlays, progress=cfg.progress)
+            scores = evaluate_tracker(tracker, cfg.davis.root, summary["davis_sequences"]["names"], out / "davis",
+                                      method=cfg.name, db_info=cfg.davis.db_info, overlays=cfg.davis.overlays,
+                                      progress=cfg.progress)
         elif task in ("jhmdb", "badja"):
             from vidcolor.evaluation import keypoints as kp_eval
 
@@ -75,9 +91,10 @@ def run(cfg: DictConfig) -> dict:
             if cfg.method != "pointer":
                 raise InputError(f"task failures colorizes with the net: it needs method=pointer, not {cfg.method}")
             if centroids is None:                     # ckpt=random: bins of the first frames, as `colorize` does
-                centroids = failures.first_frame_centroids(cfg.davis.root, davis_sequences(cfg),
+                centroids = failures.first_frame_centroids(cfg.davis.root, summary["davis_sequences"]["names"],
                                                            k=int(cfg.failures.num_colors), seed=int(cfg.random_seed))
-            scores = failures.evaluate_failures(embedder, centroids, propagator, cfg.davis.root, davis_sequences(cfg),
+            scores = failures.evaluate_failures(embedder, centroids, propagator, cfg.davis.root,
+                                                summary["davis_sequences"]["names"],
                                                 out / "failures", j_threshold=float(cfg.failures.j_threshold),
                                                 color_threshold=cfg.failures.color_threshold,
                                                 max_frames=cfg.failures.max_frames, progress=cfg.progress)

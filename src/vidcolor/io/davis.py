@@ -39,14 +39,29 @@ class DavisRoot:
 
     def sequences(self, split: str = "val") -> list[str]:
         """Sequence names from ImageSets/2017/<split>.txt, else every folder under JPEGImages/<resolution>/."""
-        listing = self.root / "ImageSets" / "2017" / f"{split}.txt"
+        return self.select(split)[0]
+
+    def select(self, split: str = "val") -> tuple[list[str], str | None]:
+        """(sequence names, None) from ImageSets/2017/<split>.txt; a root without ImageSets/ gives (every folder
+        under JPEGImages/<resolution>/, why: the line to warn with). A root whose ImageSets/2017/ lacks the split's
+        file is one InputError naming it (the split asked for cannot be told)."""
+        sets = self.root / "ImageSets" / "2017"
+        listing = sets / f"{split}.txt"
+        why = None
         if listing.is_file():
             names = [line.strip() for line in listing.read_text().splitlines() if line.strip()]
+        elif sets.is_dir():
+            known = sorted(p.stem for p in sets.glob("*.txt"))
+            raise InputError(f"{listing}: not found, so split {split!r} cannot be told; choose davis.split from "
+                             f"{', '.join(known) or '(none listed)'} or list davis.sequences=[...]")
         else:
-            names = sorted(p.name for p in (self.root / "JPEGImages" / self.resolution).iterdir() if p.is_dir())
+            folders = self.root / "JPEGImages" / self.resolution
+            names = sorted(p.name for p in folders.iterdir() if p.is_dir() and not p.name.startswith("."))
+            why = (f"{self.root}: no ImageSets/2017/{split}.txt, so every sequence folder under {folders} is scored "
+                   f"({len(names)}), not split {split!r}; add the file or list davis.sequences=[...]")
         if not names:
             raise InputError(f"{listing}: no sequences listed")
-        return names
+        return names, why
 
     def frame_names(self, seq: str) -> list[str]:
         """Frame stems ("00000", ...) in order, from the JPEG folder."""
