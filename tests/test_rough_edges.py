@@ -44,6 +44,8 @@ def cli(monkeypatch, capsys, command: str, *args) -> tuple[int, list[str]]:
         code = 0
     except SystemExit as exit_:
         code = exit_.code
+    except KeyboardInterrupt:  # Ctrl-C that escaped the command: a failure of this test, not of the session
+        code = "KeyboardInterrupt"
     finally:
         for lg, handlers, level, propagate in saved:
             for h in lg.handlers:
