@@ -1,6 +1,15 @@
 """User-facing errors: one line that names the file and says what to do. The CLI prints them without a traceback."""
 
 
+SHOWN_MAX = 240  # characters of a path shown in a message; a longer one is cut in the middle
+
+
+def shown(path) -> str:
+    """`path` as a message shows it: whole, or for a very long one its ends and its length."""
+    text = str(path)
+    return text if len(text) <= SHOWN_MAX else f"{text[:120]}...{text[-80:]} ({len(text)} characters)"
+
+
 class VidcolorError(Exception):
     """Base class of errors caused by input (files, shapes, configs), not by a bug."""
 
@@ -11,3 +20,7 @@ class InputError(VidcolorError):
 
 class CheckpointError(VidcolorError):
     """A checkpoint is missing, unreadable or lacks what inference needs."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C during a long command; its text (optional) says how to go on. The CLI prints one line, exit 130."""
