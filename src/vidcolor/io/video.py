@@ -331,6 +331,49 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
         container.close()
 
 
+def iter_timed_frames(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) -> Iterator[tuple[float, np.ndarray]]:
+    """``(time_sec, np.uint8 H W 3)`` for every frame of a video in presentation order, times as `read_frames_at`
+    reads them (seconds from the first frame's timestamp; a frame folder: ``i / folder_fps``). Timestamps attached
+    in decode order (see `_decode_window`) are repaired the same way, over a window of LOOKAHEAD_FRAMES frames.
+    Raises InputError for a missing, unreadable or empty video, or one that fails to decode."""
+    import heapq
+    from collections import deque
+
+    path = Path(path)
+    if path.is_dir():
+        for i, frame in enumerate(iter_video(path, folder_fps)):
+            yield i / float(folder_fps), frame
+        return
+    container = _open(path)
+    try:
+        stream = container.streams.video[0]
+        start_pts, time_base = stream.start_time or 0, stream.time_base
+        pending, stamps, count = deque(), [], 0
+        frames = container.decode(stream)
+        while True:
+            try:
+                frame = next(frames, None)
+            except Exception as err:
+                raise InputError(f"{path}: decoding failed at frame {count} ({type(err).__name__}: {err}); "
+                                 "re-encode or remove it") from err
+            if frame is not None:
+                pts = frame.pts if frame.pts is not None else frame.dts
+                if pts is None:
+                    continue
+                pending.append(frame)
+                heapq.heappush(stamps, pts)
+            while pending and (frame is None or len(pending) > LOOKAHEAD_FRAMES):
+                count += 1
+                t = float((heapq.heappop(stamps) - start_pts) * time_base)
+                yield t, pending.popleft().to_ndarray(format="rgb24", threads=1)      # H W 3
+            if frame is None:
+                break
+        if not count:
+            raise InputError(f"{path}: video holds no frames; remove it")
+    finally:
+        container.close()
+
+
 class VideoWriter:
     """Write RGB frames ``np.uint8 H W 3`` to a video one at a time (PyAV), atomically: the file appears under its
     name only when the `with` block ends without error (a failed or interrupted write leaves no file there).
@@ -344,12 +387,15 @@ class VideoWriter:
     """
 
     def __init__(self, path: str | os.PathLike, fps: float, codec: str = "libx264", crf: int = 18,
-                 preset: str | None = None, threads: int | None = None):
+                 preset: str | None = None, threads: int | None = None, gop: int | None = None,
+                 options: dict[str, str] | None = None):
         """preset: libx264's speed preset (None: its default, "medium"; "veryfast" encodes 3-4x faster).
         threads: encoder threads (None: FFmpeg's choice; its frame-threaded libx264 is not bit-reproducible on a
-        loaded machine, measured: 3 distinct encodings of 60 of the same frames; 1: the same bytes every time)."""
+        loaded machine, measured: 3 distinct encodings of 60 of the same frames; 1: the same bytes every time).
+        gop: frames between keyframes at most (None: the encoder's default, 250 for libx264); options: more
+        libx264 options (e.g. ``{"tune": "fastdecode"}``)."""
         self.path, self.fps, self.codec, self.crf, self.preset = Path(path), fps, codec, crf, preset
-        self.threads = threads
+        self.threads, self.gop, self.options = threads, gop, dict(options or {})
         self.frames = 0
         self._atomic = self._container = self._stream = None
 
@@ -380,8 +426,11 @@ class VideoWriter:
             stream.pix_fmt = "yuv444p" if odd else "yuv420p"
             if self.threads is not None:
                 stream.codec_context.thread_count = int(self.threads)
+            if self.gop is not None:
+                stream.codec_context.gop_size = int(self.gop)
             if self.codec == "libx264":
-                stream.options = {"crf": str(self.crf), **({"preset": self.preset} if self.preset else {})}
+                stream.options = {"crf": str(self.crf), **({"preset": self.preset} if self.preset else {}),
+                                  **{k: str(v) for k, v in self.options.items()}}
             else:
                 stream.bit_rate = 8_000_000
             self._stream = stream
@@ -410,7 +459,8 @@ class VideoWriter:
 
 
 def write_video(path: str | os.PathLike, frames: np.ndarray, fps: float, codec: str = "libx264",
-                crf: int = 18, preset: str | None = None, threads: int | None = None) -> Path:
+                crf: int = 18, preset: str | None = None, threads: int | None = None,
+                gop: int | None = None, options: dict[str, str] | None = None) -> Path:
     """Write ``np.uint8 T H W 3`` RGB frames with PyAV (atomic, through `VideoWriter`). Odd sizes use yuv444p with
     libx264 (yuv420p needs even sizes); mpeg4 needs even sizes."""
     frames = np.asarray(frames)
@@ -419,7 +469,7 @@ def write_video(path: str | os.PathLike, frames: np.ndarray, fps: float, codec: 
     t, h, w, _ = frames.shape
     if (h % 2 or w % 2) and codec != "libx264":
         raise InputError(f"{path}: codec {codec} needs even width and height, got {w}x{h}; crop or pad the frames")
-    with VideoWriter(path, fps, codec, crf, preset, threads) as out:
+    with VideoWriter(path, fps, codec, crf, preset, threads, gop, options) as out:
         for image in frames:
             out.write(image)
     return Path(path)

@@ -1,0 +1,27 @@
+"""`vidcolor prepare-videos src=... out=...`: re-encode a Kinetics-style tree for training (conf/prepare_videos.yaml;
+the work is `vidcolor.data.prepare.prepare_tree`)."""
+
+from __future__ import annotations
+
+import hydra
+from omegaconf import DictConfig
+
+from vidcolor.cli import CONF_DIR, user_errors
+
+
+@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="prepare_videos")
+@user_errors
+def main(cfg: DictConfig) -> None:
+    from vidcolor.data.prepare import PrepareSettings, prepare_tree
+
+    settings = PrepareSettings(short_side=int(cfg.short_side), fps=None if cfg.fps is None else float(cfg.fps),
+                               gop=int(cfg.gop), crf=int(cfg.crf), preset=str(cfg.preset),
+                               tune=None if cfg.tune is None else str(cfg.tune), folder_fps=float(cfg.folder_fps))
+    report = prepare_tree(cfg.src, cfg.out, settings, workers=cfg.workers, progress=bool(cfg.progress))
+    print(f"prepare-videos: {report.summary()} -> {cfg.out}")
+    for src, reason in report.failed:
+        print(f"  failed: {src}: {reason}")
+
+
+if __name__ == "__main__":
+    main()
