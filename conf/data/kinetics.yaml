@@ -11,6 +11,10 @@ clips_per_epoch: 32000    # an "epoch" (validation period) = 1000 iterations at 
 num_workers: 8
 multiprocessing_context: spawn  # how workers start: spawn, forkserver or fork (fork can hang: datamodule.py)
 persistent_workers: true  # spawned workers start once per run, not every epoch (the clips are the same)
+prefetch_factor: null     # batches loaded ahead per worker (null: PyTorch's 2)
+pin_memory: false         # page-locked batches for a fast copy to a GPU (experiment=paper turns it on)
+color_on_device: false    # workers send uint8 RGB, the model makes gray and ab after the transfer (same batch,
+                          # bit-equal Lab; experiment=paper turns it on). Not with gray_jitter, input=lab, flow_teacher
 augment: false            # the paper mentions no augmentation
 seed: ${seed}
 # Recipe options, all off here (the paper's setting); see conf/experiment/ for the runs that use them.

@@ -7,3 +7,6 @@ defaults:
 
 trainer:
   max_steps: 400000
+data:                     # speed only (the same clips and batches): the colour work on the GPU, pinned batches
+  color_on_device: true
+  pin_memory: true

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from vidcolor.data.color import ab_at_resolution, lab_to_input, lightness_to_input, rgb_to_lab
+from vidcolor.data.color import ab_at_resolution, lab_to_input, lightness_to_input, rgb_to_lab, rgb_to_lab_tensor
 from vidcolor.data.flow_teacher import FlowTeacher, input_to_uint8
 from vidcolor.data.layered import layered_clip, load_photos, read_photo
 from vidcolor.errors import InputError
@@ -330,6 +330,25 @@ def clip_tensors(frames: np.ndarray | Sequence[np.ndarray], size: int = 256, str
     return item
 
 
+def clip_rgb(frames: np.ndarray | Sequence[np.ndarray], size: int = 256) -> dict[str, torch.Tensor]:
+    """RGB ``uint8 T H W 3`` (or T frames of any sizes) -> {"rgb": ``uint8 T 3 size size``}: the frames of
+    `clip_tensors`, resized the same way, left as RGB for the colour work on the device (`tensors_from_rgb`)."""
+    resized = np.stack([_resize(f, size) for f in frames])  # T S S 3
+    return {"rgb": torch.from_numpy(np.ascontiguousarray(resized.transpose(0, 3, 1, 2)))}  # T 3 S S
+
+
+def tensors_from_rgb(rgb: torch.Tensor, stride: int = 8) -> dict[str, torch.Tensor]:
+    """`clip_tensors` of the paper's recipe on the device: ``uint8 ... 3 S S`` (e.g. a batch ``B T 3 S S`` of
+    `clip_rgb`) -> {"gray": ``float32 ... 1 S S`` = L / 50 - 1, "ab": ``float32 ... 2 h w`` (each stride x stride
+    cell's mean ab)}. Lab is bit for bit `rgb_to_lab`'s; ab and so the bins equal to float tolerance."""
+    lab = rgb_to_lab_tensor(rgb)  # ... 3 S S
+    gray = lightness_to_input(lab[..., :1, :, :])  # ... 1 S S
+    ab = lab[..., 1:, :, :]  # ... 2 S S
+    lead = ab.shape[:-3]
+    ab = torch.nn.functional.avg_pool2d(ab.reshape(-1, *ab.shape[-3:]), stride)  # N 2 h w
+    return {"gray": gray.contiguous(), "ab": ab.reshape(*lead, *ab.shape[-3:])}
+
+
 class EpochSampler(Sampler[int]):
     """Yields clip keys ``epoch * num_clips + i``: a clip's randomness depends only on (seed, key), so clips are the
     same whatever the number of workers, and differ between epochs.
@@ -428,6 +447,8 @@ class ResumableLoader(DataLoader):
 class ClipDataset(Dataset):
     """Random clips of a list of videos. Item ``key`` -> {"gray" T 1 H W, "ab" T 2 h w, "video_idx" long} (+ "lab"
     T 3 H W with input="lab", + "match" with photo_prob > 0, layered_prob > 0 or a flow_teacher).
+    color_on_device (off by default): {"rgb" uint8 T 3 H W, "video_idx"} instead of gray and ab, the same frames
+    (`clip_rgb`); the LightningModule makes gray and ab after the transfer (`tensors_from_rgb`, equal results).
 
     flow_teacher ("dis" | "farneback", off in the paper): every clip that is not a synthetic one (moved photo,
     layered) gets the flow-taught matches of its target cells in the last reference (`flow_teacher.FlowTeacher`,
@@ -448,7 +469,8 @@ class ClipDataset(Dataset):
                  target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
                  photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
                  rescale: Sequence[float] | None = None, input: str = "gray", channel_dropout: float = 0.0,
-                 flow_teacher: str | None = None, layered_prob: float = 0.0, layered_photos: str | None = None):
+                 flow_teacher: str | None = None, layered_prob: float = 0.0, layered_photos: str | None = None,
+                 color_on_device: bool = False):
         if not videos:
             raise InputError("no usable videos for clips: check the dataset root and split (see skipped warnings)")
         if size % stride:
@@ -485,6 +507,13 @@ class ClipDataset(Dataset):
         self.target_shift, self.target_scale = float(target_shift), float(target_scale)
         self.photo_prob, self.photo_shift, self.photo_scale = float(photo_prob), float(photo_shift), float(photo_scale)
         self.teacher = None if flow_teacher is None else FlowTeacher(str(flow_teacher), self.stride)
+        self.color_on_device = bool(color_on_device)
+        if self.color_on_device:
+            needs = [name for name, on in (("gray_jitter", gray_jitter > 0), ("input=lab", input != "gray"),
+                                           ("flow_teacher", flow_teacher is not None)) if on]
+            if needs:
+                raise InputError(f"data.color_on_device=true sends RGB to the device, but {', '.join(needs)} needs "
+                                 "the Lab of the loader workers: set data.color_on_device=false")
         # shared with the DataLoader workers: a lock of the spawn context can be handed to workers started by any
         # method (one of the fork context cannot go to spawned workers)
         self._failures = multiprocessing.get_context("spawn").Value("i", 0)
@@ -559,7 +588,11 @@ class ClipDataset(Dataset):
             boxes = [(0, 0, w, h)] * (len(frames) - 1)
             boxes.append(jittered_box(boxes[0], h, w, rng, self.target_shift, self.target_scale))
             frames = crop_frames(frames, boxes)
-        item = clip_tensors(frames, self.size, self.stride, self.gray_jitter, rng, self.input, self.channel_dropout)
+        if self.color_on_device:  # uint8 RGB; Lab, gray and ab are made after the transfer (tensors_from_rgb)
+            item = clip_rgb(frames, self.size)
+        else:
+            item = clip_tensors(frames, self.size, self.stride, self.gray_jitter, rng, self.input,
+                                self.channel_dropout)
         item["video_idx"] = torch.tensor(video_idx, dtype=torch.long)
         if match is None and self.teacher is not None:  # a real clip: the flow teacher's matches, target -> last ref
             gray = item["gray"][:, 0].numpy()  # T S S, the net's input

@@ -77,6 +77,45 @@ def lab_input(rgb) -> torch.Tensor:
     return lab_to_input(rgb_to_lab(rgb))
 
 
+# `rgb_to_lab_tensor` reproduces OpenCV's float RGB -> Lab bit for bit: for sRGB input OpenCV interpolates a table
+# of Lab at 33^3 RGB nodes, in fixed point (14 bits, weights in 1/16 of a cell); the table is read from OpenCV itself
+# at the nodes (where the interpolation returns it exactly), once per device.
+LAB_BASE, LAB_LUT_DIM, LAB_CELL_SHIFT, LAB_FRACTION_SHIFT = 1 << 14, 33, 9, 5
+_LAB_TABLES: dict[str, torch.Tensor] = {}
+
+
+def _lab_table(device: torch.device) -> torch.Tensor:
+    """OpenCV's Lab table ``int32 (33^3) 3`` (L, a, b in 1/LAB_BASE units, a and b offset by 128), node-major."""
+    key = str(device)
+    if key not in _LAB_TABLES:
+        g = np.arange(LAB_LUT_DIM, dtype=np.float32) / (LAB_LUT_DIM - 1)
+        nodes = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 1, 3)  # (33^3) 1 3, RGB in [0, 1]
+        lab = cv2.cvtColor(nodes, cv2.COLOR_RGB2Lab).reshape(-1, 3).astype(np.float64)
+        fixed = np.stack([lab[:, 0] / 100, (lab[:, 1] + 128) / 256, (lab[:, 2] + 128) / 256], -1) * LAB_BASE
+        _LAB_TABLES[key] = torch.from_numpy(np.rint(fixed).astype(np.int32)).to(device)
+    return _LAB_TABLES[key]
+
+
+def rgb_to_lab_tensor(rgb: torch.Tensor) -> torch.Tensor:
+    """`rgb_to_lab` on a tensor, on its device (the colour work after the batch is transferred): ``uint8 ... 3 H W``
+    RGB (channels first) -> ``float32 ... 3 H W`` Lab, equal to `rgb_to_lab` of the same pixels bit for bit
+    (tests/test_device_color.py): OpenCV's fixed-point trilinear interpolation of its Lab table."""
+    table = _lab_table(rgb.device)
+    c = torch.round(rgb.float() / 255.0 * LAB_BASE).to(torch.int32)  # ... 3 H W, fixed-point RGB
+    cell = c >> LAB_CELL_SHIFT  # ... 3 H W, the table cell (0..32)
+    frac = (c >> LAB_FRACTION_SHIFT) & 15  # ... 3 H W, 1/16 steps inside it
+    acc = torch.zeros((*rgb.shape[:-3], *rgb.shape[-2:], 3), dtype=torch.int32, device=rgb.device)  # ... H W 3
+    for corner in range(8):
+        offset = torch.tensor([(corner >> 2) & 1, (corner >> 1) & 1, corner & 1], device=rgb.device)[:, None, None]
+        node = (cell + offset).clamp_max(LAB_LUT_DIM - 1)  # ... 3 H W
+        weight = torch.where(offset.bool(), frac, 16 - frac).prod(dim=-3)  # ... H W, in 1/4096
+        flat = (node[..., 0, :, :] * LAB_LUT_DIM + node[..., 1, :, :]) * LAB_LUT_DIM + node[..., 2, :, :]
+        acc += table[flat.long()] * weight[..., None]  # ... H W 3
+    fixed = ((acc + 2048) >> 12).float() / LAB_BASE  # ... H W 3
+    lab = torch.stack([fixed[..., 0] * 100.0, fixed[..., 1] * 256.0 - 128.0, fixed[..., 2] * 256.0 - 128.0], -3)
+    return lab  # ... 3 H W
+
+
 def ab_at_resolution(lab: np.ndarray, grid_hw: tuple[int, int]) -> np.ndarray:
     """Lab ``float32 T H W 3`` -> ab ``float32 T 2 h w`` at the feature grid (area averaging: each cell's mean ab)."""
     h, w = grid_hw

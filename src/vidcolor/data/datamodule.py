@@ -2,7 +2,9 @@
 
 A batch is a dict (docs/INTERFACES.md): ``gray B T 1 H W`` float in [-1, 1], ``ab B T 2 h w`` float Lab ab at the
 feature resolution (h = H / stride), ``video_idx B`` long (index into `train_videos` / `val_videos`); with
-input="lab" (the net's ``model.net.input``, passed by `vidcolor train`) also ``lab B T 3 H W``.
+input="lab" (the net's ``model.net.input``, passed by `vidcolor train`) also ``lab B T 3 H W``. With
+``color_on_device`` the loader's batch holds ``rgb B T 3 H W`` uint8 instead of gray and ab, which the
+LightningModule makes on the device (`clips.tensors_from_rgb`) before the step sees the batch.
 
 An epoch is `clips_per_epoch` random clips. Clip ``i`` of epoch ``e`` is drawn from ``rng([seed, e * clips_per_epoch
 + i])`` (see clips.EpochSampler), so the same seed gives the same clips with any number of workers, and each
@@ -55,7 +57,11 @@ class KineticsClips(L.LightningDataModule):
     ``class/video.mp4``, ``video.mp4`` or ``video``) held out of the training split; else a fixed fraction
     ``val_fraction`` of the training videos (chosen by a hash of their path; 0 disables validation).
     Loader workers (``num_workers`` > 0) start by ``multiprocessing_context``: spawn unless asked otherwise (see
-    `START_METHODS`); the clips do not depend on it.
+    `START_METHODS`); the clips do not depend on it. ``prefetch_factor`` batches per worker are loaded ahead (None:
+    PyTorch's 2), ``pin_memory`` pins them for a fast copy to a GPU.
+    ``color_on_device``: the workers send uint8 RGB (``rgb B T 3 H W``) and the LightningModule makes ``gray`` and
+    ``ab`` after the transfer (`ColorizationModule.on_after_batch_transfer`): the same batch, less work per clip
+    on the CPU and a quarter of the bytes to copy.
     """
 
     def __init__(self, root: str, split: str = "train", val_split: str | None = None, val_fraction: float = 0.1,
@@ -68,7 +74,8 @@ class KineticsClips(L.LightningDataModule):
                  target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
                  photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
                  rescale: Sequence[float] | None = None, input: str = "gray", channel_dropout: float = 0.0,
-                 flow_teacher: str | None = None, layered_prob: float = 0.0, layered_photos: str | None = None):
+                 flow_teacher: str | None = None, layered_prob: float = 0.0, layered_photos: str | None = None,
+                 color_on_device: bool = False, prefetch_factor: int | None = None):
         super().__init__()
         if multiprocessing_context not in START_METHODS:
             raise InputError(f"data.multiprocessing_context={multiprocessing_context}: must be one of "
@@ -137,7 +144,8 @@ class KineticsClips(L.LightningDataModule):
                              "check the folder layout <root>/<split>/<class>/<video>")
         self.train_videos, self.val_videos = train, val
         common = dict(num_frames=hp.num_frames, fps=hp.fps, size=hp.size, stride=hp.stride, seed=hp.seed,
-                      folder_fps=hp.folder_fps, max_retries=hp.max_retries, input=hp.input)
+                      folder_fps=hp.folder_fps, max_retries=hp.max_retries, input=hp.input,
+                      color_on_device=hp.color_on_device)
         # recipe options (all off in the paper): the target's own crop, clips made from one frame under known motion
         recipe = dict(target_shift=hp.target_shift, target_scale=hp.target_scale, photo_prob=hp.photo_prob,
                       photo_shift=hp.photo_shift, photo_scale=hp.photo_scale, gray_jitter=hp.gray_jitter,
@@ -154,7 +162,8 @@ class KineticsClips(L.LightningDataModule):
         hp = self.hparams
         # the worker options: DataLoader refuses persistent workers and a start method without workers
         workers = dict(persistent_workers=hp.persistent_workers, worker_init_fn=worker_init,
-                       multiprocessing_context=hp.multiprocessing_context) if hp.num_workers > 0 else {}
+                       multiprocessing_context=hp.multiprocessing_context,
+                       prefetch_factor=hp.prefetch_factor) if hp.num_workers > 0 else {}
         return loader_cls(dataset, batch_size=hp.batch_size, shuffle=False, num_workers=hp.num_workers,
                           pin_memory=hp.pin_memory, **workers, **kwargs)
 

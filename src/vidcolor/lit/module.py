@@ -18,6 +18,7 @@ import torch.nn.functional as F
 from torch import nn
 
 import vidcolor
+from vidcolor.data.clips import tensors_from_rgb
 from vidcolor.data.color import load_centroids
 from vidcolor.errors import InputError
 from vidcolor.loss import ColorizationLoss, LossOutput, assign_bins, match_loss
@@ -127,6 +128,15 @@ class ColorizationModule(L.LightningModule):
 
     def forward(self, gray: torch.Tensor) -> torch.Tensor:  # B T 1 H W -> B T D h w
         return self.net(gray)
+
+    def on_after_batch_transfer(self, batch: Any, dataloader_idx: int) -> Any:
+        """A batch of uint8 RGB (``rgb B T 3 H W``, data.color_on_device) becomes the usual one on the device:
+        ``gray B T 1 H W`` and ``ab B T 2 h w`` made by `clips.tensors_from_rgb`, in float32."""
+        if not isinstance(batch, dict) or "rgb" not in batch:
+            return batch
+        with torch.autocast(device_type=batch["rgb"].device.type, enabled=False):
+            made = tensors_from_rgb(batch["rgb"], self.net.stride)  # gray B T 1 H W, ab B T 2 h w
+        return {**{k: v for k, v in batch.items() if k != "rgb"}, **made}
 
     def _single_image(self, gray: torch.Tensor, ab: torch.Tensor) -> tuple[LossOutput, torch.Tensor]:
         """Each frame alone: ``gray B T 1 H W`` -> cross-entropy of its own color bins, embeddings ``B T D h w``."""
