@@ -77,16 +77,18 @@ def scaled_size(width: int, height: int, short_side: int) -> tuple[int, int]:
 
 def resampled(timed: Iterable[tuple[float, np.ndarray]], fps: float) -> Iterator[np.ndarray]:
     """Frames at times ``i / fps`` (i = 0, 1, ...): for each, the input frame nearest in time (ties to the earlier),
-    up to the last input frame; at the input's own constant rate, every frame once."""
-    i, prev = 0, None
+    up to the end of the last input frame (half an input interval after it); at the input's own constant rate,
+    every frame once."""
+    i, prev, half_sec = 0, None, 0.0
     for t, frame in timed:
         if prev is not None:
-            while i / fps <= (prev[0] + t) / 2:
+            half_sec = (t - prev[0]) / 2
+            while i / fps <= prev[0] + half_sec:
                 yield prev[1]
                 i += 1
         prev = (t, frame)
-    if prev is not None:
-        while i / fps < prev[0] + 0.5 / fps:
+    if prev is not None:  # the last frame, until half its input interval after its time
+        while i == 0 or i / fps < prev[0] + half_sec:
             yield prev[1]
             i += 1
 
