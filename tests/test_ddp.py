@@ -21,6 +21,9 @@ import torch.multiprocessing as mp
 from synthetic import run_process_group
 from vidcolor.metrics.davis import DavisJF
 
+# trainer=ddp inherits trainer=gpu's bf16-mixed and channels_last: on CPU, the float32 of the one-process run
+CPU_FLOAT32 = ["trainer.precision=32-true", "trainer.speed.channels_last=false"]
+
 VIDCOLOR = str(Path(sys.executable).with_name("vidcolor"))
 
 
@@ -75,7 +78,8 @@ def test_ddp_training_starts_from_the_console_script(tmp_path, davis_root, kinet
               f"paths.data_dir={davis_root.parent}", f"data.root={kinetics_root}"]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     runs = {}
-    for name, extra in (("ddp", ["trainer=ddp", "trainer.accelerator=cpu", "trainer.devices=2"]), ("one", [])):
+    ddp = ["trainer=ddp", "trainer.accelerator=cpu", "trainer.devices=2", *CPU_FLOAT32]
+    for name, extra in (("ddp", ddp), ("one", [])):
         run = tmp_path / name
         proc = run_process_group([VIDCOLOR, "train", *common, *extra, f"hydra.run.dir={run}"], env, timeout=300)
         assert proc.returncode == 0, proc.stderr[-3000:]

@@ -14,6 +14,9 @@ from synthetic import make_kinetics_root, run_process_group
 from test_train import ROOT, assert_same, centroids_file, compose_train  # noqa: F401 (fixture)
 from vidcolor.cli.train import train
 
+# trainer=ddp inherits trainer=gpu's bf16-mixed and channels_last: on CPU, the float32 of the one-process run
+CPU_FLOAT32 = ["trainer.precision=32-true", "trainer.speed.channels_last=false"]
+
 TESTS = Path(__file__).resolve().parent
 VIDCOLOR = str(Path(sys.executable).with_name("vidcolor"))
 
@@ -100,7 +103,7 @@ def test_ddp_resume_mid_epoch_continues_exactly(tmp_path, video_root, centroids_
 
     def ddp_run(out: Path, steps: int, extra=()):
         over = _overrides(video_root, out, centroids_file, steps, ["trainer=ddp", "trainer.accelerator=cpu",
-                                                                    "trainer.devices=2", *extra])
+                                                                    "trainer.devices=2", *CPU_FLOAT32, *extra])
         proc = run_process_group([VIDCOLOR, "train", *over, f"hydra.run.dir={out}"], env, timeout=300)
         assert proc.returncode == 0, proc.stderr[-3000:]
         return _weights(out / "checkpoints" / "last.ckpt")

@@ -11,3 +11,8 @@ check_val_every_n_epoch: 1
 num_sanity_val_steps: 0
 deterministic: false
 use_distributed_sampler: false  # the training sampler shards itself over ranks and resumes exactly (clips.EpochSampler)
+speed:                    # vidcolor.lit.speed.DeviceSpeed: speed-only options applied to the net (trainer=gpu sets them)
+  channels_last: false
+  compile: false
+  compile_mode: null
+  compile_backend: inductor

@@ -74,6 +74,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
     from vidcolor.checkpoint import AtomicCheckpointIO, check_resumable
     from vidcolor.io.atomic import writable_dir
     from vidcolor.lit.callbacks import DataCounts
+    from vidcolor.lit.speed import DeviceSpeed
 
     # before any work: one line for a missing, garbage, foreign or crafted file
     resumed = check_resumable(cfg.ckpt_path) if cfg.get("ckpt_path") else None
@@ -92,7 +93,12 @@ def train(cfg: DictConfig) -> dict[str, float]:
         log.warning("trainer.sync_batchnorm ignored on CPU (torch's SyncBatchNorm needs GPUs): BatchNorm "
                     "statistics stay per process")
         trainer_kwargs["sync_batchnorm"] = False
-    trainer = hydra.utils.instantiate(cfg.trainer, callbacks=callbacks, logger=loggers or False,
+    # trainer.speed (channels_last, compile) is no Trainer argument: a callback applies it to the net
+    speed = cfg.trainer.get("speed")
+    if speed:
+        callbacks.append(DeviceSpeed(**OmegaConf.to_container(speed, resolve=True)))
+    trainer_cfg = {key: value for key, value in cfg.trainer.items() if key != "speed"}
+    trainer = hydra.utils.instantiate(trainer_cfg, callbacks=callbacks, logger=loggers or False,
                                       plugins=[AtomicCheckpointIO()], **trainer_kwargs)
     # weights_only: the resumed checkpoint is unpickled as data only (a crafted .ckpt cannot run code)
     trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"), weights_only=True)

@@ -9,6 +9,7 @@ rebuilds the net with no training config.
 from __future__ import annotations
 
 import functools
+import warnings
 from pathlib import Path
 from typing import Any, Callable
 
@@ -39,6 +40,10 @@ def git_commit() -> str | None:
         return None
     return (out.stdout.strip() or None) if out.returncode == 0 else None
 
+
+# Lightning warns whenever a LightningModule overrides on_after_batch_transfer and a datamodule is passed; here that
+# is the design (the module makes gray and ab of color_on_device batches on the device), not a conflict.
+warnings.filterwarnings("ignore", message="You have overridden `on_after_batch_transfer` in `LightningModule`")
 
 OBJECTIVES = ("pointer", "single_image", "ab_regression")
 SHIFT_PROBE_CELLS = ((2, 0), (0, -3), (-1, 2), (3, 3))  # (dy, dx) in feature cells, cycled over a batch
