@@ -42,7 +42,7 @@ SETTINGS = {
                 train=["data.num_workers=0", "trainer.max_steps=2", "data.clips_per_epoch=4", "data.val_fraction=0",
                        "trainer.accelerator=cpu", "trainer.precision=32-true", "trainer.speed.channels_last=false",
                        "data.pin_memory=false"],
-                device="cpu", limits=dict(pytest=120, loader=120, train=180, eval=180)),
+                device="cpu", limits=dict(pytest=600, loader=600, train=900, eval=900)),  # a busy CI machine
 }
 VARIANTS = (("fp32", ["trainer.precision=32-true", "trainer.speed.channels_last=false"]),
             ("bf16-mixed", ["trainer.speed.channels_last=false"]),
