@@ -9,6 +9,7 @@ rebuilds the net with no training config.
 from __future__ import annotations
 
 import functools
+import warnings
 from pathlib import Path
 from typing import Any, Callable
 
@@ -18,6 +19,7 @@ import torch.nn.functional as F
 from torch import nn
 
 import vidcolor
+from vidcolor.data.clips import tensors_from_rgb
 from vidcolor.data.color import load_centroids
 from vidcolor.errors import InputError
 from vidcolor.loss import ColorizationLoss, LossOutput, assign_bins, match_loss
@@ -38,6 +40,10 @@ def git_commit() -> str | None:
         return None
     return (out.stdout.strip() or None) if out.returncode == 0 else None
 
+
+# Lightning warns whenever a LightningModule overrides on_after_batch_transfer and a datamodule is passed; here that
+# is the design (the module makes gray and ab of color_on_device batches on the device), not a conflict.
+warnings.filterwarnings("ignore", message="You have overridden `on_after_batch_transfer` in `LightningModule`")
 
 OBJECTIVES = ("pointer", "single_image", "ab_regression")
 SHIFT_PROBE_CELLS = ((2, 0), (0, -3), (-1, 2), (3, 3))  # (dy, dx) in feature cells, cycled over a batch
@@ -127,6 +133,15 @@ class ColorizationModule(L.LightningModule):
 
     def forward(self, gray: torch.Tensor) -> torch.Tensor:  # B T 1 H W -> B T D h w
         return self.net(gray)
+
+    def on_after_batch_transfer(self, batch: Any, dataloader_idx: int) -> Any:
+        """A batch of uint8 RGB (``rgb B T 3 H W``, data.color_on_device) becomes the usual one on the device:
+        ``gray B T 1 H W`` and ``ab B T 2 h w`` made by `clips.tensors_from_rgb`, in float32."""
+        if not isinstance(batch, dict) or "rgb" not in batch:
+            return batch
+        with torch.autocast(device_type=batch["rgb"].device.type, enabled=False):
+            made = tensors_from_rgb(batch["rgb"], self.net.stride)  # gray B T 1 H W, ab B T 2 h w
+        return {**{k: v for k, v in batch.items() if k != "rgb"}, **made}
 
     def _single_image(self, gray: torch.Tensor, ab: torch.Tensor) -> tuple[LossOutput, torch.Tensor]:
         """Each frame alone: ``gray B T 1 H W`` -> cross-entropy of its own color bins, embeddings ``B T D h w``."""
