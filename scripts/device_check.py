@@ -202,7 +202,7 @@ def short_run(mode: str, data: Path, out: Path) -> dict:
     cut, its checkpoint loaded on the CPU (and compared with the net on the device), slimmed to come back."""
     import torch
 
-    from vidcolor.checkpoint import load_checkpoint, slim_checkpoint
+    from vidcolor.checkpoint import load_checkpoint, read_checkpoint, slim_checkpoint
 
     s = SETTINGS[mode]
     run_dir, eval_dir = out / "train", out / "eval"
@@ -218,13 +218,14 @@ def short_run(mode: str, data: Path, out: Path) -> dict:
     eval_s = time.perf_counter() - t0
     summary = json.loads((eval_dir / "summary.json").read_text())
     loaded = load_checkpoint(ckpt)  # on the CPU
+    steps = int(read_checkpoint(ckpt).get("global_step", 0))  # the trainer's step count, as the file holds it
     gray = torch.rand(1, 4, 1, 64, 64) * 2 - 1
     with torch.no_grad():
         on_cpu = loaded.net(gray)
         on_device = loaded.net.to(s["device"])(gray.to(s["device"])).cpu()
     slim = slim_checkpoint(ckpt, out / "model_slim.ckpt",
-                           card={"trained_on": device_name(), "steps": int(loaded.config.get("global_step", 0))})
-    return {"train_s": train_s, "eval_s": eval_s, "steps": int(loaded.config.get("global_step", 0)),
+                           card={"trained_on": device_name(), "steps": steps})
+    return {"train_s": train_s, "eval_s": eval_s, "steps": steps,
             "davis": summary["tasks"].get("davis", {}), "cpu_load": "ok",
             "cpu_vs_device_max_abs": float((on_cpu - on_device).abs().max()), "slim_ckpt": str(slim.name)}
 
