@@ -17,7 +17,7 @@ LINT_STRICT := setup.py src/vidcolor/__init__.py src/vidcolor/api.py src/vidcolo
 # the type-checked public surface (pyproject's [tool.mypy])
 TYPED := src/vidcolor/__init__.py src/vidcolor/api.py src/vidcolor/resources.py
 
-.PHONY: install lint test test-all train eval demo bench results clean
+.PHONY: install browser lint test test-all train eval demo bench results clean
 
 install: $(VENV)/.installed
 
@@ -26,8 +26,9 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q --upgrade pip
 	# torch first and pinned: this spec resolves to the CPU wheel; anything else pulls a CUDA build.
 	$(PY) -m pip install -q torch==2.13.0
-	# onnx: the ONNX export and runtime; external: the ResNet-18 (transformers) that tests embedder=module
-	$(PY) -m pip install -q -e '.[test,dev,cluster,tensorboard,onnx,external]'
+	# onnx: the ONNX export and runtime; external: the ResNet-18 (transformers) that tests embedder=module;
+	# app: gradio for `vidcolor app`; dev: ruff and mypy for `make lint`
+	$(PY) -m pip install -q -e '.[test,dev,cluster,tensorboard,onnx,external,app]'
 	touch $@
 
 lint: install
@@ -35,10 +36,14 @@ lint: install
 	$(VENV)/bin/ruff check --select I,E501 $(LINT_STRICT)
 	MYPYPATH=src $(VENV)/bin/mypy $(TYPED)
 
-test: install
+# Debian's chromium + chromium-driver for the app's browser tests (as root with apt-get; else they are skipped)
+browser:
+	bash scripts/install_browser.sh
+
+test: install browser
 	$(PY) -m pytest -q
 
-test-all: install
+test-all: install browser
 	$(PY) -m pytest -q -m ''
 
 train: install

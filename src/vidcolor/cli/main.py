@@ -7,6 +7,7 @@ import sys
 
 COMMANDS = {
     "train": ("vidcolor.cli.train", "train the embedding net by colorization (Hydra: conf/train.yaml)"),
+    "prepare-videos": ("vidcolor.cli.prepare_videos", "re-encode a Kinetics-style tree for training (256 px, short GOP)"),
     "fit-colors": ("vidcolor.cli.fit_colors", "fit the k-means color bins on training videos"),
     "eval": ("vidcolor.cli.evaluate", "track DAVIS / JHMDB / BADJA with a checkpoint or baseline and score"),
     "score-davis": ("vidcolor.cli.score_davis", "score a DAVIS results folder (official J&F protocol)"),
@@ -15,12 +16,13 @@ COMMANDS = {
     "colorize": ("vidcolor.cli.colorize", "colorize a gray video from color reference frames"),
     "export": ("vidcolor.cli.export", "export the embedding net (torch.export) with a parity check"),
     "embed-pca": ("vidcolor.cli.embed_pca", "PCA of embeddings to RGB for a video"),
+    "app": ("vidcolor.cli.app", "a local web page: mark a first frame, track it, browse eval runs"),
 }
 
 
 def usage() -> str:
     lines = ["usage: vidcolor <command> [key=value ...]", "", "commands:"]
-    lines += [f"  {name:<12} {help_}" for name, (_, help_) in COMMANDS.items()]
+    lines += [f"  {name:<14} {help_}" for name, (_, help_) in COMMANDS.items()]
     return "\n".join(lines)
 
 
@@ -43,13 +45,12 @@ def main() -> None:
     import vidcolor.cli
 
     vidcolor.cli.PROG = f"vidcolor {command}"
-    from vidcolor.errors import VidcolorError
+    with vidcolor.cli.one_line_errors():  # input problems and Ctrl-C outside the task function: one line too
+        if command != "score-davis":  # plain key=value arguments there, no Hydra grammar
+            from vidcolor.cli.guards import check_overrides
 
-    try:
+            check_overrides(sys.argv[1:])
         module.main()
-    except VidcolorError as err:  # input problems: one line, no traceback
-        print(f"vidcolor {command}: error: {err}", file=sys.stderr)
-        sys.exit(2)
 
 
 if __name__ == "__main__":

@@ -20,15 +20,16 @@ from vidcolor.errors import InputError
 log = logging.getLogger(__name__)
 
 
-def build_tracker(cfg: DictConfig):
+def build_tracker(cfg: DictConfig, overrides: list[str] | None = None):
     """The segment tracker of `cfg.method`, with the model loaded once: method=pointer is the API's
-    (`vidcolor.api.Model.from_config(cfg).segment_tracker()`: the propagator of vidcolor.presets), the baselines
-    are vidcolor.trackers'."""
+    (`vidcolor.api.Model.from_config(cfg, overrides).segment_tracker()`: the propagator of vidcolor.presets;
+    overrides: the command line when `cfg` was composed outside a Hydra run of `track`, e.g. by `vidcolor app`),
+    the baselines are vidcolor.trackers'."""
     from vidcolor import trackers
     from vidcolor.api import Model
 
     if cfg.method == "pointer":
-        return Model.from_config(cfg).segment_tracker()
+        return Model.from_config(cfg, overrides).segment_tracker()
     return trackers.segment_tracker(cfg.method, flow=OmegaConf.to_container(cfg.flow))
 
 
@@ -37,7 +38,9 @@ def run(cfg: DictConfig):
     FolderReport: done, skipped, failed)."""
     from vidcolor.evaluation import videos
     from vidcolor.io.atomic import writable_dir
+    from vidcolor.io.video import frame_limit
 
+    frame_limit(cfg.max_frames)  # before the work: max_frames=0 is one line, not "no frames" about each video
     out = writable_dir(cfg.out)  # before the work: a read-only or full folder is one line now, not after tracking
     if videos.is_video_folder(cfg.video):
         return run_folder(cfg, out)
@@ -56,18 +59,21 @@ def run_folder(cfg: DictConfig, out: Path):
     from tqdm.auto import tqdm
 
     from vidcolor.evaluation import videos
+    from vidcolor.trackers import embedder_name
 
     if cfg.mask is not None:
         raise InputError(f"{cfg.mask}: mask= is for one video; in a folder each video's first-frame mask lies "
                          "beside it (<name>.png) or in Annotations/ (DAVIS)")
     jobs = videos.find_videos(cfg.video, cfg.davis_resolution)
     tracker = build_tracker(cfg)  # once for all videos
-    settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames,
+    settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames, folder_fps=cfg.folder_fps,
+                    embedder=embedder_name(cfg) if cfg.method == "pointer" else None,
                     propagator=propagator_settings(tracker))
     report = videos.track_folder(tracker, jobs, out, cfg.folder_fps, cfg.max_frames, progress=True,
                                  report=lambda line: tqdm.write(f"{_prog()}: {line}", file=sys.stderr),
-                                 settings=settings)
-    log.info("%d videos tracked, %d skipped (finished before), %d failed -> %s", len(report.done),
+                                 settings=settings, overwrite=bool(cfg.overwrite))
+    redone = f" ({len(report.redone)} redone: finished before with other settings)" if report.redone else ""
+    log.info("%d videos tracked%s, %d skipped (finished before), %d failed -> %s", len(report.done), redone,
              len(report.skipped), len(report.failed), out)
     return report
 

@@ -14,7 +14,9 @@ from vidcolor.cli import CONF_DIR, user_errors
 log = logging.getLogger(__name__)
 
 
-def run(cfg: DictConfig):
+def run(cfg: DictConfig, overrides: list[str] | None = None):
+    """Track `cfg.points` through `cfg.video` into `cfg.out`; overrides: the command line when `cfg` was composed
+    outside a Hydra run of `track-points` (None: the running job's), as `vidcolor.presets.build_propagator` takes."""
     from vidcolor import trackers
     from vidcolor.api import Model
     from vidcolor.io.atomic import writable_dir
@@ -31,7 +33,7 @@ def run(cfg: DictConfig):
         frames = frames[: cfg.max_frames]
     check_inside(xy0, names, frames.shape[1:3], cfg.points)
     if cfg.method == "pointer":  # the API (the model's stored preset unless the command line says; the lost rule)
-        model = Model.from_config(cfg)
+        model = Model.from_config(cfg, overrides)
         tracks = model.track_points(frames, dict(zip(names, xy0)), keypoints=OmegaConf.to_container(cfg.keypoints),
                                     progress=True)
         xy, visible, score = tracks.xy, tracks.visible, tracks.score

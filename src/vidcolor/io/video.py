@@ -20,7 +20,7 @@ from typing import Iterator, Sequence
 import cv2
 import numpy as np
 
-from vidcolor.errors import InputError
+from vidcolor.errors import InputError, shown
 from vidcolor.io.atomic import atomic_path
 
 COUNT_PACKETS_MAX_BYTES = 1 << 30  # files without a stored frame count: count packets up to this size
@@ -49,6 +49,31 @@ class VideoInfo:
         return asdict(self)
 
 
+def input_path(path: str | os.PathLike) -> Path:
+    """`path` as a Path, checked that the system can look it up (its name not too long, its folders searchable):
+    else one InputError naming it. A path that merely does not exist passes (the readers say so)."""
+    path = Path(path)
+    try:
+        path.stat()
+    except (FileNotFoundError, NotADirectoryError):
+        pass
+    except OSError as err:
+        raise InputError(f"{shown(path)}: cannot be looked up ({err.strerror or type(err).__name__}); give a "
+                         "shorter or accessible path") from None
+    except ValueError as err:  # an embedded NUL byte
+        raise InputError(f"{shown(path)}: not a valid path ({err})") from None
+    return path
+
+
+def frame_limit(max_frames) -> int | None:
+    """The `max_frames` setting checked: None (every frame) or an integer >= 1, else one InputError."""
+    if max_frames is None:
+        return None
+    if isinstance(max_frames, bool) or not isinstance(max_frames, int) or max_frames < 1:
+        raise InputError(f"max_frames={max_frames}: must be an integer >= 1 (or null for every frame)")
+    return int(max_frames)
+
+
 def is_video_path(path: str | os.PathLike) -> bool:
     """True for a video file with a known extension or a folder holding frame images."""
     path = Path(path)
@@ -62,7 +87,29 @@ def list_frames(folder: str | os.PathLike) -> list[Path]:
     return sorted(p for p in Path(folder).iterdir() if p.suffix.lower() in FRAME_EXTS and not p.name.startswith("."))
 
 
+# the last bytes of a whole image file: JPEG's end-of-image marker, PNG's IEND chunk (padding after them allowed)
+IMAGE_END = {b"\xff\xd8": b"\xff\xd9", b"\x89PNG": b"IEND"}
+IMAGE_END_SEARCH_BYTES = 64
+
+
+def is_truncated_image(path: str | os.PathLike) -> bool:
+    """True for a JPEG or PNG file cut short (no end marker near its end; only its first and last bytes are read):
+    decoders half-decode such a file with only a warning on stderr (libjpeg's "Premature end of JPEG file")."""
+    with open(path, "rb") as f:
+        head = f.read(4)
+        f.seek(max(os.fstat(f.fileno()).st_size - IMAGE_END_SEARCH_BYTES, 0))
+        tail = f.read()
+    return any(head.startswith(start) and end not in tail for start, end in IMAGE_END.items())
+
+
 def _read_image(path: Path) -> np.ndarray:
+    try:
+        truncated = is_truncated_image(path)
+    except OSError as err:
+        raise InputError(f"{path}: cannot read this frame image ({err.strerror}); replace or remove it") from err
+    if truncated:
+        raise InputError(f"{path}: truncated frame image (the file ends before the image does); replace or "
+                         "remove it")
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
         raise InputError(f"{path}: cannot read this frame image; replace or remove it")
@@ -94,7 +141,7 @@ def probe(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) -> Vi
 
     Raises InputError for an unreadable, corrupt or empty video.
     """
-    path = Path(path)
+    path = input_path(path)
     if path.is_dir():
         frames = list_frames(path)
         if not frames:
@@ -252,7 +299,7 @@ def read_frames_at(path: str | os.PathLike, times_sec: Sequence[float], folder_f
 
 def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) -> tuple[np.ndarray, float]:
     """Every frame of a video: (``np.uint8 T H W 3``, fps)."""
-    path = Path(path)
+    path = input_path(path)
     if path.is_dir():
         frames = list_frames(path)
         if not frames:
@@ -276,7 +323,7 @@ def read_video_limited(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLD
                        max_side: int | None = None) -> tuple[np.ndarray, float]:
     """The first `max_frames` frames of a video (``np.uint8 T H W 3``), the longer side resized (area) to at most
     `max_side`, and its fps (a frame folder's `folder_fps`): the input of `vidcolor colorize` / `embed-pca`."""
-    path = Path(path)
+    path, max_frames = input_path(path), frame_limit(max_frames)
     if not path.exists():
         raise InputError(f"{path}: no such video or frame folder; pass video=PATH")
     frames, fps = read_video(path, folder_fps=float(folder_fps))
@@ -294,7 +341,7 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
     """The frames of a video one at a time, ``np.uint8 H W 3`` each (streaming: memory does not grow with the
     length). The same frames as `read_video`. Raises InputError for a missing, unreadable or empty video, a
     frame that fails to decode, or frame images of different sizes."""
-    path = Path(path)
+    path, max_frames = input_path(path), frame_limit(max_frames)
     if not path.exists():
         raise InputError(f"{path}: does not exist; give the path of a video file or of a folder of frames")
     count = 0
@@ -332,6 +379,49 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
         container.close()
 
 
+def iter_timed_frames(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) -> Iterator[tuple[float, np.ndarray]]:
+    """``(time_sec, np.uint8 H W 3)`` for every frame of a video in presentation order, times as `read_frames_at`
+    reads them (seconds from the first frame's timestamp; a frame folder: ``i / folder_fps``). Timestamps attached
+    in decode order (see `_decode_window`) are repaired the same way, over a window of LOOKAHEAD_FRAMES frames.
+    Raises InputError for a missing, unreadable or empty video, or one that fails to decode."""
+    import heapq
+    from collections import deque
+
+    path = Path(path)
+    if path.is_dir():
+        for i, frame in enumerate(iter_video(path, folder_fps)):
+            yield i / float(folder_fps), frame
+        return
+    container = _open(path)
+    try:
+        stream = container.streams.video[0]
+        start_pts, time_base = stream.start_time or 0, stream.time_base
+        pending, stamps, count = deque(), [], 0
+        frames = container.decode(stream)
+        while True:
+            try:
+                frame = next(frames, None)
+            except Exception as err:
+                raise InputError(f"{path}: decoding failed at frame {count} ({type(err).__name__}: {err}); "
+                                 "re-encode or remove it") from err
+            if frame is not None:
+                pts = frame.pts if frame.pts is not None else frame.dts
+                if pts is None:
+                    continue
+                pending.append(frame)
+                heapq.heappush(stamps, pts)
+            while pending and (frame is None or len(pending) > LOOKAHEAD_FRAMES):
+                count += 1
+                t = float((heapq.heappop(stamps) - start_pts) * time_base)
+                yield t, pending.popleft().to_ndarray(format="rgb24", threads=1)      # H W 3
+            if frame is None:
+                break
+        if not count:
+            raise InputError(f"{path}: video holds no frames; remove it")
+    finally:
+        container.close()
+
+
 class VideoWriter:
     """Write RGB frames ``np.uint8 H W 3`` to a video one at a time (PyAV), atomically: the file appears under its
     name only when the `with` block ends without error (a failed or interrupted write leaves no file there).
@@ -345,12 +435,15 @@ class VideoWriter:
     """
 
     def __init__(self, path: str | os.PathLike, fps: float, codec: str = "libx264", crf: int = 18,
-                 preset: str | None = None, threads: int | None = None):
+                 preset: str | None = None, threads: int | None = None, gop: int | None = None,
+                 options: dict[str, str] | None = None):
         """preset: libx264's speed preset (None: its default, "medium"; "veryfast" encodes 3-4x faster).
         threads: encoder threads (None: FFmpeg's choice; its frame-threaded libx264 is not bit-reproducible on a
-        loaded machine, measured: 3 distinct encodings of 60 of the same frames; 1: the same bytes every time)."""
+        loaded machine, measured: 3 distinct encodings of 60 of the same frames; 1: the same bytes every time).
+        gop: frames between keyframes at most (None: the encoder's default, 250 for libx264); options: more
+        libx264 options (e.g. ``{"tune": "fastdecode"}``)."""
         self.path, self.fps, self.codec, self.crf, self.preset = Path(path), fps, codec, crf, preset
-        self.threads = threads
+        self.threads, self.gop, self.options = threads, gop, dict(options or {})
         self.frames = 0
         self._atomic = self._container = self._stream = None
 
@@ -381,8 +474,11 @@ class VideoWriter:
             stream.pix_fmt = "yuv444p" if odd else "yuv420p"
             if self.threads is not None:
                 stream.codec_context.thread_count = int(self.threads)
+            if self.gop is not None:
+                stream.codec_context.gop_size = int(self.gop)
             if self.codec == "libx264":
-                stream.options = {"crf": str(self.crf), **({"preset": self.preset} if self.preset else {})}
+                stream.options = {"crf": str(self.crf), **({"preset": self.preset} if self.preset else {}),
+                                  **{k: str(v) for k, v in self.options.items()}}
             else:
                 stream.bit_rate = 8_000_000
             self._stream = stream
@@ -411,7 +507,8 @@ class VideoWriter:
 
 
 def write_video(path: str | os.PathLike, frames: np.ndarray, fps: float, codec: str = "libx264",
-                crf: int = 18, preset: str | None = None, threads: int | None = None) -> Path:
+                crf: int = 18, preset: str | None = None, threads: int | None = None,
+                gop: int | None = None, options: dict[str, str] | None = None) -> Path:
     """Write ``np.uint8 T H W 3`` RGB frames with PyAV (atomic, through `VideoWriter`). Odd sizes use yuv444p with
     libx264 (yuv420p needs even sizes); mpeg4 needs even sizes."""
     frames = np.asarray(frames)
@@ -420,7 +517,7 @@ def write_video(path: str | os.PathLike, frames: np.ndarray, fps: float, codec: 
     t, h, w, _ = frames.shape
     if (h % 2 or w % 2) and codec != "libx264":
         raise InputError(f"{path}: codec {codec} needs even width and height, got {w}x{h}; crop or pad the frames")
-    with VideoWriter(path, fps, codec, crf, preset, threads) as out:
+    with VideoWriter(path, fps, codec, crf, preset, threads, gop, options) as out:
         for image in frames:
             out.write(image)
     return Path(path)
