@@ -24,7 +24,6 @@ method: pointer         # pointer | identity | flow (baselines need no ckpt)
 max_frames: null        # track only the first N frames
 folder_fps: 30.0        # frame rate of a frame folder (for the overlay video)
 out: outputs/track/${now:%Y-%m-%d}_${now:%H-%M-%S}   # the run folder (below): out= needs no writable cwd
-stream: true            # false: the in-memory reference path (whole video decoded, all masks held)
 davis_resolution: 480p  # the JPEGImages/<resolution>/ of a DAVIS root given as video=
 overwrite: false        # a folder rerun: true redoes the videos finished with other settings (else it stops, one line)
 

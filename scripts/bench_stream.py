@@ -7,7 +7,8 @@ Makes a synthetic video of moving shapes (a disc and a box over a textured backg
 then tracks it with `vidcolor track`'s own code (cli/track.run, the shipped model) in a fresh subprocess, so each
 peak resident memory (getrusage ru_maxrss of that process) is its own. Streaming holds only the propagator's
 context, so the peaks of the lengths should agree (the issue: within 10%); `--in-memory` also times the
-in-memory reference path (stream=false), whose peak grows with the length. Writes JSON and a markdown table.
+in-memory reference (the whole video decoded and every mask held, through the API), whose peak grows with the
+length. Writes JSON and a markdown table.
 """
 
 from __future__ import annotations
@@ -54,19 +55,29 @@ def make_video(path: Path, num_frames: int, fps: float, size_wh: tuple[int, int]
 
 
 def worker(video: str, out: str, propagator: str, stream: bool, threads: int) -> dict:
+    """stream: `vidcolor track`'s own code (cli/track.run); else the in-memory reference: the whole video decoded
+    (io.video.read_video), all masks held (`vidcolor.load().track` on the array), then written."""
     import torch
     from hydra import compose, initialize_config_dir
 
+    import vidcolor
     from vidcolor.cli.track import run
+    from vidcolor.io.davis import write_results
+    from vidcolor.io.video import read_video
 
     torch.set_num_threads(threads)
+    mask = Path(video).with_suffix(".png")
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
-        cfg = compose("track", overrides=[f"video={video}", f"mask={Path(video).with_suffix('.png')}",
-                                          f"propagator={propagator}", "device=cpu", f"out={out}",
-                                          f"stream={str(stream).lower()}"])
+        cfg = compose("track", overrides=[f"video={video}", f"mask={mask}", f"propagator={propagator}",
+                                          "device=cpu", f"out={out}"])
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     start = time.perf_counter()
-    run(cfg)
+    if stream:
+        run(cfg)
+    else:
+        frames, _ = read_video(video)                                             # T H W 3: the whole video
+        masks = vidcolor.load(propagator=propagator, device="cpu").track(frames, mask)   # T H W: all masks held
+        write_results(Path(out), "masks", [f"{i:05d}" for i in range(len(masks))], masks)
     sec = time.perf_counter() - start
     frames = len(list((Path(out) / "masks").glob("*.png")))
     return dict(frames=frames, seconds=round(sec, 2), frames_per_sec=round(frames / sec, 3),
@@ -80,7 +91,7 @@ def main() -> None:
     ap.add_argument("--size", type=int, nargs=2, default=[1280, 720], metavar=("W", "H"))
     ap.add_argument("--propagator", default="cpu_track", help="conf/propagator preset (track's default)")
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--in-memory", action="store_true", help="also run the in-memory path (stream=false)")
+    ap.add_argument("--in-memory", action="store_true", help="also run the in-memory reference (whole video, all masks)")
     ap.add_argument("--out", default="bench_results/stream.json")
     ap.add_argument("--worker", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()

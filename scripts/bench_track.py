@@ -59,7 +59,7 @@ def use_fast_paths(fast: bool) -> None:
     local pointer itself (grouped top-k on a position-major context vs the tiles as of commit POINTER_BEFORE, read
     from git) and the unit-length embeddings (once per frame vs the whole context in every step)."""
     from vidcolor import pointer, propagate
-    from vidcolor.evaluation import videos
+    from vidcolor.tasks import videos
     from vidcolor.inference import Embeddings
     from vidcolor.propagate import first_argmax
     from vidcolor.tasks import segments
@@ -121,12 +121,12 @@ FAST: dict = {}
 def run_preset(preset: str, fast: bool, video: Path, mask: Path, frames: int | None, out: Path) -> dict:
     from hydra.utils import instantiate
 
-    from vidcolor.evaluation import videos
+    from vidcolor.tasks import videos
     from vidcolor.tasks.segments import PointerSegmentTracker
-    from vidcolor.trackers import load_embedder
+    from vidcolor.checkpoint import load_checkpoint
 
     use_fast_paths(fast)
-    net, _ = load_embedder(str(REPO / "assets" / "models" / "cpu_track" / "model.ckpt"))
+    net = load_checkpoint(REPO / "assets" / "models" / "cpu_track" / "model.ckpt").net
     times: dict[str, float] = {}
     tracker = PointerSegmentTracker(TimedEmbedder(net, times), instantiate(propagator_config(preset)))
     opened = videos.open_video(video, mask, 24.0, frames)

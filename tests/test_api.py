@@ -57,14 +57,14 @@ def test_track_equals_the_track_command_bit_for_bit(tmp_path, model, dog, preset
     masks = model.track(video, mask, max_frames=frames, propagator=preset)
     assert masks.dtype == np.uint8 and masks.shape == expected.shape
     np.testing.assert_array_equal(masks, expected)
-    if preset is None:  # the five-module recipe (the in-memory reference path) gives the same masks
+    if preset is None:  # the library's parts by hand (checkpoint, Propagator, PointerSegmentTracker) gives the same masks
         from vidcolor.io.video import read_video
         from vidcolor.propagate import Propagator
         from vidcolor.resources import shipped_model
         from vidcolor.tasks.segments import PointerSegmentTracker
-        from vidcolor.trackers import load_embedder
+        from vidcolor.checkpoint import load_checkpoint
 
-        embedder, _ = load_embedder(shipped_model())
+        embedder = load_checkpoint(shipped_model()).net
         tracker = PointerSegmentTracker(embedder, Propagator(temperature=0.05, input_size=(256, 256)))
         first = read_label_png(mask)
         np.testing.assert_array_equal(tracker(read_video(video)[0][:frames], first), expected)

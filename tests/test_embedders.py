@@ -145,7 +145,7 @@ def test_exported_tracks_as_the_checkpoint(exports, fmt):
     masks = {}
     for name, ov in (("ckpt", []), (fmt, [f"embedder={fmt}", f"embedder.path={exports[fmt]}"])):
         cfg = compose("track", ["video=v", *ov])
-        embedder, _ = embedders.from_config(cfg)
+        embedder = embedders.from_config(cfg).net
         masks[name] = PointerSegmentTracker(embedder, instantiate(cfg.propagator))(frames[:8], mask)
     assert (masks[fmt] == masks["ckpt"]).mean() >= 0.9999
 
@@ -165,13 +165,13 @@ def test_short_keys_map_onto_the_group(exports):
     assert embedders.resolve(compose("track", [f"ckpt={exports['onnx']}"])) == {
         "kind": "onnx", "path": str(exports["onnx"])}
     # the same nets as the group's own options
-    a, _ = embedders.from_config(compose("eval", ["ckpt=random", "+net.dim=8", "+net.backbone_channels=16",
+    a, _, _, _ = embedders.from_config(compose("eval", ["ckpt=random", "+net.dim=8", "+net.backbone_channels=16",
                                                   "+net.head_channels=16"]))
-    b, _ = embedders.from_config(compose("eval", ["embedder=random", "+net.dim=8", "+net.backbone_channels=16",
+    b, _, _, _ = embedders.from_config(compose("eval", ["embedder=random", "+net.dim=8", "+net.backbone_channels=16",
                                                   "+net.head_channels=16"]))
     assert all(torch.equal(x, y) for x, y in zip(a.state_dict().values(), b.state_dict().values()))
-    c, cent_c = embedders.from_config(compose("eval", ["random_weights=true"]))
-    d, cent_d = embedders.from_config(compose("eval", ["embedder=random", f"embedder.ckpt={SHIPPED}"]))
+    c, cent_c, _, _ = embedders.from_config(compose("eval", ["random_weights=true"]))
+    d, cent_d, _, _ = embedders.from_config(compose("eval", ["embedder=random", f"embedder.ckpt={SHIPPED}"]))
     assert all(torch.equal(x, y) for x, y in zip(c.state_dict().values(), d.state_dict().values()))
     assert cent_c is not None and torch.equal(torch.as_tensor(cent_c), torch.as_tensor(cent_d))
 
@@ -205,7 +205,7 @@ def test_own_single_file_exports_are_frame_embedders(tmp_path):
     with torch.no_grad():
         y = net(torch.rand(1, 3, 48, 56))
     for kind, file in (("torchscript", "own.pt"), ("onnx", "own.onnx")):
-        emb, _ = embedders.from_config(compose("track", [f"embedder={kind}", f"embedder.path={tmp_path / file}",
+        emb, _, _, _ = embedders.from_config(compose("track", [f"embedder={kind}", f"embedder.path={tmp_path / file}",
                                                          "embedder.input=rgb", "embedder.stride=4"]))
         assert emb.input_kind == "rgb" and emb.stride == 4
         z = torch.rand(1, 3, 48, 56)
@@ -243,7 +243,7 @@ def test_resnet18_module_in_process_matches_its_own_features(resnet18_dir):
     from vidcolor import embedders
     from vidcolor.inference import embedder_input
 
-    emb, centroids = embedders.from_config(compose("track", resnet18_module(resnet18_dir)))
+    emb, centroids, _, _ = embedders.from_config(compose("track", resnet18_module(resnet18_dir)))
     assert centroids is None and emb.input_kind == "rgb" and emb.stride == 8
     frames = np.random.default_rng(0).integers(0, 256, (2, 64, 80, 3), dtype=np.uint8)
     x, grid = embedder_input(emb, frames)                                              # T 3 H W

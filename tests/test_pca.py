@@ -8,7 +8,8 @@ import torch
 
 from vidcolor.inference import embed_video
 from vidcolor.io.images import write_rgb
-from vidcolor.viz.pca import pca_rgb, write_mp4
+from vidcolor.io.video import read_video, write_video
+from vidcolor.viz.pca import pca_rgb
 from vidcolor.viz.tiles import column_indices, side_by_side, strip
 
 
@@ -72,12 +73,14 @@ def test_strip_and_writers(tmp_path):
     np.testing.assert_array_equal(back, pic)
     both = side_by_side(frames, pca)
     assert both.shape == (5, 16, 50, 3)
-    mp4 = write_mp4(tmp_path / "pca.mp4", both, fps=6)
+    mp4 = write_video(tmp_path / "pca.mp4", both, fps=6)
     cap = cv2.VideoCapture(str(mp4))
     n = 0
     while cap.read()[0]:
         n += 1
     assert n == 5
+    odd = write_video(tmp_path / "odd.mp4", both[:, :15, :49], fps=6)     # the one odd-size rule: yuv444p, no pad
+    assert read_video(odd)[0].shape == (5, 15, 49, 3)
     assert not list(tmp_path.glob(".*tmp*"))                               # atomic: no temporaries left
 
 

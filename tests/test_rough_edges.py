@@ -253,7 +253,7 @@ def test_colorize_reference_frames_not_indices_is_one_line(tmp_path, clip):
 
 def test_folder_rerun_with_other_settings_stops_then_overwrite_redoes(tmp_path):
     from vidcolor.cli.track import run
-    from vidcolor.evaluation.videos import read_done
+    from vidcolor.tasks.videos import read_done
 
     root, out = davis_like(tmp_path / "davis", num_frames=5), tmp_path / "out"
     first = [f"video={root}", "method=identity", f"out={out}"]
@@ -272,7 +272,7 @@ def test_folder_rerun_with_other_settings_stops_then_overwrite_redoes(tmp_path):
 
 
 def test_folder_rerun_names_a_changed_propagator_setting(tmp_path):
-    from vidcolor.evaluation.videos import settings_differences
+    from vidcolor.tasks.videos import settings_differences
 
     old = {"method": "pointer", "max_frames": None, "propagator": {"window": 3, "temperature": 0.05}}
     new = {"method": "pointer", "max_frames": None, "propagator": {"window": 3, "temperature": 0.5}}
@@ -316,7 +316,7 @@ def test_ctrl_c_is_one_line_exit_130(capsys):
 
 
 def test_ctrl_c_during_a_folder_track_is_one_line_and_a_rerun_resumes(tmp_path, monkeypatch, capsys):
-    import vidcolor.evaluation.videos as videos
+    import vidcolor.tasks.videos as videos
 
     root, out = davis_like(tmp_path / "davis", seqs=("alpha", "beta"), num_frames=5), tmp_path / "out"
     real, written = videos.write_result, []
@@ -506,14 +506,14 @@ def test_truncated_jpeg_is_a_counted_named_skip_in_training(tmp_path):
 # ---- 13. ckpt=<an empty folder> -----------------------------------------------------------------------------------
 
 def test_ckpt_folder_without_checkpoint_says_so(tmp_path):
-    from vidcolor.trackers import load_embedder
+    import vidcolor
 
     empty = tmp_path / "empty"
     empty.mkdir()
     with pytest.raises(CheckpointError, match=r"empty: the folder holds no checkpoint or export"):
-        load_embedder(str(empty))
+        vidcolor.load(str(empty))
     run = tmp_path / "run"
     (run / "checkpoints").mkdir(parents=True)
     (run / "checkpoints" / "last.ckpt").write_bytes(b"")
     with pytest.raises(CheckpointError, match=r"run: a folder, not a checkpoint .* ckpt=.*checkpoints/last.ckpt"):
-        load_embedder(str(run))
+        vidcolor.load(str(run))

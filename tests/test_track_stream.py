@@ -1,7 +1,7 @@
 """Streaming `vidcolor track` (decode -> embed -> propagate -> write frame by frame) and folder tracking.
 
-Streaming must give the in-memory path's outputs frame for frame (masks, overlay video, strip) and hold only the
-propagator's context; a folder run loads the model once, writes each video atomically with a marker last, skips
+Streaming must give the outputs of an in-memory reference written here (the whole clip propagated as one tensor,
+torch's arg-max, the in-memory overlay and strip writers) frame for frame and hold only the propagator's context; a folder run loads the model once, writes each video atomically with a marker last, skips
 finished videos on a rerun, reports a bad video in one line and goes on; bad folder inputs are one line, exit 2.
 """
 
@@ -65,6 +65,21 @@ def read_outputs(out: Path):
 
 # ---- streaming equals in memory -------------------------------------------------------------------------------
 
+def in_memory_reference(net, propagator, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
+    """The masks of the whole clip propagated as one tensor and arg-maxed by torch (the in-memory algorithm, kept
+    here as the reference of `PointerSegmentTracker`, whose `__call__` is now its `stream`)."""
+    from vidcolor.inference import embedder_input
+    from vidcolor.propagate import grid_to_image, labels_to_grid, propagate_video
+    from vidcolor.tasks.segments import mask_to_onehot
+
+    gray, grid_hw = embedder_input(net, frames, propagator.input_size)                       # T C H' W'
+    labels0 = labels_to_grid(mask_to_onehot(first_mask, int(first_mask.max())), grid_hw)    # K h w
+    out = [first_mask.astype(np.uint8)]
+    for probs in list(propagate_video(net, gray, labels0, propagator))[1:]:                 # K h w
+        out.append(grid_to_image(probs, frames.shape[1:3]).argmax(0).numpy().astype(np.uint8))
+    return np.stack(out)                                                                    # T H W
+
+
 @pytest.mark.parametrize("preset", [
     ["propagator=paper", "propagator.input_size=[128,96]", "propagator.temperature=0.05"],  # clip, N 3, resized
     ["propagator=crw", "propagator.window=4", "propagator.radius=4",               # causal, keep first, radius,
@@ -73,34 +88,40 @@ def read_outputs(out: Path):
 def test_streaming_track_equals_in_memory_frame_for_frame(tmp_path, preset, monkeypatch):
     import functools
 
-    from vidcolor import presets
-    from vidcolor.cli.track import run
-    from vidcolor.evaluation import videos
-    from vidcolor.io.video import VideoWriter, read_video
-    from vidcolor.tasks.segments import PointerSegmentTracker
-    from vidcolor.trackers import load_embedder
     from hydra.utils import instantiate
 
+    from vidcolor import presets
+    from vidcolor.cli.track import run
+    from vidcolor.embedders import from_config
+    from vidcolor.io.video import VideoWriter, read_video
+    from vidcolor.tasks import videos
+    from vidcolor.tasks.segments import PointerSegmentTracker
+    from vidcolor.viz.overlay import write_overlay_video, write_strip
+
     # one encoder thread: libx264's frame threads are not bit-reproducible on a loaded machine (io.video.VideoWriter)
-    monkeypatch.setattr(videos, "VideoWriter", functools.partial(VideoWriter, threads=1))
+    import vidcolor.io.video as io_video
+
+    for module in (videos, io_video):
+        monkeypatch.setattr(module, "VideoWriter", functools.partial(VideoWriter, threads=1))
     # the preset as if given on the command line (in process there is none: the shipped model's stored one would win)
     monkeypatch.setattr(presets, "command_line_overrides", lambda cfg=None: list(preset))
 
     video, mask = make_video(tmp_path / "clip.mp4")
-    common = [f"video={video}", f"mask={mask}", "device=cpu", *preset]      # the shipped model
-    cfg = compose_track([*common, f"out={tmp_path / 'stream'}"])
-    run(cfg)
-    run(compose_track([*common, f"out={tmp_path / 'memory'}", "stream=false"]))
-    streamed, memory = read_outputs(tmp_path / "stream"), read_outputs(tmp_path / "memory")
-    assert streamed[0].shape == (14, 64, 64)
-    for a, b in zip(streamed, memory):                                      # masks, overlay frames, strip
-        np.testing.assert_array_equal(a, b)
-    # and against the propagator run on the decoded array directly
-    frames, _ = read_video(video)
-    net, _ = load_embedder(cfg.ckpt)
-    ref = PointerSegmentTracker(net, instantiate(cfg.propagator))(frames, patch_mask(0))
-    np.testing.assert_array_equal(streamed[0], ref)
-    assert len(np.unique(streamed[0][1:])) > 1                              # something is tracked
+    cfg = compose_track([f"video={video}", f"mask={mask}", "device=cpu", *preset, f"out={tmp_path / 'stream'}"])
+    run(cfg)                                                                # the shipped model, streamed
+    masks, overlay_frames, strip_image = read_outputs(tmp_path / "stream")
+    assert masks.shape == (14, 64, 64)
+    frames, fps = read_video(video)
+    net, propagator = from_config(cfg).net, instantiate(cfg.propagator)
+    expected = in_memory_reference(net, propagator, frames, patch_mask(0))
+    np.testing.assert_array_equal(masks, expected)
+    np.testing.assert_array_equal(PointerSegmentTracker(net, propagator)(frames, patch_mask(0)), expected)
+    memory = tmp_path / "memory"                                            # the in-memory writers on those masks
+    write_overlay_video(memory / "overlay.mp4", frames, expected, fps=fps)
+    write_strip(memory / "strip.png", frames, expected)
+    np.testing.assert_array_equal(overlay_frames, read_video(memory / "overlay.mp4")[0])
+    np.testing.assert_array_equal(strip_image, read_rgb(memory / "strip.png"))
+    assert len(np.unique(masks[1:])) > 1                                    # something is tracked
 
 
 def test_propagate_video_stream_pulls_lazily_and_holds_only_the_context():
@@ -165,7 +186,7 @@ def make_davis(root: Path, seqs=("alpha", "beta", "gamma"), num_frames=6) -> Pat
 def test_folder_run_loads_the_model_once_and_resumes_after_an_interruption(tmp_path, monkeypatch):
     from vidcolor.cli import track
     from vidcolor.cli.track import run
-    from vidcolor.evaluation import videos
+    from vidcolor.tasks import videos
 
     root, out = make_davis(tmp_path / "davis"), tmp_path / "out"
     loads, real_build = [], track.build_tracker                             # builds the tracker, loads the model

@@ -11,7 +11,7 @@ net:
 weights: null        # a local state_dict file (torch.save, read as data only; or .safetensors) loaded strictly
 layers: null         # run only these submodules in order: a classifier cut to a feature map (dotted names)
 output: null         # the net returns a tuple / dict / ModelOutput: the index or key of the feature map
-input: rgb           # gray (L/50 - 1 in [-1, 1], 1 channel) | rgb ((RGB/255 - mean) / std, 3 channels)
+input: rgb           # gray | rgb (what each means: src/vidcolor/inference.py, the input contract)
 mean: [0.485, 0.456, 0.406]   # ImageNet's, as ImageNet backbones expect
 std: [0.229, 0.224, 0.225]
 stride: 8            # its output stride: checked on the first frames (h = ceil(H / stride))

@@ -138,11 +138,10 @@ class Model:
         chooses (overrides None: the running Hydra job's command line)."""
         from vidcolor.embedders import from_config
         from vidcolor.presets import build_propagator
-        from vidcolor.trackers import pick_device
 
-        embedder, centroids = from_config(cfg, pick_device(cfg.device))
-        propagator, chosen = build_propagator(cfg, overrides)
-        return cls(embedder, propagator, centroids, chosen.describe(), chosen)
+        loaded = from_config(cfg)                                   # the model file read once: weights and preset
+        propagator, chosen = build_propagator(cfg, overrides, (loaded.preset, loaded.source))
+        return cls(loaded.net, propagator, loaded.centroids, chosen.describe(), chosen)
 
     def __repr__(self) -> str:
         return f"Model({type(self.embedder).__name__}, propagator={self.preset or self.propagator!r})"
@@ -206,7 +205,7 @@ class Model:
         """Track a video file or frame folder and write what `vidcolor track` writes into `out`, frame by frame:
         ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4`` and
         ``strip.png``. Returns `out`."""
-        from vidcolor.evaluation import videos
+        from vidcolor.tasks import videos
         from vidcolor.io.atomic import writable_dir
 
         out = writable_dir(out)
@@ -344,7 +343,7 @@ def _check_frames(frames: np.ndarray, what: str = "video") -> np.ndarray:
 def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
                  folder_fps: float) -> tuple[Iterator[np.ndarray], np.ndarray, int | None]:
     """(frames one at a time ``uint8 H W 3``, the checked first mask ``uint8 H W``, the frame count if known)."""
-    from vidcolor.evaluation import videos
+    from vidcolor.tasks import videos
     from vidcolor.io.video import iter_video
 
     if isinstance(video, (str, os.PathLike)):
@@ -373,7 +372,7 @@ def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
 
 
 def _mask_arg(first_mask: MaskLike) -> str | os.PathLike | np.ndarray:
-    """A mask path as given, anything else as an array (`evaluation.videos.open_video` takes both)."""
+    """A mask path as given, anything else as an array (`tasks.videos.open_video` takes both)."""
     return first_mask if isinstance(first_mask, (str, os.PathLike)) else np.asarray(first_mask)
 
 

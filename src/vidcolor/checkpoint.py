@@ -35,6 +35,7 @@ class Loaded(NamedTuple):
     net: EmbeddingNet  # eval mode
     centroids: torch.Tensor  # K 2 (a, b)
     config: dict  # checkpoint["vidcolor"]: model config, normalisation, stride, num_colors, commit, version
+    preset: dict | None  # the stored inference preset (`inference_preset`), None: the checkpoint stores none
 
 
 CENTROIDS_KEY = "criterion.centroids"  # the color bins in the state dict (the loss's buffer)
@@ -197,7 +198,7 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
         first = str(err).strip().splitlines()[0]
         raise CheckpointError(f"{path}: weights do not match the stored model config ({first})") from err
     config = {**(ckpt.get("vidcolor") or {}), "model": cfg}
-    return Loaded(net.eval(), centroids, config)
+    return Loaded(net.eval(), centroids, config, inference_preset(ckpt, path))
 
 
 def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike, card: dict | None = None,

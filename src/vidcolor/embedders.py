@@ -1,7 +1,8 @@
 """Where the embeddings come from at inference: the `embedder` config group (conf/embedder/) made into an embedder.
 
-Every pointer entry point (eval, track, track-points, colorize, embed-pca) calls `from_config(cfg)`; it returns
-``(embedder, centroids or None)``. Kinds (``embedder.kind``):
+Every pointer entry point (eval, track, track-points, colorize, embed-pca, the API) calls `from_config(cfg)`, the
+one loader; it returns an `Embedder`: the network, its color bins (or None) and the inference preset stored with it
+(read with the weights: the model file is read once). Kinds (``embedder.kind``):
 - ``vidcolor``: a checkpoint from `vidcolor train` (default: the shipped model);
 - ``random``: the same net with random weights (the paper's no-learning reference): the paper net built from
   ``embedder.net``, or, with ``embedder.ckpt``, that checkpoint's architecture (its color bins kept);
@@ -12,10 +13,9 @@ Every pointer entry point (eval, track, track-points, colorize, embed-pca) calls
   loaded from a local weights file and truncated to a feature map by ``layers``; or an object that already has the
   embedder interface (``backbone`` / ``head`` or ``embed_frames``).
 
-What an embedder is fed is declared, and `vidcolor.inference.embedder_input` feeds it that (the one inference rule):
-``input_kind`` gray (L/50 - 1 in [-1, 1]) or rgb (``input_mean`` / ``input_std``), ``stride``, and 2D frame-wise
-(``embed_frames``) or clip-wise 3D (``backbone`` + ``head``). `FrameEmbedder` gives a plain 2D network that
-interface and checks, on its first frames, that it returns a feature map at the declared stride.
+What an embedder is fed is declared (the contract: `vidcolor.inference`'s docstring, its one statement), and
+`vidcolor.inference.embedder_input` feeds it that. `FrameEmbedder` gives a plain 2D network that interface and
+checks, on its first frames, that it returns a feature map at the declared stride.
 
 The older short keys map onto the group (`from_config`): ``ckpt=PATH`` is ``embedder.ckpt`` (an export folder there
 loads that export), ``ckpt=random`` is ``embedder=random``, ``random_weights=true`` is ``embedder=random`` with that
@@ -27,6 +27,7 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NamedTuple
 
 import torch
 
@@ -35,6 +36,22 @@ from vidcolor.inference import INPUT_KINDS, feature_grid
 
 KINDS = ("vidcolor", "random", "export", "torchscript", "onnx", "module")
 IMAGENET_MEAN, IMAGENET_STD = (0.485, 0.456, 0.406), (0.229, 0.224, 0.225)
+
+
+class Embedder(NamedTuple):
+    """A loaded embedder (`build`, `from_config`)."""
+
+    net: torch.nn.Module              # eval mode; the embedder interface (vidcolor.inference)
+    centroids: torch.Tensor | None    # K 2 (a, b) color bins of a vidcolor checkpoint, else None
+    preset: dict | None               # the inference preset stored with the model (vidcolor.presets), else None
+    source: str | None                # the model file the preset is read from (None: no model file)
+
+
+def pick_device(device: str | None = "auto") -> str:
+    """``auto`` (or None): cuda when available, else cpu; anything else as given."""
+    if device in (None, "auto"):
+        return "cuda" if torch.cuda.is_available() else "cpu"
+    return str(device)
 
 
 class FrameEmbedder(torch.nn.Module):
@@ -162,27 +179,52 @@ def resolve(cfg) -> dict:
     return spec
 
 
-def build(spec: dict, device: str = "cpu"):
-    """(embedder on `device`, centroids ``K 2`` or None) from a resolved spec (see `resolve`)."""
+def build(spec: dict, device: str = "cpu") -> Embedder:
+    """The `Embedder` on `device` of a resolved spec (see `resolve`)."""
     from vidcolor.checkpoint import load_checkpoint, random_embedder
 
     kind = spec["kind"]
     if kind == "vidcolor":
         loaded = load_checkpoint(spec["ckpt"])
-        return loaded.net.to(device), loaded.centroids
+        return Embedder(loaded.net.to(device), loaded.centroids, loaded.preset, str(spec["ckpt"]))
     if kind == "random":
-        if spec.get("ckpt"):
+        seed = int(spec.get("seed", 0))
+        if spec.get("ckpt"):  # that checkpoint's architecture, bins and preset, random weights
             loaded = load_checkpoint(spec["ckpt"])
-            return random_embedder(seed=int(spec.get("seed", 0)), **loaded.net.config).to(device), loaded.centroids
-        return random_embedder(seed=int(spec.get("seed", 0)), **(spec.get("net") or {})).to(device), None
+            return Embedder(random_embedder(seed=seed, **loaded.net.config).to(device), loaded.centroids,
+                            loaded.preset, str(spec["ckpt"]))
+        return Embedder(random_embedder(seed=seed, **(spec.get("net") or {})).to(device), None, None, None)
     if kind in ("export", "torchscript", "onnx"):
-        return _exported(spec, kind).to(device), None
-    return _module(spec).to(device), None
+        net, folder = _exported(spec, kind)
+        if folder is None:  # a single file of your own network: no preset
+            return Embedder(net.to(device), None, None, None)
+        from vidcolor.export import MANIFEST, exported_preset
+
+        return Embedder(net.to(device), None, exported_preset(folder), str(folder / MANIFEST))
+    return Embedder(_module(spec).to(device), None, None, None)
 
 
-def from_config(cfg, device: str = "cpu"):
-    """(embedder, centroids or None) for a command config: `resolve` then `build`."""
-    return build(resolve(cfg), device)
+def from_config(cfg, device: str | None = None) -> Embedder:
+    """The `Embedder` of a command config: `resolve` then `build` (device None: ``cfg.device``, auto by default)."""
+    return build(resolve(cfg), pick_device(cfg.get("device", "auto") if device is None else device))
+
+
+def stored_preset(spec: dict) -> tuple[dict | None, str | None]:
+    """(the inference preset stored in the model of a resolved spec, its file) without building the net, or
+    (None, None) when there is no model file; a checkpoint's ``vidcolor.preset`` or an export folder's
+    embedder.json ``"preset"``; a malformed one is one InputError. `build` returns the same with the weights."""
+    from vidcolor.checkpoint import inference_preset, read_checkpoint
+    from vidcolor.export import MANIFEST, exported_preset, is_exported
+
+    if spec["kind"] in ("vidcolor", "random") and spec.get("ckpt"):
+        path = str(spec["ckpt"])
+        return inference_preset(read_checkpoint(path), path), path
+    if spec["kind"] in ("export", "torchscript", "onnx") and spec.get("path") not in (None, "", "???"):
+        folder = Path(str(spec["path"]))
+        folder = folder.parent if folder.name == MANIFEST else folder
+        if is_exported(folder):
+            return exported_preset(folder), str(folder / MANIFEST)
+    return None, None
 
 
 def describe(spec: dict) -> str:
@@ -195,7 +237,13 @@ def describe(spec: dict) -> str:
     return f"{kind} {spec.get('ckpt') or spec.get('path')}"
 
 
+def describe_config(cfg) -> str:
+    """What embeds for a command config, in one line (summaries): `describe` of its resolved spec."""
+    return describe(resolve(cfg))
+
+
 def _exported(spec: dict, kind: str):
+    """(the exported or single-file network, its export folder or None for a single file)."""
     from vidcolor.export import OnnxProgram, exported_format, is_exported, load_exported, load_torchscript
 
     path = spec.get("path")
@@ -208,7 +256,7 @@ def _exported(spec: dict, kind: str):
         found = exported_format(path)
         if found != kind:
             raise InputError(f"{path}: holds a format={found} export, not {kind}: use embedder={found}")
-        return load_exported(path)
+        return load_exported(path), path
     if not path.exists():
         raise InputError(f"{path}: no such export folder or file (embedder.path)")
     if kind == "export" or path.is_dir():
@@ -216,7 +264,7 @@ def _exported(spec: dict, kind: str):
                          f"`vidcolor export format={kind}`")
     net = OnnxProgram(path) if kind == "onnx" else load_torchscript(path)  # your own 2D frame network, one file
     return FrameEmbedder(net, spec.get("input", "gray"), spec.get("mean"), spec.get("std"),
-                         int(spec.get("stride") or 8), name=str(path)).probe()
+                         int(spec.get("stride") or 8), name=str(path)).probe(), None
 
 
 def _module(spec: dict):

@@ -16,7 +16,9 @@ every pointer command (eval, track, track-points, colorize) decides what it prop
 command line is known, so the stored preset wins, unless `propagator_config` is given the overrides or the config
 carries them (``compose(..., return_hydra_config=True)``).
 
-The model's file is read for this only with ``method=pointer`` and an embedder from a file: a checkpoint
+The stored preset comes with the loaded model (`vidcolor.embedders.Embedder`: the commands and the API pass it as
+``stored=``, so the model's file is read once); without one it is read here, only with ``method=pointer`` and an
+embedder from a file: a checkpoint
 (``embedder=vidcolor``, and ``random_weights=true`` / ``embedder=random embedder.ckpt=PATH``: the no-learning
 reference of that model runs with its setting) or an export folder.
 `compose_preset` composes a conf/propagator preset (its ``defaults: [paper]`` chain) into the stored form.
@@ -81,26 +83,13 @@ def default_choice() -> str:
 
 
 def stored_preset(cfg: DictConfig) -> tuple[dict | None, str | None]:
-    """(the inference preset stored in the model `cfg` embeds with, its file) or (None, None): a checkpoint's
-    ``vidcolor.preset`` or an export folder's embedder.json ``"preset"``; a malformed one is one InputError."""
-    from pathlib import Path
-
-    from vidcolor.checkpoint import inference_preset, read_checkpoint
-    from vidcolor.embedders import resolve
-    from vidcolor.export import MANIFEST, exported_preset, is_exported
+    """(the inference preset stored in the model `cfg` embeds with, its file) or (None, None), read without loading
+    the model (`vidcolor.embedders.stored_preset`); a malformed one is one InputError."""
+    from vidcolor import embedders
 
     if cfg.get("method", "pointer") != "pointer":
         return None, None
-    spec = resolve(cfg)
-    if spec["kind"] in ("vidcolor", "random") and spec.get("ckpt"):
-        path = str(spec["ckpt"])
-        return inference_preset(read_checkpoint(path), path), path
-    if spec["kind"] in ("export", "torchscript", "onnx") and spec.get("path") not in (None, "", "???"):
-        folder = Path(str(spec["path"]))
-        folder = folder.parent if folder.name == MANIFEST else folder
-        if is_exported(folder):
-            return exported_preset(folder), str(folder / MANIFEST)
-    return None, None
+    return embedders.stored_preset(embedders.resolve(cfg))
 
 
 def apply_key_overrides(values: dict, keys: list, cfg: DictConfig) -> dict:
@@ -116,9 +105,11 @@ def apply_key_overrides(values: dict, keys: list, cfg: DictConfig) -> dict:
     return OmegaConf.to_container(conf, resolve=True)
 
 
-def propagator_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -> Chosen:
+def propagator_config(cfg: DictConfig, overrides: Sequence[str] | None = None,
+                      stored: tuple[dict | None, str | None] | None = None) -> Chosen:
     """The propagator config a command runs with (precedence: the module docstring). `overrides`: the command
-    line (None: the running Hydra job's, `command_line_overrides`)."""
+    line (None: the running Hydra job's, `command_line_overrides`); `stored`: (preset, source) of the model already
+    loaded (`vidcolor.embedders.Embedder`; None: read by `stored_preset`)."""
     overrides = command_line_overrides(cfg) if overrides is None else list(overrides)
     choice, keys = split_overrides(overrides)
     composed = OmegaConf.to_container(cfg[GROUP], resolve=True)
@@ -126,7 +117,7 @@ def propagator_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -
     if choice is not None:
         return Chosen(composed, choice, "from the command line" + (f": {said}" if said else ""))
     extra = f"; {said} from the command line" if said else ""
-    preset, source = stored_preset(cfg)
+    preset, source = stored_preset(cfg) if stored is None else stored
     if preset is None:
         stores_none = "; the model stores no preset" if source else ""
         return Chosen(composed, default_choice(), f"the config's default{stores_none}{extra}")
@@ -135,11 +126,12 @@ def propagator_config(cfg: DictConfig, overrides: Sequence[str] | None = None) -
     return Chosen(values, name, f"stored in the model {source}{extra}")
 
 
-def build_propagator(cfg: DictConfig, overrides: Sequence[str] | None = None):
+def build_propagator(cfg: DictConfig, overrides: Sequence[str] | None = None,
+                     stored: tuple[dict | None, str | None] | None = None):
     """(the `Propagator` of `propagator_config`, its `Chosen`), with one log line saying which and why."""
     from hydra.utils import instantiate
 
-    chosen = propagator_config(cfg, overrides)
+    chosen = propagator_config(cfg, overrides, stored)
     log.info("propagator: %s", chosen.describe())
     return instantiate(chosen.config), chosen
 

@@ -2,9 +2,9 @@
 
 A job is the command it stands for: its settings become the overrides of `vidcolor track` / `vidcolor track-points`
 (`overrides`), the command's config is composed from them (`compose`), and the command's own functions run it:
-`cli.track.build_tracker` + `evaluation.videos.open_video` / `track_video` (streaming, as `track` streams) and
-`cli.track_points.run`. The masks, points.csv, overlay.mp4 and strip.png are therefore the files the commands
-write for the same settings. When the public Python API lands, this module is the one to switch.
+`cli.track.build_tracker` + `tasks.videos.open_video` / `track_video` (streaming, as `track` streams) and
+`cli.track_points.run`, which build their model with the public API (`vidcolor.api.Model.from_config`). The masks,
+points.csv, overlay.mp4 and strip.png are therefore the files the commands write for the same settings.
 """
 
 from __future__ import annotations
@@ -118,7 +118,7 @@ def first_frame(video) -> np.ndarray:
 
 def check_mask(mask_path, video) -> np.ndarray:
     """The first-frame mask as `track` checks it (the video's size, at least one object): ``uint8 H W``."""
-    from vidcolor.evaluation.videos import open_video
+    from vidcolor.tasks.videos import open_video
 
     return open_video(video, mask_path).mask
 
@@ -159,7 +159,7 @@ def track(settings: Settings, video, mask, out, progress: Progress = lambda done
     """`vidcolor track video=... mask=... out=...` with these settings: out/masks/*.png, overlay.mp4, strip.png,
     streamed frame by frame."""
     from vidcolor.cli.track import build_tracker
-    from vidcolor.evaluation import videos
+    from vidcolor.tasks import videos
     from vidcolor.io.atomic import writable_dir
 
     overrides = command_line("track", settings, video=video, mask=mask, out=out)

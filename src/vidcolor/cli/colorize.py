@@ -46,8 +46,8 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor.io.images import write_rgb
     from vidcolor.io.video import read_video_limited
     from vidcolor.metrics.colorization import color_error
-    from vidcolor.trackers import embedder_name
-    from vidcolor.viz.pca import write_mp4
+    from vidcolor.embedders import describe_config
+    from vidcolor.io.video import write_video
     from vidcolor.viz.tiles import strip
 
     torch.manual_seed(int(cfg.random_seed))
@@ -63,10 +63,10 @@ def run(cfg: DictConfig) -> dict:
 
     out = Path(str(cfg.out))
     in_color = float(np.abs(lab[..., 1:]).mean()) > COLOR_VIDEO_MIN_AB
-    write_mp4(out / "colorized.mp4", colorized, fps)
+    write_video(out / "colorized.mp4", colorized, fps)
     rows = [gray, colorized] + ([frames] if in_color else [])
     write_rgb(out / "strip.png", strip(rows, max_columns=int(cfg.strip_columns)))
-    report = {"video": str(cfg.video), "ckpt": str(cfg.ckpt), "embedder": embedder_name(cfg), "num_frames": len(frames), "fps": fps,
+    report = {"video": str(cfg.video), "ckpt": str(cfg.ckpt), "embedder": describe_config(cfg), "num_frames": len(frames), "fps": fps,
               "size_hw": list(frames.shape[1:3]), "reference_frames": refs, "decode": cfg.decode,
               "num_colors": num_colors,
               "propagator": model.chosen.config, "preset": model.preset, "in_color": in_color}

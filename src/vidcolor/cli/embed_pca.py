@@ -19,19 +19,20 @@ def run(cfg: DictConfig) -> Path:
 
     from vidcolor.inference import embed_video, embedder_input
     from vidcolor.io.video import read_video_limited
-    from vidcolor.trackers import embedder_from_config
+    from vidcolor.embedders import from_config
     from vidcolor.io.images import write_rgb
-    from vidcolor.viz.pca import pca_rgb, write_mp4
+    from vidcolor.io.video import write_video
+    from vidcolor.viz.pca import pca_rgb
     from vidcolor.viz.tiles import side_by_side, strip
 
     torch.manual_seed(int(cfg.random_seed))
     frames, fps = read_video_limited(cfg.video, cfg.folder_fps, cfg.max_frames, cfg.max_side)     # T H W 3
-    net, _ = embedder_from_config(cfg)
+    net = from_config(cfg).net
     x, _ = embedder_input(net, frames)                                            # T C H W, as it declares
     feats = embed_video(net, x, clip_len=int(cfg.clip_len), progress=bool(cfg.progress))
     pca = pca_rgb(feats, image_hw=frames.shape[1:3], percentiles=tuple(cfg.percentiles), seed=int(cfg.random_seed))
     out = Path(str(cfg.out))
-    write_mp4(out / "pca.mp4", side_by_side(frames, pca), fps)
+    write_video(out / "pca.mp4", side_by_side(frames, pca), fps)
     write_rgb(out / "pca_strip.png", strip([frames, pca], max_columns=int(cfg.strip_columns)))
     print(f"wrote {out / 'pca.mp4'}, {out / 'pca_strip.png'} ({len(frames)} frames, embeddings {tuple(feats.shape)})")
     return out

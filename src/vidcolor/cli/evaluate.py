@@ -48,18 +48,17 @@ def davis_sequences(cfg: DictConfig) -> list[str]:
 
 
 def run(cfg: DictConfig) -> dict:
-    from vidcolor import trackers
+    from vidcolor import embedders, trackers
+    from vidcolor.api import Model
     from vidcolor.io.atomic import write_strict_json
-    from vidcolor.presets import build_propagator
 
     out = Path(cfg.paths.output_dir)
-    device = trackers.pick_device(cfg.device)
     propagator = embedder = centroids = chosen = None
-    if cfg.method == "pointer":
-        embedder, centroids = trackers.embedder_from_config(cfg, device)
-        propagator, chosen = build_propagator(cfg)  # the model's stored preset unless the command line says
+    if cfg.method == "pointer":  # the API's model: the model's stored preset unless the command line says
+        model = Model.from_config(cfg)
+        embedder, propagator, centroids, chosen = model.embedder, model.propagator, model.centroids, model.chosen
     summary = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt, "random_weights": cfg.random_weights,
-               "embedder": trackers.embedder_name(cfg) if cfg.method == "pointer" else None,
+               "embedder": embedders.describe_config(cfg) if cfg.method == "pointer" else None,
                "propagator": chosen.config if chosen else OmegaConf.to_container(cfg.propagator),
                "preset": chosen.describe() if chosen else None, "tasks": {}}
     if {"davis", "failures"} & set(cfg.tasks):  # which sequences are scored, and why, in the summary

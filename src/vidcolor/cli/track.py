@@ -1,8 +1,8 @@
 """`vidcolor track`: a video plus a first-frame mask -> per-frame palette masks, an overlay MP4 and a strip; or a
 folder of videos (a DAVIS root, or videos with their first-frame masks beside them) -> one such folder per video.
 
-Frames are decoded, embedded, propagated and written one at a time (evaluation/videos.py): memory does not grow
-with the video's length. `stream=false` is the in-memory reference path (whole video decoded, all masks held).
+Frames are decoded, embedded, propagated and written one at a time (tasks/videos.py): memory does not grow
+with the video's length.
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ def build_tracker(cfg: DictConfig, overrides: list[str] | None = None):
 def run(cfg: DictConfig):
     """One video -> `cfg.out` (returns the folder); a folder of videos -> `cfg.out/<name>/` (returns the
     FolderReport: done, skipped, failed)."""
-    from vidcolor.evaluation import videos
+    from vidcolor.tasks import videos
     from vidcolor.io.atomic import writable_dir
     from vidcolor.io.video import frame_limit
 
@@ -48,8 +48,6 @@ def run(cfg: DictConfig):
         raise InputError(f"{cfg.video}: give the first frame's mask with mask=PATH (or video=FOLDER of videos)")
     opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames)
     tracker = build_tracker(cfg)
-    if not cfg.stream:
-        return run_in_memory(cfg, tracker, opened, out)
     count = videos.track_video(tracker, opened, out, cfg.max_frames, progress=True, folder_fps=cfg.folder_fps)
     log.info("tracked %d frames of %s -> %s", count, cfg.video, out)
     return out
@@ -58,16 +56,16 @@ def run(cfg: DictConfig):
 def run_folder(cfg: DictConfig, out: Path):
     from tqdm.auto import tqdm
 
-    from vidcolor.evaluation import videos
-    from vidcolor.trackers import embedder_name
+    from vidcolor.tasks import videos
+    from vidcolor.embedders import describe_config
 
     if cfg.mask is not None:
         raise InputError(f"{cfg.mask}: mask= is for one video; in a folder each video's first-frame mask lies "
                          "beside it (<name>.png) or in Annotations/ (DAVIS)")
-    jobs = videos.find_videos(cfg.video, cfg.davis_resolution)
+    jobs = videos.find_jobs(cfg.video, cfg.davis_resolution)
     tracker = build_tracker(cfg)  # once for all videos
     settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames, folder_fps=cfg.folder_fps,
-                    embedder=embedder_name(cfg) if cfg.method == "pointer" else None,
+                    embedder=describe_config(cfg) if cfg.method == "pointer" else None,
                     propagator=propagator_settings(tracker))
     report = videos.track_folder(tracker, jobs, out, cfg.folder_fps, cfg.max_frames, progress=True,
                                  report=lambda line: tqdm.write(f"{_prog()}: {line}", file=sys.stderr),
@@ -86,27 +84,6 @@ def propagator_settings(tracker) -> dict | None:
     return dataclasses.asdict(propagator) if dataclasses.is_dataclass(propagator) else None
 
 
-def run_in_memory(cfg: DictConfig, tracker, opened, out: Path) -> Path:
-    """The reference path: decode the whole video, track it as an array, then write (memory grows with length)."""
-    import numpy as np
-
-    from vidcolor.io.atomic import atomic_dir
-    from vidcolor.io.davis import write_results
-    from vidcolor.io.video import read_video
-    from vidcolor.viz.overlay import write_overlay_video, write_strip
-
-    frames, fps = read_video(opened.video, folder_fps=cfg.folder_fps)  # T H W 3
-    if cfg.max_frames:
-        frames = frames[: cfg.max_frames]
-    masks = np.asarray(tracker(frames, opened.mask), dtype=np.uint8)  # T H W
-    with atomic_dir(out / "masks") as tmp:  # all masks or none under masks/
-        write_results(tmp.parent, tmp.name, [f"{i:05d}" for i in range(len(frames))], masks)
-    write_overlay_video(out / "overlay.mp4", frames, masks, fps=fps)
-    write_strip(out / "strip.png", frames, masks)
-    log.info("tracked %d frames of %s (in memory) -> %s", len(frames), cfg.video, out)
-    return out
-
-
 def _prog() -> str:
     import vidcolor.cli
 
@@ -116,7 +93,7 @@ def _prog() -> str:
 @hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="track")
 @user_errors
 def main(cfg: DictConfig) -> None:
-    from vidcolor.evaluation.videos import FolderReport
+    from vidcolor.tasks.videos import FolderReport
 
     result = run(cfg)
     if isinstance(result, FolderReport) and result.failed:

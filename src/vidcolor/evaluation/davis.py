@@ -18,21 +18,13 @@ from vidcolor.errors import InputError
 from vidcolor.io.atomic import write_strict_json
 from vidcolor.io.davis import DavisRoot, read_attributes, read_results, write_results
 from vidcolor.metrics.davis import sequence_jf, summarize
+from vidcolor.tasks.videos import progress_bar
 
 SegmentTracker = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
 def as_davis_root(root) -> DavisRoot:
     return root if isinstance(root, DavisRoot) else DavisRoot(root)
-
-
-def progress_bar(items, enabled: bool, desc: str, **kwargs):
-    """`items` under a tqdm bar named `desc` when enabled (kwargs: total, leave, ...), else `items` itself."""
-    if not enabled:
-        return items
-    from tqdm.auto import tqdm
-
-    return tqdm(items, desc=desc, **kwargs)
 
 
 def score_results(root, results_dir, sequences: Sequence[str] | None = None, progress: bool = False) -> dict:

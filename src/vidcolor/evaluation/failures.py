@@ -22,7 +22,8 @@ from typing import Sequence
 import numpy as np
 
 from vidcolor.errors import InputError
-from vidcolor.evaluation.davis import as_davis_root, progress_bar
+from vidcolor.evaluation.davis import as_davis_root
+from vidcolor.tasks.videos import progress_bar
 from vidcolor.io.atomic import write_strict_json
 from vidcolor.io.davis import DavisRoot
 from vidcolor.metrics.colorization import OddsRatio, ab_error_map, failure_odds_ratio, frame_object_events

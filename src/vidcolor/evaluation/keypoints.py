@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError
-from vidcolor.evaluation.davis import as_davis_root, progress_bar
+from vidcolor.evaluation.davis import as_davis_root
+from vidcolor.tasks.videos import progress_bar
 from vidcolor.io import badja, jhmdb
 from vidcolor.io.atomic import write_strict_json
 from vidcolor.metrics.pck import DEFAULT_ALPHAS, PCK, pck

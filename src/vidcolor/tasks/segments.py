@@ -34,26 +34,19 @@ class PointerSegmentTracker:
         self.embedder, self.propagator, self.progress = embedder, propagator, progress
 
     def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
-        """The in-memory path (the reference of `stream`): the whole video in, all masks out."""
+        """The whole video in, all masks out: `stream` over the stacked frames (one path, one arg-max rule)."""
         frames, first_mask = np.asarray(frames), np.asarray(first_mask)
         check_frames_and_mask(frames, first_mask)
-        num_objects = int(first_mask.max())
-        image_hw = frames.shape[1:3]
-        gray, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)
-        labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects), grid_hw)             # K h w
         out = np.empty(frames.shape[:3], np.uint8)                                               # T H W
-        out[0] = first_mask
-        stream = propagate_video(self.embedder, gray, labels0, self.propagator, self.progress)
-        next(stream)                                                                             # frame 0
-        for t, probs in enumerate(stream, start=1):
-            out[t] = grid_to_image(probs, image_hw).argmax(0).numpy()
+        for t, (_, mask) in enumerate(self.stream(frames, first_mask, num_frames=len(frames))):
+            out[t] = mask
         return out
 
     def stream(self, frames: Iterable[np.ndarray], first_mask: np.ndarray, num_frames: int | None = None,
                times: dict[str, float] | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """Streaming form of `__call__`: RGB frames ``uint8 H W 3`` one at a time in, ``(frame, mask uint8 H W)``
         out as soon as each mask exists; only the propagator's context is held, so memory does not grow with the
-        video's length. The masks equal `__call__`'s on the stacked frames. num_frames (if known) sizes the
+        video's length (`__call__` is this over the stacked frames). num_frames (if known) sizes the
         progress bar; times (optional) accumulates seconds of the stages done here: "input" (resize + Lab) and
         "upsample" (up-sampling + arg-max)."""
         frames = iter(frames)

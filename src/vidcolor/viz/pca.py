@@ -1,14 +1,12 @@
 """Embeddings as RGB (paper Sec. 4.5, Fig. 7): PCA to 3 components, fitted jointly over all frames of a video so
-that a color means the same embedding direction in every frame; plus the MP4 writer of such pictures (strips:
-`viz.tiles`, PNGs: `io.images.write_rgb`). The embeddings come from `vidcolor.inference.embed_video`.
+that a color means the same embedding direction in every frame (strips: `viz.tiles`, PNGs: `io.images.write_rgb`,
+videos: `io.video.write_video`). The embeddings come from `vidcolor.inference.embed_video`.
 
 Images are ``H W`` in (row, col) order, RGB channel order, uint8.
 """
 
 from __future__ import annotations
 
-import os
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -43,15 +41,3 @@ def pca_rgb(embeddings, image_hw: tuple[int, int] | None = None, percentiles: tu
         return rgb
     H, W = image_hw
     return np.stack([cv2.resize(im, (W, H), interpolation=cv2.INTER_NEAREST) for im in rgb])
-
-
-def write_mp4(path: str | os.PathLike, frames: np.ndarray, fps: float) -> Path:
-    """``uint8 T H W 3`` RGB as MP4, atomically, through `vidcolor.io.video.write_video` (PyAV). Odd sizes are
-    padded by one pixel (edge copy), which every codec accepts."""
-    from vidcolor.io.video import write_video
-
-    frames = np.asarray(frames)
-    T, H, W = frames.shape[:3]
-    if H % 2 or W % 2:
-        frames = np.pad(frames, ((0, 0), (0, H % 2), (0, W % 2), (0, 0)), mode="edge")
-    return write_video(path, frames, fps)

@@ -1,4 +1,5 @@
-"""Track whole videos to folders, frame by frame: decode -> embed -> propagate -> write (`vidcolor track`).
+"""Track whole videos to folders, frame by frame: decode -> embed -> propagate -> write (`vidcolor track`, the API's
+`Model.track_to`, the app).
 
 One video (`track_video`): frames are decoded one at a time (`io.video.iter_video`), the tracker's `stream` yields
 each frame's mask as soon as it exists (the propagator holds only its context), and the writers consume them at
@@ -7,7 +8,7 @@ encoded as frames come (`io.video.VideoWriter`, atomic), and `strip.png` keeps o
 does not depend on the video's length; an error anywhere leaves no output under a final name (masks/ whole or
 absent).
 
-Many videos (`find_videos`, `track_folder`): a DAVIS root (`JPEGImages/480p/<seq>/`, first-frame masks
+Many videos (`find_jobs`, `track_folder`): a DAVIS root (`JPEGImages/480p/<seq>/`, first-frame masks
 `Annotations/480p/<seq>/<first frame>.png`) or a folder of videos each with its first-frame mask beside it
 (`<name>.mp4` + `<name>.png`; also avi/mkv/webm/mov and frame folders `<name>/`). Each video's outputs are written
 into a temporary folder renamed to `<out>/<name>/` with a `done.json` marker written last, holding the run's
@@ -31,7 +32,6 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError, VidcolorError
-from vidcolor.evaluation.davis import progress_bar
 from vidcolor.io.atomic import atomic_dir, finite_or_none, partial_folders, write_strict_json
 from vidcolor.io.davis import write_result
 from vidcolor.io.images import read_label_png, write_rgb
@@ -43,6 +43,15 @@ log = logging.getLogger(__name__)
 
 DONE_MARKER = "done.json"   # written last into each video's folder by `track_folder`
 STAGES = ("decode", "input", "embed", "propagate", "upsample", "write")
+
+
+def progress_bar(items, enabled: bool, desc: str, **kwargs):
+    """`items` under a tqdm bar named `desc` when enabled (kwargs: total, leave, ...), else `items` itself."""
+    if not enabled:
+        return items
+    from tqdm.auto import tqdm  # only when a bar is shown
+
+    return tqdm(items, desc=desc, **kwargs)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -185,7 +194,7 @@ def is_video_folder(path) -> bool:
                                                or (p.is_dir() and list_frames(p))) for p in path.iterdir())
 
 
-def find_videos(root, resolution: str = "480p") -> list[VideoJob]:
+def find_jobs(root, resolution: str = "480p") -> list[VideoJob]:
     """The videos of a folder, sorted by name: a DAVIS root (``JPEGImages/<resolution>/<seq>``, masks
     ``Annotations/<resolution>/<seq>/<first frame>.png``) or videos / frame folders ``<name>[.mp4]`` with a mask
     ``<name>.png`` beside each. A missing folder, a folder with no videos or a video without its mask is one
