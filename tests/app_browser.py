@@ -77,6 +77,7 @@ def chrome(download_dir: Path):
     for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,1700",
                 "--disable-extensions", "--no-first-run", "--disable-background-networking", "--mute-audio"):
         opts.add_argument(arg)
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})  # the page's console, for a failing wait's report
     opts.add_experimental_option("prefs", {"download.default_directory": str(download_dir),
                                            "download.prompt_for_download": False})
     driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
@@ -85,8 +86,9 @@ def chrome(download_dir: Path):
     return driver
 
 
-def wait_for(predicate, timeout_sec: float = 120, poll_sec: float = 0.5, what: str = "the page"):
-    """predicate() until it returns something truthy (returned), else AssertionError after timeout_sec."""
+def wait_for(predicate, timeout_sec: float = 120, poll_sec: float = 0.5, what: str = "the page", detail=None):
+    """predicate() until it returns something truthy (returned), else AssertionError after timeout_sec (with
+    detail(), e.g. the element's HTML, when given)."""
     end = time.perf_counter() + timeout_sec
     while time.perf_counter() < end:
         try:
@@ -96,7 +98,13 @@ def wait_for(predicate, timeout_sec: float = 120, poll_sec: float = 0.5, what: s
         if value:
             return value
         time.sleep(poll_sec)
-    raise AssertionError(f"timed out after {timeout_sec} s waiting for {what}")
+    shown = ""
+    if detail is not None:
+        try:
+            shown = f"; the page shows: {detail()}"
+        except Exception as err:  # noqa: BLE001 - a report, not a check
+            shown = f"; (could not read the page: {type(err).__name__})"
+    raise AssertionError(f"timed out after {timeout_sec} s waiting for {what}{shown}")
 
 
 def wait_download(folder: Path, name: str, timeout_sec: float = 60) -> Path:

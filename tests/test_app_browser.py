@@ -80,13 +80,15 @@ def set_frames(driver, n):
     box.send_keys(str(n))
 
 
-@pytest.mark.slow  # times out waiting for the mask upload in some checkouts (seen 4 times in 8 runs; not explained yet)
 def test_browser_track_matches_command(server, browser, davis_root, tmp_path):
     mask = davis_root / "Annotations" / "480p" / SEQ / "00000.png"
     open_page(browser, server)
     tab(browser, "Mask file")
     by_css(browser, "#mask-upload input[type=file]").send_keys(str(mask))
-    wait_for(lambda: "00000.png" in by_css(browser, "#mask-upload").text, what="the mask upload")
+    # the uploaded file's row (its name is two spans, "00000" and ".png": the element's rendered text is not always
+    # "00000.png", which made this wait time out in about half the runs although the upload was there)
+    wait_for(lambda: browser.find_elements("css selector", "#mask-upload td.filename[aria-label='00000.png']"),
+             what="the mask upload", detail=lambda: by_css(browser, "#mask-upload").get_attribute("outerHTML")[-1500:])
     assert by_css(browser, "#mark input[value='mask file']").is_selected()
     set_frames(browser, FRAMES)
     by_css(browser, "#run").click()

@@ -99,10 +99,7 @@ def test_streaming_track_equals_in_memory_frame_for_frame(tmp_path, preset, monk
     from vidcolor.viz.overlay import write_overlay_video, write_strip
 
     # one encoder thread: libx264's frame threads are not bit-reproducible on a loaded machine (io.video.VideoWriter)
-    import vidcolor.io.video as io_video
-
-    for module in (videos, io_video):
-        monkeypatch.setattr(module, "VideoWriter", functools.partial(VideoWriter, threads=1))
+    monkeypatch.setattr(videos, "VideoWriter", functools.partial(VideoWriter, threads=1))
     # the preset as if given on the command line (in process there is none: the shipped model's stored one would win)
     monkeypatch.setattr(presets, "command_line_overrides", lambda cfg=None: list(preset))
 

@@ -20,6 +20,12 @@ from vidcolor.io.images import read_label_png, read_rgb, write_label_png
 VOID_ID = 255
 
 
+def split_void(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """THE void rule: ``int H W`` ids -> (``uint8 H W`` ids with void (255) as background, ``bool H W`` void)."""
+    void = mask == VOID_ID
+    return np.where(void, 0, mask).astype(np.uint8), void
+
+
 class DavisRoot:
     """A DAVIS dataset root at one resolution ("480p" or "Full-Resolution")."""
 
@@ -103,8 +109,7 @@ class DavisRoot:
         size = self.frame_size(seq)
         if raw.shape != size:
             raise InputError(f"{path}: mask is {raw.shape[1]}x{raw.shape[0]} but frames are {size[1]}x{size[0]}")
-        void = raw == VOID_ID
-        return np.where(void, 0, raw).astype(np.uint8), void
+        return split_void(raw)
 
     def read_mask(self, seq: str, name: str) -> np.ndarray:
         """The ground-truth mask of one frame, `uint8 H W` ids, void (255) as background; size checked."""

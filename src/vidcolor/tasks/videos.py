@@ -33,7 +33,7 @@ import numpy as np
 
 from vidcolor.errors import InputError, VidcolorError
 from vidcolor.io.atomic import atomic_dir, finite_or_none, partial_folders, write_strict_json
-from vidcolor.io.davis import write_result
+from vidcolor.io.davis import VOID_ID, split_void, write_result
 from vidcolor.io.images import read_label_png, write_rgb
 from vidcolor.io.video import VIDEO_EXTS, VideoWriter, frame_limit, input_path, iter_video, list_frames, probe
 from vidcolor.viz.overlay import OVERLAY_PRESET, overlay, strip_indices
@@ -98,11 +98,11 @@ def check_first_mask(mask: np.ndarray, size_hw: tuple[int, int], mask_path="firs
     if mask.shape != tuple(size_hw):
         raise InputError(f"{mask_path}: mask is {mask.shape[1]}x{mask.shape[0]} but the video is "
                          f"{size_hw[1]}x{size_hw[0]}; give the first frame's mask at the video's size")
-    if not (mask[mask != 255] > 0).any():
+    if not (mask[mask != VOID_ID] > 0).any():
         raise InputError(f"{mask_path}: mask has no object (all background); label at least one object id > 0")
-    if (mask == 255).any():  # DAVIS void: not an object (it would become 255 label channels)
-        log.info("%s: %d void (255) pixels treated as background", mask_path, int((mask == 255).sum()))
-        mask = np.where(mask == 255, 0, mask).astype(np.uint8)
+    mask, void = split_void(mask)  # DAVIS void: not an object (it would become 255 label channels)
+    if void.any():
+        log.info("%s: %d void (255) pixels treated as background", mask_path, int(void.sum()))
     return mask
 
 
