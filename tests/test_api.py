@@ -57,12 +57,12 @@ def test_track_equals_the_track_command_bit_for_bit(tmp_path, model, dog, preset
     masks = model.track(video, mask, max_frames=frames, propagator=preset)
     assert masks.dtype == np.uint8 and masks.shape == expected.shape
     np.testing.assert_array_equal(masks, expected)
-    if preset is None:  # the library's parts by hand (checkpoint, Propagator, PointerSegmentTracker) gives the same masks
+    if preset is None:  # the same masks from the parts by hand (checkpoint, Propagator, PointerSegmentTracker)
+        from vidcolor.checkpoint import load_checkpoint
         from vidcolor.io.video import read_video
         from vidcolor.propagate import Propagator
         from vidcolor.resources import shipped_model
         from vidcolor.tasks.segments import PointerSegmentTracker
-        from vidcolor.checkpoint import load_checkpoint
 
         embedder = load_checkpoint(shipped_model()).net
         tracker = PointerSegmentTracker(embedder, Propagator(temperature=0.05, input_size=(256, 256)))

@@ -37,7 +37,7 @@ def module_pair() -> tuple[ColorizationModule, ColorizationModule]:
 def test_training_step_on_cuda_equals_the_cpu():
     """Device-side colour work, loss and one SGD step: CUDA (fp32, TF32 convolutions allowed) against the CPU;
     under bf16 autocast the loss stays close (the pointer runs in float32)."""
-    from vidcolor.loss import assign_bins
+    from vidcolor.model.loss import assign_bins
 
     cpu, gpu = module_pair()
     batch = rgb_batch()

@@ -13,7 +13,7 @@ from vidcolor.data.color import rgb_to_lab, rgb_to_lab_tensor
 from vidcolor.data.datamodule import KineticsClips
 from vidcolor.errors import InputError
 from vidcolor.lit.module import ColorizationModule
-from vidcolor.loss import assign_bins
+from vidcolor.model.loss import assign_bins
 from vidcolor.model.embed import EmbeddingNet
 
 

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from vidcolor.data.color import ab_at_resolution, fit_centroids, gray_input, rgb_to_lab
-from vidcolor.loss import AB_SCALE, ColorizationLoss, colorization_loss, regression_loss
+from vidcolor.model.loss import AB_SCALE, ColorizationLoss, colorization_loss, regression_loss
 from vidcolor.model.embed import EmbeddingNet
 
 
@@ -182,7 +182,7 @@ def test_loss_decreases_on_real_clips(kinetics_root):
 
 
 def test_match_loss_is_pointer_cross_entropy_at_the_known_match():
-    from vidcolor.loss import match_loss
+    from vidcolor.model.loss import match_loss
 
     torch.manual_seed(2)
     emb = torch.randn(2, 4, 3, 2, 3)  # B T D h w

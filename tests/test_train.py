@@ -320,7 +320,7 @@ def test_lab_net_is_fed_the_lab_input_of_the_batch(centroids_file):
 def test_single_image_objective_is_per_frame_cross_entropy(centroids_file):
     from functools import partial
 
-    from vidcolor.loss import assign_bins
+    from vidcolor.model.loss import assign_bins
     from vidcolor.lit.module import ColorizationModule
 
     torch.manual_seed(0)

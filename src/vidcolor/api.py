@@ -205,8 +205,8 @@ class Model:
         """Track a video file or frame folder and write what `vidcolor track` writes into `out`, frame by frame:
         ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4`` and
         ``strip.png``. Returns `out`."""
-        from vidcolor.tasks import videos
         from vidcolor.io.atomic import writable_dir
+        from vidcolor.tasks import videos
 
         out = writable_dir(out)
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
@@ -343,8 +343,8 @@ def _check_frames(frames: np.ndarray, what: str = "video") -> np.ndarray:
 def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
                  folder_fps: float) -> tuple[Iterator[np.ndarray], np.ndarray, int | None]:
     """(frames one at a time ``uint8 H W 3``, the checked first mask ``uint8 H W``, the frame count if known)."""
-    from vidcolor.tasks import videos
     from vidcolor.io.video import iter_video
+    from vidcolor.tasks import videos
 
     if isinstance(video, (str, os.PathLike)):
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)

@@ -78,22 +78,31 @@ def find_video(folder, name: str, resolution: str = "480p") -> Video:
     raise InputError(f"{name}: not a video of the app's video folder; pick one from the list")
 
 
+def walk(roots, max_depth: int | None = None):
+    """THE folder walk of the app's lists: ``(root, folder, subfolders, files)`` for every folder under each existing
+    root (resolved), in name order, hidden names left out, at most `max_depth` levels down (None: all). Clearing
+    `subfolders` (a list) stops the walk below that folder."""
+    for given in roots or []:
+        root = Path(given).resolve()
+        if not root.is_dir():
+            continue
+        for dirpath, dirnames, filenames in os.walk(root):
+            here = Path(dirpath)
+            deeper = max_depth is None or len(here.relative_to(root).parts) < max_depth
+            dirnames[:] = sorted(d for d in dirnames if not d.startswith(".")) if deeper else []
+            yield root, here, dirnames, sorted(f for f in filenames if not f.startswith("."))
+
+
 def list_models(folders) -> list[str]:
     """Checkpoints (.ckpt/.pt/.pth) and export folders (embedder.json) under the configured model folders, as
     absolute paths (what the page lists)."""
     from vidcolor.export import MANIFEST
 
     found = []
-    for folder in folders or []:
-        root = Path(folder).resolve()
-        if not root.is_dir():
+    for _, here, subfolders, files in walk(folders):
+        if MANIFEST in files:
+            found.append(str(here))
+            subfolders.clear()
             continue
-        for dirpath, dirnames, filenames in os.walk(root):
-            dirnames[:] = sorted(d for d in dirnames if not d.startswith("."))
-            here = Path(dirpath)
-            if MANIFEST in filenames:
-                found.append(str(here))
-                dirnames[:] = []
-                continue
-            found += [str(here / f) for f in sorted(filenames) if f.endswith(MODEL_EXTS) and not f.startswith(".")]
+        found += [str(here / f) for f in files if f.endswith(MODEL_EXTS)]
     return found

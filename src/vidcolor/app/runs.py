@@ -8,11 +8,10 @@ table: `cli.sweep_table.collect`, what the sweep callback writes as sweep_table.
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from vidcolor.app.files import inside
+from vidcolor.app.files import inside, walk
 from vidcolor.errors import InputError
 
 SUMMARY = "summary.json"
@@ -30,20 +29,13 @@ class Found:
 def find_runs(roots) -> list[Found]:
     """Runs and sweeps under the configured run folders (newest name last), at most MAX_DEPTH levels down."""
     found = []
-    for root in roots or []:
-        root = Path(root).resolve()
-        if not root.is_dir():
-            continue
-        for dirpath, dirnames, filenames in os.walk(root):
-            here = Path(dirpath)
-            depth = len(here.relative_to(root).parts)
-            dirnames[:] = sorted(d for d in dirnames if not d.startswith(".")) if depth < MAX_DEPTH else []
-            label = f"{root.name}/{here.relative_to(root)}".rstrip("/.")
-            if SUMMARY in filenames:
-                found.append(Found(label, here, False))
-                dirnames[:] = []
-            elif SWEEP_MARK in filenames and any((here / d / SUMMARY).is_file() for d in dirnames):
-                found.append(Found(f"{label} (sweep)", here, True))  # its jobs are listed next, as runs
+    for root, here, subfolders, files in walk(roots, MAX_DEPTH):
+        label = f"{root.name}/{here.relative_to(root)}".rstrip("/.")
+        if SUMMARY in files:
+            found.append(Found(label, here, False))
+            subfolders.clear()
+        elif SWEEP_MARK in files and any((here / d / SUMMARY).is_file() for d in subfolders):
+            found.append(Found(f"{label} (sweep)", here, True))  # its jobs are listed next, as runs
     return found
 
 

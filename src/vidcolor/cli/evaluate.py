@@ -48,9 +48,10 @@ def davis_sequences(cfg: DictConfig) -> list[str]:
 
 
 def run(cfg: DictConfig) -> dict:
-    from vidcolor import embedders, trackers
+    from vidcolor import embedders
     from vidcolor.api import Model
     from vidcolor.io.atomic import write_strict_json
+    from vidcolor.tasks import trackers
 
     out = Path(cfg.paths.output_dir)
     propagator = embedder = centroids = chosen = None

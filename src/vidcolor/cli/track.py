@@ -24,8 +24,8 @@ def build_tracker(cfg: DictConfig, overrides: list[str] | None = None):
     """The segment tracker of `cfg.method`, with the model loaded once: method=pointer is the API's
     (`vidcolor.api.Model.from_config(cfg, overrides).segment_tracker()`: the propagator of vidcolor.presets;
     overrides: the command line when `cfg` was composed outside a Hydra run of `track`, e.g. by `vidcolor app`),
-    the baselines are vidcolor.trackers'."""
-    from vidcolor import trackers
+    the baselines are vidcolor.tasks.trackers'."""
+    from vidcolor.tasks import trackers
     from vidcolor.api import Model
 
     if cfg.method == "pointer":

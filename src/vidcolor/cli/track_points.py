@@ -17,7 +17,7 @@ log = logging.getLogger(__name__)
 def run(cfg: DictConfig, overrides: list[str] | None = None):
     """Track `cfg.points` through `cfg.video` into `cfg.out`; overrides: the command line when `cfg` was composed
     outside a Hydra run of `track-points` (None: the running job's), as `vidcolor.presets.build_propagator` takes."""
-    from vidcolor import trackers
+    from vidcolor.tasks import trackers
     from vidcolor.api import Model
     from vidcolor.io.atomic import writable_dir
     from vidcolor.io.images import write_rgb

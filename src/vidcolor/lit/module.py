@@ -22,7 +22,7 @@ import vidcolor
 from vidcolor.data.clips import tensors_from_rgb
 from vidcolor.data.color import load_centroids
 from vidcolor.errors import InputError
-from vidcolor.loss import ColorizationLoss, LossOutput, assign_bins, match_loss
+from vidcolor.model.loss import ColorizationLoss, LossOutput, assign_bins, match_loss
 from vidcolor.model.embed import INPUT_NORMALISATION, EmbeddingNet
 from vidcolor.pointer import perplexity, pointer
 
