@@ -14,11 +14,17 @@ A checkpoint may also store its inference preset, ``vidcolor.preset`` = ``{"name
 `inference_preset` and used by the commands when the command line gives no ``propagator`` (vidcolor.presets).
 """
 
+# Function-local imports: safetensors (optional), and vidcolor.propagate / vidcolor.resources, which import this
+# module's neighbours (a cycle at import time).
+
 from __future__ import annotations
 
+import errno
 import os
 import pickle
+import shutil
 import zipfile
+from dataclasses import fields
 from pathlib import Path
 from typing import NamedTuple
 
@@ -74,8 +80,6 @@ def is_plain(value) -> bool:
 def check_preset(preset, source: str) -> dict:
     """`preset` as a plain dict if it is a well-formed inference preset (a name; `Propagator` arguments of plain
     values that build a Propagator; optional overrides, a list of str), else one InputError naming `source`."""
-    from dataclasses import fields
-
     from vidcolor.propagate import Propagator
 
     if not (isinstance(preset, dict) and isinstance(preset.get("name"), str) and preset["name"]
@@ -307,9 +311,6 @@ def saved_size(obj) -> int:
 
 def save_failure(path: Path, checkpoint, err: BaseException) -> InputError:
     """One line for a checkpoint save that failed: the file, the space it needed and the space free there."""
-    import errno
-    import shutil
-
     try:
         needed = saved_size(checkpoint)
     except Exception:  # noqa: BLE001 - the size is only for the message

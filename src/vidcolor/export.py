@@ -14,6 +14,9 @@ so ``ckpt=<out_dir>`` (or ``embedder=<format> embedder.path=<out_dir>``) works w
 single-file frame network (vidcolor.embedders).
 """
 
+# Function-local imports: onnxruntime (optional) and torch.export only for their formats; vidcolor.checkpoint (a
+# cycle at import time).
+
 from __future__ import annotations
 
 import json

@@ -27,6 +27,9 @@ How frames are embedded (`Embeddings`, per target of `vidcolor.propagate.propaga
 Whole videos for pictures (`embed_video`, PCA): consecutive non-overlapping clips of the training length.
 """
 
+# Function-local imports: OpenCV, tqdm and vidcolor.data.color only on the paths that resize, show progress or make
+# Lab input.
+
 from __future__ import annotations
 
 import math

@@ -24,6 +24,9 @@ reference of that model runs with its setting) or an export folder.
 `compose_preset` composes a conf/propagator preset (its ``defaults: [paper]`` chain) into the stored form.
 """
 
+# Function-local imports: Hydra's parsers and vidcolor.cli / vidcolor.checkpoint only when a preset is chosen (they
+# import this module: a cycle).
+
 from __future__ import annotations
 
 import logging

@@ -35,6 +35,8 @@ stride-2 layer of the ResNet has padding so out = ceil(in / 2)), so a 854x480 fr
 back.
 """
 
+# Function-local imports: tqdm only when a progress bar is shown.
+
 from __future__ import annotations
 
 import math

@@ -12,6 +12,8 @@ package and uses the repository's folders instead. Nothing here imports more tha
   `CheckpointError` listing every place it looked.
 """
 
+# Function-local imports: vidcolor.errors only when the shipped model is missing (standard library otherwise).
+
 from __future__ import annotations
 
 import os

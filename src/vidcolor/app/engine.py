@@ -7,6 +7,8 @@ A job is the command it stands for: its settings become the overrides of `vidcol
 points.csv, overlay.mp4 and strip.png are therefore the files the commands write for the same settings.
 """
 
+# Function-local imports: Hydra and the library load on the first job, not when the page is built.
+
 from __future__ import annotations
 
 import logging

@@ -5,6 +5,8 @@ A page names a file by a name listed from a configured folder (a video, a model,
 elsewhere, ``..``, links that lead out of the folder. Every path the app opens passes through it.
 """
 
+# Function-local imports: vidcolor.export (torch) only when models are listed.
+
 from __future__ import annotations
 
 import os

@@ -3,8 +3,11 @@ a Runs tab (browse `vidcolor eval` runs and sweeps). Handlers turn input errors 
 (`gr.Error`); all library work goes through `vidcolor.app.engine`, all file access through `vidcolor.app.files`.
 """
 
+# Function-local imports: the drawing and image modules only when a handler needs them.
+
 from __future__ import annotations
 
+import html
 import itertools
 import logging
 import shutil
@@ -36,8 +39,6 @@ class AppConfig:
 
 def user_error(err: Exception) -> gr.Error:
     """An input problem as a message in the page (one line, no traceback; the page shows it as HTML: escaped)."""
-    import html
-
     line = str(err).splitlines()[0] if str(err) else type(err).__name__
     return gr.Error(html.escape(line), print_exception=False)
 

@@ -5,6 +5,8 @@ j_over_time.png, j_per_attribute.png, overlays/<seq>.png); a sweep is a Hydra mu
 table: `cli.sweep_table.collect`, what the sweep callback writes as sweep_table.md).
 """
 
+# Function-local imports: the sweep reader (Hydra's callback module) only when a sweep is shown.
+
 from __future__ import annotations
 
 import json

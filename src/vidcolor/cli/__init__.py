@@ -1,5 +1,7 @@
 """Thin Hydra entry points: parse config, call library code, nothing else."""
 
+# Function-local imports: Hydra and the errors only when a command runs (the dispatcher imports this package first).
+
 import contextlib
 import functools
 import sys

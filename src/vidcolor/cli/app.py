@@ -1,5 +1,7 @@
 """`vidcolor app`: the local web page (vidcolor/app/page.py) over the folders given in conf/app.yaml."""
 
+# Function-local imports: gradio (the optional [app] extra) only when the app starts.
+
 from __future__ import annotations
 
 import logging

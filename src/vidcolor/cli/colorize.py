@@ -9,6 +9,9 @@ Colorizes the video from the true colors of its reference frames (paper Sec. 4.2
 does any embedder without color bins (an export, `embedder=module`), which must be fed gray frames.
 """
 
+# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
+# `--help`, `--cfg job` and a bad override answer without it.
+
 from __future__ import annotations
 
 import json

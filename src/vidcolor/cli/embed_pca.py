@@ -4,6 +4,9 @@ Writes out/pca.mp4 (frame | PCA side by side) and out/pca_strip.png (frames over
 fitted over all frames, so a color means the same embedding direction throughout the video.
 """
 
+# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
+# `--help`, `--cfg job` and a bad override answer without it.
+
 from __future__ import annotations
 
 from pathlib import Path

@@ -7,6 +7,9 @@ DAVIS tasks, ``davis_sequences``: the sequences scored and why (a root without `
 folder, with a warning line).
 """
 
+# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
+# `--help`, `--cfg job` and a bad override answer without it.
+
 from __future__ import annotations
 
 import logging

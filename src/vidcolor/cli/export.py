@@ -4,6 +4,9 @@ embeddings (the exported files loaded back, ONNX through onnxruntime), max abs d
 <= `tolerance`). The checkpoint's stored inference preset goes into embedder.json (tracking with the export uses
 it as the checkpoint's would be)."""
 
+# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
+# `--help`, `--cfg job` and a bad override answer without it.
+
 from __future__ import annotations
 
 import logging

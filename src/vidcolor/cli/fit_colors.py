@@ -4,6 +4,9 @@ The fitting lives in `vidcolor.data.bins`; this entry point (conf/fit_colors.yam
 picture of the palette (`vidcolor.viz.palette`) beside the .npy.
 """
 
+# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
+# `--help`, `--cfg job` and a bad override answer without it.
+
 from __future__ import annotations
 
 import hydra

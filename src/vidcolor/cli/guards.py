@@ -9,6 +9,9 @@ own tracebacks into one line (through `vidcolor.cli.one_line_errors`).
   mandatory value the folder is made of (``out=???``) is one line naming the key.
 """
 
+# Function-local imports: Hydra's override parser only when an override is checked (the dispatcher calls this before
+# any command loads).
+
 from __future__ import annotations
 
 import re

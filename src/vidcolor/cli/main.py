@@ -1,5 +1,7 @@
 """`vidcolor <command> [hydra overrides...]`: dispatch to one Hydra entry point per command."""
 
+# Function-local imports: each command's module only when it is the one asked for.
+
 from __future__ import annotations
 
 import importlib

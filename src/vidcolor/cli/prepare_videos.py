@@ -1,6 +1,9 @@
 """`vidcolor prepare-videos src=... out=...`: re-encode a Kinetics-style tree for training (conf/prepare_videos.yaml;
 the work is `vidcolor.data.prepare.prepare_tree`)."""
 
+# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
+# `--help`, `--cfg job` and a bad override answer without it.
+
 from __future__ import annotations
 
 import hydra

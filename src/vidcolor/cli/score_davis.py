@@ -3,6 +3,9 @@
 Plain key=value arguments (no Hydra needed for four options); prints the table, optionally writes JSON.
 """
 
+# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
+# `--help`, `--cfg job` and a bad override answer without it.
+
 from __future__ import annotations
 
 import sys

@@ -4,6 +4,8 @@ Reads ``<sweep dir>/<job>/summary.json`` written by `vidcolor eval` and writes `
 ``sweep_table.csv`` in the sweep dir, one row per setting (the job's overrides), one column per figure.
 """
 
+# Function-local imports: PyYAML only when a sweep is read.
+
 from __future__ import annotations
 
 import csv

@@ -5,8 +5,12 @@ Frames are decoded, embedded, propagated and written one at a time (tasks/videos
 with the video's length.
 """
 
+# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
+# `--help`, `--cfg job` and a bad override answer without it.
+
 from __future__ import annotations
 
+import dataclasses
 import logging
 import sys
 from pathlib import Path
@@ -25,8 +29,8 @@ def build_tracker(cfg: DictConfig, overrides: list[str] | None = None):
     (`vidcolor.api.Model.from_config(cfg, overrides).segment_tracker()`: the propagator of vidcolor.presets;
     overrides: the command line when `cfg` was composed outside a Hydra run of `track`, e.g. by `vidcolor app`),
     the baselines are vidcolor.tasks.trackers'."""
-    from vidcolor.tasks import trackers
     from vidcolor.api import Model
+    from vidcolor.tasks import trackers
 
     if cfg.method == "pointer":
         return Model.from_config(cfg, overrides).segment_tracker()
@@ -36,9 +40,9 @@ def build_tracker(cfg: DictConfig, overrides: list[str] | None = None):
 def run(cfg: DictConfig):
     """One video -> `cfg.out` (returns the folder); a folder of videos -> `cfg.out/<name>/` (returns the
     FolderReport: done, skipped, failed)."""
-    from vidcolor.tasks import videos
     from vidcolor.io.atomic import writable_dir
     from vidcolor.io.video import frame_limit
+    from vidcolor.tasks import videos
 
     frame_limit(cfg.max_frames)  # before the work: max_frames=0 is one line, not "no frames" about each video
     out = writable_dir(cfg.out)  # before the work: a read-only or full folder is one line now, not after tracking
@@ -56,8 +60,8 @@ def run(cfg: DictConfig):
 def run_folder(cfg: DictConfig, out: Path):
     from tqdm.auto import tqdm
 
-    from vidcolor.tasks import videos
     from vidcolor.embedders import describe_config
+    from vidcolor.tasks import videos
 
     if cfg.mask is not None:
         raise InputError(f"{cfg.mask}: mask= is for one video; in a folder each video's first-frame mask lies "
@@ -78,8 +82,6 @@ def run_folder(cfg: DictConfig, out: Path):
 
 def propagator_settings(tracker) -> dict | None:
     """The propagator a tracker runs with, as plain data (done.json), or None for the baselines."""
-    import dataclasses
-
     propagator = getattr(tracker, "propagator", None)
     return dataclasses.asdict(propagator) if dataclasses.is_dataclass(propagator) else None
 

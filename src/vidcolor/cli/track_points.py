@@ -1,6 +1,9 @@
 """`vidcolor track-points`: a video plus first-frame (x, y) points -> per-frame tracks (CSV, JSON), an overlay MP4
 with the points and their trails, and a strip. The same propagator and presets as `track` (tasks/keypoints.py)."""
 
+# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
+# `--help`, `--cfg job` and a bad override answer without it.
+
 from __future__ import annotations
 
 import logging

@@ -4,6 +4,9 @@ Hydra config: conf/train.yaml (groups data, model, trainer, logger, callbacks, e
 Everything is written under the run dir (paths.output_dir): centroids.npy, checkpoints/, csv/.
 """
 
+# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
+# `--help`, `--cfg job` and a bad override answer without it.
+
 from __future__ import annotations
 
 import logging

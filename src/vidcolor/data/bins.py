@@ -7,6 +7,8 @@ failure analysis on the first frames). Both end in `data.color.fit_centroids`; t
 (`save_centroids` / `load_centroids`) and inside checkpoints (`vidcolor.checkpoint.centroids_of`).
 """
 
+# Function-local imports: vidcolor.data.clips (PyAV) only when bins are fitted from videos.
+
 from __future__ import annotations
 
 import logging

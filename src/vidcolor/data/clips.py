@@ -6,6 +6,8 @@ times are turned into frames by the container's own timestamps (io.video.read_fr
 30 fps video give clips spanning the same 0.5 s.
 """
 
+# Function-local imports: OpenCV only for the flow teacher.
+
 from __future__ import annotations
 
 import hashlib

@@ -5,6 +5,8 @@ Lab is OpenCV's conversion of float32 RGB in [0, 1] (sRGB, D65): L in [0, 100], 
 rescales to [0, 255] and is NOT used, so the numbers here are the textbook ones.
 """
 
+# Function-local imports: scikit-learn only when bins are fitted.
+
 from __future__ import annotations
 
 import os

@@ -12,8 +12,12 @@ never fatal. ``<out>/prepare.json`` holds the settings (a rerun with other setti
 refused) and, at the end, the report.
 """
 
+# Function-local imports: torch and tqdm only in the worker processes that need them.
+
 from __future__ import annotations
 
+import json
+import multiprocessing
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -26,7 +30,7 @@ import numpy as np
 
 from vidcolor.data.clips import find_videos
 from vidcolor.errors import InputError
-from vidcolor.io.atomic import write_strict_json, writable_dir
+from vidcolor.io.atomic import writable_dir, write_strict_json
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoWriter, iter_timed_frames, probe
 
 MANIFEST = "prepare.json"
@@ -154,8 +158,6 @@ def remove_partials(out_root: Path) -> int:
 def _check_manifest(out_root: Path, settings: PrepareSettings) -> None:
     path = out_root / MANIFEST
     if path.is_file():
-        import json
-
         try:
             old = json.loads(path.read_text()).get("settings")
         except (OSError, ValueError, AttributeError):
@@ -199,8 +201,6 @@ def prepare_tree(src_root: str | os.PathLike, out_root: str | os.PathLike, setti
             results = (_prepare_job(str(s), str(d), settings) for s, d in todo)
             _collect(results, report, bar)
         else:
-            import multiprocessing
-
             with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
                 futures = [pool.submit(_prepare_job, str(s), str(d), settings) for s, d in todo]
                 _collect((f.result() for f in as_completed(futures)), report, bar)

@@ -5,6 +5,8 @@ callable `(frames uint8 T H W 3, first_mask int H W) -> uint8 T H W` of object i
 mask (all objects at once).
 """
 
+# Function-local imports: matplotlib and the drawing code only when pictures are written.
+
 from __future__ import annotations
 
 import os

@@ -13,6 +13,8 @@ Objects are the ids present in the first-frame mask (the only ones a semi-superv
 (J vs color error per event, thresholds drawn).
 """
 
+# Function-local imports: the colorizer, bins and plots only when the failure analysis runs.
+
 from __future__ import annotations
 
 import os

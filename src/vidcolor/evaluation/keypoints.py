@@ -12,6 +12,8 @@ float T J 2` (x, y px, NaN = not predicted). It is given the first frame's groun
 With `out_dir`: metrics.json and skeletons/<video>.png strips (GT green, prediction red), all written atomically.
 """
 
+# Function-local imports: the skeleton drawing only when pictures are written.
+
 from __future__ import annotations
 
 import time

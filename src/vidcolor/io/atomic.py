@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import glob
+import hashlib
 import json
 import math
 import os
@@ -39,8 +40,6 @@ TMP_NAME_MAX = 200  # a temporary name longer than this is shortened (a file sys
 def _tmp_name(name: str, tag: str, suffix: str = "") -> str:
     """``.<name>.<tag>-<pid><suffix>``, `name` cut (with a hash of it) so that the whole stays short enough."""
     if len(name.encode()) > TMP_NAME_MAX - 40:
-        import hashlib
-
         name = f"{name[:80]}~{hashlib.sha1(name.encode()).hexdigest()[:10]}"
     return f".{name}.{tag}-{os.getpid()}{suffix}"
 

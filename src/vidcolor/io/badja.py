@@ -12,6 +12,8 @@ Frames and masks come from the DAVIS 480p root (`JPEGImages/480p/<seq>/%05d.jpg`
 from the first annotated frame to the last one: a tracker starts from the first annotated frame.
 """
 
+# Function-local imports: Pillow only when BADJA is read.
+
 from __future__ import annotations
 
 import json

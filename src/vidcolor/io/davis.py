@@ -6,6 +6,8 @@ Masks are `uint8 H W` object ids (0 = background), from the palette index; DAVIS
 object 1. Id 255 in a palette mask is DAVIS "void" and is read as background, as the official scorer does.
 """
 
+# Function-local imports: PyYAML only when the attribute file is read.
+
 from __future__ import annotations
 
 import os

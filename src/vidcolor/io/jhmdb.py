@@ -13,6 +13,8 @@ Visibility: JHMDB's puppet annotates every joint on every frame (a joint may lie
 joints are marked visible, which is what CRW / UVC / TimeCycle's JHMDB evaluation counts.
 """
 
+# Function-local imports: Pillow and SciPy only when JHMDB is read.
+
 from __future__ import annotations
 
 import re

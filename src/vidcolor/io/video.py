@@ -8,10 +8,14 @@ an assumed frame rate. ``read_frames_at`` returns, for each wanted time, the fra
 (ties go to the earlier frame), decoding only from the keyframe before the first wanted time up to the last one.
 """
 
+# Function-local imports: PyAV only when a video is decoded or encoded.
+
 from __future__ import annotations
 
+import heapq
 import math
 import os
+from collections import deque
 from dataclasses import asdict, dataclass
 from fractions import Fraction
 from pathlib import Path
@@ -384,9 +388,6 @@ def iter_timed_frames(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDE
     reads them (seconds from the first frame's timestamp; a frame folder: ``i / folder_fps``). Timestamps attached
     in decode order (see `_decode_window`) are repaired the same way, over a window of LOOKAHEAD_FRAMES frames.
     Raises InputError for a missing, unreadable or empty video, or one that fails to decode."""
-    import heapq
-    from collections import deque
-
     path = Path(path)
     if path.is_dir():
         for i, frame in enumerate(iter_video(path, folder_fps)):

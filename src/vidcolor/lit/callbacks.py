@@ -6,6 +6,8 @@ sequences (``seqs[rank::world]``) and the torchmetrics states merge the shares, 
 single-process run.
 """
 
+# Function-local imports: the datasets, metrics and trackers only when a validation callback runs.
+
 from __future__ import annotations
 
 import logging

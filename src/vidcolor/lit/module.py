@@ -9,6 +9,7 @@ rebuilds the net with no training config.
 from __future__ import annotations
 
 import functools
+import subprocess
 import warnings
 from pathlib import Path
 from typing import Any, Callable
@@ -22,17 +23,14 @@ import vidcolor
 from vidcolor.data.clips import tensors_from_rgb
 from vidcolor.data.color import load_centroids
 from vidcolor.errors import InputError
-from vidcolor.model.loss import ColorizationLoss, LossOutput, assign_bins, match_loss
 from vidcolor.model.embed import INPUT_NORMALISATION, EmbeddingNet
+from vidcolor.model.loss import ColorizationLoss, LossOutput, assign_bins, match_loss
 from vidcolor.pointer import perplexity, pointer
-
 
 
 @functools.lru_cache(maxsize=1)
 def git_commit() -> str | None:
     """The commit of the source tree this package runs from, if it is a git checkout."""
-    import subprocess
-
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
                              text=True, timeout=5)

@@ -8,6 +8,8 @@ A *method* names where the embeddings come from, or a baseline that needs none:
 - ``flow``: OpenCV dense optical flow warping the labels (Table 1).
 """
 
+# Function-local imports: each tracker's module (OpenCV for the flow baselines) only when that method is asked for.
+
 from __future__ import annotations
 
 from typing import Any

@@ -17,6 +17,8 @@ finished with other settings unless told `overwrite=true` (then redoes them), an
 rest go on.
 """
 
+# Function-local imports: tqdm only when a progress bar is shown.
+
 from __future__ import annotations
 
 import json

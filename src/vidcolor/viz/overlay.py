@@ -1,5 +1,7 @@
 """Mask overlays: frame blended with DAVIS palette colors plus contours; PNG per frame, strips, MP4."""
 
+# Function-local imports: the video writer only when a video is written.
+
 from __future__ import annotations
 
 import os

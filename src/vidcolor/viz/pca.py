@@ -5,6 +5,8 @@ videos: `io.video.write_video`). The embeddings come from `vidcolor.inference.em
 Images are ``H W`` in (row, col) order, RGB channel order, uint8.
 """
 
+# Function-local imports: scikit-learn only when a PCA is fitted.
+
 from __future__ import annotations
 
 

@@ -5,6 +5,8 @@ as {method_name: results}. Attributes are read by `vidcolor.io.davis.read_attrib
 scatter (paper Fig. 8, `plot_failures`). Figures are written atomically as PNG.
 """
 
+# Function-local imports: matplotlib only when a plot is drawn.
+
 from __future__ import annotations
 
 import os

@@ -4,6 +4,8 @@ Keypoints are `(x, y)` 0-based pixels of the frame; NaN or invisible keypoints a
 Colors are RGB (frames are RGB in memory; converted to BGR only at cv2's writers).
 """
 
+# Function-local imports: the writers only when a file is written.
+
 from __future__ import annotations
 
 from collections.abc import Sequence
