@@ -6,7 +6,7 @@ from torch import nn
 
 from vidcolor.model.embed import EmbeddingNet
 from vidcolor.model.head3d import Head3D, coord_grid
-from vidcolor.model.resnet import ResNet18Stride8
+from vidcolor.model.resnet import ResNet18Backbone
 
 SMALL = dict(dim=16, backbone_channels=32, head_channels=16)
 
@@ -23,7 +23,7 @@ def test_full_width_shapes_paper_input():
 
 
 def test_backbone_is_resnet18_up_to_layer3():
-    net = ResNet18Stride8(1, 256)
+    net = ResNet18Backbone(1, 256)
     assert net.conv1.in_channels == 1 and net.conv1.kernel_size == (7, 7)
     assert [len(s) for s in (net.layer1, net.layer2, net.layer3)] == [2, 2, 2]  # BasicBlocks per stage
     assert [s[0].conv1.stride[0] for s in (net.layer1, net.layer2, net.layer3)] == [1, 2, 1]

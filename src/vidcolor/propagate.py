@@ -28,7 +28,7 @@ Inference embeddings and input (which frames form the clip the 3D head sees, gra
 once in `vidcolor.inference`; this module holds pure tensors and imports no image or Lab code.
 
 Resolution: `labels_to_grid` (area: the mean over each cell's stride x stride pixel block) and `grid_to_image`
-(bilinear, cell centres at stride*j + (stride-1)/2) are the ONE place labels change resolution; `cell_strides` is
+(bilinear, cell centres at stride*j + (stride-1)/2) are the ONE place labels change resolution; `cell_strides_yx` is
 their geometry (the keypoint task reads points on and off the grid with it). The network rounds up (every
 stride-2 layer of the ResNet has padding so out = ceil(in / 2)), so a 854x480 frame gives a 107x60 grid
 (`vidcolor.inference.feature_grid`); the image is treated as padded at the bottom/right to grid*stride and cropped
@@ -215,7 +215,7 @@ def propagate_video(embedder, gray: torch.Tensor | Iterable[torch.Tensor], label
 # Resolution: the one place labels change resolution
 # ---------------------------------------------------------------------------------------------------------------
 
-def cell_strides(image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> tuple[int | None, int | None]:
+def cell_strides_yx(image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> tuple[int | None, int | None]:
     """Per axis (sy, sx): the integer stride s with ceil(n / s) == g (n px on g cells), or None on an axis that has
     none (the sizes are then related by the plain scale n / g)."""
     out = []
@@ -232,7 +232,7 @@ def labels_to_grid(labels: torch.Tensor, grid_hw: tuple[int, int]) -> torch.Tens
     when the sizes are not related by an integer stride, plain area interpolation.
     """
     labels = labels.float()
-    s = cell_strides(tuple(labels.shape[-2:]), tuple(grid_hw))
+    s = cell_strides_yx(tuple(labels.shape[-2:]), tuple(grid_hw))
     if None in s:
         return F.interpolate(labels[None], size=tuple(grid_hw), mode="area")[0]
     H, W = labels.shape[-2:]
@@ -242,7 +242,7 @@ def labels_to_grid(labels: torch.Tensor, grid_hw: tuple[int, int]) -> torch.Tens
 
 def grid_to_image(probs: torch.Tensor, image_hw: tuple[int, int]) -> torch.Tensor:
     """Bilinear up-sampling ``K h w -> K H W`` (exactly the image size), the inverse geometry of `labels_to_grid`."""
-    s = cell_strides(tuple(image_hw), tuple(probs.shape[-2:]))
+    s = cell_strides_yx(tuple(image_hw), tuple(probs.shape[-2:]))
     if None in s:
         return F.interpolate(probs[None].float(), size=tuple(image_hw), mode="bilinear", align_corners=False)[0]
     h, w = probs.shape[-2:]

@@ -45,12 +45,11 @@ def run(cfg: DictConfig) -> dict:
 
     from vidcolor.api import Model
     from vidcolor.data.color import lab_to_rgb, rgb_to_lab
+    from vidcolor.embedders import describe_config
     from vidcolor.io.atomic import atomic_path
     from vidcolor.io.images import write_rgb
-    from vidcolor.io.video import read_video_limited
+    from vidcolor.io.video import read_video_limited, write_video
     from vidcolor.metrics.colorization import color_error
-    from vidcolor.embedders import describe_config
-    from vidcolor.io.video import write_video
     from vidcolor.viz.tiles import strip
 
     torch.manual_seed(int(cfg.random_seed))

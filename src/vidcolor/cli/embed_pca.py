@@ -20,11 +20,10 @@ from vidcolor.cli import CONF_DIR, user_errors
 def run(cfg: DictConfig) -> Path:
     import torch
 
-    from vidcolor.inference import embed_video, embedder_input
-    from vidcolor.io.video import read_video_limited
     from vidcolor.embedders import from_config
+    from vidcolor.inference import embed_video, embedder_input
     from vidcolor.io.images import write_rgb
-    from vidcolor.io.video import write_video
+    from vidcolor.io.video import read_video_limited, write_video
     from vidcolor.viz.pca import pca_rgb
     from vidcolor.viz.tiles import side_by_side, strip
 

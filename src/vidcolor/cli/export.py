@@ -23,8 +23,8 @@ log = logging.getLogger(__name__)
 def run(cfg: DictConfig) -> float:
     from vidcolor.checkpoint import inference_preset, load_checkpoint, read_checkpoint
     from vidcolor.export import export_embedder, load_exported, parity
-    from vidcolor.io.video import read_video
     from vidcolor.inference import embedder_input
+    from vidcolor.io.video import read_video
 
     net = load_checkpoint(cfg.ckpt).net
     preset = inference_preset(read_checkpoint(cfg.ckpt), cfg.ckpt)          # carried into embedder.json

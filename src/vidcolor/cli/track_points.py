@@ -20,12 +20,12 @@ log = logging.getLogger(__name__)
 def run(cfg: DictConfig, overrides: list[str] | None = None):
     """Track `cfg.points` through `cfg.video` into `cfg.out`; overrides: the command line when `cfg` was composed
     outside a Hydra run of `track-points` (None: the running job's), as `vidcolor.presets.build_propagator` takes."""
-    from vidcolor.tasks import trackers
     from vidcolor.api import Model
     from vidcolor.io.atomic import writable_dir
     from vidcolor.io.images import write_rgb
     from vidcolor.io.points import check_inside, read_points, write_tracks
     from vidcolor.io.video import read_video, write_video
+    from vidcolor.tasks import trackers
     from vidcolor.viz.skeleton import draw_tracks
     from vidcolor.viz.tiles import strip
 

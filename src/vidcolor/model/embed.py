@@ -8,7 +8,7 @@ import torch
 from torch import nn
 
 from vidcolor.model.head3d import Head3D
-from vidcolor.model.resnet import ResNet18Stride8, gaussian_init_
+from vidcolor.model.resnet import ResNet18Backbone, gaussian_init_
 
 
 INPUT_CHANNELS = {"gray": 1, "lab": 3}  # what the net is fed: data.color.gray_input / data.color.lab_input
@@ -43,7 +43,7 @@ class EmbeddingNet(nn.Module):
             self.config["stride"] = self.stride
         if input != "gray":
             self.config["input"] = input
-        self.backbone = ResNet18Stride8(INPUT_CHANNELS[input], backbone_channels, self.stride)  # N C_in H W -> N C h w
+        self.backbone = ResNet18Backbone(INPUT_CHANNELS[input], backbone_channels, self.stride)  # N C_in H W -> N C h w
         self.head = Head3D(backbone_channels, head_channels, dim, dilations, coords, temporal)  # B T C h w -> B T D h w
         gaussian_init_(self.head)
 

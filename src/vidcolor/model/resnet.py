@@ -58,8 +58,9 @@ def gaussian_init_(module: nn.Module) -> None:
             nn.init.zeros_(m.bias)
 
 
-class ResNet18Stride8(nn.Module):
-    """Gray frames ``N 1 H W`` -> features ``N C H/8 W/8`` with C = `out_channels` (256 in the paper).
+class ResNet18Backbone(nn.Module):
+    """Frames ``N C_in H W`` (gray: C_in 1) -> features ``N C H/s W/s``, s = `stride` (8 in the paper), with
+    C = `out_channels` (256 in the paper).
 
     `out_channels` sets the width: the stages have C/4, C/4, C/2, C channels as in ResNet-18 (64, 64, 128, 256),
     so a smaller C (e.g. 64) gives the same architecture at a CPU-friendly width. stride=4 (a recipe option; the

@@ -37,27 +37,27 @@ import torch
 
 from vidcolor.errors import InputError
 from vidcolor.inference import embedder_input
-from vidcolor.propagate import cell_strides, propagate_video
+from vidcolor.propagate import cell_strides_yx, propagate_video
 
 Encode = Literal["binary", "gaussian"]
 Decode = Literal["argmax", "soft_topk"]
 
 
-def cell_size(image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> tuple[float, float]:
+def cell_size_xy(image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> tuple[float, float]:
     """(sx, sy): image px per grid cell, the integer stride when grid = ceil(image / stride), else W / w, H / h."""
-    sy, sx = cell_strides(image_hw, grid_hw)
+    sy, sx = cell_strides_yx(image_hw, grid_hw)
     (H, W), (h, w) = image_hw, grid_hw
     return float(sx) if sx is not None else W / w, float(sy) if sy is not None else H / h
 
 
 def image_to_grid(xy: torch.Tensor, image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> torch.Tensor:
     """``... 2`` image (x, y) px -> continuous grid (u, v) (cell centres at integers)."""
-    return (xy + 0.5) / xy.new_tensor(cell_size(image_hw, grid_hw)) - 0.5
+    return (xy + 0.5) / xy.new_tensor(cell_size_xy(image_hw, grid_hw)) - 0.5
 
 
 def grid_to_image_xy(uv: torch.Tensor, image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> torch.Tensor:
     """``... 2`` continuous grid (u, v) -> image (x, y) px; the inverse of `image_to_grid`."""
-    return (uv + 0.5) * uv.new_tensor(cell_size(image_hw, grid_hw)) - 0.5
+    return (uv + 0.5) * uv.new_tensor(cell_size_xy(image_hw, grid_hw)) - 0.5
 
 
 def encode_keypoints(keypoints: torch.Tensor, visible: torch.Tensor, image_hw: tuple[int, int],
