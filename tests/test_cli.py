@@ -347,6 +347,16 @@ def test_help_exits_0():
     assert res.returncode == 0 and "usage: vidcolor <command>" in res.stdout
 
 
+def test_help_into_a_closed_pipe_is_quiet():
+    """`vidcolor --help | head -1`: the reader is gone before the usage is written: exit 0, no traceback."""
+    read, write = os.pipe()
+    os.close(read)                                                          # no reader: the write gets EPIPE
+    proc = subprocess.run([sys.executable, "-m", "vidcolor.cli.main", "--help"], stdout=write,
+                          stderr=subprocess.PIPE, text=True, timeout=60)
+    os.close(write)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
+
+
 @pytest.mark.parametrize("case", ["garbage", "truncated", "crafted", "slim"])
 def test_train_resume_from_a_bad_checkpoint_is_one_line(tmp_path, case):
     """ckpt_path= a random, truncated, crafted (would run code) or inference-only file: exit 2 naming it."""

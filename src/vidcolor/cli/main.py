@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 
 COMMANDS = {
@@ -30,7 +31,10 @@ def usage() -> str:
 
 def main() -> None:
     if len(sys.argv) >= 2 and sys.argv[1] in {"-h", "--help", "help"}:
-        print(usage())
+        try:
+            print(usage(), flush=True)
+        except BrokenPipeError:  # `vidcolor --help | head -3`: the reader left early; nothing more to say
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         sys.exit(0)
     if len(sys.argv) < 2 or sys.argv[1] not in COMMANDS:
         # a usage error: to stderr (stdout may be piped somewhere), naming the unknown command
