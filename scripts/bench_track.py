@@ -3,7 +3,7 @@
     python scripts/bench_track.py [--root ../shared/data/davis-mini] [--seq dog] [--frames 0] \
         [--presets paper crw] [--threads 2] [--out bench_results/track.json]
 
-The streaming path of `vidcolor track` (evaluation/videos.track_video with the shipped model) with the stages
+The streaming path of `vidcolor track` (tasks/videos.track_video with the shipped model) with the stages
 timed: decode (JPEG / video decoding), input (resize + Lab to the network input), embed (backbone + 3D head),
 propagate (the pointer step and the context bookkeeping: the rest of the loop), upsample (label maps to the
 image + arg-max), write (palette PNGs, overlay drawing + H.264 encoding, strip). Each preset runs twice in the
