@@ -171,7 +171,7 @@ def test_disk_full_at_checkpoint_save_is_one_line_and_keeps_last_ckpt(tmp_path, 
 
 
 def test_checkpoint_io_turns_enospc_into_one_input_error(tmp_path, monkeypatch):
-    from vidcolor.checkpoint import AtomicCheckpointIO
+    from vidcolor.lit.checkpointing import AtomicCheckpointIO
 
     io = AtomicCheckpointIO()
     target = tmp_path / "last.ckpt"

@@ -214,7 +214,7 @@ def test_fits_centroids_when_missing(tmp_path, monkeypatch):
 
 def test_atomic_checkpoint_io_keeps_old_file_on_failure(tmp_path, monkeypatch):
     """A save that dies half-way leaves the previous last.ckpt whole and no temporary behind."""
-    from vidcolor.checkpoint import AtomicCheckpointIO
+    from vidcolor.lit.checkpointing import AtomicCheckpointIO
 
     io = AtomicCheckpointIO()
     target = tmp_path / "last.ckpt"

@@ -1,6 +1,6 @@
 # last.ckpt every `every_n_train_steps` (the resume point, written atomically) + kept snapshots + logging.
 model_checkpoint:
-  _target_: vidcolor.checkpoint.RoleCheckpoint   # ModelCheckpoint + a role in its state key (the two may share a period)
+  _target_: vidcolor.lit.checkpointing.RoleCheckpoint   # ModelCheckpoint + a role in its state key (the two may share a period)
   role: last
   dirpath: ${paths.output_dir}/checkpoints
   filename: "step_{step:07d}"
@@ -11,7 +11,7 @@ model_checkpoint:
   enable_version_counter: false   # always last.ckpt (never last-v1.ckpt): the one resume point of the run dir
   save_on_train_epoch_end: false
 snapshots:
-  _target_: vidcolor.checkpoint.RoleCheckpoint
+  _target_: vidcolor.lit.checkpointing.RoleCheckpoint
   role: snapshots
   dirpath: ${paths.output_dir}/checkpoints
   filename: "step_{step:07d}"

@@ -74,7 +74,8 @@ def train(cfg: DictConfig) -> dict[str, float]:
     """Train as configured; returns the last logged metrics. Library entry point (tests call it directly)."""
     import lightning as L
 
-    from vidcolor.checkpoint import AtomicCheckpointIO, check_resumable
+    from vidcolor.checkpoint import check_resumable
+    from vidcolor.lit.checkpointing import AtomicCheckpointIO
     from vidcolor.io.atomic import writable_dir
     from vidcolor.lit.callbacks import DataCounts
     from vidcolor.lit.speed import DeviceSpeed
