@@ -363,12 +363,7 @@ def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
     _check_frames(first[None], "video")
     frames = itertools.chain([first], frames)
     size_hw = (int(first.shape[0]), int(first.shape[1]))
-    mask_arg = _mask_arg(first_mask)
-    if isinstance(mask_arg, np.ndarray):
-        mask = videos.check_first_mask(mask_arg, size_hw)
-    else:
-        mask = videos.read_first_mask(mask_arg, size_hw)
-    return frames, mask, num_frames
+    return frames, videos.first_mask(_mask_arg(first_mask), size_hw), num_frames
 
 
 def _mask_arg(first_mask: MaskLike) -> str | os.PathLike | np.ndarray:

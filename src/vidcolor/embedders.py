@@ -223,8 +223,7 @@ def stored_preset(spec: dict) -> tuple[dict | None, str | None]:
         path = str(spec["ckpt"])
         return inference_preset(read_checkpoint(path), path), path
     if spec["kind"] in ("export", "torchscript", "onnx") and spec.get("path") not in (None, "", "???"):
-        folder = Path(str(spec["path"]))
-        folder = folder.parent if folder.name == MANIFEST else folder
+        folder = _export_path(spec["path"])
         if is_exported(folder):
             return exported_preset(folder), str(folder / MANIFEST)
     return None, None
@@ -245,6 +244,14 @@ def describe_config(cfg) -> str:
     return describe(resolve(cfg))
 
 
+def _export_path(path) -> Path:
+    """`embedder.path` as a Path; a manifest named itself (``.../embedder.json``) means its folder."""
+    from vidcolor.export import MANIFEST
+
+    path = Path(str(path))
+    return path.parent if path.name == MANIFEST and path.is_file() else path
+
+
 def _exported(spec: dict, kind: str):
     """(the exported or single-file network, its export folder or None for a single file)."""
     from vidcolor.export import OnnxProgram, exported_format, is_exported, load_exported, load_torchscript
@@ -252,9 +259,7 @@ def _exported(spec: dict, kind: str):
     path = spec.get("path")
     if path in (None, "", "???"):
         raise InputError(f"embedder={kind} needs embedder.path=<a folder from `vidcolor export format={kind}`>")
-    path = Path(str(path))
-    if path.is_file() and path.name == "embedder.json":
-        path = path.parent
+    path = _export_path(path)
     if is_exported(path):
         found = exported_format(path)
         if found != kind:

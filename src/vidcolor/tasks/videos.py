@@ -86,6 +86,14 @@ def read_first_mask(mask_path, size_hw: tuple[int, int]) -> np.ndarray:
     return check_first_mask(read_label_png(mask_path), size_hw, mask_path)
 
 
+def first_mask(mask, size_hw: tuple[int, int]) -> np.ndarray:
+    """A first-frame mask given as a PNG path (`read_first_mask`) or an array of ids (`check_first_mask`),
+    checked against the video's size."""
+    if isinstance(mask, np.ndarray):
+        return check_first_mask(mask, size_hw)
+    return read_first_mask(mask, size_hw)
+
+
 def check_first_mask(mask: np.ndarray, size_hw: tuple[int, int], mask_path="first mask") -> np.ndarray:
     """A first-frame mask of object ids (``int H W``, 0..255) checked as `vidcolor track` checks it: the video's
     size, at least one object; 255 (DAVIS void) becomes background. Returns ``uint8 H W``; `mask_path` names it in
@@ -116,10 +124,7 @@ def open_video(video, mask_path, folder_fps: float = 30.0, max_frames: int | Non
         raise InputError(f"{video}: does not exist; give a video file, a folder of frames, a folder of videos "
                          "or a DAVIS root")
     info = probe(video, folder_fps=folder_fps)
-    if isinstance(mask_path, np.ndarray):
-        mask = check_first_mask(mask_path, (info.height, info.width))
-    else:
-        mask = read_first_mask(mask_path, (info.height, info.width))
+    mask = first_mask(mask_path, (info.height, info.width))
     num_frames = min(info.num_frames, max_frames) if max_frames else info.num_frames
     return OpenedVideo(video, info.fps, num_frames, mask)
 
