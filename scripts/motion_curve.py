@@ -21,8 +21,7 @@ RUNS = Path("outputs") / "study5"
 # iterations -> the sweep folder of that snapshot (tune_eval.sh names)
 LAYERED = {300: "tune_s5_layered", 600: "tune_s5_layered_600_T", 900: "tune_s5_layered_900_T",
            1200: "tune_s5_layered_1200_T", 1500: "tune_s5_layered_1500_T", 1800: "tune_s5_layered_1800_T",
-           2100: "tune_s5_layered_2100_T", 2400: "tune_s5_layered_2400_T", 2700: "tune_s5_layered_2700_T",
-           3000: "tune_s5_layered_3000_T"}
+           2100: "tune_s5_layered_2100_T", 2400: "tune_s5_layered_2400_T", 2700: "tune_s5_layered_2700_T"}
 REFERENCE = {300: "tune_s5_ref", 600: "tune_s5_ref_600"}
 REFERENCE_SEED1 = {300: "tune_s5_ref_seed1"}
 V2 = {900: ("tune_v2_tune10", "tune_v2_tune10_T")}  # the shipped model (the reference recipe at 900): T 0.05; 0.03, 0.1
