@@ -25,8 +25,8 @@ import cv2
 import numpy as np
 import torch
 
-from vidcolor.data.clips import (ClipDataset, build_index, clip_rgb, clip_span_sec, clip_tensors,
-                                 sample_clip_times)
+from vidcolor.data.clips import ClipDataset, clip_rgb, clip_span_sec, clip_tensors, sample_clip_times
+from vidcolor.data.index import build_index
 from vidcolor.io.atomic import atomic_path
 from vidcolor.io.video import read_frames_at
 

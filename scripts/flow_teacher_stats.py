@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from vidcolor.data.clips import ClipDataset, build_index, clip_span_sec
+from vidcolor.data.clips import ClipDataset, clip_span_sec
+from vidcolor.data.index import build_index
 
 GRID = 32  # 256 / stride 8
 CLIPS = 40

@@ -1,4 +1,5 @@
-"""data/clips.py: the cached index, skipping bad videos, clip timing, tensors, retries and determinism."""
+"""data/index.py, augment.py, loader.py, clips.py: the cached index, skipping bad videos, clip timing, augmentation,
+the resumable order, tensors, retries and determinism."""
 
 from __future__ import annotations
 
@@ -12,7 +13,10 @@ import torch
 
 from synthetic import (decode_index, index_frames, make_corrupt_video, make_frame_folder, make_index_video,
                        make_kinetics_root, make_short_video)
+from vidcolor.data import augment as A
 from vidcolor.data import clips as C
+from vidcolor.data import index as I
+from vidcolor.data import loader as Ld
 from vidcolor.errors import InputError
 from vidcolor.io.video import VideoInfo
 
@@ -29,9 +33,9 @@ def _layout(tmp_path):
 
 def test_index_skips_corrupt_and_short_with_one_warning_each(tmp_path):
     root, good, folder, bad, short = _layout(tmp_path)
-    with pytest.warns(C.SkippedVideoWarning) as record:
-        index = C.build_index(root / "train", min_span_sec=0.5, cache_path=tmp_path / "index.json")
-    messages = [str(w.message) for w in record if issubclass(w.category, C.SkippedVideoWarning)]
+    with pytest.warns(I.SkippedVideoWarning) as record:
+        index = I.build_index(root / "train", min_span_sec=0.5, cache_path=tmp_path / "index.json")
+    messages = [str(w.message) for w in record if issubclass(w.category, I.SkippedVideoWarning)]
     assert len(messages) == 2
     assert any("corrupt.mp4" in m for m in messages) and any("short.mp4" in m and "too short" in m for m in messages)
     assert index.num_skipped == 2
@@ -45,26 +49,26 @@ def test_index_is_cached_and_invalidated_by_mtime(tmp_path, monkeypatch):
     cache = tmp_path / "index.json"
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        C.build_index(root / "train", cache_path=cache)
+        I.build_index(root / "train", cache_path=cache)
     assert cache.is_file()
     calls = []
-    real_probe = C.probe
-    monkeypatch.setattr(C, "probe", lambda path, fps: calls.append(path) or real_probe(path, fps))
+    real_probe = I.probe
+    monkeypatch.setattr(I, "probe", lambda path, fps: calls.append(path) or real_probe(path, fps))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        again = C.build_index(root / "train", cache_path=cache)
+        again = I.build_index(root / "train", cache_path=cache)
         assert calls == [] and again.num_skipped == 1  # nothing probed again; the corrupt file is still skipped
         st = os.stat(good[0])
         os.utime(good[0], ns=(st.st_atime_ns, st.st_mtime_ns + 10**9))
-        C.build_index(root / "train", cache_path=cache)
+        I.build_index(root / "train", cache_path=cache)
     assert calls == [good[0].resolve()]
 
 
 def test_default_cache_path_falls_back_when_root_read_only(tmp_path, monkeypatch):
-    assert C.default_cache_path(tmp_path) == tmp_path.resolve() / ".vidcolor_index.json"
-    monkeypatch.setattr(C.os, "access", lambda *a: False)
+    assert I.default_cache_path(tmp_path) == tmp_path.resolve() / ".vidcolor_index.json"
+    monkeypatch.setattr(I.os, "access", lambda *a: False)
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
-    path = C.default_cache_path(tmp_path)
+    path = I.default_cache_path(tmp_path)
     assert path.parent == tmp_path / "xdg" / "vidcolor" and path.name.startswith("index-")
 
 
@@ -81,7 +85,7 @@ def test_sample_clip_times_stay_inside_and_span():
 
 def test_clip_frames_are_6fps_from_30fps(tmp_path):
     path = make_index_video(tmp_path / "v.mp4", 60, 30.0)
-    info = C.probe(path)
+    info = I.probe(path)
     ds = C.ClipDataset([info], num_clips=8, size=32, stride=8)
     for key in range(8):
         rng = np.random.default_rng([0, key])
@@ -92,7 +96,7 @@ def test_clip_frames_are_6fps_from_30fps(tmp_path):
 
 def test_item_shapes_ranges_and_determinism(tmp_path):
     paths = make_kinetics_root(tmp_path / "root", num_videos=2, num_frames=30, fps=30.0, size=48)
-    infos = [C.probe(p) for p in paths]
+    infos = [I.probe(p) for p in paths]
     ds = C.ClipDataset(infos, num_clips=4, size=32, stride=8, seed=3)
     item = ds[0]
     assert item["gray"].shape == (4, 1, 32, 32) and item["gray"].dtype == torch.float32
@@ -109,21 +113,21 @@ def test_item_shapes_ranges_and_determinism(tmp_path):
 
 def test_augment_same_crop_for_all_frames():
     frames = np.repeat(np.arange(40 * 50 * 3, dtype=np.uint32).reshape(1, 40, 50, 3) % 251, 3, 0).astype(np.uint8)
-    out = C.augment_clip(frames, np.random.default_rng(0))
+    out = A.augment_clip(frames, np.random.default_rng(0))
     assert len(out) == 3 and all(np.array_equal(out[0], f) for f in out)
     h, w, _ = out[0].shape
     assert h * w >= 0.3 * 40 * 50 and h <= 40 and w <= 50
 
 
 def test_failed_decode_retries_another_video_and_counts(tmp_path):
-    good = C.probe(make_index_video(tmp_path / "good.mp4", 30, 30.0))
+    good = I.probe(make_index_video(tmp_path / "good.mp4", 30, 30.0))
     gone = VideoInfo(str(tmp_path / "gone.mp4"), 30.0, 30, 1.0, 64, 64)  # indexed, then deleted
     ds = C.ClipDataset([gone, good], num_clips=20, size=32)
-    with pytest.warns(C.SkippedVideoWarning, match="gone.mp4"):
+    with pytest.warns(I.SkippedVideoWarning, match="gone.mp4"):
         items = [ds[k] for k in range(20)]
     assert all(int(it["video_idx"]) == 1 for it in items)
     assert ds.num_failures >= 3  # about half of 20 draws hit the missing file
-    with pytest.raises(InputError, match="in a row"), pytest.warns(C.SkippedVideoWarning):
+    with pytest.raises(InputError, match="in a row"), pytest.warns(I.SkippedVideoWarning):
         C.ClipDataset([gone], num_clips=1, size=32, max_retries=2)[0]
 
 
@@ -131,23 +135,23 @@ def test_failed_decode_retries_another_video_and_counts(tmp_path):
 def test_workers_started_by_spawn_or_forkserver_give_the_same_clips_and_count_failures(tmp_path, method):
     """Loader workers not forked from this process: the clips of the single-process loader, and the failed decodes
     of all workers counted in the dataset the main process holds (the counter's lock must reach spawned workers)."""
-    good = C.probe(make_index_video(tmp_path / "good.mp4", 30, 30.0))
+    good = I.probe(make_index_video(tmp_path / "good.mp4", 30, 30.0))
     gone = VideoInfo(str(tmp_path / "gone.mp4"), 30.0, 30, 1.0, 64, 64)  # indexed, then deleted
     args = dict(num_clips=8, size=32, seed=1)
     alone = C.ClipDataset([gone, good], **args)
-    with pytest.warns(C.SkippedVideoWarning):
+    with pytest.warns(I.SkippedVideoWarning):
         expected = [alone[k]["gray"] for k in range(8)]
     assert alone.num_failures > 0
     ds = C.ClipDataset([gone, good], **args)
     loader = torch.utils.data.DataLoader(ds, batch_size=2, num_workers=2, multiprocessing_context=method,
-                                         worker_init_fn=C.worker_init)
+                                         worker_init_fn=Ld.worker_init)
     got = torch.cat([batch["gray"] for batch in loader])
     assert torch.equal(got, torch.stack(expected))
     assert ds.num_failures == alone.num_failures
 
 
 def test_epoch_sampler_keys_differ_per_epoch():
-    s = C.EpochSampler(3)
+    s = Ld.EpochSampler(3)
     assert list(s) == [0, 1, 2] and list(s) == [3, 4, 5]  # advances by itself
     s.seek(0)
     assert list(s) == [0, 1, 2] and len(s) == 3
@@ -158,10 +162,10 @@ def test_epoch_sampler_keys_differ_per_epoch():
 
 def test_epoch_sampler_shards_over_ranks(monkeypatch):
     """Under DDP each rank takes every world-th key of an epoch, the same count on every rank, all disjoint."""
-    s = C.EpochSampler(7)
+    s = Ld.EpochSampler(7)
     shards = {}
     for rank in range(3):
-        monkeypatch.setattr(C.EpochSampler, "_shard", staticmethod(lambda r=rank: (r, 3)))
+        monkeypatch.setattr(Ld.EpochSampler, "_shard", staticmethod(lambda r=rank: (r, 3)))
         s.seek(1)
         shards[rank] = list(s)
         assert len(s) == 2
@@ -170,19 +174,19 @@ def test_epoch_sampler_shards_over_ranks(monkeypatch):
 
 def test_resumable_loader_state_maps_batches_to_epoch_and_offset():
     ds = list(range(100))
-    loader = C.ResumableLoader(ds, batch_size=2, sampler=C.EpochSampler(8), drop_last=True,
+    loader = Ld.ResumableLoader(ds, batch_size=2, sampler=Ld.EpochSampler(8), drop_last=True,
                                batches_done=lambda: 6)
     assert loader.state_dict() == {"batches_done": 6, "batches_per_epoch": 4, "batch_size": 2}
-    fresh = C.ResumableLoader(ds, batch_size=2, sampler=C.EpochSampler(8), drop_last=True)
+    fresh = Ld.ResumableLoader(ds, batch_size=2, sampler=Ld.EpochSampler(8), drop_last=True)
     fresh.load_state_dict(loader.state_dict())  # 6 batches done = epoch 1, 2 of its 4 batches
     assert [b.tolist() for b in fresh] == [[12, 13], [14, 15]]
     with pytest.raises(InputError, match="clips_per_epoch"):
-        C.ResumableLoader(ds, batch_size=4, sampler=C.EpochSampler(8)).load_state_dict(loader.state_dict())
+        Ld.ResumableLoader(ds, batch_size=4, sampler=Ld.EpochSampler(8)).load_state_dict(loader.state_dict())
 
 
 def test_sample_ab_pixels(tmp_path):
     paths = make_kinetics_root(tmp_path / "root", num_videos=2, num_frames=30, fps=30.0)
-    ds = C.ClipDataset([C.probe(p) for p in paths], num_clips=3, size=32, stride=8)
+    ds = C.ClipDataset([I.probe(p) for p in paths], num_clips=3, size=32, stride=8)
     ab = C.sample_ab_pixels(ds, num_clips=3, pixels_per_clip=10)
     assert ab.shape == (30, 2) and ab.dtype == np.float32 and np.abs(ab).max() > 5
 
@@ -199,10 +203,10 @@ def _origin(crop: np.ndarray) -> tuple[int, int]:
 
 
 def test_moved_box_shifts_scales_and_stays_inside():
-    assert C.moved_box((50, 40, 100, 80), 200, 240, (10, -6)) == (60, 34, 100, 80)  # centre moved by (10, -6)
-    assert C.moved_box((50, 40, 100, 80), 200, 240, (0, 0), 0.5) == (75, 60, 50, 40)  # same centre, half size
-    assert C.moved_box((50, 40, 100, 80), 200, 240, (1000, -1000)) == (140, 0, 100, 80)  # pushed back inside
-    assert C.moved_box((0, 0, 240, 200), 200, 240, (0, 0), 2.0) == (0, 0, 240, 200)  # capped at the frame
+    assert A.moved_box((50, 40, 100, 80), 200, 240, (10, -6)) == (60, 34, 100, 80)  # centre moved by (10, -6)
+    assert A.moved_box((50, 40, 100, 80), 200, 240, (0, 0), 0.5) == (75, 60, 50, 40)  # same centre, half size
+    assert A.moved_box((50, 40, 100, 80), 200, 240, (1000, -1000)) == (140, 0, 100, 80)  # pushed back inside
+    assert A.moved_box((0, 0, 240, 200), 200, 240, (0, 0), 2.0) == (0, 0, 240, 200)  # capped at the frame
 
 
 def test_target_jitter_moves_only_the_target_by_the_amount_asked():
@@ -210,20 +214,20 @@ def test_target_jitter_moves_only_the_target_by_the_amount_asked():
     shifts = []
     for seed in range(40):
         rng = np.random.default_rng(seed)
-        box = C.random_crop_box(200, 240, np.random.default_rng(seed))
-        out = C.augment_clip(frames, rng, flip=False, target_shift=0.2)
+        box = A.random_crop_box(200, 240, np.random.default_rng(seed))
+        out = A.augment_clip(frames, rng, flip=False, target_shift=0.2)
         assert all(np.array_equal(out[0], f) for f in out[:3])  # the references share one crop
         assert _origin(out[0]) == box[:2] and out[0].shape[:2] == (box[3], box[2])
         # the same draws, replayed: the target's box is the references' box moved by jittered_box
         replay = np.random.default_rng(seed)
-        C.random_crop_box(200, 240, replay)  # flip=False draws no flip
-        want = C.jittered_box(box, 200, 240, replay, 0.2, 0.0)
+        A.random_crop_box(200, 240, replay)  # flip=False draws no flip
+        want = A.jittered_box(box, 200, 240, replay, 0.2, 0.0)
         assert _origin(out[3]) == want[:2] and out[3].shape[:2] == (want[3], want[2])
         dx, dy = want[0] - box[0], want[1] - box[1]
         assert abs(dx) <= 0.2 * box[2] + 1 and abs(dy) <= 0.2 * box[3] + 1  # never more than asked
         shifts.append(max(abs(dx) / box[2], abs(dy) / box[3]))
     assert max(shifts) > 0.1  # and it does move (by up to 0.2 of the side, cut short only at the frame border)
-    plain = C.augment_clip(frames, np.random.default_rng(0), flip=False)
+    plain = A.augment_clip(frames, np.random.default_rng(0), flip=False)
     assert all(np.array_equal(plain[0], f) for f in plain)  # off: all four frames share the crop
 
 
@@ -231,7 +235,7 @@ def test_target_jitter_scale_changes_the_target_size():
     frames = _coordinate_frames(4)
     ratios = []
     for seed in range(30):
-        out = C.augment_clip(frames, np.random.default_rng(seed), flip=False, min_area=0.2, target_scale=0.3)
+        out = A.augment_clip(frames, np.random.default_rng(seed), flip=False, min_area=0.2, target_scale=0.3)
         ratios.append(out[3].shape[1] / out[0].shape[1])
     assert min(ratios) < 0.95 and max(ratios) > 1.05 and min(ratios) >= 1 / 1.3 - 0.02
 
@@ -240,7 +244,7 @@ def test_photo_clip_moves_one_image_at_constant_velocity():
     image = _coordinate_frames(1)[0]
     checked = 0
     for seed in range(40):
-        out, boxes, mirrored = C.photo_clip(image, 4, np.random.default_rng(seed), shift=0.05, scale=0.0, min_area=0.2)
+        out, boxes, mirrored = A.photo_clip(image, 4, np.random.default_rng(seed), shift=0.05, scale=0.0, min_area=0.2)
         assert {f.shape for f in out} == {out[0].shape}  # scale 0: the box keeps its size
         h, w, _ = out[0].shape
         origins = np.array([_origin(f) for f in out])  # T 2 (x0, y0)
@@ -255,7 +259,7 @@ def test_photo_clip_moves_one_image_at_constant_velocity():
 
 
 def test_dataset_jitter_is_off_by_default_and_deterministic(tmp_path):
-    good = [C.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=2, num_frames=30, fps=30.0)]
+    good = [I.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=2, num_frames=30, fps=30.0)]
     plain = C.ClipDataset(good, num_clips=3, size=32, stride=8, augment=True)[1]
     again = C.ClipDataset(good, num_clips=3, size=32, stride=8, augment=True, target_shift=0.0)[1]
     assert torch.equal(plain["gray"], again["gray"])  # options off: the paper's clips, draw for draw
@@ -272,9 +276,9 @@ def test_box_correspondence_finds_the_same_image_point(flip):
     image = _coordinate_frames(1, 200, 240)[0].astype(np.float32)  # pixel (y, x) holds (x, y)
     src, dst = (30, 40, 128, 96), (50, 30, 160, 120)
     size, stride = 64, 8
-    match = C.box_correspondence(src, dst, size, stride, flip)
+    match = A.box_correspondence(src, dst, size, stride, flip)
     crops = [cv2.resize(np.ascontiguousarray(c), (size, size), interpolation=cv2.INTER_LINEAR)
-             for c in C.crop_frames([image, image], [src, dst], flip)]
+             for c in A.crop_frames([image, image], [src, dst], flip)]
     cell = lambda crop: crop.reshape(8, 8, 8, 8, 3).mean(axis=(1, 3))  # 8 x 8 cells: mean (x, y) image coords
     a, b = cell(crops[0]).reshape(64, 3), cell(crops[1]).reshape(64, 3)
     assert (match >= 0).sum() > 30 and (match == -1).sum() > 0  # some of src lies outside dst
@@ -287,7 +291,7 @@ def test_box_correspondence_finds_the_same_image_point(flip):
 
 @pytest.mark.shared_data
 def test_dataset_returns_the_true_match_of_moved_photo_clips(kinetics_root):
-    infos = [C.probe(p) for p in C.find_videos(kinetics_root / "train")[:3]]
+    infos = [I.probe(p) for p in I.find_videos(kinetics_root / "train")[:3]]
     ds = C.ClipDataset(infos, num_clips=6, size=64, stride=8, photo_prob=1.0, photo_shift=0.1)
     for key in range(6):
         item = ds[key]
@@ -319,24 +323,24 @@ def test_gray_jitter_changes_each_frames_gray_input_only():
     zero = C.clip_tensors(frames, 32, 8, gray_jitter=0.0, rng=np.random.default_rng(1))
     assert torch.equal(zero["gray"], plain["gray"])
     with pytest.raises(InputError, match="gray_jitter"):
-        C.ClipDataset([C.VideoInfo("x", 24.0, 10, 0.4, 32, 32)], num_clips=1, gray_jitter=2)
+        C.ClipDataset([VideoInfo("x", 24.0, 10, 0.4, 32, 32)], num_clips=1, gray_jitter=2)
 
 
 def test_rescale_crops_squares_at_the_scale_asked_without_resizing():
     frames = np.random.default_rng(0).integers(0, 256, (4, 96, 160, 3), dtype=np.uint8)
-    scaled = C.rescale_frames(frames, 64)
+    scaled = A.rescale_frames(frames, 64)
     assert scaled.shape == (4, 64, 107, 3)  # short side 64, aspect kept (160 * 64 / 96 = 106.7)
     assert np.array_equal(scaled[2], cv2.resize(frames[2], (107, 64), interpolation=cv2.INTER_AREA))
     for seed in range(10):
-        box = C.random_crop_box(64, 107, np.random.default_rng(seed), side=48)
+        box = A.random_crop_box(64, 107, np.random.default_rng(seed), side=48)
         assert box[2:] == (48, 48) and 0 <= box[0] <= 107 - 48 and 0 <= box[1] <= 16
-    out = C.augment_clip(scaled, np.random.default_rng(3), flip=False, side=48)
-    x0, y0, _, _ = C.random_crop_box(64, 107, np.random.default_rng(3), side=48)  # the same draw, replayed
+    out = A.augment_clip(scaled, np.random.default_rng(3), flip=False, side=48)
+    x0, y0, _, _ = A.random_crop_box(64, 107, np.random.default_rng(3), side=48)  # the same draw, replayed
     assert all(np.array_equal(f, s[y0:y0 + 48, x0:x0 + 48]) for f, s in zip(out, scaled))  # one box, no resize
 
 
 def test_dataset_rescale_keeps_the_pixel_scale_of_the_chosen_short_side(tmp_path):
-    good = [C.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=2, num_frames=30, fps=30.0)]
+    good = [I.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=2, num_frames=30, fps=30.0)]
     h, w = good[0].height, good[0].width
     ds = C.ClipDataset(good, num_clips=4, size=32, stride=8, augment=True, rescale=[h, h])  # short side as read
     item, plain = ds[1], C.ClipDataset(good, num_clips=4, size=32, stride=8, augment=True)[1]
@@ -346,7 +350,7 @@ def test_dataset_rescale_keeps_the_pixel_scale_of_the_chosen_short_side(tmp_path
     video = int(rng.integers(2))
     frames = ds.read_clip(video, rng)
     rng.uniform(h, h)  # the rescale draw
-    x0, y0, cw, ch = C.random_crop_box(h, w, rng, side=32)
+    x0, y0, cw, ch = A.random_crop_box(h, w, rng, side=32)
     mirror = rng.random() < 0.5
     crop = frames[0, y0:y0 + 32, x0:x0 + 32]
     want = C.clip_tensors([crop[:, ::-1] if mirror else crop], 32, 8)["gray"][0]
@@ -378,7 +382,7 @@ def test_lab_input_is_the_lab_formula_and_channel_dropout_zeroes_one_channel_per
     assert zeroed.float().argmax(1).tolist() == chosen
     kept = ~zeroed[:, :, None, None].expand_as(drop["lab"])
     assert torch.equal(drop["lab"][kept], lab["lab"][kept]) and torch.equal(drop["ab"], plain["ab"])  # targets intact
-    info = [C.VideoInfo("x", 24.0, 10, 0.4, 32, 32)]
+    info = [VideoInfo("x", 24.0, 10, 0.4, 32, 32)]
     with pytest.raises(InputError, match="model.net.input=lab"):
         C.ClipDataset(info, num_clips=1, channel_dropout=0.5)  # dropout of the gray input: not an option
     with pytest.raises(InputError, match="channel_dropout"):

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from synthetic import make_corrupt_video, make_kinetics_root, make_short_video
-from vidcolor.data.clips import SkippedVideoWarning
+from vidcolor.data.index import SkippedVideoWarning
 from vidcolor.data.datamodule import KineticsClips
 from vidcolor.errors import InputError
 

@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from synthetic import make_kinetics_root
-from vidcolor.data.clips import ClipDataset, build_index, tensors_from_rgb
+from vidcolor.data.clips import ClipDataset, tensors_from_rgb
+from vidcolor.data.index import build_index
 from vidcolor.data.color import rgb_to_lab, rgb_to_lab_tensor
 from vidcolor.data.datamodule import KineticsClips
 from vidcolor.errors import InputError

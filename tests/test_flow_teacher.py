@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from vidcolor.data import clips as C
+from vidcolor.data import index as I
 from vidcolor.data.flow_teacher import FlowTeacher, cell_matches, fb_consistent, input_to_uint8
 from vidcolor.errors import InputError
 
@@ -113,7 +114,7 @@ def test_input_to_uint8_inverts_the_gray_input():
 
 @pytest.mark.shared_data
 def test_real_clips_get_flow_taught_matches_and_photo_clips_keep_theirs(kinetics_root):
-    infos = [C.probe(p) for p in C.find_videos(kinetics_root / "train")[:3]]
+    infos = [I.probe(p) for p in I.find_videos(kinetics_root / "train")[:3]]
     ds = C.ClipDataset(infos, num_clips=4, size=128, stride=8, augment=True, flow_teacher="dis")
     kept = 0
     for key in range(4):

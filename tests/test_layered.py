@@ -278,8 +278,9 @@ def test_size_must_be_a_multiple_of_the_stride():
 def test_dataset_layered_clips_carry_their_exact_match(tmp_path):
     from synthetic import make_kinetics_root
     from vidcolor.data import clips as C
+    from vidcolor.data import index as I
 
-    infos = [C.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=2, size=96)]
+    infos = [I.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=2, size=96)]
     ds = C.ClipDataset(infos, num_clips=4, size=64, stride=8, layered_prob=1.0)
     for key in range(4):
         item = ds[key]
@@ -298,8 +299,9 @@ def test_dataset_layered_clips_carry_their_exact_match(tmp_path):
 def test_dataset_layered_clips_take_foregrounds_from_a_photo_folder(tmp_path):
     from synthetic import make_kinetics_root
     from vidcolor.data import clips as C
+    from vidcolor.data import index as I
 
-    infos = [C.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=1, size=96)]
+    infos = [I.probe(p) for p in make_kinetics_root(tmp_path / "root", num_videos=1, size=96)]
     photos = tmp_path / "photos"
     photos.mkdir()
     cv2.imwrite(str(photos / "a.png"), texture(80, 120, 1, sigma=2))

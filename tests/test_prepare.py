@@ -11,7 +11,7 @@ import pytest
 
 from synthetic import decode_index, make_corrupt_video, make_index_video
 from test_cli import vidcolor
-from vidcolor.data.clips import build_index
+from vidcolor.data.index import build_index
 from vidcolor.data.prepare import (PrepareSettings, output_name, prepare_tree, prepare_video, resampled,
                                    scaled_size)
 from vidcolor.errors import InputError

@@ -491,14 +491,15 @@ def test_truncated_jpeg_is_a_named_error_in_track(tmp_path, capfd):
 
 def test_truncated_jpeg_is_a_counted_named_skip_in_training(tmp_path):
     from vidcolor.data import clips as C
+    from vidcolor.data import index as I
 
-    good = C.probe(frame_folder(tmp_path / "good", 12, seed=1), folder_fps=6.0)
+    good = I.probe(frame_folder(tmp_path / "good", 12, seed=1), folder_fps=6.0)
     folder = frame_folder(tmp_path / "bad", 12)
     for t in range(1, 12):
         truncate(folder / f"{t:05d}.jpg")                                    # the first frame is whole: indexed
-    bad = C.probe(folder, folder_fps=6.0)
+    bad = I.probe(folder, folder_fps=6.0)
     ds = C.ClipDataset([bad, good], num_clips=6, size=32, folder_fps=6.0)
-    with pytest.warns(C.SkippedVideoWarning, match=r"bad/000\d\d.jpg: truncated frame image"):
+    with pytest.warns(I.SkippedVideoWarning, match=r"bad/000\d\d.jpg: truncated frame image"):
         items = [ds[k] for k in range(6)]
     assert all(int(it["video_idx"]) == 1 for it in items) and ds.num_failures >= 1
 

@@ -37,7 +37,7 @@ def test_probe_counts_frames_the_container_does_not_store(tmp_path, fmt, name):
     accepts .mpg / .mpeg files as videos."""
     import av
 
-    from vidcolor.data.clips import find_videos
+    from vidcolor.data.index import find_videos
 
     path = tmp_path / "train" / "c" / name
     path.parent.mkdir(parents=True)

@@ -20,10 +20,10 @@ seed: ${seed}
 # Recipe options, all off here (the paper's setting); see conf/experiment/ for the runs that use them.
 target_shift: 0.0         # the target frame's crop moved by up to this fraction of the references' crop (x, y)
 target_scale: 0.0         # ... and scaled by up to 1 + this (log-uniform)
-photo_prob: 0.0           # fraction of clips made from ONE frame under a known random motion (data.clips.photo_clip)
+photo_prob: 0.0           # fraction of clips made from ONE frame under a known random motion (data.augment.photo_clip)
 photo_shift: 0.05         # their velocity: up to this fraction of the crop's side per frame
 photo_scale: 0.05         # their zoom: up to 1 + this per frame
-gray_jitter: 0.0          # per-frame photometric change of the gray input only (clips.jitter_lightness; 0: off)
+gray_jitter: 0.0          # per-frame photometric change of the gray input only (augment.jitter_lightness; 0: off)
 rescale: null             # [min, max]: each clip rescaled (aspect kept) to a random short side in that range, then
                           # square crops of `size` px with no resize (objects at the scale of frames as read)
 channel_dropout: 0.0      # with model.net.input=lab: each training frame, with this probability, has one of its

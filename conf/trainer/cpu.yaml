@@ -10,7 +10,7 @@ log_every_n_steps: 50
 check_val_every_n_epoch: 1
 num_sanity_val_steps: 0
 deterministic: false
-use_distributed_sampler: false  # the training sampler shards itself over ranks and resumes exactly (clips.EpochSampler)
+use_distributed_sampler: false  # the training sampler shards itself over ranks and resumes exactly (data.loader.EpochSampler)
 speed:                    # vidcolor.lit.speed.DeviceSpeed: speed-only options applied to the net (trainer=gpu sets them)
   channels_last: false
   compile: false

@@ -7,7 +7,7 @@ failure analysis on the first frames). Both end in `data.color.fit_centroids`; t
 (`save_centroids` / `load_centroids`) and inside checkpoints (`vidcolor.checkpoint.centroids_of`).
 """
 
-# Function-local imports: vidcolor.data.clips (PyAV) only when bins are fitted from videos.
+# Function-local imports: vidcolor.data.clips and .index (PyAV) only when bins are fitted from videos.
 
 from __future__ import annotations
 
@@ -34,7 +34,8 @@ def fit_colors_from_videos(root: str | os.PathLike, k: int = 16, split: str = "t
     The ab values are taken exactly as the loss sees them: clips made by the training pipeline (same resize), at the
     feature resolution (size / stride, area-averaged).
     """
-    from vidcolor.data.clips import ClipDataset, build_index, clip_span_sec, default_cache_path, sample_ab_pixels
+    from vidcolor.data.clips import ClipDataset, clip_span_sec, sample_ab_pixels
+    from vidcolor.data.index import build_index, default_cache_path
 
     root = Path(root)
     split_dir = root / split

@@ -23,8 +23,9 @@ import lightning as L
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader
 
-from vidcolor.data.clips import (ClipDataset, EpochSampler, ResumableLoader, build_index, clip_span_sec,
-                                 default_cache_path, worker_init)
+from vidcolor.data.clips import ClipDataset, clip_span_sec
+from vidcolor.data.index import build_index, default_cache_path
+from vidcolor.data.loader import EpochSampler, ResumableLoader, worker_init
 from vidcolor.errors import InputError
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoInfo
 

@@ -28,7 +28,7 @@ from typing import Iterable, Iterator
 import cv2
 import numpy as np
 
-from vidcolor.data.clips import find_videos
+from vidcolor.data.index import find_videos
 from vidcolor.errors import InputError
 from vidcolor.io.atomic import writable_dir, write_strict_json
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoWriter, iter_timed_frames, probe
