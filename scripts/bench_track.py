@@ -76,7 +76,11 @@ def use_fast_paths(fast: bool) -> None:
     videos.OVERLAY_PRESET = OVERLAY_PRESET if fast else None
     old_bias = FAST["local_tile_bias"] if before is not None else FAST["local_tile_bias"].__wrapped__
     pointer.local_tile_bias = FAST["local_tile_bias"] if fast else old_bias
-    propagate.copy_labels_local = FAST["copy_labels_local"] if fast or before is None else before.copy_labels_local
+    if fast or before is None:
+        propagate.copy_labels_local = FAST["copy_labels_local"]
+    else:  # the old pointer took (f_ref, labels_ref, f_tgt, ...)
+        propagate.copy_labels_local = lambda f_ref, f_tgt, labels, *rest: before.copy_labels_local(f_ref, labels, f_tgt,
+                                                                                                   *rest)
     propagate.Embeddings = Embeddings if fast else EmbeddingsBefore
     propagate.replace = replace if fast else (lambda propagator, **changes: propagator)
 
@@ -87,8 +91,8 @@ def _embeddings_before():
     class EmbeddingsBefore(Embeddings):
         """Embeddings as before: not normalized when made (each step normalizes its context), ``N D h w`` memory."""
 
-        def __init__(self, embedder, gray, mode, normalize=False):
-            super().__init__(embedder, gray, mode)
+        def __init__(self, embedder, x, mode, normalize=False):
+            super().__init__(embedder, x, mode)
 
         def for_target(self, ctx, t):
             feats_ctx, feat_tgt = super().for_target(ctx, t)

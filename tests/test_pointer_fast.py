@@ -70,7 +70,7 @@ def test_local_matches_dense_with_mask(topk, shape, num_global, radius, tile):
     mask = radius_mask((h, w), N, radius, shape, num_global)
     A = masked_pointer(_flat(f_ref), f_tgt.reshape(1, D, -1), 0.5, topk=topk, mask=mask)
     want = copy_labels(A, _flat(labels))[0].reshape(K, h, w)
-    got = copy_labels_local(f_ref, labels, f_tgt, 0.5, radius, topk=topk, shape=shape, num_global=num_global,
+    got = copy_labels_local(f_ref, f_tgt, labels, 0.5, radius, topk=topk, shape=shape, num_global=num_global,
                             tile=tile)
     torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-6)
 
@@ -81,7 +81,7 @@ def test_local_recovers_the_masked_pointer_exactly():
     f_ref, f_tgt = torch.randn(N, D, h, w), torch.randn(D, h, w)
     M = N * h * w
     labels = torch.eye(M).reshape(M, N, h, w).permute(1, 0, 2, 3)         # N M h w
-    got = copy_labels_local(f_ref, labels, f_tgt, 0.5, r, topk=4, tile=3).reshape(M, -1).T   # Q M
+    got = copy_labels_local(f_ref, f_tgt, labels, 0.5, r, topk=4, tile=3).reshape(M, -1).T   # Q M
     assert ((got > 0).sum(-1) == 4).all()                                 # top-k keeps exactly k
     assert not (got > 0)[~radius_mask((h, w), N, r)].any()                # nothing outside the radius
     torch.testing.assert_close(got.sum(-1), torch.ones(h * w))           # rows sum to one
@@ -131,5 +131,5 @@ def test_local_top_k_with_the_k_best_in_the_global_frame_and_spread_over_band_ro
         f[0] *= scale
         mask = radius_mask((h, w), N, r, "disc", 1)
         want = copy_labels(masked_pointer(_flat(f), f_tgt.reshape(1, D, -1), 0.5, topk=k, mask=mask), _flat(labels))
-        got = copy_labels_local(f, labels, f_tgt, 0.5, r, topk=k, shape="disc", num_global=1, tile=4)
+        got = copy_labels_local(f, f_tgt, labels, 0.5, r, topk=k, shape="disc", num_global=1, tile=4)
         torch.testing.assert_close(got, want[0].reshape(K, h, w), rtol=1e-5, atol=1e-6)

@@ -301,7 +301,7 @@ def test_cached_local_tile_masks_give_the_uncached_result():
     g = torch.Generator().manual_seed(0)
     feats, labels, tgt = torch.randn(4, 8, 13, 19, generator=g), torch.rand(4, 3, 13, 19, generator=g), \
         torch.randn(8, 13, 19, generator=g)
-    args = (feats, labels, tgt, 0.1, 4, 5, "disc", 1, 8)
+    args = (feats, tgt, labels, 0.1, 4, 5, "disc", 1, 8)
     cached = pointer.copy_labels_local(*args)
     assert pointer.local_tile_bias.cache_info().currsize > 0
     fresh, pointer.local_tile_bias = pointer.local_tile_bias, pointer.local_tile_bias.__wrapped__

@@ -1,6 +1,6 @@
 """Export the embedding net so that tracking runs without the training code: programs on disk, three formats.
 
-`export_embedder(net, out_dir, format=...)` writes ``out_dir/backbone.<ext>`` (gray ``N 1 H W`` -> ``N C h w``, the
+`export_embedder(net, out_dir, format=...)` writes ``out_dir/backbone.<ext>`` (the input ``N C_in H W`` -> ``N C h w``, the
 2D ResNet shared over frames), ``out_dir/head.<ext>`` (``B T C h w`` -> ``B T D h w``, the 3D head) and
 ``out_dir/embedder.json`` (the format, what the propagator must feed it: gray L/50 - 1 in [-1, 1], stride 8, the
 clip-wise 3D head, the source checkpoint and its stored inference preset, "preset", when it has one: read back by
@@ -47,9 +47,9 @@ def export_embedder(net, out_dir: str | os.PathLike, source: str = "", example_h
     net = net.eval()
     h, w = example_hw
     c_in = INPUT_CHANNELS[net.input_kind]
-    gray = torch.zeros(6, c_in, h, w)                              # N C_in H W (examples > 1: not specialised)
+    x = torch.zeros(6, c_in, h, w)                                 # N C_in H W (examples > 1: not specialised)
     with torch.no_grad():
-        clip = net.backbone(gray).unflatten(0, (2, 3))                                 # B T C h w
+        clip = net.backbone(x).unflatten(0, (2, 3))                                    # B T C h w
     manifest = {"format": kind, "input": net.input_kind, "normalisation": INPUT_NORMALISATION[net.input_kind],
                 "range": [-1.0, 1.0],
                 "stride": int(net.stride), "dim": int(net.config["dim"]), "temporal": "clip-wise 3D head",
@@ -60,33 +60,33 @@ def export_embedder(net, out_dir: str | os.PathLike, source: str = "", example_h
         warnings.simplefilter("ignore")  # jit.trace and the TorchScript-based ONNX exporter warn of deprecation
         files = {part: tmp / f"{part}.{SUFFIX[kind]}" for part in ("backbone", "head")}
         if kind == "torch.export":
-            _save_torch_export(net, gray, clip, files)
+            _save_torch_export(net, x, clip, files)
         elif kind == "torchscript":
-            torch.jit.save(torch.jit.trace(net.backbone, (gray,)), str(files["backbone"]))
+            torch.jit.save(torch.jit.trace(net.backbone, (x,)), str(files["backbone"]))
             torch.jit.save(torch.jit.trace(net.head, (clip,)), str(files["head"]))
         else:
-            _save_onnx(net, gray, clip, files)
+            _save_onnx(net, x, clip, files)
         (tmp / MANIFEST).write_text(json.dumps(manifest, indent=1))
     return Path(out_dir)
 
 
-def _save_torch_export(net, gray: torch.Tensor, clip: torch.Tensor, files: dict) -> None:
+def _save_torch_export(net, x: torch.Tensor, clip: torch.Tensor, files: dict) -> None:
     from torch.export import Dim
 
     H, W = Dim("H", min=16, max=8192), Dim("W", min=16, max=8192)
     N, B, T = Dim("N", min=1, max=1024), Dim("B", min=1, max=1024), Dim("T", min=1, max=256)
-    backbone = torch.export.export(net.backbone, (gray,), dynamic_shapes=({0: N, 2: H, 3: W},))
+    backbone = torch.export.export(net.backbone, (x,), dynamic_shapes=({0: N, 2: H, 3: W},))
     h8, w8 = Dim("h", min=2, max=1024), Dim("w", min=2, max=1024)
     head = torch.export.export(net.head, (clip,), dynamic_shapes=({0: B, 1: T, 3: h8, 4: w8},))
     torch.export.save(backbone, files["backbone"])
     torch.export.save(head, files["head"])
 
 
-def _save_onnx(net, gray: torch.Tensor, clip: torch.Tensor, files: dict) -> None:
+def _save_onnx(net, x: torch.Tensor, clip: torch.Tensor, files: dict) -> None:
     """The TorchScript-based exporter (dynamo=False): its dynamic axes keep N, T, H, W free (the torch.export-based
     one fixed h, w of the head to the example's here) and it needs no onnxscript."""
     kw = dict(dynamo=False, opset_version=17, do_constant_folding=True)
-    torch.onnx.export(net.backbone, (gray,), str(files["backbone"]), input_names=["x"], output_names=["y"],
+    torch.onnx.export(net.backbone, (x,), str(files["backbone"]), input_names=["x"], output_names=["y"],
                       dynamic_axes={"x": {0: "N", 2: "H", 3: "W"}, "y": {0: "N", 2: "h", 3: "w"}}, **kw)
     torch.onnx.export(net.head, (clip,), str(files["head"]), input_names=["x"], output_names=["y"],
                       dynamic_axes={"x": {0: "B", 1: "T", 3: "h", 4: "w"}, "y": {0: "B", 1: "T", 3: "h", 4: "w"}},
@@ -130,7 +130,7 @@ def load_torchscript(path: str | os.PathLike) -> torch.nn.Module:
 
 class ExportedEmbedder(torch.nn.Module):
     """The exported backbone + head with the eager net's inference interface (``backbone``, ``head``, ``stride``,
-    ``forward(gray B T 1 H W) -> B T D h w``)."""
+    ``forward(x B T C_in H W) -> B T D h w``)."""
 
     def __init__(self, backbone, head, manifest: dict):
         """backbone / head: torch modules (torch.export, TorchScript) or `OnnxProgram` callables."""
@@ -139,9 +139,9 @@ class ExportedEmbedder(torch.nn.Module):
         self.stride, self.input_kind = int(manifest["stride"]), str(manifest["input"])
         self.config = dict(manifest.get("model", {}))
 
-    def forward(self, gray: torch.Tensor) -> torch.Tensor:
-        b, t = gray.shape[:2]
-        feats = self.backbone(gray.flatten(0, 1))                                      # (B T) C h w
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        b, t = x.shape[:2]
+        feats = self.backbone(x.flatten(0, 1))                                         # (B T) C h w
         return self.head(feats.unflatten(0, (b, t)))                                   # B T D h w
 
     def train(self, mode: bool = True):  # exported programs are inference-only; keep the eager call shape
@@ -205,6 +205,6 @@ def load_exported(path: str | os.PathLike) -> ExportedEmbedder:
 
 
 @torch.no_grad()
-def parity(net, exported, gray: torch.Tensor) -> float:
-    """Max |exported - eager| over the embeddings of clip ``gray 1 T 1 H W``."""
-    return float((exported(gray) - net.eval()(gray)).abs().max())
+def parity(net, exported, x: torch.Tensor) -> float:
+    """Max |exported - eager| over the embeddings of clip ``x 1 T C_in H W`` (the network input)."""
+    return float((exported(x) - net.eval()(x)).abs().max())

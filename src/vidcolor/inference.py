@@ -146,11 +146,11 @@ class Embeddings:
     """Per-frame embeddings for the targets of one video, computed lazily and cached (rules in the module
     docstring)."""
 
-    def __init__(self, embedder, gray: torch.Tensor | dict[int, torch.Tensor], mode: str, normalize: bool = False):
-        """gray: ``T C H W``, or a dict s -> ``C H W`` that the caller fills as frames arrive (streaming).
+    def __init__(self, embedder, x: torch.Tensor | dict[int, torch.Tensor], mode: str, normalize: bool = False):
+        """x: ``T C H W``, or a dict s -> ``C H W`` that the caller fills as frames arrive (streaming).
         normalize: unit-length embeddings over D (a propagator's `normalize`), made as each embedding is made: a
         cached frame is normalized once, not once for every target whose context it is in."""
-        self.embedder, self.gray, self.mode, self.normalize = embedder, gray, mode, normalize
+        self.embedder, self.x, self.mode, self.normalize = embedder, x, mode, normalize
         self.is_3d = is_clipwise(embedder)
         self.device = device_of(embedder)
         self.backbone_cache: dict[int, torch.Tensor] = {}                           # s -> C h w
@@ -158,7 +158,7 @@ class Embeddings:
 
     def _frame(self, s: int) -> torch.Tensor:
         """Network input of frame s: ``1 C H W``."""
-        return self.gray[s][None] if isinstance(self.gray, dict) else self.gray[s:s + 1]
+        return self.x[s][None] if isinstance(self.x, dict) else self.x[s:s + 1]
 
     def _backbone(self, s: int) -> torch.Tensor:
         if s not in self.backbone_cache:
@@ -194,15 +194,15 @@ class Embeddings:
 
     def keep_only(self, keep: set[int]) -> None:
         """Drop cached frames that no later target needs (bounded memory on long videos)."""
-        caches = (self.backbone_cache, self.embed_cache) + ((self.gray,) if isinstance(self.gray, dict) else ())
+        caches = (self.backbone_cache, self.embed_cache) + ((self.x,) if isinstance(self.x, dict) else ())
         for cache in caches:
             for s in [s for s in cache if s not in keep]:
                 del cache[s]
 
 
 @torch.no_grad()
-def embed_video(embedder, gray: torch.Tensor, clip_len: int = 4, progress: bool = False) -> torch.Tensor:
-    """Embeddings of every frame, ``gray T C H W -> T D h w``, in consecutive clips of `clip_len` frames (the
+def embed_video(embedder, x: torch.Tensor, clip_len: int = 4, progress: bool = False) -> torch.Tensor:
+    """Embeddings of every frame, ``x T C H W -> T D h w``, in consecutive clips of `clip_len` frames (the
     training clip length: the 3D head sees the same temporal extent as in training; clips do not overlap) through
     the embedder's clip forward ``B T C H W -> B T D h w``. A 2D embedder (``embed_frames``) embeds each frame
     alone."""
@@ -210,8 +210,8 @@ def embed_video(embedder, gray: torch.Tensor, clip_len: int = 4, progress: bool 
 
     device = device_of(embedder)
     if hasattr(embedder, "embed_frames"):
-        return torch.cat([embedder.embed_frames(gray[s: s + 1].to(device)).float().cpu()
-                          for s in tqdm(range(len(gray)), desc="embed", disable=not progress, unit="frame")])
-    feats = [embedder(gray[s: s + clip_len][None].to(device))[0].float().cpu()
-             for s in tqdm(range(0, len(gray), clip_len), desc="embed", disable=not progress, unit="clip")]
+        return torch.cat([embedder.embed_frames(x[s: s + 1].to(device)).float().cpu()
+                          for s in tqdm(range(len(x)), desc="embed", disable=not progress, unit="frame")])
+    feats = [embedder(x[s: s + clip_len][None].to(device))[0].float().cpu()
+             for s in tqdm(range(0, len(x), clip_len), desc="embed", disable=not progress, unit="clip")]
     return torch.cat(feats)                                                # T D h w

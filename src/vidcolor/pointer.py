@@ -131,12 +131,12 @@ def copy_from_logits(logits: torch.Tensor, labels: torch.Tensor, topk: int | Non
     return (picked.reshape(B, -1, q, k) * weights.unsqueeze(1)).sum(-1)               # B K q
 
 
-def copy_labels_local(f_ref: torch.Tensor, labels_ref: torch.Tensor, f_tgt: torch.Tensor,
+def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torch.Tensor,
                       temperature: float, radius: int, topk: int | None = None, shape: str = "square",
                       num_global: int = 0, tile: int = 8) -> torch.Tensor:
     """Eq. 1-2 restricted to a neighbourhood of radius r on the feature grid: ``K h w``.
 
-    f_ref ``N D h w`` (context frames), labels_ref ``N K h w``, f_tgt ``D h w``. A target position (y, x) attends
+    f_ref ``N D h w`` (context frames), f_tgt ``D h w``, labels_ref ``N K h w``. A target position (y, x) attends
     to context positions within the radius (see `radius_mask`) of (y, x) in every context frame, except the first
     `num_global` frames, which it attends to everywhere. Works per tile of tile x tile target positions against
     the band of context rows/columns it can reach, so the cost grows with the radius, not with the frame size.
@@ -158,7 +158,7 @@ def copy_labels_local(f_ref: torch.Tensor, labels_ref: torch.Tensor, f_tgt: torc
     loc_l = labels_ref[:, :, num_global:].contiguous()                   # h w L K
     L = loc_f.shape[2]
     if topk is not None and num_global:
-        glob_v, glob_y = global_topk(f_tgt.reshape(D, -1), glob_f, glob_l, temperature, topk)
+        glob_v, glob_y = global_topk(glob_f, f_tgt.reshape(D, -1), glob_l, temperature, topk)
         glob_v, glob_y = glob_v.view(h, w, -1), glob_y.view(h, w, -1, K)  # h w k / h w k K
     out = labels_ref.new_empty(K, h, w)
     for y0 in range(0, h, tile):
@@ -219,10 +219,10 @@ def group_size(N: int, k: int) -> int:
     return next(s for s in range(max(1, N // (64 * max(k, 1))), 0, -1) if N % s == 0)
 
 
-def global_topk(f_tgt: torch.Tensor, glob_f: torch.Tensor, glob_l: torch.Tensor, temperature: float,
+def global_topk(glob_f: torch.Tensor, f_tgt: torch.Tensor, glob_l: torch.Tensor, temperature: float,
                 topk: int) -> tuple[torch.Tensor, torch.Tensor]:
     """Every target's k best over the global frames, in chunks of up to 256 targets (~8 MiB of logits at most):
-    f_tgt ``D Q``; glob_f ``M D`` (M = h*w*G context positions), glob_l ``M K`` -> logits ``Q k`` (/ T), labels
+    glob_f ``M D`` (M = h*w*G context positions), f_tgt ``D Q``, glob_l ``M K`` -> logits ``Q k`` (/ T), labels
     ``Q k K``. Selected before the division by T (which keeps the order), so only the k chosen logits are divided:
     (f_i . f_j) / T, as the dense reference computes them."""
     vals, labels = [], []

@@ -157,7 +157,7 @@ class Propagator:
             A = masked_pointer(f_ref, feat_tgt.reshape(1, D, h * w), self.temperature, self.topk, mask)  # 1 Q M
             return copy_labels(A, labels_ctx.permute(1, 0, 2, 3).reshape(1, K, -1))[0].reshape(K, h, w)
         if self.radius is not None:
-            return copy_labels_local(feats_ctx, labels_ctx, feat_tgt, self.temperature, self.radius, self.topk,
+            return copy_labels_local(feats_ctx, feat_tgt, labels_ctx, self.temperature, self.radius, self.topk,
                                      self.radius_shape, num_global, self.tile)
         f_ref = feats_ctx.permute(1, 0, 2, 3).reshape(1, D, N * h * w)              # 1 D M
         y = copy_labels_chunked(f_ref, feat_tgt.reshape(1, D, h * w),
@@ -167,13 +167,13 @@ class Propagator:
 
 
 @torch.no_grad()
-def propagate_video(embedder, gray: torch.Tensor | Iterable[torch.Tensor], labels0: torch.Tensor,
+def propagate_video(embedder, x: torch.Tensor | Iterable[torch.Tensor], labels0: torch.Tensor,
                     propagator: Propagator, progress: bool = False,
                     num_frames: int | None = None) -> Iterator[torch.Tensor]:
-    """Yield one label map ``K h w`` per frame of gray ``T C H W`` (the network input, `vidcolor.inference`);
+    """Yield one label map ``K h w`` per frame of the network input x ``T C H W`` (`vidcolor.inference`);
     frame 0 = labels0.
 
-    gray may also be an iterable of ``C H W`` frames (streaming): frame t is taken from it when target t comes and
+    x may also be an iterable of ``C H W`` frames (streaming): frame t is taken from it when target t comes and
     dropped when no later target needs it, so memory is bounded by the context, not by the video's length
     (num_frames, if known, only sizes the progress bar). The labels are the same as for the stacked tensor.
     labels0 ``K h w`` lies on the embedder's feature grid (`labels_to_grid`). Predictions are fed back as the
@@ -182,8 +182,8 @@ def propagate_video(embedder, gray: torch.Tensor | Iterable[torch.Tensor], label
     """
     from tqdm.auto import tqdm
 
-    T = gray.shape[0] if isinstance(gray, torch.Tensor) else num_frames
-    frames = iter(gray)                                                              # each C H W
+    T = x.shape[0] if isinstance(x, torch.Tensor) else num_frames
+    frames = iter(x)                                                                 # each C H W
     buffer: dict[int, torch.Tensor] = {}                                             # s -> C H W
     emb = Embeddings(embedder, buffer, propagator.embed_mode, propagator.normalize)   # unit vectors: made once
     step = replace(propagator, normalize=False).step if propagator.normalize else propagator.step

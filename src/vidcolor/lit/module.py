@@ -48,9 +48,9 @@ SHIFT_PROBE_CELLS = ((2, 0), (0, -3), (-1, 2), (3, 3))  # (dy, dx) in feature ce
 PROBE_MARGIN_CELLS = max(max(abs(dy), abs(dx)) for dy, dx in SHIFT_PROBE_CELLS)  # the largest probe shift
 
 
-def shift_probe(net: EmbeddingNet, gray: torch.Tensor, shifts=SHIFT_PROBE_CELLS,
+def shift_probe(net: EmbeddingNet, x: torch.Tensor, shifts=SHIFT_PROBE_CELLS,
                 clip: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
-    """Does the pointer find a known displacement? From each frame ``gray B 1 H W`` a clip of 3 copies of a crop
+    """Does the pointer find a known displacement? From each frame ``x B C_in H W`` a clip of 3 copies of a crop
     and a 4th crop moved by (dy, dx) feature cells (sample b uses shifts[b % len]); the pointer from the last
     reference to the target at T = 1, arg-max per target position, against where that content really is.
 
@@ -59,12 +59,12 @@ def shift_probe(net: EmbeddingNet, gray: torch.Tensor, shifts=SHIFT_PROBE_CELLS,
     """
     s = net.stride
     m = max(max(abs(dy), abs(dx)) for dy, dx in shifts) * s  # margin, px
-    _, _, H, W = gray.shape
+    _, _, H, W = x.shape
     errs, hits = [], []
-    for b in range(gray.shape[0]):
+    for b in range(x.shape[0]):
         dy, dx = shifts[b % len(shifts)]
-        ref = gray[b, :, m:H - m, m:W - m]  # 1 H' W'
-        tgt = gray[b, :, m + dy * s:H - m + dy * s, m + dx * s:W - m + dx * s]  # 1 H' W'
+        ref = x[b, :, m:H - m, m:W - m]  # C H' W'
+        tgt = x[b, :, m + dy * s:H - m + dy * s, m + dx * s:W - m + dx * s]  # C H' W'
         if clip:
             emb = net(torch.stack([ref, ref, ref, tgt])[None])[0, 2:]  # 2 D h w (last reference, target)
         else:
@@ -129,8 +129,8 @@ class ColorizationModule(L.LightningModule):
     def centroids(self) -> torch.Tensor:  # K 2, a registered buffer (in the state dict)
         return self.criterion.centroids
 
-    def forward(self, gray: torch.Tensor) -> torch.Tensor:  # B T 1 H W -> B T D h w
-        return self.net(gray)
+    def forward(self, x: torch.Tensor) -> torch.Tensor:  # B T C_in H W -> B T D h w
+        return self.net(x)
 
     def on_after_batch_transfer(self, batch: Any, dataloader_idx: int) -> Any:
         """A batch of uint8 RGB (``rgb B T 3 H W``, data.color_on_device) becomes the usual one on the device:
@@ -141,10 +141,10 @@ class ColorizationModule(L.LightningModule):
             made = tensors_from_rgb(batch["rgb"], self.net.stride)  # gray B T 1 H W, ab B T 2 h w
         return {**{k: v for k, v in batch.items() if k != "rgb"}, **made}
 
-    def _single_image(self, gray: torch.Tensor, ab: torch.Tensor) -> tuple[LossOutput, torch.Tensor]:
-        """Each frame alone: ``gray B T 1 H W`` -> cross-entropy of its own color bins, embeddings ``B T D h w``."""
-        b, t = gray.shape[:2]
-        emb = self.net(gray.flatten(0, 1)[:, None])[:, 0]  # B*T D h w (every frame a 1-frame clip)
+    def _single_image(self, x: torch.Tensor, ab: torch.Tensor) -> tuple[LossOutput, torch.Tensor]:
+        """Each frame alone: ``x B T C_in H W`` -> cross-entropy of its own color bins, embeddings ``B T D h w``."""
+        b, t = x.shape[:2]
+        emb = self.net(x.flatten(0, 1)[:, None])[:, 0]  # B*T D h w (every frame a 1-frame clip)
         logits = self.classifier(emb)  # B*T K h w
         bins = assign_bins(ab, self.centroids).flatten(0, 1)  # B*T h w
         out = LossOutput(F.cross_entropy(logits, bins), (logits.argmax(dim=1) == bins).float().mean())

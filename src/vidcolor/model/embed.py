@@ -47,11 +47,11 @@ class EmbeddingNet(nn.Module):
         self.head = Head3D(backbone_channels, head_channels, dim, dilations, coords, temporal)  # B T C h w -> B T D h w
         gaussian_init_(self.head)
 
-    def forward(self, gray: torch.Tensor) -> torch.Tensor:
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
         """``B T C_in H W`` (C_in 1 for gray, 3 for lab) -> ``B T D h w``."""
         c_in = INPUT_CHANNELS[self.input_kind]
-        if gray.ndim != 5 or gray.shape[2] != c_in:
-            raise ValueError(f"expected {self.input_kind} B T {c_in} H W, got {tuple(gray.shape)}")
-        b, t = gray.shape[:2]
-        feats = self.backbone(gray.flatten(0, 1))  # B*T C h w
+        if x.ndim != 5 or x.shape[2] != c_in:
+            raise ValueError(f"expected {self.input_kind} B T {c_in} H W, got {tuple(x.shape)}")
+        b, t = x.shape[:2]
+        feats = self.backbone(x.flatten(0, 1))  # B*T C h w
         return self.head(feats.unflatten(0, (b, t)))  # B T D h w

@@ -168,12 +168,12 @@ class PointerKeypointTracker:
         frames, kp0, vis0 = check_keypoint_inputs(frames, keypoints0, visible0)
         T, H, W = frames.shape[:3]
         J = len(kp0)
-        gray, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)   # T C H' W'
+        x, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)      # T C H' W'
         labels0 = encode_keypoints(torch.from_numpy(kp0), torch.from_numpy(vis0), (H, W), grid_hw,
                                    self.encode, self.sigma)                              # J+1 h w
         xy = np.full((T, J, 2), np.nan, np.float32)
         score = np.zeros((T, J), np.float32)
-        for t, labels in enumerate(propagate_video(self.embedder, gray, labels0, self.propagator,
+        for t, labels in enumerate(propagate_video(self.embedder, x, labels0, self.propagator,
                                                    progress=self.progress)):           # K h w per frame
             pts, peak = decode_keypoints(labels[:J].cpu(), (H, W), self.decode, self.topk, self.radius)
             xy[t], score[t] = pts.numpy(), peak.numpy()

@@ -63,9 +63,9 @@ class PointerSegmentTracker:
         def to_gray(frame: np.ndarray):
             pending.append(frame)
             t0 = time.perf_counter()
-            gray, grid_hw = embedder_input(self.embedder, frame[None], self.propagator.input_size)   # 1 C H' W'
+            x, grid_hw = embedder_input(self.embedder, frame[None], self.propagator.input_size)      # 1 C H' W'
             times["input"] = times.get("input", 0.0) + time.perf_counter() - t0
-            return gray[0], grid_hw                                              # 1 H' W'
+            return x[0], grid_hw                                                 # C H' W'
 
         gray0, grid_hw = to_gray(frame0)
         labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects), grid_hw)             # K h w
