@@ -51,6 +51,20 @@ def user_errors(fn):
     return wrapper
 
 
+def hydra_command(task, config_name: str):
+    """A command's Hydra entry point: ``task(cfg)`` with the config `config_name` of CONF_DIR, its input errors as
+    one line (`one_line_errors`); returns what `task` returns (the training loss, for a sweeper). Hydra names the
+    job, and so its run folder and log, after `task`'s module, as it would a ``@hydra.main`` function there."""
+    import hydra
+
+    @functools.wraps(task)
+    def main(cfg):
+        with one_line_errors():
+            return task(cfg)
+
+    return hydra.main(version_base="1.3", config_path=CONF_DIR, config_name=config_name)(main)
+
+
 def _register_resolvers() -> None:
     from omegaconf import OmegaConf
 

@@ -8,10 +8,9 @@ import logging
 import os
 from pathlib import Path
 
-import hydra
 from omegaconf import DictConfig, ListConfig
 
-from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -54,10 +53,7 @@ def run(cfg: DictConfig, block: bool = True):
     return page
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="app")
-@user_errors
-def main(cfg: DictConfig) -> None:
-    run(cfg)
+main = hydra_command(run, "app")
 
 
 if __name__ == "__main__":

@@ -17,11 +17,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import hydra
 import numpy as np
 from omegaconf import DictConfig
 
-from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError
 
 # mean |ab| (Lab units) above which a video counts as "in color", so that its frames serve as ground truth
@@ -88,10 +87,7 @@ def run(cfg: DictConfig) -> dict:
     return report
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="colorize")
-@user_errors
-def main(cfg: DictConfig) -> None:
-    run(cfg)
+main = hydra_command(run, "colorize")
 
 
 if __name__ == "__main__":

@@ -11,10 +11,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import hydra
 from omegaconf import DictConfig
 
-from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.cli import hydra_command
 
 
 def run(cfg: DictConfig) -> Path:
@@ -40,10 +39,7 @@ def run(cfg: DictConfig) -> Path:
     return out
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="embed_pca")
-@user_errors
-def main(cfg: DictConfig) -> None:
-    run(cfg)
+main = hydra_command(run, "embed_pca")
 
 
 if __name__ == "__main__":

@@ -15,10 +15,9 @@ from __future__ import annotations
 import logging
 from pathlib import Path
 
-import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -109,10 +108,7 @@ def run(cfg: DictConfig) -> dict:
     return summary
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="eval")
-@user_errors
-def main(cfg: DictConfig) -> None:
-    run(cfg)
+main = hydra_command(run, "eval")
 
 
 if __name__ == "__main__":

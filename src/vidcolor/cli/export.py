@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import logging
 
-import hydra
 from omegaconf import DictConfig
 
-from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -42,10 +41,7 @@ def run(cfg: DictConfig) -> float:
     return diff
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="export")
-@user_errors
-def main(cfg: DictConfig) -> None:
-    run(cfg)
+main = hydra_command(run, "export")
 
 
 if __name__ == "__main__":

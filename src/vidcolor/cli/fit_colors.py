@@ -9,17 +9,14 @@ picture of the palette (`vidcolor.viz.palette`) beside the .npy.
 
 from __future__ import annotations
 
-import hydra
 import numpy as np
 from omegaconf import DictConfig
 
-from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.cli import hydra_command
 from vidcolor.data.bins import fit_and_save_colors
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="fit_colors")
-@user_errors
-def main(cfg: DictConfig) -> None:
+def run(cfg: DictConfig) -> None:
     from vidcolor.io.images import write_rgb
     from vidcolor.viz.palette import palette_image
 
@@ -30,6 +27,9 @@ def main(cfg: DictConfig) -> None:
     picture = out.with_suffix(".png")
     write_rgb(picture, palette_image(np.load(out)))
     print(f"wrote {out} ({int(cfg.k)} color bins) and {picture}")
+
+
+main = hydra_command(run, "fit_colors")
 
 
 if __name__ == "__main__":

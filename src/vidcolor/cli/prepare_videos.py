@@ -6,15 +6,12 @@ the work is `vidcolor.data.prepare.prepare_tree`)."""
 
 from __future__ import annotations
 
-import hydra
 from omegaconf import DictConfig
 
-from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.cli import hydra_command
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="prepare_videos")
-@user_errors
-def main(cfg: DictConfig) -> None:
+def run(cfg: DictConfig) -> None:
     from vidcolor.data.prepare import PrepareSettings, prepare_tree
 
     settings = PrepareSettings(short_side=int(cfg.short_side), fps=None if cfg.fps is None else float(cfg.fps),
@@ -24,6 +21,9 @@ def main(cfg: DictConfig) -> None:
     print(f"prepare-videos: {report.summary()} -> {cfg.out}")
     for src, reason in report.failed:
         print(f"  failed: {src}: {reason}")
+
+
+main = hydra_command(run, "prepare_videos")
 
 
 if __name__ == "__main__":

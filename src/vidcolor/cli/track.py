@@ -15,10 +15,9 @@ import logging
 import sys
 from pathlib import Path
 
-import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -92,9 +91,8 @@ def _prog() -> str:
     return vidcolor.cli.PROG or "vidcolor track"
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="track")
-@user_errors
-def main(cfg: DictConfig) -> None:
+def command(cfg: DictConfig) -> None:
+    """`run`, then a folder's failed videos as one line and exit status 1 (the others are written)."""
     from vidcolor.tasks.videos import FolderReport
 
     result = run(cfg)
@@ -104,6 +102,8 @@ def main(cfg: DictConfig) -> None:
               f" videos failed: {names} (the others are in {cfg.out}; rerun to retry only these)", file=sys.stderr)
         sys.exit(1)
 
+
+main = hydra_command(command, "track")
 
 if __name__ == "__main__":
     main()

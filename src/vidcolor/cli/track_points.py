@@ -8,11 +8,10 @@ from __future__ import annotations
 
 import logging
 
-import hydra
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.cli import hydra_command
 
 log = logging.getLogger(__name__)
 
@@ -54,10 +53,7 @@ def run(cfg: DictConfig, overrides: list[str] | None = None):
     return xy
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="track_points")
-@user_errors
-def main(cfg: DictConfig) -> None:
-    run(cfg)
+main = hydra_command(run, "track_points")
 
 
 if __name__ == "__main__":

@@ -18,7 +18,7 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from vidcolor.cli import CONF_DIR, user_errors
+from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError, Interrupted
 
 log = logging.getLogger(__name__)
@@ -130,11 +130,12 @@ def interrupted(trainer) -> Interrupted:
     return Interrupted(f"interrupted at step {trainer.global_step}, before the first checkpoint; rerun to start again")
 
 
-@hydra.main(version_base="1.3", config_path=CONF_DIR, config_name="train")
-@user_errors
-def main(cfg: DictConfig) -> float | None:
-    metrics = train(cfg)
-    return metrics.get("train/loss")  # the value a Hydra sweeper would optimise
+def objective(cfg: DictConfig) -> float | None:
+    """`train`, returning the final training loss: the value a Hydra sweeper would optimise."""
+    return train(cfg).get("train/loss")
+
+
+main = hydra_command(objective, "train")
 
 
 if __name__ == "__main__":
