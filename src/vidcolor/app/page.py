@@ -24,6 +24,8 @@ from vidcolor.errors import VidcolorError
 log = logging.getLogger(__name__)
 
 MARKS = ("paint", "mask file", "annotation", "points")
+# what a job handler answers when its job was cancelled: the status line, every other output cleared
+CANCELLED = ("Cancelled.", None, None, "", None, None, None)
 
 
 @dataclass
@@ -171,13 +173,30 @@ class Handlers:
                            f"{self.config.max_frames}, or start the app with a higher app.max_frames",
                            print_exception=False)
 
-    def run(self, video, mark, editor, mask_file, embedder, model, model_upload, preset, frames,
-            request: gr.Request, progress=gr.Progress()):
+    def _job(self, video, choices: tuple, request: gr.Request, progress, prepare) -> tuple:
+        """The one way a page job runs: its settings checked before any work (a bad choice, a video longer than
+        app.max_frames: a message), its own job folder, the queue of one (waiting / starting shown), then its
+        outputs. choices: the (embedder, model, model upload, preset, frames) of the page; prepare(settings,
+        folder) -> (work(check), finish() -> the handler's outputs). A cancelled job answers CANCELLED."""
+        if not video:
+            raise gr.Error("Open a video first.", print_exception=False)
         try:
-            settings = self.settings(embedder, model, model_upload, preset, frames)
+            settings = self.settings(*choices)
             settings.overrides()                                   # a bad choice is a message before any work
             self._refuse_long(video, settings)
-            folder = self._job_folder()
+            work, finish = prepare(settings, self._job_folder())
+            progress(0, desc="waiting for the job before" if self.runner.busy() else "starting")
+            self.runner.run(request.session_hash, work)
+            return finish()
+        except Cancelled:
+            gr.Warning("Cancelled.")
+            return CANCELLED
+        except VidcolorError as err:
+            raise user_error(err) from err
+
+    def run(self, video, mark, editor, mask_file, embedder, model, model_upload, preset, frames,
+            request: gr.Request, progress=gr.Progress()):
+        def prepare(settings, folder):
             mask_path = self.first_mask(video, mark, editor, mask_file, folder)
             out = folder / "track"
 
@@ -187,15 +206,15 @@ class Handlers:
                     progress((done, total), desc="tracking", unit="frames")
                 return engine.track(settings, video["path"], mask_path, out, report)
 
-            progress(0, desc="waiting for the job before" if self.runner.busy() else "starting")
-            self.runner.run(request.session_hash, work)
-            scores = engine.score(video["davis_root"], video["seq"], out) if video["davis_root"] else None
-            archive = engine.zip_masks(out)
-        except Cancelled:
-            gr.Warning("Cancelled.")
-            return "Cancelled.", None, None, "", None, None, None
-        except VidcolorError as err:
-            raise user_error(err) from err
+            return work, lambda: self._tracked(video, out, mask_path)
+
+        return self._job(video, (embedder, model, model_upload, preset, frames), request, progress, prepare)
+
+    @staticmethod
+    def _tracked(video, out: Path, mask_path: Path) -> tuple:
+        """The Track outputs of a finished job: status, overlay, strip, J&F (a DAVIS video), its plot, masks.zip."""
+        scores = engine.score(video["davis_root"], video["seq"], out) if video["davis_root"] else None
+        archive = engine.zip_masks(out)
         count = len(list((out / "masks").glob("*.png")))
         status = f"Tracked {count} frames of {video['name']} -> `{out}`"
         figures = ""
@@ -208,27 +227,18 @@ class Handlers:
 
     def run_points(self, video, points, embedder, model, model_upload, preset, frames, request: gr.Request,
                    progress=gr.Progress(track_tqdm=True)):
-        try:
-            if not video:
-                raise gr.Error("Open a video first.", print_exception=False)
-            if not points:
-                raise gr.Error("Click at least one point on the first frame (mark: points).", print_exception=False)
-            settings = self.settings(embedder, model, model_upload, preset, frames)
-            settings.overrides()
-            self._refuse_long(video, settings)
-            folder = self._job_folder()
+        if video and not points:
+            raise gr.Error("Click at least one point on the first frame (mark: points).", print_exception=False)
+
+        def prepare(settings, folder):
             points_path = engine.write_points(folder / "points0.csv", points)
             out = folder / "track_points"
-            progress(0, desc="waiting for the job before" if self.runner.busy() else "starting")
-            self.runner.run(request.session_hash,
-                            lambda check: engine.track_points(settings, video["path"], points_path, out))
-        except Cancelled:
-            gr.Warning("Cancelled.")
-            return "Cancelled.", None, None, "", None, None, None
-        except VidcolorError as err:
-            raise user_error(err) from err
-        status = f"Tracked {len(points)} point(s) through {video['name']} -> `{out}`"
-        return status, str(out / "overlay.mp4"), str(out / "strip.png"), "", None, str(out / "points.csv"), None
+            status = f"Tracked {len(points)} point(s) through {video['name']} -> `{out}`"
+            return (lambda check: engine.track_points(settings, video["path"], points_path, out),
+                    lambda: (status, str(out / "overlay.mp4"), str(out / "strip.png"), "", None,
+                             str(out / "points.csv"), None))
+
+        return self._job(video, (embedder, model, model_upload, preset, frames), request, progress, prepare)
 
     def cancel(self, request: gr.Request):
         return "Cancelling..." if self.runner.cancel(request.session_hash) else "No job of this page is running."
