@@ -247,16 +247,14 @@ class Model:
         RGB image}; decode: "expected" (sum_k p_k centroid_k) or "argmax". A model without color bins (random
         weights, exports, modules) gets `num_colors` k-means bins fitted on the references (seeded by `seed`)."""
         from vidcolor.data.bins import fit_colors_from_frames
-        from vidcolor.tasks.colors import Colorizer
+        from vidcolor.tasks.colors import Colorizer, reference_indices
 
         frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
         if isinstance(reference_frames, Mapping):
             refs = {int(t): np.asarray(image) for t, image in reference_frames.items()}
             references = np.stack(list(refs.values())) if refs else np.zeros((0, 1, 1, 3), np.uint8)   # R H W 3
         else:
-            indices = [int(t) for t in reference_frames]
-            if not indices or not all(0 <= t < len(frames) for t in indices):
-                raise InputError(f"reference_frames={indices} must be frame indices in 0..{len(frames) - 1}")
+            indices = reference_indices(reference_frames, len(frames))
             refs, references = {t: frames[t] for t in indices}, frames[indices]                  # R H W 3
         centroids = self.centroids
         if centroids is None:                                                    # no bins of its own: the refs'

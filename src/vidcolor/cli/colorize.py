@@ -14,75 +14,51 @@ does any embedder without color bins (an export, `embedder=module`), which must 
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from vidcolor.cli import hydra_command
-from vidcolor.errors import InputError
-
-# mean |ab| (Lab units) above which a video counts as "in color", so that its frames serve as ground truth
-COLOR_VIDEO_MIN_AB = 2.0
-
-
-def reference_frames(values, num_frames: int, video) -> list[int]:
-    """The `reference_frames` setting as frame indices, checked: a non-empty list of integers in 0..num_frames-1,
-    else one InputError showing the setting as given."""
-    from omegaconf import ListConfig
-
-    given = list(values) if isinstance(values, (list, tuple, ListConfig)) else [values]
-    if not given or not all(isinstance(t, int) and not isinstance(t, bool) and 0 <= t < num_frames for t in given):
-        raise InputError(f"{video}: reference_frames={given} must be a list of frame indices in 0..{num_frames - 1} "
-                         "(e.g. reference_frames=[0])")
-    return [int(t) for t in given]
 
 
 def run(cfg: DictConfig) -> dict:
     import torch
 
     from vidcolor.api import Model
-    from vidcolor.data.color import lab_to_rgb, rgb_to_lab
+    from vidcolor.data.color import lightness_rgb
     from vidcolor.embedders import describe_config
-    from vidcolor.io.atomic import atomic_path
+    from vidcolor.io.atomic import write_strict_json
     from vidcolor.io.images import write_rgb
     from vidcolor.io.video import read_video_limited, write_video
-    from vidcolor.metrics.colorization import color_error
+    from vidcolor.metrics.colorization import score_colorization
+    from vidcolor.tasks.colors import reference_indices
     from vidcolor.viz.tiles import strip
 
     torch.manual_seed(int(cfg.random_seed))
     frames, fps = read_video_limited(cfg.video, cfg.folder_fps, cfg.max_frames, cfg.max_side)
-    refs = reference_frames(cfg.reference_frames, len(frames), cfg.video)
+    given = OmegaConf.to_object(cfg.reference_frames) if OmegaConf.is_config(cfg.reference_frames) \
+        else cfg.reference_frames
+    refs = reference_indices(given, len(frames), cfg.video)
     model = Model.from_config(cfg)  # the model's stored preset unless the command line says
-    lab = rgb_to_lab(frames)                                                      # T H W 3
     # ckpt=random and embedders without color bins: k-means bins of the references (the API fits them)
     colorized = model.colorize(frames, refs, decode=cfg.decode, num_colors=int(cfg.num_colors),
                                seed=int(cfg.random_seed), progress=bool(cfg.progress))   # T H W 3
-    num_colors = len(model.centroids) if model.centroids is not None else int(cfg.num_colors)
-    gray = lab_to_rgb(np.concatenate([lab[..., :1], np.zeros_like(lab[..., 1:])], -1))
+    score = score_colorization(colorized, frames, refs)
 
     out = Path(str(cfg.out))
-    in_color = float(np.abs(lab[..., 1:]).mean()) > COLOR_VIDEO_MIN_AB
     write_video(out / "colorized.mp4", colorized, fps)
-    rows = [gray, colorized] + ([frames] if in_color else [])
+    rows = [lightness_rgb(frames), colorized] + ([frames] if score["in_color"] else [])
     write_rgb(out / "strip.png", strip(rows, max_columns=int(cfg.strip_columns)))
-    report = {"video": str(cfg.video), "ckpt": str(cfg.ckpt), "embedder": describe_config(cfg), "num_frames": len(frames), "fps": fps,
-              "size_hw": list(frames.shape[1:3]), "reference_frames": refs, "decode": cfg.decode,
-              "num_colors": num_colors,
-              "propagator": model.chosen.config, "preset": model.preset, "in_color": in_color}
-    if in_color:
-        err = color_error(colorized, frames)                                      # T, Lab ab units
-        others = [t for t in range(len(frames)) if t not in refs]
-        report["color_error_per_frame"] = [round(float(e), 4) for e in err]
-        # references left out; every frame a reference: no score (null), not a zero
-        report["color_error_mean"] = float(err[others].mean()) if others else None
-    with atomic_path(out / "color_error.json") as tmp:
-        tmp.write_text(json.dumps(report, indent=2))
-    if in_color and report["color_error_mean"] is None:
+    report = {"video": str(cfg.video), "ckpt": str(cfg.ckpt), "embedder": describe_config(cfg),
+              "num_frames": len(frames), "fps": fps, "size_hw": list(frames.shape[1:3]), "reference_frames": refs,
+              "decode": cfg.decode,
+              "num_colors": len(model.centroids) if model.centroids is not None else int(cfg.num_colors),
+              "propagator": model.chosen.config, "preset": model.preset, **score}
+    write_strict_json(out / "color_error.json", report)
+    if score["in_color"] and score["color_error_mean"] is None:
         print("no frame to score: every frame is a reference frame (color_error_mean is null)")
-    elif in_color:
-        print(f"mean ab error over {len(frames) - len(refs)} non-reference frames: {report['color_error_mean']:.2f}")
+    elif score["in_color"]:
+        print(f"mean ab error over {len(frames) - len(refs)} non-reference frames: {score['color_error_mean']:.2f}")
     print(f"wrote {out / 'colorized.mp4'}, {out / 'strip.png'}, {out / 'color_error.json'}")
     return report
 

@@ -43,6 +43,12 @@ def lab_to_rgb(lab: np.ndarray) -> np.ndarray:
     return np.clip(np.rint(rgb * 255.0), 0, 255).astype(np.uint8)
 
 
+def lightness_rgb(rgb: np.ndarray) -> np.ndarray:
+    """What the net sees of a video ``uint8 ... H W 3``, as a picture: its Lab lightness with ab = 0, as RGB."""
+    lab = rgb_to_lab(rgb)
+    return lab_to_rgb(np.concatenate([lab[..., :1], np.zeros_like(lab[..., 1:])], -1))
+
+
 def lightness_to_input(L):
     """L in [0, 100] -> network input in [-1, 1]: L / 50 - 1 (the one formula; numpy or torch)."""
     return L / 50.0 - 1.0

@@ -29,6 +29,8 @@ from vidcolor.data.color import rgb_to_lab
 from vidcolor.errors import InputError
 
 Z95 = 1.959963984540054
+# mean |ab| (Lab units) above which a video counts as "in color", so that its frames serve as ground truth
+COLOR_VIDEO_MIN_AB = 2.0
 
 
 @dataclass(frozen=True)
@@ -137,3 +139,21 @@ def ab_error_map(pred_rgb: np.ndarray, true_rgb: np.ndarray) -> np.ndarray:
 def color_error(pred_rgb: np.ndarray, true_rgb: np.ndarray) -> np.ndarray:
     """Mean ab L2 distance per frame: ``float64 T`` (Lab units; ab spans about [-110, 110])."""
     return ab_error_map(pred_rgb, true_rgb).reshape(len(pred_rgb), -1).mean(1).astype(np.float64)
+
+
+def is_color_video(rgb: np.ndarray) -> bool:
+    """Is a video ``uint8 T H W 3`` in color (mean |ab| above COLOR_VIDEO_MIN_AB), so that it can score itself?"""
+    return float(np.abs(rgb_to_lab(rgb)[..., 1:]).mean()) > COLOR_VIDEO_MIN_AB
+
+
+def score_colorization(colorized: np.ndarray, frames: np.ndarray, reference_frames) -> dict:
+    """How far a colorization ``uint8 T H W 3`` is from the true colors of `frames` (the same video, as read):
+    {"in_color": False} for a gray video (no ground truth), else also "color_error_per_frame" (`color_error`,
+    rounded to 1e-4) and "color_error_mean" over the frames that are not references (None when every frame is
+    one: no score, not a zero)."""
+    if not is_color_video(frames):
+        return {"in_color": False}
+    err = color_error(colorized, frames)                                          # T, Lab ab units
+    others = [t for t in range(len(frames)) if t not in set(reference_frames)]
+    return {"in_color": True, "color_error_per_frame": [round(float(e), 4) for e in err],
+            "color_error_mean": float(err[others].mean()) if others else None}

@@ -25,6 +25,17 @@ from vidcolor.propagate import grid_to_image, labels_to_grid, propagate_video
 Decode = Literal["expected", "argmax"]
 
 
+def reference_indices(given, num_frames: int, source=None) -> list[int]:
+    """Reference frames given as indices, checked: a non-empty list (or one value) of integers in 0..num_frames-1,
+    else one InputError showing them as given (prefixed by `source`, the video, when there is one)."""
+    given = list(given) if isinstance(given, (list, tuple, range)) else [given]
+    if not given or not all(isinstance(t, (int, np.integer)) and not isinstance(t, bool) and 0 <= t < num_frames
+                            for t in given):
+        raise InputError(f"{source}: " * (source is not None) + f"reference_frames={given} must be a list of frame "
+                         f"indices in 0..{num_frames - 1} (e.g. reference_frames=[0])")
+    return [int(t) for t in given]
+
+
 def decode_ab(probs: torch.Tensor, quantizer: ColorQuantizer, decode: Decode = "expected") -> torch.Tensor:
     """Color-bin distributions ``K H W`` -> ab ``H W 2`` (through `ColorQuantizer.decode`, the one decoder).
 
