@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from vidcolor.cli import hydra_command
 
@@ -36,9 +36,7 @@ def run(cfg: DictConfig) -> dict:
 
     torch.manual_seed(int(cfg.random_seed))
     frames, fps = read_video_limited(cfg.video, cfg.folder_fps, cfg.max_frames, cfg.max_side)
-    given = OmegaConf.to_object(cfg.reference_frames) if OmegaConf.is_config(cfg.reference_frames) \
-        else cfg.reference_frames
-    refs = reference_indices(given, len(frames), cfg.video)
+    refs = reference_indices(cfg.reference_frames, len(frames), cfg.video)
     model = Model.from_config(cfg)  # the model's stored preset unless the command line says
     # ckpt=random and embedders without color bins: k-means bins of the references (the API fits them)
     colorized = model.colorize(frames, refs, decode=cfg.decode, num_colors=int(cfg.num_colors),

@@ -12,7 +12,7 @@ backwards in time from it. Images are ``H W`` in (row, col) order, RGB channel o
 
 from __future__ import annotations
 
-from typing import Literal, Mapping
+from typing import Literal, Mapping, Sequence
 
 import numpy as np
 import torch
@@ -26,9 +26,10 @@ Decode = Literal["expected", "argmax"]
 
 
 def reference_indices(given, num_frames: int, source=None) -> list[int]:
-    """Reference frames given as indices, checked: a non-empty list (or one value) of integers in 0..num_frames-1,
-    else one InputError showing them as given (prefixed by `source`, the video, when there is one)."""
-    given = list(given) if isinstance(given, (list, tuple, range)) else [given]
+    """Reference frames given as indices, checked: a non-empty sequence (a list, a Hydra ListConfig, an array) or
+    one value, of integers in 0..num_frames-1, else one InputError showing them as given (prefixed by `source`, the
+    video, when there is one)."""
+    given = list(given) if isinstance(given, (Sequence, np.ndarray)) and not isinstance(given, str) else [given]
     if not given or not all(isinstance(t, (int, np.integer)) and not isinstance(t, bool) and 0 <= t < num_frames
                             for t in given):
         raise InputError(f"{source}: " * (source is not None) + f"reference_frames={given} must be a list of frame "
