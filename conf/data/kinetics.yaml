@@ -16,6 +16,8 @@ pin_memory: false         # page-locked batches for a fast copy to a GPU (experi
 color_on_device: false    # workers send uint8 RGB, the model makes gray and ab after the transfer (same batch,
                           # bit-equal Lab; experiment=paper turns it on). Not with gray_jitter, input=lab, flow_teacher
 augment: false            # the paper mentions no augmentation
+exclude_videos: null      # names left out of training and validation (class/video.mp4, video.mp4 or video): e.g.
+                          # the davis-tune videos (conf/experiment/cpu_track_unseen.yaml)
 seed: ${seed}
 # Recipe options, all off here (the paper's setting); see conf/experiment/ for the runs that use them.
 target_shift: 0.0         # the target frame's crop moved by up to this fraction of the references' crop (x, y)

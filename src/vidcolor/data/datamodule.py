@@ -55,6 +55,8 @@ class KineticsClips(L.LightningDataModule):
     Validation videos: ``val_split`` (a folder ``<root>/<val_split>``) if given; else ``val_videos`` (names:
     ``class/video.mp4``, ``video.mp4`` or ``video``) held out of the training split; else a fixed fraction
     ``val_fraction`` of the training videos (chosen by a hash of their path; 0 disables validation).
+    ``exclude_videos`` (names as for ``val_videos``) are left out of training and validation alike, before the split:
+    e.g. the davis-tune videos, so that settings chosen there are chosen on videos the model never saw.
     Loader workers (``num_workers`` > 0) start by ``multiprocessing_context``: spawn unless asked otherwise (see
     `START_METHODS`); the clips do not depend on it. ``prefetch_factor`` batches per worker are loaded ahead (None:
     PyTorch's 2), ``pin_memory`` pins them for a fast copy to a GPU.
@@ -74,7 +76,8 @@ class KineticsClips(L.LightningDataModule):
                  photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
                  rescale: Sequence[float] | None = None, input: str = "gray", channel_dropout: float = 0.0,
                  flow_teacher: str | None = None, layered_prob: float = 0.0, layered_photos: str | None = None,
-                 color_on_device: bool = False, prefetch_factor: int | None = None):
+                 color_on_device: bool = False, prefetch_factor: int | None = None,
+                 exclude_videos: Sequence[str] | None = None):
         super().__init__()
         if multiprocessing_context not in START_METHODS:
             raise InputError(f"data.multiprocessing_context={multiprocessing_context}: must be one of "
@@ -120,6 +123,13 @@ class KineticsClips(L.LightningDataModule):
         self.skipped = list(index.skipped)
         videos = index.videos
         split_dir = (self.root / hp.split).resolve()
+        if hp.exclude_videos:
+            names = {str(n) for n in hp.exclude_videos}
+            found = {n for n in names if any(_matches(v, split_dir, {n}) for v in videos)}
+            if found != names:
+                raise InputError(f"{split_dir}: data.exclude_videos names {sorted(names - found)}, which it does not "
+                                 "hold (names: class/video.mp4, video.mp4 or video)")
+            videos = [v for v in videos if not _matches(v, split_dir, names)]
         if hp.val_split is not None:
             val_index = self._index(hp.val_split)
             self.skipped += val_index.skipped
