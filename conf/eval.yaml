@@ -10,6 +10,7 @@ defaults:
   - paths: default
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
   - propagator: paper       # unless the model stores its preset (above); conf/propagator/*.yaml
+  - adapt: none             # conf/adapt/: test-time adaptation to each video (none | colorize | first_mask | both)
   - keypoints: default     # conf/keypoints/: label encoding of keypoints (jhmdb, badja)
   - flow: default          # conf/flow/: the optical-flow baseline (method=flow)
   - hydra: default

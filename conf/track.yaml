@@ -13,6 +13,7 @@ defaults:
   - paths: default
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
   - propagator: cpu_track   # for models storing no preset; a model's stored preset wins unless propagator= is given
+  - adapt: none             # conf/adapt/: test-time adaptation to each video (none | colorize | first_mask | both)
   - flow: default           # conf/flow/: the optical-flow baseline (method=flow)
   - hydra: default
   - _self_

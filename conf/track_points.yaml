@@ -5,6 +5,7 @@ defaults:
   - paths: default
   - embedder: vidcolor      # conf/embedder/: vidcolor | random | export | torchscript | onnx | module
   - propagator: cpu_track   # as `track`: a model's stored preset wins unless propagator= is given
+  - adapt: none             # conf/adapt/: test-time adaptation to each video (none | colorize | first_mask | both)
   - keypoints: default      # conf/keypoints/: how points become label channels and come back (as eval)
   - flow: default           # conf/flow/: the optical-flow baseline (method=flow; its method only)
   - hydra: default

@@ -20,6 +20,10 @@ Conventions (as everywhere in vidcolor):
 - presets: ``propagator=None`` (the model's own: its stored preset, else `cpu_track`), a preset name of
   ``conf/propagator/`` (``"paper"``, ``"crw"``, ``"local"``, ...), a mapping of `Propagator` fields changed on the
   model's own (``{"temperature": 0.1}``: the command line's ``propagator.temperature=0.1``), or a `Propagator`.
+- adapt: ``adapt=None`` (the model's own: none unless its config or preset says), a kind (``"colorize"``,
+  ``"first_mask"``, ``"both"``, ``"none"``), a mapping of `vidcolor.adapt.Adaptation` fields changed on the model's
+  (``{"kind": "colorize", "steps": 50}``), or an Adaptation: a copy of the net is trained on each video before it
+  is tracked (`vidcolor.adapt`); the loaded net never changes.
 - bad input (a missing file, a mask of the wrong size, a point outside the frame) raises one-line
   `vidcolor.InputError` / `vidcolor.CheckpointError`.
 
@@ -35,7 +39,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import os
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal, Union
@@ -48,6 +52,7 @@ if TYPE_CHECKING:
     import torch
     from omegaconf import DictConfig
 
+    from vidcolor.adapt import Adaptation
     from vidcolor.presets import Chosen
     from vidcolor.propagate import Propagator
     from vidcolor.tasks.segments import PointerSegmentTracker
@@ -56,6 +61,7 @@ VideoLike = Union[str, os.PathLike, np.ndarray, Iterable[np.ndarray]]
 MaskLike = Union[str, os.PathLike, np.ndarray]
 PointsLike = Union[str, os.PathLike, np.ndarray, Sequence[Sequence[float]], Mapping[str, Sequence[float]]]
 PropagatorLike = Union[None, str, Mapping[str, Any], "Propagator"]
+AdaptLike = Union[None, str, Mapping[str, Any], "Adaptation"]
 DEFAULT_FOLDER_FPS = 30.0  # frame rate given to a folder of frames (the commands' folder_fps)
 
 __all__ = ["Model", "PointTracks", "load"]
@@ -78,7 +84,7 @@ class PointTracks:
 
 
 def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str, Any] | None = None,
-         propagator: PropagatorLike = None, device: str = "auto") -> Model:
+         propagator: PropagatorLike = None, adapt: AdaptLike = None, device: str = "auto") -> Model:
     """A `Model`: the embedding network loaded once, with the propagator it tracks with by default.
 
     model: None (the shipped model, `vidcolor.resources.shipped_model`), a checkpoint from `vidcolor train`, a
@@ -88,6 +94,7 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
       "layers": [...], "input": "rgb"}`` (conf/embedder/<kind>.yaml fills in the rest);
     propagator: the default of every call (module docstring); None: the model's stored preset, else `cpu_track`
       (the `track` command's default);
+    adapt: the test-time adaptation of every call (module docstring); None: none;
     device: "auto" (cuda when available), "cpu", "cuda", ...
     """
     from omegaconf import OmegaConf
@@ -114,6 +121,8 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
     if propagator is not None:
         loaded.propagator = loaded.resolve_propagator(propagator)
         loaded.preset, loaded.chosen = _describe(propagator), None
+    if adapt is not None:
+        loaded.adaptation = loaded.resolve_adaptation(adapt)
     return loaded
 
 
@@ -123,25 +132,30 @@ class Model:
     embedder: the network (`vidcolor.inference` states what it is fed: gray L/50 - 1, lab or rgb, and its
       stride); centroids: ``float32 K 2`` Lab ab color bins it was trained with, or None (exports, modules,
       random weights without a checkpoint); propagator: the `Propagator` used when a call gives none; preset: one
-      line saying which propagator that is and why (e.g. ``cpu_track (stored in the model ...)``).
+      line saying which propagator that is and why (e.g. ``cpu_track (stored in the model ...)``); adaptation:
+      the `vidcolor.adapt.Adaptation` used when a call gives none.
     """
 
     def __init__(self, embedder: Any, propagator: Propagator, centroids: Any = None, preset: str = "",
-                 chosen: Chosen | None = None):
+                 chosen: Chosen | None = None, adaptation: Adaptation | None = None):
+        from vidcolor.adapt import NONE
+
         self.embedder, self.propagator, self.centroids, self.preset = embedder, propagator, centroids, preset
         self.chosen = chosen  # how vidcolor.presets chose the propagator (config, name, why); None when given
+        self.adaptation = NONE if adaptation is None else adaptation
 
     @classmethod
     def from_config(cls, cfg: DictConfig, overrides: Sequence[str] | None = None) -> Model:
         """The model of a command config (conf/track.yaml, track_points.yaml, colorize.yaml, ...): its ``embedder``
         group and short keys (``ckpt=``, ``device=``), and the propagator `vidcolor.presets.build_propagator`
-        chooses (overrides None: the running Hydra job's command line)."""
+        chooses (overrides None: the running Hydra job's command line), and the config's ``adapt`` group."""
+        from vidcolor import adapt
         from vidcolor.embedders import from_config
         from vidcolor.presets import build_propagator
 
         loaded = from_config(cfg)                                   # the model file read once: weights and preset
         propagator, chosen = build_propagator(cfg, overrides, (loaded.preset, loaded.source))
-        return cls(loaded.net, propagator, loaded.centroids, chosen.describe(), chosen)
+        return cls(loaded.net, propagator, loaded.centroids, chosen.describe(), chosen, adapt.from_config(cfg))
 
     def __repr__(self) -> str:
         return f"Model({type(self.embedder).__name__}, propagator={self.preset or self.propagator!r})"
@@ -169,39 +183,50 @@ class Model:
             return dataclasses.replace(self.propagator, **propagator)
         raise InputError(f"propagator={propagator!r}: give a preset name, a mapping of fields or a Propagator")
 
+    def resolve_adaptation(self, adapt: AdaptLike = None) -> Adaptation:
+        """The `vidcolor.adapt.Adaptation` a call runs with: None -> the model's; a kind -> the model's with that
+        kind; a mapping -> the model's with those fields changed; an Adaptation -> itself."""
+        from vidcolor.adapt import as_adaptation
+
+        return as_adaptation(adapt, self.adaptation)
+
     # -- masks ------------------------------------------------------------------------------------------------------
 
-    def segment_tracker(self, propagator: PropagatorLike = None, progress: bool = False) -> PointerSegmentTracker:
+    def segment_tracker(self, propagator: PropagatorLike = None, progress: bool = False,
+                        adapt: AdaptLike = None) -> PointerSegmentTracker:
         """The SegmentTracker behind `track` / `stream` (`vidcolor.tasks.segments.PointerSegmentTracker`):
         ``tracker(frames uint8 T H W 3, first_mask int H W) -> uint8 T H W`` and ``tracker.stream(frames,
         first_mask)`` yielding ``(frame, mask)`` pairs."""
         from vidcolor.tasks.segments import PointerSegmentTracker
 
-        return PointerSegmentTracker(self.embedder, self.resolve_propagator(propagator), progress=progress)
+        return PointerSegmentTracker(self.embedder, self.resolve_propagator(propagator), progress=progress,
+                                     adaptation=self.resolve_adaptation(adapt), centroids=self.centroids)
 
     def stream(self, video: VideoLike, first_mask: MaskLike, *, propagator: PropagatorLike = None,
                max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
-               progress: bool = False) -> Iterator[np.ndarray]:
+               progress: bool = False, adapt: AdaptLike = None) -> Iterator[np.ndarray]:
         """Track the objects of `first_mask` through `video`, yielding one ``np.uint8 H W`` mask of object ids per
         frame as soon as it exists (frame 0: the given mask, void as background). Frames are read, embedded and
-        propagated one at a time: memory does not grow with the video's length. max_frames: only the first N."""
-        frames, mask, num_frames = _open_frames(video, first_mask, max_frames, folder_fps)
-        tracker = self.segment_tracker(propagator, progress)
-        for _, out in tracker.stream(frames, mask, num_frames=num_frames):
+        propagated one at a time: memory does not grow with the video's length. max_frames: only the first N.
+        adapt: a copy of the net trained on this video first (module docstring); an iterator video then holds
+        the frames the adaptation reads ahead (``adapt.max_frames``), a file is read twice instead."""
+        frames, mask, num_frames, reread = _open_frames(video, first_mask, max_frames, folder_fps)
+        tracker = self.segment_tracker(propagator, progress, adapt)
+        for _, out in tracker.stream(frames, mask, num_frames=num_frames, reread=reread):
             yield out
 
     def track(self, video: VideoLike, first_mask: MaskLike, *, propagator: PropagatorLike = None,
               max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
-              progress: bool = False) -> np.ndarray:
+              progress: bool = False, adapt: AdaptLike = None) -> np.ndarray:
         """Track the objects of `first_mask` through `video`: ``np.uint8 T H W`` object ids (0 = background), the
         masks `vidcolor track` writes (masks/<t>.png). The masks are held; frames are not (see `stream`)."""
         masks = list(self.stream(video, first_mask, propagator=propagator, max_frames=max_frames,
-                                 folder_fps=folder_fps, progress=progress))
+                                 folder_fps=folder_fps, progress=progress, adapt=adapt))
         return np.stack(masks)                                                   # T H W
 
     def track_to(self, video: str | os.PathLike, first_mask: MaskLike, out: str | os.PathLike, *,
                  propagator: PropagatorLike = None, max_frames: int | None = None,
-                 folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False) -> Path:
+                 folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False, adapt: AdaptLike = None) -> Path:
         """Track a video file or frame folder and write what `vidcolor track` writes into `out`, frame by frame:
         ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4`` and
         ``strip.png``. Returns `out`."""
@@ -210,15 +235,16 @@ class Model:
 
         out = writable_dir(out)
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
-        videos.track_video(self.segment_tracker(propagator), opened, out, max_frames, progress=progress,
-                           folder_fps=folder_fps)
+        videos.track_video(self.segment_tracker(propagator, adapt=adapt), opened, out, max_frames,
+                           progress=progress, folder_fps=folder_fps)
         return out
 
     # -- points -----------------------------------------------------------------------------------------------------
 
     def track_points(self, video: VideoLike, points: PointsLike, *, propagator: PropagatorLike = None,
                      max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
-                     keypoints: Mapping[str, Any] | None = None, progress: bool = False) -> PointTracks:
+                     keypoints: Mapping[str, Any] | None = None, progress: bool = False,
+                     adapt: AdaptLike = None) -> PointTracks:
         """Track first-frame points through `video` (read whole): `PointTracks` with ``xy float32 T J 2`` (x, y)
         pixels. A point whose label mass vanishes (score < 0.001) is not visible from then on (NaN position);
         occlusion is otherwise not detected. keypoints: how points become labels (conf/keypoints/default.yaml:
@@ -230,7 +256,8 @@ class Model:
         names, xy0, source = _read_points(points)
         check_inside(xy0, names, frames.shape[1:3], source)
         tracker = PointerKeypointTracker(self.embedder, self.resolve_propagator(propagator), **dict(keypoints or {}),
-                                         progress=progress)
+                                         progress=progress, adaptation=self.resolve_adaptation(adapt),
+                                         centroids=self.centroids)
         track = tracker.track(frames, xy0, np.ones(len(xy0), bool)).without_lost()
         return PointTracks(names, track.xy, track.visible, track.score)
 
@@ -338,19 +365,28 @@ def _check_frames(frames: np.ndarray, what: str = "video") -> np.ndarray:
     return frames
 
 
-def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
-                 folder_fps: float) -> tuple[Iterator[np.ndarray], np.ndarray, int | None]:
-    """(frames one at a time ``uint8 H W 3``, the checked first mask ``uint8 H W``, the frame count if known)."""
+def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None, folder_fps: float
+                 ) -> tuple[Iterator[np.ndarray], np.ndarray, int | None, Callable[[], Iterator[np.ndarray]] | None]:
+    """(frames one at a time ``uint8 H W 3``, the checked first mask ``uint8 H W``, the frame count if known, a
+    function giving a fresh iterator over the same frames when the video can be read again, else None)."""
     from vidcolor.io.video import iter_video
     from vidcolor.tasks import videos
 
+    reread: Callable[[], Iterator[np.ndarray]] | None = None
     if isinstance(video, (str, os.PathLike)):
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
-        return iter_video(opened.video, folder_fps, max_frames), opened.mask, opened.num_frames
+
+        def reread() -> Iterator[np.ndarray]:
+            return iter_video(opened.video, folder_fps, max_frames)
+
+        return reread(), opened.mask, opened.num_frames, reread
     if isinstance(video, np.ndarray):
         array = _check_frames(video[:max_frames] if max_frames else video)
         frames: Iterator[np.ndarray] = iter(array)
         num_frames: int | None = len(array)
+
+        def reread() -> Iterator[np.ndarray]:
+            return iter(array)
     else:
         frames = iter(itertools.islice(video, max_frames) if max_frames else video)
         num_frames = None
@@ -361,7 +397,7 @@ def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
     _check_frames(first[None], "video")
     frames = itertools.chain([first], frames)
     size_hw = (int(first.shape[0]), int(first.shape[1]))
-    return frames, videos.first_mask(_mask_arg(first_mask), size_hw), num_frames
+    return frames, videos.first_mask(_mask_arg(first_mask), size_hw), num_frames, reread
 
 
 def _mask_arg(first_mask: MaskLike) -> str | os.PathLike | np.ndarray:

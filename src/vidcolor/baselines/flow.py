@@ -77,8 +77,10 @@ class FlowSegmentTracker:
         frames = np.asarray(frames, dtype=np.uint8)  # T H W 3 RGB
         return np.stack([mask for _, mask in self.stream(frames, first_mask)])  # T H W
 
-    def stream(self, frames, first_mask: np.ndarray, num_frames: int | None = None, times: dict | None = None):
-        """Frames ``uint8 H W 3`` one at a time in, ``(frame, mask uint8 H W)`` out (memory: two frames)."""
+    def stream(self, frames, first_mask: np.ndarray, num_frames: int | None = None, times: dict | None = None,
+               reread=None):
+        """Frames ``uint8 H W 3`` one at a time in, ``(frame, mask uint8 H W)`` out (memory: two frames); reread
+        (a second pass for adaptation) is not used."""
         first_mask = np.asarray(first_mask)
         num_objects = int(first_mask.max())
         labels0 = labels = one_hot(first_mask, num_objects)  # H W K

@@ -15,8 +15,10 @@ class IdentitySegmentTracker:
         first_mask = np.asarray(first_mask).astype(np.uint8)
         return np.repeat(first_mask[None], len(frames), axis=0)
 
-    def stream(self, frames, first_mask: np.ndarray, num_frames: int | None = None, times: dict | None = None):
-        """Frames ``uint8 H W 3`` one at a time in, ``(frame, the first mask)`` out."""
+    def stream(self, frames, first_mask: np.ndarray, num_frames: int | None = None, times: dict | None = None,
+               reread=None):
+        """Frames ``uint8 H W 3`` one at a time in, ``(frame, the first mask)`` out; reread (a second pass for
+        adaptation) is not used."""
         first_mask = np.asarray(first_mask).astype(np.uint8)
         for frame in frames:
             yield frame, first_mask

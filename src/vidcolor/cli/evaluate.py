@@ -12,6 +12,7 @@ folder, with a warning line).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from pathlib import Path
 
@@ -56,21 +57,24 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor.tasks import trackers
 
     out = Path(cfg.paths.output_dir)
-    propagator = embedder = centroids = chosen = None
+    propagator = embedder = centroids = chosen = adaptation = None
     if cfg.method == "pointer":  # the API's model: the model's stored preset unless the command line says
         model = Model.from_config(cfg)
         embedder, propagator, centroids, chosen = model.embedder, model.propagator, model.centroids, model.chosen
+        adaptation = model.adaptation
     summary = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt, "random_weights": cfg.random_weights,
                "embedder": embedders.describe_config(cfg) if cfg.method == "pointer" else None,
                "propagator": chosen.config if chosen else OmegaConf.to_container(cfg.propagator),
-               "preset": chosen.describe() if chosen else None, "tasks": {}}
+               "preset": chosen.describe() if chosen else None,
+               "adapt": dataclasses.asdict(adaptation) if adaptation is not None else None, "tasks": {}}
     if {"davis", "failures"} & set(cfg.tasks):  # which sequences are scored, and why, in the summary
         summary["davis_sequences"] = davis_selection(cfg)
     for task in cfg.tasks:
         if task == "davis":
             from vidcolor.evaluation.davis import evaluate_tracker
 
-            tracker = trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow))
+            tracker = trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow),
+                                               adaptation=adaptation, centroids=centroids)
             scores = evaluate_tracker(tracker, cfg.davis.root, summary["davis_sequences"]["names"], out / "davis",
                                       method=cfg.name, db_info=cfg.davis.db_info, overlays=cfg.davis.overlays,
                                       progress=cfg.progress)
@@ -79,7 +83,7 @@ def run(cfg: DictConfig) -> dict:
 
             tracker = trackers.keypoint_tracker(cfg.method, propagator, embedder,
                                                 OmegaConf.to_container(cfg.keypoints),
-                                                OmegaConf.to_container(cfg.flow))
+                                                OmegaConf.to_container(cfg.flow), adaptation, centroids)
             if task == "jhmdb":
                 scores = kp_eval.evaluate_jhmdb(tracker, cfg.jhmdb.root, videos=cfg.jhmdb.videos,
                                                 split=cfg.jhmdb.get("split"), protocol=cfg.jhmdb.protocol,

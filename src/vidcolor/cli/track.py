@@ -70,6 +70,9 @@ def run_folder(cfg: DictConfig, out: Path):
     settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames, folder_fps=cfg.folder_fps,
                     embedder=describe_config(cfg) if cfg.method == "pointer" else None,
                     propagator=propagator_settings(tracker))
+    adaptation = getattr(tracker, "adaptation", None)
+    if adaptation is not None and adaptation.active:  # recorded only when on: earlier runs' done.json still match
+        settings["adapt"] = dataclasses.asdict(adaptation)
     report = videos.track_folder(tracker, jobs, out, cfg.folder_fps, cfg.max_frames, progress=True,
                                  report=lambda line: tqdm.write(f"{_prog()}: {line}", file=sys.stderr),
                                  settings=settings, overwrite=bool(cfg.overwrite))

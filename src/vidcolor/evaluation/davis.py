@@ -63,17 +63,27 @@ def score_results(root, results_dir, sequences: Sequence[str] | None = None, pro
 
 def run_tracker(
     tracker: SegmentTracker, root, sequences: Sequence[str] | None, results_dir, progress: bool = False
-) -> None:
-    """Track every sequence from its first-frame mask and write palette PNGs to `<results_dir>/<seq>/`."""
+) -> dict[str, dict[str, float]]:
+    """Track every sequence from its first-frame mask and write palette PNGs to `<results_dir>/<seq>/`.
+
+    Returns {seq: {"seconds": wall seconds of the tracker, "adapt_seconds": of its adaptation step (a tracker that
+    adapts: `last_adapted`), "adapt_steps"}}."""
     root = as_davis_root(root)
     sequences = list(sequences) if sequences else root.sequences()
+    timing = {}
     for seq in progress_bar(sequences, progress, "track"):
         frames = root.read_frames(seq)  # T H W 3
         first = root.read_first_mask(seq)  # H W
+        t0 = time.perf_counter()
         masks = np.asarray(tracker(frames, first))
+        timing[seq] = {"seconds": time.perf_counter() - t0}
+        adapted = getattr(tracker, "last_adapted", None)
+        if adapted is not None:
+            timing[seq].update(adapt_seconds=adapted.seconds, adapt_steps=adapted.steps)
         if masks.shape != frames.shape[:3]:
             raise ValueError(f"tracker returned {masks.shape} for {seq}, expected {frames.shape[:3]}")
         write_results(results_dir, seq, root.frame_names(seq), masks.astype(np.uint8))
+    return timing
 
 
 def evaluate_tracker(
@@ -88,7 +98,8 @@ def evaluate_tracker(
 ) -> dict:
     """Run `tracker`, score it, and write into `out_dir`: results/ (PNGs), metrics.json, j_over_time.png,
     j_per_attribute.png (when a db_info_davis2016.yml is found: `db_info`, or `<root>/db_info_davis2016.yml`),
-    overlays/<seq>.png strips (first, middle, last frames). Returns the score dict."""
+    overlays/<seq>.png strips (first, middle, last frames). Returns the score dict (with "timing", `run_tracker`'s
+    seconds per sequence)."""
     from vidcolor.viz.overlay import write_strip
     from vidcolor.viz.plots import plot_over_time, plot_per_attribute
 
@@ -96,9 +107,10 @@ def evaluate_tracker(
     out_dir = Path(out_dir)
     sequences = list(sequences) if sequences else root.sequences()
     results_dir = out_dir / "results"
-    run_tracker(tracker, root, sequences, results_dir, progress)
+    timing = run_tracker(tracker, root, sequences, results_dir, progress)
     scores = score_results(root, results_dir, sequences, progress)
     scores["method"] = method
+    scores["timing"] = timing
     write_strict_json(out_dir / "metrics.json", scores)
     plot_over_time({method: scores}, out_dir / "j_over_time.png")
     db_info = Path(db_info) if db_info else root.root / "db_info_davis2016.yml"

@@ -35,6 +35,7 @@ from typing import Literal
 import numpy as np
 import torch
 
+from vidcolor.adapt import NONE, Adaptation, adapt_embedder
 from vidcolor.errors import InputError
 from vidcolor.inference import embedder_input
 from vidcolor.propagate import cell_strides_yx, propagate_video
@@ -151,10 +152,13 @@ class PointerKeypointTracker:
     frame 0 returns keypoints0 exactly (NaN where not visible). `track` also gives visibility and scores.
     Visibility is carried from frame 0 (a propagated map always has a maximum, so occlusion is not detected;
     `score` = the channel's peak value is there for callers who want to threshold it).
+    adaptation (`vidcolor.adapt`): a copy of the embedder trained on each video first (its first-mask signal on the
+    keypoints' label maps); `last_adapted` holds what the last one did.
     """
 
     def __init__(self, embedder, propagator, encode: Encode = "binary", sigma: float = 1.0,
-                 decode: Decode = "argmax", topk: int = 5, radius: int = 2, progress: bool = False):
+                 decode: Decode = "argmax", topk: int = 5, radius: int = 2, progress: bool = False,
+                 adaptation: Adaptation = NONE, centroids=None):
         if encode not in ("binary", "gaussian"):
             raise InputError(f"encode={encode!r}: use 'binary' or 'gaussian'")
         if decode not in ("argmax", "soft_topk"):
@@ -162,6 +166,7 @@ class PointerKeypointTracker:
         self.embedder, self.propagator = embedder, propagator
         self.encode, self.sigma, self.decode, self.topk, self.radius = encode, sigma, decode, topk, radius
         self.progress = progress
+        self.adaptation, self.centroids, self.last_adapted = adaptation, centroids, None
 
     @torch.no_grad()
     def track(self, frames: np.ndarray, keypoints0: np.ndarray, visible0: np.ndarray | None = None) -> KeypointTrack:
@@ -171,9 +176,14 @@ class PointerKeypointTracker:
         x, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)      # T C H' W'
         labels0 = encode_keypoints(torch.from_numpy(kp0), torch.from_numpy(vis0), (H, W), grid_hw,
                                    self.encode, self.sigma)                              # J+1 h w
+        embedder, self.last_adapted = self.embedder, None
+        if self.adaptation.active:
+            self.last_adapted = adapt_embedder(self.embedder, self.adaptation, frames[0], labels0, self.propagator,
+                                               self.centroids, frames, self.progress)
+            embedder = self.last_adapted.embedder
         xy = np.full((T, J, 2), np.nan, np.float32)
         score = np.zeros((T, J), np.float32)
-        for t, labels in enumerate(propagate_video(self.embedder, x, labels0, self.propagator,
+        for t, labels in enumerate(propagate_video(embedder, x, labels0, self.propagator,
                                                    progress=self.progress)):           # K h w per frame
             pts, peak = decode_keypoints(labels[:J].cpu(), (H, W), self.decode, self.topk, self.radius)
             xy[t], score[t] = pts.numpy(), peak.numpy()

@@ -9,11 +9,12 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 
 import numpy as np
 import torch
 
+from vidcolor.adapt import NONE, Adaptation, adapt_stream
 from vidcolor.errors import InputError
 from vidcolor.inference import embedder_input
 from vidcolor.propagate import Propagator, first_argmax, grid_to_image, labels_to_grid, propagate_video
@@ -28,10 +29,17 @@ def mask_to_onehot(mask, num_objects: int) -> torch.Tensor:
 
 
 class PointerSegmentTracker:
-    """SegmentTracker: ``__call__(frames uint8 T H W 3, first_mask int H W) -> np.uint8 T H W`` (object ids)."""
+    """SegmentTracker: ``__call__(frames uint8 T H W 3, first_mask int H W) -> np.uint8 T H W`` (object ids).
 
-    def __init__(self, embedder, propagator: Propagator, progress: bool = False):
+    adaptation: a step before each video (`vidcolor.adapt`): a copy of the embedder trained on that video (with the
+    model's color bins `centroids`) tracks it; the loaded embedder is never changed. `last_adapted` holds what
+    the last video's adaptation did (None when off)."""
+
+    def __init__(self, embedder, propagator: Propagator, progress: bool = False, adaptation: Adaptation = NONE,
+                 centroids=None):
         self.embedder, self.propagator, self.progress = embedder, propagator, progress
+        self.adaptation, self.centroids = adaptation, centroids
+        self.last_adapted = None
 
     def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
         """The whole video in, all masks out: `stream` over the stacked frames (one path, one arg-max rule)."""
@@ -43,12 +51,15 @@ class PointerSegmentTracker:
         return out
 
     def stream(self, frames: Iterable[np.ndarray], first_mask: np.ndarray, num_frames: int | None = None,
-               times: dict[str, float] | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+               times: dict[str, float] | None = None,
+               reread: Callable[[], Iterable[np.ndarray]] | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """Streaming form of `__call__`: RGB frames ``uint8 H W 3`` one at a time in, ``(frame, mask uint8 H W)``
         out as soon as each mask exists; only the propagator's context is held, so memory does not grow with the
         video's length (`__call__` is this over the stacked frames). num_frames (if known) sizes the
         progress bar; times (optional) accumulates seconds of the stages done here: "input" (resize + Lab) and
-        "upsample" (up-sampling + arg-max)."""
+        "upsample" (up-sampling + arg-max) and "adapt". reread (optional): a fresh iterator over the same frames
+        from the first, for an adaptation that reads frames ahead (`vidcolor.adapt.adapt_stream`; without it the
+        frames read ahead are held until tracked)."""
         frames = iter(frames)
         frame0 = next(frames, None)
         first_mask = np.asarray(first_mask)
@@ -69,8 +80,13 @@ class PointerSegmentTracker:
 
         gray0, grid_hw = to_gray(frame0)
         labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects), grid_hw)             # K h w
+        t0 = time.perf_counter()
+        embedder, frames, self.last_adapted = adapt_stream(self.embedder, self.adaptation, frame0, frames, labels0,
+                                                           self.propagator, self.centroids, reread, self.progress)
+        if self.last_adapted is not None:
+            times["adapt"] = times.get("adapt", 0.0) + time.perf_counter() - t0
         rest = (to_gray(frame)[0] for frame in frames)
-        stream = propagate_video(self.embedder, _chain_first(gray0, rest), labels0, self.propagator, self.progress,
+        stream = propagate_video(embedder, _chain_first(gray0, rest), labels0, self.propagator, self.progress,
                                  num_frames)
         next(stream)                                                             # frame 0: the given mask
         yield pending.popleft(), first_mask.astype(np.uint8)

@@ -19,12 +19,16 @@ from vidcolor.errors import InputError
 METHODS = ("pointer", "identity", "flow")
 
 
-def segment_tracker(method: str, propagator=None, embedder=None, flow: dict | None = None, progress: bool = False):
-    """A SegmentTracker: ``(frames uint8 T H W 3, first_mask int H W) -> uint8 T H W``."""
+def segment_tracker(method: str, propagator=None, embedder=None, flow: dict | None = None, progress: bool = False,
+                    adaptation=None, centroids=None):
+    """A SegmentTracker: ``(frames uint8 T H W 3, first_mask int H W) -> uint8 T H W``; adaptation (pointer only):
+    `vidcolor.adapt.Adaptation` with the model's color bins `centroids`."""
     if method == "pointer":
+        from vidcolor.adapt import NONE
         from vidcolor.tasks.segments import PointerSegmentTracker
 
-        return PointerSegmentTracker(embedder, propagator, progress=progress)
+        return PointerSegmentTracker(embedder, propagator, progress=progress, adaptation=adaptation or NONE,
+                                     centroids=centroids)
     if method == "identity":
         from vidcolor.baselines.identity import IdentitySegmentTracker
 
@@ -37,12 +41,15 @@ def segment_tracker(method: str, propagator=None, embedder=None, flow: dict | No
 
 
 def keypoint_tracker(method: str, propagator=None, embedder=None, keypoints: dict[str, Any] | None = None,
-                     flow: dict | None = None):
+                     flow: dict | None = None, adaptation=None, centroids=None):
     """A KeypointTracker: ``(frames uint8 T H W 3, keypoints0 J 2 (x, y), visible0 bool J) -> float T J 2``."""
     from vidcolor.tasks import keypoints as kp
 
     if method == "pointer":
-        return kp.PointerKeypointTracker(embedder, propagator, **(keypoints or {}))
+        from vidcolor.adapt import NONE
+
+        return kp.PointerKeypointTracker(embedder, propagator, **(keypoints or {}), adaptation=adaptation or NONE,
+                                         centroids=centroids)
     if method == "identity":
         from vidcolor.baselines.identity import IdentityKeypointTracker
 

@@ -176,12 +176,14 @@ def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: floa
 def track_video(tracker, opened: OpenedVideo, out, max_frames: int | None = None, names: list[str] | None = None,
                 times: dict[str, float] | None = None, progress: bool = False, desc: str = "frames",
                 folder_fps: float = 30.0) -> int:
-    """Track one opened video with a streaming tracker (``tracker.stream(frames, mask, num_frames, times)``) and
+    """Track one opened video with a streaming tracker (``tracker.stream(frames, mask, num_frames, times, reread)``,
+    reread: a fresh pass over the video for an adaptation that reads ahead) and
     write its outputs into `out` (see `write_tracked`). times (optional) gets seconds per stage: decode, input,
     upsample, write (the tracker's own stages as it reports them). Returns the number of frames."""
     times = {} if times is None else times
     frames = timed(iter_video(opened.video, folder_fps, max_frames), times, "decode")    # each H W 3
-    pairs = tracker.stream(frames, opened.mask, num_frames=opened.num_frames, times=times)
+    pairs = tracker.stream(frames, opened.mask, num_frames=opened.num_frames, times=times,
+                           reread=lambda: iter_video(opened.video, folder_fps, max_frames))
     return write_tracked(pairs, out, opened.fps, opened.num_frames, names, times, progress, desc)
 
 

@@ -1,0 +1,6 @@
+# adapt=both: conf/adapt/none.yaml holds every field and what it means.
+defaults:
+  - none
+  - _self_
+
+kind: both
