@@ -23,7 +23,8 @@ from vidcolor.errors import InputError
 
 log = logging.getLogger(__name__)
 
-HEADLINE = ("J&F-Mean", "J-Mean", "F-Mean", "pck@0.1", "pck@0.2", "pck@0.3", "pck@0.4", "pck@0.5", "odds_ratio")
+HEADLINE = ("J&F-Mean", "J-Mean", "F-Mean", "pck@0.1", "pck@0.2", "pck@0.3", "pck@0.4", "pck@0.5", "odds_ratio",
+            "seconds_per_video", "adapt_seconds_per_video")
 
 
 def headline(scores: dict) -> dict:

@@ -99,7 +99,7 @@ def evaluate_tracker(
     """Run `tracker`, score it, and write into `out_dir`: results/ (PNGs), metrics.json, j_over_time.png,
     j_per_attribute.png (when a db_info_davis2016.yml is found: `db_info`, or `<root>/db_info_davis2016.yml`),
     overlays/<seq>.png strips (first, middle, last frames). Returns the score dict (with "timing", `run_tracker`'s
-    seconds per sequence)."""
+    seconds per sequence; "seconds_per_video" their mean, and "adapt_seconds_per_video" of the adaptation)."""
     from vidcolor.viz.overlay import write_strip
     from vidcolor.viz.plots import plot_over_time, plot_per_attribute
 
@@ -111,6 +111,9 @@ def evaluate_tracker(
     scores = score_results(root, results_dir, sequences, progress)
     scores["method"] = method
     scores["timing"] = timing
+    scores["seconds_per_video"] = float(np.mean([t["seconds"] for t in timing.values()])) if timing else 0.0
+    if any("adapt_seconds" in t for t in timing.values()):
+        scores["adapt_seconds_per_video"] = float(np.mean([t.get("adapt_seconds", 0.0) for t in timing.values()]))
     write_strict_json(out_dir / "metrics.json", scores)
     plot_over_time({method: scores}, out_dir / "j_over_time.png")
     db_info = Path(db_info) if db_info else root.root / "db_info_davis2016.yml"
