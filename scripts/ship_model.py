@@ -6,7 +6,9 @@ model card and its inference preset) as the shipped model, atomically:
 
 --preset NAME stores conf/propagator/NAME.yaml as composed by Hydra (its defaults chain), with --preset-overrides
 KEY=VALUE ... on it: `vidcolor eval` / `track` / `track-points` / `colorize` run the model with it unless the
-command line gives propagator= or propagator.KEY= (vidcolor.presets). Without --preset the source's stored preset,
+command line gives propagator= or propagator.KEY= (vidcolor.presets). --adapt KIND [--adapt-overrides KEY=VALUE ...]
+stores conf/adapt/KIND.yaml with it: the model then adapts to each video by default (adapt=none turns it off).
+Without --preset the source's stored preset,
 if any, is kept. --metadata-only re-tags a checkpoint as it is (every key and the state dict untouched), e.g. the
 shipped model in place:
 
@@ -23,7 +25,7 @@ from pathlib import Path
 
 from vidcolor.checkpoint import inference_preset, load_checkpoint, read_checkpoint, rewrite_metadata, slim_checkpoint
 from vidcolor.errors import InputError, VidcolorError
-from vidcolor.presets import compose_preset
+from vidcolor.presets import compose_adaptation, compose_preset
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -34,6 +36,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument("--preset", help="a conf/propagator preset name stored as the model's inference setting")
     ap.add_argument("--preset-overrides", nargs="+", default=[], metavar="KEY=VALUE",
                     help="propagator overrides on --preset (e.g. temperature=0.1)")
+    ap.add_argument("--adapt", help="a conf/adapt option stored with --preset: the model's default test-time adaptation")
+    ap.add_argument("--adapt-overrides", nargs="+", default=[], metavar="KEY=VALUE",
+                    help="adaptation fields changed on --adapt (e.g. steps=50)")
     ap.add_argument("--metadata-only", action="store_true",
                     help="keep the checkpoint as it is and set only its card / preset (no re-slimming)")
     return ap.parse_args(argv)
@@ -44,8 +49,11 @@ def main(argv=None) -> int:
     try:
         if args.preset_overrides and not args.preset:
             raise InputError("--preset-overrides needs --preset NAME (the conf/propagator preset they change)")
+        if (args.adapt or args.adapt_overrides) and not args.preset:
+            raise InputError("--adapt needs --preset NAME (the adaptation is stored in the inference preset)")
         card = json.loads(Path(args.card).read_text()) if args.card else None
-        preset = compose_preset(args.preset, args.preset_overrides) if args.preset else None
+        adapt = compose_adaptation(args.adapt, args.adapt_overrides) if args.adapt else None
+        preset = compose_preset(args.preset, args.preset_overrides, adapt) if args.preset else None
         write = rewrite_metadata if args.metadata_only else slim_checkpoint
         out = write(args.ckpt, args.out, card=card, preset=preset)
         loaded = load_checkpoint(out)

@@ -193,3 +193,24 @@ def test_api_adapts_a_copy_and_shows_progress(capsys):
     assert np.array_equal(model.track(frames, mask, adapt="none"), plain)
     with pytest.raises(InputError, match="adapt"):
         model.track(frames, mask, adapt=3)
+
+
+def test_a_stored_adaptation_is_the_default_and_the_command_line_wins(tmp_path):
+    from test_preset import compose, ship_model, tiny_checkpoint
+
+    from vidcolor.api import Model
+
+    src = tiny_checkpoint(tmp_path / "src.ckpt")
+    shipped = tmp_path / "adapting.ckpt"
+    assert ship_model(src, shipped, "--preset", "cpu_track", "--adapt", "first_mask", "--adapt-overrides",
+                      "steps=7") == 0
+    stored = Model.from_config(compose("track", [f"ckpt={shipped}", "video=x"]), [])
+    assert (stored.adaptation.kind, stored.adaptation.steps) == ("first_mask", 7)
+    off = Model.from_config(compose("track", [f"ckpt={shipped}", "video=x", "adapt=none"]), ["adapt=none"])
+    assert not off.adaptation.active
+    keyed = ["adapt.steps=3"]
+    on_top = Model.from_config(compose("track", [f"ckpt={shipped}", "video=x", *keyed]), keyed)
+    assert (on_top.adaptation.kind, on_top.adaptation.steps) == ("first_mask", 3)
+    plain = Model.from_config(compose("track", [f"ckpt={src}", "video=x"]), [])
+    assert plain.adaptation.kind == "none"
+    assert ship_model(src, tmp_path / "bad.ckpt", "--adapt", "first_mask") == 2          # needs --preset

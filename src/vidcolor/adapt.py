@@ -44,7 +44,6 @@ import cv2
 import numpy as np
 import torch
 import torch.nn.functional as F
-from omegaconf import OmegaConf
 
 from vidcolor.data.bins import fit_colors_from_frames
 from vidcolor.data.color import rgb_to_lab
@@ -395,18 +394,5 @@ def _first(frames: Iterable[np.ndarray], n: int) -> list[np.ndarray]:
     return out
 
 
-def adaptation_fields(cfg) -> dict:
-    """The `Adaptation` fields of a command config's ``adapt`` node (absent: none)."""
-    if cfg is None or "adapt" not in cfg or cfg.adapt is None:
-        return {}
-    values = OmegaConf.to_container(cfg.adapt, resolve=True)
-    return {k: v for k, v in values.items() if k != "_target_"}
-
-
-def from_config(cfg) -> Adaptation:
-    """The `Adaptation` of a command config (conf/adapt/<kind>.yaml); none when it has no ``adapt``."""
-    return as_adaptation(adaptation_fields(cfg) or None)
-
-
 __all__: Sequence[str] = ("Adaptation", "Adapted", "adapt_embedder", "adapt_stream", "as_adaptation",
-                          "first_mask_pair", "from_config")
+                          "first_mask_pair")

@@ -148,14 +148,17 @@ class Model:
     def from_config(cls, cfg: DictConfig, overrides: Sequence[str] | None = None) -> Model:
         """The model of a command config (conf/track.yaml, track_points.yaml, colorize.yaml, ...): its ``embedder``
         group and short keys (``ckpt=``, ``device=``), and the propagator `vidcolor.presets.build_propagator`
-        chooses (overrides None: the running Hydra job's command line), and the config's ``adapt`` group."""
-        from vidcolor import adapt
+        chooses (overrides None: the running Hydra job's command line), and the adaptation
+        `vidcolor.presets.adapt_config` chooses (the command line's ``adapt``, else the model's stored one, else
+        none)."""
+        from vidcolor.adapt import as_adaptation
         from vidcolor.embedders import from_config
-        from vidcolor.presets import build_propagator
+        from vidcolor.presets import adapt_config, build_propagator
 
         loaded = from_config(cfg)                                   # the model file read once: weights and preset
         propagator, chosen = build_propagator(cfg, overrides, (loaded.preset, loaded.source))
-        return cls(loaded.net, propagator, loaded.centroids, chosen.describe(), chosen, adapt.from_config(cfg))
+        fields, _ = adapt_config(cfg, overrides, (loaded.preset, loaded.source))
+        return cls(loaded.net, propagator, loaded.centroids, chosen.describe(), chosen, as_adaptation(fields))
 
     def __repr__(self) -> str:
         return f"Model({type(self.embedder).__name__}, propagator={self.preset or self.propagator!r})"
@@ -193,14 +196,15 @@ class Model:
     # -- masks ------------------------------------------------------------------------------------------------------
 
     def segment_tracker(self, propagator: PropagatorLike = None, progress: bool = False,
-                        adapt: AdaptLike = None) -> PointerSegmentTracker:
+                        adapt: AdaptLike = None, adapt_progress: bool | None = None) -> PointerSegmentTracker:
         """The SegmentTracker behind `track` / `stream` (`vidcolor.tasks.segments.PointerSegmentTracker`):
         ``tracker(frames uint8 T H W 3, first_mask int H W) -> uint8 T H W`` and ``tracker.stream(frames,
-        first_mask)`` yielding ``(frame, mask)`` pairs."""
+        first_mask)`` yielding ``(frame, mask)`` pairs; adapt_progress: the adaptation's bar (None: as progress)."""
         from vidcolor.tasks.segments import PointerSegmentTracker
 
         return PointerSegmentTracker(self.embedder, self.resolve_propagator(propagator), progress=progress,
-                                     adaptation=self.resolve_adaptation(adapt), centroids=self.centroids)
+                                     adaptation=self.resolve_adaptation(adapt), centroids=self.centroids,
+                                     adapt_progress=adapt_progress)
 
     def stream(self, video: VideoLike, first_mask: MaskLike, *, propagator: PropagatorLike = None,
                max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
@@ -235,8 +239,8 @@ class Model:
 
         out = writable_dir(out)
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
-        videos.track_video(self.segment_tracker(propagator, adapt=adapt), opened, out, max_frames,
-                           progress=progress, folder_fps=folder_fps)
+        tracker = self.segment_tracker(propagator, adapt=adapt, adapt_progress=progress)
+        videos.track_video(tracker, opened, out, max_frames, progress=progress, folder_fps=folder_fps)
         return out
 
     # -- points -----------------------------------------------------------------------------------------------------

@@ -76,7 +76,9 @@ def is_plain(value) -> bool:
 
 def check_preset(preset, source: str) -> dict:
     """`preset` as a plain dict if it is a well-formed inference preset (a name; `Propagator` arguments of plain
-    values that build a Propagator; optional overrides, a list of str), else one InputError naming `source`."""
+    values that build a Propagator; optional overrides, a list of str; optional ``adapt``: `vidcolor.adapt.Adaptation`
+    fields of plain values that build one), else one InputError naming `source`."""
+    from vidcolor.adapt import Adaptation
     from vidcolor.propagate import Propagator
 
     if not (isinstance(preset, dict) and isinstance(preset.get("name"), str) and preset["name"]
@@ -97,15 +99,27 @@ def check_preset(preset, source: str) -> dict:
     except (InputError, TypeError, ValueError) as err:
         first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({first}); {PRESET_FIX}") from err
-    return {"name": name, "propagator": values, **({"overrides": list(overrides)} if overrides else {})}
+    adapt = preset.get("adapt")
+    if adapt is not None:
+        known = {f.name for f in fields(Adaptation)}
+        if not isinstance(adapt, dict) or any(k not in known or not is_plain(v) for k, v in adapt.items()):
+            raise InputError(f"{source}: the stored inference preset {name!r} has an adapt entry that is not a "
+                             f"mapping of plain Adaptation fields ({', '.join(sorted(known))}); {PRESET_FIX}")
+        try:
+            Adaptation(**adapt)
+        except InputError as err:
+            raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({err}); {PRESET_FIX}") from err
+    return {"name": name, "propagator": values, **({"overrides": list(overrides)} if overrides else {}),
+            **({"adapt": dict(adapt)} if adapt is not None else {})}
 
 
-def make_preset(name: str, values: dict, overrides=()) -> dict:
-    """The stored form of an inference preset: `name`, the propagator config `values` without ``_target_``, and the
-    `overrides` applied to the named preset (checked by `check_preset`)."""
+def make_preset(name: str, values: dict, overrides=(), adapt: dict | None = None) -> dict:
+    """The stored form of an inference preset: `name`, the propagator config `values` without ``_target_``, the
+    `overrides` applied to the named preset, and the test-time adaptation `adapt` (Adaptation fields) when the
+    model adapts to each video by default (checked by `check_preset`)."""
     plain = {str(k): v for k, v in values.items() if k != "_target_"}
-    return check_preset({"name": str(name), "propagator": plain, "overrides": [str(o) for o in overrides]},
-                        f"preset {name}")
+    return check_preset({"name": str(name), "propagator": plain, "overrides": [str(o) for o in overrides],
+                         **({"adapt": dict(adapt)} if adapt else {})}, f"preset {name}")
 
 
 def inference_preset(ckpt: dict, source: str | os.PathLike = "checkpoint") -> dict | None:

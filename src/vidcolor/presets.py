@@ -63,15 +63,16 @@ def command_line_overrides(cfg: DictConfig | None = None) -> list[str]:
     return [str(o) for o in task] if task is not None else []
 
 
-def split_overrides(overrides: Sequence[str]) -> tuple[str | None, list]:
-    """(the ``propagator=NAME`` group choice or None, the ``propagator.KEY`` overrides as Hydra `Override`s)."""
+def split_overrides(overrides: Sequence[str], group: str = GROUP) -> tuple[str | None, list]:
+    """(the ``<group>=NAME`` choice or None, the ``<group>.KEY`` overrides as Hydra `Override`s); group: propagator
+    or adapt."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     choice, keys = None, []
     for o in OverridesParser.create().parse_overrides([str(o) for o in overrides]):
-        if o.key_or_group == GROUP and not o.is_delete():
+        if o.key_or_group == group and not o.is_delete():
             choice = str(o.value())
-        elif o.key_or_group.startswith(GROUP + "."):
+        elif o.key_or_group.startswith(group + "."):
             keys.append(o)
     return choice, keys
 
@@ -95,16 +96,16 @@ def stored_preset(cfg: DictConfig) -> tuple[dict | None, str | None]:
     return embedders.stored_preset(embedders.resolve(cfg))
 
 
-def apply_key_overrides(values: dict, keys: list, cfg: DictConfig) -> dict:
-    """`values` with each ``propagator.KEY`` override of `keys` applied: its value as composed in `cfg`
+def apply_key_overrides(values: dict, keys: list, cfg: DictConfig, group: str = GROUP) -> dict:
+    """`values` with each ``<group>.KEY`` override of `keys` applied: its value as composed in `cfg`
     (``~KEY``: removed)."""
     conf = OmegaConf.create(values)
     for o in keys:
-        rel = o.key_or_group[len(GROUP) + 1:]
+        rel = o.key_or_group[len(group) + 1:]
         if o.is_delete():
             conf.pop(rel, None)
         else:
-            OmegaConf.update(conf, rel, OmegaConf.select(cfg[GROUP], rel), merge=False, force_add=True)
+            OmegaConf.update(conf, rel, OmegaConf.select(cfg[group], rel), merge=False, force_add=True)
     return OmegaConf.to_container(conf, resolve=True)
 
 
@@ -129,6 +130,25 @@ def propagator_config(cfg: DictConfig, overrides: Sequence[str] | None = None,
     return Chosen(values, name, f"stored in the model {source}{extra}")
 
 
+def adapt_config(cfg: DictConfig, overrides: Sequence[str] | None = None,
+                 stored: tuple[dict | None, str | None] | None = None) -> tuple[dict, str]:
+    """(the `vidcolor.adapt.Adaptation` fields a command runs with, where they come from), by the propagator's
+    precedence: ``adapt=NAME`` on the command line: as composed; else the adaptation stored in the model's preset
+    (``preset["adapt"]``) with the command line's ``adapt.KEY=VALUE`` on it; else the config's own ``adapt`` group
+    (``none`` by default) with its overrides. A config without an ``adapt`` node: none."""
+    if "adapt" not in cfg or cfg.adapt is None:
+        return {"kind": "none"}, "the config has no adapt group"
+    overrides = command_line_overrides(cfg) if overrides is None else list(overrides)
+    choice, keys = split_overrides(overrides, "adapt")
+    composed = OmegaConf.to_container(cfg.adapt, resolve=True)
+    if choice is not None:
+        return composed, "from the command line"
+    preset, source = stored_preset(cfg) if stored is None else stored
+    if preset is None or not preset.get("adapt"):
+        return composed, "the config's default"
+    return apply_key_overrides(dict(preset["adapt"]), keys, cfg, "adapt"), f"stored in the model {source}"
+
+
 def build_propagator(cfg: DictConfig, overrides: Sequence[str] | None = None,
                      stored: tuple[dict | None, str | None] | None = None):
     """(the `Propagator` of `propagator_config`, its `Chosen`), with one log line saying which and why."""
@@ -139,9 +159,30 @@ def build_propagator(cfg: DictConfig, overrides: Sequence[str] | None = None,
     return instantiate(chosen.config), chosen
 
 
-def compose_preset(name: str, overrides: Sequence[str] = ()) -> dict:
+def compose_adaptation(name: str, overrides: Sequence[str] = ()) -> dict:
+    """The `vidcolor.adapt.Adaptation` fields of conf/adapt/NAME.yaml composed by Hydra with `overrides`
+    (``KEY=VALUE``; ``adapt.`` optional), checked."""
+    from hydra import compose, initialize_config_dir
+    from hydra.errors import HydraException
+
+    from vidcolor.adapt import Adaptation
+    from vidcolor.cli import CONF_DIR
+
+    keys = [o if str(o).startswith("adapt.") else f"adapt.{o}" for o in map(str, overrides)]
+    try:
+        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+            values = OmegaConf.to_container(compose(overrides=[f"+adapt={name}", *keys]).adapt, resolve=True)
+    except HydraException as err:
+        first = str(err).strip().splitlines()[0]
+        raise InputError(f"conf/adapt/{name}.yaml: cannot compose it with {list(overrides)} ({first})") from err
+    Adaptation(**values)
+    return values
+
+
+def compose_preset(name: str, overrides: Sequence[str] = (), adapt: dict | None = None) -> dict:
     """The stored form (`vidcolor.checkpoint.make_preset`) of conf/propagator/NAME.yaml composed by Hydra (its
-    ``defaults`` chain) with `overrides` (``KEY=VALUE``, ``+KEY=VALUE``, ``~KEY``; ``propagator.`` optional)."""
+    ``defaults`` chain) with `overrides` (``KEY=VALUE``, ``+KEY=VALUE``, ``~KEY``; ``propagator.`` optional), and
+    the `adapt` fields (`vidcolor.adapt.Adaptation`) the model adapts with by default, if any."""
     from hydra import compose, initialize_config_dir
     from hydra.errors import HydraException
 
@@ -160,4 +201,4 @@ def compose_preset(name: str, overrides: Sequence[str] = ()) -> dict:
     except HydraException as err:
         first = str(err).strip().splitlines()[0]
         raise InputError(f"conf/{GROUP}/{name}.yaml: cannot compose the preset with {rel} ({first})") from err
-    return make_preset(name, OmegaConf.to_container(values, resolve=True), rel)
+    return make_preset(name, OmegaConf.to_container(values, resolve=True), rel, adapt)

@@ -75,7 +75,8 @@ def run(cfg: DictConfig) -> dict:
             from vidcolor.evaluation.davis import evaluate_tracker
 
             tracker = trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow),
-                                               adaptation=adaptation, centroids=centroids)
+                                               adaptation=adaptation, centroids=centroids,
+                                               adapt_progress=bool(cfg.progress))
             scores = evaluate_tracker(tracker, cfg.davis.root, summary["davis_sequences"]["names"], out / "davis",
                                       method=cfg.name, db_info=cfg.davis.db_info, overlays=cfg.davis.overlays,
                                       progress=cfg.progress)

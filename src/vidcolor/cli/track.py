@@ -32,7 +32,7 @@ def build_tracker(cfg: DictConfig, overrides: list[str] | None = None):
     from vidcolor.tasks import trackers
 
     if cfg.method == "pointer":
-        return Model.from_config(cfg, overrides).segment_tracker()
+        return Model.from_config(cfg, overrides).segment_tracker(adapt_progress=True)  # "adapting 40/100"
     return trackers.segment_tracker(cfg.method, flow=OmegaConf.to_container(cfg.flow))
 
 

@@ -33,12 +33,14 @@ class PointerSegmentTracker:
 
     adaptation: a step before each video (`vidcolor.adapt`): a copy of the embedder trained on that video (with the
     model's color bins `centroids`) tracks it; the loaded embedder is never changed. `last_adapted` holds what
-    the last video's adaptation did (None when off)."""
+    the last video's adaptation did (None when off); adapt_progress: show the adaptation's bar ("adapting 40/100";
+    None: as `progress`)."""
 
     def __init__(self, embedder, propagator: Propagator, progress: bool = False, adaptation: Adaptation = NONE,
-                 centroids=None):
+                 centroids=None, adapt_progress: bool | None = None):
         self.embedder, self.propagator, self.progress = embedder, propagator, progress
         self.adaptation, self.centroids = adaptation, centroids
+        self.adapt_progress = progress if adapt_progress is None else adapt_progress
         self.last_adapted = None
 
     def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
@@ -82,7 +84,8 @@ class PointerSegmentTracker:
         labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects), grid_hw)             # K h w
         t0 = time.perf_counter()
         embedder, frames, self.last_adapted = adapt_stream(self.embedder, self.adaptation, frame0, frames, labels0,
-                                                           self.propagator, self.centroids, reread, self.progress)
+                                                           self.propagator, self.centroids, reread,
+                                                           self.adapt_progress)
         if self.last_adapted is not None:
             times["adapt"] = times.get("adapt", 0.0) + time.perf_counter() - t0
         rest = (to_gray(frame)[0] for frame in frames)

@@ -20,7 +20,7 @@ METHODS = ("pointer", "identity", "flow")
 
 
 def segment_tracker(method: str, propagator=None, embedder=None, flow: dict | None = None, progress: bool = False,
-                    adaptation=None, centroids=None):
+                    adaptation=None, centroids=None, adapt_progress: bool | None = None):
     """A SegmentTracker: ``(frames uint8 T H W 3, first_mask int H W) -> uint8 T H W``; adaptation (pointer only):
     `vidcolor.adapt.Adaptation` with the model's color bins `centroids`."""
     if method == "pointer":
@@ -28,7 +28,7 @@ def segment_tracker(method: str, propagator=None, embedder=None, flow: dict | No
         from vidcolor.tasks.segments import PointerSegmentTracker
 
         return PointerSegmentTracker(embedder, propagator, progress=progress, adaptation=adaptation or NONE,
-                                     centroids=centroids)
+                                     centroids=centroids, adapt_progress=adapt_progress)
     if method == "identity":
         from vidcolor.baselines.identity import IdentitySegmentTracker
 
