@@ -104,10 +104,11 @@ def test_bad_input_is_a_message(handlers, tmp_path):
         handlers.check(video, "paint", {"background": None, "layers": [], "composite": None}, None)
     (upload / "broken.ckpt").write_bytes(b"this is not a checkpoint")
     args = (video, "annotation", None, None, "checkpoint or export", None, str(upload / "broken.ckpt"),
-            engine.STORED_PRESET, 3, request())
+            engine.STORED_PRESET, 3, engine.MODEL_ADAPT, request())
     with pytest.raises(gr.Error, match="broken.ckpt"):
         handlers.run(*args, progress=lambda *a, **k: None)
-    too_long = (video, "annotation", None, None, "shipped model", None, None, engine.STORED_PRESET, 0, request())
+    too_long = (video, "annotation", None, None, "shipped model", None, None, engine.STORED_PRESET, 0,
+                engine.MODEL_ADAPT, request())
     with pytest.raises(gr.Error, match="50 frames to track, more than this app's limit of 40"):
         handlers.config.max_frames = 40
         handlers.run(*too_long, progress=lambda *a, **k: None)
@@ -117,7 +118,7 @@ def test_points_as_track_points_writes_them(handlers, davis_root, tmp_path):
     video = opened(handlers)
     points = [(400.0, 200.0), (500.5, 150.25)]
     status, overlay, strip, _, _, csv_path, _ = handlers.run_points(
-        video, points, "identity baseline", None, None, engine.STORED_PRESET, 3, request(),
+        video, points, "identity baseline", None, None, engine.STORED_PRESET, 3, engine.MODEL_ADAPT, request(),
         progress=lambda *a, **k: None)
     assert "Tracked 2 point(s)" in status and Path(overlay).is_file() and Path(strip).is_file()
     points_file = Path(csv_path).parents[1] / "points0.csv"
@@ -289,7 +290,10 @@ def test_settings_are_the_command_line():
     assert engine.Settings("checkpoint or export", ckpt="/a b/it's.ckpt").overrides() == ["ckpt='/a b/it\\'s.ckpt'"]
     cfg = engine.compose("track", ["video='/x y/v,1.mp4'", *engine.Settings("flow baseline").overrides()])
     assert cfg.video == "/x y/v,1.mp4" and cfg.method == "flow"
+    assert engine.Settings(adapt="first_mask").overrides() == ["adapt=first_mask"]
+    assert engine.compose("track", ["video=v.mp4", *engine.Settings(adapt="both").overrides()]).adapt.kind == "both"
     for bad, match in ((engine.Settings("magic"), "unknown embedder"), (engine.Settings(preset="fast"), "preset"),
-                       (engine.Settings("checkpoint or export"), "choose a checkpoint")):
+                       (engine.Settings("checkpoint or export"), "choose a checkpoint"),
+                       (engine.Settings(adapt="everything"), "unknown adaptation")):
         with pytest.raises(InputError, match=match):
             bad.overrides()

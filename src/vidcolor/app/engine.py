@@ -31,6 +31,8 @@ EMBEDDERS = {  # what the page offers -> the command-line overrides it stands fo
     "identity baseline": ["method=identity"],
 }
 STORED_PRESET = "the model's stored preset"
+MODEL_ADAPT = "the model's default"
+ADAPT_KINDS = ("none", "colorize", "first_mask", "both")  # conf/adapt/: test-time adaptation to the video
 
 Progress = Callable[[int, int | None], None]  # (frames done, frames in all or None); may raise to stop the job
 
@@ -38,12 +40,14 @@ Progress = Callable[[int, int | None], None]  # (frames done, frames in all or N
 @dataclass(frozen=True)
 class Settings:
     """What the page chose: the embedder (a key of EMBEDDERS, with `ckpt` for "checkpoint or export"), the
-    propagator preset (STORED_PRESET or a conf/propagator name) and how many frames (None: all)."""
+    propagator preset (STORED_PRESET or a conf/propagator name), how many frames (None: all) and the test-time
+    adaptation (MODEL_ADAPT or a conf/adapt name)."""
 
     embedder: str = "shipped model"
     ckpt: str | None = None
     preset: str = STORED_PRESET
     max_frames: int | None = None
+    adapt: str = MODEL_ADAPT
 
     def overrides(self) -> list[str]:
         """The command line these settings stand for (without video=, mask=, points=, out=)."""
@@ -60,6 +64,10 @@ class Settings:
             said = [*said, f"propagator={self.preset}"]
         if self.max_frames:
             said = [*said, f"max_frames={int(self.max_frames)}"]
+        if self.adapt != MODEL_ADAPT:
+            if self.adapt not in ADAPT_KINDS:
+                raise InputError(f"unknown adaptation {self.adapt!r}; choose one of {', '.join(ADAPT_KINDS)}")
+            said = [*said, f"adapt={self.adapt}"]
         return said
 
 

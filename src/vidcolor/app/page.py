@@ -151,14 +151,14 @@ class Handlers:
         return overlay(engine.first_frame(video["path"]), mask), str(mask_path), marks.describe(mask)
 
     # -- running ----------------------------------------------------------------------------------------------
-    def settings(self, embedder, model, model_upload, preset, frames) -> engine.Settings:
+    def settings(self, embedder, model, model_upload, preset, frames, adapt=engine.MODEL_ADAPT) -> engine.Settings:
         ckpt = None
         if embedder == "checkpoint or export":
             if model_upload is not None:
                 ckpt = str(self.uploaded(model_upload))
             elif model:
                 ckpt = str(files.inside(model, self.config.models))
-        return engine.Settings(embedder, ckpt, preset, int(frames) if frames else None)
+        return engine.Settings(embedder, ckpt, preset, int(frames) if frames else None, adapt or engine.MODEL_ADAPT)
 
     def _job_folder(self) -> Path:
         folder = self.config.work / "jobs" / f"{next(self._jobs):04d}"
@@ -176,7 +176,7 @@ class Handlers:
     def _job(self, video, choices: tuple, request: gr.Request, progress, prepare) -> tuple:
         """The one way a page job runs: its settings checked before any work (a bad choice, a video longer than
         app.max_frames: a message), its own job folder, the queue of one (waiting / starting shown), then its
-        outputs. choices: the (embedder, model, model upload, preset, frames) of the page; prepare(settings,
+        outputs. choices: the (embedder, model, model upload, preset, frames, adapt) of the page; prepare(settings,
         folder) -> (work(check), finish() -> the handler's outputs). A cancelled job answers CANCELLED."""
         if not video:
             raise gr.Error("Open a video first.", print_exception=False)
@@ -194,7 +194,7 @@ class Handlers:
         except VidcolorError as err:
             raise user_error(err) from err
 
-    def run(self, video, mark, editor, mask_file, embedder, model, model_upload, preset, frames,
+    def run(self, video, mark, editor, mask_file, embedder, model, model_upload, preset, frames, adapt,
             request: gr.Request, progress=gr.Progress()):
         def prepare(settings, folder):
             mask_path = self.first_mask(video, mark, editor, mask_file, folder)
@@ -208,7 +208,7 @@ class Handlers:
 
             return work, lambda: self._tracked(video, out, mask_path)
 
-        return self._job(video, (embedder, model, model_upload, preset, frames), request, progress, prepare)
+        return self._job(video, (embedder, model, model_upload, preset, frames, adapt), request, progress, prepare)
 
     @staticmethod
     def _tracked(video, out: Path, mask_path: Path) -> tuple:
@@ -225,7 +225,7 @@ class Handlers:
         return (status, str(out / "overlay.mp4"), str(out / "strip.png"), figures,
                 str(scores.plot) if scores else None, str(archive), str(mask_path))
 
-    def run_points(self, video, points, embedder, model, model_upload, preset, frames, request: gr.Request,
+    def run_points(self, video, points, embedder, model, model_upload, preset, frames, adapt, request: gr.Request,
                    progress=gr.Progress(track_tqdm=True)):
         if video and not points:
             raise gr.Error("Click at least one point on the first frame (mark: points).", print_exception=False)
@@ -238,7 +238,7 @@ class Handlers:
                     lambda: (status, str(out / "overlay.mp4"), str(out / "strip.png"), "", None,
                              str(out / "points.csv"), None))
 
-        return self._job(video, (embedder, model, model_upload, preset, frames), request, progress, prepare)
+        return self._job(video, (embedder, model, model_upload, preset, frames, adapt), request, progress, prepare)
 
     def cancel(self, request: gr.Request):
         return "Cancelling..." if self.runner.cancel(request.session_hash) else "No job of this page is running."
@@ -305,7 +305,10 @@ def build(config: AppConfig) -> gr.Blocks:
                         model = gr.Dropdown(files.list_models(config.models), value=None,
                                             label="checkpoint or export", allow_custom_value=False)
                         model_upload = gr.File(label="or upload a checkpoint", file_types=list(files.MODEL_EXTS))
-                    frames = gr.Number(value=0, precision=0, minimum=0, label="Frames (0: all)", elem_id="frames")
+                    with gr.Row():
+                        frames = gr.Number(value=0, precision=0, minimum=0, label="Frames (0: all)", elem_id="frames")
+                        adapt = gr.Dropdown([engine.MODEL_ADAPT, *engine.ADAPT_KINDS], value=engine.MODEL_ADAPT,
+                                            label="Adapt to the video first (test-time training)", elem_id="adapt")
                     with gr.Row():
                         check_btn = gr.Button("Check mark", elem_id="check")
                         run_btn = gr.Button("Run", variant="primary", elem_id="run")
@@ -332,7 +335,7 @@ def build(config: AppConfig) -> gr.Blocks:
         point_image.select(h.click, [video, points], [points, point_image, points_info])
         clear.click(h.clear_points, video, [points, point_image, points_info])
         check_btn.click(h.check, [video, mark, editor, mask_file], [mark_preview, mask_out, mark_info])
-        choice = [embedder, model, model_upload, preset, frames]
+        choice = [embedder, model, model_upload, preset, frames, adapt]
         results = [status, overlay, strip, figures, j_plot, download, mask_out]
         run_evt = run_btn.click(h.run, [video, mark, editor, mask_file, *choice], results,
                                 concurrency_limit=1, concurrency_id="track")
