@@ -48,3 +48,27 @@ def test_shard_splits_sequences_over_ranks():
     items = list(range(7))
     shards = [rank_share(items, SimpleNamespace(global_rank=r, world_size=3)) for r in range(3)]
     assert sorted(sum(shards, [])) == items and all(len(s) >= 2 for s in shards)
+
+
+def test_davis_validation_adapts_each_sequence_as_the_eval_path_does(davis_root):
+    from vidcolor.adapt import Adaptation
+    from vidcolor.io.davis import DavisRoot
+    from vidcolor.metrics.davis import sequence_jf, summarize
+
+    from vidcolor.checkpoint import load_checkpoint
+    from vidcolor.resources import shipped_model
+
+    def shipped():
+        return load_checkpoint(shipped_model()).net
+
+    prop = Propagator(input_size=(128, 224), temperature=0.05)
+    fields = {"kind": "first_mask", "steps": 3, "lr": 1e-3, "shift_cells": 2, "clips_per_step": 1}
+    cb = DavisValidation(str(davis_root), prop, sequences=["blackswan"], max_frames=5, adapt=fields)
+    figures = cb.evaluate(shipped(), TRAINER)
+    root = DavisRoot(davis_root)
+    frames, masks = root.read_frames("blackswan")[:5], root.read_masks("blackswan")[:5]
+    pred = PointerSegmentTracker(shipped(), prop, adaptation=Adaptation(**fields))(frames, masks[0])
+    j, f = sequence_jf(masks, pred)
+    assert float(figures["val/davis/JF"]) == pytest.approx(summarize({"s_1": (j[0], f[0])})["J&F-Mean"], abs=1e-9)
+    plain = DavisValidation(str(davis_root), prop, sequences=["blackswan"], max_frames=5).evaluate(shipped(), TRAINER)
+    assert 0 < float(figures["val/davis/JF"]) != float(plain["val/davis/JF"])      # the adaptation did something

@@ -14,6 +14,7 @@ davis_val:
   every_n_epochs: 1
   on_start: true           # also score the random init, the no-learning reference of the same run
   propagator: ${propagator}
+  adapt: null              # test-time adaptation per sequence (conf/adapt/ fields, e.g. {kind: first_mask}); null: off
 
 jhmdb_val:
   _target_: vidcolor.lit.callbacks.JhmdbValidation
@@ -25,3 +26,4 @@ jhmdb_val:
   on_start: true
   keypoints: {encode: binary, decode: argmax}
   propagator: ${propagator}
+  adapt: null

@@ -54,8 +54,15 @@ class DataCounts(pl.Callback):
 
 
 class _TrackingValidation(pl.Callback):
-    def __init__(self, propagator, every_n_epochs: int = 1, max_frames: int | None = None, on_start: bool = False):
+    """adapt (None: off): `vidcolor.adapt.Adaptation` fields (conf/adapt/); each rank adapts a copy of the net to
+    each of its own sequences (its `rank_share`) with the run's color bins."""
+
+    def __init__(self, propagator, every_n_epochs: int = 1, max_frames: int | None = None, on_start: bool = False,
+                 adapt: dict | None = None):
+        from vidcolor.adapt import as_adaptation
+
         self.propagator = propagator
+        self.adaptation = as_adaptation(dict(adapt) if adapt else None)
         self.every_n_epochs = every_n_epochs
         self.max_frames = max_frames
         self.on_start = on_start
@@ -113,7 +120,8 @@ class DavisValidation(_TrackingValidation):
         from vidcolor.metrics.davis import DavisJF
         from vidcolor.tasks.segments import PointerSegmentTracker
 
-        tracker = PointerSegmentTracker(net, self.propagator)
+        tracker = PointerSegmentTracker(net, self.propagator, adaptation=self.adaptation,
+                                        centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None))
         metric = DavisJF().to(_metric_device(net))  # a rank with no sequence still joins the DDP gather
         for _, frames, masks, void in rank_share(self._load(), trainer):
             metric.update(masks, np.asarray(tracker(frames, masks[0])), void)
@@ -143,7 +151,8 @@ class JhmdbValidation(_TrackingValidation):
 
         from vidcolor.io.jhmdb import NUM_JOINTS
 
-        tracker = PointerKeypointTracker(net, self.propagator, **self.keypoints)
+        tracker = PointerKeypointTracker(net, self.propagator, **self.keypoints, adaptation=self.adaptation,
+                                         centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None))
         # made before the loop so a rank with no video still joins the DDP reduction
         metric = PCK(num_joints=NUM_JOINTS, protocol=self.protocol).to(_metric_device(net))
         for sample in rank_share(self._load(), trainer):
