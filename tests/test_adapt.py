@@ -214,3 +214,32 @@ def test_a_stored_adaptation_is_the_default_and_the_command_line_wins(tmp_path):
     plain = Model.from_config(compose("track", [f"ckpt={src}", "video=x"]), [])
     assert plain.adaptation.kind == "none"
     assert ship_model(src, tmp_path / "bad.ckpt", "--adapt", "first_mask") == 2          # needs --preset
+
+
+def test_track_command_adapts_shows_progress_and_records_it(tmp_path):
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from synthetic import make_moving_texture_video
+    from vidcolor.io.images import write_label_png
+
+    video, _ = make_moving_texture_video(tmp_path / "v.mp4", num_frames=8)
+    mask = np.zeros((64, 64), np.uint8)
+    mask[8:24, 8:24] = 1
+    write_label_png(tmp_path / "v.png", mask)
+    cmd = [str(Path(sys.executable).with_name("vidcolor")), "track", f"video={tmp_path}", "ckpt=random",
+           "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=16", "propagator.input_size=[64,64]",
+           "adapt=both", "adapt.steps=2", "adapt.clips_per_step=1", "adapt.shift_cells=2", "adapt.clip_stride=1",
+           f"out={tmp_path / 'out'}"]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "adapting" in done.stderr
+    settings = json.loads((tmp_path / "out" / "v" / "done.json").read_text())["settings"]
+    assert settings["adapt"]["kind"] == "both" and settings["adapt"]["steps"] == 2
+    again = subprocess.run(cmd[:-2] + ["adapt=none", f"out={tmp_path / 'out'}"], capture_output=True, text=True,
+                           env=env, timeout=300)
+    assert again.returncode == 2 and "adapt" in again.stderr       # finished with another adaptation: one line
