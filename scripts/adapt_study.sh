@@ -3,6 +3,7 @@
 # choosing set, all 10 sequences) at propagator=cpu_track with the row's adapt overrides, into
 # outputs/study6/<prefix><name>/; rows run in two lanes at once (one per core), 1 torch thread each.
 #   bash scripts/adapt_study.sh CKPT PREFIX 'name1:adapt=first_mask adapt.steps=25' 'name2:adapt=none' ...
+#   (a '--' among the rows: those before it are one lane, those after it the other)
 # then: python scripts/adapt_table.py outputs/study6  (the table and the plot)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,6 +21,11 @@ row() {  # name:overrides
       || echo "$prefix$name: FAILED (see $dir.log)"
 }
 lane() { for r in "$@"; do row "$r"; done; }
-rows=("$@"); a=(); b=()
-for i in "${!rows[@]}"; do if (( i % 2 == 0 )); then a+=("${rows[$i]}"); else b+=("${rows[$i]}"); fi; done
+# a row '--' splits the rows into the two lanes as given; else they alternate
+rows=("$@"); a=(); b=(); split=0
+for r in "${rows[@]}"; do [ "$r" = "--" ] && split=1; done
+for i in "${!rows[@]}"; do
+  r=${rows[$i]}; [ "$r" = "--" ] && { split=2; continue; }
+  if (( split == 2 )) || { (( split == 0 )) && (( i % 2 == 1 )); }; then b+=("$r"); else a+=("$r"); fi
+done
 lane "${a[@]}" & lane "${b[@]+"${b[@]}"}" & wait
