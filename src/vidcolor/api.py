@@ -230,9 +230,11 @@ class Model:
         """Track a video file or frame folder and write what `vidcolor track` writes into `out`, frame by frame:
         ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4`` and
         ``strip.png``. Returns `out`."""
-        from vidcolor.io.atomic import writable_dir
+        from vidcolor.io.atomic import check_apart, writable_dir
         from vidcolor.tasks import videos
 
+        check_apart(out, {"video": video, "first_mask": first_mask if isinstance(first_mask, (str, os.PathLike))
+                          else None})
         out = writable_dir(out)
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
         videos.track_video(self.segment_tracker(propagator, adapt=adapt), opened, out, max_frames,

@@ -162,10 +162,11 @@ def track(settings: Settings, video, mask, out, progress: Progress = lambda done
     streamed frame by frame."""
     from vidcolor.cli.track import build_tracker
     from vidcolor.tasks import videos
-    from vidcolor.io.atomic import writable_dir
+    from vidcolor.io.atomic import check_apart, writable_dir
 
     overrides = command_line("track", settings, video=video, mask=mask, out=out)
     cfg = compose("track", overrides)
+    check_apart(cfg.out, {"video": cfg.video, "mask": cfg.mask})
     out = writable_dir(cfg.out)
     opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames)
     tracker = build_tracker(cfg, overrides)

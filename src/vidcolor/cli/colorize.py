@@ -27,13 +27,14 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor.api import Model
     from vidcolor.data.color import lightness_rgb
     from vidcolor.embedders import describe_config
-    from vidcolor.io.atomic import write_strict_json
+    from vidcolor.io.atomic import check_apart, write_strict_json
     from vidcolor.io.images import write_rgb
     from vidcolor.io.video import read_video_limited, write_video
     from vidcolor.metrics.colorization import score_colorization
     from vidcolor.tasks.colors import reference_indices
     from vidcolor.viz.tiles import strip
 
+    check_apart(cfg.out, {"video": cfg.video})
     torch.manual_seed(int(cfg.random_seed))
     frames, fps = read_video_limited(cfg.video, cfg.folder_fps, cfg.max_frames, cfg.max_side)
     refs = reference_indices(cfg.reference_frames, len(frames), cfg.video)

@@ -21,11 +21,13 @@ def run(cfg: DictConfig) -> Path:
 
     from vidcolor.embedders import from_config
     from vidcolor.inference import embed_video, embedder_input
+    from vidcolor.io.atomic import check_apart
     from vidcolor.io.images import write_rgb
     from vidcolor.io.video import read_video_limited, write_video
     from vidcolor.viz.pca import pca_rgb
     from vidcolor.viz.tiles import side_by_side, strip
 
+    check_apart(cfg.out, {"video": cfg.video})
     torch.manual_seed(int(cfg.random_seed))
     frames, fps = read_video_limited(cfg.video, cfg.folder_fps, cfg.max_frames, cfg.max_side)     # T H W 3
     net = from_config(cfg).net

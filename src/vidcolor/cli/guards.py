@@ -6,7 +6,8 @@ own tracebacks into one line (through `vidcolor.cli.one_line_errors`).
 - `RunDirCheck` (a Hydra callback, conf/hydra/default.yaml): the run folder (``hydra.run.dir``, or
   ``hydra.sweep.dir`` of a multirun) is made and checked writable before Hydra's own mkdir, so that a folder that
   cannot be made (under a file, a name too long, read-only) is one line naming it, exit status 2; a missing
-  mandatory value the folder is made of (``out=???``) is one line naming the key.
+  mandatory value the folder is made of (``out=???``) is one line naming the key; a folder that is, lies inside
+  or holds an input (``video=``, ``mask=``, ``points=``, ``src=``) is one line too (`io.atomic.check_apart`).
 """
 
 # Function-local imports: Hydra's override parser only when an override is checked (the dispatcher calls this before
@@ -57,6 +58,7 @@ def check_overrides(argv: list[str]) -> None:
                          f"value: {fixed[1]}")
 
 
+INPUT_KEYS = ("video", "mask", "points", "src")  # what a run folder must not be, lie inside or hold (check_apart)
 MISSING = re.compile(r"Missing mandatory value: ([\w.]+)")
 
 
@@ -75,7 +77,7 @@ class RunDirCheck(Callback):
         from omegaconf.errors import InterpolationToMissingValueError, MissingMandatoryValue
 
         from vidcolor.cli import one_line_errors
-        from vidcolor.io.atomic import writable_dir
+        from vidcolor.io.atomic import check_apart, writable_dir
 
         with one_line_errors():
             try:
@@ -85,4 +87,7 @@ class RunDirCheck(Callback):
                 name = found.group(1) if found else key
                 raise InputError(f"{name}=??? is required: give {name}=... on the command line") from None
             if folder is not None:
+                inputs = {k: OmegaConf.select(config, k, default=None) for k in INPUT_KEYS}
+                same = "out" in config and str(OmegaConf.select(config, "out", default="")) == str(folder)
+                check_apart(str(folder), inputs, "out" if same else key)   # before Hydra writes .hydra/ there
                 writable_dir(str(folder))

@@ -39,11 +39,12 @@ def build_tracker(cfg: DictConfig, overrides: list[str] | None = None):
 def run(cfg: DictConfig):
     """One video -> `cfg.out` (returns the folder); a folder of videos -> `cfg.out/<name>/` (returns the
     FolderReport: done, skipped, failed)."""
-    from vidcolor.io.atomic import writable_dir
+    from vidcolor.io.atomic import check_apart, writable_dir
     from vidcolor.io.video import frame_limit
     from vidcolor.tasks import videos
 
     frame_limit(cfg.max_frames)  # before the work: max_frames=0 is one line, not "no frames" about each video
+    check_apart(cfg.out, {"video": cfg.video, "mask": cfg.mask})  # out= among the input's files: refused
     out = writable_dir(cfg.out)  # before the work: a read-only or full folder is one line now, not after tracking
     if videos.is_video_folder(cfg.video):
         return run_folder(cfg, out)

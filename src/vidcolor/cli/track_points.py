@@ -20,7 +20,7 @@ def run(cfg: DictConfig, overrides: list[str] | None = None):
     """Track `cfg.points` through `cfg.video` into `cfg.out`; overrides: the command line when `cfg` was composed
     outside a Hydra run of `track-points` (None: the running job's), as `vidcolor.presets.build_propagator` takes."""
     from vidcolor.api import Model
-    from vidcolor.io.atomic import writable_dir
+    from vidcolor.io.atomic import check_apart, writable_dir
     from vidcolor.io.images import write_rgb
     from vidcolor.io.points import check_inside, read_points, write_tracks
     from vidcolor.io.video import read_video, write_video
@@ -28,6 +28,7 @@ def run(cfg: DictConfig, overrides: list[str] | None = None):
     from vidcolor.viz.skeleton import draw_tracks
     from vidcolor.viz.tiles import strip
 
+    check_apart(cfg.out, {"video": cfg.video, "points": cfg.points})
     out = writable_dir(cfg.out)
     names, xy0 = read_points(cfg.points)
     frames, fps = read_video(cfg.video, folder_fps=cfg.folder_fps)  # T H W 3

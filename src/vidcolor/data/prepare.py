@@ -30,7 +30,7 @@ import numpy as np
 
 from vidcolor.data.index import find_videos
 from vidcolor.errors import InputError
-from vidcolor.io.atomic import writable_dir, write_strict_json
+from vidcolor.io.atomic import check_apart, writable_dir, write_strict_json
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoWriter, iter_timed_frames, probe
 
 MANIFEST = "prepare.json"
@@ -178,8 +178,7 @@ def prepare_tree(src_root: str | os.PathLike, out_root: str | os.PathLike, setti
     src_root, out_root = Path(src_root).resolve(), Path(out_root).resolve()
     if not src_root.is_dir():
         raise InputError(f"{src_root}: no such folder; give src=<root> holding <split>/<class>/<video>")
-    if out_root == src_root or src_root in out_root.parents:
-        raise InputError(f"{out_root}: out= must lie outside src= ({src_root})")
+    check_apart(out_root, {"src": src_root})
     jobs = plan(src_root, out_root)
     if not jobs:
         raise InputError(f"{src_root}: no videos found; expected <root>/<split>/<class>/<video>")

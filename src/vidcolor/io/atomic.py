@@ -16,7 +16,7 @@ import os
 import shutil
 from pathlib import Path
 
-from vidcolor.errors import InputError
+from vidcolor.errors import InputError, shown
 
 
 def _write_error(path: Path, err: OSError) -> InputError:
@@ -42,6 +42,41 @@ def _tmp_name(name: str, tag: str, suffix: str = "") -> str:
     if len(name.encode()) > TMP_NAME_MAX - 40:
         name = f"{name[:80]}~{hashlib.sha1(name.encode()).hexdigest()[:10]}"
     return f".{name}.{tag}-{os.getpid()}{suffix}"
+
+
+def _resolved(path) -> Path | None:
+    try:
+        return Path(path).resolve()
+    except (OSError, ValueError, RuntimeError):  # a name too long, a NUL byte, a link loop: the readers say so
+        return None
+
+
+def check_apart(out, inputs: dict, out_key: str = "out") -> None:
+    """Refuse an output folder that is, lies inside or holds one of the `inputs` ({key: path}; None and missing
+    paths pass): its outputs would land among the input's files (a frame folder gaining masks/ and strip.png) or
+    replace them. One InputError naming both, before anything is written."""
+    target = _resolved(out)
+    if target is None:
+        return
+    for key, value in inputs.items():
+        if value is None or not isinstance(value, (str, os.PathLike)) or str(value) in ("", "???"):
+            continue
+        source = _resolved(value)
+        try:
+            if source is None or not source.exists():
+                continue
+        except OSError:
+            continue
+        if target == source:
+            relation = "is"
+        elif source in target.parents:
+            relation = "lies inside"
+        elif target in source.parents:
+            relation = "holds"
+        else:
+            continue
+        raise InputError(f"{out_key}={shown(out)}: the output folder {relation} the input {key}={shown(value)}; "
+                         f"its outputs would mix with or replace the input's files: choose an {out_key}= outside it")
 
 
 def writable_dir(path: str | os.PathLike) -> Path:
