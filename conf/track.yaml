@@ -26,7 +26,8 @@ max_frames: null        # track only the first N frames
 folder_fps: 30.0        # frame rate of a frame folder (for the overlay video)
 out: outputs/track/${now:%Y-%m-%d}_${now:%H-%M-%S}   # the run folder (below): out= needs no writable cwd
 davis_resolution: 480p  # the JPEGImages/<resolution>/ of a DAVIS root given as video=
-overwrite: false        # a folder rerun: true redoes the videos finished with other settings (else it stops, one line)
+overwrite: false        # a folder rerun: true redoes the videos finished with other settings (else it stops, one line);
+                        # one video: true replaces an out/masks/ holding files an earlier track run did not write
 
 hydra:
   run:

@@ -49,3 +49,21 @@ def test_item1_out_over_the_input_is_refused(tmp_path, clip, monkeypatch, capsys
     with pytest.raises(InputError, match=r"the output folder is the input video="):
         vidcolor.load("random").track_to(frames, patch_mask(0), frames)
     assert listing(frames) == before
+
+
+# ---- 2. out/masks/ holding files the project did not write --------------------------------------------------------
+
+def test_item2_masks_folder_of_other_files_is_kept(tmp_path, clip, monkeypatch, capsys):
+    video, mask = clip
+    out = tmp_path / "out"
+    (out / "masks").mkdir(parents=True)
+    (out / "masks" / "my_notes.txt").write_text("mine")
+    write_label_png(out / "masks" / "annotation.png", patch_mask(0))
+    args = ["track", f"video={video}", f"mask={mask}", "method=identity", f"out={out}"]
+    line = error_line(cli(monkeypatch, capsys, *args), "track")
+    assert f"{out / 'masks'}: holds 2 file(s) this command did not write" in line and "overwrite=true" in line
+    assert (out / "masks" / "my_notes.txt").read_text() == "mine"
+    status, _ = cli(monkeypatch, capsys, *args, "overwrite=true")           # asked for: replaced
+    assert status == 0 and len(list((out / "masks").glob("*.png"))) == 6
+    status, _ = cli(monkeypatch, capsys, *args)                             # its own outputs: a rerun replaces them
+    assert status == 0 and not (out / "masks" / "my_notes.txt").exists()

@@ -226,10 +226,12 @@ class Model:
 
     def track_to(self, video: str | os.PathLike, first_mask: MaskLike, out: str | os.PathLike, *,
                  propagator: PropagatorLike = None, max_frames: int | None = None,
-                 folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False, adapt: AdaptLike = None) -> Path:
+                 folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False, adapt: AdaptLike = None,
+                 overwrite: bool = False) -> Path:
         """Track a video file or frame folder and write what `vidcolor track` writes into `out`, frame by frame:
         ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4`` and
-        ``strip.png``. Returns `out`."""
+        ``strip.png``. Returns `out`. An ``out/masks/`` holding files an earlier run did not write is refused
+        (InputError) unless `overwrite`."""
         from vidcolor.io.atomic import check_apart, writable_dir
         from vidcolor.tasks import videos
 
@@ -238,7 +240,7 @@ class Model:
         out = writable_dir(out)
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
         videos.track_video(self.segment_tracker(propagator, adapt=adapt), opened, out, max_frames,
-                           progress=progress, folder_fps=folder_fps)
+                           progress=progress, folder_fps=folder_fps, overwrite=overwrite)
         return out
 
     # -- points -----------------------------------------------------------------------------------------------------

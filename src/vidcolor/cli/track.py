@@ -51,8 +51,10 @@ def run(cfg: DictConfig):
     if cfg.mask is None:
         raise InputError(f"{cfg.video}: give the first frame's mask with mask=PATH (or video=FOLDER of videos)")
     opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames)
+    videos.check_masks_folder(out, bool(cfg.overwrite))  # before the model loads
     tracker = build_tracker(cfg)
-    count = videos.track_video(tracker, opened, out, cfg.max_frames, progress=True, folder_fps=cfg.folder_fps)
+    count = videos.track_video(tracker, opened, out, cfg.max_frames, progress=True, folder_fps=cfg.folder_fps,
+                               overwrite=bool(cfg.overwrite))
     log.info("tracked %d frames of %s -> %s", count, cfg.video, out)
     return out
 

@@ -141,14 +141,34 @@ def timed(items: Iterable, times: dict[str, float], stage: str) -> Iterator:
         yield item
 
 
+def check_masks_folder(out, overwrite: bool = False) -> None:
+    """A track run replaces ``out/masks/`` whole: refuse (one InputError, before any work) a masks/ holding files
+    this command did not write: anything but PNG files, or PNGs without the overlay.mp4 and strip.png an earlier
+    run wrote beside them; `overwrite` replaces it anyway."""
+    out = Path(out)
+    masks = out / "masks"
+    if overwrite or not (masks.exists() or masks.is_symlink()):
+        return
+    entries = sorted(masks.iterdir()) if masks.is_dir() and not masks.is_symlink() else [masks]
+    if not entries:
+        return
+    ours = (masks.is_dir() and all(p.is_file() and p.suffix == ".png" for p in entries)
+            and (out / "overlay.mp4").is_file() and (out / "strip.png").is_file())
+    if not ours:
+        raise InputError(f"{masks}: holds {len(entries)} file(s) this command did not write (e.g. {entries[0].name});"
+                         " a track run replaces masks/ whole: give another out=, or overwrite=true to replace it")
+
+
 def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: float, num_frames: int | None = None,
                   names: list[str] | None = None, times: dict[str, float] | None = None,
-                  progress: bool = False, desc: str = "frames") -> int:
+                  progress: bool = False, desc: str = "frames", overwrite: bool = False) -> int:
     """Consume ``(frame uint8 H W 3, mask uint8 H W)`` pairs as they come: ``out/masks/<name>.png`` (palette PNGs,
     a temporary folder renamed at the end), ``out/overlay.mp4`` (encoded frame by frame), ``out/strip.png``
     (overlays of the first, middle and last frame; the middle is num_frames // 2 when num_frames is known, else
-    the strip shows the first and last). Returns the number of frames. Nothing is held but the strip's tiles."""
+    the strip shows the first and last). Returns the number of frames. Nothing is held but the strip's tiles.
+    A masks/ holding files other than an earlier run's is refused unless `overwrite` (`check_masks_folder`)."""
     out = Path(out)
+    check_masks_folder(out, overwrite)
     times = {} if times is None else times
     want = set(strip_indices(num_frames)) if num_frames else {0}
     tiles: dict[int, np.ndarray] = {}                                            # t -> H W 3 overlay
@@ -175,16 +195,18 @@ def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: floa
 
 def track_video(tracker, opened: OpenedVideo, out, max_frames: int | None = None, names: list[str] | None = None,
                 times: dict[str, float] | None = None, progress: bool = False, desc: str = "frames",
-                folder_fps: float = 30.0) -> int:
+                folder_fps: float = 30.0, overwrite: bool = False) -> int:
     """Track one opened video with a streaming tracker (``tracker.stream(frames, mask, num_frames, times, reread)``,
     reread: a fresh pass over the video for an adaptation that reads ahead) and
-    write its outputs into `out` (see `write_tracked`). times (optional) gets seconds per stage: decode, input,
+    write its outputs into `out` (see `write_tracked`; `overwrite`: replace a masks/ this command did not write,
+    which is checked before any frame is read). times (optional) gets seconds per stage: decode, input,
     upsample, write (the tracker's own stages as it reports them). Returns the number of frames."""
     times = {} if times is None else times
+    check_masks_folder(out, overwrite)
     frames = timed(iter_video(opened.video, folder_fps, max_frames), times, "decode")    # each H W 3
     pairs = tracker.stream(frames, opened.mask, num_frames=opened.num_frames, times=times,
                            reread=lambda: iter_video(opened.video, folder_fps, max_frames))
-    return write_tracked(pairs, out, opened.fps, opened.num_frames, names, times, progress, desc)
+    return write_tracked(pairs, out, opened.fps, opened.num_frames, names, times, progress, desc, overwrite)
 
 
 # ---------------------------------------------------------------------------------------------------------------
