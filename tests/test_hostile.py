@@ -4,11 +4,12 @@ InputError), nothing lost, nothing half-written under a final name."""
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
 
-from test_cli import patch_mask
+from test_cli import compose_track, patch_mask
 from test_rough_edges import clip, cli, error_line, frame_folder  # noqa: F401 (fixture)
 from vidcolor.errors import InputError
 from vidcolor.io.images import write_label_png
@@ -67,3 +68,33 @@ def test_item2_masks_folder_of_other_files_is_kept(tmp_path, clip, monkeypatch, 
     assert status == 0 and len(list((out / "masks").glob("*.png"))) == 6
     status, _ = cli(monkeypatch, capsys, *args)                             # its own outputs: a rerun replaces them
     assert status == 0 and not (out / "masks" / "my_notes.txt").exists()
+
+
+# ---- 3. a folder rerun after another checkpoint was copied onto the same path ------------------------------------
+
+def test_item3_folder_rerun_knows_the_checkpoint_by_content(tmp_path):
+    import shutil
+
+    import torch
+
+    from test_preset import tiny_checkpoint
+    from test_rough_edges import davis_like
+    from vidcolor.cli.track import run
+
+    root, out, ckpt = davis_like(tmp_path / "davis", num_frames=3), tmp_path / "out", tmp_path / "model.ckpt"
+    tiny_checkpoint(tmp_path / "a.ckpt")
+    other = torch.load(tiny_checkpoint(tmp_path / "b.ckpt"), weights_only=True)
+    key = next(k for k in other["state_dict"] if k.endswith("weight"))
+    other["state_dict"][key] = -other["state_dict"][key]                    # another model, the same size
+    torch.save(other, tmp_path / "b.ckpt")
+    shutil.copy(tmp_path / "a.ckpt", ckpt)
+    args = [f"video={root}", f"ckpt={ckpt}", "device=cpu", f"out={out}"]
+    assert run(compose_track(args)).done == ["alpha", "beta"]
+    assert run(compose_track(args)).skipped == ["alpha", "beta"]            # the same model: skipped
+    stat = ckpt.stat()
+    shutil.copy(tmp_path / "b.ckpt", ckpt)
+    os.utime(ckpt, ns=(stat.st_atime_ns, stat.st_mtime_ns))                 # even the same time stamp
+    with pytest.raises(InputError, match=r"alpha/done.json: finished with model_sha256=[0-9a-f]{16}, this run asks "
+                                         r"model_sha256=[0-9a-f]{16}"):
+        run(compose_track(args))
+    assert run(compose_track([*args, "overwrite=true"])).redone == ["alpha", "beta"]

@@ -239,6 +239,48 @@ def describe(spec: dict) -> str:
     return f"{kind} {spec.get('ckpt') or spec.get('path')}"
 
 
+def model_files(spec: dict) -> list[Path]:
+    """The files the embedder of a resolved spec is read from (a checkpoint, an export folder's files, a single
+    exported file, a module's weights); none for random weights without a checkpoint."""
+    kind = spec["kind"]
+    if kind in ("vidcolor", "random"):
+        paths = [spec.get("ckpt")]
+    elif kind == "module":
+        paths = [spec.get("weights")]
+    else:
+        paths = [spec.get("path")]
+    files: list[Path] = []
+    for path in paths:
+        if path in (None, "", "???"):
+            continue
+        path = _export_path(path)
+        if path.is_dir():
+            files += sorted(p for p in path.rglob("*") if p.is_file() and not p.name.startswith("."))
+        elif path.is_file():
+            files.append(path)
+    return files
+
+
+def model_identity(spec: dict) -> str | None:
+    """What the embedder's weights are, by content: the SHA-256 (16 hex digits) of its `model_files`, or None when
+    it reads none. Another model copied onto the same path has another identity (done.json records it)."""
+    import hashlib
+
+    files = model_files(spec)
+    if not files:
+        return None
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(path.name.encode() + b"\0")
+        try:
+            with open(path, "rb") as f:
+                for block in iter(lambda: f.read(1 << 20), b""):
+                    digest.update(block)
+        except OSError as err:
+            raise InputError(f"{path}: cannot read the model ({err.strerror or type(err).__name__})") from err
+    return digest.hexdigest()[:16]
+
+
 def describe_config(cfg) -> str:
     """What embeds for a command config, in one line (summaries): `describe` of its resolved spec."""
     return describe(resolve(cfg))

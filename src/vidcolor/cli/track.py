@@ -62,7 +62,7 @@ def run(cfg: DictConfig):
 def run_folder(cfg: DictConfig, out: Path):
     from tqdm.auto import tqdm
 
-    from vidcolor.embedders import describe_config
+    from vidcolor.embedders import describe_config, model_identity, resolve
     from vidcolor.tasks import videos
 
     if cfg.mask is not None:
@@ -73,6 +73,8 @@ def run_folder(cfg: DictConfig, out: Path):
     settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames, folder_fps=cfg.folder_fps,
                     embedder=describe_config(cfg) if cfg.method == "pointer" else None,
                     propagator=propagator_settings(tracker))
+    if cfg.method == "pointer":  # the weights by content: another model copied onto the same path is another run
+        settings["model_sha256"] = model_identity(resolve(cfg))
     adaptation = getattr(tracker, "adaptation", None)
     if adaptation is not None and adaptation.active:  # recorded only when on: earlier runs' done.json still match
         settings["adapt"] = dataclasses.asdict(adaptation)
