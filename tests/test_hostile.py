@@ -98,3 +98,21 @@ def test_item3_folder_rerun_knows_the_checkpoint_by_content(tmp_path):
                                          r"model_sha256=[0-9a-f]{16}"):
         run(compose_track(args))
     assert run(compose_track([*args, "overwrite=true"])).redone == ["alpha", "beta"]
+
+
+# ---- 4. VIDCOLOR_MODEL set but naming nothing ---------------------------------------------------------------------
+
+def test_item4_vidcolor_model_naming_nothing_is_an_error(tmp_path, clip, monkeypatch, capsys):
+    import vidcolor
+    from vidcolor.errors import CheckpointError
+
+    video, mask = clip
+    for given, what in ((tmp_path / "nowhere", "no such file"), (tmp_path, "a folder that is not an export (no embedder.json)")):
+        monkeypatch.setenv("VIDCOLOR_MODEL", str(given))
+        line = error_line(cli(monkeypatch, capsys, "track", f"video={video}", f"mask={mask}", "device=cpu",
+                              f"out={tmp_path / 'out'}"), "track")
+        assert line == (f"vidcolor track: error: VIDCOLOR_MODEL={given}: {what}; point it at a .ckpt (or a "
+                        "`vidcolor export` folder), or unset it to use the shipped model"), line
+        with pytest.raises(CheckpointError, match=r"^VIDCOLOR_MODEL="):
+            vidcolor.load()
+    assert not (tmp_path / "out" / "masks").exists()

@@ -121,6 +121,11 @@ def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
     """The checkpoint's dict, unpickled as data only (``weights_only=True``: a crafted file cannot run code);
     anything else is one CheckpointError naming the file."""
     path = Path(path)
+    if not path.is_file():
+        from vidcolor.resources import model_locations, shipped_model
+
+        if path in model_locations():  # the shipped model (the default ckpt): $VIDCOLOR_MODEL or every place
+            shipped_model(required=True)
     if path.is_dir():  # not an export folder either (resolved before): say what it holds
         found = sorted([*path.glob("*.ckpt"), *path.glob("checkpoints/*.ckpt")])
         if found:
@@ -130,10 +135,6 @@ def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
                               "a .ckpt written by `vidcolor train` (<run>/checkpoints/last.ckpt) or a folder written "
                               "by `vidcolor export`")
     if not path.is_file():
-        from vidcolor.resources import model_locations, shipped_model
-
-        if path in model_locations():  # the shipped model (the default ckpt): say every place it was looked for
-            shipped_model(required=True)
         raise CheckpointError(f"{path}: checkpoint not found; pass the .ckpt written by `vidcolor train` "
                               "(outputs/<run>/checkpoints/last.ckpt)")
     try:

@@ -53,9 +53,27 @@ def model_locations() -> list[Path]:
     return places
 
 
+EXPORT_MANIFEST = "embedder.json"  # what makes a folder an export (vidcolor.export.MANIFEST)
+
+
 def shipped_model(required: bool = False) -> str:
-    """The shipped checkpoint: the first of `model_locations` that exists. None exists: with ``required`` one
-    `CheckpointError` naming every place looked in; else the last place (the error comes when it is read)."""
+    """The shipped checkpoint: the first of `model_locations` that exists. A set ``$VIDCOLOR_MODEL`` is that
+    place or an error: naming a checkpoint file or an export folder it is used, naming nothing (or a folder that
+    is no export) it is one `CheckpointError` naming the variable (with ``required``; else its value is returned
+    and the error comes when it is read), never a silent fall back to the packaged model. None exists: with
+    ``required`` one `CheckpointError` naming every place looked in; else the last place."""
+    given = os.environ.get(MODEL_ENV)
+    if given:
+        path = Path(given)
+        if path.is_file() or (path / EXPORT_MANIFEST).is_file():
+            return given
+        if required:
+            from vidcolor.errors import CheckpointError
+
+            what = "a folder that is not an export (no embedder.json)" if path.is_dir() else "no such file"
+            raise CheckpointError(f"{MODEL_ENV}={given}: {what}; point it at a .ckpt (or a `vidcolor export` "
+                                  "folder), or unset it to use the shipped model")
+        return given
     places = model_locations()
     for place in places:
         if place.is_file():
