@@ -4,9 +4,11 @@ InputError), nothing lost, nothing half-written under a final name."""
 
 from __future__ import annotations
 
+import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from test_cli import compose_track, patch_mask
@@ -116,3 +118,117 @@ def test_item4_vidcolor_model_naming_nothing_is_an_error(tmp_path, clip, monkeyp
         with pytest.raises(CheckpointError, match=r"^VIDCOLOR_MODEL="):
             vidcolor.load()
     assert not (tmp_path / "out" / "masks").exists()
+
+
+# ---- 5-8. prepare-videos under faults --------------------------------------------------------------------------
+
+def noise_tree(root: Path, count: int = 2) -> Path:
+    """<root>/train/a/vNN.mp4: noise videos (they do not compress: each file is large)."""
+    from vidcolor.io.video import write_video
+
+    rng = np.random.default_rng(0)
+    for i in range(count):
+        write_video(root / "train" / "a" / f"v{i:02d}.mp4", rng.integers(0, 255, (6, 96, 96, 3), np.uint8), 30.0)
+    return root
+
+
+def test_item5_prepare_on_a_full_disk_fails_in_one_line(tmp_path, monkeypatch, capsys):
+    import resource
+    import signal
+
+    src, out = noise_tree(tmp_path / "src"), tmp_path / "out"
+    soft, hard = resource.getrlimit(resource.RLIMIT_FSIZE)
+    handler = signal.signal(signal.SIGXFSZ, signal.SIG_IGN)                 # a write past the limit: EFBIG
+    resource.setrlimit(resource.RLIMIT_FSIZE, (16384, hard))                # a disk that takes 16 KB a file
+    try:
+        result = cli(monkeypatch, capsys, "prepare-videos", f"src={src}", f"out={out}", "workers=1",
+                     "progress=false", f"hydra.run.dir={tmp_path / 'run'}")
+    finally:
+        resource.setrlimit(resource.RLIMIT_FSIZE, (soft, hard))
+        signal.signal(signal.SIGXFSZ, handler)
+    line = error_line(result, "prepare-videos")
+    assert "error: prepared nothing: 2 of 2 videos could not be written: " in line and "cannot write" in line, line
+    assert not list(out.glob("train/a/*.mp4")) and not list(out.glob("train/a/.*"))
+
+
+def test_item6_prepare_workers_die_with_their_parent(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import vidcolor.data.prepare as prepare
+
+    script = ("import os, sys, time, multiprocessing\n"
+              "from concurrent.futures import ProcessPoolExecutor\n"
+              "from vidcolor.data.prepare import die_with_parent\n"
+              "pool = ProcessPoolExecutor(1, mp_context=multiprocessing.get_context('spawn'),"
+              " initializer=die_with_parent, initargs=(os.getpid(),))\n"
+              "print(pool.submit(os.getpid).result(), flush=True)\n"
+              "pool.submit(time.sleep, 60)\n"                               # a worker busy encoding a video
+              "time.sleep(60)\n")
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True, env=env)
+    worker = int(parent.stdout.readline())
+    time.sleep(0.3)
+    parent.send_signal(signal.SIGKILL)                                      # kill -9 of prepare-videos
+    parent.wait()
+
+    def alive(pid: int) -> bool:
+        try:
+            return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] != "Z"
+        except OSError:
+            return False
+
+    deadline = time.monotonic() + 10
+    while alive(worker) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    still = alive(worker)
+    if still:
+        os.kill(worker, signal.SIGKILL)
+    assert not still, "the worker outlived its parent"
+    seen = {}
+
+    class Pool:                                                              # prepare_tree starts its workers so
+        def __init__(self, *args, **kwargs):
+            seen.update(kwargs)
+            raise KeyboardInterrupt
+
+    noise_tree(tmp_path / "src")
+    prepare.ProcessPoolExecutor, real = Pool, prepare.ProcessPoolExecutor
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            prepare.prepare_tree(tmp_path / "src", tmp_path / "out", workers=2, progress=False)
+    finally:
+        prepare.ProcessPoolExecutor = real
+    assert seen["initializer"] is prepare.die_with_parent and seen["initargs"] == (os.getpid(),)
+
+
+def test_item7_prepare_bad_settings_are_one_line_before_any_work(tmp_path, monkeypatch, capsys):
+    src, out = noise_tree(tmp_path / "src", 1), tmp_path / "out"
+    run = [f"src={src}", f"out={out}", "workers=1", "progress=false", f"hydra.run.dir={tmp_path / 'run'}"]
+    for bad, says in (("preset=nosuch", "preset='nosuch': not known; choose one of ultrafast"),
+                      ("tune=nosuch", "tune='nosuch': not known; choose one of film"),
+                      ("crf=99", "crf=99: must be an integer >= 0 and <= 51"),
+                      ("workers=0", "workers=0: must be an integer >= 1 (or null)")):
+        line = error_line(cli(monkeypatch, capsys, "prepare-videos", *run, bad), "prepare-videos")
+        assert line == f"vidcolor prepare-videos: error: {says}" or says in line, line
+        assert not (out / "prepare.json").exists()                          # nothing recorded
+    status, _ = cli(monkeypatch, capsys, "prepare-videos", *run, "preset=ultrafast")   # the corrected rerun
+    assert status == 0 and json.loads((out / "prepare.json").read_text())["settings"]["preset"] == "ultrafast"
+
+
+def test_item8_prepared_videos_without_a_readable_manifest_are_refused(tmp_path):
+    from vidcolor.data.prepare import PrepareSettings, prepare_tree
+
+    src, out = noise_tree(tmp_path / "src", 1), tmp_path / "out"
+    prepare_tree(src, out, PrepareSettings(short_side=32), workers=1, progress=False)
+    for damage in ("deleted", "unreadable"):
+        (out / "prepare.json").unlink(missing_ok=True)
+        if damage == "unreadable":
+            (out / "prepare.json").write_text("{not json")
+        with pytest.raises(InputError, match=rf"prepare.json: {'missing' if damage == 'deleted' else 'unreadable'},"
+                                             r" but .* holds 1 prepared video\(s\) \(e.g. train/a/v00.mp4\)"):
+            prepare_tree(src, out, PrepareSettings(short_side=48), workers=1, progress=False)
+    (out / "train" / "a" / "v00.mp4").unlink()                              # no video left: a new start is fine
+    assert prepare_tree(src, out, PrepareSettings(short_side=48), workers=1, progress=False).done

@@ -18,6 +18,11 @@ class InputError(VidcolorError):
     """A file or argument is missing, unreadable, or of the wrong size/mode."""
 
 
+class WriteError(InputError):
+    """An output cannot be written for a reason of the machine (disk full, permissions, a read-only folder), not
+    of the input: a batch that wrote nothing because of it fails as a whole."""
+
+
 class CheckpointError(VidcolorError):
     """A checkpoint is missing, unreadable or lacks what inference needs."""
 

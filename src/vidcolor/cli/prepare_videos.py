@@ -14,10 +14,13 @@ from vidcolor.cli import hydra_command
 def run(cfg: DictConfig) -> None:
     from vidcolor.data.prepare import PrepareSettings, prepare_tree
 
-    settings = PrepareSettings(short_side=int(cfg.short_side), fps=None if cfg.fps is None else float(cfg.fps),
-                               gop=int(cfg.gop), crf=int(cfg.crf), preset=str(cfg.preset),
-                               tune=None if cfg.tune is None else str(cfg.tune), folder_fps=float(cfg.folder_fps))
-    report = prepare_tree(cfg.src, cfg.out, settings, workers=cfg.workers, progress=bool(cfg.progress))
+    from vidcolor import options
+
+    # the values as given: PrepareSettings checks each (one line naming it) before any work
+    settings = PrepareSettings(short_side=cfg.short_side, fps=cfg.fps, gop=cfg.gop, crf=cfg.crf, preset=cfg.preset,
+                               tune=cfg.tune, folder_fps=cfg.folder_fps)
+    workers = options.integer("workers", cfg.workers, minimum=1, none=True)
+    report = prepare_tree(cfg.src, cfg.out, settings, workers=workers, progress=bool(cfg.progress))
     print(f"prepare-videos: {report.summary()} -> {cfg.out}")
     for src, reason in report.failed:
         print(f"  failed: {src}: {reason}")

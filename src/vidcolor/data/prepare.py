@@ -8,8 +8,11 @@ pixels: the loader's speed on the copy is what a GPU needs (docs/GPU.md).
 Each video is written to a temporary name and renamed when whole (`io.video.VideoWriter`): a rerun skips the
 videos already there and redoes only the rest, and an interrupted run leaves nothing under a final name (the
 temporary files of a killed run are removed by the next). Videos that cannot be read are counted and listed,
-never fatal. ``<out>/prepare.json`` holds the settings (a rerun with other settings into the same folder is
-refused) and, at the end, the report.
+never fatal; a run that prepared nothing because its outputs could not be written (a full disk, permissions) is
+one error. Settings are checked before any work. ``<out>/prepare.json`` holds the settings (a rerun with other
+settings into a folder holding prepared videos is refused, as is one into a folder holding prepared videos but
+no readable prepare.json) and, at the end, the report. Workers die with the process that started them (a killed
+run leaves no worker renaming videos after it; Linux).
 """
 
 # Function-local imports: torch and tqdm only in the worker processes that need them.
@@ -29,11 +32,15 @@ import cv2
 import numpy as np
 
 from vidcolor.data.index import find_videos
-from vidcolor.errors import InputError
+from vidcolor import options
+from vidcolor.errors import InputError, WriteError
 from vidcolor.io.atomic import check_apart, writable_dir, write_strict_json
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoWriter, iter_timed_frames, probe
 
 MANIFEST = "prepare.json"
+X264_PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow",
+                "placebo")
+X264_TUNES = ("film", "animation", "grain", "stillimage", "fastdecode", "zerolatency", "psnr", "ssim")
 
 
 @dataclass(frozen=True)
@@ -49,12 +56,14 @@ class PrepareSettings:
     folder_fps: float = DEFAULT_FOLDER_FPS  # the rate of frame-folder videos
 
     def __post_init__(self):
-        if self.short_side < 2:
-            raise InputError(f"short_side={self.short_side}: must be >= 2 pixels")
-        if self.fps is not None and self.fps <= 0:
-            raise InputError(f"fps={self.fps}: must be null (keep the source's) or > 0")
-        if self.gop < 1:
-            raise InputError(f"gop={self.gop}: must be >= 1 frame")
+        """Every value checked on construction, before any work (one InputError naming it)."""
+        options.integer("short_side", self.short_side, minimum=2)
+        options.number("fps", self.fps, above=0, none=True)
+        options.integer("gop", self.gop, minimum=1)
+        options.integer("crf", self.crf, minimum=0, maximum=51)
+        options.choice("preset", self.preset, X264_PRESETS)
+        options.choice("tune", self.tune, X264_TUNES, none=True)
+        options.number("folder_fps", self.folder_fps, above=0)
 
 
 @dataclass
@@ -65,6 +74,7 @@ class PrepareReport:
     done: list[str] = field(default_factory=list)
     skipped: list[str] = field(default_factory=list)
     failed: list[tuple[str, str]] = field(default_factory=list)
+    cannot_write: list[str] = field(default_factory=list)  # of failed: the output could not be written (the machine)
     video_sec: float = 0.0
     wall_sec: float = 0.0
 
@@ -125,16 +135,39 @@ def prepare_video(src: str | os.PathLike, dst: str | os.PathLike, settings: Prep
     return out.frames / fps
 
 
-def _prepare_job(src: str, dst: str, settings: PrepareSettings) -> tuple[str, float | None, str | None]:
-    """A worker's task: (source, seconds written or None, the reason it failed or None)."""
+def _prepare_job(src: str, dst: str, settings: PrepareSettings) -> tuple[str, float | None, str | None, bool]:
+    """A worker's task: (source, seconds written or None, the reason it failed or None, whether the output could
+    not be written: a reason of the machine, not of the source)."""
     import torch
 
     torch.set_num_threads(1)
     cv2.setNumThreads(1)  # a spawned worker: safe here (no fork after OpenCV use)
     try:
-        return src, prepare_video(src, dst, settings), None
+        return src, prepare_video(src, dst, settings), None, False
+    except WriteError as err:
+        return src, None, str(err), True
     except InputError as err:
-        return src, None, str(err)
+        return src, None, str(err), False
+    except OSError as err:  # the disk or the folder, outside the writers' own checks
+        return src, None, f"{dst}: cannot write ({err.strerror or type(err).__name__})", True
+
+
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """A worker's initializer: the kernel kills it (SIGKILL) when the process that started it dies, so that a
+    killed run leaves no worker encoding and renaming videos after it (Linux: prctl PR_SET_PDEATHSIG; elsewhere
+    a no-op); a worker whose parent is already gone exits at once."""
+    import ctypes
+    import signal
+
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
+    except (OSError, AttributeError):  # no prctl (not Linux)
+        pass
+    if os.getppid() != parent_pid:
+        os._exit(1)
 
 
 def plan(src_root: Path, out_root: Path) -> list[tuple[Path, Path]]:
@@ -155,16 +188,31 @@ def remove_partials(out_root: Path) -> int:
     return len(stale)
 
 
+def prepared_videos(out_root: Path) -> list[Path]:
+    """The prepared videos already under `out_root` (``<split>/<class>/<name>.mp4``, temporaries aside)."""
+    return sorted(p for p in out_root.glob("*/*/*.mp4") if p.is_file() and not p.name.startswith("."))
+
+
 def _check_manifest(out_root: Path, settings: PrepareSettings) -> None:
+    """Refuse to add videos made with `settings` to a folder holding videos made with other ones, or holding
+    videos but no readable record of their settings; then record `settings` (they are valid: checked on
+    construction)."""
     path = out_root / MANIFEST
+    old = None
     if path.is_file():
         try:
             old = json.loads(path.read_text()).get("settings")
         except (OSError, ValueError, AttributeError):
             old = None
-        if old is not None and old != asdict(settings):
-            raise InputError(f"{path}: this folder was prepared with other settings ({old}); keep them or "
-                             "choose another out=")
+    prepared = prepared_videos(out_root)
+    if prepared and not isinstance(old, dict):
+        state = "unreadable" if path.exists() else "missing"
+        raise InputError(f"{path}: {state}, but {out_root} holds {len(prepared)} prepared video(s) (e.g. "
+                         f"{prepared[0].relative_to(out_root)}) whose settings it recorded; restore it, or give "
+                         "another out= (or remove those videos)")
+    if prepared and old != asdict(settings):
+        raise InputError(f"{path}: this folder was prepared with other settings ({old}); keep them or "
+                         "choose another out=")
     write_strict_json(path, {"settings": asdict(settings)})
 
 
@@ -200,7 +248,8 @@ def prepare_tree(src_root: str | os.PathLike, out_root: str | os.PathLike, setti
             results = (_prepare_job(str(s), str(d), settings) for s, d in todo)
             _collect(results, report, bar)
         else:
-            with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                                     initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
                 futures = [pool.submit(_prepare_job, str(s), str(d), settings) for s, d in todo]
                 _collect((f.result() for f in as_completed(futures)), report, bar)
     finally:
@@ -208,15 +257,25 @@ def prepare_tree(src_root: str | os.PathLike, out_root: str | os.PathLike, setti
     report.wall_sec = time.perf_counter() - t0
     report.done.sort()
     report.failed.sort()
+    if not report.done and report.cannot_write:  # nothing made, because of the machine: the run failed
+        first = next(reason for src, reason in report.failed if src in report.cannot_write)
+        try:
+            write_strict_json(out_root / MANIFEST, {"settings": asdict(settings), "report": asdict(report)})
+        except InputError:
+            pass  # the same full disk: the line below says it
+        raise WriteError(f"prepared nothing: {len(report.cannot_write)} of {len(todo)} videos could not be "
+                         f"written: {first}")
     write_strict_json(out_root / MANIFEST, {"settings": asdict(settings), "report": asdict(report)})
     return report
 
 
 def _collect(results, report: PrepareReport, bar) -> None:
-    for src, seconds, error in results:
+    for src, seconds, error, cannot_write in results:
         if error is None:
             report.done.append(src)
             report.video_sec += seconds
         else:
             report.failed.append((src, error))
+            if cannot_write:
+                report.cannot_write.append(src)
         bar.update(1)

@@ -16,12 +16,12 @@ import os
 import shutil
 from pathlib import Path
 
-from vidcolor.errors import InputError, shown
+from vidcolor.errors import InputError, WriteError, shown
 
 
-def _write_error(path: Path, err: OSError) -> InputError:
+def _write_error(path: Path, err: OSError) -> WriteError:
     reason = err.strerror or type(err).__name__
-    return InputError(f"{path}: cannot write ({reason}); free space, fix the folder's permissions or choose "
+    return WriteError(f"{path}: cannot write ({reason}); free space, fix the folder's permissions or choose "
                       "another output path")
 
 

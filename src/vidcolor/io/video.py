@@ -24,7 +24,7 @@ from typing import Iterator, Sequence
 import cv2
 import numpy as np
 
-from vidcolor.errors import InputError, shown
+from vidcolor.errors import InputError, WriteError, shown
 from vidcolor.io.atomic import atomic_path
 
 COUNT_PACKETS_MAX_BYTES = 1 << 30  # files without a stored frame count: count packets up to this size
@@ -468,8 +468,7 @@ class VideoWriter:
             try:
                 self._container = av.open(str(self._tmp), mode="w")
             except OSError as err:
-                raise InputError(f"{self.path}: cannot write ({err.strerror or err}); free space, fix the folder's "
-                                 "permissions or choose another output path") from err
+                raise self._cannot_write(err) from err
             stream = self._container.add_stream(self.codec, rate=Fraction(self.fps).limit_denominator(1001))
             stream.width, stream.height = w, h
             stream.pix_fmt = "yuv444p" if odd else "yuv420p"
@@ -487,8 +486,15 @@ class VideoWriter:
             raise InputError(f"{self.path}: frame {self.frames} is {w}x{h}, the video is "
                              f"{self._stream.width}x{self._stream.height}; give frames of one size")
         frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
-        self._container.mux(self._stream.encode(frame))
+        try:
+            self._container.mux(self._stream.encode(frame))
+        except OSError as err:  # a full disk while the file grows (PyAV's errors are OSErrors)
+            raise self._cannot_write(err) from err
         self.frames += 1
+
+    def _cannot_write(self, err: OSError) -> WriteError:
+        return WriteError(f"{self.path}: cannot write ({err.strerror or err}); free space, fix the folder's "
+                          "permissions or choose another output path")
 
     def __exit__(self, exc_type, exc, tb):
         try:
@@ -496,6 +502,8 @@ class VideoWriter:
                 try:
                     if exc_type is None:
                         self._container.mux(self._stream.encode())                     # flush the encoder
+                except OSError as err:
+                    raise self._cannot_write(err) from err
                 finally:
                     self._container.close()
             if exc_type is None and not self.frames:
