@@ -232,3 +232,35 @@ def test_item8_prepared_videos_without_a_readable_manifest_are_refused(tmp_path)
             prepare_tree(src, out, PrepareSettings(short_side=48), workers=1, progress=False)
     (out / "train" / "a" / "v00.mp4").unlink()                              # no video left: a new start is fine
     assert prepare_tree(src, out, PrepareSettings(short_side=48), workers=1, progress=False).done
+
+
+# ---- 9. the app restarted on the same out= ---------------------------------------------------------------------
+
+def test_item9_app_restart_takes_new_job_folders_and_never_a_bare_error(tmp_path, davis_root, monkeypatch):
+    gr = pytest.importorskip("gradio", reason="the app needs gradio: pip install -e '.[app]'")
+    from types import SimpleNamespace
+
+    from vidcolor.app import engine
+    from vidcolor.app.page import AppConfig, Handlers
+
+    upload = tmp_path / "uploads"
+    upload.mkdir()
+
+    def app():                                                                # one start of `vidcolor app`
+        return Handlers(AppConfig(work=tmp_path / "work", upload=upload, videos=davis_root, max_frames=60))
+
+    first = app()
+    video = first.open_listed("blackswan")[0]
+    first.check(video, "annotation", None, None)
+    again = app()                                                             # restarted: jobs/0001 exists
+    _, mask_path, _ = again.check(video, "annotation", None, None)
+    assert Path(mask_path).parent.name == "0002"
+
+    def broken(*args, **kwargs):
+        raise RuntimeError("something deep broke")
+
+    monkeypatch.setattr(engine, "track", broken)
+    with pytest.raises(gr.Error) as err:
+        again.run(video, "annotation", None, None, "identity baseline", None, None, engine.STORED_PRESET, 3,
+                  SimpleNamespace(session_hash="s"), progress=lambda *a, **k: None)
+    assert err.value.message == "RuntimeError: something deep broke"

@@ -19,7 +19,7 @@ import numpy as np
 
 from vidcolor.app import engine, files, marks, runs
 from vidcolor.app.jobs import Cancelled, Runner
-from vidcolor.errors import VidcolorError
+from vidcolor.errors import InputError, VidcolorError
 
 log = logging.getLogger(__name__)
 
@@ -40,8 +40,14 @@ class AppConfig:
 
 
 def user_error(err: Exception) -> gr.Error:
-    """An input problem as a message in the page (one line, no traceback; the page shows it as HTML: escaped)."""
-    line = str(err).splitlines()[0] if str(err) else type(err).__name__
+    """An input problem as a message in the page (one line, no traceback; the page shows it as HTML: escaped).
+    Anything else (a bug, the machine) is a line too, naming its type, never a bare "Error"; it is logged whole."""
+    if isinstance(err, gr.Error):
+        return err
+    line = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+    if not isinstance(err, VidcolorError):
+        log.error("unexpected error in the page", exc_info=err)
+        line = f"{type(err).__name__}: {line}" if line != type(err).__name__ else line
     return gr.Error(html.escape(line), print_exception=False)
 
 
@@ -67,7 +73,7 @@ class Handlers:
         try:
             video = files.find_video(self.config.videos, name, self.config.davis_resolution)
             return self._opened(video)
-        except VidcolorError as err:
+        except Exception as err:  # noqa: BLE001 - every failure is one line in the page (user_error)
             raise user_error(err) from err
 
     def open_upload(self, upload):
@@ -76,7 +82,7 @@ class Handlers:
         try:
             path = self.uploaded(upload)
             return self._opened(files.Video(path.name, path))
-        except VidcolorError as err:
+        except Exception as err:  # noqa: BLE001 - every failure is one line in the page (user_error)
             raise user_error(err) from err
 
     def _nothing(self):
@@ -146,7 +152,7 @@ class Handlers:
             folder = self._job_folder()
             mask_path = self.first_mask(video, mark, editor, mask_file, folder)
             mask = engine.check_mask(mask_path, video["path"])
-        except VidcolorError as err:
+        except Exception as err:  # noqa: BLE001 - every failure is one line in the page (user_error)
             raise user_error(err) from err
         return overlay(engine.first_frame(video["path"]), mask), str(mask_path), marks.describe(mask)
 
@@ -161,9 +167,19 @@ class Handlers:
         return engine.Settings(embedder, ckpt, preset, int(frames) if frames else None)
 
     def _job_folder(self) -> Path:
-        folder = self.config.work / "jobs" / f"{next(self._jobs):04d}"
-        folder.mkdir(parents=True, exist_ok=False)
-        return folder
+        """A new job folder ``<work>/jobs/<n>``: the next number no earlier run of the app (a restart with the same
+        work folder, another app beside it) has taken."""
+        jobs = self.config.work / "jobs"
+        while True:
+            folder = jobs / f"{next(self._jobs):04d}"
+            try:
+                folder.mkdir(parents=True, exist_ok=False)
+                return folder
+            except FileExistsError:
+                continue                                  # an earlier run's job: the next number
+            except OSError as err:
+                raise InputError(f"{folder}: cannot make the job folder ({err.strerror or type(err).__name__}); "
+                                 "free space or start the app with another out=") from err
 
     def _refuse_long(self, video, settings: engine.Settings) -> None:
         count = min(video["frames"], settings.max_frames) if settings.max_frames else video["frames"]
@@ -191,7 +207,7 @@ class Handlers:
         except Cancelled:
             gr.Warning("Cancelled.")
             return CANCELLED
-        except VidcolorError as err:
+        except Exception as err:  # noqa: BLE001 - every failure is one line in the page (user_error)
             raise user_error(err) from err
 
     def run(self, video, mark, editor, mask_file, embedder, model, model_upload, preset, frames,
@@ -258,7 +274,7 @@ class Handlers:
             overlays = [(read_rgb(p), caption) for p, caption in view.overlays]
             j_plot = read_rgb(view.j_over_time) if view.j_over_time else None
             attr_plot = read_rgb(view.per_attribute) if view.per_attribute else None
-        except VidcolorError as err:
+        except Exception as err:  # noqa: BLE001 - every failure is one line in the page (user_error)
             raise user_error(err) from err
         sweep = None
         if view.sweep:
