@@ -264,3 +264,35 @@ def test_item9_app_restart_takes_new_job_folders_and_never_a_bare_error(tmp_path
         again.run(video, "annotation", None, None, "identity baseline", None, None, engine.STORED_PRESET, 3,
                   SimpleNamespace(session_hash="s"), progress=lambda *a, **k: None)
     assert err.value.message == "RuntimeError: something deep broke"
+
+
+# ---- 10. a mask PNG claiming 20000x20000 pixels ---------------------------------------------------------------
+
+def png_header_only(path: Path, width: int, height: int) -> Path:
+    """A PNG that claims `width` x `height` palette pixels (its IHDR) and holds none: a few dozen bytes."""
+    import struct
+    import zlib
+
+    def chunk(kind: bytes, data: bytes) -> bytes:
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    ihdr = struct.pack(">IIBBBBB", width, height, 8, 3, 0, 0, 0)
+    path.write_bytes(b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"PLTE", bytes(6))
+                     + chunk(b"IDAT", zlib.compress(b"")) + chunk(b"IEND", b""))
+    return path
+
+
+def test_item10_huge_mask_png_is_refused_before_decoding(tmp_path, clip, monkeypatch, capsys):
+    video, _ = clip
+    for side, says in ((20000, "mask of more than 89478485 pixels, refused before decoding"),
+                       (9000, "mask is 9000x9000 but the video is 64x64")):
+        bomb = png_header_only(tmp_path / f"bomb{side}.png", side, side)
+        line = error_line(cli(monkeypatch, capsys, "track", f"video={video}", f"mask={bomb}", "method=identity",
+                              f"out={tmp_path / 'out'}"), "track")
+        assert line.startswith(f"vidcolor track: error: {bomb}: {says}"), line
+    import vidcolor
+
+    with pytest.raises(InputError, match=r"bomb20000.png: mask of more than \d+ pixels, refused before decoding"):
+        vidcolor.load("random").track(video, tmp_path / "bomb20000.png")
+    with pytest.raises(InputError, match=r"mask is 9000x9000 but the video is 64x64"):
+        vidcolor.load("random").track(video, tmp_path / "bomb9000.png")

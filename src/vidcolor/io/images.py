@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ from PIL import Image
 
 from vidcolor.errors import InputError
 from vidcolor.io.atomic import atomic_path
+from vidcolor.io.paths import input_path
 
 
 def davis_palette(n: int = 256) -> np.ndarray:
@@ -29,13 +31,30 @@ def davis_palette(n: int = 256) -> np.ndarray:
 DAVIS_PALETTE = davis_palette()  # 256 3 uint8
 
 
+def open_image(path: Path, what: str = "image", size_hw: tuple[int, int] | None = None) -> Image.Image:
+    """`path` opened by PIL, its header read and nothing decoded yet: refused (one InputError) when it is larger than
+    PIL decodes safely (a few KB of PNG can claim 20000x20000 pixels) or, with `size_hw`, not that ``H W``."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", Image.DecompressionBombWarning)
+            im = Image.open(path)
+    except (Image.DecompressionBombError, Image.DecompressionBombWarning):
+        raise InputError(f"{path}: {what} of more than {Image.MAX_IMAGE_PIXELS} pixels, refused before decoding; "
+                         "give one at the video's size") from None
+    if size_hw is not None and (im.height, im.width) != tuple(size_hw):
+        im.close()
+        raise InputError(f"{path}: {what} is {im.width}x{im.height} but the video is {size_hw[1]}x{size_hw[0]}; "
+                         "give the first frame's mask at the video's size")
+    return im
+
+
 def read_rgb(path: str | os.PathLike) -> np.ndarray:
     """Read an image as `np.uint8 H W 3` RGB."""
-    path = Path(path)
+    path = input_path(path)
     if not path.is_file():
         raise InputError(f"{path}: image not found")
     try:
-        with Image.open(path) as im:
+        with open_image(path) as im:
             return np.asarray(im.convert("RGB"), dtype=np.uint8).copy()
     except OSError as err:
         raise InputError(f"{path}: cannot read image ({err}); re-export it as PNG or JPEG") from err
@@ -48,18 +67,18 @@ def write_rgb(path: str | os.PathLike, image: np.ndarray) -> None:
         Image.fromarray(image).save(tmp)
 
 
-def read_label_png(path: str | os.PathLike) -> np.ndarray:
-    """Read a mask PNG as `np.uint8 H W` object ids.
+def read_label_png(path: str | os.PathLike, size_hw: tuple[int, int] | None = None) -> np.ndarray:
+    """Read a mask PNG as `np.uint8 H W` object ids (`size_hw`: refused unless it is that ``H W``, before decoding).
 
     As the official DAVIS scorer reads them: the raw values are the ids, 255 is kept (callers treat it as void),
     for palette ('P', DAVIS-2017) and gray ('L', 'I') PNGs alike, with one exception: a gray PNG whose values are
     only 0 and 255 is a DAVIS-2016 binary mask, read as object 1 on background ('1' mode PNGs likewise).
     """
-    path = Path(path)
+    path = input_path(path)
     if not path.is_file():
         raise InputError(f"{path}: mask not found")
     try:
-        with Image.open(path) as im:
+        with open_image(path, "mask", size_hw) as im:
             mode = im.mode
             if mode == "P":
                 return np.asarray(im, dtype=np.uint8).copy()

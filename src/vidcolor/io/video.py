@@ -24,8 +24,9 @@ from typing import Iterator, Sequence
 import cv2
 import numpy as np
 
-from vidcolor.errors import InputError, WriteError, shown
+from vidcolor.errors import InputError, WriteError
 from vidcolor.io.atomic import atomic_path
+from vidcolor.io.paths import input_path  # the readers' path check (also imported from here)
 
 COUNT_PACKETS_MAX_BYTES = 1 << 30  # files without a stored frame count: count packets up to this size
 VIDEO_EXTS = (".mp4", ".avi", ".mkv", ".webm", ".mov", ".mpg", ".mpeg", ".m4v")
@@ -51,22 +52,6 @@ class VideoInfo:
 
     def to_dict(self) -> dict:
         return asdict(self)
-
-
-def input_path(path: str | os.PathLike) -> Path:
-    """`path` as a Path, checked that the system can look it up (its name not too long, its folders searchable):
-    else one InputError naming it. A path that merely does not exist passes (the readers say so)."""
-    path = Path(path)
-    try:
-        path.stat()
-    except (FileNotFoundError, NotADirectoryError):
-        pass
-    except OSError as err:
-        raise InputError(f"{shown(path)}: cannot be looked up ({err.strerror or type(err).__name__}); give a "
-                         "shorter or accessible path") from None
-    except ValueError as err:  # an embedded NUL byte
-        raise InputError(f"{shown(path)}: not a valid path ({err})") from None
-    return path
 
 
 def frame_limit(max_frames) -> int | None:

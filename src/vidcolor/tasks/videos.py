@@ -82,8 +82,9 @@ class OpenedVideo:
 
 def read_first_mask(mask_path, size_hw: tuple[int, int]) -> np.ndarray:
     """The first-frame mask ``uint8 H W`` as the scorer reads it (255 = void -> background), checked: the video's
-    size, at least one object (`check_first_mask`)."""
-    return check_first_mask(read_label_png(mask_path), size_hw, mask_path)
+    size (before decoding: a PNG claiming 20000x20000 pixels is refused unread), at least one object
+    (`check_first_mask`)."""
+    return check_first_mask(read_label_png(mask_path, size_hw), size_hw, mask_path)
 
 
 def first_mask(mask, size_hw: tuple[int, int]) -> np.ndarray:
