@@ -296,3 +296,36 @@ def test_item10_huge_mask_png_is_refused_before_decoding(tmp_path, clip, monkeyp
         vidcolor.load("random").track(video, tmp_path / "bomb20000.png")
     with pytest.raises(InputError, match=r"mask is 9000x9000 but the video is 64x64"):
         vidcolor.load("random").track(video, tmp_path / "bomb9000.png")
+
+
+# ---- 11. frames that change size inside a video -----------------------------------------------------------------
+
+def test_item11_frames_changing_size_are_one_line(tmp_path, monkeypatch, capsys):
+    import av
+
+    import vidcolor
+
+    def part(path: Path, width: int) -> bytes:
+        with av.open(str(path), "w", format="mpeg") as container:
+            stream = container.add_stream("mpeg2video", rate=25)
+            stream.width, stream.height, stream.pix_fmt = width, 64, "yuv420p"
+            for i in range(3):
+                frame = np.full((64, width, 3), 40 * i, np.uint8)
+                container.mux(stream.encode(av.VideoFrame.from_ndarray(frame, format="rgb24")))
+            container.mux(stream.encode())
+        return path.read_bytes()
+
+    video = tmp_path / "resized.mpg"                                         # 64x64, then 96x64 (concatenated)
+    video.write_bytes(part(tmp_path / "a.mpg", 64) + part(tmp_path / "b.mpg", 96))
+    write_label_png(tmp_path / "first.png", patch_mask(0))
+    line = error_line(cli(monkeypatch, capsys, "track", f"video={video}", f"mask={tmp_path / 'first.png'}",
+                          "method=identity", f"out={tmp_path / 'out'}"), "track")
+    assert line == (f"vidcolor track: error: {video}: frame 2 is 96x64, the first is 64x64; re-encode the video at "
+                    "one size"), line
+    assert not (tmp_path / "out" / "masks").exists()
+    model = vidcolor.load("random")
+    frames = [np.zeros((64, 64, 3), np.uint8)] * 2 + [np.zeros((64, 96, 3), np.uint8)]
+    with pytest.raises(InputError, match=r"^video: frame 2 is uint8 \(64, 96, 3\), the first is uint8 \(64, 64, 3\)"):
+        model.track(iter(frames), patch_mask(0))
+    with pytest.raises(InputError, match=r"^video: frame 2 is uint8 \(64, 96, 3\)"):
+        model.embed(iter(frames))

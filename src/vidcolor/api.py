@@ -373,7 +373,7 @@ def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
                  ) -> tuple[Iterator[np.ndarray], np.ndarray, int | None, Callable[[], Iterator[np.ndarray]] | None]:
     """(frames one at a time ``uint8 H W 3``, the checked first mask ``uint8 H W``, the frame count if known, a
     function giving a fresh iterator over the same frames when the video can be read again, else None)."""
-    from vidcolor.io.video import iter_video
+    from vidcolor.io.video import iter_video, one_size
     from vidcolor.tasks import videos
 
     reread: Callable[[], Iterator[np.ndarray]] | None = None
@@ -399,7 +399,7 @@ def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
         raise InputError("video: holds no frames")
     first = np.asarray(first)
     _check_frames(first[None], "video")
-    frames = itertools.chain([first], frames)
+    frames = one_size(itertools.chain([first], (np.asarray(f) for f in frames)), "video")   # each H W 3
     size_hw = (int(first.shape[0]), int(first.shape[1]))
     return frames, videos.first_mask(_mask_arg(first_mask), size_hw), num_frames, reread
 
@@ -411,14 +411,15 @@ def _mask_arg(first_mask: MaskLike) -> str | os.PathLike | np.ndarray:
 
 def _read_frames(video: VideoLike, max_frames: int | None, folder_fps: float) -> np.ndarray:
     """A whole video ``np.uint8 T H W 3`` (the first `max_frames`)."""
-    from vidcolor.io.video import read_video_limited
+    from vidcolor.io.video import one_size, read_video_limited
 
     if isinstance(video, (str, os.PathLike)):
         frames, _ = read_video_limited(video, folder_fps, max_frames)
         return frames
     if isinstance(video, np.ndarray):
         return _check_frames(video[:max_frames] if max_frames else video)
-    frames_list = [np.asarray(f) for f in (itertools.islice(video, max_frames) if max_frames else video)]
+    frames_list = list(one_size((np.asarray(f) for f in (itertools.islice(video, max_frames) if max_frames
+                                                         else video)), "video"))
     if not frames_list:
         raise InputError("video: holds no frames")
     return _check_frames(np.stack(frames_list))

@@ -19,7 +19,7 @@ from collections import deque
 from dataclasses import asdict, dataclass
 from fractions import Fraction
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Iterable, Iterator, Sequence
 
 import cv2
 import numpy as np
@@ -61,6 +61,21 @@ def frame_limit(max_frames) -> int | None:
     if isinstance(max_frames, bool) or not isinstance(max_frames, int) or max_frames < 1:
         raise InputError(f"max_frames={max_frames}: must be an integer >= 1 (or null for every frame)")
     return int(max_frames)
+
+
+def one_size(frames: Iterable[np.ndarray], source="video") -> Iterator[np.ndarray]:
+    """The frames as they come, each checked to have the first one's size and type (a file whose frames change
+    size midway, an iterable of frames of several sizes): else one InputError naming the frame and `source`."""
+    first: tuple | None = None
+    for t, frame in enumerate(frames):
+        form = (np.shape(frame), getattr(frame, "dtype", None))
+        if first is None:
+            first = form
+        elif form != first:
+            (shape, dtype), (shape0, dtype0) = form, first
+            raise InputError(f"{source}: frame {t} is {dtype} {shape}, the first is {dtype0} {shape0}; give frames "
+                             "of one size (re-encode the video at one size)")
+        yield frame
 
 
 def is_video_path(path: str | os.PathLike) -> bool:
@@ -298,7 +313,9 @@ def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) 
     try:
         stream = container.streams.video[0]
         try:
-            frames = [f.to_ndarray(format="rgb24", threads=1) for f in container.decode(stream)]
+            frames = list(one_size((f.to_ndarray(format="rgb24", threads=1) for f in container.decode(stream)), path))
+        except InputError:
+            raise
         except Exception as err:
             raise InputError(f"{path}: decoding failed ({type(err).__name__}: {err}); re-encode or remove it") from err
         if not frames:
@@ -352,6 +369,7 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
     try:
         stream = container.streams.video[0]
         frames = container.decode(stream)
+        first_shape = ()
         while max_frames is None or count < max_frames:
             try:
                 frame = next(frames, None)
@@ -360,8 +378,13 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
                                  "re-encode or remove it") from err
             if frame is None:
                 break
+            image = frame.to_ndarray(format="rgb24", threads=1)                  # H W 3
+            if count and image.shape != first_shape:
+                raise InputError(f"{path}: frame {count} is {image.shape[1]}x{image.shape[0]}, the first is "
+                                 f"{first_shape[1]}x{first_shape[0]}; re-encode the video at one size")
+            first_shape = image.shape
             count += 1
-            yield frame.to_ndarray(format="rgb24", threads=1)                    # H W 3
+            yield image
         if not count:
             raise InputError(f"{path}: video holds no frames; remove it")
     finally:
