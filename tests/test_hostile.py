@@ -329,3 +329,18 @@ def test_item11_frames_changing_size_are_one_line(tmp_path, monkeypatch, capsys)
         model.track(iter(frames), patch_mask(0))
     with pytest.raises(InputError, match=r"^video: frame 2 is uint8 \(64, 96, 3\)"):
         model.embed(iter(frames))
+
+
+# ---- 12. vidcolor.load(export_dir, embedder="torchscript") ------------------------------------------------------
+
+def test_item12_load_an_export_by_its_format_name(tmp_path):
+    import vidcolor
+    from vidcolor.checkpoint import random_embedder
+    from vidcolor.export import export_embedder
+
+    net = random_embedder(0, dim=8, backbone_channels=16, head_channels=8)
+    folder = export_embedder(net, tmp_path / "export", example_hw=(32, 32), format="torchscript")
+    model = vidcolor.load(folder, embedder="torchscript")                    # the docstring's form
+    video = np.zeros((3, 32, 32, 3), np.uint8)
+    feats = model.embed(video)
+    assert tuple(feats.shape) == (3, 8, 4, 4)

@@ -112,7 +112,7 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
     cfg = compose("track", overrides)
     with _open_struct(cfg):
         if model is not None:
-            key = "embedder.path" if "path" in cfg.embedder else "ckpt"
+            key = "embedder.path" if "path" in cfg.embedder.keys() else "ckpt"  # a mandatory path (???) too
             OmegaConf.update(cfg, key, str(model), merge=False)
         if fields:
             cfg.embedder = OmegaConf.merge(cfg.embedder, fields)
