@@ -344,3 +344,24 @@ def test_item12_load_an_export_by_its_format_name(tmp_path):
     video = np.zeros((3, 32, 32, 3), np.uint8)
     feats = model.embed(video)
     assert tuple(feats.shape) == (3, 8, 4, 4)
+
+
+# ---- 13. a 5000-character path in any path key ------------------------------------------------------------------
+
+def test_item13_every_path_key_checks_a_path_too_long(tmp_path, clip, monkeypatch, capsys):
+    from test_rough_edges import davis_like
+
+    video, mask = clip
+    long = "/tmp/" + "d/" * 2500 + "x"
+    root = davis_like(tmp_path / "davis", num_frames=3)
+    out = f"out={tmp_path / 'out'}"
+    runs = {"mask": ["track", f"video={video}", f"mask={long}.png", "method=identity", out],
+            "points": ["track-points", f"video={video}", f"points={long}.csv", "method=identity", out],
+            "ckpt": ["track", f"video={video}", f"mask={mask}", f"ckpt={long}.ckpt", "device=cpu", out],
+            "results": ["score-davis", f"root={root}", f"results={long}"],
+            "davis.root": ["eval", "method=identity", f"davis.root={long}", f"hydra.run.dir={tmp_path / 'eval'}"],
+            "data.root": ["train", f"data.root={long}", f"hydra.run.dir={tmp_path / 'train'}"]}
+    for key, args in runs.items():
+        line = error_line(cli(monkeypatch, capsys, *args), args[0])
+        assert "cannot be looked up (File name too long); give a shorter or accessible path" in line, (key, line)
+        assert len(line) < 600, key

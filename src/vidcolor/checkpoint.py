@@ -31,6 +31,7 @@ import torch
 
 from vidcolor.errors import CheckpointError, InputError
 from vidcolor.io.atomic import atomic_path
+from vidcolor.io.paths import input_path
 from vidcolor.model.embed import EmbeddingNet
 
 
@@ -120,7 +121,7 @@ def inference_preset(ckpt: dict, source: str | os.PathLike = "checkpoint") -> di
 def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
     """The checkpoint's dict, unpickled as data only (``weights_only=True``: a crafted file cannot run code);
     anything else is one CheckpointError naming the file."""
-    path = Path(path)
+    path = input_path(path)
     if not path.is_file():
         from vidcolor.resources import model_locations, shipped_model
 
@@ -151,7 +152,7 @@ def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
 def read_weights(path: str | os.PathLike) -> dict:
     """A local state_dict file (torch.save'd, read as data only, or .safetensors; a checkpoint's ``state_dict`` is
     taken out of it) for `embedder.weights`; a missing or unreadable file is one error naming it."""
-    path = Path(path)
+    path = input_path(path)
     if not path.is_file():
         raise InputError(f"{path}: no such weights file (embedder.weights)")
     try:

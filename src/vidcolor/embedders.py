@@ -36,6 +36,7 @@ import torch
 
 from vidcolor.errors import CheckpointError, InputError
 from vidcolor.inference import INPUT_KINDS, feature_grid
+from vidcolor.io.paths import input_path
 
 KINDS = ("vidcolor", "random", "export", "torchscript", "onnx", "module")
 IMAGENET_MEAN, IMAGENET_STD = (0.485, 0.456, 0.406), (0.229, 0.224, 0.225)
@@ -290,7 +291,7 @@ def _export_path(path) -> Path:
     """`embedder.path` as a Path; a manifest named itself (``.../embedder.json``) means its folder."""
     from vidcolor.export import MANIFEST
 
-    path = Path(str(path))
+    path = input_path(str(path))
     return path.parent if path.name == MANIFEST and path.is_file() else path
 
 

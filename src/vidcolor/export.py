@@ -29,6 +29,7 @@ import torch
 
 from vidcolor.errors import CheckpointError, InputError
 from vidcolor.io.atomic import atomic_dir
+from vidcolor.io.paths import input_path
 from vidcolor.model.embed import INPUT_CHANNELS, INPUT_NORMALISATION
 
 MANIFEST = "embedder.json"
@@ -149,7 +150,8 @@ class ExportedEmbedder(torch.nn.Module):
 
 
 def is_exported(path: str | os.PathLike) -> bool:
-    return Path(path).is_dir() and (Path(path) / MANIFEST).is_file()
+    path = input_path(path)                               # a path the system cannot look up: one line
+    return path.is_dir() and (path / MANIFEST).is_file()
 
 
 def exported_format(path: str | os.PathLike) -> str:

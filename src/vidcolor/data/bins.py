@@ -20,6 +20,7 @@ import numpy as np
 
 from vidcolor.data.color import fit_centroids, rgb_to_lab, save_centroids
 from vidcolor.errors import InputError
+from vidcolor.io.paths import input_path
 from vidcolor.io.video import DEFAULT_FOLDER_FPS
 
 log = logging.getLogger(__name__)
@@ -37,7 +38,7 @@ def fit_colors_from_videos(root: str | os.PathLike, k: int = 16, split: str = "t
     from vidcolor.data.clips import ClipDataset, clip_span_sec, sample_ab_pixels
     from vidcolor.data.index import build_index, default_cache_path
 
-    root = Path(root)
+    root = input_path(root)
     split_dir = root / split
     if not split_dir.is_dir():
         raise InputError(f"{split_dir}: no such split folder; expected <root>/<split>/<class>/<video>")

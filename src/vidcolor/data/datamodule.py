@@ -27,6 +27,7 @@ from vidcolor.data.clips import ClipDataset, clip_span_sec
 from vidcolor.data.index import build_index, default_cache_path
 from vidcolor.data.loader import EpochSampler, ResumableLoader, worker_init
 from vidcolor.errors import InputError
+from vidcolor.io.paths import input_path
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoInfo
 
 
@@ -88,7 +89,7 @@ class KineticsClips(L.LightningDataModule):
         for key, value in self.hparams.items():
             if OmegaConf.is_config(value):
                 self.hparams[key] = OmegaConf.to_container(value, resolve=True)
-        self.root = Path(root)
+        self.root = input_path(root)
         self.train_videos: list[VideoInfo] = []
         self.val_videos: list[VideoInfo] = []
         self.skipped: list[tuple[str, str]] = []

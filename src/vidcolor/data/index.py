@@ -15,6 +15,7 @@ from pathlib import Path
 
 from vidcolor.errors import InputError
 from vidcolor.io.atomic import atomic_path
+from vidcolor.io.paths import input_path
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VIDEO_EXTS, VideoInfo, list_frames, probe
 
 INDEX_VERSION = 1
@@ -26,7 +27,7 @@ class SkippedVideoWarning(UserWarning):
 
 def find_videos(split_dir: str | os.PathLike) -> list[Path]:
     """Videos under ``<split_dir>/<class>/``, sorted: files with a video extension and folders holding frames."""
-    split_dir = Path(split_dir)
+    split_dir = input_path(split_dir)
     if not split_dir.is_dir():
         raise InputError(f"{split_dir}: no such split folder; expected <root>/<split>/<class>/<video>")
     found = []

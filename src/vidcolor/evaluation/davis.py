@@ -19,6 +19,7 @@ import numpy as np
 from vidcolor.errors import InputError
 from vidcolor.io.atomic import write_strict_json
 from vidcolor.io.davis import DavisRoot, read_attributes, read_results, write_results
+from vidcolor.io.paths import input_path
 from vidcolor.metrics.davis import sequence_jf, summarize
 from vidcolor.tasks.videos import progress_bar
 
@@ -38,7 +39,7 @@ def score_results(root, results_dir, sequences: Sequence[str] | None = None, pro
     """
     start = time.perf_counter()
     root = as_davis_root(root)
-    if not Path(results_dir).is_dir():
+    if not input_path(results_dir).is_dir():
         raise InputError(f"{results_dir}: results folder not found")
     sequences = list(sequences) if sequences else root.sequences()
     per_object: dict[str, tuple[np.ndarray, np.ndarray]] = {}

@@ -24,6 +24,7 @@ import numpy as np
 
 from vidcolor.errors import InputError
 from vidcolor.io.davis import DavisRoot
+from vidcolor.io.paths import input_path
 
 FULL_RES_TO_480P = 480.0 / 1080.0
 NUM_JOINT_SLOTS = 37
@@ -102,7 +103,7 @@ def _read_mask(path: Path) -> np.ndarray:
 
 
 def read_sequence(badja_root: str | Path, davis_root: str | Path, seq: str) -> BadjaSequence:
-    numbers, keypoints, visible = read_annotations(Path(badja_root) / "joint_annotations" / f"{seq}.json")
+    numbers, keypoints, visible = read_annotations(input_path(badja_root) / "joint_annotations" / f"{seq}.json")
     davis = davis_root if isinstance(davis_root, DavisRoot) else DavisRoot(davis_root)            # 480p
     frame_numbers = np.arange(numbers[0], numbers[-1] + 1)
     frames = np.stack([_read_rgb(davis.frames_dir(seq) / f"{n:05d}.jpg") for n in frame_numbers])

@@ -18,6 +18,7 @@ from PIL import Image
 
 from vidcolor.errors import InputError
 from vidcolor.io.images import read_label_png, read_rgb, write_label_png
+from vidcolor.io.paths import input_path
 
 VOID_ID = 255
 
@@ -32,7 +33,7 @@ class DavisRoot:
     """A DAVIS dataset root at one resolution ("480p" or "Full-Resolution")."""
 
     def __init__(self, root: str | os.PathLike, resolution: str = "480p"):
-        self.root = Path(root)
+        self.root = input_path(root)
         self.resolution = resolution
         if not (self.root / "JPEGImages" / resolution).is_dir():
             raise InputError(
@@ -150,7 +151,7 @@ def write_result(results_dir: str | os.PathLike, seq: str, frame_name: str, mask
 
 def read_results(results_dir: str | os.PathLike, seq: str, frame_names: list[str], size_hw: tuple[int, int]) -> np.ndarray:
     """Read predictions for `frame_names` as `uint8 T H W` ids; a missing frame or a wrong size is an InputError."""
-    folder = Path(results_dir) / seq
+    folder = input_path(results_dir) / seq
     if not folder.is_dir():
         raise InputError(f"{folder}: no results for sequence {seq!r}; expected <results>/<seq>/<frame>.png")
     masks = []

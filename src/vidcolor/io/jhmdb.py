@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError
+from vidcolor.io.paths import input_path
 
 # pos_img joint order (JHMDB's README / puppet definition).
 JOINT_NAMES: tuple[str, ...] = (
@@ -74,7 +75,7 @@ def list_videos(root: str | Path, split: int | None = None, subset: str = "test"
     The split lists live in `<root>/splits/` (JHMDB's `<class>_test_split<k>.txt`: "<video>.avi 1" = train,
     "<video>.avi 2" = test).
     """
-    root = Path(root)
+    root = input_path(root)
     images = root / "Rename_Images"
     if not images.is_dir():
         raise InputError(f"{images}: not found; pass the JHMDB root that holds Rename_Images/ and joint_positions/")

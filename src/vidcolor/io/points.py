@@ -19,6 +19,7 @@ import numpy as np
 
 from vidcolor.errors import InputError
 from vidcolor.io.atomic import atomic_path, write_strict_json
+from vidcolor.io.paths import input_path
 
 
 def _number(value, path: Path, where: str) -> float:
@@ -33,7 +34,7 @@ def _number(value, path: Path, where: str) -> float:
 
 def read_points(path: str | os.PathLike) -> tuple[list[str], np.ndarray]:
     """(names, ``float64 J 2`` (x, y) px) from a .json or .csv file (module docstring)."""
-    path = Path(path)
+    path = input_path(path)
     if not path.is_file():
         raise InputError(f"{path}: points file not found; give a .json or .csv of first-frame (x, y) pixels")
     text = path.read_text(encoding="utf-8", errors="replace")
