@@ -365,3 +365,28 @@ def test_item13_every_path_key_checks_a_path_too_long(tmp_path, clip, monkeypatc
         line = error_line(cli(monkeypatch, capsys, *args), args[0])
         assert "cannot be looked up (File name too long); give a shorter or accessible path" in line, (key, line)
         assert len(line) < 600, key
+
+
+# ---- 14. resuming with another architecture ---------------------------------------------------------------------
+
+def test_item14_resume_with_another_architecture_names_the_setting(tmp_path, monkeypatch, capsys):
+    import hydra
+    import torch
+
+    from test_train import compose_train, tiny_overrides
+    from vidcolor.data.color import save_centroids
+
+    centroids = save_centroids(tmp_path / "centroids.npy", np.random.default_rng(0).normal(0, 40, (16, 2)))
+    cfg = compose_train(tiny_overrides(tmp_path / "a", centroids, 2))
+    module = hydra.utils.instantiate(cfg.model, centroids_path=str(centroids))    # what a run of dim 8 saves
+    ckpt = {"state_dict": module.state_dict(), "optimizer_states": [{}], "loops": {}, "global_step": 2,
+            "hyper_parameters": {"net": module.net.config}}
+    torch.save(ckpt, tmp_path / "last.ckpt")
+    args = [f"{o}" for o in tiny_overrides(tmp_path / "b", centroids, 4)] + [f"ckpt_path={tmp_path / 'last.ckpt'}"]
+    line = error_line(cli(monkeypatch, capsys, "train", *[a.replace("model.net.dim=8", "model.net.dim=32")
+                                                            for a in args]), "train")
+    assert line.endswith("last.ckpt: trained with model.net.dim=8, this run asks model.net.dim=32; resume with the "
+                         "checkpoint's settings (its experiment= and overrides) or start a new run without ckpt_path")
+    k8 = save_centroids(tmp_path / "k8.npy", np.random.default_rng(1).normal(0, 40, (8, 2)))   # other color bins
+    line = error_line(cli(monkeypatch, capsys, "train", *args, "colors.k=8", f"colors.path={k8}"), "train")
+    assert "criterion.centroids is (16, 2) in the checkpoint but (8, 2) in this run's model" in line, line

@@ -182,6 +182,29 @@ def check_resumable(path: str | os.PathLike) -> dict:
     return ckpt
 
 
+NET_DEFAULTS = {"coords": True, "temporal": True, "stride": 8, "input": "gray"}  # stored only when not these
+
+
+def check_same_model(ckpt: dict, path, net_cfg: dict, state: dict) -> None:
+    """Refuse to resume the training checkpoint `ckpt` into a model of another make (one CheckpointError before
+    Lightning's state-dict mismatch): the first ``model.net`` setting in which the checkpoint's model config and
+    `net_cfg` (this run's ``EmbeddingNet.config``) differ, else the first tensor of `state` (this run's
+    ``LightningModule.state_dict()``) whose shape differs from the checkpoint's (e.g. another colors.k)."""
+    stored = {**NET_DEFAULTS, **(net_config(ckpt) or {})}
+    asked = {**NET_DEFAULTS, **net_cfg}
+    fix = "resume with the checkpoint's settings (its experiment= and overrides) or start a new run without ckpt_path"
+    for key in [*asked, *(k for k in stored if k not in asked)]:
+        if stored.get(key) != asked.get(key):
+            raise CheckpointError(f"{path}: trained with model.net.{key}={stored.get(key)}, this run asks "
+                                  f"model.net.{key}={asked.get(key)}; {fix}")
+    theirs = ckpt.get("state_dict") or {}
+    for name, tensor in state.items():
+        if name in theirs and hasattr(theirs[name], "shape") and tuple(theirs[name].shape) != tuple(tensor.shape):
+            raise CheckpointError(f"{path}: {name} is {tuple(theirs[name].shape)} in the checkpoint but "
+                                  f"{tuple(tensor.shape)} in this run's model (another colors.k or model setting); "
+                                  f"{fix}")
+
+
 def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
     """Rebuild the embedding net from the config stored in the checkpoint (no training config needed)."""
     path = Path(path)

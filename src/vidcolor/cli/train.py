@@ -74,7 +74,7 @@ def train(cfg: DictConfig) -> dict[str, float]:
     """Train as configured; returns the last logged metrics. Library entry point (tests call it directly)."""
     import lightning as L
 
-    from vidcolor.checkpoint import check_resumable
+    from vidcolor.checkpoint import check_resumable, check_same_model
     from vidcolor.lit.checkpointing import AtomicCheckpointIO
     from vidcolor.io.atomic import writable_dir
     from vidcolor.lit.callbacks import DataCounts
@@ -86,6 +86,8 @@ def train(cfg: DictConfig) -> dict[str, float]:
     L.seed_everything(cfg.seed, workers=True)
     centroids_path = ensure_centroids(cfg, resumed)
     model = hydra.utils.instantiate(cfg.model, centroids_path=str(centroids_path))
+    if resumed is not None:  # another architecture: the setting that differs, not 40 lines of state-dict sizes
+        check_same_model(resumed, cfg.ckpt_path, model.net.config, model.state_dict())
     # ab targets on the net's grid, and the input the net takes (gray, or lab: model.net.input)
     datamodule = hydra.utils.instantiate(cfg.data, stride=model.net.stride, input=model.net.input_kind)
     callbacks = _instantiate_all(cfg.get("callbacks"))
