@@ -390,3 +390,29 @@ def test_item14_resume_with_another_architecture_names_the_setting(tmp_path, mon
     k8 = save_centroids(tmp_path / "k8.npy", np.random.default_rng(1).normal(0, 40, (8, 2)))   # other color bins
     line = error_line(cli(monkeypatch, capsys, "train", *args, "colors.k=8", f"colors.path={k8}"), "train")
     assert "criterion.centroids is (16, 2) in the checkpoint but (8, 2) in this run's model" in line, line
+
+
+# ---- 15. one max_frames rule everywhere -------------------------------------------------------------------------
+
+def test_item15_one_max_frames_rule(tmp_path, clip, monkeypatch, capsys):
+    import vidcolor
+
+    video, mask = clip
+    (tmp_path / "p.csv").write_text("name,x,y\na,10,10\n")
+    for bad in ("0", "-1"):
+        line = error_line(cli(monkeypatch, capsys, "track-points", f"video={video}", f"points={tmp_path / 'p.csv'}",
+                              "method=identity", f"max_frames={bad}", f"out={tmp_path / 'out'}"), "track-points")
+        assert line == f"vidcolor track-points: error: max_frames={bad}: must be an integer >= 1 (or null)", line
+    assert not (tmp_path / "out" / "points.csv").exists()
+    model = vidcolor.load("random")
+    frames = np.zeros((4, 32, 32, 3), np.uint8)
+    first = np.zeros((32, 32), np.uint8)
+    first[8:16, 8:16] = 1
+    for bad, shown in ((0, "0"), (-1, "-1"), ("3", "'3'"), (2.5, "2.5")):
+        for call in (lambda: model.track(frames, first, max_frames=bad),
+                     lambda: model.track(iter(frames), first, max_frames=bad),
+                     lambda: model.embed(frames, max_frames=bad),
+                     lambda: model.track_points(frames, [[10.0, 10.0]], max_frames=bad)):
+            with pytest.raises(InputError, match=rf"^max_frames={shown}: must be an integer >= 1 \(or null\)$"):
+                call()
+    assert len(model.track(frames, first, max_frames=3)) == 3

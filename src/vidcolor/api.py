@@ -373,9 +373,10 @@ def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
                  ) -> tuple[Iterator[np.ndarray], np.ndarray, int | None, Callable[[], Iterator[np.ndarray]] | None]:
     """(frames one at a time ``uint8 H W 3``, the checked first mask ``uint8 H W``, the frame count if known, a
     function giving a fresh iterator over the same frames when the video can be read again, else None)."""
-    from vidcolor.io.video import iter_video, one_size
+    from vidcolor.io.video import frame_limit, iter_video, one_size
     from vidcolor.tasks import videos
 
+    max_frames = frame_limit(max_frames)
     reread: Callable[[], Iterator[np.ndarray]] | None = None
     if isinstance(video, (str, os.PathLike)):
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
@@ -411,8 +412,9 @@ def _mask_arg(first_mask: MaskLike) -> str | os.PathLike | np.ndarray:
 
 def _read_frames(video: VideoLike, max_frames: int | None, folder_fps: float) -> np.ndarray:
     """A whole video ``np.uint8 T H W 3`` (the first `max_frames`)."""
-    from vidcolor.io.video import one_size, read_video_limited
+    from vidcolor.io.video import frame_limit, one_size, read_video_limited
 
+    max_frames = frame_limit(max_frames)
     if isinstance(video, (str, os.PathLike)):
         frames, _ = read_video_limited(video, folder_fps, max_frames)
         return frames

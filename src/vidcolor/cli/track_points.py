@@ -23,17 +23,18 @@ def run(cfg: DictConfig, overrides: list[str] | None = None):
     from vidcolor.io.atomic import check_apart, writable_dir
     from vidcolor.io.images import write_rgb
     from vidcolor.io.points import check_inside, read_points, write_tracks
-    from vidcolor.io.video import read_video, write_video
+    from vidcolor.io.video import frame_limit, read_video, write_video
     from vidcolor.tasks import trackers
     from vidcolor.viz.skeleton import draw_tracks
     from vidcolor.viz.tiles import strip
 
     check_apart(cfg.out, {"video": cfg.video, "points": cfg.points})
+    max_frames = frame_limit(cfg.max_frames)  # the one rule: max_frames=0 or -1 is one line
     out = writable_dir(cfg.out)
     names, xy0 = read_points(cfg.points)
     frames, fps = read_video(cfg.video, folder_fps=cfg.folder_fps)  # T H W 3
-    if cfg.max_frames:
-        frames = frames[: cfg.max_frames]
+    if max_frames:
+        frames = frames[:max_frames]
     check_inside(xy0, names, frames.shape[1:3], cfg.points)
     if cfg.method == "pointer":  # the API (the model's stored preset unless the command line says; the lost rule)
         model = Model.from_config(cfg, overrides)

@@ -28,6 +28,7 @@ from vidcolor.evaluation.davis import as_davis_root
 from vidcolor.tasks.videos import progress_bar
 from vidcolor.io.atomic import write_strict_json
 from vidcolor.io.davis import DavisRoot
+from vidcolor.io.video import frame_limit
 from vidcolor.metrics.colorization import OddsRatio, ab_error_map, failure_odds_ratio, frame_object_events
 
 
@@ -36,8 +37,9 @@ def _read(root: DavisRoot, seq: str, max_frames: int | None) -> tuple[np.ndarray
     frames, gt = root.read_frames(seq), root.read_masks(seq)
     if len(frames) != len(gt):
         raise InputError(f"{root.masks_dir(seq)}: {len(gt)} masks for {len(frames)} frames")
+    max_frames = frame_limit(max_frames)
     if max_frames:
-        frames, gt = frames[: int(max_frames)], gt[: int(max_frames)]
+        frames, gt = frames[:max_frames], gt[:max_frames]
     if len(frames) < 2:
         raise InputError(f"{root.frames_dir(seq)}: {len(frames)} frame(s); the analysis needs at least 2 (max_frames)")
     if not gt[0].any():

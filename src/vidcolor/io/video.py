@@ -55,12 +55,11 @@ class VideoInfo:
 
 
 def frame_limit(max_frames) -> int | None:
-    """The `max_frames` setting checked: None (every frame) or an integer >= 1, else one InputError."""
-    if max_frames is None:
-        return None
-    if isinstance(max_frames, bool) or not isinstance(max_frames, int) or max_frames < 1:
-        raise InputError(f"max_frames={max_frames}: must be an integer >= 1 (or null for every frame)")
-    return int(max_frames)
+    """THE `max_frames` rule of every command and API call: None (every frame) or an integer >= 1, else one
+    InputError (0, -1, '3', 2.5 are refused, never read as "every frame" or "one fewer")."""
+    from vidcolor.options import integer
+
+    return integer("max_frames", max_frames, minimum=1, none=True)
 
 
 def one_size(frames: Iterable[np.ndarray], source="video") -> Iterator[np.ndarray]:
