@@ -416,3 +416,24 @@ def test_item15_one_max_frames_rule(tmp_path, clip, monkeypatch, capsys):
             with pytest.raises(InputError, match=rf"^max_frames={shown}: must be an integer >= 1 \(or null\)$"):
                 call()
     assert len(model.track(frames, first, max_frames=3)) == 3
+
+
+# ---- 16. a whole JPEG with data after its end marker -------------------------------------------------------------
+
+def test_item16_whole_images_with_data_after_their_end_are_whole(tmp_path):
+    from test_rough_edges import truncate
+    from vidcolor.io.video import is_truncated_image, iter_video
+
+    folder = frame_folder(tmp_path / "frames", 3)
+    for path in sorted(folder.glob("*.jpg")):                                 # a motion photo's trailer
+        path.write_bytes(path.read_bytes() + b"\x00ftypmp42" + bytes(range(202)))
+    assert len(list(iter_video(folder))) == 3
+    png = tmp_path / "frame.png"
+    from vidcolor.io.images import write_rgb
+
+    write_rgb(png, np.zeros((8, 8, 3), np.uint8))
+    png.write_bytes(png.read_bytes() + bytes(300))
+    assert not is_truncated_image(png)
+    cut = tmp_path / "cut.png"
+    write_rgb(cut, np.random.default_rng(0).integers(0, 255, (32, 32, 3), np.uint8))
+    assert is_truncated_image(truncate(folder / "00001.jpg")) and is_truncated_image(truncate(cut))

@@ -96,13 +96,65 @@ IMAGE_END_SEARCH_BYTES = 64
 
 
 def is_truncated_image(path: str | os.PathLike) -> bool:
-    """True for a JPEG or PNG file cut short (no end marker near its end; only its first and last bytes are read):
-    decoders half-decode such a file with only a warning on stderr (libjpeg's "Premature end of JPEG file")."""
+    """True for a JPEG or PNG file cut short: decoders half-decode such a file with only a warning on stderr
+    (libjpeg's "Premature end of JPEG file"). The end marker near the file's end answers at once (only the first
+    and last bytes are read); else the file is walked to its end marker (JPEG: the segments and the scan data up to
+    EOI; PNG: the chunks up to IEND), so that a whole image with data after it (a phone's motion photo: a video
+    appended to the JPEG) is whole."""
     with open(path, "rb") as f:
-        head = f.read(4)
+        head = f.read(8)
         f.seek(max(os.fstat(f.fileno()).st_size - IMAGE_END_SEARCH_BYTES, 0))
         tail = f.read()
-    return any(head.startswith(start) and end not in tail for start, end in IMAGE_END.items())
+        kind = next((start for start in IMAGE_END if head.startswith(start)), None)
+        if kind is None or IMAGE_END[kind] in tail:
+            return False
+        f.seek(0)
+        return not (_jpeg_has_end(f.read()) if kind == b"\xff\xd8" else _png_has_end(f))
+
+
+def _jpeg_has_end(data: bytes) -> bool:
+    """True when the JPEG's segments and entropy-coded scans lead to its EOI marker (FF D9) inside `data`."""
+    pos, size = 2, len(data)                                                  # after SOI
+    while pos + 1 < size:
+        if data[pos] != 0xFF:
+            return False                                                     # not a marker: damaged
+        marker = data[pos + 1]
+        if marker == 0xFF:                                                   # fill byte
+            pos += 1
+            continue
+        if marker == 0xD9:                                                   # EOI
+            return True
+        if marker == 0x01 or 0xD0 <= marker <= 0xD7:                         # TEM, RSTn: no length
+            pos += 2
+            continue
+        if pos + 4 > size:
+            return False
+        pos += 2 + int.from_bytes(data[pos + 2:pos + 4], "big")
+        if marker == 0xDA:                                                   # SOS: entropy-coded data follows
+            while True:
+                pos = data.find(b"\xff", pos)
+                if pos < 0 or pos + 1 >= size:
+                    return False
+                following = data[pos + 1]
+                if following == 0x00 or 0xD0 <= following <= 0xD7:          # stuffed byte, restart marker
+                    pos += 2
+                elif following == 0xFF:
+                    pos += 1
+                else:
+                    break                                                    # the next marker
+    return False
+
+
+def _png_has_end(f) -> bool:
+    """True when the PNG's chunks (read from `f` after its 8-byte signature) lead to IEND."""
+    f.seek(8)
+    while True:
+        header = f.read(8)
+        if len(header) < 8:
+            return False
+        if header[4:] == b"IEND":
+            return True
+        f.seek(int.from_bytes(header[:4], "big") + 4, os.SEEK_CUR)           # the data and the CRC
 
 
 def _read_image(path: Path) -> np.ndarray:
