@@ -437,3 +437,40 @@ def test_item16_whole_images_with_data_after_their_end_are_whole(tmp_path):
     cut = tmp_path / "cut.png"
     write_rgb(cut, np.random.default_rng(0).integers(0, 255, (32, 32, 3), np.uint8))
     assert is_truncated_image(truncate(folder / "00001.jpg")) and is_truncated_image(truncate(cut))
+
+
+# ---- 17. option values at the edge (commands and API) ----------------------------------------------------------
+
+def test_item17_option_values_are_checked_at_the_edge(tmp_path, clip, monkeypatch, capsys):
+    import vidcolor
+
+    video, mask = clip
+    out = f"out={tmp_path / 'out'}"
+    runs = [(["track", f"video={video}", f"mask={mask}", "method=identity", "folder_fps=0", out],
+             "folder_fps=0: must be a number > 0"),
+            (["colorize", f"video={video}", "ckpt=random", "num_colors=0", out], "num_colors=0: must be an integer >= 1"),
+            (["embed-pca", f"video={video}", "ckpt=random", "clip_len=0", out], "clip_len=0: must be an integer >= 1"),
+            (["track-points", f"video={video}", f"points={tmp_path / 'p.csv'}", "trail=-2", out],
+             "trail=-2: must be an integer >= 0"),
+            (["track", f"video={video}", f"mask={mask}", "ckpt=random", "propagator.temperature=hot", "device=cpu",
+              out], "propagator config: temperature='hot': must be a number > 0")]
+    for args, says in runs:
+        line = error_line(cli(monkeypatch, capsys, *args), args[0])
+        assert line == f"vidcolor {args[0]}: error: {says}", line
+    model = vidcolor.load("random")
+    frames = np.zeros((3, 32, 32, 3), np.uint8)
+    first = np.zeros((32, 32), np.uint8)
+    first[8:16, 8:16] = 1
+    calls = [(lambda: model.track(None, first), r"^video=None: give a video file or frame folder path"),
+             (lambda: model.track(42, first), r"^video=42: give a video file"),
+             (lambda: model.track(frames, first, propagator={"temperature": "hot"}),
+              r"^propagator config: temperature='hot': must be a number > 0$"),
+             (lambda: model.track_to(frames, first, tmp_path / "o"), r"^video=<array uint8 \(3, 32, 32, 3\)>: "
+                                                                      r"track_to reads a video file or frame folder"),
+             (lambda: model.track(video, mask, folder_fps=0), r"^folder_fps=0: must be a number > 0$"),
+             (lambda: model.colorize(frames, num_colors=0), r"^num_colors=0: must be an integer >= 1$"),
+             (lambda: model.embed(frames, clip_len=0), r"^clip_len=0: must be an integer >= 1$")]
+    for call, says in calls:
+        with pytest.raises(InputError, match=says):
+            call()
+    assert not (tmp_path / "o").exists()

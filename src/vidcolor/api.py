@@ -210,6 +210,7 @@ class Model:
         propagated one at a time: memory does not grow with the video's length. max_frames: only the first N.
         adapt: a copy of the net trained on this video first (module docstring); an iterator video then holds
         the frames the adaptation reads ahead (``adapt.max_frames``), a file is read twice instead."""
+        _check_options(max_frames=max_frames, folder_fps=folder_fps)
         frames, mask, num_frames, reread = _open_frames(video, first_mask, max_frames, folder_fps)
         tracker = self.segment_tracker(propagator, progress, adapt)
         for _, out in tracker.stream(frames, mask, num_frames=num_frames, reread=reread):
@@ -235,6 +236,10 @@ class Model:
         from vidcolor.io.atomic import check_apart, writable_dir
         from vidcolor.tasks import videos
 
+        _check_options(max_frames=max_frames, folder_fps=folder_fps)
+        if not isinstance(video, (str, os.PathLike)):
+            raise InputError(f"video={_shown_arg(video)}: track_to reads a video file or frame folder (its path); "
+                             "for frames in memory use track() or stream() and write the masks yourself")
         check_apart(out, {"video": video, "first_mask": first_mask if isinstance(first_mask, (str, os.PathLike))
                           else None})
         out = writable_dir(out)
@@ -256,6 +261,7 @@ class Model:
         from vidcolor.io.points import check_inside
         from vidcolor.tasks.keypoints import PointerKeypointTracker
 
+        _check_options(max_frames=max_frames, folder_fps=folder_fps)
         frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
         names, xy0, source = _read_points(points)
         check_inside(xy0, names, frames.shape[1:3], source)
@@ -280,6 +286,7 @@ class Model:
         from vidcolor.data.bins import fit_colors_from_frames
         from vidcolor.tasks.colors import Colorizer, reference_indices
 
+        _check_options(max_frames=max_frames, folder_fps=folder_fps, num_colors=num_colors, seed=seed)
         frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
         if isinstance(reference_frames, Mapping):
             refs = {int(t): np.asarray(image) for t, image in reference_frames.items()}
@@ -303,6 +310,7 @@ class Model:
         `vidcolor embed-pca` does."""
         from vidcolor.inference import embed_video, embedder_input
 
+        _check_options(max_frames=max_frames, folder_fps=folder_fps, clip_len=clip_len)
         video = _read_frames(frames, max_frames, folder_fps)                     # T H W 3
         x, _ = embedder_input(self.embedder, video)                              # T C H W, as the net declares
         return embed_video(self.embedder, x, clip_len=int(clip_len), progress=progress)   # T D h w
@@ -363,6 +371,29 @@ def _describe(propagator: PropagatorLike) -> str:
 
 # -- inputs -----------------------------------------------------------------------------------------------------------
 
+def _check_options(**values: Any) -> None:
+    """An API call's option values, each by the rule the commands use (`vidcolor.options.check_values`)."""
+    from vidcolor.options import check_values
+
+    check_values(values)
+
+
+def _shown_arg(value: Any) -> str:
+    if isinstance(value, np.ndarray):
+        return f"<array {value.dtype} {value.shape}>"
+    text = repr(value)
+    return text if len(text) <= 80 else f"<{type(value).__name__}>"
+
+
+def _check_video_arg(video: Any) -> None:
+    """A video as the API takes it (a path, ``uint8 T H W 3``, an iterable of frames), else one InputError."""
+    if isinstance(video, (str, os.PathLike, np.ndarray)):
+        return
+    if video is None or isinstance(video, (bytes, Mapping)) or not isinstance(video, Iterable):
+        raise InputError(f"video={_shown_arg(video)}: give a video file or frame folder path, a uint8 T H W 3 "
+                         "array or an iterable of uint8 H W 3 frames")
+
+
 def _check_frames(frames: np.ndarray, what: str = "video") -> np.ndarray:
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
         raise InputError(f"{what}: frames must be uint8 T H W 3 RGB with T >= 1, got {frames.dtype} {frames.shape}")
@@ -377,6 +408,7 @@ def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
     from vidcolor.tasks import videos
 
     max_frames = frame_limit(max_frames)
+    _check_video_arg(video)
     reread: Callable[[], Iterator[np.ndarray]] | None = None
     if isinstance(video, (str, os.PathLike)):
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
@@ -415,6 +447,7 @@ def _read_frames(video: VideoLike, max_frames: int | None, folder_fps: float) ->
     from vidcolor.io.video import frame_limit, one_size, read_video_limited
 
     max_frames = frame_limit(max_frames)
+    _check_video_arg(video)
     if isinstance(video, (str, os.PathLike)):
         frames, _ = read_video_limited(video, folder_fps, max_frames)
         return frames

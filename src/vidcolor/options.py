@@ -5,7 +5,10 @@ valid values. Standard library only.
 - `number(name, value, ...)`: an int or float (never a bool or a string), with bounds;
 - `integer(name, value, ...)`: an int, with bounds (`frame_limit` in io/video.py is ``integer("max_frames", v,
   minimum=1, none=True)``);
-- `choice(name, value, allowed)`: one of a few names.
+- `choice(name, value, allowed)`: one of a few names;
+- `check_values(values)`: the options shared by the commands and the API by name (`RULES`: max_frames, folder_fps,
+  num_colors, clip_len, ...), each by its one rule: every command's config (`cli.hydra_command`) and every API
+  call's arguments pass it.
 """
 
 from __future__ import annotations
@@ -65,3 +68,26 @@ def choice(name: str, value, allowed: Iterable, none: bool = False):
         return value
     raise InputError(f"{name}={value!r}: not known; choose one of {', '.join(map(str, allowed))}"
                      f"{' (or null)' if none else ''}")
+
+
+# The options every command and the API share, by name: THE rule of each (`check_values`).
+RULES = {
+    "max_frames": lambda v: integer("max_frames", v, minimum=1, none=True),
+    "folder_fps": lambda v: number("folder_fps", v, above=0),
+    "num_colors": lambda v: integer("num_colors", v, minimum=1),
+    "clip_len": lambda v: integer("clip_len", v, minimum=1),
+    "max_side": lambda v: integer("max_side", v, minimum=8, none=True),
+    "strip_columns": lambda v: integer("strip_columns", v, minimum=1),
+    "trail": lambda v: integer("trail", v, minimum=0),
+    "random_seed": lambda v: integer("random_seed", v, minimum=0),
+    "seed": lambda v: integer("seed", v, minimum=0),
+    "workers": lambda v: integer("workers", v, minimum=1, none=True),
+}
+
+
+def check_values(values) -> None:
+    """Check every option of `values` (a command's config, or a mapping of an API call's arguments) that `RULES`
+    names, before any work: the first bad one is one InputError."""
+    for key, rule in RULES.items():
+        if key in values:
+            rule(values[key])

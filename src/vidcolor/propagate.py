@@ -46,6 +46,7 @@ from dataclasses import dataclass, replace
 import torch
 import torch.nn.functional as F
 
+from vidcolor import options
 from vidcolor.errors import InputError
 from vidcolor.inference import CAUSAL_CLIP, EMBED_MODES, Embeddings
 from vidcolor.pointer import (RADIUS_SHAPES, copy_labels, copy_labels_chunked, copy_labels_local, masked_pointer,
@@ -88,6 +89,12 @@ class Propagator:
     dilation: int = 1
 
     def __post_init__(self):
+        # each value's type first: temperature='hot' is one line, not a TypeError from a comparison
+        for key, minimum in (("window", 1), ("dilation", 1), ("topk", 1), ("radius", 0), ("chunk_size", 1),
+                             ("tile", 1)):
+            options.integer(f"propagator config: {key}", getattr(self, key), minimum=minimum,
+                            none=key in ("topk", "radius", "chunk_size"))
+        options.number("propagator config: temperature", self.temperature, above=0)
         if int(self.window) < 1:
             raise InputError(f"propagator config: window must be >= 1, got {self.window}")
         if int(self.dilation) < 1:

@@ -86,11 +86,16 @@ def compose(command: str, overrides: list[str]):
 
     from vidcolor.cli import CONF_DIR
 
+    from vidcolor.options import check_values
+
     try:
         if GlobalHydra.instance().is_initialized():
-            return hydra_compose(config_name=command, overrides=overrides)
-        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-            return hydra_compose(config_name=command, overrides=overrides)
+            cfg = hydra_compose(config_name=command, overrides=overrides)
+        else:
+            with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+                cfg = hydra_compose(config_name=command, overrides=overrides)
+        check_values(cfg)  # as the command checks its options
+        return cfg
     except HydraException as err:
         raise InputError(f"cannot set up {command} with {' '.join(overrides)}: "
                          f"{str(err).strip().splitlines()[0]}") from err

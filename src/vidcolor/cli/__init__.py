@@ -53,13 +53,17 @@ def user_errors(fn):
 
 def hydra_command(task, config_name: str):
     """A command's Hydra entry point: ``task(cfg)`` with the config `config_name` of CONF_DIR, its input errors as
-    one line (`one_line_errors`); returns what `task` returns (the training loss, for a sweeper). Hydra names the
+    one line (`one_line_errors`), its shared option values checked first (`vidcolor.options.check_values`); returns
+    what `task` returns (the training loss, for a sweeper). Hydra names the
     job, and so its run folder and log, after `task`'s module, as it would a ``@hydra.main`` function there."""
     import hydra
 
     @functools.wraps(task)
     def main(cfg):
+        from vidcolor.options import check_values
+
         with one_line_errors():
+            check_values(cfg)  # the shared options (max_frames, folder_fps, num_colors, ...) before any work
             return task(cfg)
 
     return hydra.main(version_base="1.3", config_path=CONF_DIR, config_name=config_name)(main)

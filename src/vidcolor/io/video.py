@@ -57,9 +57,9 @@ class VideoInfo:
 def frame_limit(max_frames) -> int | None:
     """THE `max_frames` rule of every command and API call: None (every frame) or an integer >= 1, else one
     InputError (0, -1, '3', 2.5 are refused, never read as "every frame" or "one fewer")."""
-    from vidcolor.options import integer
+    from vidcolor.options import RULES
 
-    return integer("max_frames", max_frames, minimum=1, none=True)
+    return RULES["max_frames"](max_frames)
 
 
 def one_size(frames: Iterable[np.ndarray], source="video") -> Iterator[np.ndarray]:
