@@ -474,3 +474,22 @@ def test_item17_option_values_are_checked_at_the_edge(tmp_path, clip, monkeypatc
         with pytest.raises(InputError, match=says):
             call()
     assert not (tmp_path / "o").exists()
+
+
+# ---- 18. a device this torch cannot run on -----------------------------------------------------------------------
+
+def test_item18_unavailable_devices_are_one_line(tmp_path, clip, monkeypatch, capsys):
+    import torch
+
+    import vidcolor
+
+    video, mask = clip
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)            # a CPU-only machine, whatever runs this
+    for device, says in (("tpu", "device=tpu: not a device torch knows; choose one of auto, cpu"),
+                         ("cuda", "device=cuda: this torch (")):
+        line = error_line(cli(monkeypatch, capsys, "track", f"video={video}", f"mask={mask}", "ckpt=random",
+                              f"device={device}", f"out={tmp_path / 'out'}"), "track")
+        assert line.startswith(f"vidcolor track: error: {says}") and line.endswith("choose one of auto, cpu"), line
+        with pytest.raises(InputError, match=rf"^device={device}: "):
+            vidcolor.load("random", device=device)
+    assert vidcolor.load("random", device="cpu") is not None

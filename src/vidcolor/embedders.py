@@ -51,11 +51,35 @@ class Embedder(NamedTuple):
     source: str | None                # the model file the preset is read from (None: no model file)
 
 
+def available_devices() -> list[str]:
+    """The ``device=`` values this torch can run on here: auto, cpu, and cuda / cuda:<i> / mps when present."""
+    found = ["auto", "cpu"]
+    if torch.cuda.is_available():
+        found += ["cuda", *(f"cuda:{i}" for i in range(torch.cuda.device_count()))]
+    mps = getattr(torch.backends, "mps", None)
+    if mps is not None and mps.is_available():
+        found.append("mps")
+    return found
+
+
 def pick_device(device: str | None = "auto") -> str:
-    """``auto`` (or None): cuda when available, else cpu; anything else as given."""
+    """``auto`` (or None): cuda when available, else cpu; anything else as given when this torch can run on it
+    here, else one InputError listing what it can (a device name torch does not know, cuda on a CPU-only torch or
+    a machine without a GPU, a GPU index past the last)."""
     if device in (None, "auto"):
         return "cuda" if torch.cuda.is_available() else "cpu"
-    return str(device)
+    text, choose = str(device), ", ".join(available_devices())
+    try:
+        dev = torch.device(text)
+    except (RuntimeError, ValueError, TypeError):
+        raise InputError(f"device={text}: not a device torch knows; choose one of {choose}") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        build = "a CPU-only build" if torch.version.cuda is None else "it finds no GPU here"
+        raise InputError(f"device={text}: this torch ({torch.__version__}, {build}) cannot run on CUDA; choose one "
+                         f"of {choose}")
+    if text not in available_devices():
+        raise InputError(f"device={text}: not available here; choose one of {choose}")
+    return text
 
 
 class FrameEmbedder(torch.nn.Module):
