@@ -493,3 +493,20 @@ def test_item18_unavailable_devices_are_one_line(tmp_path, clip, monkeypatch, ca
         with pytest.raises(InputError, match=rf"^device={device}: "):
             vidcolor.load("random", device=device)
     assert vidcolor.load("random", device="cpu") is not None
+
+
+# ---- 19. colorize with no reference, or float references ---------------------------------------------------------
+
+def test_item19_colorize_needs_real_references(tmp_path):
+    import vidcolor
+
+    model = vidcolor.load("random")
+    frames = np.random.default_rng(0).integers(0, 255, (3, 32, 32, 3), np.uint8)
+    with pytest.raises(InputError, match=r"reference_frames=\[\] must be a list of frame indices in 0\.\.2"):
+        model.colorize(frames, {})
+    with pytest.raises(InputError, match=r"^reference_frames\[0\]: a reference is a uint8 H W 3 RGB image .* got "
+                                         r"float32 \(32, 32, 3\)$"):
+        model.colorize(frames, {0: frames[0].astype(np.float32) / 255})
+    with pytest.raises(InputError, match=r"^reference_frames\[1\]: .* got uint8 \(16, 16, 3\)$"):
+        model.colorize(frames, {1: frames[0, :16, :16]})
+    assert model.colorize(frames, {0: frames[0]}).shape == frames.shape

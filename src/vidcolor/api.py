@@ -289,8 +289,15 @@ class Model:
         _check_options(max_frames=max_frames, folder_fps=folder_fps, num_colors=num_colors, seed=seed)
         frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
         if isinstance(reference_frames, Mapping):
-            refs = {int(t): np.asarray(image) for t, image in reference_frames.items()}
-            references = np.stack(list(refs.values())) if refs else np.zeros((0, 1, 1, 3), np.uint8)   # R H W 3
+            indices = reference_indices(list(reference_frames), len(frames))    # non-empty, in 0..T-1: else one line
+            refs = {}
+            for t, (key, image) in zip(indices, reference_frames.items()):
+                image = np.asarray(image)
+                if image.dtype != np.uint8 or image.shape != frames.shape[1:]:
+                    raise InputError(f"reference_frames[{key}]: a reference is a uint8 H W 3 RGB image of the "
+                                     f"video's size {frames.shape[1:]}, got {image.dtype} {image.shape}")
+                refs[t] = image
+            references = np.stack(list(refs.values()))                           # R H W 3
         else:
             indices = reference_indices(reference_frames, len(frames))
             refs, references = {t: frames[t] for t in indices}, frames[indices]                  # R H W 3
