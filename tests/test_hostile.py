@@ -510,3 +510,16 @@ def test_item19_colorize_needs_real_references(tmp_path):
     with pytest.raises(InputError, match=r"^reference_frames\[1\]: .* got uint8 \(16, 16, 3\)$"):
         model.colorize(frames, {1: frames[0, :16, :16]})
     assert model.colorize(frames, {0: frames[0]}).shape == frames.shape
+
+
+# ---- 20. unknown fields of an embedder mapping --------------------------------------------------------------------
+
+def test_item20_unknown_embedder_fields_are_refused():
+    import vidcolor
+
+    with pytest.raises(InputError, match=r"^embedder fields \['layer', 'strid'\] are not known for embedder=module; "
+                                         r"choose among input, layers, mean, net, output, std, stride, weights$"):
+        vidcolor.load(embedder={"kind": "module", "net": {"_target_": "torch.nn.Identity"}, "layer": ["x"],
+                                "strid": 4})
+    with pytest.raises(InputError, match=r"^embedder fields \['sed'\] are not known for embedder=random"):
+        vidcolor.load(embedder={"kind": "random", "sed": 3})

@@ -110,6 +110,11 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
     elif embedder is not None:
         raise InputError(f"embedder={embedder!r}: give an embedder= option name or a mapping of its fields")
     cfg = compose("track", overrides)
+    known = sorted(str(k) for k in cfg.embedder.keys() if k != "kind")
+    unknown = sorted(k for k in fields if k not in known)
+    if unknown:  # a typo would be ignored silently (the struct flag is lifted below)
+        raise InputError(f"embedder fields {unknown} are not known for embedder={cfg.embedder.kind}; choose among "
+                         f"{', '.join(known)}")
     with _open_struct(cfg):
         if model is not None:
             key = "embedder.path" if "path" in cfg.embedder.keys() else "ckpt"  # a mandatory path (???) too
