@@ -523,3 +523,38 @@ def test_item20_unknown_embedder_fields_are_refused():
                                 "strid": 4})
     with pytest.raises(InputError, match=r"^embedder fields \['sed'\] are not known for embedder=random"):
         vidcolor.load(embedder={"kind": "random", "sed": 3})
+
+
+# ---- 21. temporaries of killed runs -------------------------------------------------------------------------------
+
+def dead_pid() -> int:
+    """The pid of a process that has ended."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    return proc.pid
+
+
+def test_item21_a_later_run_removes_the_temporaries_of_dead_runs(tmp_path, clip, monkeypatch, capsys):
+    import torch
+
+    from vidcolor.lit.checkpointing import AtomicCheckpointIO
+
+    dead, live = dead_pid(), os.getppid()
+    ckpts = tmp_path / "checkpoints"
+    ckpts.mkdir()
+    (ckpts / f".last.tmp-{dead}.ckpt").write_bytes(b"PK half a checkpoint")
+    (ckpts / f".last.tmp-{live}.ckpt").write_bytes(b"PK a live run's")             # another run, still going
+    AtomicCheckpointIO().save_checkpoint({"global_step": 1}, ckpts / "last.ckpt")
+    assert sorted(p.name for p in ckpts.iterdir()) == [f".last.tmp-{live}.ckpt", "last.ckpt"]
+    assert torch.load(ckpts / "last.ckpt", weights_only=True)["global_step"] == 1
+    video, mask = clip
+    out = tmp_path / "out"
+    (out / f".masks.partial-{dead}").mkdir(parents=True)
+    (out / f".masks.partial-{dead}" / "00000.png").write_bytes(b"half")
+    (out / f".overlay.tmp-{dead}.mp4").write_bytes(b"half")
+    status, _ = cli(monkeypatch, capsys, "track", f"video={video}", f"mask={mask}", "method=identity", f"out={out}")
+    assert status == 0 and not list(out.glob(f".*-{dead}*"))
+    assert len(list((out / "masks").glob("*.png"))) == 6

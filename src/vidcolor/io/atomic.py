@@ -13,6 +13,7 @@ import hashlib
 import json
 import math
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -116,6 +117,7 @@ def atomic_dir(path: str | os.PathLike):
     (an older `path` is removed first), else it is removed: a folder of outputs is complete or absent."""
     path = Path(path)
     tmp = path.with_name(_tmp_name(path.name, "partial"))
+    remove_stale(path)
     try:
         if tmp.exists():
             shutil.rmtree(tmp)
@@ -135,6 +137,46 @@ def partial_folders(path: str | os.PathLike) -> list[Path]:
     path = Path(path)
     prefix = _tmp_name(path.name, "partial").rsplit("-", 1)[0]
     return sorted(path.parent.glob(f"{glob.escape(prefix)}-*"))
+
+
+def is_running(pid: int) -> bool:
+    """True when process `pid` exists (this machine; another user's counts as running)."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True
+    return True
+
+
+def stale_temporaries(path: str | os.PathLike) -> list[Path]:
+    """The temporaries of `path` that `atomic_path` / `atomic_dir` of processes no longer running left beside it
+    (``.<stem>.tmp-<pid><suffix>``, ``.<name>.partial-<pid>``): a killed run's; never this process's or a live
+    one's."""
+    path = Path(path)
+    found = []
+    for name, tag, suffix in ((path.stem, "tmp", path.suffix), (path.name, "partial", "")):
+        prefix = _tmp_name(name, tag, suffix).rsplit("-", 1)[0] + "-"
+        pattern = re.compile(re.escape(prefix) + r"(\d+)" + re.escape(suffix) + "$")
+        try:
+            candidates = list(path.parent.glob(f"{glob.escape(prefix)}*"))
+        except OSError:
+            continue
+        for candidate in candidates:
+            match = pattern.match(candidate.name)
+            if match and int(match.group(1)) != os.getpid() and not is_running(int(match.group(1))):
+                found.append(candidate)
+    return sorted(found)
+
+
+def remove_stale(path: str | os.PathLike) -> int:
+    """Remove `stale_temporaries(path)` (a killed run's half-written checkpoint, masks folder, video); how many.
+    Called by `atomic_dir`, the video writer and the checkpoint saver before they write `path`."""
+    stale = stale_temporaries(path)
+    for tmp in stale:
+        _discard(tmp)
+    return len(stale)
 
 
 def finite_or_none(x):

@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 
 from vidcolor.errors import InputError, WriteError
-from vidcolor.io.atomic import atomic_path
+from vidcolor.io.atomic import atomic_path, remove_stale
 from vidcolor.io.paths import input_path  # the readers' path check (also imported from here)
 
 COUNT_PACKETS_MAX_BYTES = 1 << 30  # files without a stored frame count: count packets up to this size
@@ -508,6 +508,7 @@ class VideoWriter:
         self._atomic = self._container = self._stream = None
 
     def __enter__(self) -> "VideoWriter":
+        remove_stale(self.path)                           # a killed run's half-written video
         self._atomic = atomic_path(self.path)
         self._tmp = self._atomic.__enter__()
         return self

@@ -13,7 +13,7 @@ from lightning.pytorch.callbacks import ModelCheckpoint
 from lightning.pytorch.plugins.io import TorchCheckpointIO
 
 from vidcolor.errors import InputError
-from vidcolor.io.atomic import atomic_path
+from vidcolor.io.atomic import atomic_path, remove_stale
 
 
 class AtomicCheckpointIO(TorchCheckpointIO):
@@ -23,7 +23,9 @@ class AtomicCheckpointIO(TorchCheckpointIO):
 
     def save_checkpoint(self, checkpoint, path, storage_options=None) -> None:
         """A save that fails for a reason of the disk (full, gone) is one InputError naming the file and the space
-        it needed; the previous file under `path` is left whole."""
+        it needed; the previous file under `path` is left whole. A killed run's temporary of the same checkpoint
+        (``.last.tmp-<pid>.ckpt``, its process gone) is removed first."""
+        remove_stale(path)
         with atomic_path(path) as tmp:
             try:
                 torch.save(checkpoint, tmp)

@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
-import shutil
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -34,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError, VidcolorError
-from vidcolor.io.atomic import atomic_dir, finite_or_none, partial_folders, write_strict_json
+from vidcolor.io.atomic import atomic_dir, finite_or_none, write_strict_json
 from vidcolor.io.davis import VOID_ID, split_void, write_result
 from vidcolor.io.images import read_label_png, write_rgb
 from vidcolor.io.video import VIDEO_EXTS, VideoWriter, frame_limit, input_path, iter_video, list_frames, probe
@@ -315,21 +313,6 @@ def shown_value(value) -> str:
     return json.dumps(value) if value is None or isinstance(value, (bool, list, dict)) else str(value)
 
 
-def remove_stale_partials(dest: Path) -> None:
-    """Remove ``.<name>.partial-<pid>`` folders left by a run that was killed (its pid is not running)."""
-    for tmp in partial_folders(dest):
-        try:
-            pid = int(tmp.name.rsplit("-", 1)[1])
-            os.kill(pid, 0)                                   # raises when no such process
-            if pid != os.getpid():
-                continue                                      # another run is writing it
-        except (ValueError, ProcessLookupError):
-            pass
-        except PermissionError:
-            continue
-        shutil.rmtree(tmp, ignore_errors=True)
-
-
 def _stderr(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
@@ -357,7 +340,6 @@ def track_folder(tracker, jobs: list[VideoJob], out, folder_fps: float = 30.0, m
         if (dest / DONE_MARKER).is_file() and job.name not in changed:
             result.skipped.append(job.name)
             continue
-        remove_stale_partials(dest)
         start = time.perf_counter()
         try:
             opened = open_video(job.video, job.mask, folder_fps, max_frames)
