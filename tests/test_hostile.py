@@ -558,3 +558,24 @@ def test_item21_a_later_run_removes_the_temporaries_of_dead_runs(tmp_path, clip,
     status, _ = cli(monkeypatch, capsys, "track", f"video={video}", f"mask={mask}", "method=identity", f"out={out}")
     assert status == 0 and not list(out.glob(f".*-{dead}*"))
     assert len(list((out / "masks").glob("*.png"))) == 6
+
+
+# ---- 22. a file name holding ${x} -----------------------------------------------------------------------------------
+
+def test_item22_a_file_name_with_an_interpolation_says_how_to_escape_it(tmp_path, monkeypatch, capsys):
+    import vidcolor
+    from vidcolor.errors import CheckpointError
+
+    video = tmp_path / "clip${x}.mp4"
+    for given in (f"video={video}", f'video="{video}"'):
+        line = error_line(cli(monkeypatch, capsys, "track", given, "method=identity", f"out={tmp_path / 'out'}"),
+                          "track")
+        assert line == ("vidcolor track: error: video: Interpolation key 'x' not found: a ${...} in a value is read as "
+                        "an interpolation; to keep a literal ${ (a file name), escape it as \\${, e.g. "
+                        "'video=/data/clip\\${x}.mp4'"), line
+    escaped = str(video).replace("${", "\\${")
+    line = error_line(cli(monkeypatch, capsys, "track", f"video={escaped}", "method=identity",
+                          f"out={tmp_path / 'out'}"), "track")
+    assert line.startswith(f"vidcolor track: error: {video}: ")              # the escape works: the file's own name
+    with pytest.raises(CheckpointError, match=r"clip\$\{x\}.ckpt: checkpoint not found"):
+        vidcolor.load(tmp_path / "clip${x}.ckpt")

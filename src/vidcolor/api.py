@@ -118,7 +118,7 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
     with _open_struct(cfg):
         if model is not None:
             key = "embedder.path" if "path" in cfg.embedder.keys() else "ckpt"  # a mandatory path (???) too
-            OmegaConf.update(cfg, key, str(model), merge=False)
+            OmegaConf.update(cfg, key, str(model).replace("${", "\\${"), merge=False)  # a path, never interpolated
         if fields:
             cfg.embedder = OmegaConf.merge(cfg.embedder, fields)
         cfg.device = device

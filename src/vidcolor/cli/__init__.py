@@ -20,14 +20,19 @@ INTERRUPTED = "interrupted; rerun to resume"   # what Ctrl-C prints when the com
 def one_line_errors():
     """The one place input errors and Ctrl-C become one stderr line: a VidcolorError (also one raised while Hydra
     instantiates a config, e.g. a propagator with temperature -1) -> ``<prog>: error: <text>``, exit status 2;
-    KeyboardInterrupt -> ``<prog>: interrupted; rerun to resume`` (an `Interrupted`'s own text), exit status 130.
-    Anything else (a bug, a config typo) goes on as it came."""
+    KeyboardInterrupt -> ``<prog>: interrupted; rerun to resume`` (an `Interrupted`'s own text), exit status 130;
+    a value whose ``${...}`` names no config key (a file name holding ``${x}``) -> one line saying how to escape it
+    (`escape_hint`), exit status 2. Anything else (a bug, a config typo) goes on as it came."""
     from hydra.errors import InstantiationException
+    from omegaconf.errors import InterpolationKeyError, UnsupportedInterpolationType
 
     from vidcolor.errors import Interrupted, VidcolorError
 
     try:
         yield
+    except (InterpolationKeyError, UnsupportedInterpolationType) as err:
+        print(f"{PROG or sys.argv[0]}: error: {escape_hint(err)}", file=sys.stderr, flush=True)
+        sys.exit(2)
     except (VidcolorError, InstantiationException) as err:
         cause = err if isinstance(err, VidcolorError) else err.__cause__
         if not isinstance(cause, VidcolorError):  # a bug or a config typo: Hydra's own report
@@ -38,6 +43,15 @@ def one_line_errors():
         text = str(err) if isinstance(err, Interrupted) and str(err) else INTERRUPTED
         print(f"{PROG or sys.argv[0]}: {text}", file=sys.stderr, flush=True)
         sys.exit(130)
+
+
+def escape_hint(err) -> str:
+    """One line for a value OmegaConf read as an interpolation that resolves to nothing: the key, what it tried,
+    and the escape that keeps a literal ``${`` (``\\${``)."""
+    key = getattr(err, "full_key", None) or "a value"
+    what = str(getattr(err, "msg", None) or err).strip().splitlines()[0]
+    return (f"{key}: {what}: a ${{...}} in a value is read as an interpolation; to keep a literal ${{ (a file name), "
+            f"escape it as \\${{, e.g. '{key}=/data/clip\\${{x}}.mp4'")
 
 
 def user_errors(fn):
