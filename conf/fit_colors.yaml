@@ -20,5 +20,5 @@ fps: ${data.fps}
 size: ${data.size}
 stride: 8                 # ab averaged over stride x stride cells: the net's output stride (EmbeddingNet.stride)
 folder_fps: 30.0
-cache_dir: null          # where the video index is cached (default: <root>/.vidcolor_index.json)
+cache_dir: null          # where the video index is cached (default: $XDG_CACHE_HOME/vidcolor, never the data root)
 out: ${paths.output_dir}/centroids.npy

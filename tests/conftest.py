@@ -14,6 +14,18 @@ SHARED_DATA = Path(os.environ.get("VIDCOLOR_DATA", ROOT.parent / "shared" / "dat
 torch.set_num_threads(min(2, torch.get_num_threads()))
 
 
+@pytest.fixture(autouse=True, scope="session")
+def _cache_home(tmp_path_factory):
+    """The tests' video-index caches in a folder of their own ($XDG_CACHE_HOME), not the user's ~/.cache."""
+    saved = os.environ.get("XDG_CACHE_HOME")
+    os.environ["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("xdg_cache"))
+    yield
+    if saved is None:
+        os.environ.pop("XDG_CACHE_HOME", None)
+    else:
+        os.environ["XDG_CACHE_HOME"] = saved
+
+
 def _need(sub: str) -> Path:
     path = SHARED_DATA / sub
     if not path.exists():

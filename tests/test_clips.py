@@ -64,12 +64,11 @@ def test_index_is_cached_and_invalidated_by_mtime(tmp_path, monkeypatch):
     assert calls == [good[0].resolve()]
 
 
-def test_default_cache_path_falls_back_when_root_read_only(tmp_path, monkeypatch):
-    assert I.default_cache_path(tmp_path) == tmp_path.resolve() / ".vidcolor_index.json"
-    monkeypatch.setattr(I.os, "access", lambda *a: False)
+def test_default_cache_path_is_the_user_cache_folder(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     path = I.default_cache_path(tmp_path)
-    assert path.parent == tmp_path / "xdg" / "vidcolor" and path.name.startswith("index-")
+    assert path.parent == tmp_path / "xdg" / "vidcolor" and path.name.startswith("index-")   # never in the root
+    assert I.default_cache_path(tmp_path / "other") != path                                 # keyed by the root
 
 
 def test_sample_clip_times_stay_inside_and_span():

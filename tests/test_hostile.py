@@ -579,3 +579,22 @@ def test_item22_a_file_name_with_an_interpolation_says_how_to_escape_it(tmp_path
     assert line.startswith(f"vidcolor track: error: {video}: ")              # the escape works: the file's own name
     with pytest.raises(CheckpointError, match=r"clip\$\{x\}.ckpt: checkpoint not found"):
         vidcolor.load(tmp_path / "clip${x}.ckpt")
+
+
+# ---- 23. the training-video index in the user's cache folder, never in the data -------------------------------
+
+def test_item23_the_video_index_is_cached_outside_the_data_root(tmp_path, monkeypatch):
+    from synthetic import make_kinetics_root
+    from vidcolor.data.index import build_index
+
+    make_kinetics_root(tmp_path / "data", num_videos=2, num_frames=8)
+    before = listing(tmp_path / "data")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    index = build_index(tmp_path / "data" / "train")
+    assert len(index.videos) == 2 and listing(tmp_path / "data") == before     # nothing written into the data
+    assert index.cache_path.parent == tmp_path / "xdg" / "vidcolor" and index.cache_path.is_file()
+    (tmp_path / "data").chmod(0o555)                                            # a read-only data folder works too
+    try:
+        assert len(build_index(tmp_path / "data" / "train").videos) == 2
+    finally:
+        (tmp_path / "data").chmod(0o755)

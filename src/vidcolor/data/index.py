@@ -1,5 +1,5 @@
-"""The training videos of a split: found, probed once and cached on disk (path + mtime + size), short or broken
-ones left out with one warning each.
+"""The training videos of a split: found, probed once and cached on disk (path + mtime + size) in the user's cache
+folder (``$XDG_CACHE_HOME/vidcolor``, never inside the data), short or broken ones left out with one warning each.
 
 Layout: ``<root>/<split>/<class>/<video>``, a video being a file (mp4/avi/mkv/webm/mov) or a folder of frames.
 """
@@ -42,16 +42,17 @@ def find_videos(split_dir: str | os.PathLike) -> list[Path]:
     return found
 
 
+def cache_home() -> Path:
+    """The user's cache folder of vidcolor: ``$XDG_CACHE_HOME/vidcolor`` (``~/.cache/vidcolor`` by default)."""
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "vidcolor"
+
+
 def default_cache_path(root: str | os.PathLike, cache_dir: str | os.PathLike | None = None) -> Path:
-    """``<cache_dir>/index-<hash>.json`` if given, else ``<root>/.vidcolor_index.json`` when the root is writable,
-    else ``$XDG_CACHE_HOME/vidcolor/index-<hash of root>.json`` (``~/.cache`` by default)."""
+    """``<cache_dir or cache_home()>/index-<hash of the root's resolved path>.json``: never inside the data root (a
+    user's, shared or read-only data folder gains no file)."""
     root = Path(root).resolve()
     name = f"index-{hashlib.sha1(str(root).encode()).hexdigest()[:12]}.json"
-    if cache_dir is not None:
-        return Path(cache_dir) / name
-    if os.access(root, os.W_OK):
-        return root / ".vidcolor_index.json"
-    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "vidcolor" / name
+    return Path(cache_dir if cache_dir is not None else cache_home()) / name
 
 
 def _stat_key(path: Path, folder_fps: float) -> dict:
