@@ -87,7 +87,19 @@ class RunDirCheck(Callback):
                 name = found.group(1) if found else key
                 raise InputError(f"{name}=??? is required: give {name}=... on the command line") from None
             if folder is not None:
-                inputs = {k: OmegaConf.select(config, k, default=None) for k in INPUT_KEYS}
-                same = "out" in config and str(OmegaConf.select(config, "out", default="")) == str(folder)
+                inputs = {k: RunDirCheck.value(config, k) for k in INPUT_KEYS}
+                same = str(RunDirCheck.value(config, "out")) == str(folder)
                 check_apart(str(folder), inputs, "out" if same else key)   # before Hydra writes .hydra/ there
                 writable_dir(str(folder))
+
+    @staticmethod
+    def value(config, key: str):
+        """`key`'s value, or None when it is absent or cannot be resolved yet (``${hydra:runtime...}`` before the
+        run; a value the task reports itself)."""
+        from omegaconf import OmegaConf
+        from omegaconf.errors import OmegaConfBaseException
+
+        try:
+            return OmegaConf.select(config, key, default=None)
+        except OmegaConfBaseException:
+            return None
