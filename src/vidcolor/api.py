@@ -110,10 +110,15 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
     elif embedder is not None:
         raise InputError(f"embedder={embedder!r}: give an embedder= option name or a mapping of its fields")
     cfg = compose("track", overrides)
+    known = sorted(str(k) for k in cfg.embedder.keys() if k != "kind")
+    unknown = sorted(k for k in fields if k not in known)
+    if unknown:  # a typo would be ignored silently (the struct flag is lifted below)
+        raise InputError(f"embedder fields {unknown} are not known for embedder={cfg.embedder.kind}; choose among "
+                         f"{', '.join(known)}")
     with _open_struct(cfg):
         if model is not None:
-            key = "embedder.path" if "path" in cfg.embedder else "ckpt"
-            OmegaConf.update(cfg, key, str(model), merge=False)
+            key = "embedder.path" if "path" in cfg.embedder.keys() else "ckpt"  # a mandatory path (???) too
+            OmegaConf.update(cfg, key, str(model).replace("${", "\\${"), merge=False)  # a path, never interpolated
         if fields:
             cfg.embedder = OmegaConf.merge(cfg.embedder, fields)
         cfg.device = device
@@ -214,6 +219,7 @@ class Model:
         propagated one at a time: memory does not grow with the video's length. max_frames: only the first N.
         adapt: a copy of the net trained on this video first (module docstring); an iterator video then holds
         the frames the adaptation reads ahead (``adapt.max_frames``), a file is read twice instead."""
+        _check_options(max_frames=max_frames, folder_fps=folder_fps)
         frames, mask, num_frames, reread = _open_frames(video, first_mask, max_frames, folder_fps)
         tracker = self.segment_tracker(propagator, progress, adapt)
         for _, out in tracker.stream(frames, mask, num_frames=num_frames, reread=reread):
@@ -230,17 +236,26 @@ class Model:
 
     def track_to(self, video: str | os.PathLike, first_mask: MaskLike, out: str | os.PathLike, *,
                  propagator: PropagatorLike = None, max_frames: int | None = None,
-                 folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False, adapt: AdaptLike = None) -> Path:
+                 folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False, adapt: AdaptLike = None,
+                 overwrite: bool = False) -> Path:
         """Track a video file or frame folder and write what `vidcolor track` writes into `out`, frame by frame:
         ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4`` and
-        ``strip.png``. Returns `out`."""
-        from vidcolor.io.atomic import writable_dir
+        ``strip.png``. Returns `out`. An ``out/masks/`` holding files an earlier run did not write is refused
+        (InputError) unless `overwrite`."""
+        from vidcolor.io.atomic import check_apart, writable_dir
         from vidcolor.tasks import videos
 
+        _check_options(max_frames=max_frames, folder_fps=folder_fps)
+        if not isinstance(video, (str, os.PathLike)):
+            raise InputError(f"video={_shown_arg(video)}: track_to reads a video file or frame folder (its path); "
+                             "for frames in memory use track() or stream() and write the masks yourself")
+        check_apart(out, {"video": video, "first_mask": first_mask if isinstance(first_mask, (str, os.PathLike))
+                          else None})
         out = writable_dir(out)
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
         tracker = self.segment_tracker(propagator, adapt=adapt, adapt_progress=progress)
-        videos.track_video(tracker, opened, out, max_frames, progress=progress, folder_fps=folder_fps)
+        videos.track_video(tracker, opened, out, max_frames, progress=progress, folder_fps=folder_fps,
+                           overwrite=overwrite)
         return out
 
     # -- points -----------------------------------------------------------------------------------------------------
@@ -256,6 +271,7 @@ class Model:
         from vidcolor.io.points import check_inside
         from vidcolor.tasks.keypoints import PointerKeypointTracker
 
+        _check_options(max_frames=max_frames, folder_fps=folder_fps)
         frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
         names, xy0, source = _read_points(points)
         check_inside(xy0, names, frames.shape[1:3], source)
@@ -280,10 +296,18 @@ class Model:
         from vidcolor.data.bins import fit_colors_from_frames
         from vidcolor.tasks.colors import Colorizer, reference_indices
 
+        _check_options(max_frames=max_frames, folder_fps=folder_fps, num_colors=num_colors, seed=seed)
         frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
         if isinstance(reference_frames, Mapping):
-            refs = {int(t): np.asarray(image) for t, image in reference_frames.items()}
-            references = np.stack(list(refs.values())) if refs else np.zeros((0, 1, 1, 3), np.uint8)   # R H W 3
+            indices = reference_indices(list(reference_frames), len(frames))    # non-empty, in 0..T-1: else one line
+            refs = {}
+            for t, (key, image) in zip(indices, reference_frames.items()):
+                image = np.asarray(image)
+                if image.dtype != np.uint8 or image.shape != frames.shape[1:]:
+                    raise InputError(f"reference_frames[{key}]: a reference is a uint8 H W 3 RGB image of the "
+                                     f"video's size {frames.shape[1:]}, got {image.dtype} {image.shape}")
+                refs[t] = image
+            references = np.stack(list(refs.values()))                           # R H W 3
         else:
             indices = reference_indices(reference_frames, len(frames))
             refs, references = {t: frames[t] for t in indices}, frames[indices]                  # R H W 3
@@ -303,6 +327,7 @@ class Model:
         `vidcolor embed-pca` does."""
         from vidcolor.inference import embed_video, embedder_input
 
+        _check_options(max_frames=max_frames, folder_fps=folder_fps, clip_len=clip_len)
         video = _read_frames(frames, max_frames, folder_fps)                     # T H W 3
         x, _ = embedder_input(self.embedder, video)                              # T C H W, as the net declares
         return embed_video(self.embedder, x, clip_len=int(clip_len), progress=progress)   # T D h w
@@ -363,6 +388,29 @@ def _describe(propagator: PropagatorLike) -> str:
 
 # -- inputs -----------------------------------------------------------------------------------------------------------
 
+def _check_options(**values: Any) -> None:
+    """An API call's option values, each by the rule the commands use (`vidcolor.options.check_values`)."""
+    from vidcolor.options import check_values
+
+    check_values(values)
+
+
+def _shown_arg(value: Any) -> str:
+    if isinstance(value, np.ndarray):
+        return f"<array {value.dtype} {value.shape}>"
+    text = repr(value)
+    return text if len(text) <= 80 else f"<{type(value).__name__}>"
+
+
+def _check_video_arg(video: Any) -> None:
+    """A video as the API takes it (a path, ``uint8 T H W 3``, an iterable of frames), else one InputError."""
+    if isinstance(video, (str, os.PathLike, np.ndarray)):
+        return
+    if video is None or isinstance(video, (bytes, Mapping)) or not isinstance(video, Iterable):
+        raise InputError(f"video={_shown_arg(video)}: give a video file or frame folder path, a uint8 T H W 3 "
+                         "array or an iterable of uint8 H W 3 frames")
+
+
 def _check_frames(frames: np.ndarray, what: str = "video") -> np.ndarray:
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8 or len(frames) == 0:
         raise InputError(f"{what}: frames must be uint8 T H W 3 RGB with T >= 1, got {frames.dtype} {frames.shape}")
@@ -373,9 +421,11 @@ def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
                  ) -> tuple[Iterator[np.ndarray], np.ndarray, int | None, Callable[[], Iterator[np.ndarray]] | None]:
     """(frames one at a time ``uint8 H W 3``, the checked first mask ``uint8 H W``, the frame count if known, a
     function giving a fresh iterator over the same frames when the video can be read again, else None)."""
-    from vidcolor.io.video import iter_video
+    from vidcolor.io.video import frame_limit, iter_video, one_size
     from vidcolor.tasks import videos
 
+    max_frames = frame_limit(max_frames)
+    _check_video_arg(video)
     reread: Callable[[], Iterator[np.ndarray]] | None = None
     if isinstance(video, (str, os.PathLike)):
         opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
@@ -399,7 +449,7 @@ def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
         raise InputError("video: holds no frames")
     first = np.asarray(first)
     _check_frames(first[None], "video")
-    frames = itertools.chain([first], frames)
+    frames = one_size(itertools.chain([first], (np.asarray(f) for f in frames)), "video")   # each H W 3
     size_hw = (int(first.shape[0]), int(first.shape[1]))
     return frames, videos.first_mask(_mask_arg(first_mask), size_hw), num_frames, reread
 
@@ -411,14 +461,17 @@ def _mask_arg(first_mask: MaskLike) -> str | os.PathLike | np.ndarray:
 
 def _read_frames(video: VideoLike, max_frames: int | None, folder_fps: float) -> np.ndarray:
     """A whole video ``np.uint8 T H W 3`` (the first `max_frames`)."""
-    from vidcolor.io.video import read_video_limited
+    from vidcolor.io.video import frame_limit, one_size, read_video_limited
 
+    max_frames = frame_limit(max_frames)
+    _check_video_arg(video)
     if isinstance(video, (str, os.PathLike)):
         frames, _ = read_video_limited(video, folder_fps, max_frames)
         return frames
     if isinstance(video, np.ndarray):
         return _check_frames(video[:max_frames] if max_frames else video)
-    frames_list = [np.asarray(f) for f in (itertools.islice(video, max_frames) if max_frames else video)]
+    frames_list = list(one_size((np.asarray(f) for f in (itertools.islice(video, max_frames) if max_frames
+                                                         else video)), "video"))
     if not frames_list:
         raise InputError("video: holds no frames")
     return _check_frames(np.stack(frames_list))

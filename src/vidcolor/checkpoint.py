@@ -31,6 +31,7 @@ import torch
 
 from vidcolor.errors import CheckpointError, InputError
 from vidcolor.io.atomic import atomic_path
+from vidcolor.io.paths import input_path
 from vidcolor.model.embed import EmbeddingNet
 
 
@@ -134,7 +135,12 @@ def inference_preset(ckpt: dict, source: str | os.PathLike = "checkpoint") -> di
 def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
     """The checkpoint's dict, unpickled as data only (``weights_only=True``: a crafted file cannot run code);
     anything else is one CheckpointError naming the file."""
-    path = Path(path)
+    path = input_path(path)
+    if not path.is_file():
+        from vidcolor.resources import model_locations, shipped_model
+
+        if path in model_locations():  # the shipped model (the default ckpt): $VIDCOLOR_MODEL or every place
+            shipped_model(required=True)
     if path.is_dir():  # not an export folder either (resolved before): say what it holds
         found = sorted([*path.glob("*.ckpt"), *path.glob("checkpoints/*.ckpt")])
         if found:
@@ -144,10 +150,6 @@ def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
                               "a .ckpt written by `vidcolor train` (<run>/checkpoints/last.ckpt) or a folder written "
                               "by `vidcolor export`")
     if not path.is_file():
-        from vidcolor.resources import model_locations, shipped_model
-
-        if path in model_locations():  # the shipped model (the default ckpt): say every place it was looked for
-            shipped_model(required=True)
         raise CheckpointError(f"{path}: checkpoint not found; pass the .ckpt written by `vidcolor train` "
                               "(outputs/<run>/checkpoints/last.ckpt)")
     try:
@@ -164,7 +166,7 @@ def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
 def read_weights(path: str | os.PathLike) -> dict:
     """A local state_dict file (torch.save'd, read as data only, or .safetensors; a checkpoint's ``state_dict`` is
     taken out of it) for `embedder.weights`; a missing or unreadable file is one error naming it."""
-    path = Path(path)
+    path = input_path(path)
     if not path.is_file():
         raise InputError(f"{path}: no such weights file (embedder.weights)")
     try:
@@ -192,6 +194,29 @@ def check_resumable(path: str | os.PathLike) -> dict:
         raise CheckpointError(f"{path}: not a training checkpoint of `vidcolor train` (no {', '.join(missing)}; "
                               "a slim inference checkpoint cannot be resumed); give <run>/checkpoints/last.ckpt")
     return ckpt
+
+
+NET_DEFAULTS = {"coords": True, "temporal": True, "stride": 8, "input": "gray"}  # stored only when not these
+
+
+def check_same_model(ckpt: dict, path, net_cfg: dict, state: dict) -> None:
+    """Refuse to resume the training checkpoint `ckpt` into a model of another make (one CheckpointError before
+    Lightning's state-dict mismatch): the first ``model.net`` setting in which the checkpoint's model config and
+    `net_cfg` (this run's ``EmbeddingNet.config``) differ, else the first tensor of `state` (this run's
+    ``LightningModule.state_dict()``) whose shape differs from the checkpoint's (e.g. another colors.k)."""
+    stored = {**NET_DEFAULTS, **(net_config(ckpt) or {})}
+    asked = {**NET_DEFAULTS, **net_cfg}
+    fix = "resume with the checkpoint's settings (its experiment= and overrides) or start a new run without ckpt_path"
+    for key in [*asked, *(k for k in stored if k not in asked)]:
+        if stored.get(key) != asked.get(key):
+            raise CheckpointError(f"{path}: trained with model.net.{key}={stored.get(key)}, this run asks "
+                                  f"model.net.{key}={asked.get(key)}; {fix}")
+    theirs = ckpt.get("state_dict") or {}
+    for name, tensor in state.items():
+        if name in theirs and hasattr(theirs[name], "shape") and tuple(theirs[name].shape) != tuple(tensor.shape):
+            raise CheckpointError(f"{path}: {name} is {tuple(theirs[name].shape)} in the checkpoint but "
+                                  f"{tuple(tensor.shape)} in this run's model (another colors.k or model setting); "
+                                  f"{fix}")
 
 
 def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:

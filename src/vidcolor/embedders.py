@@ -36,6 +36,7 @@ import torch
 
 from vidcolor.errors import CheckpointError, InputError
 from vidcolor.inference import INPUT_KINDS, feature_grid
+from vidcolor.io.paths import input_path
 
 KINDS = ("vidcolor", "random", "export", "torchscript", "onnx", "module")
 IMAGENET_MEAN, IMAGENET_STD = (0.485, 0.456, 0.406), (0.229, 0.224, 0.225)
@@ -50,11 +51,35 @@ class Embedder(NamedTuple):
     source: str | None                # the model file the preset is read from (None: no model file)
 
 
+def available_devices() -> list[str]:
+    """The ``device=`` values this torch can run on here: auto, cpu, and cuda / cuda:<i> / mps when present."""
+    found = ["auto", "cpu"]
+    if torch.cuda.is_available():
+        found += ["cuda", *(f"cuda:{i}" for i in range(torch.cuda.device_count()))]
+    mps = getattr(torch.backends, "mps", None)
+    if mps is not None and mps.is_available():
+        found.append("mps")
+    return found
+
+
 def pick_device(device: str | None = "auto") -> str:
-    """``auto`` (or None): cuda when available, else cpu; anything else as given."""
+    """``auto`` (or None): cuda when available, else cpu; anything else as given when this torch can run on it
+    here, else one InputError listing what it can (a device name torch does not know, cuda on a CPU-only torch or
+    a machine without a GPU, a GPU index past the last)."""
     if device in (None, "auto"):
         return "cuda" if torch.cuda.is_available() else "cpu"
-    return str(device)
+    text, choose = str(device), ", ".join(available_devices())
+    try:
+        dev = torch.device(text)
+    except (RuntimeError, ValueError, TypeError):
+        raise InputError(f"device={text}: not a device torch knows; choose one of {choose}") from None
+    if dev.type == "cuda" and not torch.cuda.is_available():
+        build = "a CPU-only build" if torch.version.cuda is None else "it finds no GPU here"
+        raise InputError(f"device={text}: this torch ({torch.__version__}, {build}) cannot run on CUDA; choose one "
+                         f"of {choose}")
+    if text not in available_devices():
+        raise InputError(f"device={text}: not available here; choose one of {choose}")
+    return text
 
 
 class FrameEmbedder(torch.nn.Module):
@@ -239,6 +264,48 @@ def describe(spec: dict) -> str:
     return f"{kind} {spec.get('ckpt') or spec.get('path')}"
 
 
+def model_files(spec: dict) -> list[Path]:
+    """The files the embedder of a resolved spec is read from (a checkpoint, an export folder's files, a single
+    exported file, a module's weights); none for random weights without a checkpoint."""
+    kind = spec["kind"]
+    if kind in ("vidcolor", "random"):
+        paths = [spec.get("ckpt")]
+    elif kind == "module":
+        paths = [spec.get("weights")]
+    else:
+        paths = [spec.get("path")]
+    files: list[Path] = []
+    for path in paths:
+        if path in (None, "", "???"):
+            continue
+        path = _export_path(path)
+        if path.is_dir():
+            files += sorted(p for p in path.rglob("*") if p.is_file() and not p.name.startswith("."))
+        elif path.is_file():
+            files.append(path)
+    return files
+
+
+def model_identity(spec: dict) -> str | None:
+    """What the embedder's weights are, by content: the SHA-256 (16 hex digits) of its `model_files`, or None when
+    it reads none. Another model copied onto the same path has another identity (done.json records it)."""
+    import hashlib
+
+    files = model_files(spec)
+    if not files:
+        return None
+    digest = hashlib.sha256()
+    for path in files:
+        digest.update(path.name.encode() + b"\0")
+        try:
+            with open(path, "rb") as f:
+                for block in iter(lambda: f.read(1 << 20), b""):
+                    digest.update(block)
+        except OSError as err:
+            raise InputError(f"{path}: cannot read the model ({err.strerror or type(err).__name__})") from err
+    return digest.hexdigest()[:16]
+
+
 def describe_config(cfg) -> str:
     """What embeds for a command config, in one line (summaries): `describe` of its resolved spec."""
     return describe(resolve(cfg))
@@ -248,7 +315,7 @@ def _export_path(path) -> Path:
     """`embedder.path` as a Path; a manifest named itself (``.../embedder.json``) means its folder."""
     from vidcolor.export import MANIFEST
 
-    path = Path(str(path))
+    path = input_path(str(path))
     return path.parent if path.name == MANIFEST and path.is_file() else path
 
 

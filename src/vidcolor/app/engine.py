@@ -94,11 +94,16 @@ def compose(command: str, overrides: list[str]):
 
     from vidcolor.cli import CONF_DIR
 
+    from vidcolor.options import check_values
+
     try:
         if GlobalHydra.instance().is_initialized():
-            return hydra_compose(config_name=command, overrides=overrides)
-        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-            return hydra_compose(config_name=command, overrides=overrides)
+            cfg = hydra_compose(config_name=command, overrides=overrides)
+        else:
+            with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+                cfg = hydra_compose(config_name=command, overrides=overrides)
+        check_values(cfg)  # as the command checks its options
+        return cfg
     except HydraException as err:
         raise InputError(f"cannot set up {command} with {' '.join(overrides)}: "
                          f"{str(err).strip().splitlines()[0]}") from err
@@ -170,10 +175,11 @@ def track(settings: Settings, video, mask, out, progress: Progress = lambda done
     streamed frame by frame."""
     from vidcolor.cli.track import build_tracker
     from vidcolor.tasks import videos
-    from vidcolor.io.atomic import writable_dir
+    from vidcolor.io.atomic import check_apart, writable_dir
 
     overrides = command_line("track", settings, video=video, mask=mask, out=out)
     cfg = compose("track", overrides)
+    check_apart(cfg.out, {"video": cfg.video, "mask": cfg.mask})
     out = writable_dir(cfg.out)
     opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames)
     tracker = build_tracker(cfg, overrides)

@@ -39,19 +39,22 @@ def build_tracker(cfg: DictConfig, overrides: list[str] | None = None):
 def run(cfg: DictConfig):
     """One video -> `cfg.out` (returns the folder); a folder of videos -> `cfg.out/<name>/` (returns the
     FolderReport: done, skipped, failed)."""
-    from vidcolor.io.atomic import writable_dir
+    from vidcolor.io.atomic import check_apart, writable_dir
     from vidcolor.io.video import frame_limit
     from vidcolor.tasks import videos
 
     frame_limit(cfg.max_frames)  # before the work: max_frames=0 is one line, not "no frames" about each video
+    check_apart(cfg.out, {"video": cfg.video, "mask": cfg.mask})  # out= among the input's files: refused
     out = writable_dir(cfg.out)  # before the work: a read-only or full folder is one line now, not after tracking
     if videos.is_video_folder(cfg.video):
         return run_folder(cfg, out)
     if cfg.mask is None:
         raise InputError(f"{cfg.video}: give the first frame's mask with mask=PATH (or video=FOLDER of videos)")
     opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames)
+    videos.check_masks_folder(out, bool(cfg.overwrite))  # before the model loads
     tracker = build_tracker(cfg)
-    count = videos.track_video(tracker, opened, out, cfg.max_frames, progress=True, folder_fps=cfg.folder_fps)
+    count = videos.track_video(tracker, opened, out, cfg.max_frames, progress=True, folder_fps=cfg.folder_fps,
+                               overwrite=bool(cfg.overwrite))
     log.info("tracked %d frames of %s -> %s", count, cfg.video, out)
     return out
 
@@ -59,7 +62,7 @@ def run(cfg: DictConfig):
 def run_folder(cfg: DictConfig, out: Path):
     from tqdm.auto import tqdm
 
-    from vidcolor.embedders import describe_config
+    from vidcolor.embedders import describe_config, model_identity, resolve
     from vidcolor.tasks import videos
 
     if cfg.mask is not None:
@@ -70,6 +73,8 @@ def run_folder(cfg: DictConfig, out: Path):
     settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames, folder_fps=cfg.folder_fps,
                     embedder=describe_config(cfg) if cfg.method == "pointer" else None,
                     propagator=propagator_settings(tracker))
+    if cfg.method == "pointer":  # the weights by content: another model copied onto the same path is another run
+        settings["model_sha256"] = model_identity(resolve(cfg))
     adaptation = getattr(tracker, "adaptation", None)
     if adaptation is not None and adaptation.active:  # recorded only when on: earlier runs' done.json still match
         settings["adapt"] = dataclasses.asdict(adaptation)

@@ -1,5 +1,5 @@
-"""The training videos of a split: found, probed once and cached on disk (path + mtime + size), short or broken
-ones left out with one warning each.
+"""The training videos of a split: found, probed once and cached on disk (path + mtime + size) in the user's cache
+folder (``$XDG_CACHE_HOME/vidcolor``, never inside the data), short or broken ones left out with one warning each.
 
 Layout: ``<root>/<split>/<class>/<video>``, a video being a file (mp4/avi/mkv/webm/mov) or a folder of frames.
 """
@@ -15,6 +15,7 @@ from pathlib import Path
 
 from vidcolor.errors import InputError
 from vidcolor.io.atomic import atomic_path
+from vidcolor.io.paths import input_path
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VIDEO_EXTS, VideoInfo, list_frames, probe
 
 INDEX_VERSION = 1
@@ -26,7 +27,7 @@ class SkippedVideoWarning(UserWarning):
 
 def find_videos(split_dir: str | os.PathLike) -> list[Path]:
     """Videos under ``<split_dir>/<class>/``, sorted: files with a video extension and folders holding frames."""
-    split_dir = Path(split_dir)
+    split_dir = input_path(split_dir)
     if not split_dir.is_dir():
         raise InputError(f"{split_dir}: no such split folder; expected <root>/<split>/<class>/<video>")
     found = []
@@ -41,16 +42,17 @@ def find_videos(split_dir: str | os.PathLike) -> list[Path]:
     return found
 
 
+def cache_home() -> Path:
+    """The user's cache folder of vidcolor: ``$XDG_CACHE_HOME/vidcolor`` (``~/.cache/vidcolor`` by default)."""
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "vidcolor"
+
+
 def default_cache_path(root: str | os.PathLike, cache_dir: str | os.PathLike | None = None) -> Path:
-    """``<cache_dir>/index-<hash>.json`` if given, else ``<root>/.vidcolor_index.json`` when the root is writable,
-    else ``$XDG_CACHE_HOME/vidcolor/index-<hash of root>.json`` (``~/.cache`` by default)."""
+    """``<cache_dir or cache_home()>/index-<hash of the root's resolved path>.json``: never inside the data root (a
+    user's, shared or read-only data folder gains no file)."""
     root = Path(root).resolve()
     name = f"index-{hashlib.sha1(str(root).encode()).hexdigest()[:12]}.json"
-    if cache_dir is not None:
-        return Path(cache_dir) / name
-    if os.access(root, os.W_OK):
-        return root / ".vidcolor_index.json"
-    return Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "vidcolor" / name
+    return Path(cache_dir if cache_dir is not None else cache_home()) / name
 
 
 def _stat_key(path: Path, folder_fps: float) -> dict:

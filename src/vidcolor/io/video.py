@@ -19,13 +19,14 @@ from collections import deque
 from dataclasses import asdict, dataclass
 from fractions import Fraction
 from pathlib import Path
-from typing import Iterator, Sequence
+from typing import Iterable, Iterator, Sequence
 
 import cv2
 import numpy as np
 
-from vidcolor.errors import InputError, shown
-from vidcolor.io.atomic import atomic_path
+from vidcolor.errors import InputError, WriteError
+from vidcolor.io.atomic import atomic_path, remove_stale
+from vidcolor.io.paths import input_path  # the readers' path check (also imported from here)
 
 COUNT_PACKETS_MAX_BYTES = 1 << 30  # files without a stored frame count: count packets up to this size
 VIDEO_EXTS = (".mp4", ".avi", ".mkv", ".webm", ".mov", ".mpg", ".mpeg", ".m4v")
@@ -53,29 +54,27 @@ class VideoInfo:
         return asdict(self)
 
 
-def input_path(path: str | os.PathLike) -> Path:
-    """`path` as a Path, checked that the system can look it up (its name not too long, its folders searchable):
-    else one InputError naming it. A path that merely does not exist passes (the readers say so)."""
-    path = Path(path)
-    try:
-        path.stat()
-    except (FileNotFoundError, NotADirectoryError):
-        pass
-    except OSError as err:
-        raise InputError(f"{shown(path)}: cannot be looked up ({err.strerror or type(err).__name__}); give a "
-                         "shorter or accessible path") from None
-    except ValueError as err:  # an embedded NUL byte
-        raise InputError(f"{shown(path)}: not a valid path ({err})") from None
-    return path
-
-
 def frame_limit(max_frames) -> int | None:
-    """The `max_frames` setting checked: None (every frame) or an integer >= 1, else one InputError."""
-    if max_frames is None:
-        return None
-    if isinstance(max_frames, bool) or not isinstance(max_frames, int) or max_frames < 1:
-        raise InputError(f"max_frames={max_frames}: must be an integer >= 1 (or null for every frame)")
-    return int(max_frames)
+    """THE `max_frames` rule of every command and API call: None (every frame) or an integer >= 1, else one
+    InputError (0, -1, '3', 2.5 are refused, never read as "every frame" or "one fewer")."""
+    from vidcolor.options import RULES
+
+    return RULES["max_frames"](max_frames)
+
+
+def one_size(frames: Iterable[np.ndarray], source="video") -> Iterator[np.ndarray]:
+    """The frames as they come, each checked to have the first one's size and type (a file whose frames change
+    size midway, an iterable of frames of several sizes): else one InputError naming the frame and `source`."""
+    first: tuple | None = None
+    for t, frame in enumerate(frames):
+        form = (np.shape(frame), getattr(frame, "dtype", None))
+        if first is None:
+            first = form
+        elif form != first:
+            (shape, dtype), (shape0, dtype0) = form, first
+            raise InputError(f"{source}: frame {t} is {dtype} {shape}, the first is {dtype0} {shape0}; give frames "
+                             "of one size (re-encode the video at one size)")
+        yield frame
 
 
 def is_video_path(path: str | os.PathLike) -> bool:
@@ -97,13 +96,65 @@ IMAGE_END_SEARCH_BYTES = 64
 
 
 def is_truncated_image(path: str | os.PathLike) -> bool:
-    """True for a JPEG or PNG file cut short (no end marker near its end; only its first and last bytes are read):
-    decoders half-decode such a file with only a warning on stderr (libjpeg's "Premature end of JPEG file")."""
+    """True for a JPEG or PNG file cut short: decoders half-decode such a file with only a warning on stderr
+    (libjpeg's "Premature end of JPEG file"). The end marker near the file's end answers at once (only the first
+    and last bytes are read); else the file is walked to its end marker (JPEG: the segments and the scan data up to
+    EOI; PNG: the chunks up to IEND), so that a whole image with data after it (a phone's motion photo: a video
+    appended to the JPEG) is whole."""
     with open(path, "rb") as f:
-        head = f.read(4)
+        head = f.read(8)
         f.seek(max(os.fstat(f.fileno()).st_size - IMAGE_END_SEARCH_BYTES, 0))
         tail = f.read()
-    return any(head.startswith(start) and end not in tail for start, end in IMAGE_END.items())
+        kind = next((start for start in IMAGE_END if head.startswith(start)), None)
+        if kind is None or IMAGE_END[kind] in tail:
+            return False
+        f.seek(0)
+        return not (_jpeg_has_end(f.read()) if kind == b"\xff\xd8" else _png_has_end(f))
+
+
+def _jpeg_has_end(data: bytes) -> bool:
+    """True when the JPEG's segments and entropy-coded scans lead to its EOI marker (FF D9) inside `data`."""
+    pos, size = 2, len(data)                                                  # after SOI
+    while pos + 1 < size:
+        if data[pos] != 0xFF:
+            return False                                                     # not a marker: damaged
+        marker = data[pos + 1]
+        if marker == 0xFF:                                                   # fill byte
+            pos += 1
+            continue
+        if marker == 0xD9:                                                   # EOI
+            return True
+        if marker == 0x01 or 0xD0 <= marker <= 0xD7:                         # TEM, RSTn: no length
+            pos += 2
+            continue
+        if pos + 4 > size:
+            return False
+        pos += 2 + int.from_bytes(data[pos + 2:pos + 4], "big")
+        if marker == 0xDA:                                                   # SOS: entropy-coded data follows
+            while True:
+                pos = data.find(b"\xff", pos)
+                if pos < 0 or pos + 1 >= size:
+                    return False
+                following = data[pos + 1]
+                if following == 0x00 or 0xD0 <= following <= 0xD7:          # stuffed byte, restart marker
+                    pos += 2
+                elif following == 0xFF:
+                    pos += 1
+                else:
+                    break                                                    # the next marker
+    return False
+
+
+def _png_has_end(f) -> bool:
+    """True when the PNG's chunks (read from `f` after its 8-byte signature) lead to IEND."""
+    f.seek(8)
+    while True:
+        header = f.read(8)
+        if len(header) < 8:
+            return False
+        if header[4:] == b"IEND":
+            return True
+        f.seek(int.from_bytes(header[:4], "big") + 4, os.SEEK_CUR)           # the data and the CRC
 
 
 def _read_image(path: Path) -> np.ndarray:
@@ -313,7 +364,9 @@ def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) 
     try:
         stream = container.streams.video[0]
         try:
-            frames = [f.to_ndarray(format="rgb24", threads=1) for f in container.decode(stream)]
+            frames = list(one_size((f.to_ndarray(format="rgb24", threads=1) for f in container.decode(stream)), path))
+        except InputError:
+            raise
         except Exception as err:
             raise InputError(f"{path}: decoding failed ({type(err).__name__}: {err}); re-encode or remove it") from err
         if not frames:
@@ -367,6 +420,7 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
     try:
         stream = container.streams.video[0]
         frames = container.decode(stream)
+        first_shape = ()
         while max_frames is None or count < max_frames:
             try:
                 frame = next(frames, None)
@@ -375,8 +429,13 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
                                  "re-encode or remove it") from err
             if frame is None:
                 break
+            image = frame.to_ndarray(format="rgb24", threads=1)                  # H W 3
+            if count and image.shape != first_shape:
+                raise InputError(f"{path}: frame {count} is {image.shape[1]}x{image.shape[0]}, the first is "
+                                 f"{first_shape[1]}x{first_shape[0]}; re-encode the video at one size")
+            first_shape = image.shape
             count += 1
-            yield frame.to_ndarray(format="rgb24", threads=1)                    # H W 3
+            yield image
         if not count:
             raise InputError(f"{path}: video holds no frames; remove it")
     finally:
@@ -449,6 +508,7 @@ class VideoWriter:
         self._atomic = self._container = self._stream = None
 
     def __enter__(self) -> "VideoWriter":
+        remove_stale(self.path)                           # a killed run's half-written video
         self._atomic = atomic_path(self.path)
         self._tmp = self._atomic.__enter__()
         return self
@@ -468,8 +528,7 @@ class VideoWriter:
             try:
                 self._container = av.open(str(self._tmp), mode="w")
             except OSError as err:
-                raise InputError(f"{self.path}: cannot write ({err.strerror or err}); free space, fix the folder's "
-                                 "permissions or choose another output path") from err
+                raise self._cannot_write(err) from err
             stream = self._container.add_stream(self.codec, rate=Fraction(self.fps).limit_denominator(1001))
             stream.width, stream.height = w, h
             stream.pix_fmt = "yuv444p" if odd else "yuv420p"
@@ -487,8 +546,15 @@ class VideoWriter:
             raise InputError(f"{self.path}: frame {self.frames} is {w}x{h}, the video is "
                              f"{self._stream.width}x{self._stream.height}; give frames of one size")
         frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
-        self._container.mux(self._stream.encode(frame))
+        try:
+            self._container.mux(self._stream.encode(frame))
+        except OSError as err:  # a full disk while the file grows (PyAV's errors are OSErrors)
+            raise self._cannot_write(err) from err
         self.frames += 1
+
+    def _cannot_write(self, err: OSError) -> WriteError:
+        return WriteError(f"{self.path}: cannot write ({err.strerror or err}); free space, fix the folder's "
+                          "permissions or choose another output path")
 
     def __exit__(self, exc_type, exc, tb):
         try:
@@ -496,6 +562,8 @@ class VideoWriter:
                 try:
                     if exc_type is None:
                         self._container.mux(self._stream.encode())                     # flush the encoder
+                except OSError as err:
+                    raise self._cannot_write(err) from err
                 finally:
                     self._container.close()
             if exc_type is None and not self.frames:

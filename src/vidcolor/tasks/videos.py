@@ -23,8 +23,6 @@ from __future__ import annotations
 
 import json
 import logging
-import os
-import shutil
 import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -34,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError, VidcolorError
-from vidcolor.io.atomic import atomic_dir, finite_or_none, partial_folders, write_strict_json
+from vidcolor.io.atomic import atomic_dir, finite_or_none, write_strict_json
 from vidcolor.io.davis import VOID_ID, split_void, write_result
 from vidcolor.io.images import read_label_png, write_rgb
 from vidcolor.io.video import VIDEO_EXTS, VideoWriter, frame_limit, input_path, iter_video, list_frames, probe
@@ -82,8 +80,9 @@ class OpenedVideo:
 
 def read_first_mask(mask_path, size_hw: tuple[int, int]) -> np.ndarray:
     """The first-frame mask ``uint8 H W`` as the scorer reads it (255 = void -> background), checked: the video's
-    size, at least one object (`check_first_mask`)."""
-    return check_first_mask(read_label_png(mask_path), size_hw, mask_path)
+    size (before decoding: a PNG claiming 20000x20000 pixels is refused unread), at least one object
+    (`check_first_mask`)."""
+    return check_first_mask(read_label_png(mask_path, size_hw), size_hw, mask_path)
 
 
 def first_mask(mask, size_hw: tuple[int, int]) -> np.ndarray:
@@ -141,14 +140,34 @@ def timed(items: Iterable, times: dict[str, float], stage: str) -> Iterator:
         yield item
 
 
+def check_masks_folder(out, overwrite: bool = False) -> None:
+    """A track run replaces ``out/masks/`` whole: refuse (one InputError, before any work) a masks/ holding files
+    this command did not write: anything but PNG files, or PNGs without the overlay.mp4 and strip.png an earlier
+    run wrote beside them; `overwrite` replaces it anyway."""
+    out = Path(out)
+    masks = out / "masks"
+    if overwrite or not (masks.exists() or masks.is_symlink()):
+        return
+    entries = sorted(masks.iterdir()) if masks.is_dir() and not masks.is_symlink() else [masks]
+    if not entries:
+        return
+    ours = (masks.is_dir() and all(p.is_file() and p.suffix == ".png" for p in entries)
+            and (out / "overlay.mp4").is_file() and (out / "strip.png").is_file())
+    if not ours:
+        raise InputError(f"{masks}: holds {len(entries)} file(s) this command did not write (e.g. {entries[0].name});"
+                         " a track run replaces masks/ whole: give another out=, or overwrite=true to replace it")
+
+
 def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: float, num_frames: int | None = None,
                   names: list[str] | None = None, times: dict[str, float] | None = None,
-                  progress: bool = False, desc: str = "frames") -> int:
+                  progress: bool = False, desc: str = "frames", overwrite: bool = False) -> int:
     """Consume ``(frame uint8 H W 3, mask uint8 H W)`` pairs as they come: ``out/masks/<name>.png`` (palette PNGs,
     a temporary folder renamed at the end), ``out/overlay.mp4`` (encoded frame by frame), ``out/strip.png``
     (overlays of the first, middle and last frame; the middle is num_frames // 2 when num_frames is known, else
-    the strip shows the first and last). Returns the number of frames. Nothing is held but the strip's tiles."""
+    the strip shows the first and last). Returns the number of frames. Nothing is held but the strip's tiles.
+    A masks/ holding files other than an earlier run's is refused unless `overwrite` (`check_masks_folder`)."""
     out = Path(out)
+    check_masks_folder(out, overwrite)
     times = {} if times is None else times
     want = set(strip_indices(num_frames)) if num_frames else {0}
     tiles: dict[int, np.ndarray] = {}                                            # t -> H W 3 overlay
@@ -175,16 +194,18 @@ def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: floa
 
 def track_video(tracker, opened: OpenedVideo, out, max_frames: int | None = None, names: list[str] | None = None,
                 times: dict[str, float] | None = None, progress: bool = False, desc: str = "frames",
-                folder_fps: float = 30.0) -> int:
+                folder_fps: float = 30.0, overwrite: bool = False) -> int:
     """Track one opened video with a streaming tracker (``tracker.stream(frames, mask, num_frames, times, reread)``,
     reread: a fresh pass over the video for an adaptation that reads ahead) and
-    write its outputs into `out` (see `write_tracked`). times (optional) gets seconds per stage: decode, input,
+    write its outputs into `out` (see `write_tracked`; `overwrite`: replace a masks/ this command did not write,
+    which is checked before any frame is read). times (optional) gets seconds per stage: decode, input,
     upsample, write (the tracker's own stages as it reports them). Returns the number of frames."""
     times = {} if times is None else times
+    check_masks_folder(out, overwrite)
     frames = timed(iter_video(opened.video, folder_fps, max_frames), times, "decode")    # each H W 3
     pairs = tracker.stream(frames, opened.mask, num_frames=opened.num_frames, times=times,
                            reread=lambda: iter_video(opened.video, folder_fps, max_frames))
-    return write_tracked(pairs, out, opened.fps, opened.num_frames, names, times, progress, desc)
+    return write_tracked(pairs, out, opened.fps, opened.num_frames, names, times, progress, desc, overwrite)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -292,21 +313,6 @@ def shown_value(value) -> str:
     return json.dumps(value) if value is None or isinstance(value, (bool, list, dict)) else str(value)
 
 
-def remove_stale_partials(dest: Path) -> None:
-    """Remove ``.<name>.partial-<pid>`` folders left by a run that was killed (its pid is not running)."""
-    for tmp in partial_folders(dest):
-        try:
-            pid = int(tmp.name.rsplit("-", 1)[1])
-            os.kill(pid, 0)                                   # raises when no such process
-            if pid != os.getpid():
-                continue                                      # another run is writing it
-        except (ValueError, ProcessLookupError):
-            pass
-        except PermissionError:
-            continue
-        shutil.rmtree(tmp, ignore_errors=True)
-
-
 def _stderr(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
@@ -334,7 +340,6 @@ def track_folder(tracker, jobs: list[VideoJob], out, folder_fps: float = 30.0, m
         if (dest / DONE_MARKER).is_file() and job.name not in changed:
             result.skipped.append(job.name)
             continue
-        remove_stale_partials(dest)
         start = time.perf_counter()
         try:
             opened = open_video(job.video, job.mask, folder_fps, max_frames)
