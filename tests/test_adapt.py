@@ -226,11 +226,12 @@ def test_track_command_adapts_shows_progress_and_records_it(tmp_path):
     from synthetic import make_moving_texture_video
     from vidcolor.io.images import write_label_png
 
-    video, _ = make_moving_texture_video(tmp_path / "v.mp4", num_frames=8)
+    (tmp_path / "videos").mkdir()
+    video, _ = make_moving_texture_video(tmp_path / "videos" / "v.mp4", num_frames=8)
     mask = np.zeros((64, 64), np.uint8)
     mask[8:24, 8:24] = 1
-    write_label_png(tmp_path / "v.png", mask)
-    cmd = [str(Path(sys.executable).with_name("vidcolor")), "track", f"video={tmp_path}", "ckpt=random",
+    write_label_png(tmp_path / "videos" / "v.png", mask)
+    cmd = [str(Path(sys.executable).with_name("vidcolor")), "track", f"video={tmp_path / 'videos'}", "ckpt=random",
            "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=16", "propagator.input_size=[64,64]",
            "adapt=both", "adapt.steps=2", "adapt.clips_per_step=1", "adapt.shift_cells=2", "adapt.clip_stride=1",
            f"out={tmp_path / 'out'}"]
