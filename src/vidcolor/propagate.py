@@ -117,25 +117,39 @@ class Propagator:
         for key, value in normal.items():
             object.__setattr__(self, key, value)
 
-    def context(self, t: int) -> list[int]:
+    def context(self, t: int, annotated: Iterable[int] = (0,)) -> list[int]:
         """Indices of the context frames of target t, in temporal order: [0?] + [t-N .. t-1], clipped at 0
-        (with dilation d: [t-Nd, .., t-2d, t-d], each clipped at 0, each frame once)."""
-        d = self.dilation
-        ctx = sorted({max(0, t - k * d) for k in range(1, self.window + 1)}) if t > 0 else []
-        if self.keep_first and t > 0 and ctx[0] != 0:
-            ctx.insert(0, 0)
-        return ctx
+        (with dilation d: [t-Nd, .., t-2d, t-d], each clipped at 0, each frame once); with `annotated` frames (the
+        frames whose labels were given, see `plan`) also every annotation after the first, clipped at the first."""
+        return self.plan(t, annotated=annotated).context
 
-    def plan(self, t: int, num_frames: int | None = None) -> Plan:
+    def memory(self, t: int, annotated: Iterable[int] = (0,)) -> list[int]:
+        """The frames before t kept in context for the rest of the video, whatever the window: every annotated
+        frame after the first (a correction), and the first annotated one (frame 0 in the paper) with keep_first."""
+        given = sorted(s for s in set(annotated) if s < t)
+        return given if self.keep_first else given[1:]
+
+    def plan(self, t: int, num_frames: int | None = None, annotated: Iterable[int] = (0,)) -> Plan:
         """The plan of target t in a video of num_frames (None: unknown, e.g. a stream).
 
-        num_global: the kept frame 0 is exempt from the radius when radius_first is False. keep: the frames the
-        context (and causal clips) of targets after t can still use."""
-        ctx = self.context(t)
-        num_global = int(self.keep_first and not self.radius_first and len(ctx) > 0 and ctx[0] == 0)
+        annotated: the frames whose labels were given (the paper: frame 0 only). Frames before the first of them
+        have no labels and are never context; every later one stays in context for the rest of the video
+        (`memory`), as keep_first keeps frame 0. With annotated = (0,) this is the paper's policy exactly.
+        num_global: the leading context frames kept by `memory` are exempt from the radius when radius_first is
+        False (the kept frame 0: CRW's long memory). keep: the frames the context (and causal clips) of targets
+        after t can still use."""
+        annotated = sorted(set(int(s) for s in annotated))
+        first = annotated[0] if annotated else t
+        d = self.dilation
+        window = {max(first, t - k * d) for k in range(1, self.window + 1)} if t > first else set()
+        memory = self.memory(t, annotated)
+        ctx = sorted(window | set(memory))
+        num_global = 0
+        if not self.radius_first:
+            while num_global < len(ctx) and ctx[num_global] in memory:
+                num_global += 1
         keep = set(range(max(0, t + 1 - max(self.window * self.dilation, CAUSAL_CLIP)), t + 1))
-        if self.keep_first:
-            keep.add(0)
+        keep |= set(self.memory(t + 1, annotated))
         last = num_frames is not None and t + 1 >= num_frames
         return Plan(ctx, num_global, frozenset() if last else frozenset(keep))
 
@@ -166,6 +180,67 @@ class Propagator:
         return y[0].reshape(K, h, w)
 
 
+class Propagation:
+    """The recursive tracker with state: one frame at a time in, that frame's label map out (`step`).
+
+    It holds what the context of later frames needs and nothing else (`Propagator.plan`'s `keep`): the network
+    input and embeddings of the window (and of every annotated frame kept by `Propagator.memory`) and their labels.
+    A frame given with labels (an annotation) is output as given and joins the references; the number of label
+    channels may grow on any annotation (a new object): the held labels get empty channels, which can never gain
+    mass. `propagate_video` and every tracker of `vidcolor.tasks` are loops over `step`.
+    """
+
+    def __init__(self, embedder, propagator: Propagator, num_frames: int | None = None):
+        """num_frames (if known) lets the last frame drop everything; None: a stream of unknown length."""
+        self.propagator, self.num_frames = propagator, num_frames
+        self.buffer: dict[int, torch.Tensor] = {}                                    # s -> C H W
+        self.embeddings = Embeddings(embedder, self.buffer, propagator.embed_mode, propagator.normalize)
+        # unit vectors are made once per embedding (Embeddings), so the step itself does not normalize again
+        self._step = replace(propagator, normalize=False).step if propagator.normalize else propagator.step
+        self.labels: dict[int, torch.Tensor] = {}                                    # s -> K h w (held ones)
+        self.annotated: list[int] = []                                               # frames given labels
+        self.num_labels = 0                                                          # K so far
+        self.t = -1                                                                  # the last frame stepped
+
+    @torch.no_grad()
+    def step(self, x: torch.Tensor, labels: torch.Tensor | None = None) -> torch.Tensor | None:
+        """Frame t+1's network input ``C H W`` (`vidcolor.inference`) in; its labels ``K h w`` out: the given
+        `labels` ``K' h w`` (on the embedder's feature grid, `labels_to_grid`) when it is annotated, else the
+        propagated ones; None before the first annotation (nothing to propagate yet)."""
+        t = self.t = self.t + 1
+        self.buffer[t] = x
+        if labels is not None:
+            self.annotated.append(t)
+            out = self._widen(labels.float().cpu())
+        elif not self.annotated:
+            out = None
+        else:
+            plan = self.propagator.plan(t, self.num_frames, self.annotated)
+            feats_ctx, feat_tgt = self.embeddings.for_target(plan.context, t)        # N D h w, D h w
+            grid = tuple(self.labels[plan.context[0]].shape[-2:])
+            if tuple(feat_tgt.shape[-2:]) != grid:
+                raise InputError(f"labels grid {grid} != embedding grid {tuple(feat_tgt.shape[-2:])}: pass labels "
+                                 "through labels_to_grid(labels, grid)")
+            labels_ctx = torch.stack([self.labels[s] for s in plan.context]).to(feats_ctx.device)   # N K h w
+            out = self._step(feats_ctx, labels_ctx, feat_tgt, plan.num_global).cpu()              # K h w
+        if out is not None:
+            self.labels[t] = out
+        keep = self.propagator.plan(t, self.num_frames, self.annotated).keep
+        self.embeddings.keep_only(keep)
+        for s in [s for s in self.labels if s not in keep]:
+            del self.labels[s]
+        return out
+
+    def _widen(self, labels: torch.Tensor) -> torch.Tensor:
+        """Give the held labels and `labels` the same number of channels (the larger; new ones empty)."""
+        K = max(self.num_labels, labels.shape[0])
+        if K > self.num_labels:
+            for s, held in self.labels.items():
+                self.labels[s] = F.pad(held, (0, 0, 0, 0, 0, K - held.shape[0]))
+            self.num_labels = K
+        return F.pad(labels, (0, 0, 0, 0, 0, K - labels.shape[0])) if labels.shape[0] < K else labels
+
+
 @torch.no_grad()
 def propagate_video(embedder, x: torch.Tensor | Iterable[torch.Tensor], labels0: torch.Tensor,
                     propagator: Propagator, progress: bool = False,
@@ -177,38 +252,23 @@ def propagate_video(embedder, x: torch.Tensor | Iterable[torch.Tensor], labels0:
     dropped when no later target needs it, so memory is bounded by the context, not by the video's length
     (num_frames, if known, only sizes the progress bar). The labels are the same as for the stacked tensor.
     labels0 ``K h w`` lies on the embedder's feature grid (`labels_to_grid`). Predictions are fed back as the
-    context of later frames (recursive, Section 3.3). With the propagator's `normalize`, each embedding is made a
-    unit vector once, as it is made (`Embeddings`), and the steps take them as they are.
+    context of later frames (recursive, Section 3.3): a loop over `Propagation.step`. With the propagator's
+    `normalize`, each embedding is made a unit vector once, as it is made (`Embeddings`).
     """
     from tqdm.auto import tqdm
 
     T = x.shape[0] if isinstance(x, torch.Tensor) else num_frames
-    frames = iter(x)                                                                 # each C H W
-    buffer: dict[int, torch.Tensor] = {}                                             # s -> C H W
-    emb = Embeddings(embedder, buffer, propagator.embed_mode, propagator.normalize)   # unit vectors: made once
-    step = replace(propagator, normalize=False).step if propagator.normalize else propagator.step
-    labels = {0: labels0.float()}                                                    # s -> K h w
-    first = next(frames, None)
-    if first is None:
-        return
-    buffer[0] = first
-    yield labels[0]
-    bar = tqdm(desc="propagate", disable=not progress, initial=1, total=T)
-    for t, frame in enumerate(frames, start=1):
-        buffer[t] = frame
-        plan = propagator.plan(t, T)
-        feats_ctx, feat_tgt = emb.for_target(plan.context, t)                        # N D h w, D h w
-        if t == 1 and feat_tgt.shape[-2:] != labels0.shape[-2:]:
-            raise InputError(f"labels0 grid {tuple(labels0.shape[-2:])} != embedding grid "
-                             f"{tuple(feat_tgt.shape[-2:])}: pass labels through labels_to_grid(labels, grid)")
-        labels_ctx = torch.stack([labels[s] for s in plan.context]).to(feats_ctx.device)   # N K h w
-        labels[t] = step(feats_ctx, labels_ctx, feat_tgt, plan.num_global).cpu()
-        bar.update()
-        yield labels[t]
-        emb.keep_only(plan.keep)
-        for s in [s for s in labels if s not in plan.keep]:
-            del labels[s]
-    bar.close()
+    state = Propagation(embedder, propagator, T)
+    bar = None
+    for t, frame in enumerate(x):                                                    # each C H W
+        labels = state.step(frame, labels0 if t == 0 else None)                      # K h w
+        if t == 0:
+            bar = tqdm(desc="propagate", disable=not progress, initial=1, total=T)
+        else:
+            bar.update()
+        yield labels
+    if bar is not None:
+        bar.close()
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -8,7 +8,6 @@ up-sampled to the image size (`grid_to_image`) and only then arg-maxed.
 from __future__ import annotations
 
 import time
-from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 
 import numpy as np
@@ -17,7 +16,8 @@ import torch
 from vidcolor.adapt import NONE, Adaptation, adapt_stream
 from vidcolor.errors import InputError
 from vidcolor.inference import embedder_input
-from vidcolor.propagate import Propagator, first_argmax, grid_to_image, labels_to_grid, propagate_video
+from vidcolor.propagate import Propagation, Propagator, first_argmax, grid_to_image, labels_to_grid
+from vidcolor.tasks.annotations import as_annotations, suggest_frames
 
 
 def mask_to_onehot(mask, num_objects: int) -> torch.Tensor:
@@ -28,13 +28,90 @@ def mask_to_onehot(mask, num_objects: int) -> torch.Tensor:
     return torch.nn.functional.one_hot(mask, num_objects + 1).permute(2, 0, 1).float()
 
 
+def label_confidence(probs: torch.Tensor) -> float:
+    """How sure propagated soft labels ``K h w`` (channel 0 = background) are of the objects: 1 - (the label mass
+    not on each cell's winning label) / (the object mass), in [0, 1]. A boundary cell split 50/50 costs half a cell
+    per object cell; an object that lost its mass gives 0; labels with no object at all give 1."""
+    probs = probs.float()
+    objects = float((1.0 - probs[0]).clamp_min(0).sum()) if probs.shape[0] > 1 else 0.0
+    if probs.shape[0] < 2:
+        return 1.0
+    doubt = float((1.0 - probs.max(0).values).clamp_min(0).sum())
+    if objects < 1e-6:
+        return 0.0
+    return float(min(1.0, max(0.0, 1.0 - doubt / objects)))
+
+
+class StepTracker:
+    """The frame-by-frame segment tracker (as Cutie's ``InferenceCore.step(image, mask)``): ``step(frame uint8
+    H W 3, mask=None) -> uint8 H W`` object ids.
+
+    A frame given with a mask (``int H W`` ids, 0 = background) is output as given and becomes a reference: the
+    first stays as long as the window (or for the whole video with the propagator's keep_first), every later one
+    (a correction) for the rest of the video (`vidcolor.propagate.Propagator.plan`); a new object id may start on
+    any annotated frame. Frames before the first mask are background. Only the context is held
+    (`vidcolor.propagate.Propagation`). `confidence` holds each frame's `label_confidence` (1 on annotated frames,
+    NaN before the first), `annotated` the frames given a mask; `suggest_frames(k)` the frames to annotate next.
+    Every batch call (`PointerSegmentTracker`, the API, `vidcolor track`, eval) is a loop over `step`.
+    """
+
+    def __init__(self, embedder, propagator: Propagator, num_frames: int | None = None,
+                 times: dict[str, float] | None = None):
+        """num_frames (if known) lets the last frame drop the context; times (optional) accumulates seconds of
+        "input" (resize + Lab) and "upsample" (up-sampling + arg-max)."""
+        self.embedder, self.propagator = embedder, propagator
+        self.state = Propagation(embedder, propagator, num_frames)
+        self.times = {} if times is None else times
+        self.confidence: list[float] = []
+        self.annotated: list[int] = []
+        self.image_hw: tuple[int, int] | None = None
+        self.num_objects = 0
+
+    def step(self, frame: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """The mask ``uint8 H W`` of the next frame ``uint8 H W 3`` RGB: `mask` itself when given (checked: the
+        frame's size, ids 0..255), else the propagated one (the arg-max of the labels up-sampled to the image)."""
+        frame = np.asarray(frame)
+        if self.image_hw is None:
+            self.image_hw = tuple(frame.shape[:2])
+        if frame.shape != (*self.image_hw, 3) or frame.dtype != np.uint8:
+            raise InputError(f"frame {len(self.confidence)}: frames must be uint8 {self.image_hw[0]} "
+                             f"{self.image_hw[1]} 3 RGB as the first, got {frame.dtype} {frame.shape}")
+        if mask is not None:
+            check_frames_and_mask(frame[None], np.asarray(mask))
+        t0 = time.perf_counter()
+        x, grid_hw = embedder_input(self.embedder, frame[None], self.propagator.input_size)         # 1 C H' W'
+        self.times["input"] = self.times.get("input", 0.0) + time.perf_counter() - t0
+        if mask is not None:
+            mask = np.asarray(mask)
+            self.num_objects = max(self.num_objects, int(mask.max(initial=0)))
+            labels = labels_to_grid(mask_to_onehot(mask, self.num_objects), grid_hw)                # K h w
+            self.state.step(x[0], labels)
+            self.annotated.append(len(self.confidence))
+            self.confidence.append(1.0)
+            return mask.astype(np.uint8)
+        probs = self.state.step(x[0])                                                              # K h w
+        if probs is None:                                                                          # no mask yet
+            self.confidence.append(float("nan"))
+            return np.zeros(self.image_hw, np.uint8)
+        t0 = time.perf_counter()
+        out = first_argmax(grid_to_image(probs, self.image_hw)).numpy().astype(np.uint8)           # H W
+        self.times["upsample"] = self.times.get("upsample", 0.0) + time.perf_counter() - t0
+        self.confidence.append(label_confidence(probs))
+        return out
+
+    def suggest_frames(self, k: int = 1) -> list[int]:
+        """The k frames seen so far to annotate next (`vidcolor.tasks.annotations.suggest_frames`)."""
+        return suggest_frames(self.confidence, k, self.annotated)
+
+
 class PointerSegmentTracker:
-    """SegmentTracker: ``__call__(frames uint8 T H W 3, first_mask int H W) -> np.uint8 T H W`` (object ids).
+    """SegmentTracker: ``__call__(frames uint8 T H W 3, masks) -> np.uint8 T H W`` (object ids); masks: the first
+    frame's ``int H W`` or ``{frame index: int H W}`` (annotations on any frames, `StepTracker`).
 
     adaptation: a step before each video (`vidcolor.adapt`): a copy of the embedder trained on that video (with the
-    model's color bins `centroids`) tracks it; the loaded embedder is never changed. `last_adapted` holds what
-    the last video's adaptation did (None when off); adapt_progress: show the adaptation's bar ("adapting 40/100";
-    None: as `progress`)."""
+    model's color bins `centroids`, from the mask of frame 0) tracks it; the loaded embedder is never changed.
+    `last_adapted` holds what the last video's adaptation did (None when off); adapt_progress: show the
+    adaptation's bar ("adapting 40/100"; None: as `progress`)."""
 
     def __init__(self, embedder, propagator: Propagator, progress: bool = False, adaptation: Adaptation = NONE,
                  centroids=None, adapt_progress: bool | None = None):
@@ -43,61 +120,75 @@ class PointerSegmentTracker:
         self.adapt_progress = progress if adapt_progress is None else adapt_progress
         self.last_adapted = None
 
-    def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
+    def __call__(self, frames: np.ndarray, masks) -> np.ndarray:
         """The whole video in, all masks out: `stream` over the stacked frames (one path, one arg-max rule)."""
-        frames, first_mask = np.asarray(frames), np.asarray(first_mask)
-        check_frames_and_mask(frames, first_mask)
+        frames = np.asarray(frames)
+        annotations = as_annotations(masks)
+        for mask in annotations.values():
+            check_frames_and_mask(frames, mask)
         out = np.empty(frames.shape[:3], np.uint8)                                               # T H W
-        for t, (_, mask) in enumerate(self.stream(frames, first_mask, num_frames=len(frames))):
+        for t, (_, mask) in enumerate(self.stream(frames, annotations, num_frames=len(frames))):
             out[t] = mask
         return out
 
-    def stream(self, frames: Iterable[np.ndarray], first_mask: np.ndarray, num_frames: int | None = None,
+    def tracker(self, embedder=None, num_frames: int | None = None,
+                times: dict[str, float] | None = None) -> StepTracker:
+        """A fresh `StepTracker` with this tracker's propagator (and `embedder`, e.g. an adapted copy; None: its
+        own)."""
+        return StepTracker(self.embedder if embedder is None else embedder, self.propagator, num_frames, times)
+
+    def stream(self, frames: Iterable[np.ndarray], masks, num_frames: int | None = None,
                times: dict[str, float] | None = None,
-               reread: Callable[[], Iterable[np.ndarray]] | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+               reread: Callable[[], Iterable[np.ndarray]] | None = None,
+               confidence: list[float] | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """Streaming form of `__call__`: RGB frames ``uint8 H W 3`` one at a time in, ``(frame, mask uint8 H W)``
-        out as soon as each mask exists; only the propagator's context is held, so memory does not grow with the
-        video's length (`__call__` is this over the stacked frames). num_frames (if known) sizes the
-        progress bar; times (optional) accumulates seconds of the stages done here: "input" (resize + Lab) and
-        "upsample" (up-sampling + arg-max) and "adapt". reread (optional): a fresh iterator over the same frames
-        from the first, for an adaptation that reads frames ahead (`vidcolor.adapt.adapt_stream`; without it the
-        frames read ahead are held until tracked)."""
+        out as soon as each mask exists, a loop over `StepTracker.step`; only the propagator's context is held,
+        so memory does not grow with the video's length. masks: the first frame's or ``{t: mask}``. num_frames
+        (if known) sizes the progress bar; times (optional) accumulates seconds of "input", "upsample" and
+        "adapt"; confidence (optional): a list that gets each frame's `label_confidence`. reread (optional): a
+        fresh iterator over the same frames from the first, for an adaptation that reads frames ahead
+        (`vidcolor.adapt.adapt_stream`; without it the frames read ahead are held until tracked)."""
+        from tqdm.auto import tqdm
+
+        annotations = as_annotations(masks)
         frames = iter(frames)
         frame0 = next(frames, None)
-        first_mask = np.asarray(first_mask)
         if frame0 is None:
             raise InputError("the video holds no frames")
-        check_frames_and_mask(np.asarray(frame0)[None], first_mask)
-        num_objects = int(first_mask.max())
-        image_hw = first_mask.shape
+        frame0 = np.asarray(frame0)
+        for mask in annotations.values():
+            check_frames_and_mask(frame0[None], mask)
+        if num_frames is not None and max(annotations) >= num_frames:
+            raise InputError(f"annotations: frame {max(annotations)} is given, the video has {num_frames} frames")
         times = {} if times is None else times
-        pending: deque[np.ndarray] = deque()                                     # frames read, masks not yet out
-
-        def to_gray(frame: np.ndarray):
-            pending.append(frame)
-            t0 = time.perf_counter()
-            x, grid_hw = embedder_input(self.embedder, frame[None], self.propagator.input_size)      # 1 C H' W'
-            times["input"] = times.get("input", 0.0) + time.perf_counter() - t0
-            return x[0], grid_hw                                                 # C H' W'
-
-        gray0, grid_hw = to_gray(frame0)
-        labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects), grid_hw)             # K h w
         t0 = time.perf_counter()
-        embedder, frames, self.last_adapted = adapt_stream(self.embedder, self.adaptation, frame0, frames, labels0,
-                                                           self.propagator, self.centroids, reread,
-                                                           self.adapt_progress)
+        embedder, frames, self.last_adapted = self._adapt(frame0, frames, annotations, reread)
         if self.last_adapted is not None:
             times["adapt"] = times.get("adapt", 0.0) + time.perf_counter() - t0
-        rest = (to_gray(frame)[0] for frame in frames)
-        stream = propagate_video(embedder, _chain_first(gray0, rest), labels0, self.propagator, self.progress,
-                                 num_frames)
-        next(stream)                                                             # frame 0: the given mask
-        yield pending.popleft(), first_mask.astype(np.uint8)
-        for probs in stream:                                                     # K h w
-            t0 = time.perf_counter()
-            mask = first_argmax(grid_to_image(probs, image_hw)).numpy().astype(np.uint8)   # H W
-            times["upsample"] = times.get("upsample", 0.0) + time.perf_counter() - t0
-            yield pending.popleft(), mask
+        step = self.tracker(embedder, num_frames, times)
+        bar = tqdm(desc="propagate", disable=not self.progress, total=num_frames)
+        for t, frame in enumerate(_chain_first(frame0, frames)):
+            yield frame, step.step(frame, annotations.get(t))
+            bar.update()
+        bar.close()
+        if confidence is not None:
+            confidence.extend(step.confidence)
+        if max(annotations) >= len(step.confidence):
+            raise InputError(f"annotations: frame {max(annotations)} is given, the video has "
+                             f"{len(step.confidence)} frames")
+
+    def _adapt(self, frame0: np.ndarray, frames: Iterator[np.ndarray], annotations: dict[int, np.ndarray],
+               reread) -> tuple:
+        """The adaptation step (`vidcolor.adapt.adapt_stream`) from frame 0's mask: (embedder, frames, adapted)."""
+        if not self.adaptation.active:
+            return self.embedder, frames, None
+        if 0 not in annotations:
+            raise InputError(f"adapt={self.adaptation.kind}: adaptation starts from the mask of frame 0; give it")
+        first_mask = annotations[0]
+        _, grid_hw = embedder_input(self.embedder, frame0[None], self.propagator.input_size)
+        labels0 = labels_to_grid(mask_to_onehot(first_mask, int(first_mask.max(initial=0))), grid_hw)   # K h w
+        return adapt_stream(self.embedder, self.adaptation, frame0, frames, labels0, self.propagator,
+                            self.centroids, reread, self.adapt_progress)
 
 
 def _chain_first(first, rest: Iterator):
@@ -110,6 +201,6 @@ def check_frames_and_mask(frames: np.ndarray, first_mask: np.ndarray) -> None:
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.dtype != np.uint8:
         raise InputError(f"frames must be uint8 T H W 3 RGB, got {frames.dtype} {frames.shape}")
     if first_mask.shape != frames.shape[1:3]:
-        raise InputError(f"first mask is {first_mask.shape}, frames are {frames.shape[1:3]}: sizes must match")
+        raise InputError(f"mask is {first_mask.shape}, frames are {frames.shape[1:3]}: sizes must match")
     if int(first_mask.max(initial=0)) > 255:
-        raise InputError(f"first mask has object id {int(first_mask.max())}: at most 255 objects fit the uint8 output")
+        raise InputError(f"mask has object id {int(first_mask.max())}: at most 255 objects fit the uint8 output")

@@ -1,0 +1,94 @@
+"""Masks given on any frames (annotations) and which frame to give next (numpy only).
+
+Annotations are ``{frame index: int H W object ids}``: the first-frame mask of the paper is ``{0: mask}``; a user's
+corrections add later frames (a new object id may start on any of them). Every tracker takes either form
+(`as_annotations`); a folder of PNGs named by frame index (``00040.png`` or ``40.png``) reads into it
+(`read_annotation_dir`).
+
+Which frame to fix next (`suggest_frames`): a tracker's per-frame confidence (1 = sure of every label it gave; the
+pointer's: `vidcolor.tasks.segments.label_confidence`) says where it drifts. Annotating frame s resets the drift of
+the frames from s to the next annotation, so the expected gain of s is taken as its uncertainty 1 - c(s) times the
+number of frames it would correct (up to the next annotation or the end): a steady drift is then split evenly (as
+`uniform_frames`), a sudden failure is annotated where it happens. After a choice, the later frames of its
+segment count the drift from it (u(t) - u(s)), so k frames at once spread out.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+
+import numpy as np
+
+from vidcolor.errors import InputError
+
+FRAME_NAME = re.compile(r"^\d+$")
+
+
+def as_annotations(masks) -> dict[int, np.ndarray]:
+    """A first-frame mask (``int H W``) or a mapping ``{frame index: int H W}`` -> ``{t: mask}`` sorted by frame
+    (indices >= 0, integers)."""
+    if not isinstance(masks, Mapping):
+        return {0: np.asarray(masks)}
+    out = {}
+    for t, mask in masks.items():
+        if isinstance(t, bool) or not isinstance(t, (int, np.integer)) or int(t) < 0:
+            raise InputError(f"annotations: frame index {t!r} is not an integer >= 0")
+        out[int(t)] = np.asarray(mask)
+    if not out:
+        raise InputError("annotations: no frame is given; give at least the mask of one frame")
+    return dict(sorted(out.items()))
+
+
+def annotation_files(folder) -> dict[int, Path]:
+    """``{frame index: PNG}`` of a folder of masks named by frame index (``00040.png`` or ``40.png``); one
+    InputError for a missing folder, no PNG or two files of one frame."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(f"{folder}: annotations folder not found; give a folder of PNG masks named by frame "
+                         "index (00040.png)")
+    files: dict[int, Path] = {}
+    for path in sorted(folder.iterdir()):
+        if path.suffix.lower() != ".png" or not FRAME_NAME.match(path.stem):
+            continue
+        t = int(path.stem)
+        if t in files:
+            raise InputError(f"{path}: frame {t} is given twice ({files[t].name} and {path.name})")
+        files[t] = path
+    if not files:
+        raise InputError(f"{folder}: no PNG named by frame index (00040.png); name each mask by its frame")
+    return dict(sorted(files.items()))
+
+
+def uniform_frames(num_frames: int, k: int) -> list[int]:
+    """k frames spread evenly from frame 0: round(i * T / k), i = 0 .. k-1 (each once)."""
+    return sorted({int(round(i * num_frames / k)) for i in range(max(1, int(k)))} - {num_frames})
+
+
+def suggest_frames(confidence, k: int = 1, annotated: Iterable[int] = (0,)) -> list[int]:
+    """The k frames to annotate next, best first, from per-frame `confidence` ``float T`` in [0, 1] (NaN: a frame
+    not to suggest, e.g. one before any annotation or one a protocol does not score); never an annotated frame.
+
+    Gain of frame s: (1 - c(s)) * (frames from s to the next annotated or chosen frame, or the end); after each
+    choice the uncertainty of the frames after it in its segment is counted from it (module docstring)."""
+    c = np.asarray(confidence, dtype=np.float64)
+    T = len(c)
+    u = np.clip(1.0 - c, 0.0, 1.0)                                                      # T, NaN kept
+    chosen = {int(s) for s in annotated if 0 <= int(s) < T}
+    out: list[int] = []
+    for _ in range(int(k)):
+        marks = sorted(chosen)
+        nxt = np.full(T, T)                                                            # next mark after each frame
+        for s in marks:
+            nxt[:s] = np.minimum(nxt[:s], s)
+        gain = u * (nxt - np.arange(T))
+        gain[list(chosen)] = np.nan
+        if np.all(np.isnan(gain)):
+            break
+        s = int(np.nanargmax(gain))
+        out.append(s)
+        chosen.add(s)
+        end = int(nxt[s])
+        u[s + 1:end] = np.clip(u[s + 1:end] - u[s], 0.0, None)
+    return out
