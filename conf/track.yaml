@@ -1,7 +1,9 @@
 # vidcolor track video=PATH mask=FIRST_FRAME.png ckpt=PATH [propagator=crw] [out=DIR]
 #   video: a video file (mp4/avi/mkv/webm) or a folder of frames; mask: the first frame's objects as a palette PNG
 #   (ids 1..K) or a binary PNG. Writes <out>/masks/%05d.png (palette), <out>/overlay.mp4 and <out>/strip.png,
-#   frame by frame (memory does not grow with the video's length).
+#   frame by frame (memory does not grow with the video's length), and confidence.csv / confidence.png (the
+#   pointer's confidence per frame and the frames to fix next).
+# vidcolor track video=PATH [mask=FIRST.png] annotations=DIR: masks on any frames (DIR/00040.png, ...): corrections.
 # vidcolor track video=FOLDER [ckpt=PATH] out=DIR
 #   FOLDER: a DAVIS root (JPEGImages/480p/<seq>/, Annotations/480p/<seq>/00000.png) or videos / frame folders each
 #   with its first-frame mask beside it (<name>.mp4 + <name>.png). Writes <out>/<name>/ per video (done.json last,
@@ -20,6 +22,8 @@ defaults:
 
 video: ???
 mask: null              # the first frame's mask (one video; a folder's masks lie beside its videos)
+annotations: null       # one video: a folder of masks of any frames, PNGs named by frame index (00040.png): each
+                        # is output as given and stays a reference for the rest of the video (corrections)
 # ckpt=PATH | ckpt=random | random_seed | net | device: conf/aliases/embedder.yaml (embedder=... for others)
 method: pointer         # pointer | identity | flow (baselines need no ckpt)
 max_frames: null        # track only the first N frames

@@ -5,6 +5,8 @@ The public API (`vidcolor.api`; its docstring has the conventions and an example
     import vidcolor
     model = vidcolor.load()                          # the shipped model; or a checkpoint, an export, "random"
     masks = model.track("video.mp4", "mask.png")     # np.uint8 T H W object ids; model.stream(...) frame by frame
+    masks = model.track("video.mp4", {0: "m0.png", 40: "m40.png"})   # masks on any frames (corrections)
+    t = model.tracker(); mask = t.step(frame, mask=None)  # frame by frame; t.suggest_frames(k): what to fix next
     tracks = model.track_points("video.mp4", [[x, y]])   # PointTracks: xy float32 T J 2 (x, y) pixels
     colors = model.colorize("video.mp4", [0])        # np.uint8 T H W 3
     feats = model.embed(frames)                      # torch.float32 T D h w
@@ -26,11 +28,11 @@ from typing import TYPE_CHECKING, Any
 from vidcolor.errors import CheckpointError, InputError, VidcolorError
 
 if TYPE_CHECKING:
-    from vidcolor.api import Model, PointTracks, load
+    from vidcolor.api import Model, PointTracks, load, suggest_frames
 
 __version__ = "0.1.0"
-__all__ = ["CheckpointError", "InputError", "Model", "PointTracks", "VidcolorError", "load"]
-_LAZY = {"load", "Model", "PointTracks"}  # from vidcolor.api, on first use
+__all__ = ["CheckpointError", "InputError", "Model", "PointTracks", "VidcolorError", "load", "suggest_frames"]
+_LAZY = {"load", "Model", "PointTracks", "suggest_frames"}  # from vidcolor.api, on first use
 
 
 def __getattr__(name: str) -> Any:

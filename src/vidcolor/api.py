@@ -6,6 +6,10 @@
     masks = model.track("dog.mp4", "dog_first_mask.png")     # np.uint8 T H W object ids (0 = background)
     for mask in model.stream("long.mp4", first_mask):    # one np.uint8 H W mask per frame, as they come
         ...
+    masks = model.track("dog.mp4", {0: "m0.png", 40: m40})   # masks on any frames: corrections kept as references
+    t = model.tracker()                                   # frame by frame: t.step(frame, mask=None) -> np.uint8 H W
+    masks, confidence = model.track("dog.mp4", "m0.png", return_confidence=True)
+    vidcolor.suggest_frames(confidence, k=2)              # the frames a user should fix next
     tracks = model.track_points("dog.mp4", [[120.0, 85.5]])  # (x, y) pixels of frame 0 -> PointTracks
     colors = model.colorize("gray.mp4", reference_frames=[0])  # np.uint8 T H W 3
     feats = model.embed(frames)                          # torch.float32 T D h w
@@ -14,7 +18,11 @@ Conventions (as everywhere in vidcolor):
 - ``video``: a video file (mp4/avi/mkv/webm/mov), a folder of frame images, an array ``np.uint8 T H W 3`` RGB, or
   an iterable of ``np.uint8 H W 3`` RGB frames (an iterator is read once, frame by frame).
 - masks: ``int H W`` object ids 1..K, 0 background; 255 in a mask (DAVIS void) counts as background. A mask is an
-  array or a PNG path (palette or gray ids, or a 0/255 binary PNG), read as `vidcolor track` reads it.
+  array or a PNG path (palette or gray ids, or a 0/255 binary PNG), read as `vidcolor track` reads it. Where a
+  call takes masks, it takes the first frame's mask or a mapping ``{frame index: mask}`` (annotations on any
+  frames): each given frame is output as given and stays a reference for the rest of the video (the first one as
+  the propagator's window or keep_first says, as the paper's first frame); a new object id may start on any of
+  them; frames before the first are background; the first must show an object, later ones may be empty.
 - points: ``(x, y)`` pixels of the first frame as read, 0-based, x to the right and y down; ``J 2`` array-like,
   a mapping ``{name: (x, y)}`` or a .json / .csv path (`vidcolor.io.points`).
 - presets: ``propagator=None`` (the model's own: its stored preset, else `cpu_track`), a preset name of
@@ -55,16 +63,17 @@ if TYPE_CHECKING:
     from vidcolor.adapt import Adaptation
     from vidcolor.presets import Chosen
     from vidcolor.propagate import Propagator
-    from vidcolor.tasks.segments import PointerSegmentTracker
+    from vidcolor.tasks.segments import PointerSegmentTracker, StepTracker
 
 VideoLike = Union[str, os.PathLike, np.ndarray, Iterable[np.ndarray]]
 MaskLike = Union[str, os.PathLike, np.ndarray]
+MasksLike = Union[MaskLike, Mapping[int, MaskLike]]
 PointsLike = Union[str, os.PathLike, np.ndarray, Sequence[Sequence[float]], Mapping[str, Sequence[float]]]
 PropagatorLike = Union[None, str, Mapping[str, Any], "Propagator"]
 AdaptLike = Union[None, str, Mapping[str, Any], "Adaptation"]
 DEFAULT_FOLDER_FPS = 30.0  # frame rate given to a folder of frames (the commands' folder_fps)
 
-__all__ = ["Model", "PointTracks", "load"]
+__all__ = ["Model", "PointTracks", "load", "suggest_frames"]
 
 
 @dataclass
@@ -206,39 +215,59 @@ class Model:
                                      adaptation=self.resolve_adaptation(adapt), centroids=self.centroids,
                                      adapt_progress=adapt_progress)
 
-    def stream(self, video: VideoLike, first_mask: MaskLike, *, propagator: PropagatorLike = None,
+    def tracker(self, propagator: PropagatorLike = None, *, num_frames: int | None = None) -> StepTracker:
+        """A frame-by-frame tracker (`vidcolor.tasks.segments.StepTracker`, as Cutie's ``InferenceCore.step``):
+        ``t.step(frame uint8 H W 3, mask=None) -> np.uint8 H W`` object ids, taking a mask (``int H W``) on any
+        frame (output as given, kept as a reference; a new object id may start there); ``t.confidence`` per frame
+        so far, ``t.suggest_frames(k)`` the frames to fix next. It holds only the propagator's context: memory
+        does not grow with the number of frames. num_frames (if known) lets the last frame let go of it. Every
+        call below is a loop over `step`. No test-time adaptation (it reads the video first: use `stream`)."""
+        from vidcolor.tasks.segments import StepTracker
+
+        return StepTracker(self.embedder, self.resolve_propagator(propagator), num_frames, void_as_background=True)
+
+    def stream(self, video: VideoLike, masks: MasksLike, *, propagator: PropagatorLike = None,
                max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
-               progress: bool = False, adapt: AdaptLike = None) -> Iterator[np.ndarray]:
-        """Track the objects of `first_mask` through `video`, yielding one ``np.uint8 H W`` mask of object ids per
-        frame as soon as it exists (frame 0: the given mask, void as background). Frames are read, embedded and
-        propagated one at a time: memory does not grow with the video's length. max_frames: only the first N.
-        adapt: a copy of the net trained on this video first (module docstring); an iterator video then holds
-        the frames the adaptation reads ahead (``adapt.max_frames``), a file is read twice instead."""
-        frames, mask, num_frames, reread = _open_frames(video, first_mask, max_frames, folder_fps)
+               progress: bool = False, adapt: AdaptLike = None,
+               confidence: list[float] | None = None) -> Iterator[np.ndarray]:
+        """Track the objects of `masks` (the first frame's, or ``{frame index: mask}``: module docstring) through
+        `video`, yielding one ``np.uint8 H W`` mask of object ids per frame as soon as it exists (a given frame:
+        its mask, void as background). Frames are read, embedded and propagated one at a time: memory does not
+        grow with the video's length. max_frames: only the first N. adapt: a copy of the net trained on this
+        video first (module docstring; from the mask of frame 0); an iterator video then holds the frames the
+        adaptation reads ahead (``adapt.max_frames``), a file is read twice instead. confidence (optional): a list
+        that gets each frame's confidence when the video ends (`vidcolor.tasks.segments.label_confidence`)."""
+        frames, annotations, num_frames, reread = _open_frames(video, masks, max_frames, folder_fps)
         tracker = self.segment_tracker(propagator, progress, adapt)
-        for _, out in tracker.stream(frames, mask, num_frames=num_frames, reread=reread):
+        for _, out in tracker.stream(frames, annotations, num_frames=num_frames, reread=reread,
+                                     confidence=confidence):
             yield out
 
-    def track(self, video: VideoLike, first_mask: MaskLike, *, propagator: PropagatorLike = None,
+    def track(self, video: VideoLike, masks: MasksLike, *, propagator: PropagatorLike = None,
               max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
-              progress: bool = False, adapt: AdaptLike = None) -> np.ndarray:
-        """Track the objects of `first_mask` through `video`: ``np.uint8 T H W`` object ids (0 = background), the
-        masks `vidcolor track` writes (masks/<t>.png). The masks are held; frames are not (see `stream`)."""
-        masks = list(self.stream(video, first_mask, propagator=propagator, max_frames=max_frames,
-                                 folder_fps=folder_fps, progress=progress, adapt=adapt))
-        return np.stack(masks)                                                   # T H W
+              progress: bool = False, adapt: AdaptLike = None, return_confidence: bool = False):
+        """Track the objects of `masks` (the first frame's, or ``{frame index: mask}``) through `video`:
+        ``np.uint8 T H W`` object ids (0 = background), the masks `vidcolor track` writes (masks/<t>.png). The
+        masks are held; frames are not (see `stream`). return_confidence: ``(masks, float32 T)`` with each frame's
+        confidence (1 on given frames; `vidcolor.suggest_frames` turns it into the frames to fix next)."""
+        confidence: list[float] = []
+        masks_out = list(self.stream(video, masks, propagator=propagator, max_frames=max_frames,
+                                     folder_fps=folder_fps, progress=progress, adapt=adapt, confidence=confidence))
+        stacked = np.stack(masks_out)                                            # T H W
+        return (stacked, np.asarray(confidence, np.float32)) if return_confidence else stacked
 
-    def track_to(self, video: str | os.PathLike, first_mask: MaskLike, out: str | os.PathLike, *,
+    def track_to(self, video: str | os.PathLike, masks: MasksLike, out: str | os.PathLike, *,
                  propagator: PropagatorLike = None, max_frames: int | None = None,
                  folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False, adapt: AdaptLike = None) -> Path:
         """Track a video file or frame folder and write what `vidcolor track` writes into `out`, frame by frame:
-        ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4`` and
-        ``strip.png``. Returns `out`."""
+        ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4``,
+        ``strip.png``, ``confidence.csv`` and ``confidence.png``. masks: the first frame's, ``{frame index:
+        mask}`` or a folder of PNGs named by frame index (`vidcolor track ... annotations=DIR`). Returns `out`."""
         from vidcolor.io.atomic import writable_dir
         from vidcolor.tasks import videos
 
         out = writable_dir(out)
-        opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
+        opened = _open_video(video, masks, folder_fps, max_frames)
         tracker = self.segment_tracker(propagator, adapt=adapt, adapt_progress=progress)
         videos.track_video(tracker, opened, out, max_frames, progress=progress, folder_fps=folder_fps)
         return out
@@ -369,21 +398,22 @@ def _check_frames(frames: np.ndarray, what: str = "video") -> np.ndarray:
     return frames
 
 
-def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None, folder_fps: float
-                 ) -> tuple[Iterator[np.ndarray], np.ndarray, int | None, Callable[[], Iterator[np.ndarray]] | None]:
-    """(frames one at a time ``uint8 H W 3``, the checked first mask ``uint8 H W``, the frame count if known, a
+def _open_frames(video: VideoLike, masks: MasksLike, max_frames: int | None, folder_fps: float
+                 ) -> tuple[Iterator[np.ndarray], dict[int, np.ndarray], int | None,
+                            Callable[[], Iterator[np.ndarray]] | None]:
+    """(frames one at a time ``uint8 H W 3``, the checked masks ``{t: uint8 H W}``, the frame count if known, a
     function giving a fresh iterator over the same frames when the video can be read again, else None)."""
     from vidcolor.io.video import iter_video
     from vidcolor.tasks import videos
 
     reread: Callable[[], Iterator[np.ndarray]] | None = None
     if isinstance(video, (str, os.PathLike)):
-        opened = videos.open_video(video, _mask_arg(first_mask), folder_fps, max_frames)
+        opened = _open_video(video, masks, folder_fps, max_frames)
 
         def reread() -> Iterator[np.ndarray]:
             return iter_video(opened.video, folder_fps, max_frames)
 
-        return reread(), opened.mask, opened.num_frames, reread
+        return reread(), opened.annotations, opened.num_frames, reread
     if isinstance(video, np.ndarray):
         array = _check_frames(video[:max_frames] if max_frames else video)
         frames: Iterator[np.ndarray] = iter(array)
@@ -401,12 +431,40 @@ def _open_frames(video: VideoLike, first_mask: MaskLike, max_frames: int | None,
     _check_frames(first[None], "video")
     frames = itertools.chain([first], frames)
     size_hw = (int(first.shape[0]), int(first.shape[1]))
-    return frames, videos.first_mask(_mask_arg(first_mask), size_hw), num_frames, reread
+    if isinstance(masks, Mapping):
+        annotations = videos.read_annotations(masks, size_hw)
+        if num_frames is not None and max(annotations) >= num_frames:
+            raise InputError(f"annotations: a mask of frame {max(annotations)} is given, the video has "
+                             f"{num_frames} frames (frames count from 0)")
+    else:
+        annotations = {0: videos.first_mask(_mask_arg(masks), size_hw)}
+    return frames, annotations, num_frames, reread
+
+
+def _open_video(video, masks: MasksLike, folder_fps: float, max_frames: int | None):
+    """`vidcolor.tasks.videos.open_video` of a video file or folder with masks of frame 0, of any frames
+    (a mapping) or a folder of PNGs named by frame index."""
+    from vidcolor.tasks import videos
+
+    if isinstance(masks, Mapping):
+        return videos.open_video(video, None, folder_fps, max_frames, annotations=masks)
+    if isinstance(masks, (str, os.PathLike)) and Path(masks).is_dir():
+        return videos.open_video(video, None, folder_fps, max_frames, annotations=masks)
+    return videos.open_video(video, _mask_arg(masks), folder_fps, max_frames)
 
 
 def _mask_arg(first_mask: MaskLike) -> str | os.PathLike | np.ndarray:
     """A mask path as given, anything else as an array (`tasks.videos.open_video` takes both)."""
     return first_mask if isinstance(first_mask, (str, os.PathLike)) else np.asarray(first_mask)
+
+
+def suggest_frames(confidence, k: int = 1, annotated=(0,)) -> list[int]:
+    """The k frames a user should annotate next, best first, from a tracker's per-frame confidence ``float T``
+    (`Model.track(..., return_confidence=True)`, `StepTracker.confidence`), never one of `annotated`
+    (`vidcolor.tasks.annotations.suggest_frames`: lowest confidence times the frames it would correct)."""
+    from vidcolor.tasks.annotations import suggest_frames as suggest
+
+    return suggest(confidence, k, annotated)
 
 
 def _read_frames(video: VideoLike, max_frames: int | None, folder_fps: float) -> np.ndarray:

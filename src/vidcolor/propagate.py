@@ -120,7 +120,8 @@ class Propagator:
     def context(self, t: int, annotated: Iterable[int] = (0,)) -> list[int]:
         """Indices of the context frames of target t, in temporal order: [0?] + [t-N .. t-1], clipped at 0
         (with dilation d: [t-Nd, .., t-2d, t-d], each clipped at 0, each frame once); with `annotated` frames (the
-        frames whose labels were given, see `plan`) also every annotation after the first, clipped at the first."""
+        frames whose labels were given, see `plan`) the window is clipped at the latest annotation instead, and
+        every annotation after the first is also context."""
         return self.plan(t, annotated=annotated).context
 
     def memory(self, t: int, annotated: Iterable[int] = (0,)) -> list[int]:
@@ -132,16 +133,17 @@ class Propagator:
     def plan(self, t: int, num_frames: int | None = None, annotated: Iterable[int] = (0,)) -> Plan:
         """The plan of target t in a video of num_frames (None: unknown, e.g. a stream).
 
-        annotated: the frames whose labels were given (the paper: frame 0 only). Frames before the first of them
-        have no labels and are never context; every later one stays in context for the rest of the video
-        (`memory`), as keep_first keeps frame 0. With annotated = (0,) this is the paper's policy exactly.
+        annotated: the frames whose labels were given (the paper: frame 0 only). The window starts again at each
+        of them (the frames propagated before the latest annotation are not its context: tracking goes forward
+        from every annotated frame, and frames before the first have no labels at all); every annotation after
+        the first stays in context for the rest of the video (`memory`), as keep_first keeps frame 0. With
+        annotated = (0,) this is the paper's policy exactly.
         num_global: the leading context frames kept by `memory` are exempt from the radius when radius_first is
         False (the kept frame 0: CRW's long memory). keep: the frames the context (and causal clips) of targets
         after t can still use."""
-        annotated = sorted(set(int(s) for s in annotated))
-        first = annotated[0] if annotated else t
+        before = sorted(set(int(s) for s in annotated if s < t))
         d = self.dilation
-        window = {max(first, t - k * d) for k in range(1, self.window + 1)} if t > first else set()
+        window = {max(before[-1], t - k * d) for k in range(1, self.window + 1)} if before else set()
         memory = self.memory(t, annotated)
         ctx = sorted(window | set(memory))
         num_global = 0

@@ -158,9 +158,10 @@ class Observed:
         self.tracker, self.progress = tracker, progress
         self.propagator = getattr(tracker, "propagator", None)
 
-    def stream(self, frames, first_mask, num_frames=None, times=None) -> Iterator:
+    def stream(self, frames, masks, num_frames=None, **kwargs) -> Iterator:
+        """The tracker's stream (kwargs: its times, reread, confidence), each frame reported."""
         self.progress(0, num_frames)
-        for t, pair in enumerate(self.tracker.stream(frames, first_mask, num_frames=num_frames, times=times)):
+        for t, pair in enumerate(self.tracker.stream(frames, masks, num_frames=num_frames, **kwargs)):
             yield pair
             self.progress(t + 1, num_frames)
 

@@ -3,13 +3,17 @@
 The paper estimates flow between frames, warps the initial (soft) labels, and labels a pixel with a category when
 its warped score is above a threshold. We use OpenCV dense flow (Farneback or DIS) on gray frames. Backward warping:
 the flow is computed from the target frame t to the source frame s (t-1 when recursive, 0 otherwise), so each target
-pixel (x, y) reads the source labels at (x + u, y + v) with bilinear interpolation (cv2.remap).
+pixel (x, y) reads the source labels at (x + u, y + v) with bilinear interpolation (cv2.remap). With masks given on
+several frames (annotations), each one restarts the warping from its own labels (the source is then the nearest
+earlier annotation, not frame 0).
 """
 
 from __future__ import annotations
 
 import cv2
 import numpy as np
+
+from vidcolor.tasks.annotations import as_annotations
 
 
 def one_hot(mask: np.ndarray, num_objects: int) -> np.ndarray:
@@ -73,25 +77,27 @@ class FlowSegmentTracker:
         self.threshold = threshold
         self.recursive = recursive
 
-    def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
+    def __call__(self, frames: np.ndarray, masks) -> np.ndarray:
         frames = np.asarray(frames, dtype=np.uint8)  # T H W 3 RGB
-        return np.stack([mask for _, mask in self.stream(frames, first_mask)])  # T H W
+        return np.stack([mask for _, mask in self.stream(frames, masks)])  # T H W
 
-    def stream(self, frames, first_mask: np.ndarray, num_frames: int | None = None, times: dict | None = None,
-               reread=None):
-        """Frames ``uint8 H W 3`` one at a time in, ``(frame, mask uint8 H W)`` out (memory: two frames); reread
-        (a second pass for adaptation) is not used."""
-        first_mask = np.asarray(first_mask)
-        num_objects = int(first_mask.max())
-        labels0 = labels = one_hot(first_mask, num_objects)  # H W K
-        gray0 = prev = None
+    def stream(self, frames, masks, num_frames: int | None = None, times: dict | None = None, reread=None,
+               confidence: list | None = None):
+        """Frames ``uint8 H W 3`` one at a time in, ``(frame, mask uint8 H W)`` out (memory: two frames); masks:
+        the first frame's or ``{t: mask}`` (each restarts the warping; background before the first); reread (a
+        second pass for adaptation) and confidence (the pointer's) are not used."""
+        annotations = as_annotations(masks)
+        num_objects = max(int(np.asarray(m).max(initial=0)) for m in annotations.values())
+        labels0 = labels = gray0 = prev = None                 # labels, labels0: H W K
         for t, frame in enumerate(frames):
             frame = np.asarray(frame, dtype=np.uint8)  # H W 3 RGB
             gray = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)
-            if t == 0:
-                gray0, mask = gray, first_mask.astype(np.uint8)
-            elif num_objects == 0:  # nothing to track
-                mask = np.zeros(first_mask.shape, np.uint8)
+            if t in annotations:
+                mask = np.asarray(annotations[t]).astype(np.uint8)
+                gray0, labels0 = gray, one_hot(mask, num_objects)
+                labels = labels0
+            elif labels0 is None or num_objects == 0:  # nothing to track (yet)
+                mask = np.zeros(gray.shape, np.uint8)
             elif self.recursive:
                 labels = warp(labels, self.flow(gray, prev))  # soft scores carried, not re-thresholded
                 mask = decode(labels, self.threshold)

@@ -1,27 +1,30 @@
 """Identity baselines (paper Tables 1 and 2): the first-frame labels (mask, keypoints) are the prediction for every
-frame."""
+frame; with masks given on several frames (annotations), the nearest earlier one."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from vidcolor.tasks.annotations import as_annotations
 from vidcolor.tasks.keypoints import check_keypoint_inputs
 
 
 class IdentitySegmentTracker:
-    """SegmentTracker: `(frames uint8 T H W 3, first_mask int H W) -> uint8 T H W`, the first mask repeated."""
+    """SegmentTracker: `(frames uint8 T H W 3, masks) -> uint8 T H W`, the nearest earlier annotation repeated
+    (masks: the first frame's ``int H W`` or ``{t: int H W}``; background before the first)."""
 
-    def __call__(self, frames: np.ndarray, first_mask: np.ndarray) -> np.ndarray:
-        first_mask = np.asarray(first_mask).astype(np.uint8)
-        return np.repeat(first_mask[None], len(frames), axis=0)
+    def __call__(self, frames: np.ndarray, masks) -> np.ndarray:
+        return np.stack([mask for _, mask in self.stream(frames, masks)])                # T H W
 
-    def stream(self, frames, first_mask: np.ndarray, num_frames: int | None = None, times: dict | None = None,
-               reread=None):
-        """Frames ``uint8 H W 3`` one at a time in, ``(frame, the first mask)`` out; reread (a second pass for
-        adaptation) is not used."""
-        first_mask = np.asarray(first_mask).astype(np.uint8)
-        for frame in frames:
-            yield frame, first_mask
+    def stream(self, frames, masks, num_frames: int | None = None, times: dict | None = None, reread=None,
+               confidence: list | None = None):
+        """Frames ``uint8 H W 3`` one at a time in, ``(frame, the nearest earlier annotation)`` out; reread (a
+        second pass for adaptation) and confidence (the pointer's) are not used."""
+        annotations = {t: np.asarray(m).astype(np.uint8) for t, m in as_annotations(masks).items()}
+        last = None
+        for t, frame in enumerate(frames):
+            last = annotations.get(t, last)
+            yield frame, (np.zeros(np.asarray(frame).shape[:2], np.uint8) if last is None else last)
 
 
 class IdentityKeypointTracker:

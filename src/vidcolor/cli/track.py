@@ -47,12 +47,19 @@ def run(cfg: DictConfig):
     out = writable_dir(cfg.out)  # before the work: a read-only or full folder is one line now, not after tracking
     if videos.is_video_folder(cfg.video):
         return run_folder(cfg, out)
-    if cfg.mask is None:
-        raise InputError(f"{cfg.video}: give the first frame's mask with mask=PATH (or video=FOLDER of videos)")
-    opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames)
+    annotations = cfg.get("annotations")
+    if cfg.mask is None and annotations is None:
+        raise InputError(f"{cfg.video}: give the first frame's mask with mask=PATH (or masks of frames with "
+                         "annotations=DIR, or video=FOLDER of videos)")
+    opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames, annotations)
     tracker = build_tracker(cfg)
     count = videos.track_video(tracker, opened, out, cfg.max_frames, progress=True, folder_fps=cfg.folder_fps)
-    log.info("tracked %d frames of %s -> %s", count, cfg.video, out)
+    given = ", ".join(map(str, opened.annotations))
+    log.info("tracked %d frames of %s (masks given on frames %s) -> %s", count, cfg.video, given, out)
+    suggested = videos.read_suggested(out)
+    if suggested:
+        log.info("frames to fix next (lowest confidence x frames it would correct): %s; see %s",
+                 ", ".join(map(str, suggested)), out / "confidence.png")
     return out
 
 
@@ -62,9 +69,10 @@ def run_folder(cfg: DictConfig, out: Path):
     from vidcolor.embedders import describe_config
     from vidcolor.tasks import videos
 
-    if cfg.mask is not None:
-        raise InputError(f"{cfg.mask}: mask= is for one video; in a folder each video's first-frame mask lies "
-                         "beside it (<name>.png) or in Annotations/ (DAVIS)")
+    if cfg.mask is not None or cfg.get("annotations") is not None:
+        given = cfg.mask if cfg.mask is not None else cfg.annotations
+        raise InputError(f"{given}: mask= and annotations= are for one video; in a folder each video's first-frame "
+                         "mask lies beside it (<name>.png) or in Annotations/ (DAVIS)")
     jobs = videos.find_jobs(cfg.video, cfg.davis_resolution)
     tracker = build_tracker(cfg)  # once for all videos
     settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames, folder_fps=cfg.folder_fps,

@@ -16,6 +16,7 @@ import torch
 from vidcolor.adapt import NONE, Adaptation, adapt_stream
 from vidcolor.errors import InputError
 from vidcolor.inference import embedder_input
+from vidcolor.io.davis import split_void
 from vidcolor.propagate import Propagation, Propagator, first_argmax, grid_to_image, labels_to_grid
 from vidcolor.tasks.annotations import as_annotations, suggest_frames
 
@@ -56,10 +57,11 @@ class StepTracker:
     """
 
     def __init__(self, embedder, propagator: Propagator, num_frames: int | None = None,
-                 times: dict[str, float] | None = None):
+                 times: dict[str, float] | None = None, void_as_background: bool = False):
         """num_frames (if known) lets the last frame drop the context; times (optional) accumulates seconds of
-        "input" (resize + Lab) and "upsample" (up-sampling + arg-max)."""
-        self.embedder, self.propagator = embedder, propagator
+        "input" (resize + Lab) and "upsample" (up-sampling + arg-max); void_as_background: 255 (DAVIS void) in a
+        given mask is background (the API's rule; the trackers take ids as given, as they always did)."""
+        self.embedder, self.propagator, self.void_as_background = embedder, propagator, void_as_background
         self.state = Propagation(embedder, propagator, num_frames)
         self.times = {} if times is None else times
         self.confidence: list[float] = []
@@ -82,7 +84,7 @@ class StepTracker:
         x, grid_hw = embedder_input(self.embedder, frame[None], self.propagator.input_size)         # 1 C H' W'
         self.times["input"] = self.times.get("input", 0.0) + time.perf_counter() - t0
         if mask is not None:
-            mask = np.asarray(mask)
+            mask = split_void(np.asarray(mask))[0] if self.void_as_background else np.asarray(mask)
             self.num_objects = max(self.num_objects, int(mask.max(initial=0)))
             labels = labels_to_grid(mask_to_onehot(mask, self.num_objects), grid_hw)                # K h w
             self.state.step(x[0], labels)

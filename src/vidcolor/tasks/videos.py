@@ -27,17 +27,18 @@ import os
 import shutil
 import sys
 import time
-from collections.abc import Callable, Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from vidcolor.errors import InputError, VidcolorError
-from vidcolor.io.atomic import atomic_dir, finite_or_none, partial_folders, write_strict_json
+from vidcolor.io.atomic import atomic_dir, atomic_path, finite_or_none, partial_folders, write_strict_json
 from vidcolor.io.davis import VOID_ID, split_void, write_result
 from vidcolor.io.images import read_label_png, write_rgb
 from vidcolor.io.video import VIDEO_EXTS, VideoWriter, frame_limit, input_path, iter_video, list_frames, probe
+from vidcolor.tasks.annotations import annotation_files, as_annotations, suggest_frames
 from vidcolor.viz.overlay import OVERLAY_PRESET, overlay, strip_indices
 from vidcolor.viz.tiles import join_tiles
 
@@ -77,7 +78,12 @@ class OpenedVideo:
     video: Path
     fps: float
     num_frames: int                                 # the container's count (mp4, frame folders: exact)
-    mask: np.ndarray = field(repr=False)            # uint8 H W object ids, void as background
+    mask: np.ndarray = field(repr=False)            # uint8 H W object ids, void as background: the first given
+    annotations: dict[int, np.ndarray] = field(default_factory=dict, repr=False)   # t -> uint8 H W, every given one
+
+    def __post_init__(self):
+        if not self.annotations:
+            self.annotations = {0: self.mask}
 
 
 def read_first_mask(mask_path, size_hw: tuple[int, int]) -> np.ndarray:
@@ -94,10 +100,11 @@ def first_mask(mask, size_hw: tuple[int, int]) -> np.ndarray:
     return read_first_mask(mask, size_hw)
 
 
-def check_first_mask(mask: np.ndarray, size_hw: tuple[int, int], mask_path="first mask") -> np.ndarray:
+def check_first_mask(mask: np.ndarray, size_hw: tuple[int, int], mask_path="first mask",
+                     require_object: bool = True) -> np.ndarray:
     """A first-frame mask of object ids (``int H W``, 0..255) checked as `vidcolor track` checks it: the video's
-    size, at least one object; 255 (DAVIS void) becomes background. Returns ``uint8 H W``; `mask_path` names it in
-    the one-line InputError."""
+    size, at least one object (unless not `require_object`: a correction on a later frame may show none); 255
+    (DAVIS void) becomes background. Returns ``uint8 H W``; `mask_path` names it in the one-line InputError."""
     mask = np.asarray(mask)
     if mask.ndim != 2 or not (np.issubdtype(mask.dtype, np.integer) or mask.dtype == bool):
         raise InputError(f"{mask_path}: a first-frame mask is H W integer object ids, got {mask.dtype} {mask.shape}")
@@ -108,7 +115,7 @@ def check_first_mask(mask: np.ndarray, size_hw: tuple[int, int], mask_path="firs
     if mask.shape != tuple(size_hw):
         raise InputError(f"{mask_path}: mask is {mask.shape[1]}x{mask.shape[0]} but the video is "
                          f"{size_hw[1]}x{size_hw[0]}; give the first frame's mask at the video's size")
-    if not (mask[mask != VOID_ID] > 0).any():
+    if require_object and not (mask[mask != VOID_ID] > 0).any():
         raise InputError(f"{mask_path}: mask has no object (all background); label at least one object id > 0")
     mask, void = split_void(mask)  # DAVIS void: not an object (it would become 255 label channels)
     if void.any():
@@ -116,17 +123,49 @@ def check_first_mask(mask: np.ndarray, size_hw: tuple[int, int], mask_path="firs
     return mask
 
 
-def open_video(video, mask_path, folder_fps: float = 30.0, max_frames: int | None = None) -> OpenedVideo:
+def read_annotations(annotations, size_hw: tuple[int, int]) -> dict[int, np.ndarray]:
+    """Masks given on any frames, checked as the first-frame mask is (`check_first_mask`; the first of them must
+    show an object, later ones may be empty): a folder of PNGs named by frame index (`annotation_files`) or a
+    mapping ``{frame index: PNG path or int H W ids}``. Returns ``{t: uint8 H W}`` sorted by frame."""
+    if isinstance(annotations, Mapping):
+        given = as_annotations({t: 0 for t in annotations})
+        items = {t: annotations[t] for t in given}
+    else:
+        items = annotation_files(input_path(annotations))
+    out = {}
+    for i, (t, mask) in enumerate(sorted(items.items())):
+        if isinstance(mask, (str, os.PathLike)):
+            out[t] = check_first_mask(read_label_png(mask), size_hw, mask, require_object=i == 0)
+        else:
+            out[t] = check_first_mask(np.asarray(mask), size_hw, f"mask of frame {t}", require_object=i == 0)
+    return out
+
+
+def open_video(video, mask_path, folder_fps: float = 30.0, max_frames: int | None = None,
+               annotations=None) -> OpenedVideo:
     """Probe a video and read its first-frame mask (before any model work): one InputError for a missing or
-    unreadable video or a bad mask. mask_path: a PNG (`read_first_mask`) or an array of ids (`check_first_mask`)."""
+    unreadable video or a bad mask. mask_path: a PNG (`read_first_mask`) or an array of ids (`check_first_mask`);
+    annotations (optional): masks of other frames, a folder of PNGs named by frame index or ``{t: PNG or
+    array}`` (`read_annotations`); mask_path may then be None when they give frame 0."""
     video, max_frames = input_path(video), frame_limit(max_frames)
     if not video.exists():
         raise InputError(f"{video}: does not exist; give a video file, a folder of frames, a folder of videos "
                          "or a DAVIS root")
     info = probe(video, folder_fps=folder_fps)
-    mask = first_mask(mask_path, (info.height, info.width))
+    size_hw = (info.height, info.width)
+    given = read_annotations(annotations, size_hw) if annotations is not None else {}
+    if mask_path is not None:
+        if 0 in given:
+            raise InputError(f"{mask_path}: frame 0 is given twice (mask= and the annotations); give it once")
+        given = {0: first_mask(mask_path, size_hw), **given}
+    if not given:
+        raise InputError(f"{video}: give the first frame's mask (mask=PATH) or masks of frames (annotations=DIR)")
     num_frames = min(info.num_frames, max_frames) if max_frames else info.num_frames
-    return OpenedVideo(video, info.fps, num_frames, mask)
+    if max(given) >= num_frames:
+        raise InputError(f"annotations: a mask of frame {max(given)} is given, {video.name} has {num_frames} "
+                         "frames (frames count from 0)")
+    given = dict(sorted(given.items()))
+    return OpenedVideo(video, info.fps, num_frames, next(iter(given.values())), given)
 
 
 def timed(items: Iterable, times: dict[str, float], stage: str) -> Iterator:
@@ -176,15 +215,51 @@ def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: floa
 def track_video(tracker, opened: OpenedVideo, out, max_frames: int | None = None, names: list[str] | None = None,
                 times: dict[str, float] | None = None, progress: bool = False, desc: str = "frames",
                 folder_fps: float = 30.0) -> int:
-    """Track one opened video with a streaming tracker (``tracker.stream(frames, mask, num_frames, times, reread)``,
-    reread: a fresh pass over the video for an adaptation that reads ahead) and
-    write its outputs into `out` (see `write_tracked`). times (optional) gets seconds per stage: decode, input,
-    upsample, write (the tracker's own stages as it reports them). Returns the number of frames."""
+    """Track one opened video with a streaming tracker (``tracker.stream(frames, annotations, num_frames, times,
+    reread, confidence)``, reread: a fresh pass over the video for an adaptation that reads ahead) and
+    write its outputs into `out` (see `write_tracked`), and, for a tracker that reports its confidence (the
+    pointer), ``confidence.csv`` (frame, confidence, given: 1 on the frames given a mask, suggested: the rank of
+    the frames `suggest_frames` would have a user fix next) and ``confidence.png``. times (optional) gets seconds
+    per stage: decode, input, upsample, write (the tracker's own stages as it reports them). Returns the number of
+    frames."""
     times = {} if times is None else times
+    confidence: list[float] = []
     frames = timed(iter_video(opened.video, folder_fps, max_frames), times, "decode")    # each H W 3
-    pairs = tracker.stream(frames, opened.mask, num_frames=opened.num_frames, times=times,
-                           reread=lambda: iter_video(opened.video, folder_fps, max_frames))
-    return write_tracked(pairs, out, opened.fps, opened.num_frames, names, times, progress, desc)
+    pairs = tracker.stream(frames, opened.annotations, num_frames=opened.num_frames, times=times,
+                           reread=lambda: iter_video(opened.video, folder_fps, max_frames), confidence=confidence)
+    count = write_tracked(pairs, out, opened.fps, opened.num_frames, names, times, progress, desc)
+    if confidence:
+        write_confidence(out, confidence, list(opened.annotations))
+    return count
+
+
+SUGGESTED = 3   # frames to fix next marked in confidence.csv / confidence.png
+
+
+def write_confidence(out, confidence: list[float], annotated: list[int]) -> list[int]:
+    """``out/confidence.csv`` and ``out/confidence.png`` (`viz.plots.plot_confidence`); returns the suggested
+    frames, best first."""
+    from vidcolor.viz.plots import plot_confidence
+
+    suggested = suggest_frames(confidence, SUGGESTED, annotated)
+    rank = {t: i + 1 for i, t in enumerate(suggested)}
+    lines = ["frame,confidence,given,suggested"]
+    lines += [f"{t},{'' if c != c else f'{c:.4f}'},{int(t in annotated)},{rank.get(t, '')}"
+              for t, c in enumerate(confidence)]
+    with atomic_path(Path(out) / "confidence.csv") as tmp:
+        Path(tmp).write_text("\n".join(lines) + "\n")
+    plot_confidence(confidence, Path(out) / "confidence.png", annotated, suggested)
+    return suggested
+
+
+def read_suggested(out) -> list[int]:
+    """The suggested frames of ``out/confidence.csv``, best first ([] when there is none)."""
+    path = Path(out) / "confidence.csv"
+    if not path.is_file():
+        return []
+    rows = [line.split(",") for line in path.read_text().splitlines()[1:] if line]
+    ranked = sorted((int(r[3]), int(r[0])) for r in rows if len(r) > 3 and r[3])
+    return [t for _, t in ranked]
 
 
 # ---------------------------------------------------------------------------------------------------------------

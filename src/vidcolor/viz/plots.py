@@ -124,3 +124,22 @@ def plot_failures(report: dict, path: str | os.PathLike) -> None:
             fig.savefig(tmp)
     finally:
         plt.close(fig)
+
+
+def plot_confidence(confidence, path, annotated=(), suggested=()) -> None:
+    """The tracker's confidence per frame (``float T``, NaN: none) with the annotated frames (green) and the
+    suggested next ones (red) marked: `vidcolor track`'s confidence.png."""
+    plt = pyplot()
+    c = np.asarray(confidence, dtype=np.float64)
+    fig, ax = plt.subplots(figsize=(6, 2.2))
+    ax.plot(np.arange(len(c)), c, color="black", lw=1)
+    for t in annotated:
+        ax.axvline(t, color="tab:green", lw=1.5, alpha=0.8)
+    for t in suggested:
+        ax.axvline(t, color="tab:red", lw=1, ls="--")
+    ax.set_ylim(0, 1.02)
+    ax.set_xlim(0, max(1, len(c) - 1))
+    ax.set_xlabel("frame (green: given masks, red dashed: suggested next)")
+    ax.set_ylabel("confidence")
+    fig.tight_layout()
+    _save(fig, path)
