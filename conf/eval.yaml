@@ -3,6 +3,8 @@
 #   vidcolor eval method=identity            (Table 1 baselines: identity, flow; ckpt=random for random weights)
 #   vidcolor eval embedder=onnx embedder.path=EXPORT_DIR     (any embedder of conf/embedder/)
 #   vidcolor eval -m propagator.temperature=0.25,0.5,1.0 propagator.window=1,3,5   (sweep -> sweep_table.md)
+#   vidcolor eval davis.annotations=3 davis.annotation_choice=suggest   (corrections: J&F with 3 annotated frames;
+#     the baselines with the same frames: method=identity davis.annotation_frames=<run>/davis/annotated_frames.json)
 # The propagator: a model that stores its inference preset (the shipped one: cpu_track, T 0.05) runs with it unless
 # the command line gives propagator=NAME; propagator.KEY=VALUE changes the stored preset. The default below is for
 # models that store none (older checkpoints, ckpt=random, embedder=module). See vidcolor/presets.py.
@@ -28,6 +30,9 @@ davis:
   sequences: null        # a list to restrict, else the whole split
   db_info: null          # db_info_davis2016.yml for the per-attribute plot (default: <root>/db_info_davis2016.yml)
   overlays: true
+  annotations: 1         # a simulated user gives the ground truth of this many frames per sequence, frame 0 first
+  annotation_choice: suggest   # suggest (the tracker's confidence) | uniform | worst (oracle: lowest J so far)
+  annotation_frames: null      # <run>/davis/annotated_frames.json: the frames of an earlier run (the baselines)
 
 jhmdb:
   root: ${paths.data_dir}/jhmdb-mini

@@ -23,7 +23,7 @@ from vidcolor.errors import InputError
 
 log = logging.getLogger(__name__)
 
-HEADLINE = ("J&F-Mean", "J-Mean", "F-Mean", "pck@0.1", "pck@0.2", "pck@0.3", "pck@0.4", "pck@0.5", "odds_ratio",
+HEADLINE = ("J&F-Mean", "J-Mean", "F-Mean", "J&F-Mean-unannotated", "J-Mean-unannotated", "F-Mean-unannotated", "pck@0.1", "pck@0.2", "pck@0.3", "pck@0.4", "pck@0.5", "odds_ratio",
             "seconds_per_video", "adapt_seconds_per_video")
 
 
@@ -51,6 +51,20 @@ def davis_sequences(cfg: DictConfig) -> list[str]:
     return davis_selection(cfg)["names"]
 
 
+def davis_user(cfg: DictConfig):
+    """The simulated user of `vidcolor.evaluation.davis.User` from davis.annotations, davis.annotation_choice and
+    davis.annotation_frames, checked before any work."""
+    from vidcolor.evaluation.davis import User
+
+    user = User.from_file(cfg.davis.get("annotations", 1), cfg.davis.get("annotation_choice", "suggest"),
+                          cfg.davis.get("annotation_frames"))
+    if user.annotations > 1 and user.choice == "suggest" and user.frames is None and cfg.method != "pointer":
+        raise InputError(f"davis.annotation_choice=suggest needs the pointer's confidence, method={cfg.method} has "
+                         "none; give it the pointer run's frames: davis.annotation_frames=<run>/davis/"
+                         "annotated_frames.json")
+    return user
+
+
 def run(cfg: DictConfig) -> dict:
     from vidcolor import embedders
     from vidcolor.api import Model
@@ -70,6 +84,10 @@ def run(cfg: DictConfig) -> dict:
                "adapt": dataclasses.asdict(adaptation) if adaptation is not None else None, "tasks": {}}
     if {"davis", "failures"} & set(cfg.tasks):  # which sequences are scored, and why, in the summary
         summary["davis_sequences"] = davis_selection(cfg)
+    user = davis_user(cfg) if "davis" in cfg.tasks else None
+    if user is not None and user.annotations > 1:
+        summary["annotations"] = {"count": user.annotations, "choice": user.choice,
+                                  "frames": cfg.davis.get("annotation_frames")}
     for task in cfg.tasks:
         if task == "davis":
             from vidcolor.evaluation.davis import evaluate_tracker
@@ -79,7 +97,7 @@ def run(cfg: DictConfig) -> dict:
                                                adapt_progress=bool(cfg.progress))
             scores = evaluate_tracker(tracker, cfg.davis.root, summary["davis_sequences"]["names"], out / "davis",
                                       method=cfg.name, db_info=cfg.davis.db_info, overlays=cfg.davis.overlays,
-                                      progress=cfg.progress)
+                                      progress=cfg.progress, user=user)
         elif task in ("jhmdb", "badja"):
             from vidcolor.evaluation import keypoints as kp_eval
 

@@ -143,3 +143,22 @@ def plot_confidence(confidence, path, annotated=(), suggested=()) -> None:
     ax.set_ylabel("confidence")
     fig.tight_layout()
     _save(fig, path)
+
+
+def plot_rounds(methods: dict[str, list[dict]], path, measure: str = "J&F-Mean") -> None:
+    """J&F against the number of annotated frames (XMem++'s figure): one line per method from its rounds
+    (``[{"annotations": k, measure: value, measure + "-unannotated": value}, ...]``), solid with the annotated
+    frames counted, dashed without them."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for i, (name, rows) in enumerate(methods.items()):
+        k = [r["annotations"] for r in rows]
+        color = f"C{i}"
+        ax.plot(k, [100 * r[measure] for r in rows], "o-", color=color, label=name)
+        if all(f"{measure}-unannotated" in r for r in rows):
+            ax.plot(k, [100 * r[f"{measure}-unannotated"] for r in rows], "o--", color=color, alpha=0.6)
+    ax.set_xlabel("annotated frames per video (dashed: scored without them)")
+    ax.set_ylabel(measure)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    _save(fig, path)
