@@ -236,3 +236,58 @@ def test_annotation_files_and_forms(tmp_path):
     with pytest.raises(InputError, match="twice"):
         annotation_files(tmp_path)
     assert list(as_annotations(m)) == [0] and list(as_annotations({4: m, 1: m})) == [1, 4]
+
+
+# ---- the track command and the API with annotations ------------------------------------------------------------------
+
+def test_track_command_takes_annotations_dir_as_the_api_and_writes_confidence(tmp_path, monkeypatch):
+    import vidcolor
+    from hydra import compose, initialize_config_dir
+
+    from synthetic import make_moving_texture_video
+    from vidcolor import presets
+    from vidcolor.cli import CONF_DIR
+    from vidcolor.cli.track import run
+    from vidcolor.io.images import read_label_png, write_label_png
+    from vidcolor.io.video import iter_video
+    from vidcolor.tasks.videos import open_video
+
+    preset = ["propagator.input_size=[64,64]", "propagator.temperature=0.05"]
+    monkeypatch.setattr(presets, "command_line_overrides", lambda cfg=None: list(preset))
+    video, _ = make_moving_texture_video(tmp_path / "clip.mp4", num_frames=10, shift_xy=(2, 1), patch=12,
+                                         start_xy=(6, 6))
+    _, masks = clip(10)
+    later = masks[6].copy()
+    later[40:56, 40:56] = 2                                                        # a new object on frame 6
+    (tmp_path / "ann").mkdir()
+    write_label_png(tmp_path / "ann" / "00000.png", masks[0])
+    write_label_png(tmp_path / "ann" / "6.png", later)
+    net = ["ckpt=random", "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=16", "device=cpu"]
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose("track", overrides=[f"video={video}", f"annotations={tmp_path / 'ann'}", *net, *preset,
+                                          f"out={tmp_path / 'out'}"])
+    run(cfg)
+    out = np.stack([read_label_png(p) for p in sorted((tmp_path / "out" / "masks").glob("*.png"))])
+    assert np.array_equal(out[0], masks[0]) and np.array_equal(out[6], later)
+    rows = (tmp_path / "out" / "confidence.csv").read_text().splitlines()
+    assert rows[0] == "frame,confidence,given,suggested" and len(rows) == 11
+    assert [r.split(",")[2] for r in rows[1:]] == ["1", "0", "0", "0", "0", "0", "1", "0", "0", "0"]
+    assert (tmp_path / "out" / "confidence.png").is_file()
+    model = vidcolor.load("random", embedder={"net": {"dim": 8, "backbone_channels": 16, "head_channels": 16}},
+                          propagator={"input_size": [64, 64], "temperature": 0.05}, device="cpu")
+    api, confidence = model.track(video, {0: masks[0], 6: tmp_path / "ann" / "6.png"}, return_confidence=True)
+    assert np.array_equal(api, out) and confidence.shape == (10,) and confidence[6] == 1.0
+    assert np.array_equal(model.track(video, tmp_path / "ann"), out)              # a folder of masks as well
+    assert np.array_equal(model.track(video, {0: masks[0]}), model.track(video, masks[0]))
+    step = model.tracker()
+    stepped = [step.step(f, {0: masks[0], 6: later}.get(t)) for t, f in enumerate(iter_video(video, 30.0, None))]
+    assert np.array_equal(np.stack(stepped), out)
+    assert len(step.suggest_frames(2)) == 2 and vidcolor.suggest_frames(confidence, 1, [0, 6])[0] not in (0, 6)
+    for call, message in [(lambda: open_video(video, tmp_path / "ann" / "00000.png", annotations=tmp_path / "ann"),
+                           "twice"),
+                          (lambda: open_video(video, None, annotations={12: masks[0]}), "frame 12"),
+                          (lambda: open_video(video, None, annotations={0: np.zeros_like(masks[0])}), "no object"),
+                          (lambda: open_video(video, None, annotations=tmp_path / "nothere"), "not found")]:
+        with pytest.raises(InputError, match=message):
+            call()
+    assert list(open_video(video, None, annotations={0: masks[0], 3: np.zeros_like(masks[0])}).annotations) == [0, 3]
