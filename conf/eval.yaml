@@ -31,7 +31,7 @@ davis:
   db_info: null          # db_info_davis2016.yml for the per-attribute plot (default: <root>/db_info_davis2016.yml)
   overlays: true
   annotations: 1         # a simulated user gives the ground truth of this many frames per sequence, frame 0 first
-  annotation_choice: suggest   # suggest (the tracker's confidence) | uniform | worst (oracle: lowest J so far)
+  annotation_choice: suggest   # suggest (confidence x frames fixed) | uniform | worst (oracle: lowest J) | least_confident
   annotation_frames: null      # <run>/davis/annotated_frames.json: the frames of an earlier run (the baselines)
 
 jhmdb:

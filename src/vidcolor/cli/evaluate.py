@@ -58,8 +58,9 @@ def davis_user(cfg: DictConfig):
 
     user = User.from_file(cfg.davis.get("annotations", 1), cfg.davis.get("annotation_choice", "suggest"),
                           cfg.davis.get("annotation_frames"))
-    if user.annotations > 1 and user.choice == "suggest" and user.frames is None and cfg.method != "pointer":
-        raise InputError(f"davis.annotation_choice=suggest needs the pointer's confidence, method={cfg.method} has "
+    if (user.annotations > 1 and user.choice in ("suggest", "least_confident") and user.frames is None
+            and cfg.method != "pointer"):
+        raise InputError(f"davis.annotation_choice={user.choice} needs the pointer's confidence, method={cfg.method} has "
                          "none; give it the pointer run's frames: davis.annotation_frames=<run>/davis/"
                          "annotated_frames.json")
     return user

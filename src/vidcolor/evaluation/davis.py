@@ -8,7 +8,8 @@ A simulated user (`User`, `eval davis.annotations=K davis.annotation_choice=...`
 the number of annotated frames): each sequence gets the ground truth of K frames, frame 0 always first, chosen in K
 rounds (round r tracks with r annotations and, for `suggest` and `worst`, picks the next frame from that round's
 masks): `uniform` (round(i T / r), i < r), `suggest` (the tracker's own confidence, `tasks.annotations.
-suggest_frames`), `worst` (the oracle: the scored frame of lowest mean J so far), or the frames of an earlier run
+suggest_frames`), `least_confident` (the frame of lowest confidence, the plain rule `suggest` was chosen over on
+davis-tune), `worst` (the oracle: the scored frame of lowest mean J so far), or the frames of an earlier run
 (`frames`, e.g. the pointer's for the baselines: the same frames for every method). The last round's masks are the
 results. Scores count every scored frame (1 .. T-2) with the annotated ones included, as XMem++ does: "J&F-Mean"
 (the headline; with K = 1 today's protocol exactly); "J&F-Mean-unannotated" leaves the annotated frames out.
@@ -34,7 +35,7 @@ from vidcolor.metrics.davis import sequence_jf, summarize
 from vidcolor.tasks.annotations import suggest_frames, uniform_frames
 from vidcolor.tasks.videos import progress_bar
 
-CHOICES = ("suggest", "uniform", "worst")
+CHOICES = ("suggest", "uniform", "worst", "least_confident")
 UNANNOTATED = "-unannotated"   # suffix of the scores without the annotated frames
 
 
@@ -87,10 +88,13 @@ class User:
                 return chosen
             return chosen + [int(np.nanargmin(scored))]
         if not confidence:
-            raise InputError("davis.annotation_choice=suggest needs the tracker's confidence (method=pointer); give "
+            raise InputError(f"davis.annotation_choice={self.choice} needs the tracker's confidence (method=pointer); give "
                              "a baseline the pointer's frames: davis.annotation_frames=<run>/davis/annotated_frames"
                              ".json")
         scored[1:-1] = np.asarray(confidence, np.float64)[1:-1]                      # the scored frames only
+        if self.choice == "least_confident":
+            scored[chosen] = np.nan
+            return chosen if np.all(np.isnan(scored)) else chosen + [int(np.nanargmin(scored))]
         return chosen + suggest_frames(scored, 1, chosen)
 
 SegmentTracker = Callable[[np.ndarray, np.ndarray], np.ndarray]
