@@ -198,11 +198,14 @@ def test_identity_copies_the_nearest_earlier_annotation_and_flow_restarts_there(
 def test_label_confidence_known_values():
     sure = torch.zeros(2, 4, 4)
     sure[0], sure[1, :2] = 1, 1
-    sure[0, :2] = 0
-    assert label_confidence(sure) == 1.0
+    sure[0, :2] = 0                                                        # 8 object cells, all sure
+    assert label_confidence(sure) == 1.0 and label_confidence(sure, torch.tensor([8.0])) == 1.0
     half = sure.clone()
     half[:, 0] = 0.5                                                       # 4 cells 50/50 of 8 object cells + 2
     assert label_confidence(half) == pytest.approx(1 - 2.0 / 6.0)
+    assert label_confidence(sure, torch.tensor([16.0])) == pytest.approx(0.5)       # half its mass lost
+    assert label_confidence(sure, torch.tensor([4.0])) == pytest.approx(0.5)        # twice its mass
+    assert label_confidence(sure, torch.tensor([0.0])) == 1.0                       # absent there: not counted
     gone = torch.zeros(2, 4, 4)
     gone[0] = 1
     assert label_confidence(gone) == 0.0 and label_confidence(torch.ones(1, 4, 4)) == 1.0

@@ -29,18 +29,33 @@ def mask_to_onehot(mask, num_objects: int) -> torch.Tensor:
     return torch.nn.functional.one_hot(mask, num_objects + 1).permute(2, 0, 1).float()
 
 
-def label_confidence(probs: torch.Tensor) -> float:
-    """How sure propagated soft labels ``K h w`` (channel 0 = background) are of the objects: 1 - (the label mass
-    not on each cell's winning label) / (the object mass), in [0, 1]. A boundary cell split 50/50 costs half a cell
-    per object cell; an object that lost its mass gives 0; labels with no object at all give 1."""
+def label_confidence(probs: torch.Tensor, reference_mass: torch.Tensor | None = None) -> float:
+    """How sure propagated soft labels ``K h w`` (channel 0 = background) are of the objects, in [0, 1]: the
+    sharpness 1 - (the label mass not on each cell's winning label) / (the object mass) (a boundary cell split 50/50
+    costs half a cell per object cell), times how much of each object's mass is kept, min over the objects of
+    min(m / m_a, m_a / m) with m_a its mass ``K-1`` on the latest annotated frame (`reference_mass`; objects absent
+    there do not count). An object that lost its mass gives 0; labels with no object at all give 1.
+
+    Chosen on davis-tune (never on the reported sequences), by the rank correlation with the per-frame J of the
+    shipped model within each sequence: 0.76 for the product, 0.44 for the sharpness alone, 0.57 for the mass
+    kept alone (docs/annotations.md)."""
     probs = probs.float()
-    objects = float((1.0 - probs[0]).clamp_min(0).sum()) if probs.shape[0] > 1 else 0.0
     if probs.shape[0] < 2:
         return 1.0
-    doubt = float((1.0 - probs.max(0).values).clamp_min(0).sum())
+    objects = float((1.0 - probs[0]).clamp_min(0).sum())
     if objects < 1e-6:
         return 0.0
-    return float(min(1.0, max(0.0, 1.0 - doubt / objects)))
+    doubt = float((1.0 - probs.max(0).values).clamp_min(0).sum())
+    sharp = min(1.0, max(0.0, 1.0 - doubt / objects))
+    if reference_mass is None:
+        return sharp
+    ref = reference_mass.float()
+    mass = probs[1:1 + len(ref)].sum((1, 2))                                               # K-1
+    there = ref > 1e-6
+    if not bool(there.any()):
+        return sharp
+    kept = torch.minimum(mass[there] / ref[there], ref[there] / mass[there].clamp_min(1e-12))
+    return float(sharp * float(kept.min().clamp(0, 1)))
 
 
 class StepTracker:
@@ -51,8 +66,8 @@ class StepTracker:
     first stays as long as the window (or for the whole video with the propagator's keep_first), every later one
     (a correction) for the rest of the video (`vidcolor.propagate.Propagator.plan`); a new object id may start on
     any annotated frame. Frames before the first mask are background. Only the context is held
-    (`vidcolor.propagate.Propagation`). `confidence` holds each frame's `label_confidence` (1 on annotated frames,
-    NaN before the first), `annotated` the frames given a mask; `suggest_frames(k)` the frames to annotate next.
+    (`vidcolor.propagate.Propagation`). `confidence` holds each frame's `label_confidence` (against the objects'
+    mass on the latest annotated frame; 1 on annotated frames, NaN before the first), `annotated` the frames given a mask; `suggest_frames(k)` the frames to annotate next.
     Every batch call (`PointerSegmentTracker`, the API, `vidcolor track`, eval) is a loop over `step`.
     """
 
@@ -68,6 +83,7 @@ class StepTracker:
         self.annotated: list[int] = []
         self.image_hw: tuple[int, int] | None = None
         self.num_objects = 0
+        self.reference_mass: torch.Tensor | None = None                                          # K-1, latest given
 
     def step(self, frame: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """The mask ``uint8 H W`` of the next frame ``uint8 H W 3`` RGB: `mask` itself when given (checked: the
@@ -88,6 +104,7 @@ class StepTracker:
             self.num_objects = max(self.num_objects, int(mask.max(initial=0)))
             labels = labels_to_grid(mask_to_onehot(mask, self.num_objects), grid_hw)                # K h w
             self.state.step(x[0], labels)
+            self.reference_mass = labels[1:].sum((1, 2))                                          # K-1
             self.annotated.append(len(self.confidence))
             self.confidence.append(1.0)
             return mask.astype(np.uint8)
@@ -98,7 +115,7 @@ class StepTracker:
         t0 = time.perf_counter()
         out = first_argmax(grid_to_image(probs, self.image_hw)).numpy().astype(np.uint8)           # H W
         self.times["upsample"] = self.times.get("upsample", 0.0) + time.perf_counter() - t0
-        self.confidence.append(label_confidence(probs))
+        self.confidence.append(label_confidence(probs, self.reference_mass))
         return out
 
     def suggest_frames(self, k: int = 1) -> list[int]:
