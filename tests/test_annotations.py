@@ -281,6 +281,8 @@ def test_track_command_takes_annotations_dir_as_the_api_and_writes_confidence(tm
     api, confidence = model.track(video, {0: masks[0], 6: tmp_path / "ann" / "6.png"}, return_confidence=True)
     assert np.array_equal(api, out) and confidence.shape == (10,) and confidence[6] == 1.0
     assert np.array_equal(model.track(video, tmp_path / "ann"), out)              # a folder of masks as well
+    frames = np.stack(list(iter_video(video, 30.0, None)))
+    assert np.array_equal(model.track(frames, tmp_path / "ann"), out)             # with the frames in memory
     assert np.array_equal(model.track(video, {0: masks[0]}), model.track(video, masks[0]))
     step = model.tracker()
     stepped = [step.step(f, {0: masks[0], 6: later}.get(t)) for t, f in enumerate(iter_video(video, 30.0, None))]

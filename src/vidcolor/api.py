@@ -431,7 +431,7 @@ def _open_frames(video: VideoLike, masks: MasksLike, max_frames: int | None, fol
     _check_frames(first[None], "video")
     frames = itertools.chain([first], frames)
     size_hw = (int(first.shape[0]), int(first.shape[1]))
-    if isinstance(masks, Mapping):
+    if isinstance(masks, Mapping) or (isinstance(masks, (str, os.PathLike)) and Path(masks).is_dir()):
         annotations = videos.read_annotations(masks, size_hw)
         if num_frames is not None and max(annotations) >= num_frames:
             raise InputError(f"annotations: a mask of frame {max(annotations)} is given, the video has "
