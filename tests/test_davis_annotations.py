@@ -85,3 +85,23 @@ def test_the_pointer_suggests_and_the_baselines_take_its_frames(tmp_path):
     frames_file = tmp_path / "pointer" / "annotated_frames.json"
     ident = evaluate(IdentitySegmentTracker(), root, tmp_path / "identity", User.from_file(3, "suggest", frames_file))
     assert ident["annotated_frames"] == pointer["annotated_frames"]
+
+
+def test_eval_command_with_annotations_and_its_one_line_error(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    root = make_davis(tmp_path / "davis", seqs=("alpha",))
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+    cmd = [str(Path(sys.executable).with_name("vidcolor")), "eval", "method=identity", f"davis.root={root}",
+           "progress=false", "davis.overlays=false", "davis.annotations=2"]
+    done = subprocess.run([*cmd, "davis.annotation_choice=uniform", f"hydra.run.dir={tmp_path / 'run'}"],
+                          capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    scores = summary["tasks"]["davis"]
+    assert scores["J&F-Mean-unannotated"] < scores["J&F-Mean"] and summary["annotations"]["choice"] == "uniform"
+    bad = subprocess.run([*cmd, f"hydra.run.dir={tmp_path / 'bad'}"], capture_output=True, text=True, env=env,
+                         timeout=300)
+    assert bad.returncode == 2 and "annotation_frames" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1
