@@ -13,6 +13,8 @@ defaults:
 
 video: ???
 points: ???
+annotations: null       # a folder of points files named by frame index (00040.csv / 40.json, frame 0's names):
+                        # points given on later frames, output as given and kept as references
 # ckpt=PATH | ckpt=random | random_seed | net | device: conf/aliases/embedder.yaml (embedder=... for others)
 method: pointer         # pointer | identity | flow (baselines need no ckpt)
 max_frames: null

@@ -296,3 +296,46 @@ def test_track_command_takes_annotations_dir_as_the_api_and_writes_confidence(tm
         with pytest.raises(InputError, match=message):
             call()
     assert list(open_video(video, None, annotations={0: masks[0], 3: np.zeros_like(masks[0])}).annotations) == [0, 3]
+
+
+def test_points_given_on_later_frames_are_output_as_given_and_named_ones_may_be_left_out(tmp_path):
+    import json as jsonlib
+
+    import vidcolor
+    from hydra import compose, initialize_config_dir
+
+    from synthetic import make_moving_texture_video
+    from vidcolor.cli import CONF_DIR
+    from vidcolor.cli.track_points import run
+    from vidcolor.tasks.keypoints import PointerKeypointTracker
+
+    frames, _ = clip(8)
+    tracker = PointerKeypointTracker(tiny_net(), PROP)
+    xy0 = np.array([[10.0, 10.0], [40.0, 40.0]])
+    plain = tracker.track(frames, xy0)
+    same = tracker.track(frames, xy0, None, {})
+    assert np.array_equal(plain.xy, same.xy, equal_nan=True) and np.array_equal(plain.score, same.score)
+    later = tracker.track(frames, xy0, None, {5: (np.array([[20.0, 14.0], [41.0, 40.0]]), np.array([True, False]))})
+    assert np.array_equal(later.xy[:5], plain.xy[:5], equal_nan=True)             # before it: unchanged
+    assert np.allclose(later.xy[5, 0], [20.0, 14.0]) and np.isnan(later.xy[5:, 1]).all()
+    assert later.visible[:5].all() and not later.visible[5:, 1].any()
+    with pytest.raises(InputError, match="frame 9"):
+        tracker.track(frames, xy0, None, {9: (xy0, np.ones(2, bool))})
+    model = vidcolor.load("random", embedder={"net": {"dim": 8, "backbone_channels": 16, "head_channels": 16}},
+                          propagator={"input_size": [64, 64], "temperature": 0.05}, device="cpu")
+    tracks = model.track_points(frames, {"a": [10, 10], "b": [40, 40]}, annotations={5: {"a": [20, 14]}})
+    assert np.allclose(tracks.xy[5, 0], [20, 14]) and not tracks.visible[5:, 1].any()
+    with pytest.raises(InputError, match="not among"):
+        model.track_points(frames, {"a": [10, 10]}, annotations={5: {"c": [20, 14]}})
+    video, _ = make_moving_texture_video(tmp_path / "clip.mp4", num_frames=8, shift_xy=(2, 1), patch=12,
+                                         start_xy=(6, 6))
+    (tmp_path / "first.json").write_text(jsonlib.dumps({"a": [10, 10], "b": [40, 40]}))
+    (tmp_path / "ann").mkdir()
+    (tmp_path / "ann" / "00005.csv").write_text("name,x,y\na,20,14\n")
+    net = ["ckpt=random", "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=16", "device=cpu",
+           "propagator.input_size=[64,64]"]
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
+        cfg = compose("track_points", overrides=[f"video={video}", f"points={tmp_path / 'first.json'}",
+                                                 f"annotations={tmp_path / 'ann'}", *net, f"out={tmp_path / 'out'}"])
+    xy = run(cfg, [])
+    assert np.allclose(xy[5, 0], [20, 14]) and np.isnan(xy[5:, 1]).all()

@@ -277,11 +277,13 @@ class Model:
     def track_points(self, video: VideoLike, points: PointsLike, *, propagator: PropagatorLike = None,
                      max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
                      keypoints: Mapping[str, Any] | None = None, progress: bool = False,
-                     adapt: AdaptLike = None) -> PointTracks:
+                     adapt: AdaptLike = None, annotations: Mapping[int, PointsLike] | None = None) -> PointTracks:
         """Track first-frame points through `video` (read whole): `PointTracks` with ``xy float32 T J 2`` (x, y)
         pixels. A point whose label mass vanishes (score < 0.001) is not visible from then on (NaN position);
         occlusion is otherwise not detected. keypoints: how points become labels (conf/keypoints/default.yaml:
-        encode binary | gaussian, sigma, decode argmax | soft_topk)."""
+        encode binary | gaussian, sigma, decode argmax | soft_topk). annotations: points given on later frames,
+        ``{frame index: points}`` (a file, a mapping by name or ``J 2`` in frame 0's order; a named point left out
+        is not visible from that frame until it is given again), output as given and kept as references."""
         from vidcolor.io.points import check_inside
         from vidcolor.tasks.keypoints import PointerKeypointTracker
 
@@ -291,7 +293,10 @@ class Model:
         tracker = PointerKeypointTracker(self.embedder, self.resolve_propagator(propagator), **dict(keypoints or {}),
                                          progress=progress, adaptation=self.resolve_adaptation(adapt),
                                          centroids=self.centroids)
-        track = tracker.track(frames, xy0, np.ones(len(xy0), bool)).without_lost()
+        given = {}
+        for t, later in (annotations or {}).items():
+            given[t] = _points_on(later, names, frames.shape[1:3], t)
+        track = tracker.track(frames, xy0, np.ones(len(xy0), bool), given).without_lost()
         return PointTracks(names, track.xy, track.visible, track.score)
 
     # -- colors -----------------------------------------------------------------------------------------------------
@@ -480,6 +485,28 @@ def _read_frames(video: VideoLike, max_frames: int | None, folder_fps: float) ->
     if not frames_list:
         raise InputError("video: holds no frames")
     return _check_frames(np.stack(frames_list))
+
+
+def _points_on(points: PointsLike, names: list[str], size_hw, t) -> tuple[np.ndarray, np.ndarray]:
+    """Points given on frame t as (``float64 J 2`` in the order of frame 0's `names`, ``bool J`` visible): by name
+    from a file or a mapping (names left out: not visible; unknown names: one InputError), else ``J 2`` in order."""
+    from vidcolor.io.points import check_inside
+
+    got, xy, source = _read_points(points)
+    check_inside(xy, got, size_hw, f"{source} (frame {t})")
+    if isinstance(points, (str, os.PathLike, Mapping)):
+        unknown = sorted(set(got) - set(names))
+        if unknown:
+            raise InputError(f"{source} (frame {t}): points {unknown} are not among frame 0's ({', '.join(names)})")
+        at = {name: i for i, name in enumerate(got)}
+        out = np.full((len(names), 2), np.nan)
+        for j, name in enumerate(names):
+            if name in at:
+                out[j] = xy[at[name]]
+        return out, np.isfinite(out).all(-1)
+    if len(xy) != len(names):
+        raise InputError(f"points of frame {t}: {len(xy)} given, frame 0 has {len(names)}")
+    return xy, np.ones(len(xy), bool)
 
 
 def _read_points(points: PointsLike) -> tuple[list[str], np.ndarray, str]:

@@ -36,9 +36,22 @@ def run(cfg: DictConfig, overrides: list[str] | None = None):
     check_inside(xy0, names, frames.shape[1:3], cfg.points)
     if cfg.method == "pointer":  # the API (the model's stored preset unless the command line says; the lost rule)
         model = Model.from_config(cfg, overrides)
+        given = None
+        if cfg.get("annotations") is not None:
+            from vidcolor.tasks.annotations import annotation_files
+
+            given = annotation_files(cfg.annotations, (".csv", ".json"))
+            if 0 in given:
+                from vidcolor.errors import InputError
+
+                raise InputError(f"{given[0]}: frame 0's points are points=; annotations= holds later frames")
         tracks = model.track_points(frames, dict(zip(names, xy0)), keypoints=OmegaConf.to_container(cfg.keypoints),
-                                    progress=True)
+                                    progress=True, annotations=given)
         xy, visible, score = tracks.xy, tracks.visible, tracks.score
+    elif cfg.get("annotations") is not None:
+        from vidcolor.errors import InputError
+
+        raise InputError(f"{cfg.annotations}: annotations= needs method=pointer, not {cfg.method}")
     else:  # baselines give positions only
         tracker = trackers.keypoint_tracker(cfg.method, flow=OmegaConf.to_container(cfg.flow))
         xy = np.asarray(tracker(frames, xy0, np.ones(len(xy0), bool)), np.float32)

@@ -41,23 +41,26 @@ def as_annotations(masks) -> dict[int, np.ndarray]:
     return dict(sorted(out.items()))
 
 
-def annotation_files(folder) -> dict[int, Path]:
-    """``{frame index: PNG}`` of a folder of masks named by frame index (``00040.png`` or ``40.png``); one
-    InputError for a missing folder, no PNG or two files of one frame."""
+def annotation_files(folder, suffixes: tuple[str, ...] = (".png",)) -> dict[int, Path]:
+    """``{frame index: file}`` of a folder of masks named by frame index (``00040.png`` or ``40.png``; points files:
+    `suffixes` ``(".csv", ".json")``); one InputError for a missing folder, no such file or two files of one
+    frame."""
     folder = Path(folder)
+    kinds = "/".join(suffixes)
     if not folder.is_dir():
-        raise InputError(f"{folder}: annotations folder not found; give a folder of PNG masks named by frame "
-                         "index (00040.png)")
+        raise InputError(f"{folder}: annotations folder not found; give a folder of {kinds} files named by frame "
+                         f"index (00040{suffixes[0]})")
     files: dict[int, Path] = {}
     for path in sorted(folder.iterdir()):
-        if path.suffix.lower() != ".png" or not FRAME_NAME.match(path.stem):
+        if path.suffix.lower() not in suffixes or not FRAME_NAME.match(path.stem):
             continue
         t = int(path.stem)
         if t in files:
             raise InputError(f"{path}: frame {t} is given twice ({files[t].name} and {path.name})")
         files[t] = path
     if not files:
-        raise InputError(f"{folder}: no PNG named by frame index (00040.png); name each mask by its frame")
+        raise InputError(f"{folder}: no {kinds} file named by frame index (00040{suffixes[0]}); name each by its "
+                         "frame")
     return dict(sorted(files.items()))
 
 

@@ -38,7 +38,7 @@ import torch
 from vidcolor.adapt import NONE, Adaptation, adapt_embedder
 from vidcolor.errors import InputError
 from vidcolor.inference import embedder_input
-from vidcolor.propagate import cell_strides_yx, propagate_video
+from vidcolor.propagate import Propagation, cell_strides_yx
 
 Encode = Literal["binary", "gaussian"]
 Decode = Literal["argmax", "soft_topk"]
@@ -111,6 +111,15 @@ def decode_keypoints(labels: torch.Tensor, image_hw: tuple[int, int], decode: De
     return grid_to_image_xy(uv, image_hw, (h, w)).float(), score
 
 
+def progress_steps(num_frames: int, progress: bool):
+    """range(num_frames) under a "propagate" bar when `progress`."""
+    if not progress:
+        return range(num_frames)
+    from tqdm.auto import tqdm
+
+    return tqdm(range(num_frames), desc="propagate")
+
+
 LOST_SCORE = 1e-3  # a point whose label peak fell below this has lost its mass: its arg-max is an arbitrary cell
 
 
@@ -169,13 +178,30 @@ class PointerKeypointTracker:
         self.adaptation, self.centroids, self.last_adapted = adaptation, centroids, None
 
     @torch.no_grad()
-    def track(self, frames: np.ndarray, keypoints0: np.ndarray, visible0: np.ndarray | None = None) -> KeypointTrack:
+    def track(self, frames: np.ndarray, keypoints0: np.ndarray, visible0: np.ndarray | None = None,
+              annotations: dict | None = None) -> KeypointTrack:
+        """annotations (optional): points given on later frames, ``{t: (xy float J 2, visible bool J)}`` (the same
+        J points): on each such frame the points are output as given and re-encoded as that frame's labels, a
+        reference for the rest of the video (`vidcolor.propagate.Propagation`, as masks given on any frame);
+        visibility is carried from the latest given frame."""
         frames, kp0, vis0 = check_keypoint_inputs(frames, keypoints0, visible0)
         T, H, W = frames.shape[:3]
         J = len(kp0)
+        given = {0: (kp0, vis0)}
+        for t, (xy_t, vis_t) in sorted((annotations or {}).items()):
+            if not 0 < int(t) < T:
+                raise InputError(f"points given on frame {t}: the video has frames 0..{T - 1} (frame 0: keypoints0)")
+            _, xy_t, vis_t = check_keypoint_inputs(frames[:1], xy_t, vis_t)
+            if len(xy_t) != J:
+                raise InputError(f"points given on frame {t}: {len(xy_t)} points, frame 0 has {J}")
+            given[int(t)] = (xy_t, vis_t)
         x, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)      # T C H' W'
-        labels0 = encode_keypoints(torch.from_numpy(kp0), torch.from_numpy(vis0), (H, W), grid_hw,
-                                   self.encode, self.sigma)                              # J+1 h w
+
+        def encode(xy_t, vis_t):                                                          # J+1 h w
+            return encode_keypoints(torch.from_numpy(xy_t), torch.from_numpy(vis_t), (H, W), grid_hw,
+                                    self.encode, self.sigma)
+
+        labels0 = encode(kp0, vis0)                                                      # J+1 h w
         embedder, self.last_adapted = self.embedder, None
         if self.adaptation.active:
             self.last_adapted = adapt_embedder(self.embedder, self.adaptation, frames[0], labels0, self.propagator,
@@ -183,14 +209,19 @@ class PointerKeypointTracker:
             embedder = self.last_adapted.embedder
         xy = np.full((T, J, 2), np.nan, np.float32)
         score = np.zeros((T, J), np.float32)
-        for t, labels in enumerate(propagate_video(embedder, x, labels0, self.propagator,
-                                                   progress=self.progress)):           # K h w per frame
+        visible = np.zeros((T, J), bool)
+        state = Propagation(embedder, self.propagator, T)
+        vis = vis0
+        for t in progress_steps(T, self.progress):
+            labels = state.step(x[t], (labels0 if t == 0 else encode(*given[t])) if t in given else None)   # K h w
             pts, peak = decode_keypoints(labels[:J].cpu(), (H, W), self.decode, self.topk, self.radius)
             xy[t], score[t] = pts.numpy(), peak.numpy()
-        xy[0] = kp0                                                                      # the given frame, exactly
-        xy[:, ~vis0] = np.nan
-        score[:, ~vis0] = 0.0
-        return KeypointTrack(xy, np.broadcast_to(vis0, (T, J)).copy(), score)
+            if t in given:
+                xy[t], vis = given[t]                                                    # the given frame, exactly
+            visible[t] = vis
+        xy[~visible] = np.nan
+        score[~visible] = 0.0
+        return KeypointTrack(xy, visible, score)
 
     def __call__(self, frames: np.ndarray, keypoints0: np.ndarray, visible0: np.ndarray | None = None) -> np.ndarray:
         return self.track(frames, keypoints0, visible0).xy
