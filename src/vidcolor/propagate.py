@@ -15,7 +15,10 @@ Context policy (`Propagator.context`), decided once:
     previous"); it appears once when it is also one of the previous frames;
   * `dilation` d (1 in the paper): the N context frames are t-d, t-2d, .., t-Nd instead (clipped at 0, each frame
     once), so references lie as far apart as the training clips' frames do (d = 4 at DAVIS's 24 fps is the 6 fps of
-    training) and a label passes through ~t/d predictions instead of t (MAST's dilated memory, a later tracker).
+    training) and a label passes through ~t/d predictions instead of t (MAST's dilated memory, a later tracker);
+  * annotated frames (labels given on any frames, not only frame 0: a user's corrections): the window restarts at
+    the latest annotation, and every annotation after the first stays in context for the rest of the video (as
+    keep_first keeps frame 0; the first follows keep_first, so one annotation on frame 0 is the paper's policy).
 Options beyond the paper (all off in conf/propagator/paper.yaml): `topk` (keep the k largest logits per target
 position over the whole context, softmax among them), `radius` (a target position attends only to context positions
 within a square |dy| <= r, |dx| <= r of the feature grid, or a disc dy^2 + dx^2 <= r^2 with radius_shape="disc";
