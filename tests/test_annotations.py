@@ -211,18 +211,19 @@ def test_label_confidence_known_values():
     assert label_confidence(gone) == 0.0 and label_confidence(torch.ones(1, 4, 4)) == 1.0
 
 
-def test_suggest_frames_weighs_doubt_by_the_frames_it_would_fix():
-    steady = 1 - np.linspace(0, 0.5, 21)                                   # a steady drift: the middle
-    assert suggest_frames(steady, 1) == [10]
-    sudden = np.ones(21)
-    sudden[15:] = 0.2                                                      # a failure at 15: annotate there
-    assert suggest_frames(sudden, 1) == [15]
-    two = suggest_frames(steady, 2)
-    assert len(set(two)) == 2 and 0 not in two and min(abs(two[0] - two[1]), two[1]) >= 4   # spread out
-    with_nan = steady.copy()
+def test_suggest_frames_weighs_doubt_by_the_drift_it_cuts_and_the_frames_it_fixes():
+    flat = np.full(21, 0.8)                                                # no signal: halve the segment
+    assert suggest_frames(flat, 1) == [10] and suggest_frames(flat, 1, annotated=[0, 10]) == [15]
+    sudden = np.full(21, 0.9)
+    sudden[14:] = 0.2                                                      # a failure at 14: annotate there
+    assert suggest_frames(sudden, 1) == [14]
+    two = suggest_frames(flat, 3)
+    assert two == [10, 15, 5]                                              # one at a time, each a new boundary
+    with_nan = flat.copy()
     with_nan[10] = np.nan                                                  # a frame not to suggest
     assert 10 not in suggest_frames(with_nan, 3, annotated=[0, 4])
     assert 4 not in suggest_frames(with_nan, 3, annotated=[0, 4])
+    assert suggest_frames(np.ones(5), 1) == [1] and suggest_frames([1.0], 1) == []
     assert uniform_frames(50, 3) == [0, 17, 33] and uniform_frames(10, 1) == [0]
 
 

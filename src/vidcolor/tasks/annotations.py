@@ -6,11 +6,12 @@ corrections add later frames (a new object id may start on any of them). Every t
 (`read_annotation_dir`).
 
 Which frame to fix next (`suggest_frames`): a tracker's per-frame confidence (1 = sure of every label it gave; the
-pointer's: `vidcolor.tasks.segments.label_confidence`) says where it drifts. Annotating frame s resets the drift of
-the frames from s to the next annotation, so the expected gain of s is taken as its uncertainty 1 - c(s) times the
-number of frames it would correct (up to the next annotation or the end): a steady drift is then split evenly (as
-`uniform_frames`), a sudden failure is annotated where it happens. After a choice, the later frames of its
-segment count the drift from it (u(t) - u(s)), so k frames at once spread out.
+pointer's: `vidcolor.tasks.segments.label_confidence`) says where it drifts. Annotating frame s cuts the drift
+accumulated since the previous annotation a and corrects the frames up to the next one b, so the gain of s is its
+doubt 1 - c(s) times (s - a)(b - s)/(b - a): a flat confidence halves the segment (as `uniform_frames` would), a
+frame of low confidence pulls the choice to it. (The first rule, doubt times the frames after s alone, chose
+frames right after an annotation on davis-tune, where the pointer's confidence has a floor: docs/annotations.md.)
+Several frames are chosen one at a time, each a new boundary, so they spread out.
 """
 
 from __future__ import annotations
@@ -73,25 +74,30 @@ def suggest_frames(confidence, k: int = 1, annotated: Iterable[int] = (0,)) -> l
     """The k frames to annotate next, best first, from per-frame `confidence` ``float T`` in [0, 1] (NaN: a frame
     not to suggest, e.g. one before any annotation or one a protocol does not score); never an annotated frame.
 
-    Gain of frame s: (1 - c(s)) * (frames from s to the next annotated or chosen frame, or the end); after each
-    choice the uncertainty of the frames after it in its segment is counted from it (module docstring)."""
+    Gain of frame s between the annotated (or chosen) frames a < s < b (b: the next one, or T): (1 - c(s)) *
+    (s - a) * (b - s) / (b - a), the doubt of s times how far it lies from the frames that already hold (the
+    drift a correction at s cuts, the frames it corrects): with a flat confidence the segment is halved, as
+    `uniform_frames` would, and a frame of low confidence pulls the choice to it. Frames are chosen one at a time,
+    each a new boundary (module docstring)."""
     c = np.asarray(confidence, dtype=np.float64)
     T = len(c)
     u = np.clip(1.0 - c, 0.0, 1.0)                                                      # T, NaN kept
     chosen = {int(s) for s in annotated if 0 <= int(s) < T}
     out: list[int] = []
+    frames = np.arange(T)
     for _ in range(int(k)):
-        marks = sorted(chosen)
-        nxt = np.full(T, T)                                                            # next mark after each frame
-        for s in marks:
-            nxt[:s] = np.minimum(nxt[:s], s)
-        gain = u * (nxt - np.arange(T))
+        marks = np.array(sorted(chosen))
+        if len(marks) == 0:
+            prev, nxt = np.zeros(T), np.full(T, T)
+        else:
+            i = np.searchsorted(marks, frames, side="right")                            # marks[i-1] <= t < marks[i]
+            prev = np.where(i > 0, marks[np.maximum(i - 1, 0)], 0)
+            nxt = np.where(i < len(marks), marks[np.minimum(i, len(marks) - 1)], T)
+        gain = u * (frames - prev) * (nxt - frames) / np.maximum(nxt - prev, 1)
         gain[list(chosen)] = np.nan
         if np.all(np.isnan(gain)):
             break
         s = int(np.nanargmax(gain))
         out.append(s)
         chosen.add(s)
-        end = int(nxt[s])
-        u[s + 1:end] = np.clip(u[s + 1:end] - u[s], 0.0, None)
     return out
