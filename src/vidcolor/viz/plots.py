@@ -124,3 +124,41 @@ def plot_failures(report: dict, path: str | os.PathLike) -> None:
             fig.savefig(tmp)
     finally:
         plt.close(fig)
+
+
+def plot_confidence(confidence, path, annotated=(), suggested=()) -> None:
+    """The tracker's confidence per frame (``float T``, NaN: none) with the annotated frames (green) and the
+    suggested next ones (red) marked: `vidcolor track`'s confidence.png."""
+    plt = pyplot()
+    c = np.asarray(confidence, dtype=np.float64)
+    fig, ax = plt.subplots(figsize=(6, 2.2))
+    ax.plot(np.arange(len(c)), c, color="black", lw=1)
+    for t in annotated:
+        ax.axvline(t, color="tab:green", lw=1.5, alpha=0.8)
+    for t in suggested:
+        ax.axvline(t, color="tab:red", lw=1, ls="--")
+    ax.set_ylim(0, 1.02)
+    ax.set_xlim(0, max(1, len(c) - 1))
+    ax.set_xlabel("frame (green: given masks, red dashed: suggested next)")
+    ax.set_ylabel("confidence")
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def plot_rounds(methods: dict[str, list[dict]], path, measure: str = "J&F-Mean") -> None:
+    """J&F against the number of annotated frames (XMem++'s figure): one line per method from its rounds
+    (``[{"annotations": k, measure: value, measure + "-unannotated": value}, ...]``), solid with the annotated
+    frames counted, dashed without them."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    for i, (name, rows) in enumerate(methods.items()):
+        k = [r["annotations"] for r in rows]
+        color = f"C{i}"
+        ax.plot(k, [100 * r[measure] for r in rows], "o-", color=color, label=name)
+        if all(f"{measure}-unannotated" in r for r in rows):
+            ax.plot(k, [100 * r[f"{measure}-unannotated"] for r in rows], "o--", color=color, alpha=0.6)
+    ax.set_xlabel("annotated frames per video (dashed: scored without them)")
+    ax.set_ylabel(measure)
+    ax.grid(alpha=0.3)
+    ax.legend()
+    _save(fig, path)
