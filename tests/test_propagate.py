@@ -289,8 +289,8 @@ def test_segment_tracker_follows_a_moving_scene(monkeypatch):
     # frames whose red channel encodes the frame index; the stand-in embedder ignores pixels beyond that
     T, h, w, v = 4, 6, 8, (0, 1)
     embedder = FrameIndexEmbedder(_moving_scene(T, h, w, v))
-    monkeypatch.setattr(segments, "embedder_input",
-                        lambda emb, fr, size: (torch.as_tensor(fr[..., :1]).permute(0, 3, 1, 2).float(),
+    monkeypatch.setattr(segments, "propagator_input",
+                        lambda emb, fr, propagator: (torch.as_tensor(fr[..., :1]).permute(0, 3, 1, 2).float(),
                                                feature_grid(fr.shape[1:3], emb.stride)))
     frames = np.zeros((T, h * 8, w * 8, 3), np.uint8)
     frames[..., 0] = np.arange(T)[:, None, None]

@@ -42,6 +42,7 @@ from vidcolor.errors import InputError
 
 INPUT_KINDS = ("gray", "lab", "rgb")
 EMBED_MODES = ("clip", "causal", "frame")
+INTERPOLATIONS = ("area", "linear")   # how frames are resized to the input size: OpenCV INTER_AREA / INTER_LINEAR
 CAUSAL_CLIP = 4          # frames per clip in causal mode: 3 references + the frame itself, as in training
 
 
@@ -85,25 +86,35 @@ def feature_grid(image_hw: tuple[int, int], stride: int = 8) -> tuple[int, int]:
     return math.ceil(image_hw[0] / stride), math.ceil(image_hw[1] / stride)
 
 
-def embedder_input(embedder, frames, input_size: Sequence[int] | None = None):
+def embedder_input(embedder, frames, input_size: Sequence[int] | None = None, interpolation: str = "area"):
     """RGB frames ``uint8 T H W 3`` -> (what `embedder` declares it is fed ``T C H' W'``, feature grid ``(h, w)``).
 
     THE inference input rule of every task: the embedder's `input_kind`, `input_mean` / `input_std` (rgb) and
-    `stride`, through `network_input`; input_size is the propagator's.
+    `stride`, through `network_input`; input_size is the propagator's (`propagator_input` asks it).
     """
     return network_input(frames, input_size, stride(embedder), input_kind(embedder),
-                         getattr(embedder, "input_mean", None), getattr(embedder, "input_std", None))
+                         getattr(embedder, "input_mean", None), getattr(embedder, "input_std", None), interpolation)
+
+
+def propagator_input(embedder, frames, propagator):
+    """`embedder_input` at the size and with the interpolation the propagator asks for (`Propagator.input_hw`:
+    its input_size, or its short-side rule on these frames' size)."""
+    import numpy as np
+
+    frames_hw = tuple(np.shape(frames)[1:3])
+    return embedder_input(embedder, frames, propagator.input_hw(frames_hw), propagator.input_interpolation)
 
 
 def network_input(frames, input_size: Sequence[int] | None = None, stride: int = 8, kind: str = "gray",
-                  mean: Sequence[float] | None = None, std: Sequence[float] | None = None):
+                  mean: Sequence[float] | None = None, std: Sequence[float] | None = None,
+                  interpolation: str = "area"):
     """RGB frames ``uint8 T H W 3`` -> (network input ``T C H' W'``, feature grid ``(h, w)``).
 
     The inference input transform: kind "gray" is `gray_input` (L/50 - 1 in [-1, 1], ``T 1 H' W'``, as in
     training); kind "lab" is `lab_input` (``T 3 H' W'``, as in training); kind "rgb" is (RGB/255 - mean) / std
     per channel (``T 3 H' W'``, e.g. ImageNet statistics for an
-    ImageNet backbone). Frames are first resized to `input_size` ``[H', W']`` when given (area interpolation; the
-    paper feeds the network 256x256 frames). The grid is that of the network input; labels reach it with
+    ImageNet backbone). Frames are first resized to `input_size` ``[H', W']`` when given (area interpolation, or
+    interpolation="linear": OpenCV's bilinear, as DINO's script; the paper feeds the network 256x256 frames). The grid is that of the network input; labels reach it with
     `labels_to_grid` from any image size and come back with `grid_to_image`, so callers keep working at the
     image size.
     """
@@ -118,7 +129,10 @@ def network_input(frames, input_size: Sequence[int] | None = None, stride: int =
     frames = np.asarray(frames)
     if input_size is not None and tuple(frames.shape[1:3]) != tuple(input_size):
         size_wh = (int(input_size[1]), int(input_size[0]))
-        frames = np.stack([cv2.resize(f, size_wh, interpolation=cv2.INTER_AREA) for f in frames])
+        if interpolation not in INTERPOLATIONS:
+            raise InputError(f"input interpolation {interpolation!r} is not known: choose one of {INTERPOLATIONS}")
+        flag = cv2.INTER_AREA if interpolation == "area" else cv2.INTER_LINEAR
+        frames = np.stack([cv2.resize(f, size_wh, interpolation=flag) for f in frames])
     if kind == "gray":
         x = gray_input(frames)                                                           # T 1 H' W'
     elif kind == "lab":

@@ -49,7 +49,7 @@ def perplexity(A: torch.Tensor, eps: float = 1e-12) -> torch.Tensor:
 # Grid positions are flattened row-major: p = y * w + x; context positions frame-major: m = n * (h * w) + p.
 # --------------------------------------------------------------------------------------------------------------
 
-RADIUS_SHAPES = ("square", "disc")
+RADIUS_SHAPES = ("square", "disc", "disc_open")
 
 
 def _keep_topk(logits: torch.Tensor, topk: int | None) -> torch.Tensor:
@@ -64,7 +64,8 @@ def radius_mask(grid_hw: tuple[int, int], num_frames: int, radius: int, shape: s
                 num_global: int = 0) -> torch.Tensor:
     """Which context positions each target position may attend to: ``bool Q M``, Q = h*w, M = num_frames*h*w.
 
-    square: |dy| <= r and |dx| <= r ((2r+1)^2 positions); disc: dy^2 + dx^2 <= r^2 (grid cells, row-major).
+    square: |dy| <= r and |dx| <= r ((2r+1)^2 positions); disc: dy^2 + dx^2 <= r^2; disc_open: < r^2 (grid cells,
+    row-major).
     The first `num_global` context frames are admitted everywhere (CRW's "long memory" first frame).
     """
     h, w = grid_hw
@@ -77,11 +78,14 @@ def radius_mask(grid_hw: tuple[int, int], num_frames: int, radius: int, shape: s
 
 
 def within_radius(dy: torch.Tensor, dx: torch.Tensor, radius: int, shape: str) -> torch.Tensor:
-    """Offsets (dy, dx) in grid cells -> bool: inside the square |dy|, |dx| <= r or the disc dy^2 + dx^2 <= r^2."""
+    """Offsets (dy, dx) in grid cells -> bool: inside the square |dy|, |dx| <= r, the disc dy^2 + dx^2 <= r^2 or
+    the open disc dy^2 + dx^2 < r^2 (CRW's test.py: Euclidean distance < r)."""
     if shape == "square":
         return (dy.abs() <= radius) & (dx.abs() <= radius)
     if shape == "disc":
         return dy * dy + dx * dx <= radius * radius
+    if shape == "disc_open":
+        return dy * dy + dx * dx < radius * radius
     raise ValueError(f"radius shape must be one of {RADIUS_SHAPES}, got {shape!r}")
 
 

@@ -20,7 +20,19 @@ Options beyond the paper (all off in conf/propagator/paper.yaml): `topk` (keep t
 position over the whole context, softmax among them), `radius` (a target position attends only to context positions
 within a square |dy| <= r, |dx| <= r of the feature grid, or a disc dy^2 + dx^2 <= r^2 with radius_shape="disc";
 CRW uses a disc, Euclidean distance < r), `radius_first` (False: the kept frame 0 is exempt from the radius, as
-CRW's "long memory"), `normalize` (L2-normalize embeddings first, as CRW; the paper uses raw inner products).
+CRW's "long memory"), `normalize` (L2-normalize embeddings first, as CRW; the paper uses raw inner products),
+`pad_first` (CRW: the window is filled up to N frames with copies of frame 0 early in a video; off: no padding).
+
+The published protocols' other rules, each an option that is off by default (conf/propagator/dino.yaml sets them
+all to DINO's eval_video_segmentation.py):
+  * input: `input_short_side` S with `input_multiple` m (frames resized so the short side is S and the long side
+    floor(S * long / short / m) * m, DINO: 480 and 64), `input_interpolation` ("area", ours, or "linear",
+    OpenCV's bilinear as DINO's cv2.resize);
+  * labels to the grid: `labels_down` ("area": the mean of each cell's pixels, ours; "nearest": the mask resized
+    to the grid by nearest neighbour, as DINO's read_seg with PIL);
+  * labels back to the frame: `labels_up` ("image": bilinear straight to the frame size, ours; "stride": bilinear
+    by the feature stride to grid * stride, then the arg-max resized to the frame size by nearest neighbour, DINO)
+    and `minmax` (each object channel min-max normalized over the frame before the arg-max, DINO's norm_mask).
 
 The plan of each target (`Propagator.plan(t, num_frames)`): its context frames, how many of them are exempt from
 the radius, and which frames any later target can still use (everything else is dropped: bounded memory).
@@ -39,6 +51,7 @@ back.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
@@ -47,7 +60,7 @@ import torch
 import torch.nn.functional as F
 
 from vidcolor.errors import InputError
-from vidcolor.inference import CAUSAL_CLIP, EMBED_MODES, Embeddings
+from vidcolor.inference import CAUSAL_CLIP, EMBED_MODES, INTERPOLATIONS, Embeddings
 from vidcolor.pointer import (RADIUS_SHAPES, copy_labels, copy_labels_chunked, copy_labels_local, masked_pointer,
                               radius_mask)
 
@@ -70,6 +83,8 @@ class Propagator:
     tile: target tile side of the local path; dense: use the dense reference (tests, benchmarks);
     input_size: ``[H, W]`` the frames are resized to before embedding (None: as read). Labels still come in and go
     out at the image size; only the feature grid changes (see `vidcolor.inference.embedder_input`).
+    input_short_side / input_multiple / input_interpolation, labels_down, labels_up, minmax, pad_first: the
+    protocol rules of the module docstring (`input_hw` says the size a frame is embedded at).
     """
 
     window: int = 3
@@ -86,6 +101,13 @@ class Propagator:
     tile: int = 8
     input_size: tuple[int, int] | None = None
     dilation: int = 1
+    pad_first: bool = False
+    input_short_side: int | None = None
+    input_multiple: int = 1
+    input_interpolation: str = "area"
+    labels_down: str = "area"
+    labels_up: str = "image"
+    minmax: bool = False
 
     def __post_init__(self):
         if int(self.window) < 1:
@@ -106,6 +128,16 @@ class Propagator:
         size = self.input_size
         if size is not None and (len(size) != 2 or min(int(v) for v in size) < 8):
             raise InputError(f"propagator config: input_size must be [H, W] (>= 8 px) or null, got {size}")
+        if self.input_short_side is not None and int(self.input_short_side) < 8:
+            raise InputError(f"propagator config: input_short_side must be >= 8 px or null, got {self.input_short_side}")
+        if self.input_short_side is not None and size is not None:
+            raise InputError("propagator config: give input_size or input_short_side, not both")
+        if int(self.input_multiple) < 1:
+            raise InputError(f"propagator config: input_multiple must be >= 1, got {self.input_multiple}")
+        for key, allowed in (("input_interpolation", INTERPOLATIONS), ("labels_down", LABELS_DOWN),
+                             ("labels_up", LABELS_UP)):
+            if getattr(self, key) not in allowed:
+                raise InputError(f"propagator config: {key} must be one of {allowed}, got {getattr(self, key)!r}")
         normal = dict(window=int(self.window), temperature=float(self.temperature), keep_first=bool(self.keep_first),
                       topk=None if self.topk is None else int(self.topk),
                       radius=None if self.radius is None else int(self.radius),
@@ -113,18 +145,41 @@ class Propagator:
                       embed_mode=str(self.embed_mode), radius_shape=str(self.radius_shape),
                       radius_first=bool(self.radius_first), normalize=bool(self.normalize), dense=bool(self.dense),
                       tile=int(self.tile), input_size=None if size is None else (int(size[0]), int(size[1])),
-                      dilation=int(self.dilation))
+                      dilation=int(self.dilation), pad_first=bool(self.pad_first),
+                      input_short_side=None if self.input_short_side is None else int(self.input_short_side),
+                      input_multiple=int(self.input_multiple), input_interpolation=str(self.input_interpolation),
+                      labels_down=str(self.labels_down), labels_up=str(self.labels_up), minmax=bool(self.minmax))
         for key, value in normal.items():
             object.__setattr__(self, key, value)
 
     def context(self, t: int) -> list[int]:
         """Indices of the context frames of target t, in temporal order: [0?] + [t-N .. t-1], clipped at 0
-        (with dilation d: [t-Nd, .., t-2d, t-d], each clipped at 0, each frame once)."""
+        (with dilation d: [t-Nd, .., t-2d, t-d], each clipped at 0, each frame once).
+
+        pad_first (CRW's test.py): the N frames are always N, those before the video copies of frame 0, so frame 0
+        may appear several times; with keep_first frame 0 then leads the context once more (CRW's long memory)."""
         d = self.dilation
+        if t > 0 and self.pad_first:
+            ctx = [max(0, t - k * d) for k in range(self.window, 0, -1)]
+            return [0] + ctx if self.keep_first else ctx
         ctx = sorted({max(0, t - k * d) for k in range(1, self.window + 1)}) if t > 0 else []
         if self.keep_first and t > 0 and ctx[0] != 0:
             ctx.insert(0, 0)
         return ctx
+
+    def input_hw(self, image_hw: tuple[int, int]) -> tuple[int, int] | None:
+        """(H', W') a frame of ``image_hw`` is embedded at, None: as read. `input_size` if given; else with
+        `input_short_side` S: the short side S and the long side floor(S * long / short / m) * m, m the
+        `input_multiple` (DINO: 854x480 -> 832x480; a square frame is taken as landscape, as DINO does)."""
+        if self.input_size is not None:
+            return self.input_size
+        if self.input_short_side is None:
+            return None
+        H, W = int(image_hw[0]), int(image_hw[1])
+        S, m = self.input_short_side, self.input_multiple
+        if H > W:
+            return int((S * H / W) // m * m), S
+        return S, int((S * W / H) // m * m)
 
     def plan(self, t: int, num_frames: int | None = None) -> Plan:
         """The plan of target t in a video of num_frames (None: unknown, e.g. a stream).
@@ -215,6 +270,9 @@ def propagate_video(embedder, x: torch.Tensor | Iterable[torch.Tensor], labels0:
 # Resolution: the one place labels change resolution
 # ---------------------------------------------------------------------------------------------------------------
 
+LABELS_DOWN = ("area", "nearest")
+LABELS_UP = ("image", "stride")
+
 def cell_strides_yx(image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> tuple[int | None, int | None]:
     """Per axis (sy, sx): the integer stride s with ceil(n / s) == g (n px on g cells), or None on an axis that has
     none (the sizes are then related by the plain scale n / g)."""
@@ -225,13 +283,16 @@ def cell_strides_yx(image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> tupl
     return out[0], out[1]
 
 
-def labels_to_grid(labels: torch.Tensor, grid_hw: tuple[int, int]) -> torch.Tensor:
+def labels_to_grid(labels: torch.Tensor, grid_hw: tuple[int, int], mode: str = "area") -> torch.Tensor:
     """Area down-sampling ``K H W -> K h w``: each cell is the mean of its stride x stride pixel block.
 
     The image is padded at the bottom/right by edge replication up to grid*stride (the network's ceil rounding);
-    when the sizes are not related by an integer stride, plain area interpolation.
+    when the sizes are not related by an integer stride, plain area interpolation. mode="nearest": each cell takes
+    the pixel `nearest_resize` picks (DINO's first mask, PIL's nearest resize to the grid).
     """
     labels = labels.float()
+    if mode == "nearest":
+        return nearest_resize(labels, grid_hw)
     s = cell_strides_yx(tuple(labels.shape[-2:]), tuple(grid_hw))
     if None in s:
         return F.interpolate(labels[None], size=tuple(grid_hw), mode="area")[0]
@@ -248,6 +309,37 @@ def grid_to_image(probs: torch.Tensor, image_hw: tuple[int, int]) -> torch.Tenso
     h, w = probs.shape[-2:]
     up = F.interpolate(probs[None].float(), size=(h * s[0], w * s[1]), mode="bilinear", align_corners=False)[0]
     return up[:, :image_hw[0], :image_hw[1]]
+
+
+def upsample_by_stride(probs: torch.Tensor, stride: int) -> torch.Tensor:
+    """Bilinear up-sampling ``K h w -> K h*s w*s`` by the feature stride s (align_corners=False: DINO's
+    ``F.interpolate(scale_factor=s)``, the same pixel centres as `grid_to_image`), not cropped to any image."""
+    h, w = probs.shape[-2:]
+    return F.interpolate(probs[None].float(), size=(h * stride, w * stride), mode="bilinear",
+                         align_corners=False)[0]
+
+
+@functools.lru_cache(maxsize=64)
+def nearest_index(n_in: int, n_out: int) -> torch.Tensor:
+    """The source index of each of n_out samples when n_in are resized by nearest neighbour: the pixel whose area
+    holds the output pixel's centre, (i + 0.5) * n_in / n_out truncated, computed as PIL's ``Image.resize(NEAREST)``
+    does (its ImagingScaleAffine: a double started at scale / 2 and stepped by the scale, so where the centre falls
+    exactly on a pixel border the rounding of the running sum decides, as there)."""
+    scale, pos, out = n_in / n_out, 0.5 * (n_in / n_out), []
+    for _ in range(n_out):
+        out.append(min(n_in - 1, int(pos)))
+        pos += scale
+    return torch.tensor(out, dtype=torch.long)
+
+
+def nearest_resize(maps: torch.Tensor, size_hw: tuple[int, int]) -> torch.Tensor:
+    """Nearest-neighbour resize of the last two axes ``... H W -> ... H' W'`` (any dtype: label maps or object ids),
+    PIL's ``Image.resize(size, NEAREST)`` (`nearest_index`)."""
+    H, W = maps.shape[-2:]
+    if (H, W) == tuple(size_hw):
+        return maps
+    rows, cols = nearest_index(H, int(size_hw[0])), nearest_index(W, int(size_hw[1]))
+    return maps.index_select(-2, rows).index_select(-1, cols)
 
 
 def first_argmax(scores: torch.Tensor) -> torch.Tensor:

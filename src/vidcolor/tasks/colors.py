@@ -19,7 +19,7 @@ import torch
 
 from vidcolor.data.color import ColorQuantizer, lab_to_rgb, rgb_to_lab
 from vidcolor.errors import InputError
-from vidcolor.inference import embedder_input, input_kind
+from vidcolor.inference import input_kind, propagator_input
 from vidcolor.propagate import grid_to_image, labels_to_grid, propagate_video
 
 Decode = Literal["expected", "argmax"]
@@ -89,7 +89,7 @@ class Colorizer:
                 raise InputError(f"reference frame {t} is outside the video (0..{T - 1}): fix reference_frames")
             if np.asarray(ref).shape != (H, W, 3):
                 raise InputError(f"reference frame {t} is {np.asarray(ref).shape}, the video is {(H, W, 3)}")
-        gray, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)  # T 1 H' W' in [-1, 1]
+        gray, grid_hw = propagator_input(self.embedder, frames, self.propagator)          # T 1 H' W' in [-1, 1]
         starts = sorted(refs)
         out: list[torch.Tensor | None] = [None] * T
         with torch.no_grad():

@@ -37,7 +37,7 @@ import torch
 
 from vidcolor.adapt import NONE, Adaptation, adapt_embedder
 from vidcolor.errors import InputError
-from vidcolor.inference import embedder_input
+from vidcolor.inference import propagator_input
 from vidcolor.propagate import cell_strides_yx, propagate_video
 
 Encode = Literal["binary", "gaussian"]
@@ -173,7 +173,7 @@ class PointerKeypointTracker:
         frames, kp0, vis0 = check_keypoint_inputs(frames, keypoints0, visible0)
         T, H, W = frames.shape[:3]
         J = len(kp0)
-        x, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)      # T C H' W'
+        x, grid_hw = propagator_input(self.embedder, frames, self.propagator)              # T C H' W'
         labels0 = encode_keypoints(torch.from_numpy(kp0), torch.from_numpy(vis0), (H, W), grid_hw,
                                    self.encode, self.sigma)                              # J+1 h w
         embedder, self.last_adapted = self.embedder, None

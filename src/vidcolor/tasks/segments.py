@@ -2,7 +2,8 @@
 
 Objects are ids 1..max(first_mask) (0 = background, "just another category"); ids absent in between are fine: their
 channel is all zero on frame 0 and can never gain mass. The soft labels are propagated on the feature grid,
-up-sampled to the image size (`grid_to_image`) and only then arg-maxed.
+up-sampled to the image size (`grid_to_image`) and only then arg-maxed (`probs_to_mask`; DINO's rule, the
+propagator's labels_up="stride" and minmax: up by the stride, channels min-max normalized, arg-max, nearest resize).
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ import torch
 
 from vidcolor.adapt import NONE, Adaptation, adapt_stream
 from vidcolor.errors import InputError
-from vidcolor.inference import embedder_input
-from vidcolor.propagate import Propagator, first_argmax, grid_to_image, labels_to_grid, propagate_video
+from vidcolor.inference import propagator_input, stride
+from vidcolor.propagate import (Propagator, first_argmax, grid_to_image, labels_to_grid, nearest_resize,
+                                propagate_video, upsample_by_stride)
 
 
 def mask_to_onehot(mask, num_objects: int) -> torch.Tensor:
@@ -74,12 +76,13 @@ class PointerSegmentTracker:
         def to_gray(frame: np.ndarray):
             pending.append(frame)
             t0 = time.perf_counter()
-            x, grid_hw = embedder_input(self.embedder, frame[None], self.propagator.input_size)      # 1 C H' W'
+            x, grid_hw = propagator_input(self.embedder, frame[None], self.propagator)              # 1 C H' W'
             times["input"] = times.get("input", 0.0) + time.perf_counter() - t0
             return x[0], grid_hw                                                 # C H' W'
 
         gray0, grid_hw = to_gray(frame0)
-        labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects), grid_hw)             # K h w
+        labels0 = labels_to_grid(mask_to_onehot(first_mask, num_objects), grid_hw,
+                                 self.propagator.labels_down)                                 # K h w
         t0 = time.perf_counter()
         embedder, frames, self.last_adapted = adapt_stream(self.embedder, self.adaptation, frame0, frames, labels0,
                                                            self.propagator, self.centroids, reread, self.progress)
@@ -92,9 +95,40 @@ class PointerSegmentTracker:
         yield pending.popleft(), first_mask.astype(np.uint8)
         for probs in stream:                                                     # K h w
             t0 = time.perf_counter()
-            mask = first_argmax(grid_to_image(probs, image_hw)).numpy().astype(np.uint8)   # H W
+            mask = probs_to_mask(probs, image_hw, self.propagator, stride(embedder)).numpy().astype(np.uint8)  # H W
             times["upsample"] = times.get("upsample", 0.0) + time.perf_counter() - t0
             yield pending.popleft(), mask
+
+
+def probs_to_mask(probs: torch.Tensor, image_hw: tuple[int, int], propagator: Propagator,
+                  stride: int = 8) -> torch.Tensor:
+    """Soft labels ``K h w`` on the grid -> object ids ``long H W`` at the frame size, by the propagator's rule.
+
+    labels_up="image" (ours): bilinear to the frame size, arg-max. labels_up="stride" (DINO): bilinear by the feature
+    stride to ``K h*s w*s``, arg-max there, then the ids resized to the frame size by nearest neighbour. minmax:
+    before the arg-max each channel whose maximum is > 0 becomes (x - min) / max(x - min) over the frame (DINO's
+    norm_mask; a constant positive channel is 0 / 0 there, which wins DINO's torch.max: here it wins too).
+    """
+    if propagator.labels_up == "stride":
+        scores = upsample_by_stride(probs, stride)                               # K h*s w*s
+    else:
+        scores = grid_to_image(probs, image_hw)                                  # K H W
+    if propagator.minmax:
+        scores = minmax_channels(scores)
+    ids = first_argmax(scores)                                                   # h*s w*s or H W
+    return nearest_resize(ids, image_hw) if propagator.labels_up == "stride" else ids
+
+
+def minmax_channels(scores: torch.Tensor) -> torch.Tensor:
+    """``K H W``: each channel with max > 0 min-max normalized over H W as DINO's norm_mask computes it ((x - min),
+    then divided by its max); the others as they are. A constant positive channel (0 / 0 in DINO: NaN, which its
+    arg-max picks) becomes +inf, which `first_argmax` picks likewise."""
+    flat = scores.flatten(1)                                                     # K HW
+    positive = flat.amax(dim=1) > 0                                              # K
+    shifted = flat - flat.amin(dim=1, keepdim=True)
+    normed = shifted / shifted.amax(dim=1, keepdim=True)
+    normed = normed.masked_fill(normed.isnan(), float("inf"))
+    return torch.where(positive[:, None], normed, flat).view_as(scores)
 
 
 def _chain_first(first, rest: Iterator):
