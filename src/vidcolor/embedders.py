@@ -11,7 +11,10 @@ one loader; it returns an `Embedder`: the network, its color bins (or None) and 
   network ``N C H W -> N D h w`` (declare it: ``input``, ``mean`` / ``std``, ``stride``); no training code runs;
 - ``module``: any Hydra ``_target_`` that returns a frame network (a torch module ``N C H W -> N D h w``), optionally
   loaded from a local weights file and truncated to a feature map by ``layers``; or an object that already has the
-  embedder interface (``backbone`` / ``head`` or ``embed_frames``).
+  embedder interface (``backbone`` / ``head`` or ``embed_frames``);
+- ``vit``: a transformers ViT from a local folder (ViTModel for DINO-style checkpoints, Dinov2Model, Dinov2 with
+  registers, ...: whatever ``AutoModel`` builds from its config.json): the patch tokens of one layer as a feature map
+  at the patch stride (`VitEmbedder`); ``random_init: true`` reads only the folder's config and draws the weights.
 
 What an embedder is fed is declared (the contract: `vidcolor.inference`'s docstring, its one statement), and
 `vidcolor.inference.embedder_input` feeds it that. `FrameEmbedder` gives a plain 2D network that interface and
@@ -37,7 +40,7 @@ import torch
 from vidcolor.errors import CheckpointError, InputError
 from vidcolor.inference import INPUT_KINDS, feature_grid
 
-KINDS = ("vidcolor", "random", "export", "torchscript", "onnx", "module")
+KINDS = ("vidcolor", "random", "export", "torchscript", "onnx", "module", "vit")
 IMAGENET_MEAN, IMAGENET_STD = (0.485, 0.456, 0.406), (0.229, 0.224, 0.225)
 
 
@@ -197,6 +200,8 @@ def build(spec: dict, device: str = "cpu") -> Embedder:
             return Embedder(random_embedder(seed=seed, **loaded.net.config).to(device), loaded.centroids,
                             loaded.preset, str(spec["ckpt"]))
         return Embedder(random_embedder(seed=seed, **(spec.get("net") or {})).to(device), None, None, None)
+    if kind == "vit":
+        return Embedder(_vit(spec).to(device), None, None, None)
     if kind in ("export", "torchscript", "onnx"):
         net, folder = _exported(spec, kind)
         if folder is None:  # a single file of your own network: no preset
@@ -236,6 +241,9 @@ def describe(spec: dict) -> str:
         return f"random (seed {spec.get('seed', 0)}{', ' + str(spec['ckpt']) if spec.get('ckpt') else ''})"
     if kind == "module":
         return f"module {(spec.get('net') or {}).get('_target_', '?')}"
+    if kind == "vit":
+        init = f", random init (seed {spec.get('seed', 0)})" if spec.get("random_init") else ""
+        return f"vit {spec.get('path')} (layer {spec.get('layer', -1)}{init})"
     return f"{kind} {spec.get('ckpt') or spec.get('path')}"
 
 
@@ -302,3 +310,103 @@ def _module(spec: dict):
         net = net.eval()
     return FrameEmbedder(net, spec.get("input", "rgb"), spec.get("mean"), spec.get("std"),
                          int(spec.get("stride") or 8), spec.get("output"), name=str(target)).probe()
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# ViT patch features (embedder=vit)
+# ---------------------------------------------------------------------------------------------------------------
+
+class VitEmbedder(torch.nn.Module):
+    """A transformers ViT as a 2D embedder: ``embed_frames(x N 3 H W) -> N D h w``, the patch tokens of one layer.
+
+    x: RGB, (RGB/255 - mean) / std (`input_mean` / `input_std`, ImageNet's by default: what DINO and DINOv2 expect).
+    The frame is padded at the bottom/right (edge replication) to a multiple of the patch size p, so the grid is
+    ceil(H / p) x ceil(W / p) (`vidcolor.inference.feature_grid` at ``stride = p``, the labels' geometry); the
+    position embeddings are interpolated to that grid (ViTModel: ``interpolate_pos_encoding``; DINOv2 always does).
+    layer: -1 the last block (negative: from the end; 1..L: after block k; 0: the patch embeddings); norm: the
+    model's final LayerNorm applied to that layer's tokens (as ``last_hidden_state`` and DINO's
+    ``get_intermediate_layers``). The CLS token and any register tokens (``config.num_register_tokens``) are dropped;
+    positions are row-major."""
+
+    input_kind = "rgb"
+
+    def __init__(self, model: torch.nn.Module, layer: int = -1, norm: bool = True,
+                 mean: Sequence[float] = IMAGENET_MEAN, std: Sequence[float] = IMAGENET_STD, name: str = "vit"):
+        super().__init__()
+        import inspect
+
+        config = model.config
+        patch = config.patch_size
+        patch = patch[0] if isinstance(patch, (tuple, list)) else patch
+        num_layers = int(config.num_hidden_layers)
+        if not -num_layers - 1 <= int(layer) <= num_layers:
+            raise InputError(f"{name}: embedder.layer={layer} is not a layer of this {num_layers}-block ViT "
+                             f"(-1: the last, 1..{num_layers}: after block k, 0: the patch embeddings)")
+        if norm and getattr(model, "layernorm", None) is None:
+            raise InputError(f"{name}: {type(model).__name__} has no final layernorm: use embedder.norm=false")
+        mean, std = tuple(float(v) for v in mean), tuple(float(v) for v in std)
+        if len(mean) != 3 or len(std) != 3 or min(std) <= 0:
+            raise InputError(f"{name}: embedder.mean / std must be 3 values per RGB channel (std > 0), "
+                             f"got {list(mean)} / {list(std)}")
+        self.model, self.name = model.eval(), name
+        self.stride, self.layer, self.norm = int(patch), int(layer), bool(norm)
+        self.num_layers, self.dim = num_layers, int(config.hidden_size)
+        self.prefix = 1 + int(getattr(config, "num_register_tokens", 0) or 0)      # CLS + registers
+        self.input_mean, self.input_std = mean, std
+        self.interpolate = "interpolate_pos_encoding" in inspect.signature(model.forward).parameters
+
+    def embed_frames(self, x: torch.Tensor) -> torch.Tensor:
+        """``x N 3 H W`` -> ``N D h w``, h w = ceil(H / p), ceil(W / p)."""
+        N, _, H, W = x.shape
+        p = self.stride
+        h, w = -(-H // p), -(-W // p)
+        if (h * p, w * p) != (H, W):
+            x = torch.nn.functional.pad(x, (0, w * p - W, 0, h * p - H), mode="replicate")
+        kwargs = {"interpolate_pos_encoding": True} if self.interpolate else {}
+        last = self.layer in (-1, self.num_layers)
+        out = self.model(pixel_values=x, output_hidden_states=not last, **kwargs)
+        if last:
+            tokens = out.last_hidden_state if self.norm else out.hidden_states[-1]        # N 1+R+hw D
+        else:
+            tokens = out.hidden_states[self.layer]
+            tokens = self.model.layernorm(tokens) if self.norm else tokens
+        tokens = tokens[:, self.prefix:]                                                  # N hw D
+        if tokens.shape[1] != h * w:
+            raise InputError(f"{self.name}: {tokens.shape[1]} patch tokens for a {h}x{w} grid of {H}x{W} frames "
+                             f"(patch {p}, {self.prefix} prefix tokens)")
+        return tokens.transpose(1, 2).reshape(N, -1, h, w)                               # N D h w
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.embed_frames(x)
+
+
+def _vit(spec: dict) -> VitEmbedder:
+    """embedder=vit: ``AutoModel`` of the local folder ``path`` (never the model hub), or with ``random_init`` its
+    config with weights drawn from ``seed``."""
+    path = spec.get("path")
+    if path in (None, "", "???"):
+        raise InputError("embedder=vit needs embedder.path=<a local folder with a transformers ViT: config.json "
+                         "(+ weights unless embedder.random_init=true)>")
+    folder = Path(str(path))
+    if not (folder / "config.json").is_file():
+        raise InputError(f"{folder}: no config.json there: embedder.path must be a local folder saved by "
+                         "transformers (save_pretrained)")
+    try:
+        import transformers
+    except ImportError as err:
+        raise InputError("embedder=vit needs transformers: pip install -e '.[external]'") from err
+    try:
+        config = transformers.AutoConfig.from_pretrained(str(folder), local_files_only=True)
+        extra = {"add_pooling_layer": False} if config.model_type == "vit" else {}
+        if spec.get("random_init"):
+            torch.manual_seed(int(spec.get("seed") or 0))
+            model = transformers.AutoModel.from_config(config, **extra)
+        else:
+            model = transformers.AutoModel.from_pretrained(str(folder), local_files_only=True, **extra)
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        first = str(err).strip().splitlines()[0][:160] if str(err).strip() else type(err).__name__
+        raise InputError(f"{folder}: could not load a transformers ViT from it ({first})") from err
+    if not hasattr(model.config, "patch_size"):
+        raise InputError(f"{folder}: {type(model).__name__} is not a ViT (its config has no patch_size)")
+    return VitEmbedder(model, int(spec.get("layer", -1)), bool(spec.get("norm", True)),
+                       spec.get("mean") or IMAGENET_MEAN, spec.get("std") or IMAGENET_STD, name=str(folder))
