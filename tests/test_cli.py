@@ -270,6 +270,7 @@ def test_eval_multirun_writes_sweep_table(tmp_path, davis_root):
     assert "davis/J-Mean" in lines[0]
     csv_lines = (sweep / "sweep_table.csv").read_text().strip().splitlines()
     assert len(csv_lines) == 3
+    assert (sweep / "sweep_plot.png").stat().st_size > 0                   # the headline figures as bars
 
 
 def test_eval_davis_split_selects_sequences(davis_root):

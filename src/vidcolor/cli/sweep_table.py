@@ -1,7 +1,8 @@
 """A Hydra callback: at the end of a multirun, one table of every run's headline numbers.
 
 Reads ``<sweep dir>/<job>/summary.json`` written by `vidcolor eval` and writes ``sweep_table.md`` and
-``sweep_table.csv`` in the sweep dir, one row per setting (the job's overrides), one column per figure.
+``sweep_table.csv`` in the sweep dir, one row per setting (the job's overrides), one column per figure, and
+``sweep_plot.png``: the headline figures (`HEADLINE`: DAVIS J&F, JHMDB and BADJA PCK) as bars, one per setting.
 """
 
 # Function-local imports: PyYAML only when a sweep is read.
@@ -54,6 +55,21 @@ def collect(sweep_dir: Path) -> tuple[list[str], list[dict]]:
     return columns, rows
 
 
+HEADLINE = ["davis/J&F-Mean", "jhmdb/pck@0.1", "jhmdb/pck@0.2", "badja/pck@0.1", "badja/pck@0.2"]
+
+
+def write_plot(sweep_dir: Path, columns: list[str], rows: list[dict]) -> Path | None:
+    """sweep_plot.png: the headline figures the jobs report, in percent, one bar per job's setting."""
+    from vidcolor.viz.plots import plot_table
+
+    used = [c for c in HEADLINE if c in columns]
+    if not used:
+        return None
+    values = [[100 * r[c] if isinstance(r.get(c), (int, float)) else float("nan") for c in used] for r in rows]
+    plot_table([str(r["setting"]) for r in rows], used, values, sweep_dir / "sweep_plot.png", title=sweep_dir.name)
+    return sweep_dir / "sweep_plot.png"
+
+
 def write_table(sweep_dir: Path) -> Path | None:
     columns, rows = collect(sweep_dir)
     if not rows:
@@ -69,6 +85,7 @@ def write_table(sweep_dir: Path) -> Path | None:
             writer.writeheader()
             writer.writerows(rows)
     print("\n".join(lines))
+    write_plot(sweep_dir, columns, rows)
     return sweep_dir / "sweep_table.md"
 
 

@@ -2,7 +2,8 @@
 
 `results` is what evaluation.davis.score_results returns (needs "per_frame"); several methods go on one figure
 as {method_name: results}. Attributes are read by `vidcolor.io.davis.read_attributes`. Also the failure analysis'
-scatter (paper Fig. 8, `plot_failures`). Figures are written atomically as PNG.
+scatter (paper Fig. 8, `plot_failures`) and the bars of a table of runs (`plot_table`: a sweep, the any-features
+table). Figures are written atomically as PNG.
 """
 
 # Function-local imports: matplotlib only when a plot is drawn.
@@ -124,3 +125,24 @@ def plot_failures(report: dict, path: str | os.PathLike) -> None:
             fig.savefig(tmp)
     finally:
         plt.close(fig)
+
+
+def plot_table(rows: list[str], columns: list[str], values, path: str | os.PathLike, title: str = "",
+               ylabel: str = "score (%)") -> None:
+    """Grouped bars: one group per column (a figure such as DAVIS J&F or JHMDB PCK@0.1), one bar per row (a run);
+    values ``rows x columns`` (NaN: not scored, no bar)."""
+    plt = pyplot()
+    values = np.asarray(values, dtype=np.float64).reshape(len(rows), len(columns))
+    fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(columns) * max(1, len(rows)) / 3 + 2), 4.2))
+    width = 0.8 / max(1, len(rows))
+    x = np.arange(len(columns))
+    for i, row in enumerate(rows):
+        ax.bar(x + (i - (len(rows) - 1) / 2) * width, np.nan_to_num(values[i], nan=0.0), width, label=row)
+    ax.set_xticks(x, columns, rotation=15)
+    ax.set_ylabel(ylabel)
+    if title:
+        ax.set_title(title)
+    ax.legend(fontsize=7, ncol=max(1, len(rows) // 6 + 1))
+    ax.grid(axis="y", alpha=0.3)
+    fig.tight_layout()
+    _save(fig, path)
