@@ -54,7 +54,7 @@ def test_dino_preset_has_every_rule_of_the_script():
     assert (p.window, p.keep_first, p.temperature, p.topk, p.radius, p.radius_shape, p.radius_first,
             p.normalize) == (7, True, 0.1, 5, 12, "square", True, True)
     assert (p.input_short_side, p.input_multiple, p.input_interpolation) == (480, 64, "linear")
-    assert (p.labels_down, p.labels_up, p.minmax) == ("nearest", "stride", True)
+    assert (p.labels_down, p.labels_up, p.minmax, p.topk_ties) == ("nearest", "stride", True, True)
     assert p.context(20) == [0] + list(range(13, 20)) and p.plan(20).num_global == 0
     for hw in [(480, 854), (854, 480), (1080, 1920), (480, 480), (360, 640), (481, 853)]:
         assert p.input_hw(hw) == ref.dino_size(hw)
@@ -76,6 +76,30 @@ def test_dino_preset_equals_dino_loop_on_random_features(radius):
     for a, b in zip(ours, theirs):
         got = probs_to_mask(a, frame_hw, p, stride=8).numpy().astype(np.uint8)
         assert np.array_equal(got, ref.dino_mask(b, 8, frame_hw))
+
+
+def test_dino_keeps_every_tie_at_the_kth_value_as_the_script():
+    """Exactly tied logits (frames whose features are copies: every logit of one is another's) are all kept, as
+    DINO's ``aff[aff < kth] = 0`` keeps them; the local path equals the dense reference there too."""
+    feats, labels0 = random_case(T=10, seed=4)
+    feats[2], feats[4] = feats[1], feats[3]                                    # copies: ties at every k-th
+    T = feats.shape[0]
+    p = preset("dino", radius=3)
+    ours = list(propagate_video(TableEmbedder(feats), frame_indices(T), labels0, p))[1:]
+    theirs = list(ref.dino_loop(feats, labels0, size=3))
+    for a, b in zip(ours, theirs):
+        torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
+    untied = list(propagate_video(TableEmbedder(feats), frame_indices(T), labels0,
+                                  preset("dino", radius=3, topk_ties=False)))[1:]
+    assert not all(torch.allclose(a, b, atol=1e-4) for a, b in zip(untied, theirs))
+    g = torch.Generator().manual_seed(5)
+    ctx = torch.randn(3, 8, 9, 11, generator=g)
+    ctx[1] = ctx[0]
+    lab, tgt = torch.rand(3, 4, 9, 11, generator=g), torch.randn(8, 9, 11, generator=g)
+    for kwargs in (dict(radius=2), dict()):
+        q = Propagator(topk=3, topk_ties=True, temperature=0.1, **kwargs)
+        torch.testing.assert_close(q.step(ctx, lab, tgt), Propagator(**{**q.__dict__, "dense": True}).step(ctx, lab, tgt),
+                                   rtol=1e-5, atol=1e-6)
 
 
 def test_dino_tracker_equals_the_script_end_to_end_on_random_frames():
@@ -129,7 +153,7 @@ def test_nearest_resize_is_pils():
 def test_the_new_options_default_to_what_the_presets_did():
     p = Propagator()
     assert (p.pad_first, p.input_short_side, p.input_multiple, p.input_interpolation) == (False, None, 1, "area")
-    assert (p.labels_down, p.labels_up, p.minmax) == ("area", "image", False)
+    assert (p.labels_down, p.labels_up, p.minmax, p.topk_ties) == ("area", "image", False, False)
     assert p.input_hw((480, 854)) is None and Propagator(input_size=[256, 256]).input_hw((480, 854)) == (256, 256)
     probs = torch.rand(3, 6, 7)
     assert torch.equal(probs_to_mask(probs, (45, 53), p), first_argmax(grid_to_image(probs, (45, 53))))

@@ -14,6 +14,7 @@ window: 7
 temperature: 0.1
 keep_first: true
 topk: 5
+topk_ties: true        # every value equal to the 5th kept too (aff[aff < kth] = 0)
 radius: 12
 radius_shape: square
 radius_first: true      # the first frame is restricted to the square too (unlike CRW's long memory)

@@ -52,10 +52,14 @@ def perplexity(A: torch.Tensor, eps: float = 1e-12) -> torch.Tensor:
 RADIUS_SHAPES = ("square", "disc", "disc_open")
 
 
-def _keep_topk(logits: torch.Tensor, topk: int | None) -> torch.Tensor:
-    """Set all but the `topk` largest logits of each row (last dim) to -inf (ties: torch.topk's pick)."""
+def _keep_topk(logits: torch.Tensor, topk: int | None, ties: bool = False) -> torch.Tensor:
+    """Set all but the `topk` largest logits of each row (last dim) to -inf (ties: torch.topk's pick; ties=True:
+    every logit equal to the k-th is kept too, DINO's ``aff[aff < kth] = 0``)."""
     if topk is None or topk >= logits.shape[-1]:
         return logits
+    if ties:
+        kth = logits.topk(topk, dim=-1).values[..., -1:]
+        return logits.masked_fill(logits < kth, float("-inf"))
     idx = logits.topk(topk, dim=-1).indices
     return torch.full_like(logits, float("-inf")).scatter(-1, idx, logits.gather(-1, idx))
 
@@ -90,16 +94,17 @@ def within_radius(dy: torch.Tensor, dx: torch.Tensor, radius: int, shape: str) -
 
 
 def masked_pointer(f_ref: torch.Tensor, f_tgt: torch.Tensor, temperature: float = 1.0,
-                   topk: int | None = None, mask: torch.Tensor | None = None) -> torch.Tensor:
+                   topk: int | None = None, mask: torch.Tensor | None = None, ties: bool = False) -> torch.Tensor:
     """Dense reference A: ``B Q M`` (materializes Q x M: small inputs, tests and benchmarks only).
 
     f_ref ``B D M``, f_tgt ``B D Q``; mask ``bool Q M`` (False -> logit -inf, applied before top-k);
-    topk: keep the k largest logits per row and softmax among them (the others get weight 0).
+    topk: keep the k largest logits per row and softmax among them (the others get weight 0); ties: also those
+    equal to the k-th.
     """
     logits = affinity_logits(f_ref, f_tgt, temperature)          # B Q M
     if mask is not None:
         logits = logits.masked_fill(~mask, float("-inf"))
-    return _keep_topk(logits, topk).softmax(dim=-1)
+    return _keep_topk(logits, topk, ties).softmax(dim=-1)
 
 
 def _auto_rows(num_ref: int, budget_elems: int = 1 << 22) -> int:
@@ -109,7 +114,7 @@ def _auto_rows(num_ref: int, budget_elems: int = 1 << 22) -> int:
 
 def copy_labels_chunked(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torch.Tensor,
                         temperature: float = 1.0, topk: int | None = None,
-                        chunk_size: int | None = None) -> torch.Tensor:
+                        chunk_size: int | None = None, ties: bool = False) -> torch.Tensor:
     """Eq. 1-2 over query chunks, never holding Q x M: ``B K Q``.
 
     f_ref ``B D M``, f_tgt ``B D Q``, labels_ref ``B K M``; chunk_size = target rows per chunk (None: ~16 MiB of
@@ -120,14 +125,18 @@ def copy_labels_chunked(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: to
     out = labels_ref.new_empty(B, K, f_tgt.shape[-1])            # B K Q
     for q0 in range(0, f_tgt.shape[-1], rows):
         logits = affinity_logits(f_ref, f_tgt[:, :, q0:q0 + rows], temperature)   # B q M
-        out[:, :, q0:q0 + rows] = copy_from_logits(logits, labels_ref, topk)
+        out[:, :, q0:q0 + rows] = copy_from_logits(logits, labels_ref, topk, ties)
     return out
 
 
-def copy_from_logits(logits: torch.Tensor, labels: torch.Tensor, topk: int | None) -> torch.Tensor:
-    """logits ``B q M``, labels ``B K M`` -> ``B K q``; with top-k, gather only the k kept labels."""
+def copy_from_logits(logits: torch.Tensor, labels: torch.Tensor, topk: int | None,
+                     ties: bool = False) -> torch.Tensor:
+    """logits ``B q M``, labels ``B K M`` -> ``B K q``; with top-k, gather only the k kept labels (ties: every
+    logit equal to the k-th kept too, through the dense form)."""
     if topk is None or topk >= logits.shape[-1]:
         return torch.einsum("bqm,bkm->bkq", logits.softmax(dim=-1), labels)
+    if ties:
+        return torch.einsum("bqm,bkm->bkq", _keep_topk(logits, topk, True).softmax(dim=-1), labels)
     vals, idx = logits.topk(topk, dim=-1)                        # B q k
     weights = vals.softmax(dim=-1)                               # B q k
     B, q, k = idx.shape
@@ -137,7 +146,7 @@ def copy_from_logits(logits: torch.Tensor, labels: torch.Tensor, topk: int | Non
 
 def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torch.Tensor,
                       temperature: float, radius: int, topk: int | None = None, shape: str = "square",
-                      num_global: int = 0, tile: int = 8) -> torch.Tensor:
+                      num_global: int = 0, tile: int = 8, ties: bool = False) -> torch.Tensor:
     """Eq. 1-2 restricted to a neighbourhood of radius r on the feature grid: ``K h w``.
 
     f_ref ``N D h w`` (context frames), f_tgt ``D h w``, labels_ref ``N K h w``. A target position (y, x) attends
@@ -150,7 +159,13 @@ def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torc
     so a tile's logits ``b_h b_w L q`` come from one batched GEMM without copying the band. With top-k, each
     tile's k best come from `topk_by_groups`, the global frames' k best from one pass over all targets
     (`global_topk`), and the k best of those 2k are kept: the top-k of the whole admitted context.
+
+    ties (DINO's rule, no global frames): every admitted logit equal to the k-th is kept too, and the logits are
+    formed as (f_i . f_j) / T, the dot product first, as DINO's script forms them: the k+1 best are searched and the
+    few targets whose (k+1)-th equals their k-th are redone from their tile's logits.
     """
+    if ties and num_global:
+        raise ValueError("copy_labels_local: ties with radius-exempt (global) frames is not implemented")
     N, D, h, w = f_ref.shape
     K = labels_ref.shape[1]
     r = int(radius)
@@ -158,7 +173,10 @@ def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torc
     glob_f = f_ref[:, :, :num_global].reshape(-1, D)                     # h*w*G D
     glob_l = labels_ref[:, :, :num_global].reshape(-1, K)                # h*w*G K
     loc_f = f_ref.new_empty(h, w, N - num_global, D)                     # h w L D, contiguous whatever f_ref's memory
-    torch.div(f_ref[:, :, num_global:], temperature, out=loc_f)          # (f_i / T) . f_j, as the dense reference
+    if ties:
+        loc_f.copy_(f_ref[:, :, num_global:])                            # (f_i . f_j) / T, below
+    else:
+        torch.div(f_ref[:, :, num_global:], temperature, out=loc_f)      # (f_i / T) . f_j, as the dense reference
     loc_l = labels_ref[:, :, num_global:].contiguous()                   # h w L K
     L = loc_f.shape[2]
     if topk is not None and num_global:
@@ -173,6 +191,8 @@ def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torc
             nq, bh, bw = q.shape[1], by1 - by0, bx1 - bx0
             band = loc_f[by0:by1, bx0:bx1].reshape(bh, bw * L, D)          # a view: rows of b_w*L x D
             logits = torch.matmul(band, q).view(bh, bw, L, nq)             # b_h b_w L q
+            if ties:
+                logits.div_(temperature)
             logits.add_(local_tile_bias((y0, y1, x0, x1), (by0, by1, bx0, bx1), r, shape, logits.dtype))
             if topk is None:                                               # outside the radius: -inf
                 logits = logits.view(-1, nq)                               # b q
@@ -182,7 +202,10 @@ def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torc
                     labels = torch.cat([glob_l, labels])
                 y = copy_from_logits(logits.T[None], labels.T[None], None)[0]   # K q
             else:
-                vals, idx = topk_by_groups(logits.view(-1, nq), topk)      # q k: entries (r, c, f) of the band
+                vals, idx = topk_by_groups(logits.view(-1, nq), topk + int(ties))   # q k: entries (r, c, f)
+                if ties:
+                    tied = (vals[:, topk] == vals[:, topk - 1]).nonzero()[:, 0] if vals.shape[1] > topk else []
+                    vals, idx = vals[:, :topk], idx[:, :topk]
                 picked = rows_at(loc_l[by0:by1, bx0:bx1], idx)             # q k K
                 if num_global:
                     vals = torch.cat([glob_v[y0:y1, x0:x1].reshape(nq, -1), vals], dim=1)              # q 2k
@@ -190,6 +213,10 @@ def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torc
                     vals, j = vals.topk(min(topk, vals.shape[1]), dim=-1)  # q k
                     picked = picked.gather(1, j.unsqueeze(-1).expand(-1, -1, K))                       # q k K
                 y = (picked.permute(2, 0, 1).contiguous() * vals.softmax(dim=-1)).sum(-1)  # K q
+                if ties and len(tied):                                     # rare: redo them with every tie
+                    band_l = loc_l[by0:by1, bx0:bx1].reshape(-1, K)        # b K
+                    sub = logits.view(-1, nq)[:, tied].T[None]             # 1 t b
+                    y[:, tied] = copy_from_logits(sub, band_l.T[None], topk, True)[0]
             out[:, y0:y1, x0:x1] = y.reshape(K, y1 - y0, x1 - x0)
     return out
 

@@ -32,7 +32,9 @@ all to DINO's eval_video_segmentation.py):
     to the grid by nearest neighbour, as DINO's read_seg with PIL);
   * labels back to the frame: `labels_up` ("image": bilinear straight to the frame size, ours; "stride": bilinear
     by the feature stride to grid * stride, then the arg-max resized to the frame size by nearest neighbour, DINO)
-    and `minmax` (each object channel min-max normalized over the frame before the arg-max, DINO's norm_mask).
+    and `minmax` (each object channel min-max normalized over the frame before the arg-max, DINO's norm_mask);
+  * top-k: `topk_ties` (every logit equal to the k-th kept too, DINO's ``aff[aff < kth] = 0``; the logits then
+    formed as (f_i . f_j) / T, as DINO forms them, so that its float ties are ours).
 
 The plan of each target (`Propagator.plan(t, num_frames)`): its context frames, how many of them are exempt from
 the radius, and which frames any later target can still use (everything else is dropped: bounded memory).
@@ -108,6 +110,7 @@ class Propagator:
     labels_down: str = "area"
     labels_up: str = "image"
     minmax: bool = False
+    topk_ties: bool = False
 
     def __post_init__(self):
         if int(self.window) < 1:
@@ -132,6 +135,9 @@ class Propagator:
             raise InputError(f"propagator config: input_short_side must be >= 8 px or null, got {self.input_short_side}")
         if self.input_short_side is not None and size is not None:
             raise InputError("propagator config: give input_size or input_short_side, not both")
+        if self.topk_ties and self.radius is not None and self.keep_first and not self.radius_first:
+            raise InputError("propagator config: topk_ties needs every context frame inside the radius "
+                             "(radius_first=true)")
         if int(self.input_multiple) < 1:
             raise InputError(f"propagator config: input_multiple must be >= 1, got {self.input_multiple}")
         for key, allowed in (("input_interpolation", INTERPOLATIONS), ("labels_down", LABELS_DOWN),
@@ -148,7 +154,8 @@ class Propagator:
                       dilation=int(self.dilation), pad_first=bool(self.pad_first),
                       input_short_side=None if self.input_short_side is None else int(self.input_short_side),
                       input_multiple=int(self.input_multiple), input_interpolation=str(self.input_interpolation),
-                      labels_down=str(self.labels_down), labels_up=str(self.labels_up), minmax=bool(self.minmax))
+                      labels_down=str(self.labels_down), labels_up=str(self.labels_up), minmax=bool(self.minmax),
+                      topk_ties=bool(self.topk_ties))
         for key, value in normal.items():
             object.__setattr__(self, key, value)
 
@@ -209,15 +216,16 @@ class Propagator:
             mask = None if self.radius is None else radius_mask((h, w), N, self.radius, self.radius_shape,
                                                                  num_global)
             f_ref = feats_ctx.permute(1, 0, 2, 3).reshape(1, D, N * h * w)          # 1 D M
-            A = masked_pointer(f_ref, feat_tgt.reshape(1, D, h * w), self.temperature, self.topk, mask)  # 1 Q M
+            A = masked_pointer(f_ref, feat_tgt.reshape(1, D, h * w), self.temperature, self.topk, mask,
+                               self.topk_ties)                                                      # 1 Q M
             return copy_labels(A, labels_ctx.permute(1, 0, 2, 3).reshape(1, K, -1))[0].reshape(K, h, w)
         if self.radius is not None:
             return copy_labels_local(feats_ctx, feat_tgt, labels_ctx, self.temperature, self.radius, self.topk,
-                                     self.radius_shape, num_global, self.tile)
+                                     self.radius_shape, num_global, self.tile, self.topk_ties)
         f_ref = feats_ctx.permute(1, 0, 2, 3).reshape(1, D, N * h * w)              # 1 D M
         y = copy_labels_chunked(f_ref, feat_tgt.reshape(1, D, h * w),
                                 labels_ctx.permute(1, 0, 2, 3).reshape(1, K, -1),
-                                self.temperature, self.topk, self.chunk_size)       # 1 K Q
+                                self.temperature, self.topk, self.chunk_size, self.topk_ties)   # 1 K Q
         return y[0].reshape(K, h, w)
 
 
