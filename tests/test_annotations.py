@@ -67,6 +67,38 @@ def test_one_annotation_on_frame_zero_is_the_papers_plan():
     assert Propagator(window=3).plan(5, annotated=[0]).context == [2, 3, 4]
 
 
+def test_pad_first_pads_the_window_with_the_latest_annotation():
+    """CRW's pad_first with corrections: always N window frames, clipped at (copies of) the latest annotation,
+    after the kept ones; with frame 0 alone it is CRW's test.py context."""
+    crw = Propagator(window=3, keep_first=True, pad_first=True, radius=2, radius_first=False)
+    assert [crw.context(t) for t in (1, 2, 5)] == [[0, 0, 0, 0], [0, 0, 0, 1], [0, 2, 3, 4]]
+    assert [crw.plan(t).num_global for t in (1, 2, 5)] == [1, 1, 1]
+    ann = [0, 5]
+    assert [crw.context(t, ann) for t in (5, 6, 7, 9)] == [[0, 2, 3, 4], [0, 5, 5, 5, 5], [0, 5, 5, 5, 6],
+                                                           [0, 5, 6, 7, 8]]
+    assert crw.plan(7, annotated=ann).num_global == 2                       # 0 and 5 (the memory) once each
+    plain = Propagator(window=2, pad_first=True)
+    assert [plain.context(t, [4]) for t in (3, 5, 6, 7)] == [[], [4, 4], [4, 5], [5, 6]]
+    for t in range(20):
+        later = {s for u in range(t + 1, 30) for s in crw.context(u, ann) if s <= t}
+        assert later <= crw.plan(t, 30, ann).keep
+
+
+def test_dino_rules_run_through_the_step_tracker_with_corrections():
+    """The protocol options (input short side, nearest labels down, stride up + min-max) are the rules of every
+    step: annotated frames are output as given, the batch call is the steps."""
+    frames, masks = clip()
+    dino = Propagator(window=2, temperature=0.1, keep_first=True, topk=5, topk_ties=True, radius=3,
+                      normalize=True, input_short_side=48, input_multiple=16, input_interpolation="linear",
+                      labels_down="nearest", labels_up="stride", minmax=True)
+    tracker = PointerSegmentTracker(tiny_net(), dino)
+    given = {0: masks[0], 6: masks[6]}
+    out = tracker(frames, given)
+    assert np.array_equal(out[0], masks[0]) and np.array_equal(out[6], masks[6])
+    step = tracker.tracker(num_frames=len(frames))
+    assert np.array_equal(np.stack([step.step(f, given.get(t)) for t, f in enumerate(frames)]), out)
+
+
 # ---- the tracker with state --------------------------------------------------------------------------------------
 
 def test_a_given_frame_is_output_exactly_and_a_new_object_may_start_there():
