@@ -244,3 +244,16 @@ def test_track_command_adapts_shows_progress_and_records_it(tmp_path):
     again = subprocess.run(cmd[:-2] + ["adapt=none", f"out={tmp_path / 'out'}"], capture_output=True, text=True,
                            env=env, timeout=300)
     assert again.returncode == 2 and "adapt" in again.stderr       # finished with another adaptation: one line
+
+
+def test_adaptation_feeds_the_propagators_input_rule():
+    """A propagator that sizes frames by their short side (propagator=dino's rule): the adaptation embeds frame 0
+    on the grid its labels are on, as the tracker does."""
+    frames, mask = clip()
+    short = Propagator(temperature=0.05, input_short_side=48, input_multiple=16, input_interpolation="linear",
+                       labels_down="nearest", labels_up="stride", minmax=True)
+    tracker = PointerSegmentTracker(tiny_net(), short, adaptation=Adaptation(kind="both", lr=1e-2, **FAST),
+                                    centroids=centroids())
+    out = tracker(frames, mask)
+    assert tracker.last_adapted is not None and tracker.last_adapted.steps == 3
+    assert np.array_equal(out[0], mask) and out.shape == frames.shape[:3]

@@ -22,7 +22,7 @@ steps at most; `time_limit_sec` stops earlier and tracking goes on with what was
 the same seed gives the same weights and so the same masks. The loaded embedder is never changed: each video starts
 from the loaded weights (`adapt_embedder` returns a new module).
 
-Frames are fed as the tracker feeds them (`vidcolor.inference.embedder_input` at the propagator's `input_size`),
+Frames are fed as the tracker feeds them (`vidcolor.inference.propagator_input`: the propagator's input size),
 so the copy learns on the grid it tracks on.
 """
 
@@ -48,7 +48,7 @@ import torch.nn.functional as F
 from vidcolor.data.bins import fit_colors_from_frames
 from vidcolor.data.color import rgb_to_lab
 from vidcolor.errors import InputError
-from vidcolor.inference import device_of, embedder_input, input_kind, is_clipwise, stride
+from vidcolor.inference import device_of, input_kind, is_clipwise, propagator_input, stride
 from vidcolor.model.loss import ColorizationLoss
 from vidcolor.propagate import labels_to_grid
 
@@ -254,11 +254,11 @@ class _Clips:
     """The colorize signal's data: the first `max_frames` frames as network input ``T C H W`` and their Lab ab on
     the grid ``T 2 h w``, and the loss on the loaded model's (or fitted) bins."""
 
-    def __init__(self, net, frames: np.ndarray, input_size, centroids, cfg: Adaptation):
+    def __init__(self, net, frames: np.ndarray, propagator, centroids, cfg: Adaptation):
         if input_kind(net) != "gray":
             raise InputError(f"adapt={cfg.kind} colorizes gray frames, but this embedder is fed "
                              f"{input_kind(net)} (it would see the colors it predicts): use adapt=first_mask")
-        self.x, grid_hw = embedder_input(net, frames, input_size)                         # T 1 H' W'
+        self.x, grid_hw = propagator_input(net, frames, propagator)                       # T 1 H' W'
         resized = _resized(frames, tuple(self.x.shape[-2:]))                              # T H' W' 3
         ab = torch.from_numpy(rgb_to_lab(resized)[..., 1:]).permute(0, 3, 1, 2)           # T 2 H' W'
         self.ab = torch.stack([labels_to_grid(a, grid_hw) for a in ab])                   # T 2 h w
@@ -329,12 +329,12 @@ def adapt_embedder(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch
     if cfg.kind in ("colorize", "both"):
         read = [np.asarray(f) for f in _first(frames if frames is not None else [frame0], cfg.max_frames)]
         if len(read) >= cfg.clip_len:
-            color = _Clips(net, np.stack(read), propagator.input_size, centroids, cfg)
+            color = _Clips(net, np.stack(read), propagator, centroids, cfg)
         else:
             log.warning("adapt: %d frames are fewer than a clip of %d: no colorization steps", len(read),
                         cfg.clip_len)
     if cfg.kind in ("first_mask", "both") and labels0 is not None:
-        x0 = embedder_input(net, frame0[None], propagator.input_size)[0][0].to(device_of(net))   # C H' W'
+        x0 = propagator_input(net, frame0[None], propagator)[0][0].to(device_of(net))   # C H' W'
         mask = (x0, labels0.to(device_of(net)).float())
     optimizer = torch.optim.Adam(params, lr=cfg.lr)
     losses: list[float] = []

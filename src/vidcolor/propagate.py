@@ -10,7 +10,7 @@ Videos"): the context holds the ground truth at first and the model's own (soft)
 Context policy (`Propagator.context`), decided once:
   * the context of target t is the `window` previous frames t-N .. t-1, in temporal order;
   * early in a video (t < N) only the frames that exist are used: frames 0 .. t-1. No padding with copies of
-    frame 0 (CRW pads, which weights the ground truth N times more; we do not);
+    frame 0 (CRW pads, which weights the ground truth N times more; we do not, unless `pad_first`);
   * `keep_first`: frame 0 is always in the context, in addition to the N previous frames (CRW: "first + 20
     previous"); it appears once when it is also one of the previous frames;
   * `dilation` d (1 in the paper): the N context frames are t-d, t-2d, .., t-Nd instead (clipped at 0, each frame
@@ -23,7 +23,21 @@ Options beyond the paper (all off in conf/propagator/paper.yaml): `topk` (keep t
 position over the whole context, softmax among them), `radius` (a target position attends only to context positions
 within a square |dy| <= r, |dx| <= r of the feature grid, or a disc dy^2 + dx^2 <= r^2 with radius_shape="disc";
 CRW uses a disc, Euclidean distance < r), `radius_first` (False: the kept frame 0 is exempt from the radius, as
-CRW's "long memory"), `normalize` (L2-normalize embeddings first, as CRW; the paper uses raw inner products).
+CRW's "long memory"), `normalize` (L2-normalize embeddings first, as CRW; the paper uses raw inner products),
+`pad_first` (CRW: the window is filled up to N frames with copies of frame 0 early in a video; off: no padding).
+
+The published protocols' other rules, each an option that is off by default (conf/propagator/dino.yaml sets them
+all to DINO's eval_video_segmentation.py):
+  * input: `input_short_side` S with `input_multiple` m (frames resized so the short side is S and the long side
+    floor(S * long / short / m) * m, DINO: 480 and 64), `input_interpolation` ("area", ours, or "linear",
+    OpenCV's bilinear as DINO's cv2.resize);
+  * labels to the grid: `labels_down` ("area": the mean of each cell's pixels, ours; "nearest": the mask resized
+    to the grid by nearest neighbour, as DINO's read_seg with PIL);
+  * labels back to the frame: `labels_up` ("image": bilinear straight to the frame size, ours; "stride": bilinear
+    by the feature stride to grid * stride, then the arg-max resized to the frame size by nearest neighbour, DINO)
+    and `minmax` (each object channel min-max normalized over the frame before the arg-max, DINO's norm_mask);
+  * top-k: `topk_ties` (every logit equal to the k-th kept too, DINO's ``aff[aff < kth] = 0``; the logits then
+    formed as (f_i . f_j) / T, as DINO forms them, so that its float ties are ours).
 
 The plan of each target (`Propagator.plan(t, num_frames)`): its context frames, how many of them are exempt from
 the radius, and which frames any later target can still use (everything else is dropped: bounded memory).
@@ -42,6 +56,7 @@ back.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, replace
@@ -51,7 +66,7 @@ import torch.nn.functional as F
 
 from vidcolor import options
 from vidcolor.errors import InputError
-from vidcolor.inference import CAUSAL_CLIP, EMBED_MODES, Embeddings
+from vidcolor.inference import CAUSAL_CLIP, EMBED_MODES, INTERPOLATIONS, Embeddings
 from vidcolor.pointer import (RADIUS_SHAPES, copy_labels, copy_labels_chunked, copy_labels_local, masked_pointer,
                               radius_mask)
 
@@ -74,6 +89,8 @@ class Propagator:
     tile: target tile side of the local path; dense: use the dense reference (tests, benchmarks);
     input_size: ``[H, W]`` the frames are resized to before embedding (None: as read). Labels still come in and go
     out at the image size; only the feature grid changes (see `vidcolor.inference.embedder_input`).
+    input_short_side / input_multiple / input_interpolation, labels_down, labels_up, minmax, pad_first: the
+    protocol rules of the module docstring (`input_hw` says the size a frame is embedded at).
     """
 
     window: int = 3
@@ -90,6 +107,14 @@ class Propagator:
     tile: int = 8
     input_size: tuple[int, int] | None = None
     dilation: int = 1
+    pad_first: bool = False
+    input_short_side: int | None = None
+    input_multiple: int = 1
+    input_interpolation: str = "area"
+    labels_down: str = "area"
+    labels_up: str = "image"
+    minmax: bool = False
+    topk_ties: bool = False
 
     def __post_init__(self):
         # each value's type first: temperature='hot' is one line, not a TypeError from a comparison
@@ -116,6 +141,19 @@ class Propagator:
         size = self.input_size
         if size is not None and (len(size) != 2 or min(int(v) for v in size) < 8):
             raise InputError(f"propagator config: input_size must be [H, W] (>= 8 px) or null, got {size}")
+        if self.input_short_side is not None and int(self.input_short_side) < 8:
+            raise InputError(f"propagator config: input_short_side must be >= 8 px or null, got {self.input_short_side}")
+        if self.input_short_side is not None and size is not None:
+            raise InputError("propagator config: give input_size or input_short_side, not both")
+        if self.topk_ties and self.radius is not None and self.keep_first and not self.radius_first:
+            raise InputError("propagator config: topk_ties needs every context frame inside the radius "
+                             "(radius_first=true)")
+        if int(self.input_multiple) < 1:
+            raise InputError(f"propagator config: input_multiple must be >= 1, got {self.input_multiple}")
+        for key, allowed in (("input_interpolation", INTERPOLATIONS), ("labels_down", LABELS_DOWN),
+                             ("labels_up", LABELS_UP)):
+            if getattr(self, key) not in allowed:
+                raise InputError(f"propagator config: {key} must be one of {allowed}, got {getattr(self, key)!r}")
         normal = dict(window=int(self.window), temperature=float(self.temperature), keep_first=bool(self.keep_first),
                       topk=None if self.topk is None else int(self.topk),
                       radius=None if self.radius is None else int(self.radius),
@@ -123,7 +161,11 @@ class Propagator:
                       embed_mode=str(self.embed_mode), radius_shape=str(self.radius_shape),
                       radius_first=bool(self.radius_first), normalize=bool(self.normalize), dense=bool(self.dense),
                       tile=int(self.tile), input_size=None if size is None else (int(size[0]), int(size[1])),
-                      dilation=int(self.dilation))
+                      dilation=int(self.dilation), pad_first=bool(self.pad_first),
+                      input_short_side=None if self.input_short_side is None else int(self.input_short_side),
+                      input_multiple=int(self.input_multiple), input_interpolation=str(self.input_interpolation),
+                      labels_down=str(self.labels_down), labels_up=str(self.labels_up), minmax=bool(self.minmax),
+                      topk_ties=bool(self.topk_ties))
         for key, value in normal.items():
             object.__setattr__(self, key, value)
 
@@ -131,7 +173,11 @@ class Propagator:
         """Indices of the context frames of target t, in temporal order: [0?] + [t-N .. t-1], clipped at 0
         (with dilation d: [t-Nd, .., t-2d, t-d], each clipped at 0, each frame once); with `annotated` frames (the
         frames whose labels were given, see `plan`) the window is clipped at the latest annotation instead, and
-        every annotation after the first is also context."""
+        every annotation after the first is also context.
+
+        pad_first (CRW's test.py): the N frames are always N, those before the latest annotation (frame 0 in the
+        paper) copies of it, so it may appear several times; the frames `memory` keeps (frame 0 with keep_first:
+        CRW's long memory) then lead the context once more."""
         return self.plan(t, annotated=annotated).context
 
     def memory(self, t: int, annotated: Iterable[int] = (0,)) -> list[int]:
@@ -139,6 +185,20 @@ class Propagator:
         frame after the first (a correction), and the first annotated one (frame 0 in the paper) with keep_first."""
         given = sorted(s for s in set(annotated) if s < t)
         return given if self.keep_first else given[1:]
+
+    def input_hw(self, image_hw: tuple[int, int]) -> tuple[int, int] | None:
+        """(H', W') a frame of ``image_hw`` is embedded at, None: as read. `input_size` if given; else with
+        `input_short_side` S: the short side S and the long side floor(S * long / short / m) * m, m the
+        `input_multiple` (DINO: 854x480 -> 832x480; a square frame is taken as landscape, as DINO does)."""
+        if self.input_size is not None:
+            return self.input_size
+        if self.input_short_side is None:
+            return None
+        H, W = int(image_hw[0]), int(image_hw[1])
+        S, m = self.input_short_side, self.input_multiple
+        if H > W:
+            return int((S * H / W) // m * m), S
+        return S, int((S * W / H) // m * m)
 
     def plan(self, t: int, num_frames: int | None = None, annotated: Iterable[int] = (0,)) -> Plan:
         """The plan of target t in a video of num_frames (None: unknown, e.g. a stream).
@@ -153,13 +213,18 @@ class Propagator:
         after t can still use."""
         before = sorted(set(int(s) for s in annotated if s < t))
         d = self.dilation
-        window = {max(before[-1], t - k * d) for k in range(1, self.window + 1)} if before else set()
         memory = self.memory(t, annotated)
-        ctx = sorted(window | set(memory))
-        num_global = 0
-        if not self.radius_first:
-            while num_global < len(ctx) and ctx[num_global] in memory:
-                num_global += 1
+        if self.pad_first and before:
+            # CRW: always N window frames, clipped at the latest annotation (copies of it), after the memory
+            ctx = memory + [max(before[-1], t - k * d) for k in range(self.window, 0, -1)]
+            num_global = 0 if self.radius_first else len(memory)
+        else:
+            window = {max(before[-1], t - k * d) for k in range(1, self.window + 1)} if before else set()
+            ctx = sorted(window | set(memory))
+            num_global = 0
+            if not self.radius_first:
+                while num_global < len(ctx) and ctx[num_global] in memory:
+                    num_global += 1
         keep = set(range(max(0, t + 1 - max(self.window * self.dilation, CAUSAL_CLIP)), t + 1))
         keep |= set(self.memory(t + 1, annotated))
         last = num_frames is not None and t + 1 >= num_frames
@@ -180,15 +245,16 @@ class Propagator:
             mask = None if self.radius is None else radius_mask((h, w), N, self.radius, self.radius_shape,
                                                                  num_global)
             f_ref = feats_ctx.permute(1, 0, 2, 3).reshape(1, D, N * h * w)          # 1 D M
-            A = masked_pointer(f_ref, feat_tgt.reshape(1, D, h * w), self.temperature, self.topk, mask)  # 1 Q M
+            A = masked_pointer(f_ref, feat_tgt.reshape(1, D, h * w), self.temperature, self.topk, mask,
+                               self.topk_ties)                                                      # 1 Q M
             return copy_labels(A, labels_ctx.permute(1, 0, 2, 3).reshape(1, K, -1))[0].reshape(K, h, w)
         if self.radius is not None:
             return copy_labels_local(feats_ctx, feat_tgt, labels_ctx, self.temperature, self.radius, self.topk,
-                                     self.radius_shape, num_global, self.tile)
+                                     self.radius_shape, num_global, self.tile, self.topk_ties)
         f_ref = feats_ctx.permute(1, 0, 2, 3).reshape(1, D, N * h * w)              # 1 D M
         y = copy_labels_chunked(f_ref, feat_tgt.reshape(1, D, h * w),
                                 labels_ctx.permute(1, 0, 2, 3).reshape(1, K, -1),
-                                self.temperature, self.topk, self.chunk_size)       # 1 K Q
+                                self.temperature, self.topk, self.chunk_size, self.topk_ties)   # 1 K Q
         return y[0].reshape(K, h, w)
 
 
@@ -287,6 +353,9 @@ def propagate_video(embedder, x: torch.Tensor | Iterable[torch.Tensor], labels0:
 # Resolution: the one place labels change resolution
 # ---------------------------------------------------------------------------------------------------------------
 
+LABELS_DOWN = ("area", "nearest")
+LABELS_UP = ("image", "stride")
+
 def cell_strides_yx(image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> tuple[int | None, int | None]:
     """Per axis (sy, sx): the integer stride s with ceil(n / s) == g (n px on g cells), or None on an axis that has
     none (the sizes are then related by the plain scale n / g)."""
@@ -297,13 +366,16 @@ def cell_strides_yx(image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> tupl
     return out[0], out[1]
 
 
-def labels_to_grid(labels: torch.Tensor, grid_hw: tuple[int, int]) -> torch.Tensor:
+def labels_to_grid(labels: torch.Tensor, grid_hw: tuple[int, int], mode: str = "area") -> torch.Tensor:
     """Area down-sampling ``K H W -> K h w``: each cell is the mean of its stride x stride pixel block.
 
     The image is padded at the bottom/right by edge replication up to grid*stride (the network's ceil rounding);
-    when the sizes are not related by an integer stride, plain area interpolation.
+    when the sizes are not related by an integer stride, plain area interpolation. mode="nearest": each cell takes
+    the pixel `nearest_resize` picks (DINO's first mask, PIL's nearest resize to the grid).
     """
     labels = labels.float()
+    if mode == "nearest":
+        return nearest_resize(labels, grid_hw)
     s = cell_strides_yx(tuple(labels.shape[-2:]), tuple(grid_hw))
     if None in s:
         return F.interpolate(labels[None], size=tuple(grid_hw), mode="area")[0]
@@ -320,6 +392,37 @@ def grid_to_image(probs: torch.Tensor, image_hw: tuple[int, int]) -> torch.Tenso
     h, w = probs.shape[-2:]
     up = F.interpolate(probs[None].float(), size=(h * s[0], w * s[1]), mode="bilinear", align_corners=False)[0]
     return up[:, :image_hw[0], :image_hw[1]]
+
+
+def upsample_by_stride(probs: torch.Tensor, stride: int) -> torch.Tensor:
+    """Bilinear up-sampling ``K h w -> K h*s w*s`` by the feature stride s (align_corners=False: DINO's
+    ``F.interpolate(scale_factor=s)``, the same pixel centres as `grid_to_image`), not cropped to any image."""
+    h, w = probs.shape[-2:]
+    return F.interpolate(probs[None].float(), size=(h * stride, w * stride), mode="bilinear",
+                         align_corners=False)[0]
+
+
+@functools.lru_cache(maxsize=64)
+def nearest_index(n_in: int, n_out: int) -> torch.Tensor:
+    """The source index of each of n_out samples when n_in are resized by nearest neighbour: the pixel whose area
+    holds the output pixel's centre, (i + 0.5) * n_in / n_out truncated, computed as PIL's ``Image.resize(NEAREST)``
+    does (its ImagingScaleAffine: a double started at scale / 2 and stepped by the scale, so where the centre falls
+    exactly on a pixel border the rounding of the running sum decides, as there)."""
+    scale, pos, out = n_in / n_out, 0.5 * (n_in / n_out), []
+    for _ in range(n_out):
+        out.append(min(n_in - 1, int(pos)))
+        pos += scale
+    return torch.tensor(out, dtype=torch.long)
+
+
+def nearest_resize(maps: torch.Tensor, size_hw: tuple[int, int]) -> torch.Tensor:
+    """Nearest-neighbour resize of the last two axes ``... H W -> ... H' W'`` (any dtype: label maps or object ids),
+    PIL's ``Image.resize(size, NEAREST)`` (`nearest_index`)."""
+    H, W = maps.shape[-2:]
+    if (H, W) == tuple(size_hw):
+        return maps
+    rows, cols = nearest_index(H, int(size_hw[0])), nearest_index(W, int(size_hw[1]))
+    return maps.index_select(-2, rows).index_select(-1, cols)
 
 
 def first_argmax(scores: torch.Tensor) -> torch.Tensor:

@@ -37,7 +37,7 @@ import torch
 
 from vidcolor.adapt import NONE, Adaptation, adapt_embedder
 from vidcolor.errors import InputError
-from vidcolor.inference import embedder_input
+from vidcolor.inference import propagator_input
 from vidcolor.propagate import Propagation, cell_strides_yx
 
 Encode = Literal["binary", "gaussian"]
@@ -195,7 +195,7 @@ class PointerKeypointTracker:
             if len(xy_t) != J:
                 raise InputError(f"points given on frame {t}: {len(xy_t)} points, frame 0 has {J}")
             given[int(t)] = (xy_t, vis_t)
-        x, grid_hw = embedder_input(self.embedder, frames, self.propagator.input_size)      # T C H' W'
+        x, grid_hw = propagator_input(self.embedder, frames, self.propagator)              # T C H' W'
 
         def encode(xy_t, vis_t):                                                          # J+1 h w
             return encode_keypoints(torch.from_numpy(xy_t), torch.from_numpy(vis_t), (H, W), grid_hw,

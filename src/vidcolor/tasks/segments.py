@@ -2,7 +2,8 @@
 
 Objects are ids 1..max(first_mask) (0 = background, "just another category"); ids absent in between are fine: their
 channel is all zero on frame 0 and can never gain mass. The soft labels are propagated on the feature grid,
-up-sampled to the image size (`grid_to_image`) and only then arg-maxed.
+up-sampled to the image size (`grid_to_image`) and only then arg-maxed (`probs_to_mask`; DINO's rule, the
+propagator's labels_up="stride" and minmax: up by the stride, channels min-max normalized, arg-max, nearest resize).
 """
 
 from __future__ import annotations
@@ -15,9 +16,10 @@ import torch
 
 from vidcolor.adapt import NONE, Adaptation, adapt_stream
 from vidcolor.errors import InputError
-from vidcolor.inference import embedder_input
+from vidcolor.inference import propagator_input, stride
 from vidcolor.io.davis import split_void
-from vidcolor.propagate import Propagation, Propagator, first_argmax, grid_to_image, labels_to_grid
+from vidcolor.propagate import (Propagation, Propagator, first_argmax, grid_to_image, labels_to_grid, nearest_resize,
+                                upsample_by_stride)
 from vidcolor.tasks.annotations import as_annotations, suggest_frames
 
 
@@ -87,7 +89,7 @@ class StepTracker:
 
     def step(self, frame: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """The mask ``uint8 H W`` of the next frame ``uint8 H W 3`` RGB: `mask` itself when given (checked: the
-        frame's size, ids 0..255), else the propagated one (the arg-max of the labels up-sampled to the image)."""
+        frame's size, ids 0..255), else the propagated one (`probs_to_mask`: the propagator's output rule)."""
         frame = np.asarray(frame)
         if self.image_hw is None:
             self.image_hw = tuple(frame.shape[:2])
@@ -97,12 +99,13 @@ class StepTracker:
         if mask is not None:
             check_frames_and_mask(frame[None], np.asarray(mask))
         t0 = time.perf_counter()
-        x, grid_hw = embedder_input(self.embedder, frame[None], self.propagator.input_size)         # 1 C H' W'
+        x, grid_hw = propagator_input(self.embedder, frame[None], self.propagator)                 # 1 C H' W'
         self.times["input"] = self.times.get("input", 0.0) + time.perf_counter() - t0
         if mask is not None:
             mask = split_void(np.asarray(mask))[0] if self.void_as_background else np.asarray(mask)
             self.num_objects = max(self.num_objects, int(mask.max(initial=0)))
-            labels = labels_to_grid(mask_to_onehot(mask, self.num_objects), grid_hw)                # K h w
+            labels = labels_to_grid(mask_to_onehot(mask, self.num_objects), grid_hw,
+                                    self.propagator.labels_down)                                    # K h w
             self.state.step(x[0], labels)
             self.reference_mass = labels[1:].sum((1, 2))                                          # K-1
             self.annotated.append(len(self.confidence))
@@ -113,7 +116,7 @@ class StepTracker:
             self.confidence.append(float("nan"))
             return np.zeros(self.image_hw, np.uint8)
         t0 = time.perf_counter()
-        out = first_argmax(grid_to_image(probs, self.image_hw)).numpy().astype(np.uint8)           # H W
+        out = probs_to_mask(probs, self.image_hw, self.propagator, stride(self.embedder)).numpy().astype(np.uint8)
         self.times["upsample"] = self.times.get("upsample", 0.0) + time.perf_counter() - t0
         self.confidence.append(label_confidence(probs, self.reference_mass))
         return out
@@ -204,10 +207,42 @@ class PointerSegmentTracker:
         if 0 not in annotations:
             raise InputError(f"adapt={self.adaptation.kind}: adaptation starts from the mask of frame 0; give it")
         first_mask = annotations[0]
-        _, grid_hw = embedder_input(self.embedder, frame0[None], self.propagator.input_size)
-        labels0 = labels_to_grid(mask_to_onehot(first_mask, int(first_mask.max(initial=0))), grid_hw)   # K h w
+        _, grid_hw = propagator_input(self.embedder, frame0[None], self.propagator)
+        labels0 = labels_to_grid(mask_to_onehot(first_mask, int(first_mask.max(initial=0))), grid_hw,
+                                 self.propagator.labels_down)                                         # K h w
         return adapt_stream(self.embedder, self.adaptation, frame0, frames, labels0, self.propagator,
                             self.centroids, reread, self.adapt_progress)
+
+
+def probs_to_mask(probs: torch.Tensor, image_hw: tuple[int, int], propagator: Propagator,
+                  stride: int = 8) -> torch.Tensor:
+    """Soft labels ``K h w`` on the grid -> object ids ``long H W`` at the frame size, by the propagator's rule.
+
+    labels_up="image" (ours): bilinear to the frame size, arg-max. labels_up="stride" (DINO): bilinear by the feature
+    stride to ``K h*s w*s``, arg-max there, then the ids resized to the frame size by nearest neighbour. minmax:
+    before the arg-max each channel whose maximum is > 0 becomes (x - min) / max(x - min) over the frame (DINO's
+    norm_mask; a constant positive channel is 0 / 0 there, which wins DINO's torch.max: here it wins too).
+    """
+    if propagator.labels_up == "stride":
+        scores = upsample_by_stride(probs, stride)                               # K h*s w*s
+    else:
+        scores = grid_to_image(probs, image_hw)                                  # K H W
+    if propagator.minmax:
+        scores = minmax_channels(scores)
+    ids = first_argmax(scores)                                                   # h*s w*s or H W
+    return nearest_resize(ids, image_hw) if propagator.labels_up == "stride" else ids
+
+
+def minmax_channels(scores: torch.Tensor) -> torch.Tensor:
+    """``K H W``: each channel with max > 0 min-max normalized over H W as DINO's norm_mask computes it ((x - min),
+    then divided by its max); the others as they are. A constant positive channel (0 / 0 in DINO: NaN, which its
+    arg-max picks) becomes +inf, which `first_argmax` picks likewise."""
+    flat = scores.flatten(1)                                                     # K HW
+    positive = flat.amax(dim=1) > 0                                              # K
+    shifted = flat - flat.amin(dim=1, keepdim=True)
+    normed = shifted / shifted.amax(dim=1, keepdim=True)
+    normed = normed.masked_fill(normed.isnan(), float("inf"))
+    return torch.where(positive[:, None], normed, flat).view_as(scores)
 
 
 def _chain_first(first, rest: Iterator):
