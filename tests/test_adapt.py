@@ -257,3 +257,29 @@ def test_adaptation_feeds_the_propagators_input_rule():
     out = tracker(frames, mask)
     assert tracker.last_adapted is not None and tracker.last_adapted.steps == 3
     assert np.array_equal(out[0], mask) and out.shape == frames.shape[:3]
+
+
+def test_the_same_first_mask_adaptation_is_reused_and_equals_training_again():
+    import vidcolor.adapt as adapt
+
+    frames, mask = clip()
+    cfg = Adaptation(kind="first_mask", lr=1e-2, **FAST)
+    net = tiny_net()
+    first = PointerSegmentTracker(net, PROP, adaptation=cfg)
+    masks = first(frames, mask)
+    assert not first.last_adapted.reused
+    again = PointerSegmentTracker(net, PROP, adaptation=cfg)
+    assert np.array_equal(again(frames, mask), masks) and again.last_adapted.reused          # no training
+    adapt._LAST.clear()                                                                        # trained again
+    fresh = PointerSegmentTracker(net, PROP, adaptation=cfg)
+    assert np.array_equal(fresh(frames, mask), masks) and not fresh.last_adapted.reused
+    other = mask.copy()
+    other[30:40, 30:40] = 1                                                                    # another mask
+    moved = PointerSegmentTracker(net, PROP, adaptation=cfg)
+    moved(frames, other)
+    assert not moved.last_adapted.reused
+    with torch.no_grad():                                                                      # other weights
+        next(net.parameters()).add_(1.0)
+    changed = PointerSegmentTracker(net, PROP, adaptation=cfg)
+    changed(frames, mask)
+    assert not changed.last_adapted.reused

@@ -29,7 +29,15 @@ def run_cli(*args) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def model():
-    return vidcolor.load(device="cpu")
+    # the shipped model's own tracker: its stored adaptation (about 80 s a video) is tested in test_adapt.py and by
+    # test_the_shipped_model_adapts_by_default; the commands below get adapt=none likewise
+    return vidcolor.load(device="cpu", adapt="none")
+
+
+def test_the_shipped_model_adapts_by_default():
+    stored = vidcolor.load(device="cpu").adaptation
+    assert (stored.kind, stored.steps, stored.lr, stored.params) == ("first_mask", 200, 1e-4, "all")
+    assert not vidcolor.load(device="cpu", adapt="none").adaptation.active
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +60,8 @@ def test_track_equals_the_track_command_bit_for_bit(tmp_path, model, dog, preset
     video, mask = dog
     extra = [f"propagator={preset}"] if preset else []
     frames = 3 if preset else FRAMES  # crw embeds 480p as read: slower
-    run_cli("track", f"video={video}", f"mask={mask}", f"out={tmp_path}", f"max_frames={frames}", "device=cpu", *extra)
+    run_cli("track", f"video={video}", f"mask={mask}", f"out={tmp_path}", f"max_frames={frames}", "device=cpu",
+            "adapt=none", *extra)
     expected = np.stack([read_label_png(p) for p in sorted((tmp_path / "masks").glob("*.png"))])   # T H W
     masks = model.track(video, mask, max_frames=frames, propagator=preset)
     assert masks.dtype == np.uint8 and masks.shape == expected.shape
@@ -98,7 +107,7 @@ def test_track_points_equals_the_track_points_command(tmp_path, model, dog):
     points = tmp_path / "points.json"
     points.write_text(json.dumps([{"name": "head", "x": 330.0, "y": 150.5}, {"name": "tail", "x": 560, "y": 260}]))
     run_cli("track-points", f"video={video}", f"points={points}", f"out={tmp_path / 'cli'}", f"max_frames={FRAMES}",
-            "device=cpu")
+            "device=cpu", "adapt=none")
     written = json.loads((tmp_path / "cli" / "points.json").read_text())
     tracks = model.track_points(video, points, max_frames=FRAMES)
     assert tracks.names == ["head", "tail"] and tracks.xy.shape == (FRAMES, 2, 2)

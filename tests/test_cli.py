@@ -54,8 +54,8 @@ def compose_track(overrides):
 
     from vidcolor.cli import CONF_DIR
 
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return compose("track", overrides=overrides)
+    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):   # the overrides as a command line's
+        return compose("track", overrides=overrides, return_hydra_config=True)
 
 
 def check_track_outputs(out: Path, num_frames: int) -> np.ndarray:
@@ -128,7 +128,7 @@ def test_track_with_no_ckpt_uses_the_shipped_model(tmp_path, video_and_mask):
     assert cfg.propagator.temperature == 0.05  # its davis-tune setting is track's default
     video, mask = video_and_mask
     out = tmp_path / "out"
-    run(compose_track([f"video={video}", f"mask={mask}", "device=cpu", "max_frames=4", f"out={out}"]))
+    run(compose_track([f"video={video}", f"mask={mask}", "device=cpu", "max_frames=4", "adapt=none", f"out={out}"]))
     masks = check_track_outputs(out, 4)
     assert (masks[0] == patch_mask(0)).all() and masks[1:].any()  # the patch is still there after frame 0
 
@@ -394,7 +394,10 @@ def test_export_then_eval_and_track_on_the_exported_programs(tmp_path, davis_roo
     gray = torch.rand(1, 3, 1, 40, 72) * 2 - 1  # another T and size than the example used to export
     assert parity(net, load_exported(exp), gray) <= 1e-4
     scores = {}
-    for name, ckpt in (("ckpt", []), ("exported", [f"ckpt={exp}"])):
+    from vidcolor.export import exported_preset
+
+    assert exported_preset(exp)["name"] == "cpu_track" and "adapt" not in exported_preset(exp)   # cannot be trained
+    for name, ckpt in (("ckpt", ["adapt=none"]), ("exported", [f"ckpt={exp}"])):
         run_dir = tmp_path / name
         res = vidcolor("eval", *ckpt, f"davis.root={davis_root}", "progress=false", "davis.overlays=false",
                        "propagator=cpu_track", "device=cpu", f"hydra.run.dir={run_dir}")
@@ -404,7 +407,7 @@ def test_export_then_eval_and_track_on_the_exported_programs(tmp_path, davis_roo
     from vidcolor.cli.track import run
 
     run(compose_track([f"video={video}", f"mask={mask}", f"ckpt={exp}", "device=cpu", f"out={tmp_path / 'tr'}"]))
-    run(compose_track([f"video={video}", f"mask={mask}", "device=cpu", f"out={tmp_path / 'tr0'}"]))
+    run(compose_track([f"video={video}", f"mask={mask}", "device=cpu", "adapt=none", f"out={tmp_path / 'tr0'}"]))
     assert np.array_equal(check_track_outputs(tmp_path / "tr", 6), check_track_outputs(tmp_path / "tr0", 6))
     (exp / "head.pt2").write_bytes(b"broken")
     res = vidcolor("track", f"video={video}", f"mask={mask}", f"ckpt={exp}", f"out={tmp_path / 'bad'}",

@@ -101,10 +101,11 @@ def test_streaming_track_equals_in_memory_frame_for_frame(tmp_path, preset, monk
     # one encoder thread: libx264's frame threads are not bit-reproducible on a loaded machine (io.video.VideoWriter)
     monkeypatch.setattr(videos, "VideoWriter", functools.partial(VideoWriter, threads=1))
     # the preset as if given on the command line (in process there is none: the shipped model's stored one would win)
-    monkeypatch.setattr(presets, "command_line_overrides", lambda cfg=None: list(preset))
+    monkeypatch.setattr(presets, "command_line_overrides", lambda cfg=None: [*preset, "adapt=none"])
 
     video, mask = make_video(tmp_path / "clip.mp4")
-    cfg = compose_track([f"video={video}", f"mask={mask}", "device=cpu", *preset, f"out={tmp_path / 'stream'}"])
+    cfg = compose_track([f"video={video}", f"mask={mask}", "device=cpu", *preset, "adapt=none",
+                         f"out={tmp_path / 'stream'}"])
     run(cfg)                                                                # the shipped model, streamed
     masks, overlay_frames, strip_image = read_outputs(tmp_path / "stream")
     assert masks.shape == (14, 64, 64)

@@ -159,6 +159,7 @@ class Adapted:
     seconds: float
     losses: list[float]
     stopped_by_limit: bool = False
+    reused: bool = False            # the copy of an earlier call with the same inputs (`adapt_embedder`)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -313,9 +314,19 @@ def adapt_embedder(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch
     None: that signal is left out); frames: the video's frames ``uint8 H W 3`` from the first (colorize, both; the
     first `cfg.max_frames` are read); propagator: the tracker's (its input_size, temperature, normalize);
     centroids ``K 2`` the loaded model's color bins or None.
+
+    The last first-mask adaptation is kept (one copy of the net): a call with the same embedder weights, settings,
+    propagator, first frame and labels (e.g. `Model.track` then `Model.track_to` of one video) gets that copy
+    back (`Adapted.reused`), which is what training again would give (the same seed, the same draws). Not for
+    colorize / both (their frames are not compared) nor under a time limit.
     """
     from tqdm.auto import tqdm
 
+    key = _reuse_key(embedder, cfg, frame0, labels0, propagator)
+    if key is not None and _LAST and _LAST[0] == key:
+        kept = _LAST[1]
+        log.info("adapt: the same first frame, mask and settings as the last call: its adapted copy is reused")
+        return dataclasses.replace(kept, reused=True)
     start = time.perf_counter()
     net = copy.deepcopy(embedder)
     net.eval()                                             # BatchNorm statistics stay as loaded
@@ -359,7 +370,29 @@ def adapt_embedder(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch
         losses.append(float(loss.detach()))
     for p in net.parameters():
         p.requires_grad_(False)
-    return Adapted(net, len(losses), time.perf_counter() - start, losses, stopped)
+    adapted = Adapted(net, len(losses), time.perf_counter() - start, losses, stopped)
+    _LAST[:] = [key, adapted] if key is not None else []
+    return adapted
+
+
+_LAST: list = []          # [key, Adapted] of the last first-mask adaptation (`adapt_embedder`), or empty
+
+
+def _reuse_key(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch.Tensor | None, propagator):
+    """What a first-mask adaptation depends on, hashed (None: not kept: other kinds, a time limit, no labels)."""
+    import hashlib
+
+    if cfg.kind != "first_mask" or cfg.time_limit_sec is not None or labels0 is None:
+        return None
+    digest = hashlib.sha256()
+    for name, value in itertools.chain(embedder.state_dict().items(), (("labels0", labels0),)):
+        digest.update(name.encode())
+        if isinstance(value, torch.Tensor):
+            value = value.detach().cpu().contiguous()
+            digest.update(str((value.dtype, tuple(value.shape))).encode())
+            digest.update(value.reshape(-1).view(torch.uint8).numpy().tobytes() if value.numel() else b"")
+    digest.update(np.ascontiguousarray(frame0).tobytes())
+    return id(embedder), digest.hexdigest(), cfg, repr(propagator), str(device_of(embedder))
 
 
 def adapt_stream(embedder, cfg: Adaptation, frame0: np.ndarray, rest: Iterator[np.ndarray],

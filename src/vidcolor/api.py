@@ -28,9 +28,10 @@ Conventions (as everywhere in vidcolor):
 - presets: ``propagator=None`` (the model's own: its stored preset, else `cpu_track`), a preset name of
   ``conf/propagator/`` (``"paper"``, ``"crw"``, ``"local"``, ...), a mapping of `Propagator` fields changed on the
   model's own (``{"temperature": 0.1}``: the command line's ``propagator.temperature=0.1``), or a `Propagator`.
-- adapt: ``adapt=None`` (the model's own: none unless its config or preset says), a kind (``"colorize"``,
-  ``"first_mask"``, ``"both"``, ``"none"``), a mapping of `vidcolor.adapt.Adaptation` fields changed on the model's
-  (``{"kind": "colorize", "steps": 50}``), or an Adaptation: a copy of the net is trained on each video before it
+- adapt: ``adapt=None`` (the model's own: its stored one, the shipped model's first_mask at 200 steps; else
+  none), a kind (``"colorize"``, ``"first_mask"``, ``"both"``, ``"none"``), a mapping of
+  `vidcolor.adapt.Adaptation` fields changed on the model's (``{"kind": "colorize", "steps": 50}``), or an
+  Adaptation: a copy of the net is trained on each video before it
   is tracked (`vidcolor.adapt`); the loaded net never changes.
 - bad input (a missing file, a mask of the wrong size, a point outside the frame) raises one-line
   `vidcolor.InputError` / `vidcolor.CheckpointError`.
@@ -103,7 +104,8 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
       "layers": [...], "input": "rgb"}`` (conf/embedder/<kind>.yaml fills in the rest);
     propagator: the default of every call (module docstring); None: the model's stored preset, else `cpu_track`
       (the `track` command's default);
-    adapt: the test-time adaptation of every call (module docstring); None: none;
+    adapt: the test-time adaptation of every call (module docstring); None: the model's stored one (the shipped
+      model adapts to each video's first mask, about 80 s a video on a CPU), "none": off;
     device: "auto" (cuda when available), "cpu", "cuda", ...
     """
     from omegaconf import OmegaConf

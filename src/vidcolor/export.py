@@ -32,6 +32,8 @@ from vidcolor.io.atomic import atomic_dir
 from vidcolor.io.paths import input_path
 from vidcolor.model.embed import INPUT_CHANNELS, INPUT_NORMALISATION
 
+log = logging.getLogger(__name__)
+
 MANIFEST = "embedder.json"
 FORMATS = {"export": "torch.export", "torchscript": "torchscript", "onnx": "onnx"}   # format= -> manifest name
 SUFFIX = {"torch.export": "pt2", "torchscript": "pt", "onnx": "onnx"}
@@ -41,7 +43,7 @@ def export_embedder(net, out_dir: str | os.PathLike, source: str = "", example_h
                     format: str = "export", preset: dict | None = None) -> Path:
     """Write the exported backbone and head of `net` (an `EmbeddingNet`, eval mode) to `out_dir` (atomic folder)
     in `format` (export | torchscript | onnx); `preset` (the checkpoint's `inference_preset`) goes into the
-    manifest."""
+    manifest, without its test-time adaptation: an exported program cannot be trained (logged)."""
     if format not in FORMATS:
         raise InputError(f"format={format!r} is not known: choose one of {', '.join(FORMATS)}")
     kind = FORMATS[format]
@@ -56,7 +58,10 @@ def export_embedder(net, out_dir: str | os.PathLike, source: str = "", example_h
                 "stride": int(net.stride), "dim": int(net.config["dim"]), "temporal": "clip-wise 3D head",
                 "model": dict(net.config), "source": str(source), "torch": torch.__version__}
     if preset is not None:
-        manifest["preset"] = preset
+        if preset.get("adapt"):
+            log.info("export: the model's stored adaptation (%s) is left out: an exported program cannot be "
+                     "trained, so the export tracks without it", preset["adapt"].get("kind"))
+        manifest["preset"] = {k: v for k, v in preset.items() if k != "adapt"}
     with atomic_dir(out_dir) as tmp, torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore")  # jit.trace and the TorchScript-based ONNX exporter warn of deprecation
         files = {part: tmp / f"{part}.{SUFFIX[kind]}" for part in ("backbone", "head")}
