@@ -30,7 +30,7 @@ def worker(mode: str, video: Path, mask: Path, out: Path) -> None:
     from vidcolor.io.images import read_label_png
     from vidcolor.io.video import read_video
 
-    model = vidcolor.load(device="cpu")
+    model = vidcolor.load(device="cpu", adapt="none")                            # tracking alone
     frames, _ = read_video(video)                                                   # T H W 3, decoded first
     first = read_label_png(mask)
     tracker = model.segment_tracker()

@@ -69,14 +69,16 @@ def worker(video: str, out: str, propagator: str, stream: bool, threads: int) ->
     mask = Path(video).with_suffix(".png")
     with initialize_config_dir(config_dir=str(REPO / "conf"), version_base="1.3"):
         cfg = compose("track", overrides=[f"video={video}", f"mask={mask}", f"propagator={propagator}",
-                                          "device=cpu", f"out={out}"])
+                                          "device=cpu", "adapt=none", f"out={out}"],
+                      return_hydra_config=True)                           # the overrides as a command line's
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     start = time.perf_counter()
     if stream:
         run(cfg)
     else:
         frames, _ = read_video(video)                                             # T H W 3: the whole video
-        masks = vidcolor.load(propagator=propagator, device="cpu").track(frames, mask)   # T H W: all masks held
+        model = vidcolor.load(propagator=propagator, device="cpu", adapt="none")
+        masks = model.track(frames, mask)                                         # T H W: all masks held
         write_results(Path(out), "masks", [f"{i:05d}" for i in range(len(masks))], masks)
     sec = time.perf_counter() - start
     frames = len(list((Path(out) / "masks").glob("*.png")))

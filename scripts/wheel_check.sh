@@ -71,10 +71,10 @@ MASK=assets/sample/davis/Annotations/480p/dog/00000.png
 echo '[{"name": "a", "x": 330, "y": 150}]' > points.json
 "$V/vidcolor" --help | head -3
 "$V/vidcolor" track video=$SEQ mask=$MASK out=outputs/track max_frames=8
-"$V/vidcolor" track-points video=$SEQ points=points.json out=outputs/points max_frames=8
+"$V/vidcolor" track-points video=$SEQ points=points.json out=outputs/points max_frames=8 adapt=none
 "$V/vidcolor" colorize video=$SEQ out=outputs/colorize max_frames=8 max_side=240 progress=false
 "$V/vidcolor" embed-pca video=$SEQ out=outputs/pca max_frames=4 max_side=240 progress=false
-"$V/vidcolor" eval tasks=[davis] davis.root=assets/sample/davis davis.overlays=false hydra.run.dir=outputs/eval \
+"$V/vidcolor" eval tasks=[davis] davis.root=assets/sample/davis davis.overlays=false adapt=none hydra.run.dir=outputs/eval \
   2>&1 | grep -iE "J&F|propagator" | head -3
 "$V/vidcolor" track video=missing.mp4 mask=$MASK out=outputs/bad 2>&1 | tail -1 || true
 
