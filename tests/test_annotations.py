@@ -372,3 +372,77 @@ def test_points_given_on_later_frames_are_output_as_given_and_named_ones_may_be_
                                                  f"annotations={tmp_path / 'ann'}", *net, f"out={tmp_path / 'out'}"])
     xy = run(cfg, [])
     assert np.allclose(xy[5, 0], [20, 14]) and np.isnan(xy[5:, 1]).all()
+
+
+# ---- backward propagation from later annotations ------------------------------------------------------------------
+
+class GrayScene(SceneEmbedder):
+    """`SceneEmbedder` for RGB frames: frame t is a flat gray of its own level, which names t."""
+
+    def __init__(self, frames, h, w):
+        from vidcolor.data.color import gray_input
+
+        super().__init__(len(frames), h, w)
+        self.levels = torch.as_tensor(gray_input(frames)[:, 0, 0, 0])                       # T
+
+    def embed_frames(self, gray):                                                           # N 1 H W -> N D h w
+        return self.feats[(gray[:, 0, 0, 0, None] - self.levels).abs().argmin(1)]
+
+
+def scene_clip(T=7, h=4, w=10):
+    frames = np.stack([np.full((h * 8, w * 8, 3), 20 + 25 * t, np.uint8) for t in range(T)])   # T H W 3
+    return frames, GrayScene(frames, h, w)
+
+
+def cell_mask(h, w, cells):
+    """uint8 ``8h 8w``: object 1 on the given grid cells (y, x)."""
+    m = np.zeros((h * 8, w * 8), np.uint8)
+    for y, x in cells:
+        m[8 * y:8 * y + 8, 8 * x:8 * x + 8] = 1
+    return m
+
+
+def test_backward_merge_by_distance_has_the_known_answer_on_a_moving_scene():
+    """The scene moves one cell right per frame, so forward from frame 0 the object sits at x = t, and backward
+    from a correction on frame 6 that puts it at x = 8 it sits at x = 2 + t. Merged by distance, the nearer
+    annotation wins: frames 1-2 show the forward cell, 4-5 the backward one; without `backward` only the forward."""
+    T, h, w = 7, 4, 10
+    frames, net = scene_clip(T, h, w)
+    given = {0: cell_mask(h, w, [(1, 0)]), 6: cell_mask(h, w, [(1, 8)])}
+    fwd = PointerSegmentTracker(net, Propagator(window=2))(frames, given)
+    both = PointerSegmentTracker(net, Propagator(window=2, backward="distance"))(frames, given)
+    centre = lambda x: (8 + 4, 8 * x + 4)                                    # noqa: E731 (pixel of cell (1, x))
+    for t in range(1, 6):
+        assert fwd[t][centre(t)] == 1 and fwd[t].sum() > 0 and fwd[t][centre(2 + t)] == 0, t
+    for t in (1, 2):
+        assert both[t][centre(t)] == 1 and both[t][centre(2 + t)] == 0, t
+    for t in (4, 5):
+        assert both[t][centre(2 + t)] == 1 and both[t][centre(t)] == 0, t
+    for t in (0, 6):
+        assert np.array_equal(both[t], given[t])
+    # frames before the first annotation: background forward only, the backward labels with it
+    late = {3: cell_mask(h, w, [(1, 5)])}
+    assert not PointerSegmentTracker(net, Propagator(window=2))(frames, late)[:3].any()
+    back = PointerSegmentTracker(net, Propagator(window=2, backward="confidence"))(frames, late)
+    for t in range(3):
+        assert back[t][centre(2 + t)] == 1 and back[t].sum() == fwd[1].sum(), t   # one cell's blob, as forward
+    # after the last annotation: forward only, as without the option
+    assert np.array_equal(PointerSegmentTracker(net, Propagator(window=2, backward="distance"))(frames, late)[3:],
+                          PointerSegmentTracker(net, Propagator(window=2))(frames, late)[3:])
+
+
+def test_merge_directions_weights_known_values():
+    from vidcolor.tasks.segments import merge_directions
+
+    f = torch.tensor([[[1.0]], [[0.0]]])                                     # 2 1 1: background
+    b = torch.tensor([[[0.0]], [[0.0]], [[1.0]]])                            # 3 1 1: object 2, new at b
+    m, c = merge_directions(f, b, t=3, a=1, b=5, c_forward=0.9, c_backward=0.3, rule="distance")
+    assert torch.allclose(m[:, 0, 0], torch.tensor([0.5, 0.0, 0.5])) and c == pytest.approx(0.6)
+    m, c = merge_directions(f, b, t=3, a=1, b=5, c_forward=0.9, c_backward=0.3, rule="confidence")
+    assert torch.allclose(m[:, 0, 0], torch.tensor([0.75, 0.0, 0.25])) and c == pytest.approx(0.75)
+    m, c = merge_directions(f, b, t=4, a=1, b=5, c_forward=0.0, c_backward=0.0, rule="confidence")
+    assert torch.allclose(m[:, 0, 0], torch.tensor([0.25, 0.0, 0.75]))      # both 0: by distance
+    m, c = merge_directions(None, b, t=2, a=None, b=5, c_forward=0.0, c_backward=0.3, rule="distance")
+    assert m is b and c == 0.3
+    with pytest.raises(InputError, match="backward must be one of"):
+        Propagator(backward="both")

@@ -13,3 +13,4 @@ chunk_size: null
 embed_mode: clip
 input_size: [256, 256]
 dilation: 1             # context frames t-d, t-2d, ..: 1 = the previous frames (paper)
+backward: none          # annotations given ahead: also propagate back from each later one (distance|confidence merge)

@@ -38,6 +38,10 @@ all to DINO's eval_video_segmentation.py):
     and `minmax` (each object channel min-max normalized over the frame before the arg-max, DINO's norm_mask);
   * top-k: `topk_ties` (every logit equal to the k-th kept too, DINO's ``aff[aff < kth] = 0``; the logits then
     formed as (f_i . f_j) / T, as DINO forms them, so that its float ties are ours).
+Annotations given ahead (a batch or streaming track with masks of several frames): `backward` ("none": forward only,
+the paper's; "distance" / "confidence") also propagates back from each later annotation over the frames before it
+and merges the two directions (`vidcolor.tasks.segments.merge_directions`). The frame-by-frame tracker is causal:
+it ignores it.
 
 The plan of each target (`Propagator.plan(t, num_frames)`): its context frames, how many of them are exempt from
 the radius, and which frames any later target can still use (everything else is dropped: bounded memory).
@@ -115,6 +119,7 @@ class Propagator:
     labels_up: str = "image"
     minmax: bool = False
     topk_ties: bool = False
+    backward: str = "none"
 
     def __post_init__(self):
         # each value's type first: temperature='hot' is one line, not a TypeError from a comparison
@@ -151,7 +156,7 @@ class Propagator:
         if int(self.input_multiple) < 1:
             raise InputError(f"propagator config: input_multiple must be >= 1, got {self.input_multiple}")
         for key, allowed in (("input_interpolation", INTERPOLATIONS), ("labels_down", LABELS_DOWN),
-                             ("labels_up", LABELS_UP)):
+                             ("labels_up", LABELS_UP), ("backward", BACKWARD)):
             if getattr(self, key) not in allowed:
                 raise InputError(f"propagator config: {key} must be one of {allowed}, got {getattr(self, key)!r}")
         normal = dict(window=int(self.window), temperature=float(self.temperature), keep_first=bool(self.keep_first),
@@ -165,7 +170,7 @@ class Propagator:
                       input_short_side=None if self.input_short_side is None else int(self.input_short_side),
                       input_multiple=int(self.input_multiple), input_interpolation=str(self.input_interpolation),
                       labels_down=str(self.labels_down), labels_up=str(self.labels_up), minmax=bool(self.minmax),
-                      topk_ties=bool(self.topk_ties))
+                      topk_ties=bool(self.topk_ties), backward=str(self.backward))
         for key, value in normal.items():
             object.__setattr__(self, key, value)
 
@@ -355,6 +360,7 @@ def propagate_video(embedder, x: torch.Tensor | Iterable[torch.Tensor], labels0:
 
 LABELS_DOWN = ("area", "nearest")
 LABELS_UP = ("image", "stride")
+BACKWARD = ("none", "distance", "confidence")    # how frames before a later annotation merge the two directions
 
 def cell_strides_yx(image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> tuple[int | None, int | None]:
     """Per axis (sy, sx): the integer stride s with ceil(n / s) == g (n px on g cells), or None on an axis that has

@@ -10,9 +10,11 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Iterable, Iterator
+from dataclasses import replace
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
 from vidcolor.adapt import NONE, Adaptation, adapt_stream
 from vidcolor.errors import InputError
@@ -86,6 +88,7 @@ class StepTracker:
         self.image_hw: tuple[int, int] | None = None
         self.num_objects = 0
         self.reference_mass: torch.Tensor | None = None                                          # K-1, latest given
+        self.probs: torch.Tensor | None = None        # K h w: the last frame's soft labels (None: given or before any)
 
     def step(self, frame: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
         """The mask ``uint8 H W`` of the next frame ``uint8 H W 3`` RGB: `mask` itself when given (checked: the
@@ -107,19 +110,24 @@ class StepTracker:
             labels = labels_to_grid(mask_to_onehot(mask, self.num_objects), grid_hw,
                                     self.propagator.labels_down)                                    # K h w
             self.state.step(x[0], labels)
+            self.probs = None
             self.reference_mass = labels[1:].sum((1, 2))                                          # K-1
             self.annotated.append(len(self.confidence))
             self.confidence.append(1.0)
             return mask.astype(np.uint8)
-        probs = self.state.step(x[0])                                                              # K h w
+        probs = self.probs = self.state.step(x[0])                                                 # K h w
         if probs is None:                                                                          # no mask yet
             self.confidence.append(float("nan"))
             return np.zeros(self.image_hw, np.uint8)
         t0 = time.perf_counter()
-        out = probs_to_mask(probs, self.image_hw, self.propagator, stride(self.embedder)).numpy().astype(np.uint8)
+        out = self.to_mask(probs)
         self.times["upsample"] = self.times.get("upsample", 0.0) + time.perf_counter() - t0
         self.confidence.append(label_confidence(probs, self.reference_mass))
         return out
+
+    def to_mask(self, probs: torch.Tensor) -> np.ndarray:
+        """Soft labels ``K h w`` of this tracker's grid -> ``uint8 H W`` ids at the frame size (`probs_to_mask`)."""
+        return probs_to_mask(probs, self.image_hw, self.propagator, stride(self.embedder)).numpy().astype(np.uint8)
 
     def suggest_frames(self, k: int = 1) -> list[int]:
         """The k frames seen so far to annotate next (`vidcolor.tasks.annotations.suggest_frames`)."""
@@ -189,8 +197,13 @@ class PointerSegmentTracker:
             times["adapt"] = times.get("adapt", 0.0) + time.perf_counter() - t0
         step = self.tracker(embedder, num_frames, times)
         bar = tqdm(desc="propagate", disable=not self.progress, total=num_frames)
-        for t, frame in enumerate(_chain_first(frame0, frames)):
-            yield frame, step.step(frame, annotations.get(t))
+        pairs = _chain_first(frame0, frames)
+        if self.propagator.backward != "none":
+            pairs = self._both_ways(step, pairs, annotations, embedder, times)
+        else:
+            pairs = ((frame, step.step(frame, annotations.get(t))) for t, frame in enumerate(pairs))
+        for pair in pairs:
+            yield pair
             bar.update()
         bar.close()
         if confidence is not None:
@@ -198,6 +211,45 @@ class PointerSegmentTracker:
         if max(annotations) >= len(step.confidence):
             raise InputError(f"annotations: frame {max(annotations)} is given, the video has "
                              f"{len(step.confidence)} frames")
+
+    def _both_ways(self, step: StepTracker, frames: Iterator[np.ndarray], annotations: dict[int, np.ndarray],
+                   embedder, times: dict[str, float]) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """`stream`'s loop with the propagator's `backward` on: frames after the last annotation as forward only;
+        the frames before an annotation b (back to the annotation a before it, or to frame 0) are held (frames
+        and their forward soft labels) until b is reached, then propagated back from b alone (a fresh tracker,
+        b's mask, the frames in reverse order) and merged (`merge_directions`); the confidence of a merged frame
+        is the merge of the two. Memory: the frames between two annotations; nothing after the last one."""
+        last = max(annotations)
+        held: list[tuple[int, np.ndarray, torch.Tensor | None]] = []                  # (t, frame, forward K h w)
+        for t, frame in enumerate(frames):
+            if t in annotations:
+                out = step.step(frame, annotations[t])
+                if held:
+                    yield from self._merged(step, held, t, frame, annotations[t], embedder, times)
+                    held = []
+                yield frame, out
+            elif t > last:
+                yield frame, step.step(frame)
+            else:
+                step.step(frame)
+                held.append((t, frame, step.probs))
+
+    def _merged(self, step: StepTracker, held: list, b: int, frame_b: np.ndarray, mask_b: np.ndarray, embedder,
+                times: dict[str, float]) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """The held frames (forward labels, the annotation a = held[0][0] - 1 before them or none) merged with the
+        labels propagated back from annotation b."""
+        back = StepTracker(embedder, replace(self.propagator, backward="none"), None, times)
+        back.step(frame_b, mask_b)
+        a = held[0][0] - 1 if held[0][2] is not None else None
+        merged: dict[int, torch.Tensor] = {}
+        for t, frame, forward in reversed(held):
+            back.step(frame)
+            c_back = back.confidence[-1]
+            c_fwd = step.confidence[t] if forward is not None else 0.0
+            merged[t], step.confidence[t] = merge_directions(forward, back.probs, t, a, b, c_fwd, c_back,
+                                                             self.propagator.backward)
+        for t, frame, _ in held:
+            yield frame, step.to_mask(merged[t])
 
     def _adapt(self, frame0: np.ndarray, frames: Iterator[np.ndarray], annotations: dict[int, np.ndarray],
                reread) -> tuple:
@@ -212,6 +264,24 @@ class PointerSegmentTracker:
                                  self.propagator.labels_down)                                         # K h w
         return adapt_stream(self.embedder, self.adaptation, frame0, frames, labels0, self.propagator,
                             self.centroids, reread, self.adapt_progress)
+
+
+def merge_directions(forward: torch.Tensor | None, backward: torch.Tensor, t: int, a: int | None, b: int,
+                     c_forward: float, c_backward: float, rule: str) -> tuple[torch.Tensor, float]:
+    """Frame t's soft labels from the two directions -> (``K h w`` merged, its confidence). forward ``K_f h w``
+    came from annotation a < t (None: t lies before the first annotation: the backward labels alone), backward
+    ``K_b h w`` from annotation b > t; the fewer channels are padded with zeros (an object given first at b).
+    rule "distance": weights (b - t) / (b - a) forward and (t - a) / (b - a) backward (the nearer annotation
+    counts more); "confidence": weights c / (c_forward + c_backward) of the two frames' `label_confidence`
+    (distance's when both are 0). The merged confidence is the same weighted mean of the two."""
+    if forward is None or a is None:
+        return backward, c_backward
+    k = max(forward.shape[0], backward.shape[0])
+    forward, backward = (F.pad(p, (0, 0, 0, 0, 0, k - p.shape[0])) for p in (forward, backward))
+    w_back = (t - a) / (b - a)
+    if rule == "confidence" and c_forward + c_backward > 0:
+        w_back = c_backward / (c_forward + c_backward)
+    return (1.0 - w_back) * forward + w_back * backward, (1.0 - w_back) * c_forward + w_back * c_backward
 
 
 def probs_to_mask(probs: torch.Tensor, image_hw: tuple[int, int], propagator: Propagator,
