@@ -35,7 +35,7 @@ def _run(tmp_path, video, points, *extra):
 
     with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
         cfg = compose("track_points", overrides=[f"video={video}", f"points={points}", f"out={tmp_path / 'out'}",
-                                                 "device=cpu", *extra])
+                                                 "device=cpu", *extra], return_hydra_config=True)   # as a command line
     return run(cfg)
 
 
@@ -65,7 +65,7 @@ def test_shipped_model_points_are_tracks_on_the_frame(tmp_path, clip):
     64x64 toy is a property of the model, reported in the README, not asserted here.)"""
     pts = tmp_path / "pts.csv"
     pts.write_text("name,x,y\ncentre,16,16\nedge,40.5,9\n")
-    xy = _run(tmp_path, clip, pts)
+    xy = _run(tmp_path, clip, pts, "adapt=none")                          # its tracker (adaptation: test_adapt.py)
     assert xy.shape == (8, 2, 2) and np.array_equal(xy[0], [[16, 16], [40.5, 9]])
     data = json.loads((tmp_path / "out" / "points.json").read_text())
     scores = np.array([f["score"] for f in data["frames"]])                            # T J
