@@ -8,3 +8,7 @@ defaults:
   - _self_
 
 temperature: 0.05
+# With masks given on later frames too (corrections, davis.annotations=K): also propagate back from each later one,
+# the two directions merged by distance (chosen on davis-tune, K = 3 uniform frames: J&F 45.4 vs 42.5 by confidence
+# and 38.6 forward only; docs/annotations.md). One annotation on frame 0 is unchanged by it.
+backward: distance
