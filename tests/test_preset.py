@@ -95,8 +95,11 @@ def test_metadata_only_reship_keeps_the_state_dict(tmp_path):
 
 
 def test_the_shipped_model_stores_cpu_track():
+    from vidcolor.presets import compose_adaptation
+
     stored = inference_preset(read_checkpoint(SHIPPED), SHIPPED)
-    assert stored == compose_preset("cpu_track") and stored["propagator"]["temperature"] == 0.05
+    assert stored == compose_preset("cpu_track", [], compose_adaptation("first_mask", ["steps=200"]))
+    assert stored["propagator"]["temperature"] == 0.05 and stored["propagator"]["backward"] == "distance"
 
 
 def test_preset_overrides_need_a_preset_and_an_unknown_preset_is_an_error(tmp_path, capsys):
