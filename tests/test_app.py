@@ -103,11 +103,11 @@ def test_bad_input_is_a_message(handlers, tmp_path):
     with pytest.raises(gr.Error, match="Nothing is painted"):
         handlers.check(video, "paint", {"background": None, "layers": [], "composite": None}, None)
     (upload / "broken.ckpt").write_bytes(b"this is not a checkpoint")
-    args = (video, "annotation", None, None, "checkpoint or export", None, str(upload / "broken.ckpt"),
+    args = (video, "annotation", None, None, {}, "checkpoint or export", None, str(upload / "broken.ckpt"),
             engine.STORED_PRESET, 3, engine.MODEL_ADAPT, request())
     with pytest.raises(gr.Error, match="broken.ckpt"):
         handlers.run(*args, progress=lambda *a, **k: None)
-    too_long = (video, "annotation", None, None, "shipped model", None, None, engine.STORED_PRESET, 0,
+    too_long = (video, "annotation", None, None, {}, "shipped model", None, None, engine.STORED_PRESET, 0,
                 engine.MODEL_ADAPT, request())
     with pytest.raises(gr.Error, match="50 frames to track, more than this app's limit of 40"):
         handlers.config.max_frames = 40
@@ -117,7 +117,7 @@ def test_bad_input_is_a_message(handlers, tmp_path):
 def test_points_as_track_points_writes_them(handlers, davis_root, tmp_path):
     video = opened(handlers)
     points = [(400.0, 200.0), (500.5, 150.25)]
-    status, overlay, strip, _, _, csv_path, _ = handlers.run_points(
+    status, overlay, strip, _, _, csv_path, *_ = handlers.run_points(
         video, points, "identity baseline", None, None, engine.STORED_PRESET, 3, engine.MODEL_ADAPT, request(),
         progress=lambda *a, **k: None)
     assert "Tracked 2 point(s)" in status and Path(overlay).is_file() and Path(strip).is_file()
@@ -297,3 +297,127 @@ def test_settings_are_the_command_line():
                        (engine.Settings(adapt="everything"), "unknown adaptation")):
         with pytest.raises(InputError, match=match):
             bad.overrides()
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# what the page shows belongs to the open video; the mark follows the tab; the Runs tab says what fills it
+# ---------------------------------------------------------------------------------------------------------------
+
+def no_progress(*args, **kwargs):
+    return None
+
+
+def identity_run(h, video, given=None, frames=3, session="test", mark="annotation", editor=None):
+    return h.run(video, mark, editor, None, given or {}, "identity baseline", None, None, engine.STORED_PRESET,
+                 frames, engine.MODEL_ADAPT, request(session), progress=no_progress)
+
+
+def test_opening_another_video_clears_every_panel(handlers, davis_root):
+    gr = handlers.gr
+    from vidcolor.app.page import NO_RUN
+
+    first = handlers.open_listed(SEQ, request())
+    blackswan = first[0]
+    shown = identity_run(handlers, blackswan)
+    assert shown[0].startswith(f"Tracked 3 frames of {SEQ}") and shown[7]["token"] == blackswan["token"]
+    given = {2: ("x.png", "correction, painted")}
+    opened = handlers.open_listed("kite-surf", request())
+    kite = opened[0]
+    assert kite["name"] == "kite-surf" and kite["token"] != blackswan["token"]
+    # the mark (its annotation) and its tab, then: the mask upload, status, overlay, strip, J&F, J plot, download,
+    # mask.png, the mark's preview and its line, the given frames, the last job, the slider, the frame, its line,
+    # the correction editor and upload, the given line, the suggested frames, the timeline: all reset
+    assert opened[4]["value"] == "annotation"
+    assert opened[6].selected == "annotation"                   # the Annotation tab open with it
+    assert opened[7].shape[:2] == tuple(kite["size"])          # kite-surf's annotation, not blackswan's
+    mask_file, *results, preview, preview_line = opened[8:18]
+    assert mask_file is None and preview is None and preview_line == "" and all(not r for r in results), results
+    kept_given, last, slider, frame, frame_line, fix, fix_file, given_line, suggested, timeline = opened[18:]
+    assert kept_given == {} and last is None and slider["value"] == 0 and slider["maximum"] == kite["frames"] - 1
+    assert frame_line == NO_RUN and fix_file is None and suggested["choices"] == [] and timeline is None
+    assert "frames 0 (the first-frame mark)." in given_line
+    # the frame view is kite-surf's, with no mask of blackswan's run on it
+    from vidcolor.app.corrections import frame_at
+
+    view, line, _ = handlers.show_frame(kite, shown[7], given, 1)
+    np.testing.assert_array_equal(view, frame_at(kite["path"], 1))
+    assert line == f"frame 1: {NO_RUN}"
+    # blackswan's job ending after kite-surf was opened: only its status line, no panel of blackswan's
+    late = identity_run(handlers, blackswan)
+    assert "not shown: another video is open now" in late[0]
+    assert all(r == gr.update() for r in late[1:]), late[1:]
+
+
+def test_paint_with_another_mark_is_said_not_ignored(handlers, monkeypatch):
+    from vidcolor.app import page
+
+    said = []
+    monkeypatch.setattr(page.gr, "Warning", lambda message, *a, **k: said.append(message))
+    video = opened(handlers)
+    layer = np.zeros((*video["size"], 4), np.uint8)
+    layer[100:200, 300:400] = (*DAVIS_PALETTE[1], 255)
+    editor = {"background": None, "layers": [layer], "composite": None}
+    identity_run(handlers, video, editor=editor)                 # mark: the annotation; the painting is said
+    assert said and "painting on the first frame is not used" in said[0] and "Paint tab" in said[0]
+    said.clear()
+    status = identity_run(handlers, video, editor=editor, mark="paint")[0]
+    assert not said and status.startswith("Tracked 3 frames")
+    mask = np.asarray(page.corrections.read_mask(Path(status.split("`")[1]) / "masks" / "00000.png"))
+    assert (mask[100:200, 300:400] == 1).all() and mask.sum() == 100 * 100   # the painting was tracked
+
+
+def test_runs_tab_says_what_fills_it(handlers, tmp_path):
+    hint = handlers.runs_hint()
+    assert "No evaluation run yet" in hint and "vidcolor eval 'tasks=[davis]'" in hint and "app.runs=" in hint
+    assert str(tmp_path / "runs") in hint
+    write_run(tmp_path / "runs" / "2026-01-01_10-00-00", "pointer", 0.5)
+    assert handlers.runs_hint().startswith("1 run(s) and sweep(s) found in")
+
+
+# ---------------------------------------------------------------------------------------------------------------
+# corrections: scrub, see the propagated mask, give a later frame's mask, run again as `track annotations=DIR`
+# ---------------------------------------------------------------------------------------------------------------
+
+def test_correction_on_a_later_frame_runs_as_track_annotations(handlers, davis_root, tmp_path):
+    import zipfile
+
+    gr = handlers.gr
+    video = opened(handlers)
+    shown = identity_run(handlers, video, frames=5)
+    last = shown[7]
+    view, line, fix = handlers.show_frame(video, last, {}, 3)
+    assert line.startswith("frame 3: propagated mask of the last run: object 1:")
+    assert view.shape == (*video["size"], 3) and fix["background"] is view
+    with pytest.raises(gr.Error, match="Nothing is painted on frame 3"):
+        handlers.add_correction(video, 3, fix, None, {})
+    with pytest.raises(gr.Error, match="Frame 0 is the first-frame mark"):
+        handlers.add_correction(video, 0, fix, None, {})
+    layer = np.zeros((*video["size"], 4), np.uint8)
+    layer[50:150, 60:260] = (*DAVIS_PALETTE[2], 255)               # a second object, from frame 3 on
+    given, line, *_ = handlers.add_correction(video, 3, {**fix, "layers": [layer]}, None, {})
+    assert list(given) == [3] and "3 (correction, painted)" in line
+    assert "given (correction, painted)" in handlers.show_frame(video, last, given, 3)[1]
+    status, *_rest = again = identity_run(handlers, video, given=given, frames=5)
+    assert "masks given on frames 0, 3" in status
+    out = Path(status.split("`")[1])
+    masks = engine.read_masks(out)
+    expected = np.zeros(video["size"], np.uint8)
+    expected[50:150, 60:260] = 2
+    np.testing.assert_array_equal(masks[3], expected)           # a given frame is output as given
+    np.testing.assert_array_equal(masks[4], expected)           # identity: the nearest earlier given frame
+    with zipfile.ZipFile(again[5]) as z:
+        names = z.namelist()
+        record = z.read("given/given.csv").decode()
+    assert [n for n in names if n.startswith("masks/")] == [f"masks/{t:05d}.png" for t in range(5)]
+    assert {"given/00000.png", "given/00003.png"} <= set(names)          # identity: no confidence.csv
+    assert record == "frame,source\n0,first-frame mark\n3,correction, painted\n"
+    # the command with the job's given/ folder writes the same masks, byte for byte
+    cli_out = tmp_path / "cli"
+    subprocess.run([sys.executable, "-m", "vidcolor.cli.main", "track", f"video={video['path']}",
+                    f"annotations={out.parent / 'given'}", "method=identity", "max_frames=5", f"out={cli_out}"],
+                   check=True, capture_output=True)
+    for t in range(5):
+        assert (out / "masks" / f"{t:05d}.png").read_bytes() == (cli_out / "masks" / f"{t:05d}.png").read_bytes()
+    # removing it: the next run is the first-frame mark's alone
+    given, line = handlers.remove_correction(video, 3, given)
+    assert given == {} and "frames 0 (the first-frame mark)." in line

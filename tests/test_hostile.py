@@ -261,7 +261,7 @@ def test_item9_app_restart_takes_new_job_folders_and_never_a_bare_error(tmp_path
 
     monkeypatch.setattr(engine, "track", broken)
     with pytest.raises(gr.Error) as err:
-        again.run(video, "annotation", None, None, "identity baseline", None, None, engine.STORED_PRESET, 3,
+        again.run(video, "annotation", None, None, {}, "identity baseline", None, None, engine.STORED_PRESET, 3,
                   engine.MODEL_ADAPT, SimpleNamespace(session_hash="s"), progress=lambda *a, **k: None)
     assert err.value.message == "RuntimeError: something deep broke"
 

@@ -171,18 +171,21 @@ class Observed:
             self.progress(t + 1, num_frames)
 
 
-def track(settings: Settings, video, mask, out, progress: Progress = lambda done, total: None) -> Path:
+def track(settings: Settings, video, mask, out, progress: Progress = lambda done, total: None,
+          annotations=None) -> Path:
     """`vidcolor track video=... mask=... out=...` with these settings: out/masks/*.png, overlay.mp4, strip.png,
-    streamed frame by frame."""
+    confidence.csv, streamed frame by frame; annotations (mask None): a folder of masks named by frame index, as
+    `vidcolor track annotations=DIR` takes it."""
     from vidcolor.cli.track import build_tracker
     from vidcolor.tasks import videos
     from vidcolor.io.atomic import check_apart, writable_dir
 
-    overrides = command_line("track", settings, video=video, mask=mask, out=out)
+    given = dict(mask=mask) if annotations is None else dict(annotations=annotations)
+    overrides = command_line("track", settings, video=video, **given, out=out)
     cfg = compose("track", overrides)
     check_apart(cfg.out, {"video": cfg.video, "mask": cfg.mask})
     out = writable_dir(cfg.out)
-    opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames)
+    opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames, cfg.annotations)
     tracker = build_tracker(cfg, overrides)
     videos.track_video(Observed(tracker, progress), opened, out, cfg.max_frames, folder_fps=cfg.folder_fps)
     return out

@@ -1,6 +1,13 @@
-"""The page of `vidcolor app` (Gradio): a Track tab (open a video, mark its first frame, run, look, download) and
-a Runs tab (browse `vidcolor eval` runs and sweeps). Handlers turn input errors into messages in the page
-(`gr.Error`); all library work goes through `vidcolor.app.engine`, all file access through `vidcolor.app.files`.
+"""The page of `vidcolor app` (Gradio): a Track tab (open a video, mark its first frame, run, look, download;
+then scrub to any frame, see its propagated mask, paint or upload a correction there and run again with every
+given frame kept) and a Runs tab (browse `vidcolor eval` runs and sweeps). Handlers turn input errors into messages
+in the page (`gr.Error`); all library work goes through `vidcolor.app.engine`, all file access through
+`vidcolor.app.files`, the given frames of a job through `vidcolor.app.corrections`.
+
+What the page shows belongs to the open video: opening another clears every panel (results, the first-frame mark,
+the corrections), and a job's results are shown only while the video it ran on is still open (`Handlers._current`).
+The mark setting and the mark tabs follow each other, and a painting a job does not use is said, never dropped
+silently.
 """
 
 # Function-local imports: the drawing and image modules only when a handler needs them.
@@ -11,21 +18,27 @@ import html
 import itertools
 import logging
 import shutil
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import gradio as gr
 import numpy as np
 
-from vidcolor.app import engine, files, marks, runs
+from vidcolor.app import corrections, engine, files, marks, runs
 from vidcolor.app.jobs import Cancelled, Runner
 from vidcolor.errors import InputError, VidcolorError
 
 log = logging.getLogger(__name__)
 
 MARKS = ("paint", "mask file", "annotation", "points")
-# what a job handler answers when its job was cancelled: the status line, every other output cleared
-CANCELLED = ("Cancelled.", None, None, "", None, None, None)
+# a job's outputs: status, overlay, strip, J&F, J plot, download, first-frame mask, then the corrections' (the last
+# job, the given frames' line, the suggested frames, the timeline)
+RESULTS = 7
+CORRECTION_OUTPUTS = 4
+# what a job handler answers when its job was cancelled: the status line, every result cleared, the corrections kept
+CANCELLED = ("Cancelled.", None, None, "", None, None, None, *[gr.update()] * CORRECTION_OUTPUTS)
+NO_RUN = "No run yet: Run to see the propagated mask of every frame here."
 
 
 @dataclass
@@ -58,6 +71,7 @@ class Handlers:
         self.config = config
         self.runner = Runner()
         self._jobs = itertools.count(1)
+        self._current: dict[str, str] = {}   # page (session) -> the token of the video it has open
 
     # -- opening a video --------------------------------------------------------------------------------------
     def video_names(self) -> list[str]:
@@ -67,41 +81,62 @@ class Handlers:
         """An upload's path, refused unless it lies in the upload area."""
         return files.inside(path, [self.config.upload])
 
-    def open_listed(self, name):
+    def open_listed(self, name, request: gr.Request = None):
         if not name:
-            return self._nothing()
+            return self._nothing(request)
         try:
             video = files.find_video(self.config.videos, name, self.config.davis_resolution)
-            return self._opened(video)
+            return self._opened(video, request)
         except Exception as err:  # noqa: BLE001 - every failure is one line in the page (user_error)
             raise user_error(err) from err
 
-    def open_upload(self, upload):
+    def open_upload(self, upload, request: gr.Request = None):
         if upload is None:
-            return self._nothing()
+            return self._nothing(request)
         try:
             path = self.uploaded(upload)
-            return self._opened(files.Video(path.name, path))
+            return self._opened(files.Video(path.name, path), request)
         except Exception as err:  # noqa: BLE001 - every failure is one line in the page (user_error)
             raise user_error(err) from err
 
-    def _nothing(self):
-        return None, "Open a video: pick one or upload one.", None, None, gr.update(), []
+    def _nothing(self, request=None):
+        self._current.pop(session(request), None)
+        return (None, "Open a video: pick one or upload one.", None, None, gr.update(), [], gr.update(), None,
+                *self._cleared(None, 1))
 
-    def _opened(self, video: files.Video):
+    def _opened(self, video: files.Video, request=None):
+        """A video opened: its state (with a token of this opening) and every panel of the page refreshed for it:
+        the first frame in the editor and the points image, the mark (its annotation on a DAVIS video, else paint)
+        and its tab, and the results, the first-frame mark's preview, the corrections and the timeline cleared."""
+        from vidcolor.viz.overlay import overlay
+
         frame = engine.first_frame(video.path)                                    # H W 3
         count = engine.probe_frames(video.path)
         state = dict(path=str(video.path), name=video.name, mask=str(video.mask) if video.mask else None,
                      davis_root=str(video.davis_root) if video.davis_root else None, seq=video.seq,
-                     size=frame.shape[:2], frames=count)
+                     size=frame.shape[:2], frames=count, token=uuid.uuid4().hex[:12])
+        self._current[session(request)] = state["token"]
         info = f"**{video.name}**: {count} frames, {frame.shape[1]}x{frame.shape[0]}"
         if video.mask:
             info += "; its first-frame annotation is available (mark: annotation)"
         if video.davis_root:
             info += "; ground truth: J&F is scored after the run"
         editor = {"background": frame, "layers": [], "composite": frame}
-        mark = gr.update(value="annotation" if video.mask else "paint")
-        return state, info, editor, frame, mark, []
+        chosen = "annotation" if video.mask else "paint"
+        annotation = overlay(frame, engine.check_mask(video.mask, video.path)) if video.mask else None
+        return (state, info, editor, frame, gr.update(value=chosen), [], gr.Tabs(selected=chosen), annotation,
+                *self._cleared(frame, count))
+
+    @staticmethod
+    def _cleared(frame, count: int) -> tuple:
+        """What opening a video resets: the mask upload, the job's results, the first-frame mark's preview, the
+        corrections (given frames, the last job, the frame slider at 0, its view, the correction editor and upload,
+        the suggested frames, the timeline)."""
+        fix = {"background": frame, "layers": [], "composite": frame} if frame is not None else None
+        results = (None, "", None, None, "", None, None, None, None, "")   # mask file, 7 results, preview, its line
+        return (*results, {}, None, gr.update(value=0, minimum=0, maximum=max(count - 1, 1)), frame,
+                NO_RUN if frame is not None else "", fix, None, given_line({}, None),
+                gr.update(choices=[], value=None), None)
 
     # -- marking the first frame ------------------------------------------------------------------------------
     def click(self, video, points, evt: gr.SelectData):
@@ -119,10 +154,14 @@ class Handlers:
         return [], engine.first_frame(video["path"]) if video else None, "no points"
 
     def first_mask(self, video, mark, editor, mask_file, folder: Path) -> Path:
-        """The first-frame mask of the chosen mark, checked as `track` checks it, as folder/mask.png."""
+        """The first-frame mask of the chosen mark, checked as `track` checks it, as folder/mask.png. A painting
+        that another mark leaves unused is said (a warning), never dropped silently."""
         if not video:
             raise gr.Error("Open a video first.", print_exception=False)
         dest = folder / "mask.png"
+        if mark != "paint" and marks.layers_to_mask((editor or {}).get("layers") or [], tuple(video["size"])).any():
+            gr.Warning(f"The painting on the first frame is not used: the mark is {mark!r}. Choose the Paint tab "
+                       "(mark: paint) to track the painting.")
         if mark == "annotation":
             if not video["mask"]:
                 raise gr.Error(f"{video['name']} has no first-frame annotation; paint or upload a mask",
@@ -210,36 +249,53 @@ class Handlers:
         except Exception as err:  # noqa: BLE001 - every failure is one line in the page (user_error)
             raise user_error(err) from err
 
-    def run(self, video, mark, editor, mask_file, embedder, model, model_upload, preset, frames, adapt,
+    def run(self, video, mark, editor, mask_file, given, embedder, model, model_upload, preset, frames, adapt,
             request: gr.Request, progress=gr.Progress()):
+        """Track the open video from its first-frame mark and every correction given so far (`given`: frame ->
+        (PNG, source)), as `vidcolor track annotations=<job>/given` tracks them."""
+        given = given or {}
+
         def prepare(settings, folder):
             mask_path = self.first_mask(video, mark, editor, mask_file, folder)
+            annotations = corrections.write_given(folder, mask_path, {t: p for t, (p, _) in given.items()},
+                                                  {t: source for t, (_, source) in given.items()})
             out = folder / "track"
 
             def work(check):
                 def report(done, total):
                     check()
                     progress((done, total), desc="tracking", unit="frames")
-                return engine.track(settings, video["path"], mask_path, out, report)
+                return engine.track(settings, video["path"], None, out, report, annotations=annotations)
 
-            return work, lambda: self._tracked(video, out, mask_path)
+            return work, lambda: self._tracked(video, out, mask_path, annotations, given, request)
 
         return self._job(video, (embedder, model, model_upload, preset, frames, adapt), request, progress, prepare)
 
-    @staticmethod
-    def _tracked(video, out: Path, mask_path: Path) -> tuple:
-        """The Track outputs of a finished job: status, overlay, strip, J&F (a DAVIS video), its plot, masks.zip."""
+    def _tracked(self, video, out: Path, mask_path: Path, annotations: Path, given: dict, request) -> tuple:
+        """The Track outputs of a finished job: status, overlay, strip, J&F (a DAVIS video), its plot, masks.zip
+        (every frame's mask and the frames given), mask.png, then the corrections' (the job, the given frames, the
+        suggested ones, the timeline). Another video opened meanwhile: only the status line says it finished."""
+        count = corrections.tracked_count(out)
+        if self._current.get(session(request), video["token"]) != video["token"]:
+            return (f"The run on {video['name']} finished ({count} frames -> `{out}`); not shown: another video is "
+                    f"open now.", *[gr.update()] * (RESULTS - 1 + CORRECTION_OUTPUTS))
         scores = engine.score(video["davis_root"], video["seq"], out) if video["davis_root"] else None
-        archive = engine.zip_masks(out)
-        count = len(list((out / "masks").glob("*.png")))
-        status = f"Tracked {count} frames of {video['name']} -> `{out}`"
+        archive = corrections.zip_results(out, annotations)
+        frames_given = corrections.read_given(annotations)
+        status = (f"Tracked {count} frames of {video['name']} (masks given on frames "
+                  f"{', '.join(map(str, frames_given))}) -> `{out}`")
         figures = ""
         if scores:
             fig = scores.figures
             figures = (f"J&F {fig['J&F-Mean']:.3f} (J {fig['J-Mean']:.3f}, F {fig['F-Mean']:.3f}) over frames "
                        f"1..{count - 2}")
+        suggested = [t for t in corrections.suggested(out) if t < count]
+        last = dict(token=video["token"], out=str(out), given=str(annotations), frames=count, suggested=suggested)
+        timeline = out / "confidence.png"
         return (status, str(out / "overlay.mp4"), str(out / "strip.png"), figures,
-                str(scores.plot) if scores else None, str(archive), str(mask_path))
+                str(scores.plot) if scores else None, str(archive), str(mask_path),
+                last, given_line(given, last), gr.update(choices=[str(t) for t in suggested], value=None),
+                str(timeline) if timeline.is_file() else None)
 
     def run_points(self, video, points, embedder, model, model_upload, preset, frames, adapt, request: gr.Request,
                    progress=gr.Progress(track_tqdm=True)):
@@ -251,10 +307,101 @@ class Handlers:
             out = folder / "track_points"
             status = f"Tracked {len(points)} point(s) through {video['name']} -> `{out}`"
             return (lambda check: engine.track_points(settings, video["path"], points_path, out),
-                    lambda: (status, str(out / "overlay.mp4"), str(out / "strip.png"), "", None,
-                             str(out / "points.csv"), None))
+                    lambda: self._points_tracked(video, status, out, request))
 
         return self._job(video, (embedder, model, model_upload, preset, frames, adapt), request, progress, prepare)
+
+    def _points_tracked(self, video, status: str, out: Path, request) -> tuple:
+        if self._current.get(session(request), video["token"]) != video["token"]:
+            return (f"The points run on {video['name']} finished (-> `{out}`); not shown: another video is open "
+                    "now.", *[gr.update()] * (RESULTS - 1 + CORRECTION_OUTPUTS))
+        return (status, str(out / "overlay.mp4"), str(out / "strip.png"), "", None, str(out / "points.csv"), None,
+                *[gr.update()] * CORRECTION_OUTPUTS)
+
+    # -- corrections: scrub, see the propagated mask, give a frame's mask -------------------------------------
+    def show_frame(self, video, last, given, t):
+        """Frame t with the mask it has: the given one (a correction), else the last job's propagated mask; its
+        line; the correction editor on that frame."""
+        from vidcolor.viz.overlay import overlay
+
+        if not video:
+            return None, "", None
+        try:
+            t = int(t or 0)
+            frame = corrections.frame_at(video["path"], t)
+        except Exception as err:  # noqa: BLE001 - every failure is one line in the page (user_error)
+            raise user_error(err) from err
+        given = given or {}
+        ours = last if last and last.get("token") == video["token"] else None
+        if t in given:
+            mask = corrections.read_mask(given[t][0])
+            line = f"frame {t}: given ({given[t][1]}): {marks.describe(mask)}"
+        elif ours is None:
+            mask, line = None, f"frame {t}: {NO_RUN}"
+        else:
+            mask = corrections.tracked_mask(ours["out"], t)
+            if mask is None:
+                line = (f"frame {t}: not tracked by the last run ({ours['frames']} frames, 0..{ours['frames'] - 1}); "
+                        "raise Frames to track it")
+            else:
+                kind = "given" if t in corrections.read_given(ours["given"]) else "propagated"
+                line = f"frame {t}: {kind} mask of the last run: {marks.describe(mask)}"
+        if ours and ours["suggested"]:
+            line += f". Fix next: {', '.join(map(str, ours['suggested']))}"
+        view = overlay(frame, mask) if mask is not None else frame
+        return view, line, {"background": view, "layers": [], "composite": view}
+
+    def add_correction(self, video, t, fix_editor, fix_file, given):
+        """The mask painted (or uploaded) on frame t, kept as a given frame for the next runs: frame -> (PNG,
+        source). Written under <work>/corrections/<video token>/."""
+        from vidcolor.viz.overlay import overlay
+
+        try:
+            if not video:
+                raise gr.Error("Open a video first.", print_exception=False)
+            t = int(t or 0)
+            if t == 0:
+                raise gr.Error("Frame 0 is the first-frame mark: set it with 'Mark the first frame' above; "
+                               "corrections are for later frames.", print_exception=False)
+            if t >= video["frames"]:
+                raise gr.Error(f"{video['name']} has {video['frames']} frames (0..{video['frames'] - 1}); frame {t} "
+                               "is not one of them", print_exception=False)
+            size = tuple(video["size"])
+            painted = marks.layers_to_mask((fix_editor or {}).get("layers") or [], size)
+            folder = self.config.work / "corrections" / video["token"]
+            folder.mkdir(parents=True, exist_ok=True)
+            dest = folder / corrections.frame_name(t)
+            if fix_file is not None:
+                if painted.any():
+                    raise gr.Error(f"Frame {t} has both a painting and an uploaded mask; clear one of them.",
+                                   print_exception=False)
+                mask = corrections.read_mask(self.uploaded(fix_file), size)
+                source = "correction, uploaded"
+            elif painted.any():
+                mask, source = painted, "correction, painted"
+            else:
+                raise gr.Error(f"Nothing is painted on frame {t}: paint the whole object(s) as they should be on "
+                               "this frame (the correction replaces its mask), or upload its mask.",
+                               print_exception=False)
+            engine.write_mask(dest, mask)
+            frame = corrections.frame_at(video["path"], t)
+        except Exception as err:  # noqa: BLE001 - every failure is one line in the page (user_error)
+            raise user_error(err) from err
+        given = {**(given or {}), t: (str(dest), source)}
+        view = overlay(frame, mask)
+        return (given, given_line(given, None), view, f"frame {t}: given ({source}): {marks.describe(mask)}. "
+                "Run again to track with it.", None)
+
+    def remove_correction(self, video, t, given):
+        given = dict(given or {})
+        t = int(t or 0)
+        if t not in given:
+            raise gr.Error(f"No correction is given on frame {t}.", print_exception=False)
+        del given[t]
+        return given, given_line(given, None)
+
+    def clear_corrections(self):
+        return {}, given_line({}, None)
 
     def cancel(self, request: gr.Request):
         return "Cancelling..." if self.runner.cancel(request.session_hash) else "No job of this page is running."
@@ -262,6 +409,18 @@ class Handlers:
     # -- the runs tab -----------------------------------------------------------------------------------------
     def run_labels(self) -> list[str]:
         return [r.label for r in runs.find_runs(self.config.runs)]
+
+    def runs_hint(self) -> str:
+        """What fills the Runs tab, and how: said above the list (its command when there is none yet)."""
+        where = ", ".join(f"`{p}`" for p in self.config.runs) or "no folder"
+        found = len(self.run_labels())
+        what = ("the output folders of `vidcolor eval` (a run: its folder with summary.json; a sweep: the folder "
+                "of `vidcolor eval -m ...`)")
+        if found:
+            return f"{found} run(s) and sweep(s) found in {where}: {what}."
+        return (f"No evaluation run yet in {where}. This tab shows {what}. Fill it with "
+                "`vidcolor eval 'tasks=[davis]'` (writes `outputs/eval/<date>_<time>/`), then press Refresh; or "
+                "start the app on the folders that hold your runs: `vidcolor app 'app.runs=[PATH, ...]'`.")
 
     def show_run(self, label):
         from vidcolor.io.images import read_rgb
@@ -283,6 +442,21 @@ class Handlers:
                 sweep if sweep else gr.update(value=[], visible=False))
 
 
+def session(request) -> str:
+    """The page (browser tab) a call comes from; calls without a request (tests, scripts) share one."""
+    return getattr(request, "session_hash", None) or "local"
+
+
+def given_line(given: dict, last: dict | None) -> str:
+    """The frames given for the next run (frame 0: the first-frame mark; then each correction) and the frames
+    the last run suggests fixing next."""
+    parts = ["0 (the first-frame mark)"] + [f"{t} ({source})" for t, (_, source) in sorted((given or {}).items())]
+    line = "Given for the next run: frames " + ", ".join(parts) + "."
+    if last and last.get("suggested"):
+        line += f" Fix next (the tracker's least sure frames): {', '.join(map(str, last['suggested']))}."
+    return line
+
+
 def build(config: AppConfig) -> gr.Blocks:
     """The app's page over `config`."""
     h = Handlers(config)
@@ -291,6 +465,8 @@ def build(config: AppConfig) -> gr.Blocks:
         with gr.Tab("Track"):
             video = gr.State(None)
             points = gr.State([])
+            given = gr.State({})          # frame -> (PNG, source): the corrections of the open video
+            last = gr.State(None)         # the last job shown for the open video (its token, out, given, frames)
             with gr.Row():
                 with gr.Column(scale=1):
                     listed = gr.Dropdown(h.video_names(), value=None, label=f"Video from {config.videos or '-'}",
@@ -298,20 +474,25 @@ def build(config: AppConfig) -> gr.Blocks:
                     upload = gr.File(label="or upload a video", file_types=["video", ".zip"], elem_id="video-upload")
                     info = gr.Markdown("Open a video: pick one or upload one.", elem_id="video-info")
                     mark = gr.Radio(list(MARKS), value="paint", label="Mark the first frame", elem_id="mark")
-                    with gr.Tab("Paint (colour = object id)") as paint_tab:
-                        editor = gr.ImageEditor(
-                            type="numpy", image_mode="RGBA", format="png", sources=(), transforms=(),
-                            layers=False, brush=gr.Brush(colors=marks.brush_colors(), color_mode="fixed",
-                                                         default_size=12),
-                            label="first frame", elem_id="editor")
-                    with gr.Tab("Mask file") as mask_tab:
-                        mask_file = gr.File(label="first-frame mask (PNG of object ids)", file_types=[".png"],
-                                            elem_id="mask-upload")
-                    with gr.Tab("Points (click)") as points_tab:
-                        point_image = gr.Image(type="numpy", interactive=False, label="click keypoints",
-                                               elem_id="points-image")
-                        points_info = gr.Markdown("no points")
-                        clear = gr.Button("Clear points", size="sm")
+                    with gr.Tabs(selected="paint", elem_id="mark-tabs") as mark_tabs:
+                        with gr.Tab("Paint (colour = object id)", id="paint") as paint_tab:
+                            editor = gr.ImageEditor(
+                                type="numpy", image_mode="RGBA", format="png", sources=(), transforms=(),
+                                layers=False, brush=gr.Brush(colors=marks.brush_colors(), color_mode="fixed",
+                                                             default_size=12),
+                                label="first frame", elem_id="editor")
+                        with gr.Tab("Mask file", id="mask file") as mask_tab:
+                            mask_file = gr.File(label="first-frame mask (PNG of object ids)", file_types=[".png"],
+                                                elem_id="mask-upload")
+                        with gr.Tab("Annotation", id="annotation") as annotation_tab:
+                            annotation_view = gr.Image(type="numpy", interactive=False, elem_id="annotation-view",
+                                                       label="the video's first-frame annotation (DAVIS videos "
+                                                             "and videos with <name>.png beside them)")
+                        with gr.Tab("Points (click)", id="points") as points_tab:
+                            point_image = gr.Image(type="numpy", interactive=False, label="click keypoints",
+                                                   elem_id="points-image")
+                            points_info = gr.Markdown("no points")
+                            clear = gr.Button("Clear points", size="sm")
                     with gr.Row():
                         embedder = gr.Dropdown(list(engine.EMBEDDERS), value="shipped model", label="Embedder",
                                                elem_id="embedder")
@@ -337,33 +518,82 @@ def build(config: AppConfig) -> gr.Blocks:
                                      elem_id="strip")
                     figures = gr.Markdown("", elem_id="figures")
                     j_plot = gr.Image(type="filepath", label="J over time", interactive=False, elem_id="j-plot")
-                    download = gr.File(label="download (masks.zip / points.csv)", interactive=False,
+                    download = gr.File(label="download: masks.zip (masks/ of every frame, given/ the frames given "
+                                             "and given.csv, confidence.csv) / points.csv", interactive=False,
                                        elem_id="download")
                     mark_preview = gr.Image(type="numpy", label="first-frame mark", interactive=False,
                                             elem_id="mark-preview")
                     mask_out = gr.File(label="first-frame mask (mask.png)", interactive=False, elem_id="mask-out")
                     mark_info = gr.Markdown("", elem_id="mark-info")
-        for tab, chosen in ((paint_tab, "paint"), (mask_tab, "mask file"), (points_tab, "points")):
+            gr.Markdown("### Correct a frame where the mask drifts: scrub to it, paint (or upload) its mask, run "
+                        "again; every given frame stays a reference for the frames after it")
+            with gr.Row():
+                with gr.Column(scale=1):
+                    with gr.Row():
+                        slider = gr.Slider(0, 1, value=0, step=1, label="Frame", elem_id="frame-slider", scale=3)
+                        suggested = gr.Dropdown([], value=None, label="Fix next (suggested)", elem_id="suggested",
+                                                scale=1)
+                    frame_info = gr.Markdown("", elem_id="frame-info")
+                    frame_view = gr.Image(type="numpy", interactive=False, label="the frame with its mask",
+                                          elem_id="frame-view")
+                    timeline = gr.Image(type="filepath", interactive=False, elem_id="timeline",
+                                        label="timeline: confidence per frame (green: given, red dashed: suggested)")
+                with gr.Column(scale=1):
+                    with gr.Tabs():
+                        with gr.Tab("Paint the correction"):
+                            fix_editor = gr.ImageEditor(
+                                type="numpy", image_mode="RGBA", format="png", sources=(), transforms=(),
+                                layers=False, brush=gr.Brush(colors=marks.brush_colors(), color_mode="fixed",
+                                                             default_size=12),
+                                label="this frame: paint the whole object(s) as they should be", elem_id="fix-editor")
+                        with gr.Tab("Upload the correction"):
+                            fix_file = gr.File(label="this frame's mask (PNG of object ids)", file_types=[".png"],
+                                               elem_id="fix-upload")
+                    with gr.Row():
+                        add_btn = gr.Button("Give this frame's mask", elem_id="add-fix")
+                        remove_btn = gr.Button("Remove it", elem_id="remove-fix")
+                        clear_fix_btn = gr.Button("Clear corrections", elem_id="clear-fix")
+                    given_info = gr.Markdown(given_line({}, None), elem_id="given-info")
+                    rerun_btn = gr.Button("Run again with the corrections", variant="primary", elem_id="rerun")
+        for tab, chosen in ((paint_tab, "paint"), (mask_tab, "mask file"), (annotation_tab, "annotation"),
+                            (points_tab, "points")):
             tab.select(lambda chosen=chosen: chosen, None, mark)
-        opened = [video, info, editor, point_image, mark, points]
+        mark.input(lambda chosen: gr.Tabs(selected=chosen), mark, mark_tabs)     # the tab follows the setting
+        opened = [video, info, editor, point_image, mark, points, mark_tabs, annotation_view, mask_file,
+                  status, overlay, strip, figures, j_plot, download, mask_out, mark_preview, mark_info,
+                  given, last, slider, frame_view, frame_info, fix_editor, fix_file, given_info, suggested, timeline]
         listed.change(h.open_listed, listed, opened)
         upload.upload(h.open_upload, upload, opened)
         point_image.select(h.click, [video, points], [points, point_image, points_info])
         clear.click(h.clear_points, video, [points, point_image, points_info])
         check_btn.click(h.check, [video, mark, editor, mask_file], [mark_preview, mask_out, mark_info])
         choice = [embedder, model, model_upload, preset, frames, adapt]
-        results = [status, overlay, strip, figures, j_plot, download, mask_out]
-        run_evt = run_btn.click(h.run, [video, mark, editor, mask_file, *choice], results,
+        results = [status, overlay, strip, figures, j_plot, download, mask_out, last, given_info, suggested, timeline]
+        shown = [frame_view, frame_info, fix_editor]
+        run_evt = run_btn.click(h.run, [video, mark, editor, mask_file, given, *choice], results,
                                 concurrency_limit=1, concurrency_id="track")
+        rerun_evt = rerun_btn.click(h.run, [video, mark, editor, mask_file, given, *choice], results,
+                                    concurrency_limit=1, concurrency_id="track")
+        for evt in (run_evt, rerun_evt):
+            evt.success(h.show_frame, [video, last, given, slider], shown)
         points_evt = run_points_btn.click(h.run_points, [video, points, *choice], results,
                                           concurrency_limit=1, concurrency_id="track")
-        cancel_btn.click(h.cancel, None, status, cancels=[run_evt, points_evt])
+        cancel_btn.click(h.cancel, None, status, cancels=[run_evt, rerun_evt, points_evt])
+        slider.change(h.show_frame, [video, last, given, slider], shown, trigger_mode="always_last")
+        suggested.input(lambda t: int(t) if t not in (None, "") else gr.update(), suggested, slider)
+        add_btn.click(h.add_correction, [video, slider, fix_editor, fix_file, given],
+                      [given, given_info, frame_view, frame_info, fix_file])
+        remove_btn.click(h.remove_correction, [video, slider, given], [given, given_info]).success(
+            h.show_frame, [video, last, given, slider], shown)
+        clear_fix_btn.click(h.clear_corrections, None, [given, given_info]).success(
+            h.show_frame, [video, last, given, slider], shown)
 
         with gr.Tab("Runs"):
+            runs_hint = gr.Markdown(h.runs_hint(), elem_id="runs-hint")
             with gr.Row():
                 run_list = gr.Dropdown(h.run_labels(), value=None, label="Evaluation run or sweep",
                                        elem_id="run-list", scale=4)
-                refresh = gr.Button("Refresh", size="sm", scale=1)
+                refresh = gr.Button("Refresh", size="sm", scale=1, elem_id="runs-refresh")
             headline = gr.Dataframe(headers=["task", "figure", "value"], label="headline", interactive=False)
             sweep = gr.Dataframe(label="sweep table", interactive=False, visible=False)
             sequences = gr.Dataframe(headers=["sequence", "objects", "J", "F", "J&F"], label="per sequence",
@@ -373,7 +603,8 @@ def build(config: AppConfig) -> gr.Blocks:
                 run_attr = gr.Image(type="numpy", label="J per attribute", interactive=False)
             gallery = gr.Gallery(label="overlays (first, middle, last frame)", columns=2)
         run_list.change(h.show_run, run_list, [headline, sequences, gallery, run_j, run_attr, sweep])
-        refresh.click(lambda: gr.update(choices=h.run_labels()), None, run_list)
+        refresh.click(lambda: (gr.update(choices=h.run_labels()), h.runs_hint()), None, [run_list, runs_hint])
+        page.load(lambda: (gr.update(choices=h.run_labels()), h.runs_hint()), None, [run_list, runs_hint])
     page.queue(default_concurrency_limit=4)
     page.handlers = h
     return page
