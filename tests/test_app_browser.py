@@ -110,36 +110,44 @@ def test_browser_track_matches_command(server, browser, davis_root, tmp_path):
     expected = sorted((cli_out / "masks").glob("*.png"))
     assert len(expected) == FRAMES
     with zipfile.ZipFile(archive) as z:
-        got = {Path(n).name: z.read(n) for n in z.namelist()}
+        got = {Path(n).name: z.read(n) for n in z.namelist() if n.startswith("masks/")}
+        assert z.read("given/given.csv") == b"frame,source\n0,first-frame mark\n"
     assert sorted(got) == [p.name for p in expected]
     for png in expected:
         assert got[png.name] == png.read_bytes(), f"{png.name} differs from vidcolor track's"
 
 
-def test_browser_brush_rectangle(server, browser):
+def paint_rectangle(driver, editor, x0, x1, y0, y1, width=854, height=480):
+    """Fill the image rectangle x0..x1, y0..y1 (pixels) with the brush's first colour (object 1) on the image
+    editor `editor` (a CSS selector)."""
     from selenium.webdriver.common.action_chains import ActionChains
     from selenium.webdriver.common.by import By
 
-    open_page(browser, server)
-    tab(browser, "Paint (colour = object id)")
-    canvas = wait_for(lambda: browser.find_elements(By.CSS_SELECTOR, "#editor canvas")[-1], what="the canvas")
-    zoom = wait_for(lambda: re.search(r"(\d+)%", by_css(browser, "#editor").text), what="the zoom")
+    box = by_css(driver, editor)
+    driver.execute_script("arguments[0].scrollIntoView({block: 'center'})", box)
+    canvas = wait_for(lambda: driver.find_elements(By.CSS_SELECTOR, f"{editor} canvas")[-1], what="the canvas")
+    zoom = wait_for(lambda: re.search(r"(\d+)%", by_css(driver, editor).text), what="the zoom")
     scale = int(zoom.group(1)) / 100
-    width, height = 854, 480
     rect = canvas.rect
     left, top = (rect["width"] - width * scale) / 2, (rect["height"] - height * scale) / 2
 
     def at(x, y):  # image pixel -> offset from the canvas centre, in CSS pixels
         return int(left + x * scale - rect["width"] / 2), int(top + y * scale - rect["height"] / 2)
 
-    x0, x1, y0, y1 = 300, 520, 160, 300  # the rectangle, image pixels
-    strokes = ActionChains(browser, duration=0)
+    strokes = ActionChains(driver, duration=0)
     for y in range(y0 + 10, y1 - 9, 15):  # brush radius 12: rows 15 px apart fill it
         strokes.move_to_element_with_offset(canvas, *at(x0 + 10, y)).click_and_hold()
         strokes.move_to_element_with_offset(canvas, *at((x0 + x1) // 2, y))
         strokes.move_to_element_with_offset(canvas, *at(x1 - 10, y)).release()
     strokes.perform()
-    choose_mark(browser, "paint")  # blackswan opens on its annotation
+
+
+def test_browser_brush_rectangle(server, browser):
+    open_page(browser, server)
+    tab(browser, "Paint (colour = object id)")
+    x0, x1, y0, y1 = 300, 520, 160, 300  # the rectangle, image pixels
+    paint_rectangle(browser, "#editor", x0, x1, y0, y1)
+    assert by_css(browser, "#mark input[value='paint']").is_selected()   # the Paint tab set the mark
     by_css(browser, "#check").click()
     info = wait_for(lambda: re.search(r"object 1: (\d+) px in x (\d+)\.\.(\d+), y (\d+)\.\.(\d+)",
                                       by_css(browser, "#mark-info").text), what="the mark's description")
@@ -149,3 +157,107 @@ def test_browser_brush_rectangle(server, browser):
     area = (x1 - x0 + 1) * (y1 - y0 + 1)
     assert 0.85 * area <= pixels <= 1.1 * area, info.group(0)
     assert "object 2" not in by_css(browser, "#mark-info").text
+
+
+def selected_tab(driver) -> str:
+    from selenium.webdriver.common.by import By
+
+    return next(b.text.strip() for b in by_css(driver, "#mark-tabs").find_elements(
+        By.CSS_SELECTOR, "button[role=tab]") if b.get_attribute("aria-selected") == "true")
+
+
+def test_browser_mark_follows_tab_and_video_change_clears(server, browser, davis_root):
+    """A DAVIS video opens on its annotation with the Annotation tab shown; the Paint tab sets the mark to paint
+    (the painting is what runs); another video clears the mask upload and every result."""
+    open_page(browser, server)
+    assert by_css(browser, "#mark input[value='annotation']").is_selected()
+    wait_for(lambda: selected_tab(browser) == "Annotation", what="the Annotation tab")
+    tab(browser, "Paint (colour = object id)")
+    wait_for(lambda: by_css(browser, "#mark input[value='paint']").is_selected(), what="mark: paint")
+    choose_mark(browser, "mask file")                                   # the setting moves the tab too
+    wait_for(lambda: selected_tab(browser) == "Mask file", what="the Mask file tab")
+    by_css(browser, "#mask-upload input[type=file]").send_keys(
+        str(davis_root / "Annotations" / "480p" / SEQ / "00000.png"))
+    wait_for(lambda: browser.find_elements("css selector", "#mask-upload td.filename"), what="the mask upload")
+    set_frames(browser, 3)
+    by_css(browser, "#run").click()
+    wait_for(lambda: f"Tracked 3 frames of {SEQ}" in by_css(browser, "#status").text, timeout_sec=240,
+             what="the run")
+    open_page(browser, server, "kite-surf")
+    wait_for(lambda: by_css(browser, "#status").text.strip() == "", what="the status cleared")
+    assert not browser.find_elements("css selector", "#mask-upload td.filename"), "blackswan's mask still there"
+    assert not browser.find_elements("css selector", "#download a"), "blackswan's masks.zip still offered"
+    assert not browser.find_elements("css selector", "#overlay video"), "blackswan's overlay still shown"
+    assert by_css(browser, "#mark input[value='annotation']").is_selected()
+    assert selected_tab(browser) == "Annotation"
+
+
+def test_browser_runs_tab_says_what_fills_it(server, browser):
+    browser.get(server.url)
+    tab(browser, "Runs")
+    hint = wait_for(lambda: by_css(browser, "#runs-hint").text, what="the Runs tab's hint")
+    assert "vidcolor eval" in hint and "app.runs=" in hint, hint
+
+
+def set_slider(driver, elem_id, value):
+    from selenium.webdriver.common.keys import Keys
+
+    box = by_css(driver, f"#{elem_id} input[type=number]")
+    driver.execute_script("arguments[0].scrollIntoView({block: 'center'})", box)
+    box.clear()
+    box.send_keys(str(value), Keys.TAB)
+
+
+def test_browser_correction_matches_command(server, browser, davis_root, tmp_path):
+    """The issue's test: run blackswan from its annotation, scrub to a later frame, paint a correction there
+    (object 1 as a rectangle), run again, download masks.zip: its masks are those of `vidcolor track
+    annotations=DIR` with the same given frames (the zip's given/: the first-frame mark and the painting), byte
+    for byte; the painted frame is output as painted."""
+    frames, fixed = 4, 2
+    open_page(browser, server)
+    set_frames(browser, frames)
+    by_css(browser, "#run").click()
+    wait_for(lambda: f"Tracked {frames} frames of {SEQ}" in by_css(browser, "#status").text, timeout_sec=240,
+             what="the first run")
+    wait_for(lambda: by_css(browser, "#suggested input"), what="the suggested frames")
+    set_slider(browser, "frame-slider", fixed)
+    wait_for(lambda: by_css(browser, "#frame-info").text.startswith(f"frame {fixed}: propagated mask"),
+             what="the propagated mask of the frame", detail=lambda: by_css(browser, "#frame-info").text)
+    assert "Fix next:" in by_css(browser, "#frame-info").text
+    assert by_css(browser, "#timeline img").get_attribute("src")            # confidence.png: the timeline
+    x0, x1, y0, y1 = 380, 560, 140, 300
+    paint_rectangle(browser, "#fix-editor", x0, x1, y0, y1)
+    by_css(browser, "#add-fix").click()
+    wait_for(lambda: f"{fixed} (correction, painted)" in by_css(browser, "#given-info").text,
+             what="the correction given", detail=lambda: by_css(browser, "#given-info").text)
+    by_css(browser, "#rerun").click()
+    wait_for(lambda: f"masks given on frames 0, {fixed})" in by_css(browser, "#status").text, timeout_sec=240,
+             what="the second run", detail=lambda: by_css(browser, "#status").text)
+    shot = tmp_path / "app_corrections.png"
+    browser.execute_script("window.scrollTo(0, document.body.scrollHeight * 0.45)")
+    browser.save_screenshot(str(shot))
+    if os.environ.get("VIDCOLOR_APP_CORRECTIONS_SCREENSHOT"):
+        shutil.copyfile(shot, os.environ["VIDCOLOR_APP_CORRECTIONS_SCREENSHOT"])
+    link = wait_for(lambda: by_css(browser, "#download a[href*='masks.zip']"), what="the masks.zip link")
+    browser.execute_script("arguments[0].click()", link)
+    archive = wait_download(browser.downloads, "masks.zip")
+
+    given = tmp_path / "given"
+    with zipfile.ZipFile(archive) as z:
+        z.extractall(tmp_path / "zip")
+    shutil.copytree(tmp_path / "zip" / "given", given)
+    assert (given / "given.csv").read_text() == f"frame,source\n0,first-frame mark\n{fixed},correction, painted\n"
+    from vidcolor.io.images import read_label_png
+
+    painted = read_label_png(given / f"{fixed:05d}.png")
+    ys, xs = (painted == 1).nonzero()
+    assert abs(xs.min() - x0) <= 6 and abs(xs.max() - x1) <= 6 and abs(ys.min() - y0) <= 6 and abs(ys.max() - y1) <= 6
+    assert (read_label_png(tmp_path / "zip" / "masks" / f"{fixed:05d}.png") == painted).all()  # output as given
+    cli_out = tmp_path / "cli"
+    subprocess.run([sys.executable, "-m", "vidcolor.cli.main", "track", f"video={davis_root}/JPEGImages/480p/{SEQ}",
+                    f"annotations={given}", f"max_frames={frames}", f"out={cli_out}"], check=True, capture_output=True)
+    expected = sorted((cli_out / "masks").glob("*.png"))
+    got = sorted((tmp_path / "zip" / "masks").glob("*.png"))
+    assert [p.name for p in got] == [p.name for p in expected] and len(expected) == frames
+    for mine, theirs in zip(got, expected):
+        assert mine.read_bytes() == theirs.read_bytes(), f"{mine.name} differs from vidcolor track's"
