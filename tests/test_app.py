@@ -387,9 +387,12 @@ def test_correction_on_a_later_frame_runs_as_track_annotations(handlers, davis_r
     last = shown[7]
     view, line, fix = handlers.show_frame(video, last, {}, 3)
     assert line.startswith("frame 3: propagated mask of the last run: object 1:")
-    assert view.shape == (*video["size"], 3) and fix["background"] is view
+    assert view.shape == (*video["size"], 3)
+    assert len(fix["layers"]) == 1                                  # the editor starts from the frame's mask
+    np.testing.assert_array_equal(marks.layers_to_mask(fix["layers"], video["size"]),
+                                  engine.read_masks(last["out"])[3])
     with pytest.raises(gr.Error, match="Nothing is painted on frame 3"):
-        handlers.add_correction(video, 3, fix, None, {})
+        handlers.add_correction(video, 3, {**fix, "layers": []}, None, {})
     with pytest.raises(gr.Error, match="Frame 0 is the first-frame mark"):
         handlers.add_correction(video, 0, fix, None, {})
     layer = np.zeros((*video["size"], 4), np.uint8)

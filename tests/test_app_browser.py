@@ -14,6 +14,7 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 import zipfile
 from pathlib import Path
 
@@ -199,6 +200,24 @@ def test_browser_runs_tab_says_what_fills_it(server, browser):
     assert "vidcolor eval" in hint and "app.runs=" in hint, hint
 
 
+def settled(driver, css, quiet_sec=1.5, timeout_sec=90):
+    """Wait until the image editor `css` shows its image (its zoom) and no pending update (Gradio's "processing"
+    mark or its timer, "10.6s") for quiet_sec: strokes made while it loads its value are lost."""
+    end, give_up = None, time.perf_counter() + timeout_sec
+    while time.perf_counter() < give_up:
+        text = by_css(driver, css).text
+        busy = not re.search(r"\d+%", text) or bool(re.search(r"processing|\d\.\ds\b", text))
+        now = time.perf_counter()
+        if busy:
+            end = None
+        elif end is None:
+            end = now + quiet_sec
+        elif now >= end:
+            return
+        time.sleep(0.2)
+    raise AssertionError(f"{css} still busy after {timeout_sec} s: {by_css(driver, css).text!r}")
+
+
 def set_slider(driver, elem_id, value):
     from selenium.webdriver.common.keys import Keys
 
@@ -219,6 +238,7 @@ def test_browser_correction_matches_command(server, browser, davis_root, tmp_pat
     by_css(browser, "#run").click()
     wait_for(lambda: f"Tracked {frames} frames of {SEQ}" in by_css(browser, "#status").text, timeout_sec=240,
              what="the first run")
+    first_run = Path(re.search(r"->\s*(\S+)", by_css(browser, "#status").text).group(1).strip("`"))
     wait_for(lambda: by_css(browser, "#suggested input"), what="the suggested frames")
     set_slider(browser, "frame-slider", fixed)
     wait_for(lambda: by_css(browser, "#frame-info").text.startswith(f"frame {fixed}: propagated mask"),
@@ -226,6 +246,7 @@ def test_browser_correction_matches_command(server, browser, davis_root, tmp_pat
     assert "Fix next:" in by_css(browser, "#frame-info").text
     assert by_css(browser, "#timeline img").get_attribute("src")            # confidence.png: the timeline
     x0, x1, y0, y1 = 380, 560, 140, 300
+    settled(browser, "#fix-editor")          # the editor holds the frame and its mask: strokes before are lost
     paint_rectangle(browser, "#fix-editor", x0, x1, y0, y1)
     by_css(browser, "#add-fix").click()
     wait_for(lambda: f"{fixed} (correction, painted)" in by_css(browser, "#given-info").text,
@@ -250,8 +271,11 @@ def test_browser_correction_matches_command(server, browser, davis_root, tmp_pat
     from vidcolor.io.images import read_label_png
 
     painted = read_label_png(given / f"{fixed:05d}.png")
-    ys, xs = (painted == 1).nonzero()
-    assert abs(xs.min() - x0) <= 6 and abs(xs.max() - x1) <= 6 and abs(ys.min() - y0) <= 6 and abs(ys.max() - y1) <= 6
+    assert (painted[y0 + 12: y1 - 12, x0 + 12: x1 - 12] == 1).all()       # the rectangle, painted
+    propagated = read_label_png(first_run / "masks" / f"{fixed:05d}.png")
+    kept = propagated.astype(bool)
+    kept[y0 - 12: y1 + 12, x0 - 12: x1 + 12] = False
+    assert kept.any() and (painted[kept] == propagated[kept]).all()       # the editor started from the mask
     assert (read_label_png(tmp_path / "zip" / "masks" / f"{fixed:05d}.png") == painted).all()  # output as given
     cli_out = tmp_path / "cli"
     subprocess.run([sys.executable, "-m", "vidcolor.cli.main", "track", f"video={davis_root}/JPEGImages/480p/{SEQ}",

@@ -41,6 +41,16 @@ def layers_to_mask(layers, size_hw: tuple[int, int], n: int = NUM_BRUSH_IDS) -> 
     return mask
 
 
+def mask_to_layer(mask: np.ndarray, alpha: int = 160) -> np.ndarray:
+    """Object ids ``uint8 H W`` -> an RGBA paint layer ``H W 4`` in the brush's colours (`layers_to_mask` reads it
+    back as the same ids, for ids 1..NUM_BRUSH_IDS): a mask to edit in the editor, half see-through."""
+    layer = np.zeros((*mask.shape, 4), np.uint8)
+    shown = (mask > 0) & (mask <= NUM_BRUSH_IDS)
+    layer[shown, :3] = DAVIS_PALETTE[mask[shown]]
+    layer[shown, 3] = alpha
+    return layer
+
+
 def describe(mask: np.ndarray) -> str:
     """One line: the objects of a mask, their pixels and boxes (x0..x1, y0..y1)."""
     parts = []

@@ -349,7 +349,9 @@ class Handlers:
         if ours and ours["suggested"]:
             line += f". Fix next: {', '.join(map(str, ours['suggested']))}"
         view = overlay(frame, mask) if mask is not None else frame
-        return view, line, {"background": view, "layers": [], "composite": view}
+        # the correction editor starts from the frame's mask, to be edited (brush, eraser) rather than repainted
+        layers = [marks.mask_to_layer(mask)] if mask is not None and mask.any() else []
+        return view, line, {"background": frame, "layers": layers, "composite": view}
 
     def add_correction(self, video, t, fix_editor, fix_file, given):
         """The mask painted (or uploaded) on frame t, kept as a given frame for the next runs: frame -> (PNG,
@@ -545,12 +547,13 @@ def build(config: AppConfig) -> gr.Blocks:
                                 type="numpy", image_mode="RGBA", format="png", sources=(), transforms=(),
                                 layers=False, brush=gr.Brush(colors=marks.brush_colors(), color_mode="fixed",
                                                              default_size=12),
-                                label="this frame: paint the whole object(s) as they should be", elem_id="fix-editor")
+                                label="this frame with its mask: paint / erase it until it is right",
+                                elem_id="fix-editor")
                         with gr.Tab("Upload the correction"):
                             fix_file = gr.File(label="this frame's mask (PNG of object ids)", file_types=[".png"],
                                                elem_id="fix-upload")
                     with gr.Row():
-                        add_btn = gr.Button("Give this frame's mask", elem_id="add-fix")
+                        add_btn = gr.Button("Give this frame's mask as painted", elem_id="add-fix")
                         remove_btn = gr.Button("Remove it", elem_id="remove-fix")
                         clear_fix_btn = gr.Button("Clear corrections", elem_id="clear-fix")
                     given_info = gr.Markdown(given_line({}, None), elem_id="given-info")
