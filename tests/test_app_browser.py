@@ -246,7 +246,7 @@ def test_browser_correction_matches_command(server, browser, davis_root, tmp_pat
     assert "Fix next:" in by_css(browser, "#frame-info").text
     assert by_css(browser, "#timeline img").get_attribute("src")            # confidence.png: the timeline
     x0, x1, y0, y1 = 380, 560, 140, 300
-    settled(browser, "#fix-editor")          # the editor holds the frame and its mask: strokes before are lost
+    settled(browser, "#fix-editor", timeout_sec=240)   # the editor holds the frame and its mask: strokes before are lost
     paint_rectangle(browser, "#fix-editor", x0, x1, y0, y1)
     by_css(browser, "#add-fix").click()
     wait_for(lambda: f"{fixed} (correction, painted)" in by_css(browser, "#given-info").text,
@@ -254,10 +254,11 @@ def test_browser_correction_matches_command(server, browser, davis_root, tmp_pat
     by_css(browser, "#rerun").click()
     wait_for(lambda: f"masks given on frames 0, {fixed})" in by_css(browser, "#status").text, timeout_sec=240,
              what="the second run", detail=lambda: by_css(browser, "#status").text)
-    shot = tmp_path / "app_corrections.png"
-    browser.execute_script("window.scrollTo(0, document.body.scrollHeight * 0.45)")
-    browser.save_screenshot(str(shot))
-    if os.environ.get("VIDCOLOR_APP_CORRECTIONS_SCREENSHOT"):
+    if os.environ.get("VIDCOLOR_APP_CORRECTIONS_SCREENSHOT"):  # docs/images/app_corrections.jpg, cropped
+        shot = tmp_path / "app_corrections.png"
+        settled(browser, "#fix-editor", timeout_sec=300)
+        browser.execute_script("arguments[0].scrollIntoView({block: 'start'})", by_css(browser, "#frame-slider"))
+        browser.save_screenshot(str(shot))
         shutil.copyfile(shot, os.environ["VIDCOLOR_APP_CORRECTIONS_SCREENSHOT"])
     link = wait_for(lambda: by_css(browser, "#download a[href*='masks.zip']"), what="the masks.zip link")
     browser.execute_script("arguments[0].click()", link)
