@@ -246,6 +246,22 @@ def test_brush_layers_to_mask():
         marks.layers_to_mask([layer], (40, 61))
 
 
+def test_correction_edits_the_shown_mask():
+    base = np.zeros((20, 30), np.uint8)
+    base[2:10, 2:10] = 1
+    layer = np.zeros((20, 30, 4), np.uint8)
+    layer[5:8, 5:8] = (0, 0, 0, 255)                                 # black: taken off the mask
+    layer[12:15, 20:25] = (*DAVIS_PALETTE[3], 200)                 # a new object 3
+    layer[0:2, 0:2] = (*DAVIS_PALETTE[2], 60)                      # faint: not painted
+    expected = base.copy()
+    expected[5:8, 5:8] = 0
+    expected[12:15, 20:25] = 3
+    np.testing.assert_array_equal(marks.layers_to_edit([layer], base), expected)
+    assert marks.is_painted([layer]) and not marks.is_painted([np.zeros((20, 30, 4), np.uint8)]) and \
+        not marks.is_painted(None)
+    assert marks.edit_colors()[-1] == "rgb(0, 0, 0)" and marks.edit_colors()[:-1] == marks.brush_colors()
+
+
 def write_run(folder: Path, name: str, j: float, overrides=()):
     (folder / "davis" / "overlays").mkdir(parents=True)
     (folder / "summary.json").write_text(json.dumps({"name": name, "tasks": {"davis": {"J&F-Mean": j}}}))
@@ -378,8 +394,10 @@ def test_runs_tab_says_what_fills_it(handlers, tmp_path):
 # corrections: scrub, see the propagated mask, give a later frame's mask, run again as `track annotations=DIR`
 # ---------------------------------------------------------------------------------------------------------------
 
-def test_correction_on_a_later_frame_runs_as_track_annotations(handlers, davis_root, tmp_path):
+def test_correction_on_a_later_frame_runs_as_track_annotations(handlers, davis_root, tmp_path, monkeypatch):
     import zipfile
+
+    from vidcolor.app import page
 
     gr = handlers.gr
     video = opened(handlers)
@@ -388,24 +406,31 @@ def test_correction_on_a_later_frame_runs_as_track_annotations(handlers, davis_r
     view, line, fix = handlers.show_frame(video, last, {}, 3)
     assert line.startswith("frame 3: propagated mask of the last run: object 1:")
     assert view.shape == (*video["size"], 3)
-    assert len(fix["layers"]) == 1                                  # the editor starts from the frame's mask
-    np.testing.assert_array_equal(marks.layers_to_mask(fix["layers"], video["size"]),
-                                  engine.read_masks(last["out"])[3])
     with pytest.raises(gr.Error, match="Nothing is painted on frame 3"):
-        handlers.add_correction(video, 3, {**fix, "layers": []}, None, {})
+        handlers.add_correction(video, 3, fix, None, {}, last)
     with pytest.raises(gr.Error, match="Frame 0 is the first-frame mark"):
-        handlers.add_correction(video, 0, fix, None, {})
+        handlers.add_correction(video, 0, fix, None, {}, last)
     layer = np.zeros((*video["size"], 4), np.uint8)
     layer[50:150, 60:260] = (*DAVIS_PALETTE[2], 255)               # a second object, from frame 3 on
-    given, line, *_ = handlers.add_correction(video, 3, {**fix, "layers": [layer]}, None, {})
+    layer[300:340, 200:240] = (0, 0, 0, 255)                       # black: background
+    said = []
+    monkeypatch.setattr(page.gr, "Warning", lambda message, *a, **k: said.append(message))
+    handlers.unsaved_correction(video, 3, fix)                     # the editor as it opened: nothing to say
+    handlers.unsaved_correction(video, 3, {**fix, "layers": [layer]})
+    assert len(said) == 1 and "painting on frame 3 is not given" in said[0]
+    given, line, *_, fresh = handlers.add_correction(video, 3, {**fix, "layers": [layer]}, None, {}, last)
+    handlers.unsaved_correction(video, 3, fresh)                   # given: the editor opens clean again
+    assert len(said) == 1 and fresh["layers"] == []
     assert list(given) == [3] and "3 (correction, painted)" in line
     assert "given (correction, painted)" in handlers.show_frame(video, last, given, 3)[1]
     status, *_rest = again = identity_run(handlers, video, given=given, frames=5)
     assert "masks given on frames 0, 3" in status
     out = Path(status.split("`")[1])
     masks = engine.read_masks(out)
-    expected = np.zeros(video["size"], np.uint8)
+    expected = engine.read_masks(last["out"])[3]                  # the shown (propagated) mask, edited
     expected[50:150, 60:260] = 2
+    expected[300:340, 200:240] = 0
+    assert expected[300:340, 200:240].size and engine.read_masks(last["out"])[3][300:340, 200:240].any()
     np.testing.assert_array_equal(masks[3], expected)           # a given frame is output as given
     np.testing.assert_array_equal(masks[4], expected)           # identity: the nearest earlier given frame
     with zipfile.ZipFile(again[5]) as z:

@@ -229,7 +229,7 @@ def set_slider(driver, elem_id, value):
 
 def test_browser_correction_matches_command(server, browser, davis_root, tmp_path):
     """The issue's test: run blackswan from its annotation, scrub to a later frame, paint a correction there
-    (object 1 as a rectangle), run again, download masks.zip: its masks are those of `vidcolor track
+    (object 1 as a rectangle over the propagated mask, which the rest of the frame keeps), run again, download masks.zip: its masks are those of `vidcolor track
     annotations=DIR` with the same given frames (the zip's given/: the first-frame mark and the painting), byte
     for byte; the painted frame is output as painted."""
     frames, fixed = 4, 2
@@ -276,7 +276,7 @@ def test_browser_correction_matches_command(server, browser, davis_root, tmp_pat
     propagated = read_label_png(first_run / "masks" / f"{fixed:05d}.png")
     kept = propagated.astype(bool)
     kept[y0 - 12: y1 + 12, x0 - 12: x1 + 12] = False
-    assert kept.any() and (painted[kept] == propagated[kept]).all()       # the editor started from the mask
+    assert kept.any() and (painted[kept] == propagated[kept]).all()       # unpainted pixels keep the shown mask
     assert (read_label_png(tmp_path / "zip" / "masks" / f"{fixed:05d}.png") == painted).all()  # output as given
     cli_out = tmp_path / "cli"
     subprocess.run([sys.executable, "-m", "vidcolor.cli.main", "track", f"video={davis_root}/JPEGImages/480p/{SEQ}",

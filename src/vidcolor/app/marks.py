@@ -41,14 +41,38 @@ def layers_to_mask(layers, size_hw: tuple[int, int], n: int = NUM_BRUSH_IDS) -> 
     return mask
 
 
-def mask_to_layer(mask: np.ndarray, alpha: int = 160) -> np.ndarray:
-    """Object ids ``uint8 H W`` -> an RGBA paint layer ``H W 4`` in the brush's colours (`layers_to_mask` reads it
-    back as the same ids, for ids 1..NUM_BRUSH_IDS): a mask to edit in the editor, half see-through."""
-    layer = np.zeros((*mask.shape, 4), np.uint8)
-    shown = (mask > 0) & (mask <= NUM_BRUSH_IDS)
-    layer[shown, :3] = DAVIS_PALETTE[mask[shown]]
-    layer[shown, 3] = alpha
-    return layer
+def edit_colors(n: int = NUM_BRUSH_IDS) -> list[str]:
+    """The correction brush: the colours of ids 1..n (id 1 the default, as on the first frame), then black
+    (background: it takes pixels off the mask)."""
+    return [*brush_colors(n), "rgb(0, 0, 0)"]
+
+
+def layers_to_edit(layers, base: np.ndarray, n: int = NUM_BRUSH_IDS) -> np.ndarray:
+    """RGBA layers painted over a frame and its mask `base` (``uint8 H W`` ids) -> the mask with the painted
+    pixels replaced by the id of the nearest brush colour, black being background (0); unpainted pixels keep
+    base's ids."""
+    out = np.array(base, np.uint8, copy=True)
+    colors = DAVIS_PALETTE[: n + 1].astype(np.int32)                        # n+1 3: 0 is black (background)
+    for layer in layers or []:
+        if layer is None:
+            continue
+        layer = np.asarray(layer)
+        if layer.ndim != 3 or layer.shape[2] != 4:
+            continue
+        if layer.shape[:2] != out.shape:
+            raise InputError(f"the painted layer is {layer.shape[1]}x{layer.shape[0]} but the video is "
+                             f"{out.shape[1]}x{out.shape[0]}; paint on the frame as shown, without resizing")
+        painted = layer[..., 3] >= 128
+        if painted.any():
+            rgb = layer[painted, :3].astype(np.int32)
+            out[painted] = ((rgb[:, None, :] - colors[None]) ** 2).sum(-1).argmin(1).astype(np.uint8)
+    return out
+
+
+def is_painted(layers) -> bool:
+    """True when a layer holds a painted pixel (alpha at least half)."""
+    return any(np.asarray(x).ndim == 3 and np.asarray(x).shape[2] == 4 and (np.asarray(x)[..., 3] >= 128).any()
+               for x in layers or [] if x is not None)
 
 
 def describe(mask: np.ndarray) -> str:

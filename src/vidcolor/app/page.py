@@ -349,13 +349,20 @@ class Handlers:
         if ours and ours["suggested"]:
             line += f". Fix next: {', '.join(map(str, ours['suggested']))}"
         view = overlay(frame, mask) if mask is not None else frame
-        # the correction editor starts from the frame's mask, to be edited (brush, eraser) rather than repainted
-        layers = [marks.mask_to_layer(mask)] if mask is not None and mask.any() else []
-        return view, line, {"background": frame, "layers": layers, "composite": view}
+        return view, line, {"background": view, "layers": [], "composite": view}
 
-    def add_correction(self, video, t, fix_editor, fix_file, given):
-        """The mask painted (or uploaded) on frame t, kept as a given frame for the next runs: frame -> (PNG,
-        source). Written under <work>/corrections/<video token>/."""
+    def shown_mask(self, video, last, given, t) -> np.ndarray | None:
+        """Frame t's mask as the page shows it: the given one, else the last run's (of this video), else None."""
+        if t in (given or {}):
+            return corrections.read_mask(given[t][0])
+        if last and last.get("token") == video["token"]:
+            return corrections.tracked_mask(last["out"], t)
+        return None
+
+    def add_correction(self, video, t, fix_editor, fix_file, given, last=None):
+        """Frame t's mask as edited (the shown mask with the painted pixels replaced: colour = object id, black =
+        background) or uploaded, kept as a given frame for the next runs: frame -> (PNG, source). Written under
+        <work>/corrections/<video token>/; the editor then opens on the given mask."""
         from vidcolor.viz.overlay import overlay
 
         try:
@@ -369,22 +376,24 @@ class Handlers:
                 raise gr.Error(f"{video['name']} has {video['frames']} frames (0..{video['frames'] - 1}); frame {t} "
                                "is not one of them", print_exception=False)
             size = tuple(video["size"])
-            painted = marks.layers_to_mask((fix_editor or {}).get("layers") or [], size)
+            layers = (fix_editor or {}).get("layers") or []
+            painted = marks.is_painted(layers)
             folder = self.config.work / "corrections" / video["token"]
             folder.mkdir(parents=True, exist_ok=True)
             dest = folder / corrections.frame_name(t)
             if fix_file is not None:
-                if painted.any():
+                if painted:
                     raise gr.Error(f"Frame {t} has both a painting and an uploaded mask; clear one of them.",
                                    print_exception=False)
                 mask = corrections.read_mask(self.uploaded(fix_file), size)
                 source = "correction, uploaded"
-            elif painted.any():
-                mask, source = painted, "correction, painted"
+            elif painted:
+                base = self.shown_mask(video, last, given, t)
+                base = np.zeros(size, np.uint8) if base is None else base
+                mask, source = marks.layers_to_edit(layers, base), "correction, painted"
             else:
-                raise gr.Error(f"Nothing is painted on frame {t}: paint the whole object(s) as they should be on "
-                               "this frame (the correction replaces its mask), or upload its mask.",
-                               print_exception=False)
+                raise gr.Error(f"Nothing is painted on frame {t}: paint over its mask where it is wrong (colour = "
+                               "object id, black = background), or upload its mask.", print_exception=False)
             engine.write_mask(dest, mask)
             frame = corrections.frame_at(video["path"], t)
         except Exception as err:  # noqa: BLE001 - every failure is one line in the page (user_error)
@@ -392,7 +401,14 @@ class Handlers:
         given = {**(given or {}), t: (str(dest), source)}
         view = overlay(frame, mask)
         return (given, given_line(given, None), view, f"frame {t}: given ({source}): {marks.describe(mask)}. "
-                "Run again to track with it.", None)
+                "Run again to track with it.", None, {"background": view, "layers": [], "composite": view})
+
+    def unsaved_correction(self, video, t, fix_editor) -> None:
+        """Before a run: a painting in the correction editor that was not given is said in a warning, since the
+        run does not use it (giving a frame's mask clears the editor)."""
+        if video and marks.is_painted((fix_editor or {}).get("layers")):
+            gr.Warning(f"The painting on frame {int(t or 0)} is not given, so this run does not use it: press "
+                       "'Give this frame's mask as painted' first to track with it.")
 
     def remove_correction(self, video, t, given):
         given = dict(given or {})
@@ -545,9 +561,10 @@ def build(config: AppConfig) -> gr.Blocks:
                         with gr.Tab("Paint the correction"):
                             fix_editor = gr.ImageEditor(
                                 type="numpy", image_mode="RGBA", format="png", sources=(), transforms=(),
-                                layers=False, brush=gr.Brush(colors=marks.brush_colors(), color_mode="fixed",
+                                layers=False, brush=gr.Brush(colors=marks.edit_colors(), color_mode="fixed",
                                                              default_size=12),
-                                label="this frame with its mask: paint / erase it until it is right",
+                                label="this frame: paint over its mask where it is wrong (colour = object id, "
+                                      "black = background; unpainted pixels keep the shown mask)",
                                 elem_id="fix-editor")
                         with gr.Tab("Upload the correction"):
                             fix_file = gr.File(label="this frame's mask (PNG of object ids)", file_types=[".png"],
@@ -573,10 +590,13 @@ def build(config: AppConfig) -> gr.Blocks:
         choice = [embedder, model, model_upload, preset, frames, adapt]
         results = [status, overlay, strip, figures, j_plot, download, mask_out, last, given_info, suggested, timeline]
         shown = [frame_view, frame_info, fix_editor]
-        run_evt = run_btn.click(h.run, [video, mark, editor, mask_file, given, *choice], results,
-                                concurrency_limit=1, concurrency_id="track")
-        rerun_evt = rerun_btn.click(h.run, [video, mark, editor, mask_file, given, *choice], results,
-                                    concurrency_limit=1, concurrency_id="track")
+        unsaved = [video, slider, fix_editor]                       # a correction painted but not given: said
+        run_evt = run_btn.click(h.unsaved_correction, unsaved, None).then(
+            h.run, [video, mark, editor, mask_file, given, *choice], results, concurrency_limit=1,
+            concurrency_id="track")
+        rerun_evt = rerun_btn.click(h.unsaved_correction, unsaved, None).then(
+            h.run, [video, mark, editor, mask_file, given, *choice], results, concurrency_limit=1,
+            concurrency_id="track")
         for evt in (run_evt, rerun_evt):
             evt.success(h.show_frame, [video, last, given, slider], shown)
         points_evt = run_points_btn.click(h.run_points, [video, points, *choice], results,
@@ -584,8 +604,8 @@ def build(config: AppConfig) -> gr.Blocks:
         cancel_btn.click(h.cancel, None, status, cancels=[run_evt, rerun_evt, points_evt])
         slider.change(h.show_frame, [video, last, given, slider], shown, trigger_mode="always_last")
         suggested.input(lambda t: int(t) if t not in (None, "") else gr.update(), suggested, slider)
-        add_btn.click(h.add_correction, [video, slider, fix_editor, fix_file, given],
-                      [given, given_info, frame_view, frame_info, fix_file])
+        add_btn.click(h.add_correction, [video, slider, fix_editor, fix_file, given, last],
+                      [given, given_info, frame_view, frame_info, fix_file, fix_editor])
         remove_btn.click(h.remove_correction, [video, slider, given], [given, given_info]).success(
             h.show_frame, [video, last, given, slider], shown)
         clear_fix_btn.click(h.clear_corrections, None, [given, given_info]).success(
