@@ -362,6 +362,8 @@ def test_opening_another_video_clears_every_panel(handlers, davis_root):
     late = identity_run(handlers, blackswan)
     assert "not shown: another video is open now" in late[0]
     assert all(r == gr.update() for r in late[1:]), late[1:]
+    handlers.open_listed(None, request())                           # the list cleared: no video open
+    assert "not shown" in identity_run(handlers, kite)[0]
 
 
 def test_paint_with_another_mark_is_said_not_ignored(handlers, monkeypatch):

@@ -71,7 +71,7 @@ class Handlers:
         self.config = config
         self.runner = Runner()
         self._jobs = itertools.count(1)
-        self._current: dict[str, str] = {}   # page (session) -> the token of the video it has open
+        self._current: dict[str, str | None] = {}   # page (session) -> the token of the video it has open
 
     # -- opening a video --------------------------------------------------------------------------------------
     def video_names(self) -> list[str]:
@@ -100,7 +100,7 @@ class Handlers:
             raise user_error(err) from err
 
     def _nothing(self, request=None):
-        self._current.pop(session(request), None)
+        self._current[session(request)] = None            # no video open: no job's results are shown
         return (None, "Open a video: pick one or upload one.", None, None, gr.update(), [], gr.update(), None,
                 *self._cleared(None, 1))
 
