@@ -1,10 +1,16 @@
 """`vidcolor app` in a real browser (headless Debian Chromium through selenium), on davis-mini.
 
-test_browser_track_matches_command: open blackswan, upload its first-frame mask, run 4 frames, wait for the overlay,
+test_browser_track_matches_command: open blackswan, upload its first-frame mask, run 4 frames (adapt: none, as
+every test here: the shipped model's default adaptation costs ~80 s a video), wait for the overlay,
 download masks.zip and check its PNGs equal `vidcolor track`'s for the same settings byte for byte; a screenshot of
 the page after the run is saved (VIDCOLOR_APP_SCREENSHOT=docs/img/app.png writes the README's).
 test_browser_brush_rectangle: paint a filled rectangle with the brush and check that the mask the app takes is
 that rectangle.
+test_browser_mark_follows_tab_and_video_change_clears: the mark setting and the mark tabs follow each other; opening
+another video after a run clears the upload, the status, the overlay and the download.
+test_browser_runs_tab_says_what_fills_it: the Runs tab's line names `vidcolor eval` and app.runs=.
+test_browser_correction_matches_command (issue 30): a correction painted on a later frame, run again, masks.zip
+equal to `vidcolor track annotations=DIR` with the zip's given frames, byte for byte.
 """
 
 from __future__ import annotations
@@ -75,6 +81,19 @@ def choose_mark(driver, value):
     wait_for(lambda: by_css(driver, f"#mark input[value='{value}']").is_selected(), what=f"mark {value}")
 
 
+def no_adaptation(driver):
+    """Adapt: none (the shipped model adapts to each video's first mask by default, ~80 s a video on the CPU
+    machine: these tests compare the page with the command at the same settings, adapt=none on both sides)."""
+    from selenium.webdriver.common.by import By
+
+    box = by_css(driver, "#adapt input")
+    driver.execute_script("arguments[0].scrollIntoView({block: 'center'})", box)
+    box.click()
+    wait_for(lambda: driver.find_element(By.CSS_SELECTOR, "[role=option][aria-label='none']"),
+             what="adapt: none in the list").click()
+    wait_for(lambda: by_css(driver, "#adapt input").get_attribute("value") == "none", what="adapt: none")
+
+
 def set_frames(driver, n):
     box = by_css(driver, "#frames input")
     box.clear()
@@ -92,6 +111,7 @@ def test_browser_track_matches_command(server, browser, davis_root, tmp_path):
              what="the mask upload", detail=lambda: by_css(browser, "#mask-upload").get_attribute("outerHTML")[-1500:])
     assert by_css(browser, "#mark input[value='mask file']").is_selected()
     set_frames(browser, FRAMES)
+    no_adaptation(browser)
     by_css(browser, "#run").click()
     wait_for(lambda: by_css(browser, "#overlay video").get_attribute("src"), timeout_sec=240, what="the overlay")
     link = wait_for(lambda: by_css(browser, "#download a[href*='masks.zip']"), what="the masks.zip link")
@@ -107,7 +127,8 @@ def test_browser_track_matches_command(server, browser, davis_root, tmp_path):
 
     cli_out = tmp_path / "cli"
     subprocess.run([sys.executable, "-m", "vidcolor.cli.main", "track", f"video={davis_root}/JPEGImages/480p/{SEQ}",
-                    f"mask={mask}", f"max_frames={FRAMES}", f"out={cli_out}"], check=True, capture_output=True)
+                    f"mask={mask}", f"max_frames={FRAMES}", "adapt=none", f"out={cli_out}"], check=True,
+                   capture_output=True)
     expected = sorted((cli_out / "masks").glob("*.png"))
     assert len(expected) == FRAMES
     with zipfile.ZipFile(archive) as z:
@@ -181,6 +202,7 @@ def test_browser_mark_follows_tab_and_video_change_clears(server, browser, davis
         str(davis_root / "Annotations" / "480p" / SEQ / "00000.png"))
     wait_for(lambda: browser.find_elements("css selector", "#mask-upload td.filename"), what="the mask upload")
     set_frames(browser, 3)
+    no_adaptation(browser)
     by_css(browser, "#run").click()
     wait_for(lambda: f"Tracked 3 frames of {SEQ}" in by_css(browser, "#status").text, timeout_sec=240,
              what="the run")
@@ -235,6 +257,7 @@ def test_browser_correction_matches_command(server, browser, davis_root, tmp_pat
     frames, fixed = 4, 2
     open_page(browser, server)
     set_frames(browser, frames)
+    no_adaptation(browser)
     by_css(browser, "#run").click()
     wait_for(lambda: f"Tracked {frames} frames of {SEQ}" in by_css(browser, "#status").text, timeout_sec=240,
              what="the first run")
@@ -280,7 +303,8 @@ def test_browser_correction_matches_command(server, browser, davis_root, tmp_pat
     assert (read_label_png(tmp_path / "zip" / "masks" / f"{fixed:05d}.png") == painted).all()  # output as given
     cli_out = tmp_path / "cli"
     subprocess.run([sys.executable, "-m", "vidcolor.cli.main", "track", f"video={davis_root}/JPEGImages/480p/{SEQ}",
-                    f"annotations={given}", f"max_frames={frames}", f"out={cli_out}"], check=True, capture_output=True)
+                    f"annotations={given}", f"max_frames={frames}", "adapt=none", f"out={cli_out}"], check=True,
+                   capture_output=True)
     expected = sorted((cli_out / "masks").glob("*.png"))
     got = sorted((tmp_path / "zip" / "masks").glob("*.png"))
     assert [p.name for p in got] == [p.name for p in expected] and len(expected) == frames
