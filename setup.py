@@ -1,8 +1,9 @@
-"""Build hook: a wheel carries the Hydra configs and the shipped model as package data (vidcolor.resources).
+"""Build hook: a wheel carries the shipped model as package data (vidcolor.resources).
 
-The repository keeps them at its root (conf/, assets/models/cpu_track/); a wheel built from it gets copies under
-vidcolor/conf/ and vidcolor/models/cpu_track/. An editable install copies nothing: it runs from the checkout,
-whose folders vidcolor.resources finds directly. Everything else is in pyproject.toml.
+The repository keeps it under assets/models/cpu_track/; a wheel built from it gets a copy under
+vidcolor/models/cpu_track/. The Hydra configs need no hook: they are package data already (src/vidcolor/conf/,
+pyproject.toml's package-data). An editable install copies nothing: it runs from the checkout, whose folders
+vidcolor.resources finds directly. Everything else is in pyproject.toml.
 """
 
 import shutil
@@ -22,8 +23,6 @@ class build_py_with_data(build_py):  # noqa: N801 - setuptools' command naming
         if getattr(self, "editable_mode", False):
             return
         package = Path(self.build_lib) / "vidcolor"
-        shutil.copytree(ROOT / "conf", package / "conf", dirs_exist_ok=True,
-                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         (package / "models" / "cpu_track").mkdir(parents=True, exist_ok=True)
         for name in MODEL_FILES:
             if (MODEL / name).is_file():

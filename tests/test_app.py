@@ -288,10 +288,10 @@ def test_settings_are_the_command_line():
     assert engine.Settings("random weights", preset="crw", max_frames=5).overrides() == [
         "ckpt=random", "propagator=crw", "max_frames=5"]
     assert engine.Settings("checkpoint or export", ckpt="/a b/it's.ckpt").overrides() == ["ckpt='/a b/it\\'s.ckpt'"]
-    cfg = engine.compose("track", ["video='/x y/v,1.mp4'", *engine.Settings("flow baseline").overrides()])
+    cfg = engine.command_config("track", ["video='/x y/v,1.mp4'", *engine.Settings("flow baseline").overrides()])
     assert cfg.video == "/x y/v,1.mp4" and cfg.method == "flow"
     assert engine.Settings(adapt="first_mask").overrides() == ["adapt=first_mask"]
-    assert engine.compose("track", ["video=v.mp4", *engine.Settings(adapt="both").overrides()]).adapt.kind == "both"
+    assert engine.command_config("track", ["video=v.mp4", *engine.Settings(adapt="both").overrides()]).adapt.kind == "both"
     for bad, match in ((engine.Settings("magic"), "unknown embedder"), (engine.Settings(preset="fast"), "preset"),
                        (engine.Settings("checkpoint or export"), "choose a checkpoint"),
                        (engine.Settings(adapt="everything"), "unknown adaptation")):

@@ -3,6 +3,7 @@
     import vidcolor
 
     model = vidcolor.load()                              # the shipped model, with its stored preset (cpu_track)
+    baseline = vidcolor.load("flow")                     # or "identity": the paper's baselines, the same calls
     masks = model.track("dog.mp4", "dog_first_mask.png")     # np.uint8 T H W object ids (0 = background)
     for mask in model.stream("long.mp4", first_mask):    # one np.uint8 H W mask per frame, as they come
         ...
@@ -32,6 +33,10 @@ Conventions (as everywhere in vidcolor):
   ``"first_mask"``, ``"both"``, ``"none"``), a mapping of `vidcolor.adapt.Adaptation` fields changed on the model's
   (``{"kind": "colorize", "steps": 50}``), or an Adaptation: a copy of the net is trained on each video before it
   is tracked (`vidcolor.adapt`); the loaded net never changes.
+- baselines: ``load("identity")`` (the given masks / points repeated) and ``load("flow", flow={"method": "dis"})``
+  (OpenCV dense optical flow warping them; fields of conf/flow/default.yaml) are Models too: `track`, `stream`,
+  `track_to` and `track_points` run them (no propagator, adaptation or confidence); `colorize`, `embed` and
+  `tracker` need an embedding network.
 - bad input (a missing file, a mask of the wrong size, a point outside the frame) raises one-line
   `vidcolor.InputError` / `vidcolor.CheckpointError`.
 
@@ -72,6 +77,7 @@ PointsLike = Union[str, os.PathLike, np.ndarray, Sequence[Sequence[float]], Mapp
 PropagatorLike = Union[None, str, Mapping[str, Any], "Propagator"]
 AdaptLike = Union[None, str, Mapping[str, Any], "Adaptation"]
 DEFAULT_FOLDER_FPS = 30.0  # frame rate given to a folder of frames (the commands' folder_fps)
+BASELINES = ("identity", "flow")  # load(<name>): the paper's baselines (the commands' method=identity|flow)
 
 __all__ = ["Model", "PointTracks", "load", "suggest_frames"]
 
@@ -93,21 +99,30 @@ class PointTracks:
 
 
 def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str, Any] | None = None,
-         propagator: PropagatorLike = None, adapt: AdaptLike = None, device: str = "auto") -> Model:
+         propagator: PropagatorLike = None, adapt: AdaptLike = None, flow: Mapping[str, Any] | None = None,
+         device: str = "auto") -> Model:
     """A `Model`: the embedding network loaded once, with the propagator it tracks with by default.
 
     model: None (the shipped model, `vidcolor.resources.shipped_model`), a checkpoint from `vidcolor train`, a
-      folder from `vidcolor export`, or ``"random"`` (the paper net with random weights, the no-learning reference);
+      folder from `vidcolor export`, ``"random"`` (the paper net with random weights, the no-learning reference),
+      or a baseline, ``"identity"`` / ``"flow"`` (no network: module docstring; a file of that name: ``./flow``);
     embedder: an ``embedder=`` option of the commands (``"onnx"``, ``"module"``, ...; `model` is then its
       ``path``), or a mapping with its ``kind`` and fields, e.g. ``{"kind": "module", "net": {"_target_": ...},
       "layers": [...], "input": "rgb"}`` (conf/embedder/<kind>.yaml fills in the rest);
     propagator: the default of every call (module docstring); None: the model's stored preset, else `cpu_track`
       (the `track` command's default);
     adapt: the test-time adaptation of every call (module docstring); None: none;
+    flow: the flow baseline's fields changed (conf/flow/default.yaml: ``method`` farneback | dis, ...);
     device: "auto" (cuda when available), "cpu", "cuda", ...
     """
     from omegaconf import OmegaConf
 
+    from vidcolor.config import compose
+
+    if isinstance(model, str) and model in BASELINES:
+        return _load_baseline(model, flow, embedder=embedder, propagator=propagator, adapt=adapt)
+    if flow is not None:
+        raise InputError("flow= sets the flow baseline: give it with vidcolor.load('flow', flow=...)")
     overrides: list[str] = []
     fields: dict[str, Any] = {}
     if isinstance(embedder, str):
@@ -140,23 +155,58 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
     return loaded
 
 
+def _load_baseline(method: str, flow: Mapping[str, Any] | None, **pointer_only: Any) -> Model:
+    """The `Model` of a baseline (`vidcolor.load("identity" | "flow")`), its flow fields as the command line's
+    ``flow.KEY=VALUE`` (composed from conf/track.yaml with ``method=<name>``)."""
+    from omegaconf import OmegaConf
+
+    from vidcolor.config import compose
+
+    given = sorted(k for k, v in pointer_only.items() if v is not None)
+    if given:
+        raise InputError(f"{', '.join(given)}: the {method} baseline has no network to set; these are for a model")
+    if flow is not None and method != "flow":
+        raise InputError(f"flow= sets the flow baseline, not {method}")
+    cfg = compose("track", [f"method={method}"])
+    if flow:
+        unknown = sorted(str(k) for k in flow if k not in cfg.flow)
+        if unknown:
+            raise InputError(f"flow fields {unknown} are not known; choose among {', '.join(map(str, cfg.flow))}")
+        with _open_struct(cfg):
+            cfg.flow = OmegaConf.merge(cfg.flow, {str(k): v for k, v in flow.items()})
+    return Model.from_config(cfg, overrides=[])
+
+
 class Model:
-    """An embedding network and its default propagator; every method is stateless between calls.
+    """An embedding network and its default propagator, or a baseline; every method is stateless between calls.
 
     embedder: the network (`vidcolor.inference` states what it is fed: gray L/50 - 1, lab or rgb, and its
       stride); centroids: ``float32 K 2`` Lab ab color bins it was trained with, or None (exports, modules,
       random weights without a checkpoint); propagator: the `Propagator` used when a call gives none; preset: one
       line saying which propagator that is and why (e.g. ``cpu_track (stored in the model ...)``); adaptation:
-      the `vidcolor.adapt.Adaptation` used when a call gives none.
+      the `vidcolor.adapt.Adaptation` used when a call gives none; method: ``"pointer"`` (the network's
+      embeddings propagated), or a baseline, ``"identity"`` / ``"flow"`` (no embedder nor propagator; `flow`: the
+      flow baseline's fields).
     """
 
-    def __init__(self, embedder: Any, propagator: Propagator, centroids: Any = None, preset: str = "",
-                 chosen: Chosen | None = None, adaptation: Adaptation | None = None):
+    def __init__(self, embedder: Any, propagator: Propagator | None, centroids: Any = None, preset: str = "",
+                 chosen: Chosen | None = None, adaptation: Adaptation | None = None, method: str = "pointer",
+                 flow: Mapping[str, Any] | None = None):
         from vidcolor.adapt import NONE
 
         self.embedder, self.propagator, self.centroids, self.preset = embedder, propagator, centroids, preset
         self.chosen = chosen  # how vidcolor.presets chose the propagator (config, name, why); None when given
         self.adaptation = NONE if adaptation is None else adaptation
+        self.method, self.flow = method, dict(flow or {})
+
+    @classmethod
+    def baseline(cls, method: str, flow: Mapping[str, Any] | None = None) -> Model:
+        """A baseline as a Model (`vidcolor.tasks.trackers`: ``identity``, ``flow`` with its `flow` fields)."""
+        from vidcolor.tasks.trackers import check_method
+
+        if check_method(method) == "pointer":
+            raise InputError("method=pointer needs an embedder: use vidcolor.load() or Model.from_config")
+        return cls(None, None, preset=f"{method} baseline", method=method, flow=flow)
 
     @classmethod
     def from_config(cls, cfg: DictConfig, overrides: Sequence[str] | None = None) -> Model:
@@ -164,18 +214,32 @@ class Model:
         group and short keys (``ckpt=``, ``device=``), and the propagator `vidcolor.presets.build_propagator`
         chooses (overrides None: the running Hydra job's command line), and the adaptation
         `vidcolor.presets.adapt_config` chooses (the command line's ``adapt``, else the model's stored one, else
-        none)."""
+        none). A config whose ``method`` is a baseline gives `Model.baseline` (nothing loaded)."""
+        from omegaconf import OmegaConf
+
         from vidcolor.adapt import as_adaptation
         from vidcolor.embedders import from_config
         from vidcolor.presets import adapt_config, build_propagator
+        from vidcolor.tasks.trackers import check_method
 
+        method = check_method(str(cfg.get("method", "pointer")))
+        if method != "pointer":
+            flow = cfg.get("flow")
+            return cls.baseline(method, OmegaConf.to_container(flow) if flow is not None else None)
         loaded = from_config(cfg)                                   # the model file read once: weights and preset
         propagator, chosen = build_propagator(cfg, overrides, (loaded.preset, loaded.source))
         fields, _ = adapt_config(cfg, overrides, (loaded.preset, loaded.source))
         return cls(loaded.net, propagator, loaded.centroids, chosen.describe(), chosen, as_adaptation(fields))
 
     def __repr__(self) -> str:
+        if self.method != "pointer":
+            return f"Model({self.preset})"
         return f"Model({type(self.embedder).__name__}, propagator={self.preset or self.propagator!r})"
+
+    def _needs_embedder(self, what: str) -> None:
+        if self.embedder is None:
+            raise InputError(f"{what} needs an embedding network; the {self.method} baseline has none "
+                             "(vidcolor.load() or a checkpoint)")
 
     # -- presets ---------------------------------------------------------------------------------------------------
 
@@ -186,6 +250,9 @@ class Model:
 
         if propagator is None:
             return self.propagator
+        if self.method != "pointer":
+            raise InputError(f"propagator={_shown_arg(propagator)}: the {self.method} baseline propagates no "
+                             "embeddings; a propagator is for a model")
         if isinstance(propagator, Propagator):
             return propagator
         if isinstance(propagator, str):
@@ -211,14 +278,26 @@ class Model:
 
     def segment_tracker(self, propagator: PropagatorLike = None, progress: bool = False,
                         adapt: AdaptLike = None, adapt_progress: bool | None = None) -> PointerSegmentTracker:
-        """The SegmentTracker behind `track` / `stream` (`vidcolor.tasks.segments.PointerSegmentTracker`):
-        ``tracker(frames uint8 T H W 3, first_mask int H W) -> uint8 T H W`` and ``tracker.stream(frames,
-        first_mask)`` yielding ``(frame, mask)`` pairs; adapt_progress: the adaptation's bar (None: as progress)."""
-        from vidcolor.tasks.segments import PointerSegmentTracker
+        """The SegmentTracker behind `track` / `stream` (`vidcolor.tasks.segments.PointerSegmentTracker`, or the
+        baseline's; built by `vidcolor.tasks.trackers.segment_tracker`): ``tracker(frames uint8 T H W 3, first_mask
+        int H W) -> uint8 T H W`` and ``tracker.stream(frames, first_mask)`` yielding ``(frame, mask)`` pairs;
+        adapt_progress: the adaptation's bar (None: as progress)."""
+        from vidcolor.tasks.trackers import segment_tracker
 
-        return PointerSegmentTracker(self.embedder, self.resolve_propagator(propagator), progress=progress,
-                                     adaptation=self.resolve_adaptation(adapt), centroids=self.centroids,
-                                     adapt_progress=adapt_progress)
+        return segment_tracker(self.method, self.resolve_propagator(propagator), self.embedder, self.flow,
+                               progress=progress, adaptation=self.resolve_adaptation(adapt),
+                               centroids=self.centroids, adapt_progress=adapt_progress)
+
+    def keypoint_tracker(self, propagator: PropagatorLike = None, keypoints: Mapping[str, Any] | None = None,
+                         progress: bool = False, adapt: AdaptLike = None):
+        """The KeypointTracker behind `track_points` (`vidcolor.tasks.keypoints.PointerKeypointTracker`, or the
+        baseline's; built by `vidcolor.tasks.trackers.keypoint_tracker`): ``tracker(frames uint8 T H W 3,
+        keypoints0 J 2 (x, y), visible0 bool J) -> float T J 2``; keypoints: conf/keypoints/default.yaml's fields."""
+        from vidcolor.tasks.trackers import keypoint_tracker
+
+        return keypoint_tracker(self.method, self.resolve_propagator(propagator), self.embedder,
+                                dict(keypoints or {}), self.flow, self.resolve_adaptation(adapt), self.centroids,
+                                progress=progress)
 
     def tracker(self, propagator: PropagatorLike = None, *, num_frames: int | None = None) -> StepTracker:
         """A frame-by-frame tracker (`vidcolor.tasks.segments.StepTracker`, as Cutie's ``InferenceCore.step``):
@@ -229,6 +308,7 @@ class Model:
         call below is a loop over `step`. No test-time adaptation (it reads the video first: use `stream`)."""
         from vidcolor.tasks.segments import StepTracker
 
+        self._needs_embedder("tracker()")
         return StepTracker(self.embedder, self.resolve_propagator(propagator), num_frames, void_as_background=True)
 
     def stream(self, video: VideoLike, masks: MasksLike, *, propagator: PropagatorLike = None,
@@ -299,15 +379,18 @@ class Model:
         ``{frame index: points}`` (a file, a mapping by name or ``J 2`` in frame 0's order; a named point left out
         is not visible from that frame until it is given again), output as given and kept as references."""
         from vidcolor.io.points import check_inside
-        from vidcolor.tasks.keypoints import PointerKeypointTracker
 
         _check_options(max_frames=max_frames, folder_fps=folder_fps)
+        if annotations and self.method != "pointer":
+            raise InputError(f"annotations: points on later frames need the pointer, not the {self.method} baseline")
         frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
         names, xy0, source = _read_points(points)
         check_inside(xy0, names, frames.shape[1:3], source)
-        tracker = PointerKeypointTracker(self.embedder, self.resolve_propagator(propagator), **dict(keypoints or {}),
-                                         progress=progress, adaptation=self.resolve_adaptation(adapt),
-                                         centroids=self.centroids)
+        tracker = self.keypoint_tracker(propagator, keypoints, progress, adapt)
+        if self.method != "pointer":                                             # positions only
+            xy = np.asarray(tracker(frames, xy0, np.ones(len(xy0), bool)), np.float32)   # T J 2
+            visible = np.isfinite(xy).all(-1)
+            return PointTracks(names, xy, visible, visible.astype(np.float32))
         given = {}
         for t, later in (annotations or {}).items():
             given[t] = _points_on(later, names, frames.shape[1:3], t)
@@ -330,6 +413,7 @@ class Model:
         from vidcolor.tasks.colors import Colorizer, reference_indices
 
         _check_options(max_frames=max_frames, folder_fps=folder_fps, num_colors=num_colors, seed=seed)
+        self._needs_embedder("colorize")
         frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
         if isinstance(reference_frames, Mapping):
             indices = reference_indices(list(reference_frames), len(frames))    # non-empty, in 0..T-1: else one line
@@ -361,37 +445,13 @@ class Model:
         from vidcolor.inference import embed_video, embedder_input
 
         _check_options(max_frames=max_frames, folder_fps=folder_fps, clip_len=clip_len)
+        self._needs_embedder("embed")
         video = _read_frames(frames, max_frames, folder_fps)                     # T H W 3
         x, _ = embedder_input(self.embedder, video)                              # T C H W, as the net declares
         return embed_video(self.embedder, x, clip_len=int(clip_len), progress=progress)   # T D h w
 
 
 # -- configs ----------------------------------------------------------------------------------------------------------
-
-def compose(config_name: str, overrides: Sequence[str] = ()) -> DictConfig:
-    """A command's config (conf/<config_name>.yaml) composed by Hydra with `overrides`, as its command line would;
-    safe to call inside a running Hydra app (its global state is put back)."""
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.errors import HydraException
-
-    from vidcolor.cli import CONF_DIR
-
-    state = GlobalHydra.instance()
-    saved = state.hydra if state.is_initialized() else None
-    state.clear()
-    try:
-        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-            return hydra_compose(config_name, overrides=list(overrides))
-    except HydraException as err:
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-        raise InputError(f"{' '.join(overrides) or config_name}: {first}") from err
-    finally:
-        if saved is not None:
-            state.clear()
-            state.initialize(saved)
-
 
 class _open_struct:  # noqa: N801 - a context manager used like a function
     """Lift a composed config's struct flag for the block (keys it does not have may be added)."""

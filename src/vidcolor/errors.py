@@ -1,5 +1,7 @@
 """User-facing errors: one line that names the file and says what to do. The CLI prints them without a traceback."""
 
+from __future__ import annotations
+
 
 SHOWN_MAX = 240  # characters of a path shown in a message; a longer one is cut in the middle
 
@@ -8,6 +10,14 @@ def shown(path) -> str:
     """`path` as a message shows it: whole, or for a very long one its ends and its length."""
     text = str(path)
     return text if len(text) <= SHOWN_MAX else f"{text[:120]}...{text[-80:]} ({len(text)} characters)"
+
+
+def first_line(err: BaseException, limit: int | None = None) -> str:
+    """The first line of an exception's message (at most `limit` characters), or its type's name when the
+    message is empty: what a one-line error quotes of a library's own exception."""
+    text = str(err).strip()
+    line = text.splitlines()[0] if text else type(err).__name__
+    return line[:limit] if limit else line
 
 
 class VidcolorError(Exception):

@@ -24,8 +24,8 @@ reference of that model runs with its setting) or an export folder.
 `compose_preset` composes a conf/propagator preset (its ``defaults: [paper]`` chain) into the stored form.
 """
 
-# Function-local imports: Hydra's parsers and vidcolor.cli / vidcolor.checkpoint only when a preset is chosen (they
-# import this module: a cycle).
+# Function-local imports: Hydra's override parser and HydraConfig, vidcolor.embedders (torch) and vidcolor.checkpoint
+# only when a preset is chosen or composed (light to import for vidcolor.api).
 
 from __future__ import annotations
 
@@ -35,7 +35,7 @@ from typing import NamedTuple
 
 from omegaconf import DictConfig, OmegaConf
 
-from vidcolor.errors import InputError
+from vidcolor.config import compose
 
 log = logging.getLogger(__name__)
 
@@ -162,19 +162,12 @@ def build_propagator(cfg: DictConfig, overrides: Sequence[str] | None = None,
 def compose_adaptation(name: str, overrides: Sequence[str] = ()) -> dict:
     """The `vidcolor.adapt.Adaptation` fields of conf/adapt/NAME.yaml composed by Hydra with `overrides`
     (``KEY=VALUE``; ``adapt.`` optional), checked."""
-    from hydra import compose, initialize_config_dir
-    from hydra.errors import HydraException
-
     from vidcolor.adapt import Adaptation
-    from vidcolor.cli import CONF_DIR
 
     keys = [o if str(o).startswith("adapt.") else f"adapt.{o}" for o in map(str, overrides)]
-    try:
-        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-            values = OmegaConf.to_container(compose(overrides=[f"+adapt={name}", *keys]).adapt, resolve=True)
-    except HydraException as err:
-        first = str(err).strip().splitlines()[0]
-        raise InputError(f"conf/adapt/{name}.yaml: cannot compose it with {list(overrides)} ({first})") from err
+    composed = compose(None, [f"+adapt={name}", *keys],
+                       what=f"conf/adapt/{name}.yaml: cannot compose it with {list(overrides)}")
+    values = OmegaConf.to_container(composed.adapt, resolve=True)
     Adaptation(**values)
     return values
 
@@ -183,11 +176,7 @@ def compose_preset(name: str, overrides: Sequence[str] = (), adapt: dict | None 
     """The stored form (`vidcolor.checkpoint.make_preset`) of conf/propagator/NAME.yaml composed by Hydra (its
     ``defaults`` chain) with `overrides` (``KEY=VALUE``, ``+KEY=VALUE``, ``~KEY``; ``propagator.`` optional), and
     the `adapt` fields (`vidcolor.adapt.Adaptation`) the model adapts with by default, if any."""
-    from hydra import compose, initialize_config_dir
-    from hydra.errors import HydraException
-
     from vidcolor.checkpoint import make_preset
-    from vidcolor.cli import CONF_DIR
 
     rel = []
     for o in map(str, overrides):
@@ -195,10 +184,6 @@ def compose_preset(name: str, overrides: Sequence[str] = (), adapt: dict | None 
         body = o[len(sign):]
         rel.append(sign + (body[len(GROUP) + 1:] if body.startswith(GROUP + ".") else body))
     full = [f"{o[:1]}{GROUP}.{o[1:]}" if o[:1] in ("+", "~") else f"{GROUP}.{o}" for o in rel]
-    try:
-        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-            values = compose(overrides=[f"+{GROUP}={name}", *full])[GROUP]
-    except HydraException as err:
-        first = str(err).strip().splitlines()[0]
-        raise InputError(f"conf/{GROUP}/{name}.yaml: cannot compose the preset with {rel} ({first})") from err
+    values = compose(None, [f"+{GROUP}={name}", *full],
+                     what=f"conf/{GROUP}/{name}.yaml: cannot compose the preset with {rel}")[GROUP]
     return make_preset(name, OmegaConf.to_container(values, resolve=True), rel, adapt)

@@ -1,9 +1,11 @@
 """Where the package finds its configs and its shipped model, installed from a wheel or run from a checkout.
 
-A wheel carries both as package data (`setup.py` copies them in at build time): ``vidcolor/conf/`` (the Hydra
-configs, the repository's ``conf/``) and ``vidcolor/models/cpu_track/`` (the shipped model, the repository's
-``assets/models/cpu_track/``). A checkout (an editable install, or ``PYTHONPATH=src``) has neither inside the
-package and uses the repository's folders instead. Nothing here imports more than the standard library.
+The Hydra configs are package data, ``vidcolor/conf/``, in a wheel and in a checkout alike (the checkout's
+top-level ``conf`` is a link to ``src/vidcolor/conf``, for the paths the docs name). A wheel carries the shipped
+model as package data too (``vidcolor/models/cpu_track/``, copied in by `setup.py` from the repository's
+``assets/models/cpu_track/``); a checkout (an editable install, or ``PYTHONPATH=src``) uses its ``assets/``
+instead. Nothing here imports more than the standard library (`vidcolor.config` registers the configs' resolvers
+and composes them).
 
 - `conf_dir()`: the configs (absolute path, for ``hydra.main(config_path=...)`` and the compose API);
 - `repo_root()`: the checkout the package runs from, else the current directory (``paths.root_dir``: where the
@@ -27,16 +29,14 @@ MODEL_ENV = "VIDCOLOR_MODEL"  # a checkpoint to use as the shipped model (overri
 
 
 def is_checkout() -> bool:
-    """True when the package runs from a repository checkout (its conf/ beside src/), not from an install."""
-    return (CHECKOUT_ROOT / "conf" / "track.yaml").is_file() and (CHECKOUT_ROOT / "src" / "vidcolor").is_dir()
+    """True when the package runs from a repository checkout (src/vidcolor under a pyproject.toml), not from an
+    install."""
+    return (CHECKOUT_ROOT / "pyproject.toml").is_file() and (CHECKOUT_ROOT / "src" / "vidcolor").is_dir()
 
 
 def conf_dir() -> str:
-    """The Hydra config folder: the package's own ``conf/`` (a wheel install), else the checkout's ``conf/``."""
-    packaged = PACKAGE_DIR / "conf"
-    if (packaged / "track.yaml").is_file():
-        return str(packaged)
-    return str(CHECKOUT_ROOT / "conf")
+    """The Hydra config folder: the package's own ``conf/`` (package data, in a wheel and a checkout alike)."""
+    return str(PACKAGE_DIR / "conf")
 
 
 def repo_root() -> str:

@@ -1,10 +1,11 @@
 """The app's one door into the library: every call `vidcolor app` makes to track, score or read lives here.
 
 A job is the command it stands for: its settings become the overrides of `vidcolor track` / `vidcolor track-points`
-(`overrides`), the command's config is composed from them (`compose`), and the command's own functions run it:
-`cli.track.build_tracker` + `tasks.videos.open_video` / `track_video` (streaming, as `track` streams) and
-`cli.track_points.run`, which build their model with the public API (`vidcolor.api.Model.from_config`). The masks,
-points.csv, overlay.mp4 and strip.png are therefore the files the commands write for the same settings.
+(`overrides`), the command's config is composed from them (`command_config`), the model is the API's
+(`vidcolor.api.Model.from_config`: the pointer or a baseline), and the library functions the commands call run it:
+`tasks.videos.open_video` / `track_video` (streaming, as `track` streams) and `outputs.open_points` /
+`track_points_to`. The masks, points.csv, overlay.mp4 and strip.png are therefore the files the commands write for
+the same settings.
 """
 
 # Function-local imports: Hydra and the library load on the first job, not when the page is built.
@@ -79,34 +80,20 @@ def quote(value) -> str:
 
 def presets() -> list[str]:
     """The propagator presets of conf/propagator/."""
-    from vidcolor.cli import CONF_DIR
+    from vidcolor.config import CONF_DIR
 
     return sorted(p.stem for p in (Path(CONF_DIR) / "propagator").glob("*.yaml"))
 
 
-def compose(command: str, overrides: list[str]):
-    """The config `vidcolor <command> <overrides>` would run with (conf/<command>.yaml). Inside a Hydra run (the
-    app's own) Hydra's compose API uses the same config folder; outside one it is initialized for the call."""
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.errors import HydraException
-
-    from vidcolor.cli import CONF_DIR
-
+def command_config(command: str, overrides: list[str]):
+    """The config `vidcolor <command> <overrides>` would run with (conf/<command>.yaml, `vidcolor.config.compose`:
+    in or outside a Hydra run), its shared options checked as the command checks them."""
+    from vidcolor import config
     from vidcolor.options import check_values
 
-    try:
-        if GlobalHydra.instance().is_initialized():
-            cfg = hydra_compose(config_name=command, overrides=overrides)
-        else:
-            with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-                cfg = hydra_compose(config_name=command, overrides=overrides)
-        check_values(cfg)  # as the command checks its options
-        return cfg
-    except HydraException as err:
-        raise InputError(f"cannot set up {command} with {' '.join(overrides)}: "
-                         f"{str(err).strip().splitlines()[0]}") from err
+    cfg = config.compose(command, overrides, what=f"cannot set up {command} with {' '.join(overrides)}")
+    check_values(cfg)  # as the command checks its options
+    return cfg
 
 
 def command_line(command: str, settings: Settings, **paths) -> list[str]:
@@ -174,16 +161,16 @@ class Observed:
 def track(settings: Settings, video, mask, out, progress: Progress = lambda done, total: None) -> Path:
     """`vidcolor track video=... mask=... out=...` with these settings: out/masks/*.png, overlay.mp4, strip.png,
     streamed frame by frame."""
-    from vidcolor.cli.track import build_tracker
-    from vidcolor.tasks import videos
+    from vidcolor.api import Model
     from vidcolor.io.atomic import check_apart, writable_dir
+    from vidcolor.tasks import videos
 
     overrides = command_line("track", settings, video=video, mask=mask, out=out)
-    cfg = compose("track", overrides)
+    cfg = command_config("track", overrides)
     check_apart(cfg.out, {"video": cfg.video, "mask": cfg.mask})
     out = writable_dir(cfg.out)
     opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames)
-    tracker = build_tracker(cfg, overrides)
+    tracker = Model.from_config(cfg, overrides).segment_tracker(adapt_progress=True)  # as `track`
     videos.track_video(Observed(tracker, progress), opened, out, cfg.max_frames, folder_fps=cfg.folder_fps)
     return out
 
@@ -191,10 +178,16 @@ def track(settings: Settings, video, mask, out, progress: Progress = lambda done
 def track_points(settings: Settings, video, points, out) -> Path:
     """`vidcolor track-points video=... points=... out=...` with these settings: out/points.csv, points.json,
     overlay.mp4, strip.png (the whole video in memory, as the command reads it)."""
-    from vidcolor.cli.track_points import run
+    from omegaconf import OmegaConf
+
+    from vidcolor import outputs
+    from vidcolor.api import Model
 
     overrides = command_line("track_points", settings, video=video, points=points, out=out)
-    run(compose("track_points", overrides), overrides)
+    cfg = command_config("track_points", overrides)
+    opened = outputs.open_points(cfg.video, cfg.points, cfg.out, max_frames=cfg.max_frames, folder_fps=cfg.folder_fps)
+    outputs.track_points_to(Model.from_config(cfg, overrides), opened,
+                            keypoints=OmegaConf.to_container(cfg.keypoints), trail=int(cfg.trail), progress=True)
     return Path(out)
 
 

@@ -2,7 +2,7 @@
 
 A run is a folder with the ``summary.json`` that `vidcolor eval` writes (its DAVIS task in ``davis/``: metrics.json,
 j_over_time.png, j_per_attribute.png, overlays/<seq>.png); a sweep is a Hydra multirun folder (multirun.yaml) whose job folders are runs (its
-table: `cli.sweep_table.collect`, what the sweep callback writes as sweep_table.md).
+table: `evaluation.sweeps.collect`, what the sweep callback writes as sweep_table.md).
 """
 
 # Function-local imports: the sweep reader (Hydra's callback module) only when a sweep is shown.
@@ -91,7 +91,7 @@ def view_run(path) -> RunView:
 
 def view_sweep(path) -> RunView:
     """A sweep: its table (one row per job: the setting that varies, every headline figure)."""
-    from vidcolor.cli.sweep_table import collect
+    from vidcolor.evaluation.sweeps import collect
 
     columns, rows = collect(Path(path))
     return RunView([], [], sweep=(columns, [[r.get(c, "") for c in columns] for r in rows]))

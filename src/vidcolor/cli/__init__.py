@@ -6,10 +6,8 @@ import contextlib
 import functools
 import sys
 
-from vidcolor.resources import conf_dir, repo_root, shipped_model
+from vidcolor.config import CONF_DIR  # the configs (package data) and their resolvers, registered on import
 
-# The configs: the package data of a wheel install, else conf/ at the repository root (vidcolor.resources).
-CONF_DIR = conf_dir()
 PROG: str | None = None  # "vidcolor <command>" when started through `vidcolor` (cli/main.py sets it)
 
 
@@ -81,18 +79,3 @@ def hydra_command(task, config_name: str):
             return task(cfg)
 
     return hydra.main(version_base="1.3", config_path=CONF_DIR, config_name=config_name)(main)
-
-
-def _register_resolvers() -> None:
-    from omegaconf import OmegaConf
-
-    # ${repo_root:} -> the repository root, whatever the current directory (configs name data relative to it); an
-    # installed package outside a checkout: the current directory
-    if not OmegaConf.has_resolver("repo_root"):
-        OmegaConf.register_new_resolver("repo_root", repo_root)
-    # ${shipped_model:} -> the shipped checkpoint: package data, else the checkout's assets/models/ (paths.default_model)
-    if not OmegaConf.has_resolver("shipped_model"):
-        OmegaConf.register_new_resolver("shipped_model", shipped_model)
-
-
-_register_resolvers()

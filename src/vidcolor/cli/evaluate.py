@@ -70,19 +70,16 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor import embedders
     from vidcolor.api import Model
     from vidcolor.io.atomic import write_strict_json
-    from vidcolor.tasks import trackers
 
     out = Path(cfg.paths.output_dir)
-    propagator = embedder = centroids = chosen = adaptation = None
-    if cfg.method == "pointer":  # the API's model: the model's stored preset unless the command line says
-        model = Model.from_config(cfg)
-        embedder, propagator, centroids, chosen = model.embedder, model.propagator, model.centroids, model.chosen
-        adaptation = model.adaptation
+    # the API's model (the model's stored preset unless the command line says), or the baseline of method=
+    model = Model.from_config(cfg)
+    pointer, chosen = model.method == "pointer", model.chosen
     summary = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt, "random_weights": cfg.random_weights,
-               "embedder": embedders.describe_config(cfg) if cfg.method == "pointer" else None,
+               "embedder": embedders.describe_config(cfg) if pointer else None,
                "propagator": chosen.config if chosen else OmegaConf.to_container(cfg.propagator),
                "preset": chosen.describe() if chosen else None,
-               "adapt": dataclasses.asdict(adaptation) if adaptation is not None else None, "tasks": {}}
+               "adapt": dataclasses.asdict(model.adaptation) if pointer else None, "tasks": {}}
     if {"davis", "failures"} & set(cfg.tasks):  # which sequences are scored, and why, in the summary
         summary["davis_sequences"] = davis_selection(cfg)
     user = davis_user(cfg) if "davis" in cfg.tasks else None
@@ -93,18 +90,14 @@ def run(cfg: DictConfig) -> dict:
         if task == "davis":
             from vidcolor.evaluation.davis import evaluate_tracker
 
-            tracker = trackers.segment_tracker(cfg.method, propagator, embedder, OmegaConf.to_container(cfg.flow),
-                                               adaptation=adaptation, centroids=centroids,
-                                               adapt_progress=bool(cfg.progress))
+            tracker = model.segment_tracker(adapt_progress=bool(cfg.progress))
             scores = evaluate_tracker(tracker, cfg.davis.root, summary["davis_sequences"]["names"], out / "davis",
                                       method=cfg.name, db_info=cfg.davis.db_info, overlays=cfg.davis.overlays,
                                       progress=cfg.progress, user=user)
         elif task in ("jhmdb", "badja"):
             from vidcolor.evaluation import keypoints as kp_eval
 
-            tracker = trackers.keypoint_tracker(cfg.method, propagator, embedder,
-                                                OmegaConf.to_container(cfg.keypoints),
-                                                OmegaConf.to_container(cfg.flow), adaptation, centroids)
+            tracker = model.keypoint_tracker(keypoints=OmegaConf.to_container(cfg.keypoints))
             if task == "jhmdb":
                 scores = kp_eval.evaluate_jhmdb(tracker, cfg.jhmdb.root, videos=cfg.jhmdb.videos,
                                                 split=cfg.jhmdb.get("split"), protocol=cfg.jhmdb.protocol,
@@ -115,12 +108,13 @@ def run(cfg: DictConfig) -> dict:
         elif task == "failures":
             from vidcolor.evaluation import failures
 
-            if cfg.method != "pointer":
+            if not pointer:
                 raise InputError(f"task failures colorizes with the net: it needs method=pointer, not {cfg.method}")
+            centroids = model.centroids
             if centroids is None:                     # ckpt=random: bins of the first frames, as `colorize` does
                 centroids = failures.first_frame_centroids(cfg.davis.root, summary["davis_sequences"]["names"],
                                                            k=int(cfg.failures.num_colors), seed=int(cfg.random_seed))
-            scores = failures.evaluate_failures(embedder, centroids, propagator, cfg.davis.root,
+            scores = failures.evaluate_failures(model.embedder, centroids, model.propagator, cfg.davis.root,
                                                 summary["davis_sequences"]["names"],
                                                 out / "failures", j_threshold=float(cfg.failures.j_threshold),
                                                 color_threshold=cfg.failures.color_threshold,

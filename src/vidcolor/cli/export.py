@@ -28,7 +28,7 @@ def run(cfg: DictConfig) -> float:
     net = load_checkpoint(cfg.ckpt).net
     preset = inference_preset(read_checkpoint(cfg.ckpt), cfg.ckpt)          # carried into embedder.json
     out = export_embedder(net, cfg.out, source=str(cfg.ckpt), format=str(cfg.format), preset=preset)
-    frames, _ = read_video(cfg.parity_video)
+    frames, _ = read_video(cfg.parity_video, max_frames=int(cfg.parity_frames))  # decoding stops there
     x, _ = embedder_input(net, frames[: int(cfg.parity_frames)], list(cfg.parity_size) if cfg.parity_size else None)
     diff = parity(net, load_exported(out), x[None])                                     # 1 T C H W
     files = ", ".join(sorted(p.name for p in out.iterdir()))

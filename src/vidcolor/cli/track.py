@@ -15,7 +15,7 @@ import logging
 import sys
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError
@@ -24,16 +24,13 @@ log = logging.getLogger(__name__)
 
 
 def build_tracker(cfg: DictConfig, overrides: list[str] | None = None):
-    """The segment tracker of `cfg.method`, with the model loaded once: method=pointer is the API's
-    (`vidcolor.api.Model.from_config(cfg, overrides).segment_tracker()`: the propagator of vidcolor.presets;
-    overrides: the command line when `cfg` was composed outside a Hydra run of `track`, e.g. by `vidcolor app`),
-    the baselines are vidcolor.tasks.trackers'."""
+    """The segment tracker of `cfg`, with the model loaded once: the API's
+    (`vidcolor.api.Model.from_config(cfg, overrides).segment_tracker()`: the propagator of vidcolor.presets, or
+    the baseline of ``method=identity|flow``; overrides: the command line when `cfg` was composed outside a
+    Hydra run of `track`)."""
     from vidcolor.api import Model
-    from vidcolor.tasks import trackers
 
-    if cfg.method == "pointer":
-        return Model.from_config(cfg, overrides).segment_tracker(adapt_progress=True)  # "adapting 40/100"
-    return trackers.segment_tracker(cfg.method, flow=OmegaConf.to_container(cfg.flow))
+    return Model.from_config(cfg, overrides).segment_tracker(adapt_progress=True)  # "adapting 40/100"
 
 
 def run(cfg: DictConfig):

@@ -80,12 +80,12 @@ def evaluate_failures(embedder, centroids, propagator, davis_root, sequences: Se
     {"sequence", "frame", "object", "J", "color_error"} per kept event); written to `out_dir` when given.
     """
     from vidcolor.tasks.colors import Colorizer
-    from vidcolor.tasks.segments import PointerSegmentTracker
+    from vidcolor.tasks.trackers import segment_tracker
     from vidcolor.viz.plots import plot_failures
 
     root = as_davis_root(davis_root)
     sequences = list(sequences) if sequences else root.sequences()
-    tracker = PointerSegmentTracker(embedder, propagator)
+    tracker = segment_tracker("pointer", propagator, embedder)
     colorizer = Colorizer(embedder, propagator, centroids)
     events, js, errs = [], [], []
     for seq in progress_bar(sequences, progress, "failures"):

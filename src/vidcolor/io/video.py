@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import itertools
 import os
 from collections import deque
 from dataclasses import asdict, dataclass
@@ -352,19 +353,22 @@ def read_frames_at(path: str | os.PathLike, times_sec: Sequence[float], folder_f
         container.close()
 
 
-def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) -> tuple[np.ndarray, float]:
-    """Every frame of a video: (``np.uint8 T H W 3``, fps)."""
-    path = input_path(path)
+def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
+               max_frames: int | None = None) -> tuple[np.ndarray, float]:
+    """Every frame of a video, or its first `max_frames` (decoding stops there): (``np.uint8 T H W 3``, fps)."""
+    path, max_frames = input_path(path), frame_limit(max_frames)
     if path.is_dir():
         frames = list_frames(path)
         if not frames:
             raise InputError(f"{path}: frame folder holds no images; add frames or remove it")
-        return _read_folder_at(path, [i / folder_fps for i in range(len(frames))], folder_fps), float(folder_fps)
+        count = min(len(frames), max_frames or len(frames))
+        return _read_folder_at(path, [i / folder_fps for i in range(count)], folder_fps), float(folder_fps)
     container = _open(path)
     try:
         stream = container.streams.video[0]
         try:
-            frames = list(one_size((f.to_ndarray(format="rgb24", threads=1) for f in container.decode(stream)), path))
+            decoded = (f.to_ndarray(format="rgb24", threads=1) for f in container.decode(stream))
+            frames = list(one_size(itertools.islice(decoded, max_frames), path))
         except InputError:
             raise
         except Exception as err:
@@ -378,14 +382,13 @@ def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) 
 
 def read_video_limited(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS, max_frames: int | None = None,
                        max_side: int | None = None) -> tuple[np.ndarray, float]:
-    """The first `max_frames` frames of a video (``np.uint8 T H W 3``), the longer side resized (area) to at most
-    `max_side`, and its fps (a frame folder's `folder_fps`): the input of `vidcolor colorize` / `embed-pca`."""
+    """The first `max_frames` frames of a video (``np.uint8 T H W 3``; decoding stops there), the longer side
+    resized (area) to at most `max_side`, and its fps (a frame folder's `folder_fps`): the input of
+    `vidcolor colorize` / `embed-pca` / `track-points` and the API's whole-video calls."""
     path, max_frames = input_path(path), frame_limit(max_frames)
     if not path.exists():
         raise InputError(f"{path}: no such video or frame folder; pass video=PATH")
-    frames, fps = read_video(path, folder_fps=float(folder_fps))
-    if max_frames:
-        frames = frames[: int(max_frames)]
+    frames, fps = read_video(path, folder_fps=float(folder_fps), max_frames=max_frames)
     if max_side and max(frames.shape[1:3]) > int(max_side):
         s = int(max_side) / max(frames.shape[1:3])
         size = (max(1, round(frames.shape[2] * s)), max(1, round(frames.shape[1] * s)))      # (W, H) for cv2

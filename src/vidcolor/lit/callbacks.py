@@ -118,10 +118,10 @@ class DavisValidation(_TrackingValidation):
 
     def evaluate(self, net, trainer) -> dict:
         from vidcolor.metrics.davis import DavisJF
-        from vidcolor.tasks.segments import PointerSegmentTracker
+        from vidcolor.tasks.trackers import segment_tracker
 
-        tracker = PointerSegmentTracker(net, self.propagator, adaptation=self.adaptation,
-                                        centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None))
+        tracker = segment_tracker("pointer", self.propagator, net, adaptation=self.adaptation,
+                                  centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None))
         metric = DavisJF().to(_metric_device(net))  # a rank with no sequence still joins the DDP gather
         for _, frames, masks, void in rank_share(self._load(), trainer):
             metric.update(masks, np.asarray(tracker(frames, masks[0])), void)
@@ -146,13 +146,12 @@ class JhmdbValidation(_TrackingValidation):
         return self._data
 
     def evaluate(self, net, trainer) -> dict:
-        from vidcolor.metrics.pck import PCK
-        from vidcolor.tasks.keypoints import PointerKeypointTracker
-
         from vidcolor.io.jhmdb import NUM_JOINTS
+        from vidcolor.metrics.pck import PCK
+        from vidcolor.tasks.trackers import keypoint_tracker
 
-        tracker = PointerKeypointTracker(net, self.propagator, **self.keypoints, adaptation=self.adaptation,
-                                         centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None))
+        tracker = keypoint_tracker("pointer", self.propagator, net, self.keypoints, adaptation=self.adaptation,
+                                   centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None))
         # made before the loop so a rank with no video still joins the DDP reduction
         metric = PCK(num_joints=NUM_JOINTS, protocol=self.protocol).to(_metric_device(net))
         for sample in rank_share(self._load(), trainer):

@@ -1,4 +1,6 @@
-"""Build the trackers every entry point uses (eval command, `track`, training callbacks) from one place.
+"""Build the trackers every entry point uses from one place: `vidcolor.api.Model.segment_tracker` /
+`keypoint_tracker` (so `track`, `track-points`, `eval`, the app and the API), the training callbacks
+(`vidcolor.lit.callbacks`) and the failure analysis (`vidcolor.evaluation.failures`).
 
 A *method* names where the embeddings come from, or a baseline that needs none:
 - ``pointer``: embeddings from the `embedder` group (`vidcolor.embedders.from_config`, the one loader: the
@@ -17,6 +19,13 @@ from typing import Any
 from vidcolor.errors import InputError
 
 METHODS = ("pointer", "identity", "flow")
+
+
+def check_method(method: str) -> str:
+    """`method` if it is one of METHODS, else one InputError naming them."""
+    if method not in METHODS:
+        raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+    return method
 
 
 def segment_tracker(method: str, propagator=None, embedder=None, flow: dict | None = None, progress: bool = False,
@@ -41,15 +50,15 @@ def segment_tracker(method: str, propagator=None, embedder=None, flow: dict | No
 
 
 def keypoint_tracker(method: str, propagator=None, embedder=None, keypoints: dict[str, Any] | None = None,
-                     flow: dict | None = None, adaptation=None, centroids=None):
+                     flow: dict | None = None, adaptation=None, centroids=None, progress: bool = False):
     """A KeypointTracker: ``(frames uint8 T H W 3, keypoints0 J 2 (x, y), visible0 bool J) -> float T J 2``."""
     from vidcolor.tasks import keypoints as kp
 
     if method == "pointer":
         from vidcolor.adapt import NONE
 
-        return kp.PointerKeypointTracker(embedder, propagator, **(keypoints or {}), adaptation=adaptation or NONE,
-                                         centroids=centroids)
+        return kp.PointerKeypointTracker(embedder, propagator, **(keypoints or {}), progress=progress,
+                                         adaptation=adaptation or NONE, centroids=centroids)
     if method == "identity":
         from vidcolor.baselines.identity import IdentityKeypointTracker
 
