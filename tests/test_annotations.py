@@ -278,11 +278,10 @@ def test_annotation_files_and_forms(tmp_path):
 
 def test_track_command_takes_annotations_dir_as_the_api_and_writes_confidence(tmp_path, monkeypatch):
     import vidcolor
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
     from synthetic import make_moving_texture_video
     from vidcolor import presets
-    from vidcolor.cli import CONF_DIR
     from vidcolor.cli.track import run
     from vidcolor.io.images import read_label_png, write_label_png
     from vidcolor.io.video import iter_video
@@ -299,9 +298,8 @@ def test_track_command_takes_annotations_dir_as_the_api_and_writes_confidence(tm
     write_label_png(tmp_path / "ann" / "00000.png", masks[0])
     write_label_png(tmp_path / "ann" / "6.png", later)
     net = ["ckpt=random", "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=16", "device=cpu"]
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        cfg = compose("track", overrides=[f"video={video}", f"annotations={tmp_path / 'ann'}", *net, *preset,
-                                          f"out={tmp_path / 'out'}"])
+    cfg = compose("track", overrides=[f"video={video}", f"annotations={tmp_path / 'ann'}", *net, *preset,
+                                      f"out={tmp_path / 'out'}"])
     run(cfg)
     out = np.stack([read_label_png(p) for p in sorted((tmp_path / "out" / "masks").glob("*.png"))])
     assert np.array_equal(out[0], masks[0]) and np.array_equal(out[6], later)
@@ -335,10 +333,9 @@ def test_points_given_on_later_frames_are_output_as_given_and_named_ones_may_be_
     import json as jsonlib
 
     import vidcolor
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
     from synthetic import make_moving_texture_video
-    from vidcolor.cli import CONF_DIR
     from vidcolor.cli.track_points import run
     from vidcolor.tasks.keypoints import PointerKeypointTracker
 
@@ -367,8 +364,7 @@ def test_points_given_on_later_frames_are_output_as_given_and_named_ones_may_be_
     (tmp_path / "ann" / "00005.csv").write_text("name,x,y\na,20,14\n")
     net = ["ckpt=random", "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=16", "device=cpu",
            "propagator.input_size=[64,64]"]
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        cfg = compose("track_points", overrides=[f"video={video}", f"points={tmp_path / 'first.json'}",
-                                                 f"annotations={tmp_path / 'ann'}", *net, f"out={tmp_path / 'out'}"])
+    cfg = compose("track_points", overrides=[f"video={video}", f"points={tmp_path / 'first.json'}",
+                                             f"annotations={tmp_path / 'ann'}", *net, f"out={tmp_path / 'out'}"])
     xy = run(cfg, [])
     assert np.allclose(xy[5, 0], [20, 14]) and np.isnan(xy[5:, 1]).all()

@@ -50,12 +50,10 @@ def video_and_mask(tmp_path):
 # ---------------------------------------------------------------------------------------------------------------
 
 def compose_track(overrides):
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
 
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return compose("track", overrides=overrides)
+    return compose("track", overrides=overrides)
 
 
 def check_track_outputs(out: Path, num_frames: int) -> np.ndarray:
@@ -274,17 +272,15 @@ def test_eval_multirun_writes_sweep_table(tmp_path, davis_root):
 
 
 def test_eval_davis_split_selects_sequences(davis_root):
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
     from vidcolor.cli.evaluate import davis_sequences
 
     (davis_root / "ImageSets" / "2017" / "train.txt").write_text("beta\n")
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        val = compose("eval", overrides=[f"davis.root={davis_root}"])
-        train = compose("eval", overrides=[f"davis.root={davis_root}", "davis.split=train"])
-        listed = compose("eval", overrides=[f"davis.root={davis_root}", "davis.split=train",
-                                            "davis.sequences=[alpha]"])
+    val = compose("eval", overrides=[f"davis.root={davis_root}"])
+    train = compose("eval", overrides=[f"davis.root={davis_root}", "davis.split=train"])
+    listed = compose("eval", overrides=[f"davis.root={davis_root}", "davis.split=train",
+                                        "davis.sequences=[alpha]"])
     assert davis_sequences(val) == ["alpha", "beta"]
     assert davis_sequences(train) == ["beta"]                  # davis.split was ignored before
     assert davis_sequences(listed) == ["alpha"]                # an explicit list wins
@@ -382,7 +378,6 @@ def test_export_then_eval_and_track_on_the_exported_programs(tmp_path, davis_roo
     """`vidcolor export` (shipped model) -> a folder of torch.export programs; eval / track with ckpt=<folder> give
     the checkpoint's J&F and masks (the propagator's embedding rules run on the exported backbone and head)."""
     from vidcolor.checkpoint import load_checkpoint
-    from vidcolor.cli import CONF_DIR
     from vidcolor.export import load_exported, parity
 
     video, mask = video_and_mask
@@ -390,7 +385,7 @@ def test_export_then_eval_and_track_on_the_exported_programs(tmp_path, davis_roo
     res = vidcolor("export", f"out={exp}", f"parity_video={video}", f"hydra.run.dir={tmp_path / 'x'}")
     assert res.returncode == 0, res.stderr[-2000:]
     assert "max |exported - eager| = " in res.stdout
-    net = load_checkpoint(Path(CONF_DIR).parent / "assets" / "models" / "cpu_track" / "model.ckpt").net
+    net = load_checkpoint(Path(__file__).resolve().parents[1] / "assets" / "models" / "cpu_track" / "model.ckpt").net
     gray = torch.rand(1, 3, 1, 40, 72) * 2 - 1  # another T and size than the example used to export
     assert parity(net, load_exported(exp), gray) <= 1e-4
     scores = {}

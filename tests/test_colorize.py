@@ -178,12 +178,10 @@ TINY_NET = ["+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=8"]  
 
 
 def compose_colorize(overrides):
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
 
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return compose("colorize", overrides=overrides)
+    return compose("colorize", overrides=overrides)
 
 
 def test_config_composes_with_paper_propagator():

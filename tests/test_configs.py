@@ -6,13 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
+from vidcolor.config import compose
 from hydra.utils import instantiate
 
-from vidcolor.cli import CONF_DIR
 from vidcolor.propagate import Propagator
 
-ROOT = Path(CONF_DIR).parent
+ROOT = Path(__file__).resolve().parents[1]
 PRESETS = sorted(p.stem for p in (ROOT / "conf" / "propagator").glob("*.yaml"))
 EXPERIMENTS = sorted(p.stem for p in (ROOT / "conf" / "experiment").glob("*.yaml"))
 TRAINERS = sorted(p.stem for p in (ROOT / "conf" / "trainer").glob("*.yaml"))
@@ -21,8 +20,7 @@ WITH_PROPAGATOR = ["eval", "track", "track_points", "colorize", "train"]
 
 
 def _compose(name: str, overrides: list[str]):
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return compose(name, overrides=[f"paths.root_dir={ROOT}", *overrides], return_hydra_config=True)
+    return compose(name, overrides=[f"paths.root_dir={ROOT}", *overrides], return_hydra_config=True)
 
 
 @pytest.mark.parametrize("config", TOP_LEVEL)

@@ -75,13 +75,11 @@ def test_block_runs(tmp_path, lang, code):
 
 
 def compose_command(words: list[str]):
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
 
     overrides = [w for w in words[2:] if "=" in w and not w.startswith(("hydra.", "-"))]
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return compose(CONFIGS[words[1]], overrides=overrides)
+    return compose(CONFIGS[words[1]], overrides=overrides)
 
 
 @pytest.mark.parametrize("words", COMMANDS)

@@ -18,9 +18,8 @@ import numpy as np
 import pytest
 import torch
 
-from vidcolor.cli import CONF_DIR
 
-ROOT = Path(CONF_DIR).parent
+ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "assets" / "sample" / "davis"                       # 2 real DAVIS val sequences, 24 frames each
 CLIP = SAMPLE / "JPEGImages" / "480p" / "dog"
 FIRST_MASK = SAMPLE / "Annotations" / "480p" / "dog" / "00000.png"
@@ -36,10 +35,9 @@ def vidcolor(*args) -> subprocess.CompletedProcess:
 
 
 def compose(name: str, overrides: list[str]):
-    from hydra import compose as hydra_compose, initialize_config_dir
+    from vidcolor.config import compose as hydra_compose
 
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return hydra_compose(name, overrides=[f"paths.root_dir={ROOT}", *overrides])
+    return hydra_compose(name, overrides=[f"paths.root_dir={ROOT}", *overrides])
 
 
 def real_clip(num_frames: int, size_hw=(256, 256)) -> torch.Tensor:

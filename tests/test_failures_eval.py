@@ -175,17 +175,15 @@ def test_random_checkpoint_bins_from_first_frames(root):
 
 def test_eval_cli_task_failures(root, tmp_path):
     """`vidcolor eval tasks=[failures] ckpt=random` writes failures/failures.json and the odds ratio headline."""
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
     from vidcolor.cli.evaluate import run
 
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        cfg = compose("eval", overrides=[f"davis.root={root}", "ckpt=random", "tasks=[failures]", "device=cpu",
-                                         "progress=false", f"paths.output_dir={tmp_path}", "failures.num_colors=3",
-                                         "failures.max_frames=2", "davis.sequences=[good,flat_diff]",
-                                         "+net.dim=8",
-                                         "+net.backbone_channels=16", "+net.head_channels=16"])
+    cfg = compose("eval", overrides=[f"davis.root={root}", "ckpt=random", "tasks=[failures]", "device=cpu",
+                                     "progress=false", f"paths.output_dir={tmp_path}", "failures.num_colors=3",
+                                     "failures.max_frames=2", "davis.sequences=[good,flat_diff]",
+                                     "+net.dim=8",
+                                     "+net.backbone_channels=16", "+net.head_channels=16"])
     summary = run(cfg)
     saved = json.loads((tmp_path / "failures" / "failures.json").read_text())
     assert summary["tasks"]["failures"] == {"odds_ratio": saved["odds_ratio"]}
@@ -194,14 +192,12 @@ def test_eval_cli_task_failures(root, tmp_path):
 
 
 def test_eval_cli_failures_needs_pointer(root, tmp_path):
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
     from vidcolor.cli.evaluate import run
     from vidcolor.errors import InputError
 
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        cfg = compose("eval", overrides=[f"davis.root={root}", "method=identity", "tasks=[failures]",
-                                         f"paths.output_dir={tmp_path}"])
+    cfg = compose("eval", overrides=[f"davis.root={root}", "method=identity", "tasks=[failures]",
+                                     f"paths.output_dir={tmp_path}"])
     with pytest.raises(InputError, match="method=pointer"):
         run(cfg)

@@ -125,17 +125,15 @@ def test_evaluate_jhmdb_oracle_and_identity(jhmdb_root, tmp_path):
 
 def test_eval_scores_the_official_split_test_list(tmp_path):
     """`vidcolor eval jhmdb.split=1` scores only split 1's test videos ("<video>.avi 2"), as the papers report."""
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
     from vidcolor.cli.evaluate import run
 
     root = _make_root(tmp_path / "root", split_lines=["clip_a.avi 2", "clip_b.avi 1"])
 
     def evaluate(*extra):
-        with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-            cfg = compose("eval", overrides=["method=identity", "tasks=[jhmdb]", f"jhmdb.root={root}",
-                                             f"paths.output_dir={tmp_path / 'out'}", "progress=false", *extra])
+        cfg = compose("eval", overrides=["method=identity", "tasks=[jhmdb]", f"jhmdb.root={root}",
+                                         f"paths.output_dir={tmp_path / 'out'}", "progress=false", *extra])
         run(cfg)
         return json.loads((tmp_path / "out" / "jhmdb" / "metrics.json").read_text())
 

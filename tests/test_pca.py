@@ -98,9 +98,8 @@ def test_embed_video_in_clips():
 
 
 def test_embed_pca_cli_random_weights(tmp_path):
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
     from vidcolor.cli.embed_pca import run
 
     rng = np.random.default_rng(0)
@@ -108,10 +107,9 @@ def test_embed_pca_cli_random_weights(tmp_path):
     video.mkdir()
     for t in range(3):
         cv2.imwrite(str(video / f"{t:05d}.png"), rng.integers(0, 256, (24, 40, 3), dtype=np.uint8))
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        cfg = compose("embed_pca", overrides=[f"video={video}", "ckpt=random", f"out={tmp_path / 'out'}",
-                                              "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=8",
-                                              "progress=false", "device=cpu"])
+    cfg = compose("embed_pca", overrides=[f"video={video}", "ckpt=random", f"out={tmp_path / 'out'}",
+                                          "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=8",
+                                          "progress=false", "device=cpu"])
     assert cfg.clip_len == 4
     out = run(cfg)
     pic = cv2.imread(str(out / "pca_strip.png"))

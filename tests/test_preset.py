@@ -15,11 +15,10 @@ import torch
 from test_cli import TINY_NET, compose_track, davis_root, vidcolor  # noqa: F401  (davis_root: a fixture)
 from vidcolor.checkpoint import (CENTROIDS_KEY, inference_preset, read_checkpoint, random_embedder,
                                  slim_checkpoint)
-from vidcolor.cli import CONF_DIR
 from vidcolor.errors import InputError
 from vidcolor.presets import compose_preset, propagator_config
 
-ROOT = Path(CONF_DIR).parent
+ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "assets" / "models" / "cpu_track" / "model.ckpt"
 TINY = {"dim": 8, "backbone_channels": 16, "head_channels": 16}
 STORED = ["window=2"]  # cpu_track (T 0.05) with window 2: differs from paper (T 0.5, N 3) and from cpu_track itself
@@ -60,10 +59,9 @@ def stored_ckpt(tmp_path) -> Path:
 
 
 def compose(config: str, overrides: list[str]):
-    from hydra import compose as hydra_compose, initialize_config_dir
+    from vidcolor.config import compose as hydra_compose
 
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return hydra_compose(config, overrides=overrides)
+    return hydra_compose(config, overrides=overrides)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -129,11 +127,10 @@ def test_stored_preset_is_the_default_and_the_command_line_wins(stored_ckpt):
 
 
 def test_outside_hydra_the_composed_config_may_carry_the_command_line(stored_ckpt):
-    from hydra import compose as hydra_compose, initialize_config_dir
+    from vidcolor.config import compose as hydra_compose
 
     over = [f"ckpt={stored_ckpt}", "propagator=paper"]
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        carried = hydra_compose("eval", overrides=over, return_hydra_config=True)
+    carried = hydra_compose("eval", overrides=over, return_hydra_config=True)
     assert propagator_config(carried).config["temperature"] == 0.5                     # hydra.overrides.task
     assert propagator_config(compose("eval", over)).config["temperature"] == 0.05      # none known: stored wins
 

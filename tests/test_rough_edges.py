@@ -431,16 +431,14 @@ def test_eval_without_imagesets_warns_and_records_the_sequences(tmp_path, davis_
     import logging
     import shutil
 
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
     from vidcolor.cli.evaluate import run
 
     shutil.rmtree(davis_root / "ImageSets")
     out = tmp_path / "run"
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        cfg = compose("eval", overrides=["method=identity", f"davis.root={davis_root}", "progress=false",
-                                         "davis.overlays=false", f"paths.output_dir={out}"])
+    cfg = compose("eval", overrides=["method=identity", f"davis.root={davis_root}", "progress=false",
+                                     "davis.overlays=false", f"paths.output_dir={out}"])
     with caplog.at_level(logging.WARNING):
         run(cfg)
     warned = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
@@ -451,14 +449,12 @@ def test_eval_without_imagesets_warns_and_records_the_sequences(tmp_path, davis_
 
 
 def test_eval_split_file_missing_under_imagesets_is_one_error(davis_root):
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
     from vidcolor.cli.evaluate import davis_selection
 
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        cfg = compose("eval", overrides=[f"davis.root={davis_root}", "davis.split=train"])
-        val = compose("eval", overrides=[f"davis.root={davis_root}"])
+    cfg = compose("eval", overrides=[f"davis.root={davis_root}", "davis.split=train"])
+    val = compose("eval", overrides=[f"davis.root={davis_root}"])
     assert davis_selection(val) == {"names": ["alpha", "beta"], "why": "ImageSets/2017/val.txt"}
     with pytest.raises(InputError, match=r"train.txt: not found, so split 'train' cannot be told; choose "
                                          r"davis.split from val"):

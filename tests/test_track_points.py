@@ -28,14 +28,12 @@ def clip(tmp_path):
 
 
 def _run(tmp_path, video, points, *extra):
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
     from vidcolor.cli.track_points import run
 
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        cfg = compose("track_points", overrides=[f"video={video}", f"points={points}", f"out={tmp_path / 'out'}",
-                                                 "device=cpu", *extra])
+    cfg = compose("track_points", overrides=[f"video={video}", f"points={points}", f"out={tmp_path / 'out'}",
+                                             "device=cpu", *extra])
     return run(cfg)
 
 

@@ -33,12 +33,10 @@ def vidcolor(*args) -> subprocess.CompletedProcess:
 
 
 def compose_track(overrides):
-    from hydra import compose, initialize_config_dir
+    from vidcolor.config import compose
 
-    from vidcolor.cli import CONF_DIR
 
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return compose("track", overrides=overrides)
+    return compose("track", overrides=overrides)
 
 
 def patch_mask(t: int, size_hw=(64, 64)) -> np.ndarray:

@@ -10,17 +10,16 @@ import lightning as L
 import numpy as np
 import pytest
 import torch
-from hydra import compose, initialize_config_dir
+from vidcolor.config import compose
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader, Dataset
 
 from vidcolor.checkpoint import centroids_of, load_checkpoint, random_embedder
-from vidcolor.cli import CONF_DIR
 from vidcolor.cli.train import train
 from vidcolor.errors import CheckpointError
 from vidcolor.model.embed import EmbeddingNet
 
-ROOT = Path(CONF_DIR).parent
+ROOT = Path(__file__).resolve().parents[1]
 
 
 class _Clips(Dataset):
@@ -48,9 +47,8 @@ class SyntheticClips(L.LightningDataModule):
 
 
 def compose_train(overrides: list[str], hydra_cfg: bool = False):
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        # paths.root_dir defaults to Hydra's runtime cwd, which only exists inside a Hydra run
-        return compose("train", overrides=[f"paths.root_dir={ROOT}", *overrides], return_hydra_config=hydra_cfg)
+    # paths.root_dir defaults to Hydra's runtime cwd, which only exists inside a Hydra run
+    return compose("train", overrides=[f"paths.root_dir={ROOT}", *overrides], return_hydra_config=hydra_cfg)
 
 
 def tiny_overrides(out: Path, centroids: Path, steps: int, extra=()) -> list[str]:
