@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import torch
 
-from vidcolor.errors import CheckpointError, InputError
+from vidcolor.errors import CheckpointError, InputError, first_line
 from vidcolor.io.atomic import atomic_path
 from vidcolor.io.paths import input_path
 from vidcolor.model.embed import EmbeddingNet
@@ -98,7 +98,7 @@ def check_preset(preset, source: str) -> dict:
     try:
         Propagator(**values)
     except (InputError, TypeError, ValueError) as err:
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        first = first_line(err)
         raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({first}); {PRESET_FIX}") from err
     adapt = preset.get("adapt")
     if adapt is not None:
@@ -235,7 +235,7 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
     try:
         net.load_state_dict(weights)
     except RuntimeError as err:
-        first = str(err).strip().splitlines()[0]
+        first = first_line(err)
         raise CheckpointError(f"{path}: weights do not match the stored model config ({first})") from err
     config = {**(ckpt.get("vidcolor") or {}), "model": cfg}
     return Loaded(net.eval(), centroids, config, inference_preset(ckpt, path))

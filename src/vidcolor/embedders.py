@@ -37,7 +37,7 @@ from typing import NamedTuple
 
 import torch
 
-from vidcolor.errors import CheckpointError, InputError
+from vidcolor.errors import CheckpointError, InputError, first_line
 from vidcolor.inference import INPUT_KINDS, feature_grid
 from vidcolor.io.paths import input_path
 
@@ -116,7 +116,7 @@ class FrameEmbedder(torch.nn.Module):
         try:
             out = select_output(self.net(x), self.output, self.name)                   # N D h w (to be checked)
         except (RuntimeError, ValueError, TypeError) as err:
-            first = str(err).strip().splitlines()[0][:160] if str(err).strip() else type(err).__name__
+            first = first_line(err, 160)
             raise InputError(f"{self.name} failed on {self.input_kind} frames {tuple(x.shape)} (N C H W): {first}; "
                              "declare what it takes with embedder.input / mean / std") from err
         grid = feature_grid(tuple(x.shape[-2:]), self.stride)
@@ -176,7 +176,7 @@ def load_weights(net: torch.nn.Module, path: str | os.PathLike, name: str = "mod
     try:
         net.load_state_dict(state, strict=True)
     except (RuntimeError, TypeError, AttributeError) as err:
-        first = str(err).strip().splitlines()[0][:160]
+        first = first_line(err, 160)
         raise CheckpointError(f"{path}: does not fit {name} ({first})") from err
 
 
@@ -242,7 +242,7 @@ def from_config(cfg, device: str | None = None) -> Embedder:
     return build(resolve(cfg), pick_device(cfg.get("device", "auto") if device is None else device))
 
 
-def stored_preset(spec: dict) -> tuple[dict | None, str | None]:
+def read_preset(spec: dict) -> tuple[dict | None, str | None]:
     """(the inference preset stored in the model of a resolved spec, its file) without building the net, or
     (None, None) when there is no model file; a checkpoint's ``vidcolor.preset`` or an export folder's
     embedder.json ``"preset"``; a malformed one is one InputError. `build` returns the same with the weights."""
@@ -361,7 +361,7 @@ def _module(spec: dict):
         net = instantiate(target_cfg)
     except Exception as err:  # a wrong path or arguments: Hydra wraps whatever the target raised
         cause = err.__cause__ or err
-        first = str(cause).strip().splitlines()[0][:160] if str(cause).strip() else type(cause).__name__
+        first = first_line(cause, 160)
         raise InputError(f"embedder.net._target_={target}: could not build it ({first})") from err
     if spec.get("weights"):
         load_weights(net, spec["weights"], target)
@@ -471,7 +471,7 @@ def _vit(spec: dict) -> VitEmbedder:
         else:
             model = transformers.AutoModel.from_pretrained(str(folder), local_files_only=True, **extra)
     except (OSError, ValueError, KeyError, TypeError) as err:
-        first = str(err).strip().splitlines()[0][:160] if str(err).strip() else type(err).__name__
+        first = first_line(err, 160)
         raise InputError(f"{folder}: could not load a transformers ViT from it ({first})") from err
     if not hasattr(model.config, "patch_size"):
         raise InputError(f"{folder}: {type(model).__name__} is not a ViT (its config has no patch_size)")

@@ -88,12 +88,12 @@ def default_choice() -> str:
 
 def stored_preset(cfg: DictConfig) -> tuple[dict | None, str | None]:
     """(the inference preset stored in the model `cfg` embeds with, its file) or (None, None), read without loading
-    the model (`vidcolor.embedders.stored_preset`); a malformed one is one InputError."""
+    the model (`vidcolor.embedders.read_preset`); a malformed one is one InputError."""
     from vidcolor import embedders
 
     if cfg.get("method", "pointer") != "pointer":
         return None, None
-    return embedders.stored_preset(embedders.resolve(cfg))
+    return embedders.read_preset(embedders.resolve(cfg))
 
 
 def apply_key_overrides(values: dict, keys: list, cfg: DictConfig, group: str = GROUP) -> dict:

@@ -19,7 +19,7 @@ import numpy as np
 
 from vidcolor.app import engine, files, marks, runs
 from vidcolor.app.jobs import Cancelled, Runner
-from vidcolor.errors import InputError, VidcolorError
+from vidcolor.errors import InputError, VidcolorError, first_line
 
 log = logging.getLogger(__name__)
 
@@ -44,7 +44,7 @@ def user_error(err: Exception) -> gr.Error:
     Anything else (a bug, the machine) is a line too, naming its type, never a bare "Error"; it is logged whole."""
     if isinstance(err, gr.Error):
         return err
-    line = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+    line = first_line(err)
     if not isinstance(err, VidcolorError):
         log.error("unexpected error in the page", exc_info=err)
         line = f"{type(err).__name__}: {line}" if line != type(err).__name__ else line
