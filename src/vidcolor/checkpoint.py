@@ -15,8 +15,8 @@ A checkpoint may also store its inference preset, ``vidcolor.preset`` = ``{"name
 `inference_preset` and used by the commands when the command line gives no ``propagator`` (vidcolor.presets).
 """
 
-# Function-local imports: safetensors (optional), and vidcolor.propagate / vidcolor.resources, which import this
-# module's neighbours (a cycle at import time).
+# Function-local imports: safetensors (optional); vidcolor.adapt and vidcolor.propagate only when a stored preset is
+# checked, vidcolor.resources only to say where the shipped model was looked for (reading a checkpoint needs neither).
 
 from __future__ import annotations
 

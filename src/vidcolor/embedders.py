@@ -25,8 +25,8 @@ loads that export), ``ckpt=random`` is ``embedder=random``, ``random_weights=tru
 checkpoint, ``net`` / ``random_seed`` are the random net's arguments and seed.
 """
 
-# Function-local imports: Hydra, vidcolor.checkpoint (Lightning) and vidcolor.export (onnxruntime) only for the
-# kinds that need them.
+# Function-local imports: Hydra, vidcolor.checkpoint and vidcolor.export (onnxruntime) only for the kinds that need
+# them.
 
 from __future__ import annotations
 

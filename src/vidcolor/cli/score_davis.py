@@ -3,8 +3,8 @@
 Plain key=value arguments (no Hydra needed for four options); prints the table, optionally writes JSON.
 """
 
-# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
-# `--help`, `--cfg job` and a bad override answer without it.
+# Function-local imports: the scorer and the JSON writer load only when it runs, so `--help` and a bad argument
+# answer without them.
 
 from __future__ import annotations
 

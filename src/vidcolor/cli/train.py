@@ -4,8 +4,8 @@ Hydra config: conf/train.yaml (groups data, model, trainer, logger, callbacks, e
 Everything is written under the run dir (paths.output_dir): centroids.npy, checkpoints/, csv/.
 """
 
-# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
-# `--help`, `--cfg job` and a bad override answer without it.
+# Function-local imports: the training library (the data module, the Lightning module, the callbacks) loads only
+# when the command runs; torch and Hydra are imported at the top (Lightning's trainer needs both).
 
 from __future__ import annotations
 

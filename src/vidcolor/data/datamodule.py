@@ -7,8 +7,8 @@ input="lab" (the net's ``model.net.input``, passed by `vidcolor train`) also ``l
 LightningModule makes on the device (`clips.tensors_from_rgb`) before the step sees the batch.
 
 An epoch is `clips_per_epoch` random clips. Clip ``i`` of epoch ``e`` is drawn from ``rng([seed, e * clips_per_epoch
-+ i])`` (see clips.EpochSampler), so the same seed gives the same clips with any number of workers, and each
-epoch gives new ones. The loader's position is saved in checkpoints (clips.ResumableLoader): a resume at any step
++ i])`` (see loader.EpochSampler), so the same seed gives the same clips with any number of workers, and each
+epoch gives new ones. The loader's position is saved in checkpoints (loader.ResumableLoader): a resume at any step
 continues with the clips of the uninterrupted run. The validation set is a fixed clip per held-out video, for colorization previews.
 """
 
