@@ -13,6 +13,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from vidcolor.flow import DenseFlow
 from vidcolor.tasks.annotations import as_annotations
 
 
@@ -42,25 +43,6 @@ def warp(labels: np.ndarray, flow: np.ndarray) -> np.ndarray:
         warped = cv2.remap(chunk, map_x, map_y, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0)
         out[..., start : start + 4] = warped.reshape(chunk.shape)
     return out
-
-
-FLOW_METHODS = ("farneback", "dis")
-
-
-class DenseFlow:
-    """THE dense optical flow of both flow baselines (OpenCV, gray ``uint8 H W`` frames): "farneback" or "dis"."""
-
-    def __init__(self, method: str = "farneback"):
-        if method not in FLOW_METHODS:
-            raise ValueError(f"unknown flow method {method!r}; use 'farneback' or 'dis'")
-        self.method = method
-        self._dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM) if method == "dis" else None
-
-    def __call__(self, gray_tgt: np.ndarray, gray_src: np.ndarray) -> np.ndarray:
-        """Dense flow `float32 H W 2` (dx, dy) such that tgt(x, y) ~ src(x + dx, y + dy)."""
-        if self._dis is not None:
-            return self._dis.calc(gray_tgt, gray_src, None)
-        return cv2.calcOpticalFlowFarneback(gray_tgt, gray_src, None, 0.5, 3, 15, 3, 5, 1.2, 0)
 
 
 class FlowSegmentTracker:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from vidcolor.baselines.flow import DenseFlow
+from vidcolor.flow import DenseFlow
 
 
 def sample_flow(flow: np.ndarray, xy: np.ndarray) -> np.ndarray:

@@ -1,7 +1,7 @@
 """Flow-taught matches: a classical optical flow tells each target cell which reference cell it came from.
 
 A recipe option (``data.flow_teacher``, off in the paper): on a real clip, OpenCV dense flow (DIS or Farneback,
-`baselines.flow.DenseFlow`) between the target (last frame) and the last reference, as the net sees them (the
+`vidcolor.flow.DenseFlow`) between the target (last frame) and the last reference, as the net sees them (the
 gray input at the training size), gives every feature cell of the target the reference cell holding the same
 surface point. Cells where the flow is unreliable get no match (-1):
 
@@ -21,7 +21,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from vidcolor.baselines.flow import FLOW_METHODS, DenseFlow
+from vidcolor.flow import FLOW_METHODS, DenseFlow
 from vidcolor.errors import InputError
 
 FB_ALPHA, FB_BETA = 0.01, 0.5  # the forward-backward tolerance of Sundaram et al. (px^2 terms)
@@ -69,7 +69,7 @@ def cell_matches(flow_tb: np.ndarray, flow_bt: np.ndarray, stride: int, spread_p
 class FlowTeacher:
     """Flow-taught matches between two gray frames: ``teacher(gray_tgt, gray_ref)`` with ``uint8 H W`` frames (H, W
     multiples of `stride`) -> ``int64 h*w`` (`cell_matches`). method: "dis" or "farneback" (OpenCV,
-    `baselines.flow.DenseFlow`). The OpenCV object is made on first use, so the teacher can be sent to spawned
+    `vidcolor.flow.DenseFlow`). The OpenCV object is made on first use, so the teacher can be sent to spawned
     loader workers."""
 
     def __init__(self, method: str = "dis", stride: int = 8, spread_px: float | None = None):
