@@ -1,7 +1,7 @@
 # vidcolor: every target sets up what it needs (a venv in .venv) and then runs.
 #   make demo   train briefly on the bundled (or ../shared) video, then track, score and draw pictures
 #   make test   install and run the default test suite (what CI runs, after make lint)
-#   make lint   ruff over the tree (+ import order on the newer modules) and mypy on the public API
+#   make lint   ruff over the tree (import order and line length included) and mypy on the public API
 SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -11,11 +11,9 @@ ARGS ?=
 # issue's 1- and 5-minute videos at 30 fps (about an hour here): make bench BENCH_STREAM_ARGS=
 BENCH_STREAM_ARGS ?= --minutes 0.25 1 --fps 10
 
-# files held to import order and line length too (the rest of the tree: pyproject's [tool.ruff.lint] only)
-LINT_STRICT := setup.py src/vidcolor/__init__.py src/vidcolor/api.py src/vidcolor/resources.py \
-	tests/test_api.py tests/test_docs.py tests/test_wheel.py scripts/find_duplicates.py
-# the type-checked public surface (pyproject's [tool.mypy])
-TYPED := src/vidcolor/__init__.py src/vidcolor/api.py src/vidcolor/resources.py
+# the type-checked public surface (pyproject's [tool.mypy]; the package ships py.typed)
+TYPED := src/vidcolor/__init__.py src/vidcolor/api.py src/vidcolor/resources.py src/vidcolor/config.py \
+	src/vidcolor/errors.py src/vidcolor/outputs.py
 
 .PHONY: install browser lint test test-all train eval demo bench results clean
 
@@ -33,7 +31,6 @@ $(VENV)/.installed: pyproject.toml
 
 lint: install
 	$(VENV)/bin/ruff check src tests scripts setup.py
-	$(VENV)/bin/ruff check --select I,E501 $(LINT_STRICT)
 	MYPYPATH=src $(VENV)/bin/mypy $(TYPED)
 
 # Debian's chromium + chromium-driver for the app's browser tests (as root with apt-get; else they are skipped)

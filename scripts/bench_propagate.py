@@ -69,7 +69,6 @@ def _before_crw(feats, labels, tgt):
     """The CRW step through the local pointer as of bench_track.POINTER_BEFORE (read from git), on the same
     inputs; the propagator's normalization as it was (each step, the whole context)."""
     import torch.nn.functional as F
-
     from bench_track import pointer_before
 
     before = pointer_before()

@@ -11,7 +11,8 @@ output, its neighbourhood mask built on the first frame with its four Python loo
 (test.py's padded context, dense affinities in query chunks, cv2 bilinear + arg-max). Each run is its own subprocess,
 so its peak resident memory (getrusage ru_maxrss) is its own; `step_mb` = peak - the process after imports and
 inputs. Each preset runs before and after its loop and the faster run counts (the machine's load changes over the
-minutes a loop takes; both runs must give the same masks). Labels: pixels that differ between the preset and its loop (0 = equal) and the largest soft-label
+minutes a loop takes; both runs must give the same masks). Labels: pixels that differ between the preset and its loop
+(0 = equal) and the largest soft-label
 difference on the grid. The load average of the machine is recorded before and after.
 """
 

@@ -81,7 +81,8 @@ def worker(video: str, out: str, propagator: str, stream: bool, threads: int) ->
     sec = time.perf_counter() - start
     frames = len(list((Path(out) / "masks").glob("*.png")))
     return dict(frames=frames, seconds=round(sec, 2), frames_per_sec=round(frames / sec, 3),
-                rss_base_mb=round(base, 1), rss_peak_mb=round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1))
+                rss_base_mb=round(base, 1),
+                rss_peak_mb=round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, 1))
 
 
 def main() -> None:
@@ -91,7 +92,8 @@ def main() -> None:
     ap.add_argument("--size", type=int, nargs=2, default=[1280, 720], metavar=("W", "H"))
     ap.add_argument("--propagator", default="cpu_track", help="conf/propagator preset (track's default)")
     ap.add_argument("--threads", type=int, default=2)
-    ap.add_argument("--in-memory", action="store_true", help="also run the in-memory reference (whole video, all masks)")
+    ap.add_argument("--in-memory", action="store_true",
+                    help="also run the in-memory reference (whole video, all masks)")
     ap.add_argument("--out", default="bench_results/stream.json")
     ap.add_argument("--worker", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args()

@@ -59,10 +59,9 @@ def use_fast_paths(fast: bool) -> None:
     local pointer itself (grouped top-k on a position-major context vs the tiles as of commit POINTER_BEFORE, read
     from git) and the unit-length embeddings (once per frame vs the whole context in every step)."""
     from vidcolor import pointer, propagate
-    from vidcolor.tasks import videos
     from vidcolor.inference import Embeddings
     from vidcolor.propagate import first_argmax
-    from vidcolor.tasks import segments
+    from vidcolor.tasks import segments, videos
     from vidcolor.viz.overlay import OVERLAY_PRESET, overlay, overlay_reference
 
     if not FAST:
@@ -125,9 +124,9 @@ FAST: dict = {}
 def run_preset(preset: str, fast: bool, video: Path, mask: Path, frames: int | None, out: Path) -> dict:
     from hydra.utils import instantiate
 
+    from vidcolor.checkpoint import load_checkpoint
     from vidcolor.tasks import videos
     from vidcolor.tasks.segments import PointerSegmentTracker
-    from vidcolor.checkpoint import load_checkpoint
 
     use_fast_paths(fast)
     net = load_checkpoint(REPO / "assets" / "models" / "cpu_track" / "model.ckpt").net

@@ -36,7 +36,8 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument("--preset", help="a conf/propagator preset name stored as the model's inference setting")
     ap.add_argument("--preset-overrides", nargs="+", default=[], metavar="KEY=VALUE",
                     help="propagator overrides on --preset (e.g. temperature=0.1)")
-    ap.add_argument("--adapt", help="a conf/adapt option stored with --preset: the model's default test-time adaptation")
+    ap.add_argument("--adapt",
+                    help="a conf/adapt option stored with --preset: the model's default test-time adaptation")
     ap.add_argument("--adapt-overrides", nargs="+", default=[], metavar="KEY=VALUE",
                     help="adaptation fields changed on --adapt (e.g. steps=50)")
     ap.add_argument("--metadata-only", action="store_true",

@@ -13,8 +13,8 @@ import numpy as np
 import torch
 
 from vidcolor.checkpoint import load_checkpoint
-from vidcolor.io.davis import DavisRoot
 from vidcolor.inference import network_input
+from vidcolor.io.davis import DavisRoot
 from vidcolor.propagate import Propagator, grid_to_image, labels_to_grid
 from vidcolor.tasks.segments import mask_to_onehot
 

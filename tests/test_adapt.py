@@ -10,8 +10,8 @@ import time
 import numpy as np
 import pytest
 import torch
-
 from synthetic import moving_texture_frames
+
 from vidcolor.adapt import Adaptation, adapt_embedder, as_adaptation, clip_starts, first_mask_pair, trainable
 from vidcolor.checkpoint import random_embedder
 from vidcolor.errors import InputError
@@ -163,7 +163,8 @@ def test_colorize_refuses_a_net_fed_color_and_short_videos_skip_it():
         adapt_embedder(rgb_net, Adaptation(kind="colorize", **FAST), frames[0], None, PROP, None, frames)
     short = adapt_embedder(tiny_net(), Adaptation(kind="colorize", **FAST), frames[0], None, PROP, None, frames[:2])
     assert short.steps == 0
-    assert clip_starts(3, 4, 4) == (0, 1) and clip_starts(10, 4, 4) == (1, 3) and clip_starts(13, 4, 4) == (1, 4) and clip_starts(100, 4, 4) == (88, 4)
+    assert clip_starts(3, 4, 4) == (0, 1) and clip_starts(10, 4, 4) == (1, 3)
+    assert clip_starts(13, 4, 4) == (1, 4) and clip_starts(100, 4, 4) == (88, 4)
 
 
 def test_streaming_adaptation_reads_ahead_and_gives_back_every_frame():
@@ -224,6 +225,7 @@ def test_track_command_adapts_shows_progress_and_records_it(tmp_path):
     from pathlib import Path
 
     from synthetic import make_moving_texture_video
+
     from vidcolor.io.images import write_label_png
 
     (tmp_path / "videos").mkdir()

@@ -10,8 +10,8 @@ import weakref
 import numpy as np
 import pytest
 import torch
-
 from synthetic import moving_texture_frames
+
 from vidcolor.checkpoint import random_embedder
 from vidcolor.errors import InputError
 from vidcolor.propagate import Propagation, Propagator, propagate_video
@@ -277,12 +277,12 @@ def test_annotation_files_and_forms(tmp_path):
 # ---- the track command and the API with annotations ------------------------------------------------------------------
 
 def test_track_command_takes_annotations_dir_as_the_api_and_writes_confidence(tmp_path, monkeypatch):
-    import vidcolor
-    from vidcolor.config import compose
-
     from synthetic import make_moving_texture_video
+
+    import vidcolor
     from vidcolor import presets
     from vidcolor.cli.track import run
+    from vidcolor.config import compose
     from vidcolor.io.images import read_label_png, write_label_png
     from vidcolor.io.video import iter_video
     from vidcolor.tasks.videos import open_video
@@ -332,11 +332,11 @@ def test_track_command_takes_annotations_dir_as_the_api_and_writes_confidence(tm
 def test_points_given_on_later_frames_are_output_as_given_and_named_ones_may_be_left_out(tmp_path):
     import json as jsonlib
 
-    import vidcolor
-    from vidcolor.config import compose
-
     from synthetic import make_moving_texture_video
+
+    import vidcolor
     from vidcolor.cli.track_points import run
+    from vidcolor.config import compose
     from vidcolor.tasks.keypoints import PointerKeypointTracker
 
     frames, _ = clip(8)

@@ -291,7 +291,8 @@ def test_settings_are_the_command_line():
     cfg = engine.command_config("track", ["video='/x y/v,1.mp4'", *engine.Settings("flow baseline").overrides()])
     assert cfg.video == "/x y/v,1.mp4" and cfg.method == "flow"
     assert engine.Settings(adapt="first_mask").overrides() == ["adapt=first_mask"]
-    assert engine.command_config("track", ["video=v.mp4", *engine.Settings(adapt="both").overrides()]).adapt.kind == "both"
+    cfg = engine.command_config("track", ["video=v.mp4", *engine.Settings(adapt="both").overrides()])
+    assert cfg.adapt.kind == "both"
     for bad, match in ((engine.Settings("magic"), "unknown embedder"), (engine.Settings(preset="fast"), "preset"),
                        (engine.Settings("checkpoint or export"), "choose a checkpoint"),
                        (engine.Settings(adapt="everything"), "unknown adaptation")):

@@ -18,7 +18,6 @@ import zipfile
 from pathlib import Path
 
 import pytest
-
 from app_browser import AppServer, chrome, wait_download, wait_for
 
 pytestmark = pytest.mark.shared_data

@@ -60,8 +60,8 @@ def test_real_joints_inside_davis_masks(badja_root, davis_root, seq):
 
 @pytest.mark.shared_data
 def test_evaluate_badja_oracle_and_identity(badja_root, davis_root, tmp_path):
-    from vidcolor.evaluation.keypoints import evaluate_badja
     from vidcolor.baselines.identity import IdentityKeypointTracker
+    from vidcolor.evaluation.keypoints import evaluate_badja
 
     s = badja.read_sequence(badja_root, davis_root, "dog")
     oracle = lambda frames, kp0, vis0: s.dense_keypoints()[0]                        # GT on annotated frames

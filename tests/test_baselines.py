@@ -12,9 +12,8 @@ from PIL import Image
 from vidcolor.baselines.flow import FlowSegmentTracker, decode, warp
 from vidcolor.baselines.identity import IdentitySegmentTracker
 from vidcolor.evaluation.davis import evaluate_tracker
-from vidcolor.io.davis import DavisRoot
+from vidcolor.io.davis import DavisRoot, read_attributes
 from vidcolor.io.images import DAVIS_PALETTE, write_label_png
-from vidcolor.io.davis import read_attributes
 from vidcolor.viz.overlay import overlay, overlay_strip, write_overlay_video
 from vidcolor.viz.plots import attribute_scores, curve_over_time, plot_over_time, plot_per_attribute
 

@@ -52,10 +52,9 @@ def test_shard_splits_sequences_over_ranks():
 
 def test_davis_validation_adapts_each_sequence_as_the_eval_path_does(davis_root):
     from vidcolor.adapt import Adaptation
+    from vidcolor.checkpoint import load_checkpoint
     from vidcolor.io.davis import DavisRoot
     from vidcolor.metrics.davis import sequence_jf, summarize
-
-    from vidcolor.checkpoint import load_checkpoint
     from vidcolor.resources import shipped_model
 
     def shipped():

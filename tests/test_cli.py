@@ -10,10 +10,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import torch
 import pytest
-
+import torch
 from synthetic import make_corrupt_video, make_kinetics_root, make_moving_texture_video, moving_texture_frames
+
 from vidcolor.io.images import read_label_png, read_rgb, write_label_png, write_rgb
 
 VIDCOLOR = str(Path(sys.executable).with_name("vidcolor"))
@@ -272,9 +272,8 @@ def test_eval_multirun_writes_sweep_table(tmp_path, davis_root):
 
 
 def test_eval_davis_split_selects_sequences(davis_root):
-    from vidcolor.config import compose
-
     from vidcolor.cli.evaluate import davis_sequences
+    from vidcolor.config import compose
 
     (davis_root / "ImageSets" / "2017" / "train.txt").write_text("beta\n")
     val = compose("eval", overrides=[f"davis.root={davis_root}"])

@@ -10,9 +10,16 @@ import cv2
 import numpy as np
 import pytest
 import torch
+from synthetic import (
+    decode_index,
+    index_frames,
+    make_corrupt_video,
+    make_frame_folder,
+    make_index_video,
+    make_kinetics_root,
+    make_short_video,
+)
 
-from synthetic import (decode_index, index_frames, make_corrupt_video, make_frame_folder, make_index_video,
-                       make_kinetics_root, make_short_video)
 from vidcolor.data import augment as A
 from vidcolor.data import clips as C
 from vidcolor.data import index as I

@@ -96,6 +96,7 @@ def test_save_load_centroids(tmp_path):
 
 def test_fit_colors_from_videos_finds_the_tints(tmp_path):
     from synthetic import make_kinetics_root
+
     from vidcolor.data.bins import fit_and_save_colors, fit_colors_from_videos
 
     # blocks are black or one of three tints (see synthetic.index_frames); size 32 / stride 8 aligns cells to blocks
@@ -125,6 +126,7 @@ def test_fit_colors_says_how_many_videos_it_skipped(tmp_path, caplog):
     import logging
 
     from synthetic import make_corrupt_video, make_kinetics_root
+
     from vidcolor.data.bins import fit_colors_from_videos
 
     make_kinetics_root(tmp_path / "root", num_videos=2, num_frames=30, fps=30.0, size=64)

@@ -10,8 +10,8 @@ import torch.nn.functional as F
 
 from vidcolor.data.color import rgb_to_lab
 from vidcolor.errors import InputError
-from vidcolor.propagate import Propagator
 from vidcolor.metrics.colorization import color_error
+from vidcolor.propagate import Propagator
 from vidcolor.tasks.colors import Colorizer
 
 

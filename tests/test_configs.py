@@ -6,9 +6,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from vidcolor.config import compose
 from hydra.utils import instantiate
 
+from vidcolor.config import compose
 from vidcolor.propagate import Propagator
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -8,8 +8,8 @@ import copy
 import numpy as np
 import pytest
 import torch
-
 from synthetic import moving_texture_frames
+
 from vidcolor.checkpoint import random_embedder
 from vidcolor.lit.module import ColorizationModule
 from vidcolor.model.embed import EmbeddingNet
@@ -64,6 +64,7 @@ def test_trainer_gpu_config_trains_and_loads_on_the_cpu(tmp_path):
     """`trainer=gpu` (bf16-mixed, channels_last, cuDNN benchmark) through `train`, 3 steps; the checkpoint loads
     on the CPU and embeds as the CUDA net does."""
     from test_train import compose_train, tiny_overrides
+
     from vidcolor.checkpoint import load_checkpoint
     from vidcolor.cli.train import train
     from vidcolor.data.color import save_centroids

@@ -6,10 +6,10 @@ import warnings
 
 import pytest
 import torch
-
 from synthetic import make_corrupt_video, make_kinetics_root, make_short_video
-from vidcolor.data.index import SkippedVideoWarning
+
 from vidcolor.data.datamodule import KineticsClips
+from vidcolor.data.index import SkippedVideoWarning
 from vidcolor.errors import InputError
 
 

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from synthetic import moving_texture_frames
+
 from vidcolor.baselines.identity import IdentitySegmentTracker
 from vidcolor.errors import InputError
 from vidcolor.evaluation.davis import User, evaluate_tracker

@@ -16,8 +16,8 @@ from vidcolor.evaluation.davis import run_tracker, score_results
 from vidcolor.io.davis import DavisRoot
 from vidcolor.metrics.davis import (
     DavisJF,
-    boundary_f,
     bound_pixels,
+    boundary_f,
     db_statistics,
     disk,
     region_jaccard,
@@ -213,8 +213,8 @@ def test_void_pixels_count_for_neither_j_nor_f():
 def test_score_davis_reads_gray_id_results(tmp_path):
     """Predictions saved as mode-L PNGs of ids score as the same palette PNGs do (not J = F = 0)."""
     from PIL import Image
-
     from test_davis_io import make_root
+
     from vidcolor.evaluation.davis import score_results
     from vidcolor.io.davis import write_results
 

@@ -17,8 +17,8 @@ import pytest
 import torch
 import torch.distributed as dist
 import torch.multiprocessing as mp
-
 from synthetic import run_process_group
+
 from vidcolor.metrics.davis import DavisJF
 
 # trainer=ddp inherits trainer=gpu's bf16-mixed and channels_last: on CPU, the float32 of the one-process run
@@ -74,7 +74,8 @@ def test_ddp_training_starts_from_the_console_script(tmp_path, davis_root, kinet
     something even at random init, so the figure is not 0 = 0."""
     common = ["experiment=cpu_smoke", "trainer.max_steps=1", "data.num_workers=0", "data.size=64",
               "callbacks=tracking", "callbacks.davis_val.sequences=[blackswan,cows,dog]",
-              "callbacks.davis_val.max_frames=4", "callbacks.davis_val.every_n_epochs=1000", "~callbacks.jhmdb_val", "propagator.radius=1",
+              "callbacks.davis_val.max_frames=4", "callbacks.davis_val.every_n_epochs=1000", "~callbacks.jhmdb_val",
+              "propagator.radius=1",
               f"paths.data_dir={davis_root.parent}", f"data.root={kinetics_root}"]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     runs = {}

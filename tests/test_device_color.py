@@ -6,16 +6,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from synthetic import make_kinetics_root
+
 from vidcolor.data.clips import ClipDataset, tensors_from_rgb
-from vidcolor.data.index import build_index
 from vidcolor.data.color import rgb_to_lab, rgb_to_lab_tensor
 from vidcolor.data.datamodule import KineticsClips
+from vidcolor.data.index import build_index
 from vidcolor.errors import InputError
 from vidcolor.lit.module import ColorizationModule
-from vidcolor.model.loss import assign_bins
 from vidcolor.model.embed import EmbeddingNet
+from vidcolor.model.loss import assign_bins
 
 
 def test_lab_tensor_is_opencv_bit_for_bit():

@@ -18,7 +18,6 @@ import numpy as np
 import pytest
 import torch
 
-
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE = ROOT / "assets" / "sample" / "davis"                       # 2 real DAVIS val sequences, 24 frames each
 CLIP = SAMPLE / "JPEGImages" / "480p" / "dog"
@@ -42,8 +41,8 @@ def compose(name: str, overrides: list[str]):
 
 def real_clip(num_frames: int, size_hw=(256, 256)) -> torch.Tensor:
     """The bundled DAVIS dog clip as the net sees it: ``1 T 1 H W`` gray in [-1, 1]."""
-    from vidcolor.io.video import read_video
     from vidcolor.inference import network_input
+    from vidcolor.io.video import read_video
 
     frames, _ = read_video(CLIP)
     gray, _ = network_input(frames[:num_frames], size_hw)                              # T 1 H W
@@ -132,11 +131,12 @@ def test_export_cli_prints_parity(tmp_path, fmt):
 @pytest.mark.parametrize("fmt", ["torchscript", "onnx"])
 def test_exported_tracks_as_the_checkpoint(exports, fmt):
     """`embedder=<fmt>` through the shared tracker gives the checkpoint's masks on 8 real frames."""
+    from hydra.utils import instantiate
+
     from vidcolor import embedders
     from vidcolor.io.images import read_label_png
     from vidcolor.io.video import read_video
     from vidcolor.tasks.segments import PointerSegmentTracker
-    from hydra.utils import instantiate
 
     frames, _ = read_video(CLIP)
     mask = read_label_png(FIRST_MASK)

@@ -120,7 +120,8 @@ def test_each_sequence_fails_as_built(report):
 def test_table_odds_ratio_and_files(report):
     rep, out = report
     assert (rep["a"], rep["b"], rep["c"], rep["d"]) == (3, 2, 2, 4)
-    assert rep["table"] == {"track_fail": {"color_fail": 3, "color_ok": 2}, "track_ok": {"color_fail": 2, "color_ok": 4}}
+    assert rep["table"] == {"track_fail": {"color_fail": 3, "color_ok": 2},
+                            "track_ok": {"color_fail": 2, "color_ok": 4}}
     assert rep["odds_ratio"] == pytest.approx(3.0) and not rep["corrected"]
     assert rep["ci_low"] < 3.0 < rep["ci_high"]
     assert rep["color_threshold_rule"] == "fixed" and rep["color_threshold"] == THR and rep["j_threshold"] == 0.5
@@ -175,9 +176,8 @@ def test_random_checkpoint_bins_from_first_frames(root):
 
 def test_eval_cli_task_failures(root, tmp_path):
     """`vidcolor eval tasks=[failures] ckpt=random` writes failures/failures.json and the odds ratio headline."""
-    from vidcolor.config import compose
-
     from vidcolor.cli.evaluate import run
+    from vidcolor.config import compose
 
     cfg = compose("eval", overrides=[f"davis.root={root}", "ckpt=random", "tasks=[failures]", "device=cpu",
                                      "progress=false", f"paths.output_dir={tmp_path}", "failures.num_colors=3",
@@ -192,9 +192,8 @@ def test_eval_cli_task_failures(root, tmp_path):
 
 
 def test_eval_cli_failures_needs_pointer(root, tmp_path):
-    from vidcolor.config import compose
-
     from vidcolor.cli.evaluate import run
+    from vidcolor.config import compose
     from vidcolor.errors import InputError
 
     cfg = compose("eval", overrides=[f"davis.root={root}", "method=identity", "tasks=[failures]",

@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from test_cli import compose_track, patch_mask
-from test_rough_edges import clip, cli, error_line, frame_folder  # noqa: F401 (fixture)
+from test_rough_edges import cli, clip, error_line, frame_folder  # noqa: F401 (fixture)
+
 from vidcolor.errors import InputError
 from vidcolor.io.images import write_label_png
 
@@ -78,9 +78,9 @@ def test_item3_folder_rerun_knows_the_checkpoint_by_content(tmp_path):
     import shutil
 
     import torch
-
     from test_preset import tiny_checkpoint
     from test_rough_edges import davis_like
+
     from vidcolor.cli.track import run
 
     root, out, ckpt = davis_like(tmp_path / "davis", num_frames=3), tmp_path / "out", tmp_path / "model.ckpt"
@@ -109,7 +109,8 @@ def test_item4_vidcolor_model_naming_nothing_is_an_error(tmp_path, clip, monkeyp
     from vidcolor.errors import CheckpointError
 
     video, mask = clip
-    for given, what in ((tmp_path / "nowhere", "no such file"), (tmp_path, "a folder that is not an export (no embedder.json)")):
+    for given, what in ((tmp_path / "nowhere", "no such file"),
+                        (tmp_path, "a folder that is not an export (no embedder.json)")):
         monkeypatch.setenv("VIDCOLOR_MODEL", str(given))
         line = error_line(cli(monkeypatch, capsys, "track", f"video={video}", f"mask={mask}", "device=cpu",
                               f"out={tmp_path / 'out'}"), "track")
@@ -372,8 +373,8 @@ def test_item13_every_path_key_checks_a_path_too_long(tmp_path, clip, monkeypatc
 def test_item14_resume_with_another_architecture_names_the_setting(tmp_path, monkeypatch, capsys):
     import hydra
     import torch
-
     from test_train import compose_train, tiny_overrides
+
     from vidcolor.data.color import save_centroids
 
     centroids = save_centroids(tmp_path / "centroids.npy", np.random.default_rng(0).normal(0, 40, (16, 2)))
@@ -422,6 +423,7 @@ def test_item15_one_max_frames_rule(tmp_path, clip, monkeypatch, capsys):
 
 def test_item16_whole_images_with_data_after_their_end_are_whole(tmp_path):
     from test_rough_edges import truncate
+
     from vidcolor.io.video import is_truncated_image, iter_video
 
     folder = frame_folder(tmp_path / "frames", 3)
@@ -448,7 +450,8 @@ def test_item17_option_values_are_checked_at_the_edge(tmp_path, clip, monkeypatc
     out = f"out={tmp_path / 'out'}"
     runs = [(["track", f"video={video}", f"mask={mask}", "method=identity", "folder_fps=0", out],
              "folder_fps=0: must be a number > 0"),
-            (["colorize", f"video={video}", "ckpt=random", "num_colors=0", out], "num_colors=0: must be an integer >= 1"),
+            (["colorize", f"video={video}", "ckpt=random", "num_colors=0", out],
+             "num_colors=0: must be an integer >= 1"),
             (["embed-pca", f"video={video}", "ckpt=random", "clip_len=0", out], "clip_len=0: must be an integer >= 1"),
             (["track-points", f"video={video}", f"points={tmp_path / 'p.csv'}", "trail=-2", out],
              "trail=-2: must be an integer >= 0"),
@@ -585,6 +588,7 @@ def test_item22_a_file_name_with_an_interpolation_says_how_to_escape_it(tmp_path
 
 def test_item23_the_video_index_is_cached_outside_the_data_root(tmp_path, monkeypatch):
     from synthetic import make_kinetics_root
+
     from vidcolor.data.index import build_index
 
     make_kinetics_root(tmp_path / "data", num_videos=2, num_frames=8)

@@ -107,9 +107,9 @@ def test_real_sample_joints_on_the_person(jhmdb_root):
 def test_evaluate_jhmdb_oracle_and_identity(jhmdb_root, tmp_path):
     import json
 
+    from vidcolor.baselines.identity import IdentityKeypointTracker
     from vidcolor.evaluation.keypoints import evaluate_jhmdb
     from vidcolor.metrics.pck import pck
-    from vidcolor.baselines.identity import IdentityKeypointTracker
 
     s = jhmdb.read_sample(jhmdb_root, jhmdb.list_videos(jhmdb_root)[0])
     oracle = lambda frames, kp0, vis0: s.keypoints + 0.0                             # the GT itself: frames aligned?
@@ -125,9 +125,8 @@ def test_evaluate_jhmdb_oracle_and_identity(jhmdb_root, tmp_path):
 
 def test_eval_scores_the_official_split_test_list(tmp_path):
     """`vidcolor eval jhmdb.split=1` scores only split 1's test videos ("<video>.avi 2"), as the papers report."""
-    from vidcolor.config import compose
-
     from vidcolor.cli.evaluate import run
+    from vidcolor.config import compose
 
     root = _make_root(tmp_path / "root", split_lines=["clip_a.avi 2", "clip_b.avi 1"])
 

@@ -11,14 +11,19 @@ import numpy as np
 import pytest
 import torch
 import torch.nn.functional as F
-
 from synthetic import moving_texture_frames
+
+from vidcolor.baselines.identity import IdentityKeypointTracker
 from vidcolor.errors import InputError
 from vidcolor.inference import feature_grid
 from vidcolor.propagate import Propagator, grid_to_image
-from vidcolor.baselines.identity import IdentityKeypointTracker
-from vidcolor.tasks.keypoints import (PointerKeypointTracker, decode_keypoints,
-                                      encode_keypoints, grid_to_image_xy, image_to_grid)
+from vidcolor.tasks.keypoints import (
+    PointerKeypointTracker,
+    decode_keypoints,
+    encode_keypoints,
+    grid_to_image_xy,
+    image_to_grid,
+)
 
 
 class TextureEmbedder(torch.nn.Module):

@@ -277,6 +277,7 @@ def test_size_must_be_a_multiple_of_the_stride():
 
 def test_dataset_layered_clips_carry_their_exact_match(tmp_path):
     from synthetic import make_kinetics_root
+
     from vidcolor.data import clips as C
     from vidcolor.data import index as I
 
@@ -298,6 +299,7 @@ def test_dataset_layered_clips_carry_their_exact_match(tmp_path):
 
 def test_dataset_layered_clips_take_foregrounds_from_a_photo_folder(tmp_path):
     from synthetic import make_kinetics_root
+
     from vidcolor.data import clips as C
     from vidcolor.data import index as I
 

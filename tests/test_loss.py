@@ -8,8 +8,8 @@ import pytest
 import torch
 
 from vidcolor.data.color import ab_at_resolution, fit_centroids, gray_input, rgb_to_lab
-from vidcolor.model.loss import AB_SCALE, ColorizationLoss, colorization_loss, regression_loss
 from vidcolor.model.embed import EmbeddingNet
+from vidcolor.model.loss import AB_SCALE, ColorizationLoss, colorization_loss, regression_loss
 
 
 def loop_loss(emb, bins, reference_frames, radius=None):

@@ -98,9 +98,8 @@ def test_embed_video_in_clips():
 
 
 def test_embed_pca_cli_random_weights(tmp_path):
-    from vidcolor.config import compose
-
     from vidcolor.cli.embed_pca import run
+    from vidcolor.config import compose
 
     rng = np.random.default_rng(0)
     video = tmp_path / "video"

@@ -3,8 +3,15 @@
 import pytest
 import torch
 
-from vidcolor.pointer import (copy_labels, copy_labels_chunked, copy_labels_local, masked_pointer, pointer,
-                              radius_mask, topk_by_groups)
+from vidcolor.pointer import (
+    copy_labels,
+    copy_labels_chunked,
+    copy_labels_local,
+    masked_pointer,
+    pointer,
+    radius_mask,
+    topk_by_groups,
+)
 
 
 def _flat(x):

@@ -8,12 +8,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from synthetic import decode_index, make_corrupt_video, make_index_video
 from test_cli import vidcolor
+
 from vidcolor.data.index import build_index
-from vidcolor.data.prepare import (PrepareSettings, output_name, prepare_tree, prepare_video, resampled,
-                                   scaled_size)
+from vidcolor.data.prepare import PrepareSettings, output_name, prepare_tree, prepare_video, resampled, scaled_size
 from vidcolor.errors import InputError
 from vidcolor.io.video import iter_timed_frames, probe, read_video
 

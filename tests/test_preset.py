@@ -11,10 +11,9 @@ from pathlib import Path
 
 import pytest
 import torch
-
 from test_cli import TINY_NET, compose_track, davis_root, vidcolor  # noqa: F401  (davis_root: a fixture)
-from vidcolor.checkpoint import (CENTROIDS_KEY, inference_preset, read_checkpoint, random_embedder,
-                                 slim_checkpoint)
+
+from vidcolor.checkpoint import CENTROIDS_KEY, inference_preset, random_embedder, read_checkpoint, slim_checkpoint
 from vidcolor.errors import InputError
 from vidcolor.presets import compose_preset, propagator_config
 

@@ -378,8 +378,8 @@ def test_segment_tracker_with_input_size_returns_image_size_masks():
 
 
 def test_frame_mode_embeds_each_frame_alone():
-    from vidcolor.model.embed import EmbeddingNet
     from vidcolor.inference import Embeddings
+    from vidcolor.model.embed import EmbeddingNet
 
     torch.manual_seed(0)
     net = EmbeddingNet(dim=8, backbone_channels=8, head_channels=8).eval()

@@ -98,8 +98,8 @@ def test_dino_keeps_every_tie_at_the_kth_value_as_the_script():
     lab, tgt = torch.rand(3, 4, 9, 11, generator=g), torch.randn(8, 9, 11, generator=g)
     for kwargs in (dict(radius=2), dict()):
         q = Propagator(topk=3, topk_ties=True, temperature=0.1, **kwargs)
-        torch.testing.assert_close(q.step(ctx, lab, tgt), Propagator(**{**q.__dict__, "dense": True}).step(ctx, lab, tgt),
-                                   rtol=1e-5, atol=1e-6)
+        dense = Propagator(**{**q.__dict__, "dense": True})
+        torch.testing.assert_close(q.step(ctx, lab, tgt), dense.step(ctx, lab, tgt), rtol=1e-5, atol=1e-6)
 
 
 def test_dino_tracker_equals_the_script_end_to_end_on_random_frames():

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 import torch
-
 from synthetic import make_kinetics_root, run_process_group
 from test_train import ROOT, assert_same, centroids_file, compose_train  # noqa: F401 (fixture)
+
 from vidcolor.cli.train import train
 
 # trainer=ddp inherits trainer=gpu's bf16-mixed and channels_last: on CPU, the float32 of the one-process run

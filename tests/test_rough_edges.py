@@ -16,10 +16,10 @@ from pathlib import Path
 
 import pytest
 import torch
-
 from synthetic import make_moving_texture_video, moving_texture_frames
 from test_cli import TINY_NET, compose_track, davis_root, patch_mask, vidcolor  # noqa: F401 (fixture)
 from test_train import centroids_file, compose_train, tiny_overrides  # noqa: F401 (fixture)
+
 from vidcolor.errors import CheckpointError, InputError
 from vidcolor.io.images import write_label_png, write_rgb
 
@@ -239,6 +239,7 @@ def test_track_video_path_too_long_is_one_line(tmp_path, monkeypatch, capsys):
 
 def test_colorize_reference_frames_not_indices_is_one_line(tmp_path, clip):
     from test_colorize import compose_colorize
+
     from vidcolor.cli.colorize import run
 
     video, _ = clip
@@ -285,6 +286,7 @@ def test_folder_rerun_names_a_changed_propagator_setting(tmp_path):
 
 def test_colorize_with_every_frame_a_reference_writes_no_score(tmp_path, capsys):
     from test_colorize import compose_colorize, tiny_color_video
+
     from vidcolor.cli.colorize import run
 
     frames = tiny_color_video(tmp_path / "video")
@@ -431,9 +433,8 @@ def test_eval_without_imagesets_warns_and_records_the_sequences(tmp_path, davis_
     import logging
     import shutil
 
-    from vidcolor.config import compose
-
     from vidcolor.cli.evaluate import run
+    from vidcolor.config import compose
 
     shutil.rmtree(davis_root / "ImageSets")
     out = tmp_path / "run"
@@ -449,9 +450,8 @@ def test_eval_without_imagesets_warns_and_records_the_sequences(tmp_path, davis_
 
 
 def test_eval_split_file_missing_under_imagesets_is_one_error(davis_root):
-    from vidcolor.config import compose
-
     from vidcolor.cli.evaluate import davis_selection
+    from vidcolor.config import compose
 
     cfg = compose("eval", overrides=[f"davis.root={davis_root}", "davis.split=train"])
     val = compose("eval", overrides=[f"davis.root={davis_root}"])

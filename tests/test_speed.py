@@ -6,8 +6,8 @@ from __future__ import annotations
 import logging
 
 import torch
-
 from test_train import centroids_file, compose_train, tiny_overrides  # noqa: F401 (fixture)
+
 from vidcolor.cli.train import train
 from vidcolor.lit.speed import apply_speed
 from vidcolor.model.embed import EmbeddingNet

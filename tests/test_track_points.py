@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from synthetic import make_moving_texture_video
+
 from vidcolor.errors import InputError
 from vidcolor.io.points import read_points
 
@@ -28,9 +28,8 @@ def clip(tmp_path):
 
 
 def _run(tmp_path, video, points, *extra):
-    from vidcolor.config import compose
-
     from vidcolor.cli.track_points import run
+    from vidcolor.config import compose
 
     cfg = compose("track_points", overrides=[f"video={video}", f"points={points}", f"out={tmp_path / 'out'}",
                                              "device=cpu", *extra])
@@ -82,7 +81,8 @@ def test_points_files(tmp_path):
     assert names == ["0", "1"] and xy.tolist() == [[1, 2], [3, 4]]
     for name, text, match in (("e.csv", "", "empty"), ("w.csv", "a,b\n1,2\n", "no x and y"),
                               ("n.csv", "x,y\n1,abc\n", "not a number"), ("h.json", "[{\"x\": 1}]", "no x and y"),
-                              ("r.json", "[{\"name\": \"a\", \"x\": 1, \"y\": 1}, {\"name\": \"a\", \"x\": 2, \"y\": 2}]",
+                              ("r.json", "[{\"name\": \"a\", \"x\": 1, \"y\": 1}, "
+                                         "{\"name\": \"a\", \"x\": 2, \"y\": 2}]",
                                "repeat"), ("z.txt", "1 2", "format")):
         (tmp_path / name).write_text(text)
         with pytest.raises(InputError, match=match):

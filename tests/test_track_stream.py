@@ -1,7 +1,8 @@
 """Streaming `vidcolor track` (decode -> embed -> propagate -> write frame by frame) and folder tracking.
 
 Streaming must give the outputs of an in-memory reference written here (the whole clip propagated as one tensor,
-torch's arg-max, the in-memory overlay and strip writers) frame for frame and hold only the propagator's context; a folder run loads the model once, writes each video atomically with a marker last, skips
+torch's arg-max, the in-memory overlay and strip writers) frame for frame and hold only the propagator's context; a
+folder run loads the model once, writes each video atomically with a marker last, skips
 finished videos on a rerun, reports a bad video in one line and goes on; bad folder inputs are one line, exit 2.
 """
 
@@ -18,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-
 from synthetic import make_corrupt_video, make_moving_texture_video, moving_texture_frames
+
 from vidcolor.io.images import read_label_png, read_rgb, write_label_png, write_rgb
 
 VIDCOLOR = str(Path(sys.executable).with_name("vidcolor"))

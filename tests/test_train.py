@@ -10,12 +10,12 @@ import lightning as L
 import numpy as np
 import pytest
 import torch
-from vidcolor.config import compose
 from omegaconf import OmegaConf
 from torch.utils.data import DataLoader, Dataset
 
 from vidcolor.checkpoint import centroids_of, load_checkpoint, random_embedder
 from vidcolor.cli.train import train
+from vidcolor.config import compose
 from vidcolor.errors import CheckpointError
 from vidcolor.model.embed import EmbeddingNet
 
@@ -85,7 +85,8 @@ def test_experiments_compose():
     assert paper.data.layered_prob == 0  # no layered synthetic clips
     track = compose_train(["experiment=cpu_track"])  # the shipped model's recipe: cpu_emerge + the study's changes
     assert track.data.target_shift > 0 and track.data.photo_prob > 0 and not track.model.net.coords
-    assert track.model.match_weight > 0 and not track.model.net.temporal and track.data.size == 256 and track.model.net.backbone_channels == 64
+    assert track.model.match_weight > 0 and not track.model.net.temporal
+    assert track.data.size == 256 and track.model.net.backbone_channels == 64
     smoke = compose_train(["experiment=cpu_smoke"])
     assert smoke.trainer.accelerator == "cpu" and smoke.data.size == 128 and smoke.data.batch_size == 2
     assert smoke.data.root.endswith("kinetics-mini")
@@ -130,7 +131,8 @@ def assert_same(a, b, where=""):
 
 
 def test_resume_continues_exactly(tmp_path, centroids_file):
-    """6 steps straight == 3 steps, stop mid-epoch, resume from last.ckpt in a new run dir, 3 more (weights, Adam, lr)."""
+    """6 steps straight == 3 steps, stop mid-epoch, resume from last.ckpt in a new run dir, 3 more (weights, Adam,
+    lr)."""
     straight = tmp_path / "straight"
     train(compose_train(tiny_overrides(straight, centroids_file, 6, ["~logger"])))  # also: no logger at all
     first = tmp_path / "first"
@@ -318,8 +320,8 @@ def test_lab_net_is_fed_the_lab_input_of_the_batch(centroids_file):
 def test_single_image_objective_is_per_frame_cross_entropy(centroids_file):
     from functools import partial
 
-    from vidcolor.model.loss import assign_bins
     from vidcolor.lit.module import ColorizationModule
+    from vidcolor.model.loss import assign_bins
 
     torch.manual_seed(0)
     net = EmbeddingNet(dim=8, backbone_channels=8, head_channels=8).eval()

@@ -4,9 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from synthetic import (
+    decode_index,
+    index_frames,
+    make_corrupt_video,
+    make_frame_folder,
+    make_index_video,
+    make_moving_texture_video,
+)
 
-from synthetic import (decode_index, index_frames, make_corrupt_video, make_frame_folder, make_index_video,
-                       make_moving_texture_video)
 from vidcolor.errors import InputError
 from vidcolor.io import video as vio
 

@@ -55,7 +55,7 @@ import os
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal, Union
+from typing import TYPE_CHECKING, Any, Literal, Union, cast
 
 import numpy as np
 
@@ -225,7 +225,8 @@ class Model:
         method = check_method(str(cfg.get("method", "pointer")))
         if method != "pointer":
             flow = cfg.get("flow")
-            return cls.baseline(method, OmegaConf.to_container(flow) if flow is not None else None)
+            fields = cast("dict[str, Any] | None", OmegaConf.to_container(flow) if flow is not None else None)
+            return cls.baseline(method, fields)
         loaded = from_config(cfg)                                   # the model file read once: weights and preset
         propagator, chosen = build_propagator(cfg, overrides, (loaded.preset, loaded.source))
         fields, _ = adapt_config(cfg, overrides, (loaded.preset, loaded.source))
@@ -243,9 +244,9 @@ class Model:
 
     # -- presets ---------------------------------------------------------------------------------------------------
 
-    def resolve_propagator(self, propagator: PropagatorLike = None) -> Propagator:
-        """The `Propagator` a call runs with: None -> the model's; a name -> conf/propagator/<name>.yaml; a mapping ->
-        the model's with those fields changed; a Propagator -> itself."""
+    def resolve_propagator(self, propagator: PropagatorLike = None) -> Propagator | None:
+        """The `Propagator` a call runs with: None -> the model's (None for a baseline); a name ->
+        conf/propagator/<name>.yaml; a mapping -> the model's with those fields changed; a Propagator -> itself."""
         from vidcolor.propagate import Propagator
 
         if propagator is None:
@@ -264,7 +265,7 @@ class Model:
             unknown = sorted(str(k) for k in propagator if k not in known)
             if unknown:
                 raise InputError(f"propagator fields {unknown} are not known; choose among {', '.join(sorted(known))}")
-            return dataclasses.replace(self.propagator, **propagator)
+            return dataclasses.replace(cast("Propagator", self.propagator), **propagator)
         raise InputError(f"propagator={propagator!r}: give a preset name, a mapping of fields or a Propagator")
 
     def resolve_adaptation(self, adapt: AdaptLike = None) -> Adaptation:
@@ -309,7 +310,8 @@ class Model:
         from vidcolor.tasks.segments import StepTracker
 
         self._needs_embedder("tracker()")
-        return StepTracker(self.embedder, self.resolve_propagator(propagator), num_frames, void_as_background=True)
+        chosen = cast("Propagator", self.resolve_propagator(propagator))        # a model's: never None
+        return StepTracker(self.embedder, chosen, num_frames, void_as_background=True)
 
     def stream(self, video: VideoLike, masks: MasksLike, *, propagator: PropagatorLike = None,
                max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
@@ -389,8 +391,8 @@ class Model:
         tracker = self.keypoint_tracker(propagator, keypoints, progress, adapt)
         if self.method != "pointer":                                             # positions only
             xy = np.asarray(tracker(frames, xy0, np.ones(len(xy0), bool)), np.float32)   # T J 2
-            visible = np.isfinite(xy).all(-1)
-            return PointTracks(names, xy, visible, visible.astype(np.float32))
+            visible = np.asarray(np.isfinite(xy).all(-1))                         # T J
+            return PointTracks(names, xy, visible, np.asarray(visible, np.float32))
         given = {}
         for t, later in (annotations or {}).items():
             given[t] = _points_on(later, names, frames.shape[1:3], t)

@@ -109,7 +109,8 @@ def check_preset(preset, source: str) -> dict:
         try:
             Adaptation(**adapt)
         except InputError as err:
-            raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({err}); {PRESET_FIX}") from err
+            raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({err}); "
+                             f"{PRESET_FIX}") from err
     return {"name": name, "propagator": values, **({"overrides": list(overrides)} if overrides else {}),
             **({"adapt": dict(adapt)} if adapt is not None else {})}
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 SHOWN_MAX = 240  # characters of a path shown in a message; a longer one is cut in the middle
 
 

@@ -114,7 +114,8 @@ def network_input(frames, input_size: Sequence[int] | None = None, stride: int =
     training); kind "lab" is `lab_input` (``T 3 H' W'``, as in training); kind "rgb" is (RGB/255 - mean) / std
     per channel (``T 3 H' W'``, e.g. ImageNet statistics for an
     ImageNet backbone). Frames are first resized to `input_size` ``[H', W']`` when given (area interpolation, or
-    interpolation="linear": OpenCV's bilinear, as DINO's script; the paper feeds the network 256x256 frames). The grid is that of the network input; labels reach it with
+    interpolation="linear": OpenCV's bilinear, as DINO's script; the paper feeds the network 256x256 frames). The grid
+    is that of the network input; labels reach it with
     `labels_to_grid` from any image size and come back with `grid_to_image`, so callers keep working at the
     image size.
     """

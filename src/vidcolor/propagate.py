@@ -67,8 +67,14 @@ import torch.nn.functional as F
 from vidcolor import options
 from vidcolor.errors import InputError
 from vidcolor.inference import CAUSAL_CLIP, EMBED_MODES, INTERPOLATIONS, Embeddings
-from vidcolor.pointer import (RADIUS_SHAPES, copy_labels, copy_labels_chunked, copy_labels_local, masked_pointer,
-                              radius_mask)
+from vidcolor.pointer import (
+    RADIUS_SHAPES,
+    copy_labels,
+    copy_labels_chunked,
+    copy_labels_local,
+    masked_pointer,
+    radius_mask,
+)
 
 
 @dataclass(frozen=True)
@@ -142,7 +148,8 @@ class Propagator:
         if size is not None and (len(size) != 2 or min(int(v) for v in size) < 8):
             raise InputError(f"propagator config: input_size must be [H, W] (>= 8 px) or null, got {size}")
         if self.input_short_side is not None and int(self.input_short_side) < 8:
-            raise InputError(f"propagator config: input_short_side must be >= 8 px or null, got {self.input_short_side}")
+            raise InputError("propagator config: input_short_side must be >= 8 px or null, got "
+                             f"{self.input_short_side}")
         if self.input_short_side is not None and size is not None:
             raise InputError("propagator config: give input_size or input_short_side, not both")
         if self.topk_ties and self.radius is not None and self.keep_first and not self.radius_first:

@@ -186,7 +186,8 @@ def crw_loop(feats: torch.Tensor, first_labels: torch.Tensor, n_context: int = 2
 
 
 def crw_mask(pred: torch.Tensor, frame_hw: tuple[int, int]) -> np.ndarray:
-    """dump_predictions: ``K h w`` -> ``uint8 H W``: cv2.resize (bilinear) of the h w K map to the frame size, arg-max."""
+    """dump_predictions: ``K h w`` -> ``uint8 H W``: cv2.resize (bilinear) of the h w K map to the frame size,
+    arg-max."""
     import cv2
 
     dist = cv2.resize(np.ascontiguousarray(pred.permute(1, 2, 0).numpy()), (frame_hw[1], frame_hw[0]))

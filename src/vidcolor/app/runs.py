@@ -1,7 +1,8 @@
 """Evaluation runs as the app's second tab shows them: `vidcolor eval` folders and multirun sweeps.
 
 A run is a folder with the ``summary.json`` that `vidcolor eval` writes (its DAVIS task in ``davis/``: metrics.json,
-j_over_time.png, j_per_attribute.png, overlays/<seq>.png); a sweep is a Hydra multirun folder (multirun.yaml) whose job folders are runs (its
+j_over_time.png, j_per_attribute.png, overlays/<seq>.png); a sweep is a Hydra multirun folder (multirun.yaml) whose
+job folders are runs (its
 table: `evaluation.sweeps.collect`, what the sweep callback writes as sweep_table.md).
 """
 

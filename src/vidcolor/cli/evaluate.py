@@ -23,7 +23,8 @@ from vidcolor.errors import InputError
 
 log = logging.getLogger(__name__)
 
-HEADLINE = ("J&F-Mean", "J-Mean", "F-Mean", "J&F-Mean-unannotated", "J-Mean-unannotated", "F-Mean-unannotated", "pck@0.1", "pck@0.2", "pck@0.3", "pck@0.4", "pck@0.5", "odds_ratio",
+HEADLINE = ("J&F-Mean", "J-Mean", "F-Mean", "J&F-Mean-unannotated", "J-Mean-unannotated", "F-Mean-unannotated",
+            "pck@0.1", "pck@0.2", "pck@0.3", "pck@0.4", "pck@0.5", "odds_ratio",
             "seconds_per_video", "adapt_seconds_per_video")
 
 
@@ -60,9 +61,9 @@ def davis_user(cfg: DictConfig):
                           cfg.davis.get("annotation_frames"))
     if (user.annotations > 1 and user.choice in ("suggest", "least_confident") and user.frames is None
             and cfg.method != "pointer"):
-        raise InputError(f"davis.annotation_choice={user.choice} needs the pointer's confidence, method={cfg.method} has "
-                         "none; give it the pointer run's frames: davis.annotation_frames=<run>/davis/"
-                         "annotated_frames.json")
+        raise InputError(f"davis.annotation_choice={user.choice} needs the pointer's confidence, "
+                         f"method={cfg.method} has none; give it the pointer run's frames: "
+                         "davis.annotation_frames=<run>/davis/annotated_frames.json")
     return user
 
 

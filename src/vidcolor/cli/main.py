@@ -10,7 +10,8 @@ import sys
 
 COMMANDS = {
     "train": ("vidcolor.cli.train", "train the embedding net by colorization (Hydra: conf/train.yaml)"),
-    "prepare-videos": ("vidcolor.cli.prepare_videos", "re-encode a Kinetics-style tree for training (256 px, short GOP)"),
+    "prepare-videos": ("vidcolor.cli.prepare_videos",
+                       "re-encode a Kinetics-style tree for training (256 px, short GOP)"),
     "fit-colors": ("vidcolor.cli.fit_colors", "fit the k-means color bins on training videos"),
     "eval": ("vidcolor.cli.evaluate", "track DAVIS / JHMDB / BADJA with a checkpoint or baseline and score"),
     "score-davis": ("vidcolor.cli.score_davis", "score a DAVIS results folder (official J&F protocol)"),

@@ -12,9 +12,8 @@ from vidcolor.cli import hydra_command
 
 
 def run(cfg: DictConfig) -> None:
-    from vidcolor.data.prepare import PrepareSettings, prepare_tree
-
     from vidcolor import options
+    from vidcolor.data.prepare import PrepareSettings, prepare_tree
 
     # the values as given: PrepareSettings checks each (one line naming it) before any work
     settings = PrepareSettings(short_side=cfg.short_side, fps=cfg.fps, gop=cfg.gop, crf=cfg.crf, preset=cfg.preset,

@@ -75,9 +75,9 @@ def train(cfg: DictConfig) -> dict[str, float]:
     import lightning as L
 
     from vidcolor.checkpoint import check_resumable, check_same_model
-    from vidcolor.lit.checkpointing import AtomicCheckpointIO
     from vidcolor.io.atomic import writable_dir
     from vidcolor.lit.callbacks import DataCounts
+    from vidcolor.lit.checkpointing import AtomicCheckpointIO
     from vidcolor.lit.speed import DeviceSpeed
 
     # before any work: one line for a missing, garbage, foreign or crafted file

@@ -17,14 +17,22 @@ import numpy as np
 import torch
 from torch.utils.data import Dataset
 
-from vidcolor.data.augment import (augment_clip, box_correspondence, crop_frames, jitter_lightness, jittered_box,
-                                   photo_clip, rescale_frames)
+from vidcolor.data.augment import (
+    augment_clip,
+    box_correspondence,
+    crop_frames,
+    jitter_lightness,
+    jittered_box,
+    photo_clip,
+    rescale_frames,
+)
 from vidcolor.data.color import ab_at_resolution, lab_to_input, lightness_to_input, rgb_to_lab, rgb_to_lab_tensor
 from vidcolor.data.flow_teacher import FlowTeacher, input_to_uint8
 from vidcolor.data.index import SkippedVideoWarning
 from vidcolor.data.layered import layered_clip, load_photos, read_photo
 from vidcolor.errors import InputError
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoInfo, read_frames_at
+
 
 def clip_span_sec(num_frames: int, fps: float) -> float:
     """Time from the first to the last frame of a clip: (num_frames - 1) / fps (0.5 s for 4 frames at 6 fps)."""
@@ -53,7 +61,8 @@ def _resize(frame: np.ndarray, size: int) -> np.ndarray:
 def clip_tensors(frames: np.ndarray | Sequence[np.ndarray], size: int = 256, stride: int = 8,
                  gray_jitter: float = 0.0, rng: np.random.Generator | None = None, input: str = "gray",
                  channel_dropout: float = 0.0) -> dict[str, torch.Tensor]:
-    """RGB ``uint8 T H W 3`` (or T frames of any sizes) -> {"gray": ``float32 T 1 size size`` in [-1, 1], "ab": ``float32 T 2 h w``}, h = size/stride.
+    """RGB ``uint8 T H W 3`` (or T frames of any sizes) -> {"gray": ``float32 T 1 size size`` in [-1, 1], "ab":
+    ``float32 T 2 h w``}, h = size/stride.
 
     The gray input is color.gray_input's formula (L / 50 - 1) on the resized frames; ab is their Lab ab averaged
     over each stride x stride cell (the feature resolution). gray_jitter > 0: the gray input only (never the ab

@@ -9,7 +9,8 @@ LightningModule makes on the device (`clips.tensors_from_rgb`) before the step s
 An epoch is `clips_per_epoch` random clips. Clip ``i`` of epoch ``e`` is drawn from ``rng([seed, e * clips_per_epoch
 + i])`` (see loader.EpochSampler), so the same seed gives the same clips with any number of workers, and each
 epoch gives new ones. The loader's position is saved in checkpoints (loader.ResumableLoader): a resume at any step
-continues with the clips of the uninterrupted run. The validation set is a fixed clip per held-out video, for colorization previews.
+continues with the clips of the uninterrupted run. The validation set is a fixed clip per held-out video, for
+colorization previews.
 """
 
 from __future__ import annotations
@@ -29,7 +30,6 @@ from vidcolor.data.loader import EpochSampler, ResumableLoader, worker_init
 from vidcolor.errors import InputError
 from vidcolor.io.paths import input_path
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoInfo
-
 
 # How DataLoader workers start (None: the platform's default, fork on Linux). Spawn by default: when the workers of
 # an epoch start, the training process already runs threads (gloo's and the TCP store's under DDP, OpenCV's and

@@ -21,8 +21,8 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from vidcolor.flow import FLOW_METHODS, DenseFlow
 from vidcolor.errors import InputError
+from vidcolor.flow import FLOW_METHODS, DenseFlow
 
 FB_ALPHA, FB_BETA = 0.01, 0.5  # the forward-backward tolerance of Sundaram et al. (px^2 terms)
 

@@ -12,6 +12,7 @@ from torch.utils.data import DataLoader, Sampler
 
 from vidcolor.errors import InputError
 
+
 class EpochSampler(Sampler[int]):
     """Yields clip keys ``epoch * num_clips + i``: a clip's randomness depends only on (seed, key), so clips are the
     same whatever the number of workers, and differ between epochs.

@@ -31,8 +31,8 @@ from typing import Iterable, Iterator
 import cv2
 import numpy as np
 
-from vidcolor.data.index import find_videos
 from vidcolor import options
+from vidcolor.data.index import find_videos
 from vidcolor.errors import InputError, WriteError
 from vidcolor.io.atomic import check_apart, writable_dir, write_strict_json
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoWriter, iter_timed_frames, probe

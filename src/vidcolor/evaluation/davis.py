@@ -89,9 +89,9 @@ class User:
                 return chosen
             return chosen + [int(np.nanargmin(scored))]
         if not confidence:
-            raise InputError(f"davis.annotation_choice={self.choice} needs the tracker's confidence (method=pointer); give "
-                             "a baseline the pointer's frames: davis.annotation_frames=<run>/davis/annotated_frames"
-                             ".json")
+            raise InputError(f"davis.annotation_choice={self.choice} needs the tracker's confidence "
+                             "(method=pointer); give a baseline the pointer's frames: "
+                             "davis.annotation_frames=<run>/davis/annotated_frames.json")
         scored[1:-1] = np.asarray(confidence, np.float64)[1:-1]                      # the scored frames only
         if self.choice == "least_confident":
             scored[chosen] = np.nan

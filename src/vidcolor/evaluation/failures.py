@@ -25,11 +25,11 @@ import numpy as np
 
 from vidcolor.errors import InputError
 from vidcolor.evaluation.davis import as_davis_root
-from vidcolor.tasks.videos import progress_bar
 from vidcolor.io.atomic import write_strict_json
 from vidcolor.io.davis import DavisRoot
 from vidcolor.io.video import frame_limit
 from vidcolor.metrics.colorization import OddsRatio, ab_error_map, failure_odds_ratio, frame_object_events
+from vidcolor.tasks.videos import progress_bar
 
 
 def _read(root: DavisRoot, seq: str, max_frames: int | None) -> tuple[np.ndarray, np.ndarray]:

@@ -3,7 +3,8 @@
 A KeypointTracker is any callable `(frames uint8 T H W 3, keypoints0 float J 2 (x, y), visible0 bool J) ->
 float T J 2` (x, y px, NaN = not predicted). It is given the first frame's ground truth only.
 
-- JHMDB: every video from its frame 0, at its own 320x240 size (CRW resizes to 320x320; we do not); PCK under `protocol` ("crw" by default, or "bbox"), first frame skipped,
+- JHMDB: every video from its frame 0, at its own 320x240 size (CRW resizes to 320x320; we do not); PCK under
+`protocol` ("crw" by default, or "bbox"), first frame skipped,
   pooled per joint over all videos, mean over the 15 joints.
 - BADJA: each sequence from its first annotated frame to its last one (io/badja.py); PCK on the other annotated
   frames with BADJA's reference size sqrt(mask area) ("badja"), alpha 0.2 by default (0.1..0.5 also reported);
@@ -24,10 +25,10 @@ import numpy as np
 
 from vidcolor.errors import InputError
 from vidcolor.evaluation.davis import as_davis_root
-from vidcolor.tasks.videos import progress_bar
 from vidcolor.io import badja, jhmdb
 from vidcolor.io.atomic import write_strict_json
 from vidcolor.metrics.pck import DEFAULT_ALPHAS, PCK, pck
+from vidcolor.tasks.videos import progress_bar
 
 KeypointTracker = Callable[[np.ndarray, np.ndarray, np.ndarray], np.ndarray]
 BADJA_ALPHAS = (0.1, 0.2, 0.3, 0.4, 0.5)

@@ -149,7 +149,8 @@ def write_result(results_dir: str | os.PathLike, seq: str, frame_name: str, mask
     write_label_png(Path(results_dir) / seq / f"{frame_name}.png", mask)
 
 
-def read_results(results_dir: str | os.PathLike, seq: str, frame_names: list[str], size_hw: tuple[int, int]) -> np.ndarray:
+def read_results(results_dir: str | os.PathLike, seq: str, frame_names: list[str],
+                 size_hw: tuple[int, int]) -> np.ndarray:
     """Read predictions for `frame_names` as `uint8 T H W` ids; a missing frame or a wrong size is an InputError."""
     folder = input_path(results_dir) / seq
     if not folder.is_dir():

@@ -13,8 +13,8 @@ an assumed frame rate. ``read_frames_at`` returns, for each wanted time, the fra
 from __future__ import annotations
 
 import heapq
-import math
 import itertools
+import math
 import os
 from collections import deque
 from dataclasses import asdict, dataclass
@@ -246,7 +246,8 @@ def _count_packets(path: Path) -> int:
         stream = container.streams.video[0]
         return sum(1 for packet in container.demux(stream) if packet.size)
     except Exception as err:  # PyAV raises many error types for a damaged file
-        raise InputError(f"{path}: cannot read its packets ({type(err).__name__}: {err}); re-encode or remove it") from err
+        raise InputError(f"{path}: cannot read its packets ({type(err).__name__}: {err}); "
+                         "re-encode or remove it") from err
     finally:
         container.close()
 
@@ -445,7 +446,8 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
         container.close()
 
 
-def iter_timed_frames(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS) -> Iterator[tuple[float, np.ndarray]]:
+def iter_timed_frames(path: str | os.PathLike,
+                      folder_fps: float = DEFAULT_FOLDER_FPS) -> Iterator[tuple[float, np.ndarray]]:
     """``(time_sec, np.uint8 H W 3)`` for every frame of a video in presentation order, times as `read_frames_at`
     reads them (seconds from the first frame's timestamp; a frame folder: ``i / folder_fps``). Timestamps attached
     in decode order (see `_decode_window`) are repaired the same way, over a window of LOOKAHEAD_FRAMES frames.

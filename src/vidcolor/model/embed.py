@@ -10,7 +10,6 @@ from torch import nn
 from vidcolor.model.head3d import Head3D
 from vidcolor.model.resnet import ResNet18Backbone, gaussian_init_
 
-
 INPUT_CHANNELS = {"gray": 1, "lab": 3}  # what the net is fed: data.color.gray_input / data.color.lab_input
 INPUT_NORMALISATION = {"gray": "L/50-1", "lab": "L/50-1, a/50, b/50"}  # as checkpoints and export manifests say it
 

@@ -18,8 +18,15 @@ from vidcolor.adapt import NONE, Adaptation, adapt_stream
 from vidcolor.errors import InputError
 from vidcolor.inference import propagator_input, stride
 from vidcolor.io.davis import split_void
-from vidcolor.propagate import (Propagation, Propagator, first_argmax, grid_to_image, labels_to_grid, nearest_resize,
-                                upsample_by_stride)
+from vidcolor.propagate import (
+    Propagation,
+    Propagator,
+    first_argmax,
+    grid_to_image,
+    labels_to_grid,
+    nearest_resize,
+    upsample_by_stride,
+)
 from vidcolor.tasks.annotations import as_annotations, suggest_frames
 
 
@@ -69,7 +76,8 @@ class StepTracker:
     (a correction) for the rest of the video (`vidcolor.propagate.Propagator.plan`); a new object id may start on
     any annotated frame. Frames before the first mask are background. Only the context is held
     (`vidcolor.propagate.Propagation`). `confidence` holds each frame's `label_confidence` (against the objects'
-    mass on the latest annotated frame; 1 on annotated frames, NaN before the first), `annotated` the frames given a mask; `suggest_frames(k)` the frames to annotate next.
+    mass on the latest annotated frame; 1 on annotated frames, NaN before the first), `annotated` the frames given a
+    mask; `suggest_frames(k)` the frames to annotate next.
     Every batch call (`PointerSegmentTracker`, the API, `vidcolor track`, eval) is a loop over `step`.
     """
 

@@ -47,7 +47,8 @@ def _contours(out: np.ndarray, mask: np.ndarray, contour_px: int) -> np.ndarray:
     return out
 
 
-def write_overlays(folder: str | os.PathLike, frames: np.ndarray, masks: np.ndarray, names: Sequence[str] | None = None):
+def write_overlays(folder: str | os.PathLike, frames: np.ndarray, masks: np.ndarray,
+                   names: Sequence[str] | None = None):
     """One overlay PNG per frame, `<folder>/<name>.png` (names default to 00000, 00001, ...)."""
     names = names or [f"{t:05d}" for t in range(len(frames))]
     for name, frame, mask in zip(names, frames, masks):

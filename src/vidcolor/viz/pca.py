@@ -9,7 +9,6 @@ Images are ``H W`` in (row, col) order, RGB channel order, uint8.
 
 from __future__ import annotations
 
-
 import cv2
 import numpy as np
 import torch
