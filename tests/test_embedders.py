@@ -33,10 +33,11 @@ def vidcolor(*args) -> subprocess.CompletedProcess:
     return subprocess.run([VIDCOLOR, *map(str, args)], capture_output=True, text=True, env=env, timeout=300)
 
 
-def compose(name: str, overrides: list[str]):
-    from vidcolor.config import compose as hydra_compose
+def at_root(name: str, overrides: list[str]):
+    """`vidcolor.config.compose` with the checkout as paths.root_dir."""
+    from vidcolor.config import compose
 
-    return hydra_compose(name, overrides=[f"paths.root_dir={ROOT}", *overrides])
+    return compose(name, overrides=[f"paths.root_dir={ROOT}", *overrides])
 
 
 def real_clip(num_frames: int, size_hw=(256, 256)) -> torch.Tensor:
@@ -142,7 +143,7 @@ def test_exported_tracks_as_the_checkpoint(exports, fmt):
     mask = read_label_png(FIRST_MASK)
     masks = {}
     for name, ov in (("ckpt", []), (fmt, [f"embedder={fmt}", f"embedder.path={exports[fmt]}"])):
-        cfg = compose("track", ["video=v", *ov])
+        cfg = at_root("track", ["video=v", *ov])
         embedder = embedders.from_config(cfg).net
         masks[name] = PointerSegmentTracker(embedder, instantiate(cfg.propagator))(frames[:8], mask)
     assert (masks[fmt] == masks["ckpt"]).mean() >= 0.9999
@@ -155,21 +156,21 @@ def test_exported_tracks_as_the_checkpoint(exports, fmt):
 def test_short_keys_map_onto_the_group(exports):
     from vidcolor import embedders
 
-    spec = embedders.resolve(compose("eval", []))
+    spec = embedders.resolve(at_root("eval", []))
     assert spec["kind"] == "vidcolor" and Path(spec["ckpt"]) == SHIPPED
-    assert embedders.resolve(compose("eval", ["ckpt=random", "+net.dim=8", "random_seed=3"])) == {
+    assert embedders.resolve(at_root("eval", ["ckpt=random", "+net.dim=8", "random_seed=3"])) == {
         "kind": "random", "ckpt": None, "seed": 3, "net": {"dim": 8}}
-    assert embedders.resolve(compose("eval", ["random_weights=true"]))["ckpt"] == str(SHIPPED)
-    assert embedders.resolve(compose("track", [f"ckpt={exports['onnx']}"])) == {
+    assert embedders.resolve(at_root("eval", ["random_weights=true"]))["ckpt"] == str(SHIPPED)
+    assert embedders.resolve(at_root("track", [f"ckpt={exports['onnx']}"])) == {
         "kind": "onnx", "path": str(exports["onnx"])}
     # the same nets as the group's own options
-    a, _, _, _ = embedders.from_config(compose("eval", ["ckpt=random", "+net.dim=8", "+net.backbone_channels=16",
+    a, _, _, _ = embedders.from_config(at_root("eval", ["ckpt=random", "+net.dim=8", "+net.backbone_channels=16",
                                                   "+net.head_channels=16"]))
-    b, _, _, _ = embedders.from_config(compose("eval", ["embedder=random", "+net.dim=8", "+net.backbone_channels=16",
+    b, _, _, _ = embedders.from_config(at_root("eval", ["embedder=random", "+net.dim=8", "+net.backbone_channels=16",
                                                   "+net.head_channels=16"]))
     assert all(torch.equal(x, y) for x, y in zip(a.state_dict().values(), b.state_dict().values()))
-    c, cent_c, _, _ = embedders.from_config(compose("eval", ["random_weights=true"]))
-    d, cent_d, _, _ = embedders.from_config(compose("eval", ["embedder=random", f"embedder.ckpt={SHIPPED}"]))
+    c, cent_c, _, _ = embedders.from_config(at_root("eval", ["random_weights=true"]))
+    d, cent_d, _, _ = embedders.from_config(at_root("eval", ["embedder=random", f"embedder.ckpt={SHIPPED}"]))
     assert all(torch.equal(x, y) for x, y in zip(c.state_dict().values(), d.state_dict().values()))
     assert cent_c is not None and torch.equal(torch.as_tensor(cent_c), torch.as_tensor(cent_d))
 
@@ -203,7 +204,7 @@ def test_own_single_file_exports_are_frame_embedders(tmp_path):
     with torch.no_grad():
         y = net(torch.rand(1, 3, 48, 56))
     for kind, file in (("torchscript", "own.pt"), ("onnx", "own.onnx")):
-        emb, _, _, _ = embedders.from_config(compose("track", [f"embedder={kind}", f"embedder.path={tmp_path / file}",
+        emb, _, _, _ = embedders.from_config(at_root("track", [f"embedder={kind}", f"embedder.path={tmp_path / file}",
                                                          "embedder.input=rgb", "embedder.stride=4"]))
         assert emb.input_kind == "rgb" and emb.stride == 4
         z = torch.rand(1, 3, 48, 56)
@@ -241,7 +242,7 @@ def test_resnet18_module_in_process_matches_its_own_features(resnet18_dir):
     from vidcolor import embedders
     from vidcolor.inference import embedder_input
 
-    emb, centroids, _, _ = embedders.from_config(compose("track", resnet18_module(resnet18_dir)))
+    emb, centroids, _, _ = embedders.from_config(at_root("track", resnet18_module(resnet18_dir)))
     assert centroids is None and emb.input_kind == "rgb" and emb.stride == 8
     frames = np.random.default_rng(0).integers(0, 256, (2, 64, 80, 3), dtype=np.uint8)
     x, grid = embedder_input(emb, frames)                                              # T 3 H W
@@ -312,7 +313,7 @@ def test_bad_embedder_is_one_error_line(tmp_path, exports, case):
 
     overrides, named = _bad_cases(tmp_path, exports)[case]
     with pytest.raises(VidcolorError) as err:
-        embedders.from_config(compose("track", overrides))
+        embedders.from_config(at_root("track", overrides))
     assert "\n" not in str(err.value) and str(named) in str(err.value), str(err.value)
 
 

@@ -14,6 +14,7 @@ import torch
 from test_cli import TINY_NET, compose_track, davis_root, vidcolor  # noqa: F401  (davis_root: a fixture)
 
 from vidcolor.checkpoint import CENTROIDS_KEY, inference_preset, random_embedder, read_checkpoint, slim_checkpoint
+from vidcolor.config import compose
 from vidcolor.errors import InputError
 from vidcolor.presets import compose_preset, propagator_config
 
@@ -55,12 +56,6 @@ def stored_ckpt(tmp_path) -> Path:
     src = tiny_checkpoint(tmp_path / "src.ckpt")
     assert ship_model(src, tmp_path / "stored.ckpt", "--preset", "cpu_track", "--preset-overrides", *STORED) == 0
     return tmp_path / "stored.ckpt"
-
-
-def compose(config: str, overrides: list[str]):
-    from vidcolor.config import compose as hydra_compose
-
-    return hydra_compose(config, overrides=overrides)
 
 
 # ---------------------------------------------------------------------------------------------------------------
@@ -126,10 +121,8 @@ def test_stored_preset_is_the_default_and_the_command_line_wins(stored_ckpt):
 
 
 def test_outside_hydra_the_composed_config_may_carry_the_command_line(stored_ckpt):
-    from vidcolor.config import compose as hydra_compose
-
     over = [f"ckpt={stored_ckpt}", "propagator=paper"]
-    carried = hydra_compose("eval", overrides=over, return_hydra_config=True)
+    carried = compose("eval", overrides=over, return_hydra_config=True)
     assert propagator_config(carried).config["temperature"] == 0.5                     # hydra.overrides.task
     assert propagator_config(compose("eval", over)).config["temperature"] == 0.05      # none known: stored wins
 
