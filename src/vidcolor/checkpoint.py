@@ -15,8 +15,8 @@ A checkpoint may also store its inference preset, ``vidcolor.preset`` = ``{"name
 `inference_preset` and used by the commands when the command line gives no ``propagator`` (vidcolor.presets).
 """
 
-# Function-local imports: safetensors (optional), and vidcolor.propagate / vidcolor.resources, which import this
-# module's neighbours (a cycle at import time).
+# Function-local imports: safetensors (optional); vidcolor.adapt and vidcolor.propagate only when a stored preset is
+# checked, vidcolor.resources only to say where the shipped model was looked for (reading a checkpoint needs neither).
 
 from __future__ import annotations
 
@@ -29,7 +29,7 @@ from typing import NamedTuple
 
 import torch
 
-from vidcolor.errors import CheckpointError, InputError
+from vidcolor.errors import CheckpointError, InputError, first_line
 from vidcolor.io.atomic import atomic_path
 from vidcolor.io.paths import input_path
 from vidcolor.model.embed import EmbeddingNet
@@ -98,7 +98,7 @@ def check_preset(preset, source: str) -> dict:
     try:
         Propagator(**values)
     except (InputError, TypeError, ValueError) as err:
-        first = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        first = first_line(err)
         raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({first}); {PRESET_FIX}") from err
     adapt = preset.get("adapt")
     if adapt is not None:
@@ -109,7 +109,8 @@ def check_preset(preset, source: str) -> dict:
         try:
             Adaptation(**adapt)
         except InputError as err:
-            raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({err}); {PRESET_FIX}") from err
+            raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({err}); "
+                             f"{PRESET_FIX}") from err
     return {"name": name, "propagator": values, **({"overrides": list(overrides)} if overrides else {}),
             **({"adapt": dict(adapt)} if adapt is not None else {})}
 
@@ -235,7 +236,7 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
     try:
         net.load_state_dict(weights)
     except RuntimeError as err:
-        first = str(err).strip().splitlines()[0]
+        first = first_line(err)
         raise CheckpointError(f"{path}: weights do not match the stored model config ({first})") from err
     config = {**(ckpt.get("vidcolor") or {}), "model": cfg}
     return Loaded(net.eval(), centroids, config, inference_preset(ckpt, path))

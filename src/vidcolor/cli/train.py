@@ -4,8 +4,8 @@ Hydra config: conf/train.yaml (groups data, model, trainer, logger, callbacks, e
 Everything is written under the run dir (paths.output_dir): centroids.npy, checkpoints/, csv/.
 """
 
-# Function-local imports: the command's library (torch, Hydra's instantiate, the model) loads only when it runs, so
-# `--help`, `--cfg job` and a bad override answer without it.
+# Function-local imports: the training library (the data module, the Lightning module, the callbacks) loads only
+# when the command runs; torch and Hydra are imported at the top (Lightning's trainer needs both).
 
 from __future__ import annotations
 
@@ -75,9 +75,9 @@ def train(cfg: DictConfig) -> dict[str, float]:
     import lightning as L
 
     from vidcolor.checkpoint import check_resumable, check_same_model
-    from vidcolor.lit.checkpointing import AtomicCheckpointIO
     from vidcolor.io.atomic import writable_dir
     from vidcolor.lit.callbacks import DataCounts
+    from vidcolor.lit.checkpointing import AtomicCheckpointIO
     from vidcolor.lit.speed import DeviceSpeed
 
     # before any work: one line for a missing, garbage, foreign or crafted file

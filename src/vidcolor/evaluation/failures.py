@@ -25,11 +25,11 @@ import numpy as np
 
 from vidcolor.errors import InputError
 from vidcolor.evaluation.davis import as_davis_root
-from vidcolor.tasks.videos import progress_bar
 from vidcolor.io.atomic import write_strict_json
 from vidcolor.io.davis import DavisRoot
 from vidcolor.io.video import frame_limit
 from vidcolor.metrics.colorization import OddsRatio, ab_error_map, failure_odds_ratio, frame_object_events
+from vidcolor.tasks.videos import progress_bar
 
 
 def _read(root: DavisRoot, seq: str, max_frames: int | None) -> tuple[np.ndarray, np.ndarray]:
@@ -80,12 +80,12 @@ def evaluate_failures(embedder, centroids, propagator, davis_root, sequences: Se
     {"sequence", "frame", "object", "J", "color_error"} per kept event); written to `out_dir` when given.
     """
     from vidcolor.tasks.colors import Colorizer
-    from vidcolor.tasks.segments import PointerSegmentTracker
+    from vidcolor.tasks.trackers import segment_tracker
     from vidcolor.viz.plots import plot_failures
 
     root = as_davis_root(davis_root)
     sequences = list(sequences) if sequences else root.sequences()
-    tracker = PointerSegmentTracker(embedder, propagator)
+    tracker = segment_tracker("pointer", propagator, embedder)
     colorizer = Colorizer(embedder, propagator, centroids)
     events, js, errs = [], [], []
     for seq in progress_bar(sequences, progress, "failures"):
