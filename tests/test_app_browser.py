@@ -250,9 +250,9 @@ def set_slider(driver, elem_id, value):
 
 def test_browser_correction_matches_command(server, browser, davis_root, tmp_path):
     """The issue's test: run blackswan from its annotation, scrub to a later frame, paint a correction there
-    (object 1 as a rectangle over the propagated mask, which the rest of the frame keeps), run again, download masks.zip: its masks are those of `vidcolor track
-    annotations=DIR` with the same given frames (the zip's given/: the first-frame mark and the painting), byte
-    for byte; the painted frame is output as painted."""
+    (object 1 as a rectangle over the propagated mask, which the rest of the frame keeps), run again, download
+    masks.zip: its masks are those of `vidcolor track annotations=DIR` with the same given frames (the zip's
+    given/: the first-frame mark and the painting), byte for byte; the painted frame is output as painted."""
     frames, fixed = 4, 2
     open_page(browser, server)
     set_frames(browser, frames)
@@ -268,7 +268,7 @@ def test_browser_correction_matches_command(server, browser, davis_root, tmp_pat
     assert "Fix next:" in by_css(browser, "#frame-info").text
     assert by_css(browser, "#timeline img").get_attribute("src")            # confidence.png: the timeline
     x0, x1, y0, y1 = 380, 560, 140, 300
-    settled(browser, "#fix-editor", timeout_sec=240)   # the editor holds the frame and its mask: strokes before are lost
+    settled(browser, "#fix-editor", timeout_sec=240)   # the editor holds the frame and its mask: strokes before lost
     paint_rectangle(browser, "#fix-editor", x0, x1, y0, y1)
     by_css(browser, "#add-fix").click()
     wait_for(lambda: f"{fixed} (correction, painted)" in by_css(browser, "#given-info").text,
