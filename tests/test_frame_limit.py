@@ -1,6 +1,7 @@
 """max_frames stops decoding at that frame: reading the first N frames of a long video costs what it costs on a
-short one (time and peak memory), for the readers of whole videos (`read_video`, `read_video_limited`: colorize,
-embed-pca, track-points, the API's whole-video calls) as for the streaming one (`iter_video`)."""
+short one (frames decoded, peak memory; the time is printed), for the readers of whole videos (`read_video`,
+`read_video_limited`: colorize, embed-pca, track-points, the API's whole-video calls) as for the streaming one
+(`iter_video`)."""
 
 from __future__ import annotations
 
@@ -44,8 +45,23 @@ def videos(tmp_path_factory):
     return noise_video(folder / "short.mp4", 2 * MAX_FRAMES), noise_video(folder / "long.mp4", 60 * MAX_FRAMES)
 
 
+class CountingContainer:
+    """A PyAV container whose `decode` counts the frames it hands out (`pulled`)."""
+
+    def __init__(self, container, pulled: list):
+        self._container, self._pulled = container, pulled
+
+    def __getattr__(self, name):
+        return getattr(self._container, name)
+
+    def decode(self, *args, **kwargs):
+        for frame in self._container.decode(*args, **kwargs):
+            self._pulled.append(1)
+            yield frame
+
+
 @pytest.mark.parametrize("reader", ["read_video", "read_video_limited", "iter_video"])
-def test_max_frames_does_not_decode_the_rest(videos, reader):
+def test_max_frames_does_not_decode_the_rest(videos, reader, monkeypatch):
     short, long = videos
     read = {"read_video": lambda p: read_video(p, max_frames=MAX_FRAMES)[0],
             "read_video_limited": lambda p: read_video_limited(p, max_frames=MAX_FRAMES)[0],
@@ -63,7 +79,14 @@ def test_max_frames_does_not_decode_the_rest(videos, reader):
     frame_bytes = int(np.prod(SIZE_HW)) * 3
     assert long_peak < short_peak + 4 * frame_bytes                 # memory: the first N frames, not the video
     assert whole_peak > 20 * long_peak                              # (the whole read does hold every frame)
-    assert long_sec < 3 * short_sec + 0.2 or long_sec < whole_sec / 4   # time: does not grow with the length
+    # time does not grow with the length (printed above; a timing is not asserted): the frames decoded do not
+    from vidcolor.io import video as video_io
+
+    pulled: list = []
+    real_open = video_io._open
+    monkeypatch.setattr(video_io, "_open", lambda path: CountingContainer(real_open(path), pulled))
+    read(long)
+    assert MAX_FRAMES <= len(pulled) <= MAX_FRAMES + 1, len(pulled)     # not the 480 of the video
 
 
 def test_a_frame_folder_reads_only_the_first_frames(tmp_path, monkeypatch):
