@@ -8,7 +8,7 @@
 # resized to the frame size by nearest neighbour. A 2D embedder (embedder=vit) embeds each frame alone, as DINO;
 # the vidcolor net embeds each frame once in its causal clip (as crw: an 9-frame clip per target is too dear).
 # DINO normalizes input with std 0.228 for red (not ImageNet's 0.229): embedder=vit embedder.std=[0.228,0.224,0.225].
-# Held against a plain-torch transcription of the script's loop: tests/test_dino_protocol.py.
+# Held against a plain-torch transcription of the script's loop: tests/test_protocols.py.
 _target_: vidcolor.propagate.Propagator
 window: 7
 temperature: 0.1

@@ -79,21 +79,30 @@ def dino_loop(feats: torch.Tensor, first_labels: torch.Tensor, n_last_frames: in
               topk: int = 5, temperature: float = 0.1) -> Iterator[torch.Tensor]:
     """eval_video_tracking_davis + label_propagation: yields the soft map ``K h w`` of frames 1 .. T-1.
 
-    feats ``T D h w`` as extracted (not normalized: each step normalizes, as the script); first_labels ``K h w``.
+    feats ``T D h w`` as extracted (not normalized: each step normalizes, as the script), taken as the script's
+    tokens (``hw D`` per frame, contiguous), so that its normalizations run in its memory order: the target's over
+    contiguous dims, the stacked sources' (``n D hw``) over strided ones; first_labels ``K h w``.
     Context: the first frame and a queue of the n previous frames with their soft maps; affinity exp(cos / 0.1) in
     every context frame, times the neighbourhood mask, the k largest jointly over all context positions kept (all
     values >= the k-th), normalized to sum 1 per query, labels = segs @ aff."""
     T, D, h, w = feats.shape
-    frame1_feat = feats[0].reshape(D, h * w).T                                 # hw D
+
+    def extract_feature(t: int) -> torch.Tensor:
+        # the tokens as DINO's extract_feature returns them: ``hw D``, contiguous (out[0].reshape(h, w, dim)
+        # .reshape(-1, dim)); the memory order decides the float order of the normalizations below
+        return feats[t].permute(1, 2, 0).reshape(h * w, D).contiguous()
+
+    frame1_feat = extract_feature(0).T                                         # D hw (a view), as the script
     queue: list[tuple[torch.Tensor, torch.Tensor]] = []
     mask = None
     for t in range(1, T):
         used_feats = [frame1_feat] + [f for f, _ in queue]
         used_segs = [first_labels[None]] + [s for _, s in queue]
-        feat_tar = feats[t].reshape(D, h * w).T                                # hw D
+        feat_tar = extract_feature(t)                                          # hw D
+        return_feat_tar = feat_tar.T                                           # D hw, kept unnormalized
         n = len(used_feats)
-        sources = F.normalize(torch.stack(used_feats).transpose(1, 2), dim=1, p=2)   # n D hw
-        tar = F.normalize(feat_tar, dim=1, p=2).unsqueeze(0).repeat(n, 1, 1)          # n hw D
+        sources = F.normalize(torch.stack(used_feats), dim=1, p=2)             # n D hw (contiguous)
+        tar = F.normalize(feat_tar, dim=1, p=2).unsqueeze(0).repeat(n, 1, 1)   # n hw D
         aff = torch.exp(torch.bmm(tar, sources) / temperature)                 # n hw (query) x hw (source)
         if size > 0:
             if mask is None:
@@ -110,7 +119,7 @@ def dino_loop(feats: torch.Tensor, first_labels: torch.Tensor, n_last_frames: in
         seg_tar = torch.mm(segs, aff).reshape(1, K, h, w)
         if len(queue) == n_last_frames:
             queue.pop(0)
-        queue.append((feat_tar, seg_tar.clone()))
+        queue.append((return_feat_tar, seg_tar.clone()))
         yield seg_tar[0]
 
 
