@@ -58,11 +58,13 @@ def test_radius_mask_global_frames_see_everything():
 
 
 @pytest.mark.parametrize("topk", [None, 1, 5])    # 1: the bands of radius >= 2 are searched by groups
-@pytest.mark.parametrize("shape", ["square", "disc"])
+@pytest.mark.parametrize("shape", ["square", "disc", "disc_open"])   # disc_open: bands reach r - 1 only
 @pytest.mark.parametrize("num_global", [0, 1, 3])   # 3: every context frame global (the second frame of a video)
 @pytest.mark.parametrize("radius,tile", [(0, 3), (1, 4), (2, 3), (3, 8), (20, 5)])
 def test_local_matches_dense_with_mask(topk, shape, num_global, radius, tile):
     # 11 x 13 grid, tiles that do not divide it: exercises every border
+    if shape == "disc_open" and radius == 0 and num_global == 0:
+        pytest.skip("d^2 < 0 admits no position at all: no distribution to compare (NaN in both)")
     g = torch.Generator().manual_seed(radius * 10 + tile)
     N, D, K, h, w = 3, 6, 4, 11, 13
     f_ref, f_tgt = torch.randn(N, D, h, w, generator=g), torch.randn(D, h, w, generator=g)
@@ -73,6 +75,36 @@ def test_local_matches_dense_with_mask(topk, shape, num_global, radius, tile):
     got = copy_labels_local(f_ref, f_tgt, labels, 0.5, radius, topk=topk, shape=shape, num_global=num_global,
                             tile=tile)
     torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.parametrize("radius", [0, 1, 2, 5])
+def test_radius_reach_bounds_every_admitted_offset(radius):
+    from vidcolor.pointer import RADIUS_SHAPES, radius_reach, within_radius
+
+    d = torch.arange(-radius - 2, radius + 3)
+    dy, dx = torch.meshgrid(d, d, indexing="ij")
+    for shape in RADIUS_SHAPES:
+        near, reach = within_radius(dy, dx, radius, shape), radius_reach(radius, shape)
+        assert not near[(dy.abs() > reach) | (dx.abs() > reach)].any()            # nothing beyond the band
+        assert near[(dy == reach) & (dx == 0)].all() or not near.any()             # and the band is tight
+
+
+@pytest.mark.parametrize("radius,tile", [(2, 3), (4, 5)])
+def test_local_ties_on_position_major_context_equal_dense(radius, tile):
+    """topk_ties with a context already in position-major memory (as Embeddings stacks it: read in place, not
+    copied) gives the same labels as with a plain N D h w context, and the dense reference's."""
+    g = torch.Generator().manual_seed(radius)
+    N, D, K, h, w = 4, 6, 3, 10, 12
+    f_ref, f_tgt = torch.randn(N, D, h, w, generator=g), torch.randn(D, h, w, generator=g)
+    f_ref[2] = f_ref[1]                                                    # exact ties at the k-th
+    labels = torch.rand(N, K, h, w, generator=g)
+    pos_major = f_ref.permute(2, 3, 0, 1).contiguous().permute(2, 3, 0, 1)  # N D h w view of h w N D memory
+    got = copy_labels_local(pos_major, f_tgt, labels, 0.1, radius, topk=3, tile=tile, ties=True)
+    plain = copy_labels_local(f_ref, f_tgt, labels, 0.1, radius, topk=3, tile=tile, ties=True)
+    assert torch.equal(got, plain)
+    A = masked_pointer(_flat(f_ref), f_tgt.reshape(1, D, -1), 0.1, topk=3, mask=radius_mask((h, w), N, radius),
+                       ties=True)
+    torch.testing.assert_close(got, copy_labels(A, _flat(labels))[0].reshape(K, h, w), rtol=1e-5, atol=1e-6)
 
 
 def test_local_recovers_the_masked_pointer_exactly():

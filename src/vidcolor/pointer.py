@@ -81,6 +81,12 @@ def radius_mask(grid_hw: tuple[int, int], num_frames: int, radius: int, shape: s
     return torch.cat(frames, dim=1)                              # Q M
 
 
+def radius_reach(radius: int, shape: str) -> int:
+    """The largest |dy| (= |dx|) `within_radius` admits: r, or r - 1 for the open disc (d^2 < r^2), 0 for r = 0
+    there (no cell at all): how far a tile's band must reach."""
+    return max(0, radius - 1) if shape == "disc_open" else radius
+
+
 def within_radius(dy: torch.Tensor, dx: torch.Tensor, radius: int, shape: str) -> torch.Tensor:
     """Offsets (dy, dx) in grid cells -> bool: inside the square |dy|, |dx| <= r, the disc dy^2 + dx^2 <= r^2 or
     the open disc dy^2 + dx^2 < r^2 (CRW's test.py: Euclidean distance < r)."""
@@ -169,14 +175,18 @@ def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torc
     N, D, h, w = f_ref.shape
     K = labels_ref.shape[1]
     r = int(radius)
+    reach = radius_reach(r, shape)                                       # band margin: the farthest admitted row
     f_ref, labels_ref = f_ref.permute(2, 3, 0, 1), labels_ref.permute(2, 3, 0, 1)    # h w N D / h w N K
     glob_f = f_ref[:, :, :num_global].reshape(-1, D)                     # h*w*G D
     glob_l = labels_ref[:, :, :num_global].reshape(-1, K)                # h*w*G K
-    loc_f = f_ref.new_empty(h, w, N - num_global, D)                     # h w L D, contiguous whatever f_ref's memory
-    if ties:
-        loc_f.copy_(f_ref[:, :, num_global:])                            # (f_i . f_j) / T, below
+    if ties and not num_global and f_ref.is_contiguous():
+        loc_f = f_ref                                                    # h w L D already (Embeddings' memory)
     else:
-        torch.div(f_ref[:, :, num_global:], temperature, out=loc_f)      # (f_i / T) . f_j, as the dense reference
+        loc_f = f_ref.new_empty(h, w, N - num_global, D)                 # h w L D, contiguous whatever f_ref's memory
+        if ties:
+            loc_f.copy_(f_ref[:, :, num_global:])                        # (f_i . f_j) / T, below
+        else:
+            torch.div(f_ref[:, :, num_global:], temperature, out=loc_f)  # (f_i / T) . f_j, as the dense reference
     loc_l = labels_ref[:, :, num_global:].contiguous()                   # h w L K
     L = loc_f.shape[2]
     if topk is not None and num_global:
@@ -184,9 +194,9 @@ def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torc
         glob_v, glob_y = glob_v.view(h, w, -1), glob_y.view(h, w, -1, K)  # h w k / h w k K
     out = labels_ref.new_empty(K, h, w)
     for y0 in range(0, h, tile):
-        y1, by0, by1 = min(y0 + tile, h), max(0, y0 - r), min(h, y0 + tile + r)
+        y1, by0, by1 = min(y0 + tile, h), max(0, y0 - reach), min(h, y0 + tile + reach)
         for x0 in range(0, w, tile):
-            x1, bx0, bx1 = min(x0 + tile, w), max(0, x0 - r), min(w, x0 + tile + r)
+            x1, bx0, bx1 = min(x0 + tile, w), max(0, x0 - reach), min(w, x0 + tile + reach)
             q = f_tgt[:, y0:y1, x0:x1].reshape(D, -1)                      # D q
             nq, bh, bw = q.shape[1], by1 - by0, bx1 - bx0
             band = loc_f[by0:by1, bx0:bx1].reshape(bh, bw * L, D)          # a view: rows of b_w*L x D
