@@ -16,13 +16,12 @@ as of bench_track.POINTER_BEFORE, read from git, normalizing the whole ``N D h w
 
 from __future__ import annotations
 
-import argparse
 import json
-import resource
-import subprocess
 import sys
 import time
 from pathlib import Path
+
+import bench_worker
 
 GRID, D, K = (60, 107), 64, 3
 CONFIGS = {
@@ -36,10 +35,6 @@ CONFIGS = {
     "crw_dense": (dict(window=20, keep_first=True, radius=12, radius_shape="disc", radius_first=False, topk=10,
                        temperature=0.05, normalize=True, dense=True), 21, 1),
 }
-
-
-def _rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0        # Linux: KiB
 
 
 def _dense_rows_crw(feats, labels, tgt, rows=256):
@@ -108,7 +103,7 @@ def worker(name: str, frames: int, threads: int, save: str | None = None) -> dic
     else:
         prop = Propagator(**kwargs)
         step = lambda: prop.step(feats, labels, tgt, num_global)           # noqa: E731
-    base = _rss_mb()
+    base = bench_worker.rss_mb()
     times = []
     for _ in range(frames):
         t0 = time.perf_counter()
@@ -120,7 +115,7 @@ def worker(name: str, frames: int, threads: int, save: str | None = None) -> dic
     return dict(name=name, context_frames=n_ctx, grid_hw=list(GRID), dim=D, labels=K, frames=frames,
                 threads=threads, sec_per_frame=round(sec, 4), frames_per_sec=round(1 / sec, 3),
                 sec_per_frame_all=[round(t, 4) for t in times], rss_base_mb=round(base, 1),
-                rss_peak_mb=round(_rss_mb(), 1), step_mb=round(_rss_mb() - base, 1))
+                rss_peak_mb=round(bench_worker.rss_mb(), 1), step_mb=round(bench_worker.rss_mb() - base, 1))
 
 
 def _fits(name: str) -> bool:
@@ -135,16 +130,11 @@ def _fits(name: str) -> bool:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=3, help="steps timed per configuration (best is reported)")
-    ap.add_argument("--threads", type=int, default=2)
+    ap = bench_worker.parser(__doc__, 3, 2, "bench_results/propagate.json",
+                             "steps timed per configuration (best is reported)")
     ap.add_argument("--full-dense", action="store_true", help="also the true dense CRW path, where it fits")
-    ap.add_argument("--out", default="bench_results/propagate.json")
-    ap.add_argument("--worker", help=argparse.SUPPRESS)
-    ap.add_argument("--save", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.worker:
-        print(json.dumps(worker(args.worker, args.frames, args.threads, args.save)))
+    if bench_worker.serve(args, worker):
         return
 
     import tempfile
@@ -158,13 +148,10 @@ def main() -> None:
     print(f"{'config':16s} " + " ".join(f"{x:>8s}" for x in heads))
     for name in names:
         frames = 1 if "dense" in name else args.frames
-        run = subprocess.run([sys.executable, __file__, "--worker", name, "--frames", str(frames),
-                              "--threads", str(args.threads), "--save", f"{tmpdir.name}/{name}.pt"],
-                             capture_output=True, text=True)
-        if run.returncode != 0:
-            print(f"{name:16s} failed: {run.stderr.strip().splitlines()[-1:]}")
+        r, error = bench_worker.run_worker(__file__, name, frames, args.threads, f"{tmpdir.name}/{name}.pt")
+        if r is None:
+            print(f"{name:16s} failed: {error}")
             continue
-        r = json.loads(run.stdout.strip().splitlines()[-1])
         results.append(r)
         print(f"{name:16s} {r['context_frames']:8d} {r['sec_per_frame']:8.3f} {r['frames_per_sec']:8.2f} "
               f"{r['rss_base_mb']:8.0f} {r['rss_peak_mb']:8.0f} {r['step_mb']:8.0f}", flush=True)

@@ -17,22 +17,17 @@ difference on the grid. The load average of the machine is recorded before and a
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
-import resource
-import subprocess
 import sys
 import time
 from pathlib import Path
 
+import bench_worker
+
 GRID, D, K = (60, 104), 384, 3
 FRAME_HW = {"dino": (480, 854), "crw": (480, 832)}        # DINO: nearest back to DAVIS's 854; CRW: the grid's 8x
 RUNS = ("dino", "dino_loop", "crw", "crw_loop")
-
-
-def _rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0        # Linux: KiB
 
 
 def first_mask(frame_hw):
@@ -103,7 +98,7 @@ def worker(name: str, frames: int, threads: int, save: str) -> dict:
         decode = lambda p: ref.crw_mask(p, frame_hw)                           # noqa: E731
     if name in ("dino", "crw"):
         next(soft)                                                             # frame 0: the given labels
-    base = _rss_mb()
+    base = bench_worker.rss_mb()
     times, masks, maps = [], [mask], []
     t0 = time.perf_counter()
     for _ in range(1, frames):
@@ -120,7 +115,7 @@ def worker(name: str, frames: int, threads: int, save: str) -> dict:
                 frame_hw=list(frame_hw), sec_per_frame=round(sum(times) / len(times), 4),
                 sec_per_frame_steady=round(sum(steady) / len(steady), 4), sec_total=round(sum(times), 2),
                 sec_per_frame_all=[round(t, 4) for t in times], rss_base_mb=round(base, 1),
-                rss_peak_mb=round(_rss_mb(), 1), step_mb=round(_rss_mb() - base, 1))
+                rss_peak_mb=round(bench_worker.rss_mb(), 1), step_mb=round(bench_worker.rss_mb() - base, 1))
 
 
 def load_average() -> list[float]:
@@ -128,16 +123,10 @@ def load_average() -> list[float]:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--frames", type=int, default=30, help="frames of the video (frame 0 = the given mask)")
-    ap.add_argument("--threads", type=int, default=1)
+    ap = bench_worker.parser(__doc__, 30, 1, "bench_results/protocols.json", "frames of the video (frame 0 = the mask)")
     ap.add_argument("--runs", nargs="+", default=list(RUNS), choices=RUNS)
-    ap.add_argument("--out", default="bench_results/protocols.json")
-    ap.add_argument("--worker", help=argparse.SUPPRESS)
-    ap.add_argument("--save", help=argparse.SUPPRESS)
     args = ap.parse_args()
-    if args.worker:
-        print(json.dumps(worker(args.worker, args.frames, args.threads, args.save)))
+    if bench_worker.serve(args, worker):
         return
 
     import tempfile
@@ -154,15 +143,11 @@ def main() -> None:
     order = [n for protocol in ("dino", "crw") for n in (protocol, protocol + "_loop", protocol)
              if n in args.runs]
     for i, name in enumerate(order):
-        env = {**os.environ, "OMP_NUM_THREADS": str(args.threads), "MKL_NUM_THREADS": str(args.threads)}
         save = f"{tmp.name}/{name}" + ("" if name not in order[:i] else ".again")
-        run = subprocess.run([sys.executable, __file__, "--worker", name, "--frames", str(args.frames),
-                              "--threads", str(args.threads), "--save", save],
-                             capture_output=True, text=True, env=env)
-        if run.returncode != 0:
-            print(f"{name:10s} failed: {run.stderr.strip().splitlines()[-1:]}", flush=True)
+        r, error = bench_worker.run_worker(__file__, name, args.frames, args.threads, save)
+        if r is None:
+            print(f"{name:10s} failed: {error}", flush=True)
             continue
-        r = json.loads(run.stdout.strip().splitlines()[-1])
         r["load_average"] = load_average()
         print(f"  {name:10s} {r['sec_per_frame']:8.3f} s/frame (steady {r['sec_per_frame_steady']:.3f}), "
               f"peak {r['rss_peak_mb']:.0f} MB (+{r['step_mb']:.0f}), load {r['load_average']}", flush=True)
