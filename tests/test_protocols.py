@@ -78,6 +78,21 @@ def test_dino_preset_equals_dino_loop_on_random_features(radius):
         assert np.array_equal(got, ref.dino_mask(b, 8, frame_hw))
 
 
+def test_dino_preset_in_float64_equals_dino_loop_in_float64():
+    """Double-precision features and labels stay double through the propagation and the output rule
+    (scripts/check_dino_davis.py --dtype float64: the rules without float32's rounding), equal to the script's."""
+    feats, labels0 = random_case(T=8, seed=6)
+    feats, labels0 = feats.double(), labels0.double()
+    p = preset("dino", radius=3)
+    ours = list(propagate_video(TableEmbedder(feats), frame_indices(8), labels0, p))[1:]
+    theirs = list(ref.dino_loop(feats, labels0, size=3))
+    assert all(a.dtype == torch.float64 for a in ours)
+    for a, b in zip(ours, theirs):
+        torch.testing.assert_close(a, b, rtol=1e-12, atol=1e-12)
+        got = probs_to_mask(a, (93, 110), p, stride=8).numpy().astype(np.uint8)
+        assert np.array_equal(got, ref.dino_mask(b, 8, (93, 110)))
+
+
 def test_dino_keeps_every_tie_at_the_kth_value_as_the_script():
     """Exactly tied logits (frames whose features are copies: every logit of one is another's) are all kept, as
     DINO's ``aff[aff < kth] = 0`` keeps them; the local path equals the dense reference there too."""

@@ -289,7 +289,7 @@ class Propagation:
         self.buffer[t] = x
         if labels is not None:
             self.annotated.append(t)
-            out = self._widen(labels.float().cpu())
+            out = self._widen((labels if labels.is_floating_point() else labels.float()).cpu())   # float64 kept
         elif not self.annotated:
             out = None
         else:
@@ -398,8 +398,8 @@ def upsample_by_stride(probs: torch.Tensor, stride: int) -> torch.Tensor:
     """Bilinear up-sampling ``K h w -> K h*s w*s`` by the feature stride s (align_corners=False: DINO's
     ``F.interpolate(scale_factor=s)``, the same pixel centres as `grid_to_image`), not cropped to any image."""
     h, w = probs.shape[-2:]
-    return F.interpolate(probs[None].float(), size=(h * stride, w * stride), mode="bilinear",
-                         align_corners=False)[0]
+    probs = probs if probs.is_floating_point() else probs.float()                     # float64 stays float64
+    return F.interpolate(probs[None], size=(h * stride, w * stride), mode="bilinear", align_corners=False)[0]
 
 
 @functools.lru_cache(maxsize=64)
