@@ -2,7 +2,8 @@
 differ per sequence (the goal: 0).
 
     python scripts/check_dino_davis.py [--root ../shared/data/davis-mini] [--sequences dog ...] [--max-frames N]
-        [--short-side 480] [--dtype float32|float64] [--out bench_results/dino_davis.json] [EMBEDDER OVERRIDES: embedder=vit embedder.path=DIR]
+        [--short-side 480] [--dtype float32|float64] [--out bench_results/dino_davis.json]
+        [EMBEDDER OVERRIDES: embedder=vit embedder.path=DIR]
 
 Ours: `PointerSegmentTracker` with the preset (frames resized by its rule, the first mask by nearest, propagation,
 the output rule). DINO's: `vidcolor.propagate_reference.dino_loop` + `dino_mask` fed the features our embedder makes
