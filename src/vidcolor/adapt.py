@@ -315,7 +315,8 @@ def adapt_embedder(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch
     first `cfg.max_frames` are read); propagator: the tracker's (its input_size, temperature, normalize);
     centroids ``K 2`` the loaded model's color bins or None.
 
-    The last first-mask adaptation is kept (one copy of the net): a call with the same embedder weights, settings,
+    The last first-mask adaptation is kept (one copy of the net): a call with an embedder of the same class and
+    weights (e.g. the same model file loaded again, as each app job does), the same settings,
     propagator, first frame and labels (e.g. `Model.track` then `Model.track_to` of one video) gets that copy
     back (`Adapted.reused`), which is what training again would give (the same seed, the same draws). Not for
     colorize / both (their frames are not compared) nor under a time limit.
@@ -392,7 +393,7 @@ def _reuse_key(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch.Ten
             digest.update(str((value.dtype, tuple(value.shape))).encode())
             digest.update(value.reshape(-1).view(torch.uint8).numpy().tobytes() if value.numel() else b"")
     digest.update(np.ascontiguousarray(frame0).tobytes())
-    return id(embedder), digest.hexdigest(), cfg, repr(propagator), str(device_of(embedder))
+    return type(embedder).__qualname__, digest.hexdigest(), cfg, repr(propagator), str(device_of(embedder))
 
 
 def adapt_stream(embedder, cfg: Adaptation, frame0: np.ndarray, rest: Iterator[np.ndarray],
