@@ -21,7 +21,8 @@ $V eval ckpt=random +net.backbone_channels=64 +net.head_channels=64 name=random 
   hydra.run.dir="$OUT/eval_random"
 $V eval method=identity davis.root="$DAVIS" hydra.run.dir="$OUT/eval_identity"
 echo "   ... and the shipped model (assets/models/cpu_track: no ckpt given), at its davis-tune setting"
-$V eval name=shipped propagator=cpu_track davis.root="$DAVIS" hydra.run.dir="$OUT/eval_shipped"
+echo "   (its own tracker here: adapt=none; the track below runs its default, adapting to the first mask first)"
+$V eval name=shipped propagator=cpu_track adapt=none davis.root="$DAVIS" hydra.run.dir="$OUT/eval_shipped"
 
 SEQ=$(head -n 1 "$DAVIS/ImageSets/2017/val.txt")
 echo "== 3/4 colorize $SEQ from its first frame, and the embedding PCA"
