@@ -1,8 +1,7 @@
 """Export the embedding net so that tracking runs without the training code: programs on disk, three formats.
 
-`export_embedder(net, out_dir, format=...)` writes ``out_dir/backbone.<ext>`` (the input ``N C_in H W`` -> ``N C h
-w``, the
-2D ResNet shared over frames), ``out_dir/head.<ext>`` (``B T C h w`` -> ``B T D h w``, the 3D head) and
+`export_embedder(net, out_dir, format=...)` writes ``out_dir/backbone.<ext>`` (the input ``N C_in H W`` ->
+``N C h w``, the 2D ResNet shared over frames), ``out_dir/head.<ext>`` (``B T C h w`` -> ``B T D h w``, the 3D head) and
 ``out_dir/embedder.json`` (the format, what the propagator must feed it: gray L/50 - 1 in [-1, 1], stride 8, the
 clip-wise 3D head, the source checkpoint and its stored inference preset, "preset", when it has one: read back by
 `exported_preset`). Formats: ``export`` (`torch.export` programs, .pt2), ``torchscript``

@@ -98,9 +98,11 @@ class StepTracker:
         self.reference_mass: torch.Tensor | None = None                                          # K-1, latest given
         self.probs: torch.Tensor | None = None        # K h w: the last frame's soft labels (None: given or before any)
 
-    def step(self, frame: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+    def step(self, frame: np.ndarray, mask: np.ndarray | None = None, output: bool = True) -> np.ndarray | None:
         """The mask ``uint8 H W`` of the next frame ``uint8 H W 3`` RGB: `mask` itself when given (checked: the
-        frame's size, ids 0..255), else the propagated one (`probs_to_mask`: the propagator's output rule)."""
+        frame's size, ids 0..255), else the propagated one (`probs_to_mask`: the propagator's output rule).
+        output=False: a propagated frame's mask is not made (None; its soft labels are `probs`), for a caller that
+        merges them first (`PointerSegmentTracker`'s backward pass)."""
         frame = np.asarray(frame)
         if self.image_hw is None:
             self.image_hw = tuple(frame.shape[:2])
@@ -127,10 +129,12 @@ class StepTracker:
         if probs is None:                                                                          # no mask yet
             self.confidence.append(float("nan"))
             return np.zeros(self.image_hw, np.uint8)
+        self.confidence.append(label_confidence(probs, self.reference_mass))
+        if not output:
+            return None
         t0 = time.perf_counter()
         out = self.to_mask(probs)
         self.times["upsample"] = self.times.get("upsample", 0.0) + time.perf_counter() - t0
-        self.confidence.append(label_confidence(probs, self.reference_mass))
         return out
 
     def to_mask(self, probs: torch.Tensor) -> np.ndarray:
@@ -239,7 +243,7 @@ class PointerSegmentTracker:
             elif t > last:
                 yield frame, step.step(frame)
             else:
-                step.step(frame)
+                step.step(frame, output=False)                                 # its mask waits for the merge
                 held.append((t, frame, step.probs))
 
     def _merged(self, step: StepTracker, held: list, b: int, frame_b: np.ndarray, mask_b: np.ndarray, embedder,
@@ -251,7 +255,7 @@ class PointerSegmentTracker:
         a = held[0][0] - 1 if held[0][2] is not None else None
         merged: dict[int, torch.Tensor] = {}
         for t, frame, forward in reversed(held):
-            back.step(frame)
+            back.step(frame, output=False)
             c_back = back.confidence[-1]
             c_fwd = step.confidence[t] if forward is not None else 0.0
             merged[t], step.confidence[t] = merge_directions(forward, back.probs, t, a, b, c_fwd, c_back,
