@@ -23,9 +23,9 @@ import json
 import sys
 from pathlib import Path
 
-from vidcolor.checkpoint import inference_preset, load_checkpoint, read_checkpoint, rewrite_metadata, slim_checkpoint
+from vidcolor.checkpoint import load_checkpoint, read_checkpoint, rewrite_metadata, slim_checkpoint
 from vidcolor.errors import InputError, VidcolorError
-from vidcolor.presets import compose_adaptation, compose_preset
+from vidcolor.presets import compose_adaptation, compose_preset, stored_preset
 
 
 def parse_args(argv=None) -> argparse.Namespace:
@@ -58,7 +58,7 @@ def main(argv=None) -> int:
         write = rewrite_metadata if args.metadata_only else slim_checkpoint
         out = write(args.ckpt, args.out, card=card, preset=preset)
         loaded = load_checkpoint(out)
-        stored = inference_preset(read_checkpoint(out), out)
+        stored = stored_preset(read_checkpoint(out), out)
     except (VidcolorError, OSError, json.JSONDecodeError) as err:
         print(f"ship_model: error: {err}", file=sys.stderr)
         return 2

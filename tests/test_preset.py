@@ -13,16 +13,24 @@ import pytest
 import torch
 from test_cli import TINY_NET, compose_track, davis_root, vidcolor  # noqa: F401  (davis_root: a fixture)
 
-from vidcolor.checkpoint import CENTROIDS_KEY, inference_preset, random_embedder, read_checkpoint, slim_checkpoint
+from vidcolor.checkpoint import CENTROIDS_KEY, random_embedder, read_checkpoint, slim_checkpoint
 from vidcolor.config import compose
+from vidcolor.embedders import read_preset, resolve
 from vidcolor.errors import InputError
-from vidcolor.presets import compose_preset, propagator_config
+from vidcolor.presets import compose_preset, propagator_config, stored_preset
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "assets" / "models" / "cpu_track" / "model.ckpt"
 TINY = {"dim": 8, "backbone_channels": 16, "head_channels": 16}
 STORED = ["window=2"]  # cpu_track (T 0.05) with window 2: differs from paper (T 0.5, N 3) and from cpu_track itself
 
+
+
+def chosen(cfg, overrides=None):
+    """`propagator_config` with the stored preset read from the model file of `cfg`, as a command reads it (a
+    baseline reads none)."""
+    pointer = cfg.get("method", "pointer") == "pointer"
+    return propagator_config(cfg, overrides, read_preset(resolve(cfg)) if pointer else (None, None))
 
 def tiny_checkpoint(path: Path, preset=None, old_layout: bool = False) -> Path:
     """A small inference checkpoint (random weights, 16 color bins): the slim layout, or the shipped model's older
@@ -64,7 +72,7 @@ def stored_ckpt(tmp_path) -> Path:
 
 def test_ship_with_a_preset_round_trips(tmp_path, stored_ckpt):
     raw = torch.load(stored_ckpt, map_location="cpu", weights_only=True)    # plain data: weights_only loads it
-    got = inference_preset(raw, stored_ckpt)
+    got = stored_preset(raw, stored_ckpt)
     assert got == compose_preset("cpu_track", STORED) and got["name"] == "cpu_track"
     assert got["propagator"]["temperature"] == 0.05 and got["propagator"]["window"] == 2
     assert got["propagator"]["input_size"] == [256, 256] and "_target_" not in got["propagator"]  # no code named
@@ -72,7 +80,7 @@ def test_ship_with_a_preset_round_trips(tmp_path, stored_ckpt):
     src = read_checkpoint(tmp_path / "src.ckpt")
     assert all(torch.equal(src["state_dict"][k], raw["state_dict"][k]) for k in src["state_dict"])
     again = slim_checkpoint(stored_ckpt, tmp_path / "again.ckpt")                # a re-slim keeps the preset
-    assert inference_preset(read_checkpoint(again)) == got
+    assert stored_preset(read_checkpoint(again)) == got
 
 
 def test_metadata_only_reship_keeps_the_state_dict(tmp_path):
@@ -83,13 +91,13 @@ def test_metadata_only_reship_keeps_the_state_dict(tmp_path):
     assert list(after["state_dict"]) == list(before["state_dict"]) and torch.equal(after["centroids"],
                                                                                   before["centroids"])
     assert all(torch.equal(after["state_dict"][k], before["state_dict"][k]) for k in before["state_dict"])
-    assert inference_preset(after)["propagator"]["temperature"] == 0.05 and "preset" not in before["vidcolor"]
+    assert stored_preset(after)["propagator"]["temperature"] == 0.05 and "preset" not in before["vidcolor"]
 
 
 def test_the_shipped_model_stores_cpu_track():
     from vidcolor.presets import compose_adaptation
 
-    stored = inference_preset(read_checkpoint(SHIPPED), SHIPPED)
+    stored = stored_preset(read_checkpoint(SHIPPED), SHIPPED)
     assert stored == compose_preset("cpu_track", [], compose_adaptation("first_mask", ["steps=200"]))
     assert stored["propagator"]["temperature"] == 0.05 and stored["propagator"]["backward"] == "distance"
 
@@ -110,42 +118,42 @@ def test_preset_overrides_need_a_preset_and_an_unknown_preset_is_an_error(tmp_pa
 def test_stored_preset_is_the_default_and_the_command_line_wins(stored_ckpt):
     cfg = compose("eval", [f"ckpt={stored_ckpt}"])
     assert cfg.propagator.temperature == 0.5                                    # the config's default: paper
-    stored = propagator_config(cfg, [])
+    stored = chosen(cfg, [])
     assert (stored.config["temperature"], stored.config["window"]) == (0.05, 2) and "stored in the model" in stored.why
-    explicit = propagator_config(compose("eval", [f"ckpt={stored_ckpt}", "propagator=paper"]), ["propagator=paper"])
+    explicit = chosen(compose("eval", [f"ckpt={stored_ckpt}", "propagator=paper"]), ["propagator=paper"])
     assert (explicit.config["temperature"], explicit.config["window"]) == (0.5, 3) and explicit.name == "paper"
     keyed = ["propagator.temperature=0.3"]
-    on_top = propagator_config(compose("eval", [f"ckpt={stored_ckpt}", *keyed]), keyed)
+    on_top = chosen(compose("eval", [f"ckpt={stored_ckpt}", *keyed]), keyed)
     assert (on_top.config["temperature"], on_top.config["window"]) == (0.3, 2)  # the stored preset fills in the rest
     assert "propagator.temperature=0.3 from the command line" in on_top.why
     removed = ["~propagator.input_size"]
-    gone = propagator_config(compose("eval", [f"ckpt={stored_ckpt}", *removed]), removed)
+    gone = chosen(compose("eval", [f"ckpt={stored_ckpt}", *removed]), removed)
     assert "input_size" not in gone.config and gone.config["window"] == 2
 
 
 def test_outside_hydra_the_composed_config_may_carry_the_command_line(stored_ckpt):
     over = [f"ckpt={stored_ckpt}", "propagator=paper"]
     carried = compose("eval", overrides=over, return_hydra_config=True)
-    assert propagator_config(carried).config["temperature"] == 0.5                     # hydra.overrides.task
-    assert propagator_config(compose("eval", over)).config["temperature"] == 0.05      # none known: stored wins
+    assert chosen(carried).config["temperature"] == 0.5                     # hydra.overrides.task
+    assert chosen(compose("eval", over)).config["temperature"] == 0.05      # none known: stored wins
 
 
 def test_random_weights_of_a_model_use_its_preset_random_nets_do_not(stored_ckpt):
-    same = propagator_config(compose("eval", [f"ckpt={stored_ckpt}", "random_weights=true"]), [])
+    same = chosen(compose("eval", [f"ckpt={stored_ckpt}", "random_weights=true"]), [])
     assert same.config["window"] == 2
     for over in (["ckpt=random", *TINY_NET], ["method=identity", f"ckpt={stored_ckpt}"]):
-        assert propagator_config(compose("eval", over), []).config["window"] == 3        # paper: no model file
+        assert chosen(compose("eval", over), []).config["window"] == 3        # paper: no model file
 
 
 def test_older_checkpoint_loads_and_uses_the_config_default(tmp_path):
     from vidcolor.checkpoint import load_checkpoint
 
     old = tiny_checkpoint(tmp_path / "old.ckpt", old_layout=True)
-    assert load_checkpoint(old).net.config["dim"] == 8 and inference_preset(read_checkpoint(old)) is None
-    evaluated = propagator_config(compose("eval", [f"ckpt={old}"]), [])
+    assert load_checkpoint(old).net.config["dim"] == 8 and stored_preset(read_checkpoint(old)) is None
+    evaluated = chosen(compose("eval", [f"ckpt={old}"]), [])
     assert evaluated.config["temperature"] == 0.5 and "the model stores no preset" in evaluated.why
-    assert propagator_config(compose_track(["video=v", f"ckpt={old}"]), []).config["temperature"] == 0.05
-    keyed = propagator_config(compose("eval", [f"ckpt={old}", "propagator.window=5"]), ["propagator.window=5"])
+    assert chosen(compose_track(["video=v", f"ckpt={old}"]), []).config["temperature"] == 0.05
+    keyed = chosen(compose("eval", [f"ckpt={old}", "propagator.window=5"]), ["propagator.window=5"])
     assert (keyed.config["window"], keyed.config["temperature"]) == (5, 0.5)
 
 
@@ -160,11 +168,11 @@ def test_an_export_carries_the_preset(tmp_path, stored_ckpt):
     from vidcolor.checkpoint import load_checkpoint
     from vidcolor.export import MANIFEST, export_embedder, exported_preset
 
-    preset = inference_preset(read_checkpoint(stored_ckpt))
+    preset = stored_preset(read_checkpoint(stored_ckpt))
     out = export_embedder(load_checkpoint(stored_ckpt).net, tmp_path / "exp", format="torchscript", preset=preset)
     assert json.loads((out / MANIFEST).read_text())["preset"] == preset and exported_preset(out) == preset
-    chosen = propagator_config(compose("eval", [f"ckpt={out}"]), [])
-    assert chosen.config["window"] == 2 and str(out / MANIFEST) in chosen.why
+    picked = chosen(compose("eval", [f"ckpt={out}"]), [])
+    assert picked.config["window"] == 2 and str(out / MANIFEST) in picked.why
 
 
 @pytest.mark.parametrize("bad", [
@@ -177,7 +185,7 @@ def test_an_export_carries_the_preset(tmp_path, stored_ckpt):
 def test_malformed_preset_is_an_input_error_naming_the_file(tmp_path, bad):
     path = tiny_checkpoint(tmp_path / "bad.ckpt", preset=bad)
     with pytest.raises(InputError, match=str(path)) as err:
-        propagator_config(compose("eval", [f"ckpt={path}"]), [])
+        chosen(compose("eval", [f"ckpt={path}"]), [])
     assert len(str(err.value).splitlines()) == 1
 
 

@@ -67,7 +67,7 @@ if TYPE_CHECKING:
     from omegaconf import DictConfig
 
     from vidcolor.adapt import Adaptation
-    from vidcolor.presets import Chosen
+    from vidcolor.presets import Preset
     from vidcolor.propagate import Propagator
     from vidcolor.tasks.segments import PointerSegmentTracker, StepTracker
 
@@ -150,10 +150,10 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
         cfg.device = device
     loaded = Model.from_config(cfg, overrides=[])  # no command line: the stored preset wins, as in the commands
     if propagator is not None:
-        loaded.propagator = loaded.resolve_propagator(propagator)
-        loaded.preset, loaded.chosen = _describe(propagator), None
+        loaded.preset = dataclasses.replace(loaded.preset, propagator=loaded.resolve_propagator(propagator),
+                                            name=_describe(propagator), why="given to vidcolor.load", config=None)
     if adapt is not None:
-        loaded.adaptation = loaded.resolve_adaptation(adapt)
+        loaded.preset = dataclasses.replace(loaded.preset, adaptation=loaded.resolve_adaptation(adapt))
     return loaded
 
 
@@ -184,44 +184,49 @@ class Model:
 
     embedder: the network (`vidcolor.inference` states what it is fed: gray L/50 - 1, lab or rgb, and its
       stride); centroids: ``float32 K 2`` Lab ab color bins it was trained with, or None (exports, modules,
-      random weights without a checkpoint); propagator: the `Propagator` used when a call gives none; preset: one
-      line saying which propagator that is and why (e.g. ``cpu_track (stored in the model ...)``); adaptation:
-      the `vidcolor.adapt.Adaptation` used when a call gives none; method: ``"pointer"`` (the network's
-      embeddings propagated), or a baseline, ``"identity"`` / ``"flow"`` (no embedder nor propagator; `flow`: the
-      flow baseline's fields).
+      random weights without a checkpoint); preset: the `vidcolor.presets.Preset` a call runs with when it gives
+      none: its ``propagator`` (`Propagator`, also `Model.propagator`), ``adaptation`` (`vidcolor.adapt.Adaptation`,
+      also `Model.adaptation`) and ``describe()``, one line saying which and why (e.g. ``cpu_track (stored in the
+      model ...)``); method: ``"pointer"`` (the network's embeddings propagated), or a baseline, ``"identity"`` /
+      ``"flow"`` (no embedder nor propagator; `flow`: the flow baseline's fields).
     """
 
-    def __init__(self, embedder: Any, propagator: Propagator | None, centroids: Any = None, preset: str = "",
-                 chosen: Chosen | None = None, adaptation: Adaptation | None = None, method: str = "pointer",
+    def __init__(self, embedder: Any, preset: Preset, centroids: Any = None, method: str = "pointer",
                  flow: Mapping[str, Any] | None = None):
-        from vidcolor.adapt import NONE
-
-        self.embedder, self.propagator, self.centroids, self.preset = embedder, propagator, centroids, preset
-        self.chosen = chosen  # how vidcolor.presets chose the propagator (config, name, why); None when given
-        self.adaptation = NONE if adaptation is None else adaptation
+        self.embedder, self.preset, self.centroids = embedder, preset, centroids
         self.method, self.flow = method, dict(flow or {})
+
+    @property
+    def propagator(self) -> Propagator | None:
+        """The `Propagator` a call runs with when it gives none (``preset.propagator``; None for a baseline)."""
+        return self.preset.propagator
+
+    @property
+    def adaptation(self) -> Adaptation:
+        """The `vidcolor.adapt.Adaptation` a call runs with when it gives none (``preset.adaptation``)."""
+        return self.preset.adaptation
 
     @classmethod
     def baseline(cls, method: str, flow: Mapping[str, Any] | None = None) -> Model:
         """A baseline as a Model (`vidcolor.tasks.trackers`: ``identity``, ``flow`` with its `flow` fields)."""
+        from vidcolor.presets import baseline_preset
         from vidcolor.tasks.trackers import check_method
 
         if check_method(method) == "pointer":
             raise InputError("method=pointer needs an embedder: use vidcolor.load() or Model.from_config")
-        return cls(None, None, preset=f"{method} baseline", method=method, flow=flow)
+        return cls(None, baseline_preset(method), method=method, flow=flow)
 
     @classmethod
     def from_config(cls, cfg: DictConfig, overrides: Sequence[str] | None = None) -> Model:
         """The model of a command config (conf/track.yaml, track_points.yaml, colorize.yaml, ...): its ``embedder``
-        group and short keys (``ckpt=``, ``device=``), and the propagator `vidcolor.presets.build_propagator`
-        chooses (overrides None: the running Hydra job's command line), and the adaptation
-        `vidcolor.presets.adapt_config` chooses (the command line's ``adapt``, else the model's stored one, else
-        none). A config whose ``method`` is a baseline gives `Model.baseline` (nothing loaded)."""
+        group and short keys (``ckpt=``, ``device=``), and the `Preset` `vidcolor.presets.choose` makes: the
+        propagator and the adaptation of the command line (overrides None: the running Hydra job's), else the
+        model's stored ones, else the config's. A config whose ``method`` is a baseline gives `Model.baseline`
+        (nothing loaded)."""
         from omegaconf import OmegaConf
 
-        from vidcolor.adapt import as_adaptation
         from vidcolor.embedders import from_config
-        from vidcolor.presets import adapt_config, build_propagator
+        from vidcolor.presets import choose
         from vidcolor.tasks.trackers import check_method
 
         method = check_method(str(cfg.get("method", "pointer")))
@@ -230,14 +235,12 @@ class Model:
             fields = cast("dict[str, Any] | None", OmegaConf.to_container(flow) if flow is not None else None)
             return cls.baseline(method, fields)
         loaded = from_config(cfg)                                   # the model file read once: weights and preset
-        propagator, chosen = build_propagator(cfg, overrides, (loaded.preset, loaded.source))
-        fields, _ = adapt_config(cfg, overrides, (loaded.preset, loaded.source))
-        return cls(loaded.net, propagator, loaded.centroids, chosen.describe(), chosen, as_adaptation(fields))
+        return cls(loaded.net, choose(cfg, overrides, (loaded.preset, loaded.source)), loaded.centroids)
 
     def __repr__(self) -> str:
         if self.method != "pointer":
-            return f"Model({self.preset})"
-        return f"Model({type(self.embedder).__name__}, propagator={self.preset or self.propagator!r})"
+            return f"Model({self.preset.describe()})"
+        return f"Model({type(self.embedder).__name__}, propagator={self.preset.describe()})"
 
     def _needs_embedder(self, what: str) -> None:
         if self.embedder is None:
@@ -476,11 +479,12 @@ class _open_struct:  # noqa: N801 - a context manager used like a function
 
 
 def _describe(propagator: PropagatorLike) -> str:
+    """A propagator given to `load`, as a preset's name."""
     if isinstance(propagator, str):
-        return f"{propagator} (given to vidcolor.load)"
+        return propagator
     if isinstance(propagator, Mapping):
-        return f"the model's with {dict(propagator)} (given to vidcolor.load)"
-    return f"{propagator!r} (given to vidcolor.load)"
+        return f"the model's with {dict(propagator)}"
+    return repr(propagator)
 
 
 # -- inputs -----------------------------------------------------------------------------------------------------------

@@ -9,21 +9,18 @@ reference_frames, git commit, package version; slim ones also global_step and th
 ``vidcolor.model``; they load unchanged (`centroids_of`, `net_config`). This module is the only reader of checkpoint
 and weight files.
 
-A checkpoint may also store its inference preset, ``vidcolor.preset`` = ``{"name": "cpu_track", "propagator":
-{window, temperature, input_size, embed_mode, ...}, "overrides": ["temperature=0.1", ...] (optional)}``: plain
-`vidcolor.propagate.Propagator` arguments (no ``_target_``: a checkpoint names no code), read by
-`inference_preset` and used by the commands when the command line gives no ``propagator`` (vidcolor.presets).
+A checkpoint may also store its inference preset, ``vidcolor.preset`` (the schema, how it is read and chosen:
+`vidcolor.presets`); `load_checkpoint` returns it checked, `slim_checkpoint` / `rewrite_metadata` write it.
 """
 
-# Function-local imports: safetensors (optional); vidcolor.adapt and vidcolor.propagate only when a stored preset is
-# checked, vidcolor.resources only to say where the shipped model was looked for (reading a checkpoint needs neither).
+# Function-local imports: safetensors (optional); vidcolor.resources only to say where the shipped model was looked
+# for (reading a checkpoint does not need it).
 
 from __future__ import annotations
 
 import os
 import pickle
 import zipfile
-from dataclasses import fields
 from pathlib import Path
 from typing import NamedTuple
 
@@ -33,18 +30,17 @@ from vidcolor.errors import CheckpointError, InputError, first_line
 from vidcolor.io.atomic import atomic_path
 from vidcolor.io.paths import input_path
 from vidcolor.model.embed import EmbeddingNet
+from vidcolor.presets import STORED_KEY, check_preset, stored_preset
 
 
 class Loaded(NamedTuple):
     net: EmbeddingNet  # eval mode
     centroids: torch.Tensor  # K 2 (a, b)
     config: dict  # checkpoint["vidcolor"]: model config, normalisation, stride, num_colors, commit, version
-    preset: dict | None  # the stored inference preset (`inference_preset`), None: the checkpoint stores none
+    preset: dict | None  # the stored preset (`vidcolor.presets.stored_preset`), None: the checkpoint stores none
 
 
 CENTROIDS_KEY = "criterion.centroids"  # the color bins in the state dict (the loss's buffer)
-PRESET_KEY = "preset"  # checkpoint["vidcolor"]["preset"]: the stored inference preset (see the module docstring)
-PRESET_FIX = "re-ship it with scripts/ship_model.py --preset NAME"
 
 
 def centroids_of(ckpt: dict) -> torch.Tensor | None:
@@ -66,71 +62,6 @@ def net_config(ckpt: dict) -> dict | None:
     if isinstance(hp, dict) and isinstance(hp.get("net"), dict):
         return hp["net"]
     return None
-
-
-def is_plain(value) -> bool:
-    """A config value a checkpoint may hold: None, bool, int, float, str, or a list / tuple of those."""
-    if isinstance(value, (list, tuple)):
-        return all(is_plain(v) for v in value)
-    return value is None or isinstance(value, (bool, int, float, str))
-
-
-def check_preset(preset, source: str) -> dict:
-    """`preset` as a plain dict if it is a well-formed inference preset (a name; `Propagator` arguments of plain
-    values that build a Propagator; optional overrides, a list of str; optional ``adapt``: `vidcolor.adapt.Adaptation`
-    fields of plain values that build one), else one InputError naming `source`."""
-    from vidcolor.adapt import Adaptation
-    from vidcolor.propagate import Propagator
-
-    if not (isinstance(preset, dict) and isinstance(preset.get("name"), str) and preset["name"]
-            and isinstance(preset.get("propagator"), dict)):
-        raise InputError(f"{source}: the stored inference preset is malformed (a {type(preset).__name__}, not "
-                         f"{{name: str, propagator: dict}}); {PRESET_FIX}")
-    name, values, overrides = preset["name"], dict(preset["propagator"]), preset.get("overrides") or []
-    problems = {"unknown propagator keys": sorted(str(k) for k in values
-                                                 if k not in {f.name for f in fields(Propagator)}),
-                "values that are not plain data": sorted(str(k) for k, v in values.items() if not is_plain(v)),
-                "overrides that are not a list of str": [] if isinstance(overrides, list) and all(
-                    isinstance(o, str) for o in overrides) else [type(overrides).__name__]}
-    for what, found in problems.items():
-        if found:
-            raise InputError(f"{source}: the stored inference preset {name!r} has {what} {found}; {PRESET_FIX}")
-    try:
-        Propagator(**values)
-    except (InputError, TypeError, ValueError) as err:
-        first = first_line(err)
-        raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({first}); {PRESET_FIX}") from err
-    adapt = preset.get("adapt")
-    if adapt is not None:
-        known = {f.name for f in fields(Adaptation)}
-        if not isinstance(adapt, dict) or any(k not in known or not is_plain(v) for k, v in adapt.items()):
-            raise InputError(f"{source}: the stored inference preset {name!r} has an adapt entry that is not a "
-                             f"mapping of plain Adaptation fields ({', '.join(sorted(known))}); {PRESET_FIX}")
-        try:
-            Adaptation(**adapt)
-        except InputError as err:
-            raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({err}); "
-                             f"{PRESET_FIX}") from err
-    return {"name": name, "propagator": values, **({"overrides": list(overrides)} if overrides else {}),
-            **({"adapt": dict(adapt)} if adapt is not None else {})}
-
-
-def make_preset(name: str, values: dict, overrides=(), adapt: dict | None = None) -> dict:
-    """The stored form of an inference preset: `name`, the propagator config `values` without ``_target_``, the
-    `overrides` applied to the named preset, and the test-time adaptation `adapt` (Adaptation fields) when the
-    model adapts to each video by default (checked by `check_preset`)."""
-    plain = {str(k): v for k, v in values.items() if k != "_target_"}
-    return check_preset({"name": str(name), "propagator": plain, "overrides": [str(o) for o in overrides],
-                         **({"adapt": dict(adapt)} if adapt else {})}, f"preset {name}")
-
-
-def inference_preset(ckpt: dict, source: str | os.PathLike = "checkpoint") -> dict | None:
-    """The inference preset stored in a checkpoint's dict (``vidcolor.preset``: name, propagator values, overrides)
-    or None when it stores none (older checkpoints); a malformed one is one InputError naming `source`."""
-    meta = ckpt.get("vidcolor")
-    if not isinstance(meta, dict) or meta.get(PRESET_KEY) is None:
-        return None
-    return check_preset(meta[PRESET_KEY], str(source))
 
 
 def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
@@ -239,14 +170,14 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
         first = first_line(err)
         raise CheckpointError(f"{path}: weights do not match the stored model config ({first})") from err
     config = {**(ckpt.get("vidcolor") or {}), "model": cfg}
-    return Loaded(net.eval(), centroids, config, inference_preset(ckpt, path))
+    return Loaded(net.eval(), centroids, config, stored_preset(ckpt, path))
 
 
 def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike, card: dict | None = None,
                     preset: dict | None = None) -> Path:
     """Write the inference part of a training checkpoint to `dst` (atomically): the net's weights, the color
     centroids, the model config and `vidcolor` metadata (+ `card`: how it was trained; + `preset`: the inference
-    preset, `make_preset`; else the source's stored one is kept), no optimizer or loop state.
+    preset, `vidcolor.presets.make_preset`; else the source's stored one is kept), no optimizer or loop state.
     The result loads with `load_checkpoint` like the original, a few MB instead of three times that; each thing is
     stored once (the bins in the state dict, the model config in hyper_parameters)."""
     loaded = load_checkpoint(src)  # validates the source
@@ -255,10 +186,10 @@ def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike, card: dict |
     meta["global_step"] = int(ckpt.get("global_step", meta.get("global_step", 0)))  # a slim source keeps its step
     if card:
         meta["card"] = dict(card)
-    kept = check_preset(preset, "preset") if preset is not None else inference_preset(ckpt, src)
-    meta.pop(PRESET_KEY, None)
+    kept = check_preset(preset, "preset") if preset is not None else stored_preset(ckpt, src)
+    meta.pop(STORED_KEY, None)
     if kept is not None:
-        meta[PRESET_KEY] = kept
+        meta[STORED_KEY] = kept
     state = {f"net.{k}": v.clone() for k, v in loaded.net.state_dict().items()}
     state[CENTROIDS_KEY] = loaded.centroids.clone()
     slim = {"state_dict": state, "vidcolor": meta, "hyper_parameters": {"net": dict(loaded.net.config)}}
@@ -277,7 +208,7 @@ def rewrite_metadata(src: str | os.PathLike, dst: str | os.PathLike, card: dict 
     if card:
         meta["card"] = dict(card)
     if preset is not None:
-        meta[PRESET_KEY] = check_preset(preset, "preset")
+        meta[STORED_KEY] = check_preset(preset, "preset")
     ckpt["vidcolor"] = meta
     with atomic_path(dst) as tmp:
         torch.save(ckpt, tmp)

@@ -246,12 +246,13 @@ def read_preset(spec: dict) -> tuple[dict | None, str | None]:
     """(the inference preset stored in the model of a resolved spec, its file) without building the net, or
     (None, None) when there is no model file; a checkpoint's ``vidcolor.preset`` or an export folder's
     embedder.json ``"preset"``; a malformed one is one InputError. `build` returns the same with the weights."""
-    from vidcolor.checkpoint import inference_preset, read_checkpoint
+    from vidcolor.checkpoint import read_checkpoint
     from vidcolor.export import MANIFEST, exported_preset, is_exported
+    from vidcolor.presets import stored_preset
 
     if spec["kind"] in ("vidcolor", "random") and spec.get("ckpt"):
         path = str(spec["ckpt"])
-        return inference_preset(read_checkpoint(path), path), path
+        return stored_preset(read_checkpoint(path), path), path
     if spec["kind"] in ("export", "torchscript", "onnx") and spec.get("path") not in (None, "", "???"):
         folder = _export_path(spec["path"])
         if is_exported(folder):

@@ -175,7 +175,7 @@ def exported_format(path: str | os.PathLike) -> str:
 def exported_preset(path: str | os.PathLike) -> dict | None:
     """The inference preset an export folder's embedder.json carries (its checkpoint's), or None; a malformed one
     is one InputError naming the manifest."""
-    from vidcolor.checkpoint import check_preset
+    from vidcolor.presets import check_preset
 
     manifest_path = Path(path) / MANIFEST
     try:

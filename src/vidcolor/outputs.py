@@ -142,7 +142,7 @@ def colorize_to(model, opened: OpenedColorize, out, *, decode: str = "expected",
     report = {"video": opened.video, **dict(about or {}), "num_frames": len(frames), "fps": opened.fps,
               "size_hw": list(frames.shape[1:3]), "reference_frames": refs, "decode": decode,
               "num_colors": len(model.centroids) if model.centroids is not None else int(num_colors),
-              "propagator": model.chosen.config if model.chosen else None, "preset": model.preset, **score}
+              "propagator": model.preset.config, "preset": model.preset.describe(), **score}
     write_strict_json(out / "color_error.json", report)
     if score["in_color"] and score["color_error_mean"] is None:
         print("no frame to score: every frame is a reference frame (color_error_mean is null)")

@@ -1,46 +1,128 @@
-"""Which propagator setting a command runs: the inference preset stored in the model, or the command line's.
+"""The preset, in one module: what a model tracks with when a call says nothing, stored, chosen and described.
 
-A model may store its inference preset (`vidcolor.checkpoint.inference_preset`: a checkpoint's
-``vidcolor.preset``; an export folder's embedder.json ``"preset"``). `propagator_config(cfg)` is the ONE place
-every pointer command (eval, track, track-points, colorize) decides what it propagates with:
+- **Stored** (the schema): a model may store its inference preset, ``{"name": "cpu_track", "propagator": {window,
+  temperature, ...}, "overrides": [...] (optional), "adapt": {kind, steps, ...} (optional)}``: plain
+  `vidcolor.propagate.Propagator` arguments and `vidcolor.adapt.Adaptation` fields (no ``_target_``: a model file
+  names no code). `make_preset` writes that form, `check_preset` holds any read one to it (one InputError naming the
+  file), `stored_preset(ckpt)` reads it from a checkpoint's dict (``vidcolor.preset``); the loaders read the file
+  (`vidcolor.checkpoint.load_checkpoint`, `vidcolor.export.exported_preset`, `vidcolor.embedders.read_preset`).
+- **Chosen**: `propagator_config(cfg, overrides, stored)` is the ONE place every pointer command (eval, track,
+  track-points, colorize) and the API decide what they propagate with:
 
-1. ``propagator=NAME`` on the command line: that preset as composed (with any ``propagator.KEY=VALUE`` on it);
-2. else the preset stored in the model, with the command line's ``propagator.KEY=VALUE`` (``+KEY``, ``~KEY``) on
-   top of it: the stored preset fills in what the command line did not say;
-3. else (an older checkpoint, ``ckpt=random``, ``embedder=module``, a baseline) the config's own ``propagator``
-   (its default group option: conf/eval.yaml and colorize.yaml ``paper``, track.yaml and track_points.yaml
-   ``cpu_track``) with its overrides, as before.
+  1. ``propagator=NAME`` on the command line: that preset as composed (with any ``propagator.KEY=VALUE`` on it);
+  2. else the preset stored in the model, with the command line's ``propagator.KEY=VALUE`` (``+KEY``, ``~KEY``) on
+     top of it: the stored preset fills in what the command line did not say;
+  3. else (an older checkpoint, ``ckpt=random``, ``embedder=module``, a baseline) the config's own ``propagator``
+     (its default group option: conf/eval.yaml and colorize.yaml ``paper``, track.yaml and track_points.yaml
+     ``cpu_track``) with its overrides, as before.
 
-"On the command line" is Hydra's ``hydra.overrides.task`` (`command_line_overrides`): the group choice in
-``hydra.runtime.choices`` cannot tell a default from an explicit one. Outside a Hydra run (the compose API) no
-command line is known, so the stored preset wins, unless `propagator_config` is given the overrides or the config
-carries them (``compose(..., return_hydra_config=True)``).
+  `adapt_config` decides the test-time adaptation by the same precedence; `choose` makes both into the `Preset` a
+  `vidcolor.api.Model` holds. "On the command line" is Hydra's ``hydra.overrides.task`` (`command_line_overrides`):
+  the group choice in ``hydra.runtime.choices`` cannot tell a default from an explicit one. Outside a Hydra run (the
+  compose API) no command line is known, so the stored preset wins, unless the overrides are given or the config
+  carries them (``compose(..., return_hydra_config=True)``).
+- **Described**: `Preset.describe` / `Chosen.describe`: one line, ``cpu_track (stored in the model ...)``.
+- **Composed**: `compose_preset` composes a conf/propagator preset (its ``defaults: [paper]`` chain) into the stored
+  form, `compose_adaptation` a conf/adapt one.
 
-The stored preset comes with the loaded model (`vidcolor.embedders.Embedder`: the commands and the API pass it as
-``stored=``, so the model's file is read once); without one it is read here, only with ``method=pointer`` and an
-embedder from a file: a checkpoint
-(``embedder=vidcolor``, and ``random_weights=true`` / ``embedder=random embedder.ckpt=PATH``: the no-learning
-reference of that model runs with its setting) or an export folder.
-`compose_preset` composes a conf/propagator preset (its ``defaults: [paper]`` chain) into the stored form.
+Layers: this module reads no files and imports no loader (checkpoint, export and embedders import it).
 """
 
-# Function-local imports: Hydra's override parser and HydraConfig, vidcolor.embedders (torch) and vidcolor.checkpoint
-# only when a preset is chosen or composed (light to import for vidcolor.api).
+# Function-local imports: Hydra's override parser, HydraConfig and instantiate, vidcolor.adapt and
+# vidcolor.propagate (torch) only when a preset is checked, chosen or composed (light to import for vidcolor.api).
 
 from __future__ import annotations
 
+import dataclasses
 import logging
+import os
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import TYPE_CHECKING, NamedTuple
 
 from omegaconf import DictConfig, OmegaConf
 
 from vidcolor.config import compose
+from vidcolor.errors import InputError, first_line
+
+if TYPE_CHECKING:
+    from vidcolor.adapt import Adaptation
+    from vidcolor.propagate import Propagator
 
 log = logging.getLogger(__name__)
 
 GROUP = "propagator"
+STORED_KEY = "preset"  # checkpoint["vidcolor"]["preset"] / an export's embedder.json "preset": the stored preset
+FIX = "re-ship it with scripts/ship_model.py --preset NAME"
 
+
+
+# -- stored: the schema ---------------------------------------------------------------------------------------------
+
+def is_plain(value) -> bool:
+    """A config value a model file may hold: None, bool, int, float, str, or a list / tuple of those."""
+    if isinstance(value, (list, tuple)):
+        return all(is_plain(v) for v in value)
+    return value is None or isinstance(value, (bool, int, float, str))
+
+
+def check_preset(preset, source: str) -> dict:
+    """`preset` as a plain dict if it is a well-formed stored preset (a name; `Propagator` arguments of plain
+    values that build a Propagator; optional overrides, a list of str; optional ``adapt``: `vidcolor.adapt.Adaptation`
+    fields of plain values that build one), else one InputError naming `source`."""
+    from vidcolor.adapt import Adaptation
+    from vidcolor.propagate import Propagator
+
+    if not (isinstance(preset, dict) and isinstance(preset.get("name"), str) and preset["name"]
+            and isinstance(preset.get("propagator"), dict)):
+        raise InputError(f"{source}: the stored inference preset is malformed (a {type(preset).__name__}, not "
+                         f"{{name: str, propagator: dict}}); {FIX}")
+    name, values, overrides = preset["name"], dict(preset["propagator"]), preset.get("overrides") or []
+    problems = {"unknown propagator keys": sorted(str(k) for k in values
+                                                 if k not in {f.name for f in dataclasses.fields(Propagator)}),
+                "values that are not plain data": sorted(str(k) for k, v in values.items() if not is_plain(v)),
+                "overrides that are not a list of str": [] if isinstance(overrides, list) and all(
+                    isinstance(o, str) for o in overrides) else [type(overrides).__name__]}
+    for what, found in problems.items():
+        if found:
+            raise InputError(f"{source}: the stored inference preset {name!r} has {what} {found}; {FIX}")
+    try:
+        Propagator(**values)
+    except (InputError, TypeError, ValueError) as err:
+        raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({first_line(err)}); "
+                         f"{FIX}") from err
+    adapt = preset.get("adapt")
+    if adapt is not None:
+        known = {f.name for f in dataclasses.fields(Adaptation)}
+        if not isinstance(adapt, dict) or any(k not in known or not is_plain(v) for k, v in adapt.items()):
+            raise InputError(f"{source}: the stored inference preset {name!r} has an adapt entry that is not a "
+                             f"mapping of plain Adaptation fields ({', '.join(sorted(known))}); {FIX}")
+        try:
+            Adaptation(**adapt)
+        except InputError as err:
+            raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({err}); {FIX}") from err
+    return {"name": name, "propagator": values, **({"overrides": list(overrides)} if overrides else {}),
+            **({"adapt": dict(adapt)} if adapt is not None else {})}
+
+
+def make_preset(name: str, values: dict, overrides=(), adapt: dict | None = None) -> dict:
+    """The stored form of a preset: `name`, the propagator config `values` without ``_target_``, the `overrides`
+    applied to the named preset, and the test-time adaptation `adapt` (Adaptation fields) when the model adapts to
+    each video by default (checked by `check_preset`)."""
+    plain = {str(k): v for k, v in values.items() if k != "_target_"}
+    return check_preset({"name": str(name), "propagator": plain, "overrides": [str(o) for o in overrides],
+                         **({"adapt": dict(adapt)} if adapt else {})}, f"preset {name}")
+
+
+def stored_preset(ckpt: dict, source: str | os.PathLike = "checkpoint") -> dict | None:
+    """The preset stored in a checkpoint's dict (``vidcolor.preset``: name, propagator values, overrides, adapt)
+    or None when it stores none (older checkpoints); a malformed one is one InputError naming `source`."""
+    meta = ckpt.get("vidcolor")
+    if not isinstance(meta, dict) or meta.get(STORED_KEY) is None:
+        return None
+    return check_preset(meta[STORED_KEY], str(source))
+
+
+# -- chosen ---------------------------------------------------------------------------------------------------------
 
 class Chosen(NamedTuple):
     config: dict  # the propagator config to instantiate (``_target_`` + Propagator arguments)
@@ -86,16 +168,6 @@ def default_choice() -> str:
     return "default"
 
 
-def stored_preset(cfg: DictConfig) -> tuple[dict | None, str | None]:
-    """(the inference preset stored in the model `cfg` embeds with, its file) or (None, None), read without loading
-    the model (`vidcolor.embedders.read_preset`); a malformed one is one InputError."""
-    from vidcolor import embedders
-
-    if cfg.get("method", "pointer") != "pointer":
-        return None, None
-    return embedders.read_preset(embedders.resolve(cfg))
-
-
 def apply_key_overrides(values: dict, keys: list, cfg: DictConfig, group: str = GROUP) -> dict:
     """`values` with each ``<group>.KEY`` override of `keys` applied: its value as composed in `cfg`
     (``~KEY``: removed)."""
@@ -109,11 +181,13 @@ def apply_key_overrides(values: dict, keys: list, cfg: DictConfig, group: str = 
     return OmegaConf.to_container(conf, resolve=True)
 
 
-def propagator_config(cfg: DictConfig, overrides: Sequence[str] | None = None,
-                      stored: tuple[dict | None, str | None] | None = None) -> Chosen:
+Stored = tuple[dict | None, str | None]  # (the model's stored preset or None, its file or None)
+
+
+def propagator_config(cfg: DictConfig, overrides: Sequence[str] | None, stored: Stored) -> Chosen:
     """The propagator config a command runs with (precedence: the module docstring). `overrides`: the command
-    line (None: the running Hydra job's, `command_line_overrides`); `stored`: (preset, source) of the model already
-    loaded (`vidcolor.embedders.Embedder`; None: read by `stored_preset`)."""
+    line (None: the running Hydra job's, `command_line_overrides`); `stored`: (preset, its file) of the model
+    (`vidcolor.embedders.Embedder`'s, or `vidcolor.embedders.read_preset` without loading it)."""
     overrides = command_line_overrides(cfg) if overrides is None else list(overrides)
     choice, keys = split_overrides(overrides)
     composed = OmegaConf.to_container(cfg[GROUP], resolve=True)
@@ -121,7 +195,7 @@ def propagator_config(cfg: DictConfig, overrides: Sequence[str] | None = None,
     if choice is not None:
         return Chosen(composed, choice, "from the command line" + (f": {said}" if said else ""))
     extra = f"; {said} from the command line" if said else ""
-    preset, source = stored_preset(cfg) if stored is None else stored
+    preset, source = stored
     if preset is None:
         stores_none = "; the model stores no preset" if source else ""
         return Chosen(composed, default_choice(), f"the config's default{stores_none}{extra}")
@@ -130,8 +204,7 @@ def propagator_config(cfg: DictConfig, overrides: Sequence[str] | None = None,
     return Chosen(values, name, f"stored in the model {source}{extra}")
 
 
-def adapt_config(cfg: DictConfig, overrides: Sequence[str] | None = None,
-                 stored: tuple[dict | None, str | None] | None = None) -> tuple[dict, str]:
+def adapt_config(cfg: DictConfig, overrides: Sequence[str] | None, stored: Stored) -> tuple[dict, str]:
     """(the `vidcolor.adapt.Adaptation` fields a command runs with, where they come from), by the propagator's
     precedence: ``adapt=NAME`` on the command line: as composed; else the adaptation stored in the model's preset
     (``preset["adapt"]``) with the command line's ``adapt.KEY=VALUE`` on it; else the config's own ``adapt`` group
@@ -143,20 +216,55 @@ def adapt_config(cfg: DictConfig, overrides: Sequence[str] | None = None,
     composed = OmegaConf.to_container(cfg.adapt, resolve=True)
     if choice is not None:
         return composed, "from the command line"
-    preset, source = stored_preset(cfg) if stored is None else stored
+    preset, source = stored
     if preset is None or not preset.get("adapt"):
         return composed, "the config's default"
     return apply_key_overrides(dict(preset["adapt"]), keys, cfg, "adapt"), f"stored in the model {source}"
 
 
-def build_propagator(cfg: DictConfig, overrides: Sequence[str] | None = None,
-                     stored: tuple[dict | None, str | None] | None = None):
-    """(the `Propagator` of `propagator_config`, its `Chosen`), with one log line saying which and why."""
+@dataclasses.dataclass(frozen=True)
+class Preset:
+    """What a `vidcolor.api.Model` tracks with when a call gives nothing, and why.
+
+    propagator: the `vidcolor.propagate.Propagator` (None: a baseline, which propagates no embeddings);
+    adaptation: the `vidcolor.adapt.Adaptation` (``NONE``: off); name: the preset's name (e.g. ``cpu_track``,
+    ``identity baseline``); why: where it comes from (e.g. ``stored in the model assets/.../model.ckpt``);
+    config: the propagator config as chosen (``_target_`` + fields: what summary.json records), None when the
+    propagator was given as an object or a baseline has none.
+    """
+
+    propagator: Propagator | None
+    adaptation: Adaptation
+    name: str
+    why: str = ""
+    config: dict | None = None
+
+    def describe(self) -> str:
+        """One line: ``cpu_track (stored in the model ...)``; a baseline: its name."""
+        return f"{self.name} ({self.why})" if self.why else self.name
+
+    def __str__(self) -> str:
+        return self.describe()
+
+
+def baseline_preset(method: str) -> Preset:
+    """The `Preset` of a baseline (``identity`` / ``flow``): no propagator, no adaptation."""
+    from vidcolor.adapt import NONE
+
+    return Preset(None, NONE, f"{method} baseline")
+
+
+def choose(cfg: DictConfig, overrides: Sequence[str] | None, stored: Stored) -> Preset:
+    """The `Preset` a command config runs with: the propagator of `propagator_config` (instantiated) and the
+    adaptation of `adapt_config`, with one log line saying which propagator and why."""
     from hydra.utils import instantiate
+
+    from vidcolor.adapt import as_adaptation
 
     chosen = propagator_config(cfg, overrides, stored)
     log.info("propagator: %s", chosen.describe())
-    return instantiate(chosen.config), chosen
+    fields, _ = adapt_config(cfg, overrides, stored)
+    return Preset(instantiate(chosen.config), as_adaptation(fields), chosen.name, chosen.why, chosen.config)
 
 
 def compose_adaptation(name: str, overrides: Sequence[str] = ()) -> dict:
@@ -173,11 +281,9 @@ def compose_adaptation(name: str, overrides: Sequence[str] = ()) -> dict:
 
 
 def compose_preset(name: str, overrides: Sequence[str] = (), adapt: dict | None = None) -> dict:
-    """The stored form (`vidcolor.checkpoint.make_preset`) of conf/propagator/NAME.yaml composed by Hydra (its
+    """The stored form (`make_preset`) of conf/propagator/NAME.yaml composed by Hydra (its
     ``defaults`` chain) with `overrides` (``KEY=VALUE``, ``+KEY=VALUE``, ``~KEY``; ``propagator.`` optional), and
     the `adapt` fields (`vidcolor.adapt.Adaptation`) the model adapts with by default, if any."""
-    from vidcolor.checkpoint import make_preset
-
     rel = []
     for o in map(str, overrides):
         sign = o[:1] if o[:1] in ("+", "~") else ""

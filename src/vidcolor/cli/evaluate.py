@@ -75,11 +75,11 @@ def run(cfg: DictConfig) -> dict:
     out = Path(cfg.paths.output_dir)
     # the API's model (the model's stored preset unless the command line says), or the baseline of method=
     model = Model.from_config(cfg)
-    pointer, chosen = model.method == "pointer", model.chosen
+    pointer, preset = model.method == "pointer", model.preset
     summary = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt, "random_weights": cfg.random_weights,
                "embedder": embedders.describe_config(cfg) if pointer else None,
-               "propagator": chosen.config if chosen else OmegaConf.to_container(cfg.propagator),
-               "preset": chosen.describe() if chosen else None,
+               "propagator": preset.config if pointer else OmegaConf.to_container(cfg.propagator),
+               "preset": preset.describe() if pointer else None,
                "adapt": dataclasses.asdict(model.adaptation) if pointer else None, "tasks": {}}
     if {"davis", "failures"} & set(cfg.tasks):  # which sequences are scored, and why, in the summary
         summary["davis_sequences"] = davis_selection(cfg)

@@ -20,13 +20,14 @@ log = logging.getLogger(__name__)
 
 
 def run(cfg: DictConfig) -> float:
-    from vidcolor.checkpoint import inference_preset, load_checkpoint, read_checkpoint
+    from vidcolor.checkpoint import load_checkpoint, read_checkpoint
     from vidcolor.export import export_embedder, load_exported, parity
     from vidcolor.inference import embedder_input
     from vidcolor.io.video import read_video
+    from vidcolor.presets import stored_preset
 
     net = load_checkpoint(cfg.ckpt).net
-    preset = inference_preset(read_checkpoint(cfg.ckpt), cfg.ckpt)          # carried into embedder.json
+    preset = stored_preset(read_checkpoint(cfg.ckpt), cfg.ckpt)          # carried into embedder.json
     out = export_embedder(net, cfg.out, source=str(cfg.ckpt), format=str(cfg.format), preset=preset)
     frames, _ = read_video(cfg.parity_video, max_frames=int(cfg.parity_frames))  # decoding stops there
     x, _ = embedder_input(net, frames[: int(cfg.parity_frames)], list(cfg.parity_size) if cfg.parity_size else None)

@@ -14,7 +14,7 @@ from vidcolor.cli import hydra_command
 def run(cfg: DictConfig, overrides: list[str] | None = None):
     """Track `cfg.points` through `cfg.video` into `cfg.out` (`vidcolor.outputs`); overrides: the command line when
     `cfg` was composed outside a Hydra run of `track-points` (None: the running job's), as
-    `vidcolor.presets.build_propagator` takes. Returns the tracks ``float32 T J 2``."""
+    `vidcolor.presets.choose` takes. Returns the tracks ``float32 T J 2``."""
     from vidcolor import outputs
     from vidcolor.api import Model
 
