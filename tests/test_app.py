@@ -20,6 +20,7 @@ from vidcolor.app import engine, files, marks, runs
 from vidcolor.app.jobs import Cancelled, Runner
 from vidcolor.errors import InputError
 from vidcolor.io.images import DAVIS_PALETTE, write_label_png
+from vidcolor.resources import shipped_model
 
 SEQ = "blackswan"
 
@@ -299,21 +300,31 @@ def test_runs_and_sweeps(tmp_path):
         runs.pick([root], "eval/../multi/2026-01-02 (sweep)")
 
 
-def test_settings_are_the_command_line():
-    assert engine.Settings().overrides() == []
-    assert engine.Settings("random weights", preset="crw", max_frames=5).overrides() == [
-        "ckpt=random", "propagator=crw", "max_frames=5"]
-    assert engine.Settings("checkpoint or export", ckpt="/a b/it's.ckpt").overrides() == ["ckpt='/a b/it\\'s.ckpt'"]
-    cfg = engine.command_config("track", ["video='/x y/v,1.mp4'", *engine.Settings("flow baseline").overrides()])
-    assert cfg.video == "/x y/v,1.mp4" and cfg.method == "flow"
-    assert engine.Settings(adapt="first_mask").overrides() == ["adapt=first_mask"]
-    cfg = engine.command_config("track", ["video=v.mp4", *engine.Settings(adapt="both").overrides()])
-    assert cfg.adapt.kind == "both"
+def test_settings_make_the_model_the_command_line_makes():
+    """The page's settings become the API's model (`engine.model_of`, no override strings): the same propagator,
+    adaptation and method as `vidcolor track` with the command line those settings stand for."""
+    from vidcolor.api import Model
+    from vidcolor.config import compose
+
+    def command(*said):
+        return Model.from_config(compose("track", ["video=v.mp4", *said]), list(said))
+
+    for settings, said in ((engine.Settings(), []),
+                           (engine.Settings("random weights", preset="crw"), ["ckpt=random", "propagator=crw"]),
+                           (engine.Settings(adapt="first_mask"), ["adapt=first_mask"]),
+                           (engine.Settings(preset="paper", adapt="none"), ["propagator=paper", "adapt=none"])):
+        got, want = engine.model_of(settings), command(*said)
+        assert (got.method, got.propagator, got.adaptation) == (want.method, want.propagator, want.adaptation), said
+    ckpt = engine.model_of(engine.Settings("checkpoint or export", ckpt=str(shipped_model())))
+    assert ckpt.propagator == command().propagator
+    for name in ("flow", "identity"):
+        baseline = engine.model_of(engine.Settings(f"{name} baseline", preset="crw"))  # a baseline: no preset
+        assert baseline.method == name and baseline.embedder is None
     for bad, match in ((engine.Settings("magic"), "unknown embedder"), (engine.Settings(preset="fast"), "preset"),
                        (engine.Settings("checkpoint or export"), "choose a checkpoint"),
                        (engine.Settings(adapt="everything"), "unknown adaptation")):
         with pytest.raises(InputError, match=match):
-            bad.overrides()
+            bad.check()
 
 
 # ---------------------------------------------------------------------------------------------------------------

@@ -351,13 +351,15 @@ class Model:
 
     def track_to(self, video: str | os.PathLike, masks: MasksLike, out: str | os.PathLike, *,
                  propagator: PropagatorLike = None, max_frames: int | None = None,
-                 folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False, adapt: AdaptLike = None,
-                 overwrite: bool = False) -> Path:
+                 folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool | Callable[[int, int | None], None] = False,
+                 adapt: AdaptLike = None, overwrite: bool = False) -> Path:
         """Track a video file or frame folder and write what `vidcolor track` writes into `out`, frame by frame:
         ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4``,
         ``strip.png``, ``confidence.csv`` and ``confidence.png``. masks: the first frame's, ``{frame index:
         mask}`` or a folder of PNGs named by frame index (`vidcolor track ... annotations=DIR`). Returns `out`.
-        An ``out/masks/`` holding files an earlier run did not write is refused (InputError) unless `overwrite`."""
+        An ``out/masks/`` holding files an earlier run did not write is refused (InputError) unless `overwrite`.
+        progress: bars (frames, and the adaptation's steps), or a callback ``progress(frames done, frames in all or
+        None)`` told of each frame (a GUI's; it may raise to stop the job), the adaptation's bar then shown too."""
         from vidcolor.io.atomic import check_apart, writable_dir
         from vidcolor.tasks import videos
 
@@ -368,7 +370,7 @@ class Model:
         check_apart(out, {"video": video, "masks": masks if isinstance(masks, (str, os.PathLike)) else None})
         out = writable_dir(out)
         opened = _open_video(video, masks, folder_fps, max_frames)
-        tracker = self.segment_tracker(propagator, adapt=adapt, adapt_progress=progress)
+        tracker = self.segment_tracker(propagator, adapt=adapt, adapt_progress=bool(progress))
         videos.track_video(tracker, opened, out, max_frames, progress=progress, folder_fps=folder_fps,
                            overwrite=overwrite)
         return out

@@ -1,48 +1,47 @@
 """The app's one door into the library: every call `vidcolor app` makes to track, score or read lives here.
 
-A job is the command it stands for: its settings become the overrides of `vidcolor track` / `vidcolor track-points`
-(`overrides`), the command's config is composed from them (`command_config`), the model is the API's
-(`vidcolor.api.Model.from_config`: the pointer or a baseline), and the library functions the commands call run it:
-`tasks.videos.open_video` / `track_video` (streaming, as `track` streams) and `outputs.open_points` /
-`track_points_to`. The masks, points.csv, overlay.mp4 and strip.png are therefore the files the commands write for
-the same settings.
+A job is the API's: the page's settings become a `vidcolor.api.Model` (`model_of`: `vidcolor.load` with the
+embedder, preset and adaptation chosen, the pointer or a baseline), and the library calls the commands make run it:
+`Model.track_to` (streaming, as `track` streams) and `outputs.open_points` / `track_points_to`. The masks,
+points.csv, overlay.mp4 and strip.png are therefore the files `vidcolor track` / `vidcolor track-points` write for
+the same settings (tests/test_app.py and the browser test hold them equal).
 """
 
-# Function-local imports: Hydra and the library load on the first job, not when the page is built.
+# Function-local imports: the library loads on the first job, not when the page is built.
 
 from __future__ import annotations
 
 import logging
 import zipfile
-from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from vidcolor.errors import InputError
+from vidcolor.tasks.videos import Progress
 
 log = logging.getLogger(__name__)
 
-EMBEDDERS = {  # what the page offers -> the command-line overrides it stands for
-    "shipped model": [],
-    "checkpoint or export": None,  # ckpt=PATH
-    "random weights": ["ckpt=random"],
-    "flow baseline": ["method=flow"],
-    "identity baseline": ["method=identity"],
+EMBEDDERS = {  # what the page offers -> the model `vidcolor.load` is given (None: the path chosen)
+    "shipped model": "",
+    "checkpoint or export": None,
+    "random weights": "random",
+    "flow baseline": "flow",
+    "identity baseline": "identity",
 }
+BASELINES = ("flow baseline", "identity baseline")
 STORED_PRESET = "the model's stored preset"
 MODEL_ADAPT = "the model's default"
 ADAPT_KINDS = ("none", "colorize", "first_mask", "both")  # conf/adapt/: test-time adaptation to the video
-
-Progress = Callable[[int, int | None], None]  # (frames done, frames in all or None); may raise to stop the job
 
 
 @dataclass(frozen=True)
 class Settings:
     """What the page chose: the embedder (a key of EMBEDDERS, with `ckpt` for "checkpoint or export"), the
     propagator preset (STORED_PRESET or a conf/propagator name), how many frames (None: all) and the test-time
-    adaptation (MODEL_ADAPT or a conf/adapt name)."""
+    adaptation (MODEL_ADAPT or a conf/adapt name). As on the command line, a baseline ignores the preset and the
+    adaptation."""
 
     embedder: str = "shipped model"
     ckpt: str | None = None
@@ -50,32 +49,17 @@ class Settings:
     max_frames: int | None = None
     adapt: str = MODEL_ADAPT
 
-    def overrides(self) -> list[str]:
-        """The command line these settings stand for (without video=, mask=, points=, out=)."""
+    def check(self) -> Settings:
+        """These settings, if every choice is known (else one InputError saying what to choose)."""
         if self.embedder not in EMBEDDERS:
             raise InputError(f"unknown embedder {self.embedder!r}; choose one of {', '.join(EMBEDDERS)}")
-        said = EMBEDDERS[self.embedder]
-        if said is None:
-            if not self.ckpt:
-                raise InputError("choose a checkpoint or export folder (or upload a .ckpt) for this embedder")
-            said = [f"ckpt={quote(self.ckpt)}"]
-        if self.preset != STORED_PRESET:
-            if self.preset not in presets():
-                raise InputError(f"unknown propagator preset {self.preset!r}; choose one of {', '.join(presets())}")
-            said = [*said, f"propagator={self.preset}"]
-        if self.max_frames:
-            said = [*said, f"max_frames={int(self.max_frames)}"]
-        if self.adapt != MODEL_ADAPT:
-            if self.adapt not in ADAPT_KINDS:
-                raise InputError(f"unknown adaptation {self.adapt!r}; choose one of {', '.join(ADAPT_KINDS)}")
-            said = [*said, f"adapt={self.adapt}"]
-        return said
-
-
-def quote(value) -> str:
-    """A value as one Hydra override token (paths with spaces, commas or '=' stay whole)."""
-    text = str(value).replace("\\", "\\\\").replace("'", "\\'")
-    return f"'{text}'"
+        if EMBEDDERS[self.embedder] is None and not self.ckpt:
+            raise InputError("choose a checkpoint or export folder (or upload a .ckpt) for this embedder")
+        if self.preset != STORED_PRESET and self.preset not in presets():
+            raise InputError(f"unknown propagator preset {self.preset!r}; choose one of {', '.join(presets())}")
+        if self.adapt != MODEL_ADAPT and self.adapt not in ADAPT_KINDS:
+            raise InputError(f"unknown adaptation {self.adapt!r}; choose one of {', '.join(ADAPT_KINDS)}")
+        return self
 
 
 def presets() -> list[str]:
@@ -85,20 +69,20 @@ def presets() -> list[str]:
     return sorted(p.stem for p in (Path(CONF_DIR) / "propagator").glob("*.yaml"))
 
 
-def command_config(command: str, overrides: list[str]):
-    """The config `vidcolor <command> <overrides>` would run with (conf/<command>.yaml, `vidcolor.config.compose`:
-    in or outside a Hydra run), its shared options checked as the command checks them."""
-    from vidcolor import config
-    from vidcolor.options import check_values
+def model_of(settings: Settings):
+    """The `vidcolor.api.Model` of these settings: `vidcolor.load` of the model chosen, with the preset chosen
+    (``propagator=NAME``: conf/propagator/NAME.yaml) and the adaptation chosen (``adapt=NAME``: conf/adapt/NAME.yaml
+    as composed, as `vidcolor track adapt=NAME` runs it); the defaults: the model's own."""
+    import vidcolor
+    from vidcolor.presets import compose_adaptation
 
-    cfg = config.compose(command, overrides, what=f"cannot set up {command} with {' '.join(overrides)}")
-    check_values(cfg)  # as the command checks its options
-    return cfg
-
-
-def command_line(command: str, settings: Settings, **paths) -> list[str]:
-    """`vidcolor <command>`'s arguments for these settings and files (video=, mask= / points=, out=)."""
-    return [f"{key}={quote(value)}" for key, value in paths.items()] + settings.overrides()
+    settings.check()
+    chosen = EMBEDDERS[settings.embedder]
+    if settings.embedder in BASELINES:
+        return vidcolor.load(chosen)
+    propagator = None if settings.preset == STORED_PRESET else settings.preset
+    adapt = None if settings.adapt == MODEL_ADAPT else compose_adaptation(settings.adapt)
+    return vidcolor.load(settings.ckpt if chosen is None else (chosen or None), propagator=propagator, adapt=adapt)
 
 
 def probe_frames(video, max_frames: int | None = None) -> int:
@@ -142,55 +126,23 @@ def write_points(path, xy: list[tuple[float, float]]) -> Path:
     return Path(path)
 
 
-class Observed:
-    """A segment tracker whose stream reports each frame to `progress` (which may raise to stop the job); the
-    masks are the tracker's own."""
-
-    def __init__(self, tracker, progress: Progress):
-        self.tracker, self.progress = tracker, progress
-        self.propagator = getattr(tracker, "propagator", None)
-
-    def stream(self, frames, masks, num_frames=None, **kwargs) -> Iterator:
-        """The tracker's stream (kwargs: its times, reread, confidence), each frame reported."""
-        self.progress(0, num_frames)
-        for t, pair in enumerate(self.tracker.stream(frames, masks, num_frames=num_frames, **kwargs)):
-            yield pair
-            self.progress(t + 1, num_frames)
-
-
 def track(settings: Settings, video, mask, out, progress: Progress = lambda done, total: None,
           annotations=None) -> Path:
-    """`vidcolor track video=... mask=... out=...` with these settings: out/masks/*.png, overlay.mp4, strip.png,
-    confidence.csv, streamed frame by frame; annotations (mask None): a folder of masks named by frame index, as
-    `vidcolor track annotations=DIR` takes it."""
-    from vidcolor.api import Model
-    from vidcolor.io.atomic import check_apart, writable_dir
-    from vidcolor.tasks import videos
-
-    given = dict(mask=mask) if annotations is None else dict(annotations=annotations)
-    overrides = command_line("track", settings, video=video, **given, out=out)
-    cfg = command_config("track", overrides)
-    check_apart(cfg.out, {"video": cfg.video, "mask": cfg.mask})
-    out = writable_dir(cfg.out)
-    opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames, cfg.annotations)
-    tracker = Model.from_config(cfg, overrides).segment_tracker(adapt_progress=True)  # as `track`
-    videos.track_video(Observed(tracker, progress), opened, out, cfg.max_frames, folder_fps=cfg.folder_fps)
-    return out
+    """`vidcolor track video=... mask=... out=...` with these settings (`Model.track_to`): out/masks/*.png,
+    overlay.mp4, strip.png, confidence.csv, streamed frame by frame, each frame told to `progress`; annotations
+    (mask None): a folder of masks named by frame index, as `vidcolor track annotations=DIR` takes it."""
+    return model_of(settings).track_to(video, mask if annotations is None else annotations, out,
+                                       max_frames=settings.max_frames, progress=progress)
 
 
 def track_points(settings: Settings, video, points, out) -> Path:
     """`vidcolor track-points video=... points=... out=...` with these settings: out/points.csv, points.json,
     overlay.mp4, strip.png (the whole video in memory, as the command reads it)."""
-    from omegaconf import OmegaConf
-
     from vidcolor import outputs
-    from vidcolor.api import Model
 
-    overrides = command_line("track_points", settings, video=video, points=points, out=out)
-    cfg = command_config("track_points", overrides)
-    opened = outputs.open_points(cfg.video, cfg.points, cfg.out, max_frames=cfg.max_frames, folder_fps=cfg.folder_fps)
-    outputs.track_points_to(Model.from_config(cfg, overrides), opened,
-                            keypoints=OmegaConf.to_container(cfg.keypoints), trail=int(cfg.trail), progress=True)
+    settings.check()
+    opened = outputs.open_points(video, points, out, max_frames=settings.max_frames)
+    outputs.track_points_to(model_of(settings), opened, progress=True)
     return Path(out)
 
 

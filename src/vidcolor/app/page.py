@@ -237,7 +237,7 @@ class Handlers:
             raise gr.Error("Open a video first.", print_exception=False)
         try:
             settings = self.settings(*choices)
-            settings.overrides()                                   # a bad choice is a message before any work
+            settings.check()                                       # a bad choice is a message before any work
             self._refuse_long(video, settings)
             work, finish = prepare(settings, self._job_folder())
             progress(0, desc="waiting for the job before" if self.runner.busy() else "starting")

@@ -49,6 +49,7 @@ class User:
     annotations: int = 1
     choice: str = "suggest"
     frames: dict | None = None
+    source: str | None = None  # the annotated_frames.json the frames were read from (`from_file`), else None
 
     def __post_init__(self):
         if int(self.annotations) < 1:
@@ -66,7 +67,8 @@ class User:
             frames = json.loads(path.read_text())["frames"]
         except (OSError, ValueError, KeyError, TypeError) as err:
             raise InputError(f"{path}: not an annotated_frames.json of vidcolor eval ({type(err).__name__})") from None
-        return cls(int(annotations), str(choice), {str(k): [int(t) for t in v] for k, v in frames.items()})
+        return cls(int(annotations), str(choice), {str(k): [int(t) for t in v] for k, v in frames.items()},
+                   str(path))
 
     def next_frame(self, seq: str, chosen: list[int], masks: np.ndarray, gt: np.ndarray, void: np.ndarray,
                    confidence: list[float]) -> list[int]:

@@ -232,8 +232,19 @@ def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: floa
     return count
 
 
+Progress = Callable[[int, int | None], None]  # (frames done, frames in all or None); may raise to stop the job
+
+
+def reported(pairs: Iterable, report: Progress, num_frames: int | None) -> Iterator:
+    """`pairs` as they are, `report(done, num_frames)` called before the first and after each one."""
+    report(0, num_frames)
+    for t, pair in enumerate(pairs):
+        yield pair
+        report(t + 1, num_frames)
+
+
 def track_video(tracker, opened: OpenedVideo, out, max_frames: int | None = None, names: list[str] | None = None,
-                times: dict[str, float] | None = None, progress: bool = False, desc: str = "frames",
+                times: dict[str, float] | None = None, progress: bool | Progress = False, desc: str = "frames",
                 folder_fps: float = 30.0, overwrite: bool = False) -> int:
     """Track one opened video with a streaming tracker (``tracker.stream(frames, annotations, num_frames, times,
     reread, confidence)``, reread: a fresh pass over the video for an adaptation that reads ahead) and
@@ -241,14 +252,16 @@ def track_video(tracker, opened: OpenedVideo, out, max_frames: int | None = None
     which is checked before any frame is read), and, for a tracker that reports its confidence (the
     pointer), ``confidence.csv`` (frame, confidence, given: 1 on the frames given a mask, suggested: the rank of
     the frames `suggest_frames` would have a user fix next) and ``confidence.png``. times (optional) gets seconds
-    per stage: decode, input, upsample, write (the tracker's own stages as it reports them). Returns the number of
-    frames."""
+    per stage: decode, input, upsample, write (the tracker's own stages as it reports them). progress: a bar, or a
+    `Progress` callback told of each frame (a GUI's; it may raise to stop). Returns the number of frames."""
     times = {} if times is None else times
     check_masks_folder(out, overwrite)
     confidence: list[float] = []
     frames = timed(iter_video(opened.video, folder_fps, max_frames), times, "decode")    # each H W 3
     pairs = tracker.stream(frames, opened.annotations, num_frames=opened.num_frames, times=times,
                            reread=lambda: iter_video(opened.video, folder_fps, max_frames), confidence=confidence)
+    if callable(progress):
+        pairs, progress = reported(pairs, progress, opened.num_frames), False
     count = write_tracked(pairs, out, opened.fps, opened.num_frames, names, times, progress, desc, overwrite)
     if confidence:
         write_confidence(out, confidence, list(opened.annotations))
