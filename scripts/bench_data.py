@@ -55,7 +55,10 @@ def measure_root(root: str, split: str, clips: int, size: int, seed: int) -> tup
     for name, load in (("seek (project)", read_frames_at), ("whole video", nearest_from_whole)):
         load(*plan[0])  # warm up (library loading)
         frames_by_method[name] = []
-        results[f"decode: {name}"] = timed(lambda: frames_by_method[name].extend(load(p, t) for p, t in plan), clips)
+        def decode(name=name, load=load):
+            frames_by_method[name].extend(load(p, t) for p, t in plan)
+
+        results[f"decode: {name}"] = timed(decode, clips)
     identical = all(np.array_equal(a, b) for a, b in zip(*frames_by_method.values()))
     results["item: Lab in the worker"] = timed(
         lambda: [clip_tensors(read_frames_at(p, t), size, 8) for p, t in plan], clips)
@@ -109,7 +112,7 @@ def main() -> None:
         for name, recipe in recipes.items():
             ds = ClipDataset(index.videos, args.clips, size=args.size, seed=args.seed, **recipe)
             ds[0]  # warm up
-            recipes_out[name] = timed(lambda: [ds[key] for key in range(args.clips)], args.clips)
+            recipes_out[name] = timed(lambda ds=ds: [ds[key] for key in range(args.clips)], args.clips)
     loader = {}
     if args.workers:
         loader = {root: loader_clips_per_s(root, args.workers, args.loader_batches, args.size) for root in args.roots}

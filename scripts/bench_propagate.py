@@ -122,7 +122,8 @@ def _fits(name: str) -> bool:
     n_ctx = CONFIGS[name][1]
     need_gb = 4 * 4 * (GRID[0] * GRID[1]) ** 2 * n_ctx / 1e9
     try:
-        avail_gb = next(int(l.split()[1]) for l in open("/proc/meminfo") if l.startswith("MemAvailable")) / 1e6
+        avail_gb = next(int(l.split()[1]) for l in Path("/proc/meminfo").read_text().splitlines()
+                       if l.startswith("MemAvailable")) / 1e6
     except (OSError, StopIteration):
         return False
     return need_gb < avail_gb / 2

@@ -35,7 +35,7 @@ class AppServer:
         pytest.importorskip("gradio", reason="the app needs gradio: pip install -e '.[app]'")
         self.port, self.work = free_port(), Path(work)
         self.url = f"http://127.0.0.1:{self.port}/"
-        self.log = open(self.work.parent / f"app-{self.port}.log", "w")
+        self.log = open(self.work.parent / f"app-{self.port}.log", "w")  # noqa: SIM115 - the server's log, open while it runs
         start = time.perf_counter()
         self.proc = subprocess.Popen([sys.executable, "-m", "vidcolor.cli.main", "app", f"app.port={self.port}",
                                       f"out={self.work}", *overrides], stdout=self.log, stderr=subprocess.STDOUT)

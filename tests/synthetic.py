@@ -79,7 +79,7 @@ def moving_texture_frames(num_frames: int, shift_xy=(2, 1), size_hw=(64, 64), pa
     frames, positions = [], []
     for t in range(num_frames):
         x, y = start_xy[0] + t * shift_xy[0], start_xy[1] + t * shift_xy[1]
-        assert 0 <= x and x + patch <= w and 0 <= y and y + patch <= h, "patch leaves the frame; shorten the video"
+        assert x >= 0 and x + patch <= w and y >= 0 and y + patch <= h, "patch leaves the frame; shorten the video"
         frame = background.copy()
         frame[y:y + patch, x:x + patch] = tex
         frames.append(frame)

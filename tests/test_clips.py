@@ -84,7 +84,7 @@ def test_sample_clip_times_stay_inside_and_span():
     starts = []
     for _ in range(200):
         t = C.sample_clip_times(info, 4, 6.0, rng)
-        assert np.allclose(np.diff(t), 1 / 6) and 0 <= t[0] and t[-1] <= 2.0 + 1e-9
+        assert np.allclose(np.diff(t), 1 / 6) and t[0] >= 0 and t[-1] <= 2.0 + 1e-9
         starts.append(t[0])
     assert max(starts) > 1.4 and min(starts) < 0.1  # the whole range of starts is used
 
@@ -97,7 +97,7 @@ def test_clip_frames_are_6fps_from_30fps(tmp_path):
         rng = np.random.default_rng([0, key])
         frames = ds.read_clip(0, rng)
         idx = [decode_index(f) for f in frames]
-        assert np.array_equal(np.diff(idx), [5, 5, 5]) and 0 <= idx[0] and idx[-1] <= 59
+        assert np.array_equal(np.diff(idx), [5, 5, 5]) and idx[0] >= 0 and idx[-1] <= 59
 
 
 def test_item_shapes_ranges_and_determinism(tmp_path):
@@ -108,7 +108,7 @@ def test_item_shapes_ranges_and_determinism(tmp_path):
     assert item["gray"].shape == (4, 1, 32, 32) and item["gray"].dtype == torch.float32
     assert item["ab"].shape == (4, 2, 4, 4) and item["ab"].dtype == torch.float32
     assert item["video_idx"].dtype == torch.long and item["video_idx"].ndim == 0
-    assert -1 <= item["gray"].min() and item["gray"].max() <= 1 and item["gray"].max() > 0.4  # bright tinted blocks
+    assert item["gray"].min() >= -1 and item["gray"].max() <= 1 and item["gray"].max() > 0.4  # bright tinted blocks
     assert item["ab"].abs().max() > 5  # the tinted blocks carry color
     again = C.ClipDataset(infos, num_clips=4, size=32, stride=8, seed=3)[0]
     assert all(torch.equal(item[k], again[k]) for k in item)

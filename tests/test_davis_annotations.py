@@ -32,8 +32,8 @@ def make_davis(root: Path, seqs=("alpha", "beta")) -> Path:
     return root
 
 
-def evaluate(tracker, root, out, user=User(), method="m"):
-    return evaluate_tracker(tracker, root, None, out, method=method, overlays=False, user=user)
+def evaluate(tracker, root, out, user=None, method="m"):
+    return evaluate_tracker(tracker, root, None, out, method=method, overlays=False, user=user or User())
 
 
 def test_uniform_and_worst_rounds_scores_with_and_without_the_annotated_frames(tmp_path):
@@ -80,7 +80,7 @@ def test_the_pointer_suggests_and_the_baselines_take_its_frames(tmp_path):
     today = evaluate(tracker, root, tmp_path / "k1")
     pointer = evaluate(tracker, root, tmp_path / "pointer", User(3, "suggest"))
     assert pointer["rounds"][0]["J&F-Mean"] == pytest.approx(today["J&F-Mean"])
-    for seq, frames in pointer["annotated_frames"].items():
+    for frames in pointer["annotated_frames"].values():
         assert frames[0] == 0 and len(set(frames)) == 3 and all(1 <= t <= T - 2 for t in frames[1:])
     frames_file = tmp_path / "pointer" / "annotated_frames.json"
     ident = evaluate(IdentitySegmentTracker(), root, tmp_path / "identity", User.from_file(3, "suggest", frames_file))

@@ -410,10 +410,10 @@ def test_item15_one_max_frames_rule(tmp_path, clip, monkeypatch, capsys):
     first = np.zeros((32, 32), np.uint8)
     first[8:16, 8:16] = 1
     for bad, shown in ((0, "0"), (-1, "-1"), ("3", "'3'"), (2.5, "2.5")):
-        for call in (lambda: model.track(frames, first, max_frames=bad),
-                     lambda: model.track(iter(frames), first, max_frames=bad),
-                     lambda: model.embed(frames, max_frames=bad),
-                     lambda: model.track_points(frames, [[10.0, 10.0]], max_frames=bad)):
+        for call in (lambda bad=bad: model.track(frames, first, max_frames=bad),
+                     lambda bad=bad: model.track(iter(frames), first, max_frames=bad),
+                     lambda bad=bad: model.embed(frames, max_frames=bad),
+                     lambda bad=bad: model.track_points(frames, [[10.0, 10.0]], max_frames=bad)):
             with pytest.raises(InputError, match=rf"^max_frames={shown}: must be an integer >= 1 \(or null\)$"):
                 call()
     assert len(model.track(frames, first, max_frames=3)) == 3

@@ -61,9 +61,8 @@ def upward_arrows(graph: dict[str, set[str]]) -> list[str]:
     bad = []
     for name, targets in graph.items():
         for target in sorted(targets):
-            if not in_front_door(name) and in_front_door(target):
-                bad.append(f"{name} -> {target}")
-            elif name.startswith("vidcolor.app") and target.startswith("vidcolor.cli"):
+            upward = not in_front_door(name) and in_front_door(target)
+            if upward or (name.startswith("vidcolor.app") and target.startswith("vidcolor.cli")):
                 bad.append(f"{name} -> {target}")
     return bad
 

@@ -152,7 +152,7 @@ def test_group_size_leaves_enough_groups():
     assert group_size(0, 0) == 1                                           # no local frame yet: nothing to search
     for N, k in ((6420, 10), (12800, 10), (1 << 16, 7), (3000, 3)):
         S = group_size(N, k)
-        assert N % S == 0 and N // S >= 64 * k and not any(N % s == 0 for s in range(S + 1, N // (64 * k) + 1))
+        assert N % S == 0 and 64 * k <= N // S and not any(N % s == 0 for s in range(S + 1, N // (64 * k) + 1))
 
 
 def test_local_top_k_with_the_k_best_in_the_global_frame_and_spread_over_band_rows():

@@ -219,10 +219,9 @@ def test_atomic_cleanup_failure_never_masks_the_first_error(tmp_path, monkeypatc
         monkeypatch.setattr(Path, name, failing(name))
     for writer in (atomic_path, atomic_dir):
         broken.clear()
-        with pytest.raises(InputError, match="^the first error$"):
-            with writer(tmp_path / "out.json"):
-                broken.append(1)
-                raise InputError("the first error")
+        with pytest.raises(InputError, match="^the first error$"), writer(tmp_path / "out.json"):
+            broken.append(1)
+            raise InputError("the first error")
 
 
 # ---- 4. a path too long for the system ---------------------------------------------------------------------------

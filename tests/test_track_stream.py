@@ -132,7 +132,7 @@ def test_propagate_video_stream_pulls_lazily_and_holds_only_the_context():
     for prop in (Propagator(window=3), Propagator(window=2, keep_first=True, embed_mode="causal")):
         alive, pulled = [], []
 
-        def frames():
+        def frames(alive=alive, pulled=pulled):
             for t in range(len(gray)):
                 frame = gray[t].clone()                                     # 1 H W, a fresh tensor each time
                 alive.append(weakref.ref(frame))
@@ -158,14 +158,12 @@ def test_video_writer_is_atomic_and_equals_write_video(tmp_path):
         for f in frames:
             out.write(f)
     np.testing.assert_array_equal(read_video(tmp_path / "a.mp4")[0], read_video(tmp_path / "b.mp4")[0])
-    with pytest.raises(RuntimeError):
-        with VideoWriter(tmp_path / "c.mp4", 10) as out:
-            out.write(frames[0])
-            raise RuntimeError("stop")
-    with pytest.raises(InputError, match="32x32"):
-        with VideoWriter(tmp_path / "d.mp4", 10) as out:
-            out.write(frames[0])
-            out.write(frames[0][:32, :32])
+    with pytest.raises(RuntimeError), VideoWriter(tmp_path / "c.mp4", 10) as out:
+        out.write(frames[0])
+        raise RuntimeError("stop")
+    with pytest.raises(InputError, match="32x32"), VideoWriter(tmp_path / "d.mp4", 10) as out:
+        out.write(frames[0])
+        out.write(frames[0][:32, :32])
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.mp4", "b.mp4"]    # no partial files left
 
 

@@ -71,10 +71,10 @@ if TYPE_CHECKING:
     from vidcolor.propagate import Propagator
     from vidcolor.tasks.segments import PointerSegmentTracker, StepTracker
 
-VideoLike = Union[str, os.PathLike, np.ndarray, Iterable[np.ndarray]]
-MaskLike = Union[str, os.PathLike, np.ndarray]
-MasksLike = Union[MaskLike, Mapping[int, MaskLike]]
-PointsLike = Union[str, os.PathLike, np.ndarray, Sequence[Sequence[float]], Mapping[str, Sequence[float]]]
+VideoLike = str | os.PathLike | np.ndarray | Iterable[np.ndarray]
+MaskLike = str | os.PathLike | np.ndarray
+MasksLike = MaskLike | Mapping[int, MaskLike]
+PointsLike = str | os.PathLike | np.ndarray | Sequence[Sequence[float]] | Mapping[str, Sequence[float]]
 PropagatorLike = Union[None, str, Mapping[str, Any], "Propagator"]
 AdaptLike = Union[None, str, Mapping[str, Any], "Adaptation"]
 DEFAULT_FOLDER_FPS = 30.0  # frame rate given to a folder of frames (the commands' folder_fps)
@@ -136,14 +136,14 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
     elif embedder is not None:
         raise InputError(f"embedder={embedder!r}: give an embedder= option name or a mapping of its fields")
     cfg = compose("track", overrides)
-    known = sorted(str(k) for k in cfg.embedder.keys() if k != "kind")
+    known = sorted(str(k) for k in cfg.embedder.keys() if k != "kind")  # noqa: SIM118 - with mandatory (???) ones
     unknown = sorted(k for k in fields if k not in known)
     if unknown:  # a typo would be ignored silently (the struct flag is lifted below)
         raise InputError(f"embedder fields {unknown} are not known for embedder={cfg.embedder.kind}; choose among "
                          f"{', '.join(known)}")
     with _open_struct(cfg):
         if model is not None:
-            key = "embedder.path" if "path" in cfg.embedder.keys() else "ckpt"  # a mandatory path (???) too
+            key = "embedder.path" if "path" in cfg.embedder.keys() else "ckpt"  # noqa: SIM118 - a mandatory (???) too
             OmegaConf.update(cfg, key, str(model).replace("${", "\\${"), merge=False)  # a path, never interpolated
         if fields:
             cfg.embedder = OmegaConf.merge(cfg.embedder, fields)

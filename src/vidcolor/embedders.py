@@ -133,7 +133,7 @@ class FrameEmbedder(torch.nn.Module):
         return self.embed_frames(x)
 
     @torch.no_grad()
-    def probe(self, size: int = 128) -> "FrameEmbedder":
+    def probe(self, size: int = 128) -> FrameEmbedder:
         """Check the declaration on a blank ``1 C size size`` input now, before any video is read (the first real
         frames are checked again)."""
         device = next(self.parameters(), torch.empty(0)).device

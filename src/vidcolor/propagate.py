@@ -324,7 +324,7 @@ class Propagation:
     def _widen(self, labels: torch.Tensor) -> torch.Tensor:
         """Give the held labels and `labels` the same number of channels (the larger; new ones empty)."""
         K = max(self.num_labels, labels.shape[0])
-        if K > self.num_labels:
+        if self.num_labels < K:
             for s, held in self.labels.items():
                 self.labels[s] = F.pad(held, (0, 0, 0, 0, 0, K - held.shape[0]))
             self.num_labels = K
@@ -432,7 +432,7 @@ def nearest_resize(maps: torch.Tensor, size_hw: tuple[int, int]) -> torch.Tensor
     """Nearest-neighbour resize of the last two axes ``... H W -> ... H' W'`` (any dtype: label maps or object ids),
     PIL's ``Image.resize(size, NEAREST)`` (`nearest_index`)."""
     H, W = maps.shape[-2:]
-    if (H, W) == tuple(size_hw):
+    if tuple(size_hw) == (H, W):
         return maps
     rows, cols = nearest_index(H, int(size_hw[0])), nearest_index(W, int(size_hw[1]))
     return maps.index_select(-2, rows).index_select(-1, cols)

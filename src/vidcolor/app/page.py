@@ -250,7 +250,7 @@ class Handlers:
             raise user_error(err) from err
 
     def run(self, video, mark, editor, mask_file, given, embedder, model, model_upload, preset, frames, adapt,
-            request: gr.Request, progress=gr.Progress()):
+            request: gr.Request, progress=gr.Progress()):  # noqa: B008 - gradio finds the bar in the default
         """Track the open video from its first-frame mark and every correction given so far (`given`: frame ->
         (PNG, source)), as `vidcolor track annotations=<job>/given` tracks them."""
         given = given or {}
@@ -298,7 +298,7 @@ class Handlers:
                 str(timeline) if timeline.is_file() else None)
 
     def run_points(self, video, points, embedder, model, model_upload, preset, frames, adapt, request: gr.Request,
-                   progress=gr.Progress(track_tqdm=True)):
+                   progress=gr.Progress(track_tqdm=True)):  # noqa: B008 - gradio finds the bar in the default
         if video and not points:
             raise gr.Error("Click at least one point on the first frame (mark: points).", print_exception=False)
 

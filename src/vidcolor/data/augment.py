@@ -6,7 +6,7 @@ A box is ``(x0, y0, width, height)`` in pixels of the frame as read; a frame is 
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import cv2
 import numpy as np

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import multiprocessing
 import warnings
-from typing import Sequence
+from collections.abc import Sequence
 
 import cv2
 import numpy as np
@@ -216,7 +216,7 @@ class ClipDataset(Dataset):
             self._failures.value += 1
         if path not in self._warned:
             self._warned.add(path)
-            warnings.warn(f"clip decode failed, using another video: {err}", SkippedVideoWarning)
+            warnings.warn(f"clip decode failed, using another video: {err}", SkippedVideoWarning, stacklevel=2)
 
     def __getitem__(self, key: int) -> dict[str, torch.Tensor]:
         rng = np.random.default_rng([self.seed, int(key)])

@@ -155,7 +155,7 @@ class ColorQuantizer:
     def num_colors(self) -> int:
         return len(self.centroids)
 
-    def to(self, device) -> "ColorQuantizer":
+    def to(self, device) -> ColorQuantizer:
         self.centroids = self.centroids.to(device)
         return self
 

@@ -35,9 +35,7 @@ def find_videos(split_dir: str | os.PathLike) -> list[Path]:
         for entry in sorted(class_dir.iterdir()):
             if entry.name.startswith("."):
                 continue
-            if entry.is_file() and entry.suffix.lower() in VIDEO_EXTS:
-                found.append(entry)
-            elif entry.is_dir() and list_frames(entry):
+            if (entry.is_file() and entry.suffix.lower() in VIDEO_EXTS) or (entry.is_dir() and list_frames(entry)):
                 found.append(entry)
     return found
 

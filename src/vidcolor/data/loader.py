@@ -4,7 +4,7 @@ workers' start, and a DataLoader whose position is saved in the checkpoint (an e
 from __future__ import annotations
 
 import random
-from typing import Iterator
+from collections.abc import Iterator
 
 import numpy as np
 import torch

@@ -19,14 +19,15 @@ run leaves no worker renaming videos after it; Linux).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import multiprocessing
 import os
 import time
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Iterable, Iterator
 
 import cv2
 import numpy as np
@@ -162,10 +163,8 @@ def die_with_parent(parent_pid: int) -> None:
     import ctypes
     import signal
 
-    try:
+    with contextlib.suppress(OSError, AttributeError):  # no prctl (not Linux)
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, int(signal.SIGKILL))
-    except (OSError, AttributeError):  # no prctl (not Linux)
-        pass
     if os.getppid() != parent_pid:
         os._exit(1)
 
@@ -259,10 +258,8 @@ def prepare_tree(src_root: str | os.PathLike, out_root: str | os.PathLike, setti
     report.failed.sort()
     if not report.done and report.cannot_write:  # nothing made, because of the machine: the run failed
         first = next(reason for src, reason in report.failed if src in report.cannot_write)
-        try:
+        with contextlib.suppress(InputError):  # the same full disk: the line below says it
             write_strict_json(out_root / MANIFEST, {"settings": asdict(settings), "report": asdict(report)})
-        except InputError:
-            pass  # the same full disk: the line below says it
         raise WriteError(f"prepared nothing: {len(report.cannot_write)} of {len(todo)} videos could not be "
                          f"written: {first}")
     write_strict_json(out_root / MANIFEST, {"settings": asdict(settings), "report": asdict(report)})

@@ -22,9 +22,9 @@ from __future__ import annotations
 import json
 import os
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
 
 import numpy as np
 
@@ -58,7 +58,7 @@ class User:
             raise InputError(f"davis.annotation_choice={self.choice!r}: choose one of {', '.join(CHOICES)}")
 
     @classmethod
-    def from_file(cls, annotations: int, choice: str, path) -> "User":
+    def from_file(cls, annotations: int, choice: str, path) -> User:
         """A user with the frames of an earlier run's ``davis/annotated_frames.json`` (None: none given)."""
         if path is None:
             return cls(int(annotations), str(choice))

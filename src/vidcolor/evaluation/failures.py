@@ -18,8 +18,8 @@ Objects are the ids present in the first-frame mask (the only ones a semi-superv
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 import numpy as np
 

@@ -75,11 +75,10 @@ def write_table(sweep_dir: Path) -> Path | None:
     lines += ["| " + " | ".join(fmt(r.get(c, "")) for c in columns) + " |" for r in rows]
     with atomic_path(sweep_dir / "sweep_table.md") as tmp:
         tmp.write_text("\n".join(lines) + "\n")
-    with atomic_path(sweep_dir / "sweep_table.csv") as tmp:
-        with open(tmp, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=columns)
-            writer.writeheader()
-            writer.writerows(rows)
+    with atomic_path(sweep_dir / "sweep_table.csv") as tmp, open(tmp, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
     print("\n".join(lines))
     write_plot(sweep_dir, columns, rows)
     return sweep_dir / "sweep_table.md"

@@ -17,10 +17,10 @@ import itertools
 import math
 import os
 from collections import deque
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import asdict, dataclass
 from fractions import Fraction
 from pathlib import Path
-from typing import Iterable, Iterator, Sequence
 
 import cv2
 import numpy as np
@@ -512,7 +512,7 @@ class VideoWriter:
         self.frames = 0
         self._atomic = self._container = self._stream = None
 
-    def __enter__(self) -> "VideoWriter":
+    def __enter__(self) -> VideoWriter:
         remove_stale(self.path)                           # a killed run's half-written video
         self._atomic = atomic_path(self.path)
         self._tmp = self._atomic.__enter__()

@@ -11,7 +11,7 @@ single-process run.
 from __future__ import annotations
 
 import logging
-from typing import Sequence
+from collections.abc import Sequence
 
 import lightning.pytorch as pl
 import numpy as np

@@ -12,7 +12,8 @@ backwards in time from it. Images are ``H W`` in (row, col) order, RGB channel o
 
 from __future__ import annotations
 
-from typing import Literal, Mapping, Sequence
+from collections.abc import Mapping, Sequence
+from typing import Literal
 
 import numpy as np
 import torch

@@ -131,7 +131,7 @@ class KeypointTrack:
     visible: np.ndarray
     score: np.ndarray
 
-    def without_lost(self, min_score: float = LOST_SCORE) -> "KeypointTrack":
+    def without_lost(self, min_score: float = LOST_SCORE) -> KeypointTrack:
         """The rule of `vidcolor track-points` and the API: after frame 0, a point whose score fell below
         `min_score` is not visible and has no position (NaN) in that frame. A new track; this one is unchanged."""
         xy, visible = self.xy.copy(), self.visible.copy()
