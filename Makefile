@@ -11,9 +11,12 @@ ARGS ?=
 # issue's 1- and 5-minute videos at 30 fps (about an hour here): make bench BENCH_STREAM_ARGS=
 BENCH_STREAM_ARGS ?= --minutes 0.25 1 --fps 10
 
-# the type-checked public surface (pyproject's [tool.mypy]; the package ships py.typed)
+# the type-checked public surface (pyproject's [tool.mypy]; the package ships py.typed): the API, its errors and
+# config, and the modules behind what it returns and takes (the preset, StepTracker, suggest_frames, the command
+# bodies of outputs / evaluation.run, the app's door)
 TYPED := src/vidcolor/__init__.py src/vidcolor/api.py src/vidcolor/resources.py src/vidcolor/config.py \
-	src/vidcolor/errors.py src/vidcolor/outputs.py
+	src/vidcolor/errors.py src/vidcolor/outputs.py src/vidcolor/presets.py src/vidcolor/tasks/segments.py \
+	src/vidcolor/tasks/annotations.py src/vidcolor/evaluation/run.py src/vidcolor/app/engine.py
 
 .PHONY: install browser lint test test-all train eval demo bench results clean
 

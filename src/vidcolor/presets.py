@@ -37,7 +37,7 @@ import dataclasses
 import logging
 import os
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple, cast
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -54,6 +54,11 @@ GROUP = "propagator"
 STORED_KEY = "preset"  # checkpoint["vidcolor"]["preset"] / an export's embedder.json "preset": the stored preset
 FIX = "re-ship it with scripts/ship_model.py --preset NAME"
 
+
+
+def plain(node) -> dict[str, Any]:
+    """A config node as a plain dict, interpolations resolved."""
+    return cast("dict[str, Any]", OmegaConf.to_container(node, resolve=True))
 
 
 # -- stored: the schema ---------------------------------------------------------------------------------------------
@@ -178,7 +183,7 @@ def apply_key_overrides(values: dict, keys: list, cfg: DictConfig, group: str = 
             conf.pop(rel, None)
         else:
             OmegaConf.update(conf, rel, OmegaConf.select(cfg[group], rel), merge=False, force_add=True)
-    return OmegaConf.to_container(conf, resolve=True)
+    return plain(conf)
 
 
 Stored = tuple[dict | None, str | None]  # (the model's stored preset or None, its file or None)
@@ -190,7 +195,7 @@ def propagator_config(cfg: DictConfig, overrides: Sequence[str] | None, stored: 
     (`vidcolor.embedders.Embedder`'s, or `vidcolor.embedders.read_preset` without loading it)."""
     overrides = command_line_overrides(cfg) if overrides is None else list(overrides)
     choice, keys = split_overrides(overrides)
-    composed = OmegaConf.to_container(cfg[GROUP], resolve=True)
+    composed = plain(cfg[GROUP])
     said = ", ".join(o.input_line for o in keys)                       # e.g. "propagator.temperature=0.3"
     if choice is not None:
         return Chosen(composed, choice, "from the command line" + (f": {said}" if said else ""))
@@ -213,7 +218,7 @@ def adapt_config(cfg: DictConfig, overrides: Sequence[str] | None, stored: Store
         return {"kind": "none"}, "the config has no adapt group"
     overrides = command_line_overrides(cfg) if overrides is None else list(overrides)
     choice, keys = split_overrides(overrides, "adapt")
-    composed = OmegaConf.to_container(cfg.adapt, resolve=True)
+    composed = plain(cfg.adapt)
     if choice is not None:
         return composed, "from the command line"
     preset, source = stored
@@ -275,7 +280,7 @@ def compose_adaptation(name: str, overrides: Sequence[str] = ()) -> dict:
     keys = [o if str(o).startswith("adapt.") else f"adapt.{o}" for o in map(str, overrides)]
     composed = compose(None, [f"+adapt={name}", *keys],
                        what=f"conf/adapt/{name}.yaml: cannot compose it with {list(overrides)}")
-    values = OmegaConf.to_container(composed.adapt, resolve=True)
+    values = plain(composed.adapt)
     Adaptation(**values)
     return values
 
@@ -292,4 +297,4 @@ def compose_preset(name: str, overrides: Sequence[str] = (), adapt: dict | None 
     full = [f"{o[:1]}{GROUP}.{o[1:]}" if o[:1] in ("+", "~") else f"{GROUP}.{o}" for o in rel]
     values = compose(None, [f"+{GROUP}={name}", *full],
                      what=f"conf/{GROUP}/{name}.yaml: cannot compose the preset with {rel}")[GROUP]
-    return make_preset(name, OmegaConf.to_container(values, resolve=True), rel, adapt)
+    return make_preset(name, plain(values), rel, adapt)

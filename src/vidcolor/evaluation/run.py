@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -74,11 +74,11 @@ def davis(model: Model, out, root, sequences: Sequence[str], *, db_info=None, ov
           user: User | None = None, name: str = "vidcolor", progress: bool = False) -> dict:
     """J&F of `model`'s masks on the DAVIS `sequences` (`vidcolor.evaluation.davis.evaluate_tracker`: the official
     statistics; `user` gives K annotated frames per sequence), written under `out`."""
-    from vidcolor.evaluation.davis import evaluate_tracker
+    from vidcolor.evaluation.davis import User, evaluate_tracker
 
     tracker = model.segment_tracker(adapt_progress=bool(progress))
     return evaluate_tracker(tracker, root, list(sequences), Path(out), method=name, db_info=db_info,
-                            overlays=overlays, progress=progress, user=user)
+                            overlays=overlays, progress=progress, user=user or User())
 
 
 def jhmdb(model: Model, out, root, *, videos=None, split=None, protocol: str = "paper",
@@ -116,7 +116,7 @@ def failures(model: Model, out, root, sequences: Sequence[str], *, num_colors: i
                                           max_frames=max_frames, progress=progress)
 
 
-RUNNERS = {"davis": davis, "jhmdb": jhmdb, "badja": badja, "failures": failures}
+RUNNERS: dict[str, Callable[..., dict]] = {"davis": davis, "jhmdb": jhmdb, "badja": badja, "failures": failures}
 
 
 def evaluate(model: Model, out, tasks: Mapping[str, Mapping[str, Any]], *, name: str = "vidcolor",

@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import replace
+from typing import Literal, overload
 
 import numpy as np
 import torch
@@ -98,6 +99,12 @@ class StepTracker:
         self.reference_mass: torch.Tensor | None = None                                          # K-1, latest given
         self.probs: torch.Tensor | None = None        # K h w: the last frame's soft labels (None: given or before any)
 
+    @overload
+    def step(self, frame: np.ndarray, mask: np.ndarray | None = None, output: Literal[True] = True) -> np.ndarray: ...
+
+    @overload
+    def step(self, frame: np.ndarray, mask: np.ndarray | None = None, *, output: Literal[False]) -> None: ...
+
     def step(self, frame: np.ndarray, mask: np.ndarray | None = None, output: bool = True) -> np.ndarray | None:
         """The mask ``uint8 H W`` of the next frame ``uint8 H W 3`` RGB: `mask` itself when given (checked: the
         frame's size, ids 0..255), else the propagated one (`probs_to_mask`: the propagator's output rule).
@@ -139,6 +146,7 @@ class StepTracker:
 
     def to_mask(self, probs: torch.Tensor) -> np.ndarray:
         """Soft labels ``K h w`` of this tracker's grid -> ``uint8 H W`` ids at the frame size (`probs_to_mask`)."""
+        assert self.image_hw is not None, "to_mask before the first step"
         return probs_to_mask(probs, self.image_hw, self.propagator, stride(self.embedder)).numpy().astype(np.uint8)
 
     def suggest_frames(self, k: int = 1) -> list[int]:
@@ -256,6 +264,7 @@ class PointerSegmentTracker:
         merged: dict[int, torch.Tensor] = {}
         for t, frame, forward in reversed(held):
             back.step(frame, output=False)
+            assert back.probs is not None                                   # a propagated frame's soft labels
             c_back = back.confidence[-1]
             c_fwd = step.confidence[t] if forward is not None else 0.0
             merged[t], step.confidence[t] = merge_directions(forward, back.probs, t, a, b, c_fwd, c_back,
@@ -327,7 +336,7 @@ def minmax_channels(scores: torch.Tensor) -> torch.Tensor:
     return torch.where(positive[:, None], normed, flat).view_as(scores)
 
 
-def _chain_first(first, rest: Iterator):
+def _chain_first(first, rest: Iterable):
     yield first
     yield from rest
 
