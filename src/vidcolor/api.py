@@ -60,7 +60,14 @@ from typing import TYPE_CHECKING, Any, Literal, Union, cast
 
 import numpy as np
 
+from vidcolor.config import compose
 from vidcolor.errors import InputError
+from vidcolor.io.atomic import check_apart, writable_dir
+from vidcolor.io.points import check_inside, read_points
+from vidcolor.options import check_values
+from vidcolor.presets import baseline_preset, choose, compose_preset
+from vidcolor.tasks.annotations import suggest_frames as suggest
+from vidcolor.tasks.trackers import check_method, keypoint_tracker, segment_tracker
 
 if TYPE_CHECKING:
     import torch
@@ -119,8 +126,6 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
     """
     from omegaconf import OmegaConf
 
-    from vidcolor.config import compose
-
     if isinstance(model, str) and model in BASELINES:
         return _load_baseline(model, flow, embedder=embedder, propagator=propagator, adapt=adapt)
     if flow is not None:
@@ -161,8 +166,6 @@ def _load_baseline(method: str, flow: Mapping[str, Any] | None, **pointer_only: 
     """The `Model` of a baseline (`vidcolor.load("identity" | "flow")`), its flow fields as the command line's
     ``flow.KEY=VALUE`` (composed from conf/track.yaml with ``method=<name>``)."""
     from omegaconf import OmegaConf
-
-    from vidcolor.config import compose
 
     given = sorted(k for k, v in pointer_only.items() if v is not None)
     if given:
@@ -209,9 +212,6 @@ class Model:
     @classmethod
     def baseline(cls, method: str, flow: Mapping[str, Any] | None = None) -> Model:
         """A baseline as a Model (`vidcolor.tasks.trackers`: ``identity``, ``flow`` with its `flow` fields)."""
-        from vidcolor.presets import baseline_preset
-        from vidcolor.tasks.trackers import check_method
-
         if check_method(method) == "pointer":
             raise InputError("method=pointer needs an embedder: use vidcolor.load() or Model.from_config")
         return cls(None, baseline_preset(method), method=method, flow=flow)
@@ -226,8 +226,6 @@ class Model:
         from omegaconf import OmegaConf
 
         from vidcolor.embedders import from_config
-        from vidcolor.presets import choose
-        from vidcolor.tasks.trackers import check_method
 
         method = check_method(str(cfg.get("method", "pointer")))
         if method != "pointer":
@@ -262,8 +260,6 @@ class Model:
         if isinstance(propagator, Propagator):
             return propagator
         if isinstance(propagator, str):
-            from vidcolor.presets import compose_preset
-
             return Propagator(**compose_preset(propagator)["propagator"])
         if isinstance(propagator, Mapping):
             known = {f.name for f in dataclasses.fields(Propagator)}
@@ -288,8 +284,6 @@ class Model:
         baseline's; built by `vidcolor.tasks.trackers.segment_tracker`): ``tracker(frames uint8 T H W 3, first_mask
         int H W) -> uint8 T H W`` and ``tracker.stream(frames, first_mask)`` yielding ``(frame, mask)`` pairs;
         adapt_progress: the adaptation's bar (None: as progress)."""
-        from vidcolor.tasks.trackers import segment_tracker
-
         return segment_tracker(self.method, self.resolve_propagator(propagator), self.embedder, self.flow,
                                progress=progress, adaptation=self.resolve_adaptation(adapt),
                                centroids=self.centroids, adapt_progress=adapt_progress)
@@ -299,8 +293,6 @@ class Model:
         """The KeypointTracker behind `track_points` (`vidcolor.tasks.keypoints.PointerKeypointTracker`, or the
         baseline's; built by `vidcolor.tasks.trackers.keypoint_tracker`): ``tracker(frames uint8 T H W 3,
         keypoints0 J 2 (x, y), visible0 bool J) -> float T J 2``; keypoints: conf/keypoints/default.yaml's fields."""
-        from vidcolor.tasks.trackers import keypoint_tracker
-
         return keypoint_tracker(self.method, self.resolve_propagator(propagator), self.embedder,
                                 dict(keypoints or {}), self.flow, self.resolve_adaptation(adapt), self.centroids,
                                 progress=progress)
@@ -360,7 +352,6 @@ class Model:
         An ``out/masks/`` holding files an earlier run did not write is refused (InputError) unless `overwrite`.
         progress: bars (frames, and the adaptation's steps), or a callback ``progress(frames done, frames in all or
         None)`` told of each frame (a GUI's; it may raise to stop the job), the adaptation's bar then shown too."""
-        from vidcolor.io.atomic import check_apart, writable_dir
         from vidcolor.tasks import videos
 
         _check_options(max_frames=max_frames, folder_fps=folder_fps)
@@ -387,8 +378,6 @@ class Model:
         encode binary | gaussian, sigma, decode argmax | soft_topk). annotations: points given on later frames,
         ``{frame index: points}`` (a file, a mapping by name or ``J 2`` in frame 0's order; a named point left out
         is not visible from that frame until it is given again), output as given and kept as references."""
-        from vidcolor.io.points import check_inside
-
         _check_options(max_frames=max_frames, folder_fps=folder_fps)
         if annotations and self.method != "pointer":
             raise InputError(f"annotations: points on later frames need the pointer, not the {self.method} baseline")
@@ -493,8 +482,6 @@ def _describe(propagator: PropagatorLike) -> str:
 
 def _check_options(**values: Any) -> None:
     """An API call's option values, each by the rule the commands use (`vidcolor.options.check_values`)."""
-    from vidcolor.options import check_values
-
     check_values(values)
 
 
@@ -586,8 +573,6 @@ def suggest_frames(confidence, k: int = 1, annotated=(0,)) -> list[int]:
     """The k frames a user should annotate next, best first, from a tracker's per-frame confidence ``float T``
     (`Model.track(..., return_confidence=True)`, `StepTracker.confidence`), never one of `annotated`
     (`vidcolor.tasks.annotations.suggest_frames`: lowest confidence times the frames it would correct)."""
-    from vidcolor.tasks.annotations import suggest_frames as suggest
-
     return suggest(confidence, k, annotated)
 
 
@@ -612,8 +597,6 @@ def _read_frames(video: VideoLike, max_frames: int | None, folder_fps: float) ->
 def _points_on(points: PointsLike, names: list[str], size_hw, t) -> tuple[np.ndarray, np.ndarray]:
     """Points given on frame t as (``float64 J 2`` in the order of frame 0's `names`, ``bool J`` visible): by name
     from a file or a mapping (names left out: not visible; unknown names: one InputError), else ``J 2`` in order."""
-    from vidcolor.io.points import check_inside
-
     got, xy, source = _read_points(points)
     check_inside(xy, got, size_hw, f"{source} (frame {t})")
     if isinstance(points, (str, os.PathLike, Mapping)):
@@ -633,8 +616,6 @@ def _points_on(points: PointsLike, names: list[str], size_hw, t) -> tuple[np.nda
 
 def _read_points(points: PointsLike) -> tuple[list[str], np.ndarray, str]:
     """(names, ``float64 J 2`` (x, y), where they came from) from a file, a mapping or an array-like."""
-    from vidcolor.io.points import read_points
-
     if isinstance(points, (str, os.PathLike)):
         names, xy = read_points(points)
         return names, xy, str(points)

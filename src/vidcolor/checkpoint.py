@@ -13,8 +13,7 @@ A checkpoint may also store its inference preset, ``vidcolor.preset`` (the schem
 `vidcolor.presets`); `load_checkpoint` returns it checked, `slim_checkpoint` / `rewrite_metadata` write it.
 """
 
-# Function-local imports: safetensors (optional); vidcolor.resources only to say where the shipped model was looked
-# for (reading a checkpoint does not need it).
+# Function-local imports: safetensors (optional).
 
 from __future__ import annotations
 
@@ -31,6 +30,7 @@ from vidcolor.io.atomic import atomic_path
 from vidcolor.io.paths import input_path
 from vidcolor.model.embed import EmbeddingNet
 from vidcolor.presets import STORED_KEY, check_preset, stored_preset
+from vidcolor.resources import model_locations, shipped_model
 
 
 class Loaded(NamedTuple):
@@ -68,11 +68,8 @@ def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
     """The checkpoint's dict, unpickled as data only (``weights_only=True``: a crafted file cannot run code);
     anything else is one CheckpointError naming the file."""
     path = input_path(path)
-    if not path.is_file():
-        from vidcolor.resources import model_locations, shipped_model
-
-        if path in model_locations():  # the shipped model (the default ckpt): $VIDCOLOR_MODEL or every place
-            shipped_model(required=True)
+    if not path.is_file() and path in model_locations():  # the shipped model: $VIDCOLOR_MODEL or every place
+        shipped_model(required=True)
     if path.is_dir():  # not an export folder either (resolved before): say what it holds
         found = sorted([*path.glob("*.ckpt"), *path.glob("checkpoints/*.ckpt")])
         if found:

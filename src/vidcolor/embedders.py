@@ -40,6 +40,7 @@ import torch
 from vidcolor.errors import CheckpointError, InputError, first_line
 from vidcolor.inference import INPUT_KINDS, feature_grid
 from vidcolor.io.paths import input_path
+from vidcolor.presets import stored_preset
 
 KINDS = ("vidcolor", "random", "export", "torchscript", "onnx", "module", "vit")
 IMAGENET_MEAN, IMAGENET_STD = (0.485, 0.456, 0.406), (0.229, 0.224, 0.225)
@@ -248,7 +249,6 @@ def read_preset(spec: dict) -> tuple[dict | None, str | None]:
     embedder.json ``"preset"``; a malformed one is one InputError. `build` returns the same with the weights."""
     from vidcolor.checkpoint import read_checkpoint
     from vidcolor.export import MANIFEST, exported_preset, is_exported
-    from vidcolor.presets import stored_preset
 
     if spec["kind"] in ("vidcolor", "random") and spec.get("ckpt"):
         path = str(spec["ckpt"])

@@ -14,8 +14,7 @@ so ``ckpt=<out_dir>`` (or ``embedder=<format> embedder.path=<out_dir>``) works w
 single-file frame network (vidcolor.embedders).
 """
 
-# Function-local imports: onnxruntime (optional) and torch.export only for their formats; vidcolor.checkpoint (a
-# cycle at import time).
+# Function-local imports: onnxruntime (optional) and torch.export only for their formats.
 
 from __future__ import annotations
 
@@ -31,6 +30,7 @@ from vidcolor.errors import CheckpointError, InputError
 from vidcolor.io.atomic import atomic_dir
 from vidcolor.io.paths import input_path
 from vidcolor.model.embed import INPUT_CHANNELS, INPUT_NORMALISATION
+from vidcolor.presets import check_preset
 
 log = logging.getLogger(__name__)
 
@@ -175,8 +175,6 @@ def exported_format(path: str | os.PathLike) -> str:
 def exported_preset(path: str | os.PathLike) -> dict | None:
     """The inference preset an export folder's embedder.json carries (its checkpoint's), or None; a malformed one
     is one InputError naming the manifest."""
-    from vidcolor.presets import check_preset
-
     manifest_path = Path(path) / MANIFEST
     try:
         manifest = json.loads(manifest_path.read_text())

@@ -26,6 +26,10 @@ from typing import Any
 import numpy as np
 
 from vidcolor.errors import InputError
+from vidcolor.io.atomic import check_apart, writable_dir, write_strict_json
+from vidcolor.io.points import check_inside, read_points, write_tracks
+from vidcolor.tasks.annotations import annotation_files
+from vidcolor.viz.tiles import strip
 
 log = logging.getLogger(__name__)
 
@@ -49,8 +53,6 @@ def open_points(video, points, out, *, max_frames: int | None = None,
                 folder_fps: float = DEFAULT_FOLDER_FPS) -> OpenedPoints:
     """Check `out` (apart from the inputs, writable), read the points and the first `max_frames` frames, check the
     points lie inside them."""
-    from vidcolor.io.atomic import check_apart, writable_dir
-    from vidcolor.io.points import check_inside, read_points
     from vidcolor.io.video import frame_limit, read_video
 
     check_apart(out, {"video": video, "points": points})
@@ -68,11 +70,8 @@ def track_points_to(model, opened: OpenedPoints, *, keypoints: Mapping[str, Any]
     points.json, overlay.mp4, strip.png. annotations: a folder of points files named by frame index (later frames,
     the pointer only). Returns the tracks ``float32 T J 2`` (NaN where not visible)."""
     from vidcolor.io.images import write_rgb
-    from vidcolor.io.points import write_tracks
     from vidcolor.io.video import write_video
-    from vidcolor.tasks.annotations import annotation_files
     from vidcolor.viz.skeleton import draw_tracks
-    from vidcolor.viz.tiles import strip
 
     given = None
     if annotations is not None:
@@ -108,7 +107,6 @@ def open_colorize(video, out, reference_frames: Sequence[int] = (0,), *, max_fra
                   max_side: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS) -> OpenedColorize:
     """Check `out` is apart from the video, read its first `max_frames` frames (the longer side at most
     `max_side`) and check the reference indices."""
-    from vidcolor.io.atomic import check_apart
     from vidcolor.io.video import read_video_limited
     from vidcolor.tasks.colors import reference_indices
 
@@ -124,11 +122,9 @@ def colorize_to(model, opened: OpenedColorize, out, *, decode: str = "expected",
     (`about`: what the caller records of the model first, e.g. its ckpt and embedder; then the settings and
     `vidcolor.metrics.colorization.score_colorization`). Returns the report written; prints the mean error."""
     from vidcolor.data.color import lightness_rgb
-    from vidcolor.io.atomic import write_strict_json
     from vidcolor.io.images import write_rgb
     from vidcolor.io.video import write_video
     from vidcolor.metrics.colorization import score_colorization
-    from vidcolor.viz.tiles import strip
 
     frames, refs = opened.frames, opened.references
     # a model without color bins (random weights, exports, modules): k-means bins of the references (the API's)

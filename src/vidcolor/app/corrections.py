@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from vidcolor.errors import InputError
+from vidcolor.io.atomic import atomic_path
 
 GIVEN = "given"          # the annotations folder of a job (beside its track/ output)
 RECORD = "given.csv"     # frame,source: which frames were given, and how (the first-frame mark or a correction)
@@ -62,8 +63,6 @@ def tracked_count(out) -> int:
 def write_given(folder, first_mask, corrections: dict, sources: dict | None = None) -> Path:
     """folder/given/: the first-frame mark as 00000.png, each correction {t: PNG path} (t > 0) as <t>.png, and
     given.csv (frame,source); returns the folder to give `track` as annotations=."""
-    from vidcolor.io.atomic import atomic_path
-
     given = Path(folder) / GIVEN
     given.mkdir(parents=True, exist_ok=True)
     frames = {0: Path(first_mask), **{int(t): Path(p) for t, p in corrections.items() if int(t) > 0}}
@@ -95,8 +94,6 @@ def suggested(out) -> list[int]:
 def zip_results(out, given) -> Path:
     """out/masks.zip: masks/<t>.png (every tracked frame, as `track` wrote them, byte for byte), given/<t>.png and
     given/given.csv (the frames given and how), confidence.csv when `track` wrote one; written atomically."""
-    from vidcolor.io.atomic import atomic_path
-
     out, given = Path(out), Path(given)
     dest = out / "masks.zip"
     with atomic_path(dest) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_STORED) as archive:

@@ -18,7 +18,10 @@ from pathlib import Path
 
 import numpy as np
 
+from vidcolor.config import CONF_DIR
 from vidcolor.errors import InputError
+from vidcolor.io.atomic import atomic_path
+from vidcolor.presets import compose_adaptation
 from vidcolor.tasks.videos import Progress
 
 log = logging.getLogger(__name__)
@@ -64,8 +67,6 @@ class Settings:
 
 def presets() -> list[str]:
     """The propagator presets of conf/propagator/."""
-    from vidcolor.config import CONF_DIR
-
     return sorted(p.stem for p in (Path(CONF_DIR) / "propagator").glob("*.yaml"))
 
 
@@ -74,7 +75,6 @@ def model_of(settings: Settings):
     (``propagator=NAME``: conf/propagator/NAME.yaml) and the adaptation chosen (``adapt=NAME``: conf/adapt/NAME.yaml
     as composed, as `vidcolor track adapt=NAME` runs it); the defaults: the model's own."""
     import vidcolor
-    from vidcolor.presets import compose_adaptation
 
     settings.check()
     chosen = EMBEDDERS[settings.embedder]
@@ -119,8 +119,6 @@ def write_mask(path, ids: np.ndarray) -> Path:
 
 def write_points(path, xy: list[tuple[float, float]]) -> Path:
     """First-frame points as the CSV `track-points` reads (`points=`): name, x, y."""
-    from vidcolor.io.atomic import atomic_path
-
     with atomic_path(path) as tmp:
         tmp.write_text("name,x,y\n" + "".join(f"{i},{x:.2f},{y:.2f}\n" for i, (x, y) in enumerate(xy)))
     return Path(path)
@@ -148,8 +146,6 @@ def track_points(settings: Settings, video, points, out) -> Path:
 
 def zip_masks(out) -> Path:
     """out/masks.zip: the palette PNGs of out/masks/ as `track` wrote them (stored, byte for byte)."""
-    from vidcolor.io.atomic import atomic_path
-
     out = Path(out)
     dest = out / "masks.zip"
     with atomic_path(dest) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_STORED) as archive:

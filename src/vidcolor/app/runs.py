@@ -6,8 +6,6 @@ job folders are runs (its
 table: `evaluation.sweeps.collect`, what the sweep callback writes as sweep_table.md).
 """
 
-# Function-local imports: the sweep reader (Hydra's callback module) only when a sweep is shown.
-
 from __future__ import annotations
 
 import json
@@ -16,6 +14,7 @@ from pathlib import Path
 
 from vidcolor.app.files import inside, walk
 from vidcolor.errors import InputError
+from vidcolor.evaluation.sweeps import collect
 
 SUMMARY = "summary.json"
 SWEEP_MARK = "multirun.yaml"  # Hydra writes it into every sweep folder
@@ -92,7 +91,5 @@ def view_run(path) -> RunView:
 
 def view_sweep(path) -> RunView:
     """A sweep: its table (one row per job: the setting that varies, every headline figure)."""
-    from vidcolor.evaluation.sweeps import collect
-
     columns, rows = collect(Path(path))
     return RunView([], [], sweep=(columns, [[r.get(c, "") for c in columns] for r in rows]))

@@ -7,6 +7,8 @@ import functools
 import sys
 
 from vidcolor.config import CONF_DIR  # the configs (package data) and their resolvers, registered on import
+from vidcolor.errors import Interrupted, VidcolorError
+from vidcolor.options import check_values
 
 PROG: str | None = None  # "vidcolor <command>" when started through `vidcolor` (cli/main.py sets it)
 
@@ -23,8 +25,6 @@ def one_line_errors():
     (`escape_hint`), exit status 2. Anything else (a bug, a config typo) goes on as it came."""
     from hydra.errors import InstantiationException
     from omegaconf.errors import InterpolationKeyError, UnsupportedInterpolationType
-
-    from vidcolor.errors import Interrupted, VidcolorError
 
     try:
         yield
@@ -72,8 +72,6 @@ def hydra_command(task, config_name: str):
 
     @functools.wraps(task)
     def main(cfg):
-        from vidcolor.options import check_values
-
         with one_line_errors():
             check_values(cfg)  # the shared options (max_frames, folder_fps, num_colors, ...) before any work
             return task(cfg)

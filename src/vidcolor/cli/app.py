@@ -12,6 +12,7 @@ from omegaconf import DictConfig, ListConfig
 
 from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError
+from vidcolor.io.atomic import writable_dir
 
 log = logging.getLogger(__name__)
 
@@ -27,7 +28,6 @@ def folders(value) -> list[Path]:
 def config(cfg: DictConfig):
     """The page's AppConfig from conf/app.yaml; uploads go to <out>/uploads (Gradio's upload area)."""
     from vidcolor.app.page import AppConfig
-    from vidcolor.io.atomic import writable_dir
 
     work = writable_dir(Path(cfg.out).resolve())
     videos = folders(cfg.app.videos)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from omegaconf import DictConfig
 
+from vidcolor.api import Model
 from vidcolor.cli import hydra_command
 
 
@@ -24,7 +25,6 @@ def run(cfg: DictConfig) -> dict:
     import torch
 
     from vidcolor import outputs
-    from vidcolor.api import Model
     from vidcolor.embedders import describe_config
 
     opened = outputs.open_colorize(cfg.video, cfg.out, cfg.reference_frames, max_frames=cfg.max_frames,

@@ -14,6 +14,8 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from vidcolor.cli import hydra_command
+from vidcolor.io.atomic import check_apart
+from vidcolor.viz.tiles import side_by_side, strip
 
 
 def run(cfg: DictConfig) -> Path:
@@ -21,11 +23,9 @@ def run(cfg: DictConfig) -> Path:
 
     from vidcolor.embedders import from_config
     from vidcolor.inference import embed_video, embedder_input
-    from vidcolor.io.atomic import check_apart
     from vidcolor.io.images import write_rgb
     from vidcolor.io.video import read_video_limited, write_video
     from vidcolor.viz.pca import pca_rgb
-    from vidcolor.viz.tiles import side_by_side, strip
 
     check_apart(cfg.out, {"video": cfg.video})
     torch.manual_seed(int(cfg.random_seed))

@@ -16,17 +16,17 @@ import logging
 
 from omegaconf import DictConfig, OmegaConf
 
+from vidcolor.api import Model
 from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError
+from vidcolor.evaluation import run as evaluation
 
 log = logging.getLogger(__name__)
 
 
 def davis_selection(cfg: DictConfig) -> dict:
     """The DAVIS sequences `cfg` scores and why (`vidcolor.evaluation.run.davis_selection`)."""
-    from vidcolor.evaluation.run import davis_selection as select
-
-    return select(cfg.davis.root, cfg.davis.split, cfg.davis.sequences)
+    return evaluation.davis_selection(cfg.davis.root, cfg.davis.split, cfg.davis.sequences)
 
 
 def davis_sequences(cfg: DictConfig) -> list[str]:
@@ -38,8 +38,6 @@ def run(cfg: DictConfig) -> dict:
     """Parse `cfg` into the library's call: `vidcolor.evaluation.run.evaluate` on the API's model (the model's
     stored preset unless the command line says), or the baseline of method=."""
     from vidcolor import embedders
-    from vidcolor.api import Model
-    from vidcolor.evaluation import run as evaluation
 
     pointer = cfg.method == "pointer"
     header = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt, "random_weights": cfg.random_weights,

@@ -15,6 +15,7 @@ from omegaconf import DictConfig
 
 from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError
+from vidcolor.presets import stored_preset
 
 log = logging.getLogger(__name__)
 
@@ -24,7 +25,6 @@ def run(cfg: DictConfig) -> float:
     from vidcolor.export import export_embedder, load_exported, parity
     from vidcolor.inference import embedder_input
     from vidcolor.io.video import read_video
-    from vidcolor.presets import stored_preset
 
     net = load_checkpoint(cfg.ckpt).net
     preset = stored_preset(read_checkpoint(cfg.ckpt), cfg.ckpt)          # carried into embedder.json

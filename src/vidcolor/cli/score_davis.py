@@ -12,6 +12,7 @@ import sys
 
 from vidcolor.cli import user_errors
 from vidcolor.errors import InputError
+from vidcolor.io.atomic import write_strict_json
 
 USAGE = "usage: vidcolor score-davis root=DAVIS_ROOT results=RESULTS_DIR [sequences=a,b,...] [out=metrics.json]"
 KEYS = {"root", "results", "sequences", "out"}
@@ -46,7 +47,6 @@ def main(argv: list[str] | None = None) -> dict:
         return {}
     args = parse(argv)
     from vidcolor.evaluation.davis import score_results
-    from vidcolor.io.atomic import write_strict_json
 
     sequences = [s for s in args.get("sequences", "").split(",") if s] or None
     scores = score_results(args["root"], args["results"], sequences)

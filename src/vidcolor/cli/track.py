@@ -17,8 +17,10 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
+from vidcolor.api import Model
 from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError
+from vidcolor.io.atomic import check_apart, writable_dir
 
 log = logging.getLogger(__name__)
 
@@ -28,15 +30,12 @@ def build_tracker(cfg: DictConfig, overrides: list[str] | None = None):
     (`vidcolor.api.Model.from_config(cfg, overrides).segment_tracker()`: the propagator of vidcolor.presets, or
     the baseline of ``method=identity|flow``; overrides: the command line when `cfg` was composed outside a
     Hydra run of `track`)."""
-    from vidcolor.api import Model
-
     return Model.from_config(cfg, overrides).segment_tracker(adapt_progress=True)  # "adapting 40/100"
 
 
 def run(cfg: DictConfig):
     """One video -> `cfg.out` (returns the folder); a folder of videos -> `cfg.out/<name>/` (returns the
     FolderReport: done, skipped, failed)."""
-    from vidcolor.io.atomic import check_apart, writable_dir
     from vidcolor.io.video import frame_limit
     from vidcolor.tasks import videos
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from omegaconf import DictConfig, OmegaConf
 
+from vidcolor.api import Model
 from vidcolor.cli import hydra_command
 
 
@@ -16,7 +17,6 @@ def run(cfg: DictConfig, overrides: list[str] | None = None):
     `cfg` was composed outside a Hydra run of `track-points` (None: the running job's), as
     `vidcolor.presets.choose` takes. Returns the tracks ``float32 T J 2``."""
     from vidcolor import outputs
-    from vidcolor.api import Model
 
     opened = outputs.open_points(cfg.video, cfg.points, cfg.out, max_frames=cfg.max_frames, folder_fps=cfg.folder_fps)
     model = Model.from_config(cfg, overrides)  # the stored preset unless the command line says; or a baseline

@@ -20,6 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from vidcolor.cli import hydra_command
 from vidcolor.errors import InputError, Interrupted
+from vidcolor.io.atomic import writable_dir
 
 log = logging.getLogger(__name__)
 
@@ -75,7 +76,6 @@ def train(cfg: DictConfig) -> dict[str, float]:
     import lightning as L
 
     from vidcolor.checkpoint import check_resumable, check_same_model
-    from vidcolor.io.atomic import writable_dir
     from vidcolor.lit.callbacks import DataCounts
     from vidcolor.lit.checkpointing import AtomicCheckpointIO
     from vidcolor.lit.speed import DeviceSpeed

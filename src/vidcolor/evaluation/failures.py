@@ -29,6 +29,7 @@ from vidcolor.io.atomic import write_strict_json
 from vidcolor.io.davis import DavisRoot
 from vidcolor.io.video import frame_limit
 from vidcolor.metrics.colorization import OddsRatio, ab_error_map, failure_odds_ratio, frame_object_events
+from vidcolor.tasks.trackers import segment_tracker
 from vidcolor.tasks.videos import progress_bar
 
 
@@ -80,7 +81,6 @@ def evaluate_failures(embedder, centroids, propagator, davis_root, sequences: Se
     {"sequence", "frame", "object", "J", "color_error"} per kept event); written to `out_dir` when given.
     """
     from vidcolor.tasks.colors import Colorizer
-    from vidcolor.tasks.trackers import segment_tracker
     from vidcolor.viz.plots import plot_failures
 
     root = as_davis_root(davis_root)

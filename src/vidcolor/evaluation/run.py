@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from vidcolor.errors import InputError
+from vidcolor.io.atomic import write_strict_json
 
 if TYPE_CHECKING:
     from vidcolor.api import Model
@@ -127,8 +128,6 @@ def evaluate(model: Model, out, tasks: Mapping[str, Mapping[str, Any]], *, name:
     unless `header` gives them); returns the summary. davis_sequences: the
     `davis_selection` the davis / failures tasks score (recorded in the summary); a task's ``user`` (davis) is
     recorded as its annotations when it gives K > 1."""
-    from vidcolor.io.atomic import write_strict_json
-
     unknown = [t for t in tasks if t not in RUNNERS]
     if unknown:
         raise InputError(f"unknown task {unknown[0]!r}; choose from {', '.join(TASKS)}")

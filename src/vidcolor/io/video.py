@@ -28,6 +28,7 @@ import numpy as np
 from vidcolor.errors import InputError, WriteError
 from vidcolor.io.atomic import atomic_path, remove_stale
 from vidcolor.io.paths import input_path  # the readers' path check (also imported from here)
+from vidcolor.options import RULES
 
 COUNT_PACKETS_MAX_BYTES = 1 << 30  # files without a stored frame count: count packets up to this size
 VIDEO_EXTS = (".mp4", ".avi", ".mkv", ".webm", ".mov", ".mpg", ".mpeg", ".m4v")
@@ -58,8 +59,6 @@ class VideoInfo:
 def frame_limit(max_frames) -> int | None:
     """THE `max_frames` rule of every command and API call: None (every frame) or an integer >= 1, else one
     InputError (0, -1, '3', 2.5 are refused, never read as "every frame" or "one fewer")."""
-    from vidcolor.options import RULES
-
     return RULES["max_frames"](max_frames)
 
 

@@ -6,7 +6,8 @@ sequences (``seqs[rank::world]``) and the torchmetrics states merge the shares, 
 single-process run.
 """
 
-# Function-local imports: the datasets, metrics and trackers only when a validation callback runs.
+# Function-local imports: the adaptation (torch's optimizers), the datasets and metrics only when a validation
+# callback is set up or runs.
 
 from __future__ import annotations
 
@@ -16,6 +17,10 @@ from collections.abc import Sequence
 import lightning.pytorch as pl
 import numpy as np
 import torch
+
+from vidcolor.io import jhmdb
+from vidcolor.io.jhmdb import NUM_JOINTS
+from vidcolor.tasks.trackers import keypoint_tracker, segment_tracker
 
 log = logging.getLogger(__name__)
 
@@ -118,7 +123,6 @@ class DavisValidation(_TrackingValidation):
 
     def evaluate(self, net, trainer) -> dict:
         from vidcolor.metrics.davis import DavisJF
-        from vidcolor.tasks.trackers import segment_tracker
 
         tracker = segment_tracker("pointer", self.propagator, net, adaptation=self.adaptation,
                                   centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None))
@@ -138,17 +142,13 @@ class JhmdbValidation(_TrackingValidation):
         self.root, self.videos, self.protocol, self.keypoints = root, videos, protocol, dict(keypoints or {})
 
     def _load(self):
-        from vidcolor.io import jhmdb
-
         if self._data is None:
             refs = list(self.videos) if self.videos else jhmdb.list_videos(self.root)
             self._data = [jhmdb.read_sample(self.root, ref) for ref in refs]
         return self._data
 
     def evaluate(self, net, trainer) -> dict:
-        from vidcolor.io.jhmdb import NUM_JOINTS
         from vidcolor.metrics.pck import PCK
-        from vidcolor.tasks.trackers import keypoint_tracker
 
         tracker = keypoint_tracker("pointer", self.propagator, net, self.keypoints, adaptation=self.adaptation,
                                    centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None))
