@@ -104,16 +104,6 @@ def child_env() -> dict:
     return {**os.environ, "PYTHONPATH": src if not path else f"{src}{os.pathsep}{path}"}
 
 
-def compose(overrides: list[str]):
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-
-    from vidcolor.cli import CONF_DIR
-
-    with initialize_config_dir(config_dir=CONF_DIR, version_base="1.3"):
-        return hydra_compose("train", overrides=[f"paths.root_dir={ROOT}", *overrides])
-
-
 def throughput(mode: str, name: str, variant: list[str], out: Path) -> dict:
     """Training steps of experiment=paper on one fixed batch of uint8 RGB (the color_on_device batch: the H2D copy
     and the colour work are in the step), through Lightning with the variant's trainer keys."""
@@ -130,7 +120,9 @@ def throughput(mode: str, name: str, variant: list[str], out: Path) -> dict:
                  f"trainer.speed.compile_backend={s['compile_backend']}"]
     if mode == "cpu":
         overrides.append("trainer.accelerator=cpu")
-    cfg = compose(overrides)
+    from vidcolor.config import compose
+
+    cfg = compose("train", [f"paths.root_dir={ROOT}", *overrides])
     b, size = int(cfg.data.batch_size), int(cfg.data.size)
     centroids = torch.from_numpy(np.random.default_rng(0).normal(0, 30, (16, 2)).astype(np.float32))
     model = hydra.utils.instantiate(cfg.model, centroids_path=None, centroids=centroids)
