@@ -135,3 +135,38 @@ def test_load_works_in_a_fresh_interpreter_without_the_cli():
                           cwd=str(SRC.parent))
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.startswith("Model cpu_track") and done.stdout.rstrip().endswith("[]")
+
+
+def definitions(name: str) -> list[str]:
+    """Where a function or class `name` is defined in src/vidcolor (module:line)."""
+    found = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and node.name == name:
+                found.append(f"{module_name(path)}:{node.lineno}")
+    return found
+
+
+def constructions(name: str) -> set[str]:
+    """The modules of src/vidcolor that call `name(...)` (a class built)."""
+    found = set()
+    for path in sorted(PACKAGE.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            func = getattr(node, "func", None)
+            called = getattr(func, "id", None) or getattr(func, "attr", None)
+            if isinstance(node, ast.Call) and called == name:
+                found.add(module_name(path))
+    return found
+
+
+def test_one_compose_one_tracker_factory_one_preset_module():
+    """One config composition (vidcolor.config), trackers built in one factory (vidcolor.tasks.trackers; the
+    segments module builds its own step trackers inside the batch loop), the preset's schema, stored form and
+    choice in one module (vidcolor.presets)."""
+    assert [d.split(":")[0] for d in definitions("compose")] == ["vidcolor.config"], definitions("compose")
+    assert constructions("PointerSegmentTracker") == {"vidcolor.tasks.trackers"}
+    assert constructions("PointerKeypointTracker") == {"vidcolor.tasks.trackers"}
+    assert constructions("StepTracker") == {"vidcolor.tasks.trackers", "vidcolor.tasks.segments"}
+    for name in ("check_preset", "make_preset", "stored_preset", "compose_preset", "propagator_config",
+                 "adapt_config", "choose", "Preset", "Chosen"):
+        assert [d.split(":")[0] for d in definitions(name)] == ["vidcolor.presets"], (name, definitions(name))

@@ -67,7 +67,7 @@ from vidcolor.io.points import check_inside, read_points
 from vidcolor.options import check_values
 from vidcolor.presets import baseline_preset, choose, compose_preset
 from vidcolor.tasks.annotations import suggest_frames as suggest
-from vidcolor.tasks.trackers import check_method, keypoint_tracker, segment_tracker
+from vidcolor.tasks.trackers import check_method, keypoint_tracker, segment_tracker, step_tracker
 
 if TYPE_CHECKING:
     import torch
@@ -304,11 +304,9 @@ class Model:
         so far, ``t.suggest_frames(k)`` the frames to fix next. It holds only the propagator's context: memory
         does not grow with the number of frames. num_frames (if known) lets the last frame let go of it. Every
         call below is a loop over `step`. No test-time adaptation (it reads the video first: use `stream`)."""
-        from vidcolor.tasks.segments import StepTracker
-
         self._needs_embedder("tracker()")
         chosen = cast("Propagator", self.resolve_propagator(propagator))        # a model's: never None
-        return StepTracker(self.embedder, chosen, num_frames, void_as_background=True)
+        return step_tracker(self.embedder, chosen, num_frames)
 
     def stream(self, video: VideoLike, masks: MasksLike, *, propagator: PropagatorLike = None,
                max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,

@@ -1,5 +1,5 @@
 """Build the trackers every entry point uses from one place: `vidcolor.api.Model.segment_tracker` /
-`keypoint_tracker` (so `track`, `track-points`, `eval`, the app and the API), the training callbacks
+`keypoint_tracker` / `tracker` (so `track`, `track-points`, `eval`, the app and the API), the training callbacks
 (`vidcolor.lit.callbacks`) and the failure analysis (`vidcolor.evaluation.failures`).
 
 A *method* names where the embeddings come from, or a baseline that needs none:
@@ -47,6 +47,14 @@ def segment_tracker(method: str, propagator=None, embedder=None, flow: dict | No
 
         return FlowSegmentTracker(**(flow or {}))
     raise InputError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
+
+
+def step_tracker(embedder, propagator, num_frames: int | None = None):
+    """The frame-by-frame tracker (`vidcolor.tasks.segments.StepTracker`, the pointer only): ``step(frame uint8 H W
+    3, mask=None) -> uint8 H W``; void given on a mask is background (as the API takes masks)."""
+    from vidcolor.tasks.segments import StepTracker
+
+    return StepTracker(embedder, propagator, num_frames, void_as_background=True)
 
 
 def keypoint_tracker(method: str, propagator=None, embedder=None, keypoints: dict[str, Any] | None = None,
