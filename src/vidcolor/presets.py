@@ -55,7 +55,6 @@ STORED_KEY = "preset"  # checkpoint["vidcolor"]["preset"] / an export's embedder
 FIX = "re-ship it with scripts/ship_model.py --preset NAME"
 
 
-
 def plain(node) -> dict[str, Any]:
     """A config node as a plain dict, interpolations resolved."""
     return cast("dict[str, Any]", OmegaConf.to_container(node, resolve=True))
@@ -113,8 +112,8 @@ def make_preset(name: str, values: dict, overrides=(), adapt: dict | None = None
     """The stored form of a preset: `name`, the propagator config `values` without ``_target_``, the `overrides`
     applied to the named preset, and the test-time adaptation `adapt` (Adaptation fields) when the model adapts to
     each video by default (checked by `check_preset`)."""
-    plain = {str(k): v for k, v in values.items() if k != "_target_"}
-    return check_preset({"name": str(name), "propagator": plain, "overrides": [str(o) for o in overrides],
+    fields = {str(k): v for k, v in values.items() if k != "_target_"}
+    return check_preset({"name": str(name), "propagator": fields, "overrides": [str(o) for o in overrides],
                          **({"adapt": dict(adapt)} if adapt else {})}, f"preset {name}")
 
 
