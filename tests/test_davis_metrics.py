@@ -228,3 +228,39 @@ def test_score_davis_reads_gray_id_results(tmp_path):
         Image.fromarray(m.astype(np.uint8), mode="L").save(tmp_path / "gray" / "seq" / f"{name}.png")
     a, b = score_results(root, tmp_path / "palette"), score_results(root, tmp_path / "gray")
     assert a["J&F-Mean"] == b["J&F-Mean"] and 0.3 < a["J&F-Mean"] < 1
+
+
+def test_score_davis_reads_what_track_writes(tmp_path, capsys):
+    """`vidcolor track video=<DAVIS root>` writes `<out>/<seq>/masks/<frame>.png` (beside overlay.mp4, strip.png);
+    score-davis scores it as it scores the DAVIS layout `<results>/<seq>/<frame>.png`, told per sequence; a
+    sequence folder with neither is one line."""
+    import shutil
+
+    from test_davis_io import make_root
+
+    from vidcolor.cli.score_davis import main
+    from vidcolor.tasks.videos import find_jobs, track_folder
+
+    make_root(tmp_path / "root", seq="a", num_frames=5)
+    make_root(tmp_path / "root", seq="b", num_frames=4)
+    (tmp_path / "root/ImageSets/2017/val.txt").write_text("a\nb\n")
+    root = DavisRoot(tmp_path / "root")
+    tracker = IdentitySegmentTracker()
+    report = track_folder(tracker, find_jobs(root.root), tmp_path / "tracked")
+    assert sorted(report.done) == ["a", "b"] and (tmp_path / "tracked/a/masks/00001.png").is_file()
+    run_tracker(tracker, root, None, tmp_path / "flat")
+    assert (tmp_path / "flat/a/00001.png").is_file()
+    flat, tracked = score_results(root, tmp_path / "flat"), score_results(root, tmp_path / "tracked")
+    assert 0 < flat["J&F-Mean"] < 1 and tracked["J&F-Mean"] == flat["J&F-Mean"]
+    assert tracked["per_frame"] == flat["per_frame"] and tracked["sequences"] == ["a", "b"]
+    shutil.copytree(tmp_path / "flat/a", tmp_path / "mixed/a")                   # one sequence in each layout
+    shutil.copytree(tmp_path / "tracked/b", tmp_path / "mixed/b")
+    assert score_results(root, tmp_path / "mixed")["per_frame"] == flat["per_frame"]
+    assert main([f"root={root.root}", f"results={tmp_path / 'tracked'}"])["J&F-Mean"] == flat["J&F-Mean"]
+    assert "a_1" in capsys.readouterr().out
+    shutil.rmtree(tmp_path / "tracked/b/masks")
+    with pytest.raises(SystemExit) as exit_info:
+        main([f"root={root.root}", f"results={tmp_path / 'tracked'}"])
+    err = capsys.readouterr().err.strip()
+    assert exit_info.value.code == 2 and len(err.splitlines()) == 1
+    assert f"{tmp_path / 'tracked' / 'b'}: neither 00001.png nor masks/" in err and "<seq>/masks/<frame>.png" in err

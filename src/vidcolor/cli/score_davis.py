@@ -1,6 +1,8 @@
 """`vidcolor score-davis root=DAVIS results=FOLDER [sequences=a,b] [out=metrics.json]`: official J&F of a folder.
 
-Plain key=value arguments (no Hydra needed for four options); prints the table, optionally writes JSON.
+Plain key=value arguments (no Hydra needed for four options); prints the table, optionally writes JSON. The results
+folder may be a DAVIS results folder (`<seq>/<frame>.png`, as `vidcolor eval` writes) or the `out=` of `vidcolor
+track video=<DAVIS root>` (`<seq>/masks/<frame>.png`), told per sequence.
 """
 
 # Function-local imports: the scorer and the JSON writer load only when it runs, so `--help` and a bad argument

@@ -107,7 +107,9 @@ def as_davis_root(root) -> DavisRoot:
 
 def score_results(root, results_dir, sequences: Sequence[str] | None = None, progress: bool = False,
                   annotated: dict[str, Sequence[int]] | None = None) -> dict:
-    """Score `<results_dir>/<seq>/<frame>.png` against the root's ground truth, official semi-supervised protocol.
+    """Score `<results_dir>/<seq>/<frame>.png` (or, per sequence, `<results_dir>/<seq>/masks/<frame>.png`: what
+    `vidcolor track video=<DAVIS root>` writes; `io.davis.sequence_results_dir`) against the root's ground truth,
+    official semi-supervised protocol.
 
     Returns the golden JSON's keys ("J&F-Mean", "J-Mean", "J-Recall", "J-Decay", "F-*", "per_object",
     "seconds") plus "sequences" (scored names) and "per_frame": {"<seq>_<k>": {"J": [...], "F": [...]}} over frames

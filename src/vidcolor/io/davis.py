@@ -1,7 +1,8 @@
 """DAVIS roots: read frames and first/all masks, write and read results as palette PNGs.
 
 Layout (DAVIS-2017): `<root>/JPEGImages/<resolution>/<seq>/<frame>.jpg`, `<root>/Annotations/<resolution>/<seq>/
-<frame>.png`, `<root>/ImageSets/2017/<split>.txt`; results: `<results>/<seq>/<frame>.png`.
+<frame>.png`, `<root>/ImageSets/2017/<split>.txt`; results: `<results>/<seq>/<frame>.png` (DAVIS, `vidcolor eval`)
+or `<results>/<seq>/masks/<frame>.png` (what `vidcolor track video=<DAVIS root>` writes), told per sequence.
 Masks are `uint8 H W` object ids (0 = background), from the palette index; DAVIS-2016 gray masks (0/255) read as
 object 1. Id 255 in a palette mask is DAVIS "void" and is read as background, as the official scorer does.
 """
@@ -149,12 +150,31 @@ def write_result(results_dir: str | os.PathLike, seq: str, frame_name: str, mask
     write_label_png(Path(results_dir) / seq / f"{frame_name}.png", mask)
 
 
-def read_results(results_dir: str | os.PathLike, seq: str, frame_names: list[str],
-                 size_hw: tuple[int, int]) -> np.ndarray:
-    """Read predictions for `frame_names` as `uint8 T H W` ids; a missing frame or a wrong size is an InputError."""
+RESULT_LAYOUTS = "<results>/<seq>/<frame>.png (DAVIS) or <results>/<seq>/masks/<frame>.png (vidcolor track)"
+
+
+def sequence_results_dir(results_dir: str | os.PathLike, seq: str, first_name: str) -> Path:
+    """The folder holding one sequence's predictions, told per sequence by its first asked frame `first_name`:
+    ``<results>/<seq>/`` when ``<first_name>.png`` lies there (the DAVIS layout, `write_results`), else
+    ``<results>/<seq>/masks/`` (the layout of a `vidcolor track` run over a DAVIS root, beside its overlay.mp4 and
+    strip.png). A sequence folder with neither (or none at all) is one InputError naming both layouts."""
     folder = input_path(results_dir) / seq
     if not folder.is_dir():
-        raise InputError(f"{folder}: no results for sequence {seq!r}; expected <results>/<seq>/<frame>.png")
+        raise InputError(f"{folder}: no results for sequence {seq!r}; expected {RESULT_LAYOUTS}")
+    if (folder / f"{first_name}.png").is_file():
+        return folder
+    if (folder / "masks").is_dir():
+        return folder / "masks"
+    raise InputError(f"{folder}: neither {first_name}.png nor masks/ for sequence {seq!r}; expected {RESULT_LAYOUTS}")
+
+
+def read_results(results_dir: str | os.PathLike, seq: str, frame_names: list[str],
+                 size_hw: tuple[int, int]) -> np.ndarray:
+    """Read predictions for `frame_names` as `uint8 T H W` ids, from either layout (`sequence_results_dir`); a
+    missing frame or a wrong size is an InputError."""
+    if not frame_names:
+        raise InputError(f"{results_dir}/{seq}: no frames asked")
+    folder = sequence_results_dir(results_dir, seq, frame_names[0])
     masks = []
     for name in frame_names:
         path = folder / f"{name}.png"
