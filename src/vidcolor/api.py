@@ -15,25 +15,33 @@
     colors = model.colorize("gray.mp4", reference_frames=[0])  # np.uint8 T H W 3
     feats = model.embed(frames)                          # torch.float32 T D h w
 
-Conventions (as everywhere in vidcolor):
-- ``video``: a video file (mp4/avi/mkv/webm/mov), a folder of frame images, an array ``np.uint8 T H W 3`` RGB, or
-  an iterable of ``np.uint8 H W 3`` RGB frames (an iterator is read once, frame by frame).
-- masks: ``int H W`` object ids 1..K, 0 background; 255 in a mask (DAVIS void) counts as background. A mask is an
-  array or a PNG path (palette or gray ids, or a 0/255 binary PNG), read as `vidcolor track` reads it. Where a
-  call takes masks, it takes the first frame's mask or a mapping ``{frame index: mask}`` (annotations on any
-  frames): each given frame is output as given and stays a reference for the rest of the video (the first one as
-  the propagator's window or keep_first says, as the paper's first frame); a new object id may start on any of
-  them; frames before the first are background; the first must show an object, later ones may be empty.
-- points: ``(x, y)`` pixels of the first frame as read, 0-based, x to the right and y down; ``J 2`` array-like,
-  a mapping ``{name: (x, y)}`` or a .json / .csv path (`vidcolor.io.points`).
-- presets: ``propagator=None`` (the model's own: its stored preset, else `cpu_track`), a preset name of
-  ``conf/propagator/`` (``"paper"``, ``"crw"``, ``"local"``, ...), a mapping of `Propagator` fields changed on the
-  model's own (``{"temperature": 0.1}``: the command line's ``propagator.temperature=0.1``), or a `Propagator`.
-- adapt: ``adapt=None`` (the model's own: its stored one, the shipped model's first_mask at 200 steps; else
+Argument types (the names in the signatures that ``help(vidcolor.Model.track)`` shows; conventions as everywhere
+in vidcolor):
+- ``VideoLike``: the path (str or os.PathLike) of a video file (mp4/avi/mkv/webm/mov) or of a folder of frame
+  images (read in name order at ``folder_fps``), an array ``np.uint8 T H W 3`` RGB, or an iterable of
+  ``np.uint8 H W 3`` RGB frames of one size (an iterator is read once, frame by frame). `track_to` takes a path.
+- ``MaskLike``: one frame's mask, an ``int H W`` array of object ids 1..K (0 background; 255, DAVIS void, counts
+  as background) or the path of a PNG (palette or gray ids, or a 0/255 binary PNG), read as `vidcolor track`
+  reads it; the size of the video's frames.
+- ``MasksLike``: the first frame's ``MaskLike``, a mapping ``{frame index: MaskLike}`` (annotations on any
+  frames), or the path of a folder of PNGs named by frame index (`vidcolor track ... annotations=DIR`): each given
+  frame is output as given and stays a reference for the rest of the video (the first one as the propagator's
+  window or keep_first says, as the paper's first frame); a new object id may start on any of them; frames before
+  the first are background; the first must show an object, later ones may be empty.
+- ``PointsLike``: ``(x, y)`` pixels of the first frame as read, 0-based, x to the right and y down: a ``J 2``
+  array or a sequence of (x, y) pairs, a mapping ``{name: (x, y)}``, or the path of a .json / .csv file
+  (`vidcolor.io.points`).
+- ``PropagatorLike``: ``None`` (the model's own: its stored preset, else `cpu_track`), a preset name of
+  ``conf/propagator/`` (``"paper"``, ``"crw"``, ``"local"``, ...), a mapping of `vidcolor.propagate.Propagator`
+  fields changed on the model's own (``{"temperature": 0.1}``: the command line's ``propagator.temperature=0.1``),
+  or a `Propagator`.
+- ``AdaptLike``: ``None`` (the model's own: its stored one, the shipped model's first_mask at 200 steps; else
   none), a kind (``"colorize"``, ``"first_mask"``, ``"both"``, ``"none"``), a mapping of
   `vidcolor.adapt.Adaptation` fields changed on the model's (``{"kind": "colorize", "steps": 50}``), or an
-  Adaptation: a copy of the net is trained on each video before it
-  is tracked (`vidcolor.adapt`); the loaded net never changes.
+  Adaptation: a copy of the net is trained on each video before it is tracked (`vidcolor.adapt`); the loaded net
+  never changes.
+
+Conventions:
 - baselines: ``load("identity")`` (the given masks / points repeated) and ``load("flow", flow={"method": "dis"})``
   (OpenCV dense optical flow warping them; fields of conf/flow/default.yaml) are Models too: `track`, `stream`,
   `track_to` and `track_points` run them (no propagator, adaptation or confidence); `colorize`, `embed` and
@@ -116,6 +124,8 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
       model adapts to each video's first mask, about 80 s a video on a CPU), "none": off;
     flow: the flow baseline's fields changed (conf/flow/default.yaml: ``method`` farneback | dis, ...);
     device: "auto" (cuda when available), "cpu", "cuda", ...
+
+    Argument types (PropagatorLike, AdaptLike): ``help(vidcolor.api)``.
     """
     from omegaconf import OmegaConf
 
@@ -248,7 +258,8 @@ class Model:
 
     def resolve_propagator(self, propagator: PropagatorLike = None) -> Propagator | None:
         """The `Propagator` a call runs with: None -> the model's (None for a baseline); a name ->
-        conf/propagator/<name>.yaml; a mapping -> the model's with those fields changed; a Propagator -> itself."""
+        conf/propagator/<name>.yaml; a mapping -> the model's with those fields changed; a Propagator -> itself.
+        Argument types: ``help(vidcolor.api)``."""
         from vidcolor.propagate import Propagator
 
         if propagator is None:
@@ -272,7 +283,8 @@ class Model:
 
     def resolve_adaptation(self, adapt: AdaptLike = None) -> Adaptation:
         """The `vidcolor.adapt.Adaptation` a call runs with: None -> the model's; a kind -> the model's with that
-        kind; a mapping -> the model's with those fields changed; an Adaptation -> itself."""
+        kind; a mapping -> the model's with those fields changed; an Adaptation -> itself.
+        Argument types: ``help(vidcolor.api)``."""
         from vidcolor.adapt import as_adaptation
 
         return as_adaptation(adapt, self.adaptation)
@@ -284,7 +296,7 @@ class Model:
         """The SegmentTracker behind `track` / `stream` (`vidcolor.tasks.segments.PointerSegmentTracker`, or the
         baseline's; built by `vidcolor.tasks.trackers.segment_tracker`): ``tracker(frames uint8 T H W 3, first_mask
         int H W) -> uint8 T H W`` and ``tracker.stream(frames, first_mask)`` yielding ``(frame, mask)`` pairs;
-        adapt_progress: the adaptation's bar (None: as progress)."""
+        adapt_progress: the adaptation's bar (None: as progress). Argument types: ``help(vidcolor.api)``."""
         from vidcolor.tasks.trackers import segment_tracker
 
         return segment_tracker(self.method, self.resolve_propagator(propagator), self.embedder, self.flow,
@@ -295,7 +307,8 @@ class Model:
                          progress: bool = False, adapt: AdaptLike = None):
         """The KeypointTracker behind `track_points` (`vidcolor.tasks.keypoints.PointerKeypointTracker`, or the
         baseline's; built by `vidcolor.tasks.trackers.keypoint_tracker`): ``tracker(frames uint8 T H W 3,
-        keypoints0 J 2 (x, y), visible0 bool J) -> float T J 2``; keypoints: conf/keypoints/default.yaml's fields."""
+        keypoints0 J 2 (x, y), visible0 bool J) -> float T J 2``; keypoints: conf/keypoints/default.yaml's fields.
+        Argument types: ``help(vidcolor.api)``."""
         from vidcolor.tasks.trackers import keypoint_tracker
 
         return keypoint_tracker(self.method, self.resolve_propagator(propagator), self.embedder,
@@ -308,7 +321,8 @@ class Model:
         frame (output as given, kept as a reference; a new object id may start there); ``t.confidence`` per frame
         so far, ``t.suggest_frames(k)`` the frames to fix next. It holds only the propagator's context: memory
         does not grow with the number of frames. num_frames (if known) lets the last frame let go of it. Every
-        call below is a loop over `step`. No test-time adaptation (it reads the video first: use `stream`)."""
+        call below is a loop over `step`. No test-time adaptation (it reads the video first: use `stream`).
+        Argument types: ``help(vidcolor.api)``."""
         from vidcolor.tasks.segments import StepTracker
 
         self._needs_embedder("tracker()")
@@ -325,7 +339,8 @@ class Model:
         grow with the video's length. max_frames: only the first N. adapt: a copy of the net trained on this
         video first (module docstring; from the mask of frame 0); an iterator video then holds the frames the
         adaptation reads ahead (``adapt.max_frames``), a file is read twice instead. confidence (optional): a list
-        that gets each frame's confidence when the video ends (`vidcolor.tasks.segments.label_confidence`)."""
+        that gets each frame's confidence when the video ends (`vidcolor.tasks.segments.label_confidence`).
+        Argument types: ``help(vidcolor.api)``."""
         _check_options(max_frames=max_frames, folder_fps=folder_fps)
         frames, annotations, num_frames, reread = _open_frames(video, masks, max_frames, folder_fps)
         tracker = self.segment_tracker(propagator, progress, adapt)
@@ -339,7 +354,8 @@ class Model:
         """Track the objects of `masks` (the first frame's, or ``{frame index: mask}``) through `video`:
         ``np.uint8 T H W`` object ids (0 = background), the masks `vidcolor track` writes (masks/<t>.png). The
         masks are held; frames are not (see `stream`). return_confidence: ``(masks, float32 T)`` with each frame's
-        confidence (1 on given frames; `vidcolor.suggest_frames` turns it into the frames to fix next)."""
+        confidence (1 on given frames; `vidcolor.suggest_frames` turns it into the frames to fix next).
+        Argument types: ``help(vidcolor.api)``."""
         confidence: list[float] = []
         masks_out = list(self.stream(video, masks, propagator=propagator, max_frames=max_frames,
                                      folder_fps=folder_fps, progress=progress, adapt=adapt, confidence=confidence))
@@ -354,7 +370,8 @@ class Model:
         ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4``,
         ``strip.png``, ``confidence.csv`` and ``confidence.png``. masks: the first frame's, ``{frame index:
         mask}`` or a folder of PNGs named by frame index (`vidcolor track ... annotations=DIR`). Returns `out`.
-        An ``out/masks/`` holding files an earlier run did not write is refused (InputError) unless `overwrite`."""
+        An ``out/masks/`` holding files an earlier run did not write is refused (InputError) unless `overwrite`.
+        Argument types: ``help(vidcolor.api)``."""
         from vidcolor.io.atomic import check_apart, writable_dir
         from vidcolor.tasks import videos
 
@@ -381,7 +398,8 @@ class Model:
         occlusion is otherwise not detected. keypoints: how points become labels (conf/keypoints/default.yaml:
         encode binary | gaussian, sigma, decode argmax | soft_topk). annotations: points given on later frames,
         ``{frame index: points}`` (a file, a mapping by name or ``J 2`` in frame 0's order; a named point left out
-        is not visible from that frame until it is given again), output as given and kept as references."""
+        is not visible from that frame until it is given again), output as given and kept as references.
+        Argument types: ``help(vidcolor.api)``."""
         from vidcolor.io.points import check_inside
 
         _check_options(max_frames=max_frames, folder_fps=folder_fps)
@@ -412,7 +430,8 @@ class Model:
 
         reference_frames: frame indices whose own colors are given (the paper: [0]), or {index: ``uint8 H W 3``
         RGB image}; decode: "expected" (sum_k p_k centroid_k) or "argmax". A model without color bins (random
-        weights, exports, modules) gets `num_colors` k-means bins fitted on the references (seeded by `seed`)."""
+        weights, exports, modules) gets `num_colors` k-means bins fitted on the references (seeded by `seed`).
+        Argument types: ``help(vidcolor.api)``."""
         from vidcolor.data.bins import fit_colors_from_frames
         from vidcolor.tasks.colors import Colorizer, reference_indices
 
@@ -445,7 +464,7 @@ class Model:
               folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False) -> torch.Tensor:
         """Embeddings of every frame as read (no resize): ``torch.float32 T D h w`` on the CPU, h w = ceil(H / s),
         ceil(W / s) for the net's stride s (8); a clip-wise net embeds consecutive clips of `clip_len` frames, as
-        `vidcolor embed-pca` does."""
+        `vidcolor embed-pca` does. Argument types: ``help(vidcolor.api)``."""
         from vidcolor.inference import embed_video, embedder_input
 
         _check_options(max_frames=max_frames, folder_fps=folder_fps, clip_len=clip_len)
