@@ -45,9 +45,11 @@ where = Path(vidcolor.__file__).resolve()
 assert repo not in where.parents, f"vidcolor imported from the checkout: {where}"
 assert Path(resources.conf_dir()).is_relative_to(where.parent), resources.conf_dir()
 assert Path(resources.shipped_model(required=True)).is_relative_to(where.parent), resources.shipped_model()
+assert Path(resources.sample_dir()).is_relative_to(where.parent), resources.sample_dir()   # the quick start's
 print(f"   vidcolor {vidcolor.__version__} from {where.parent}")
 print(f"   configs {resources.conf_dir()}")
 print(f"   model   {resources.shipped_model()}")
+print(f"   sample  {resources.sample_dir()}")
 PY
 
 echo "== the README's quick start"

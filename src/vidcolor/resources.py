@@ -11,10 +11,14 @@ and composes them).
 - `repo_root()`: the checkout the package runs from, else the current directory (``paths.root_dir``: where the
   configs look for ``../shared/data`` and the bundled sample);
 - `shipped_model()`: the shipped checkpoint (``paths.default_model``); `shipped_model(required=True)` raises one
-  `CheckpointError` listing every place it looked.
+  `CheckpointError` listing every place it looked;
+- `sample_dir()`: the bundled real sample (``davis/``: 24 frames of 2 DAVIS val sequences with their masks, CC BY-NC
+  4.0, its LICENSE.md beside it), package data in a wheel (``vidcolor/sample/``, copied in by `setup.py`), the
+  checkout's ``assets/sample/`` otherwise: an absolute path, so the README's quick start runs from any folder.
 """
 
-# Function-local imports: vidcolor.errors only when the shipped model is missing (standard library otherwise).
+# Function-local imports: vidcolor.errors only when the shipped model or the sample is missing (standard library
+# otherwise).
 
 from __future__ import annotations
 
@@ -84,3 +88,25 @@ def shipped_model(required: bool = False) -> str:
         raise CheckpointError(f"the shipped model is not installed: looked in {', '.join(map(str, places))}; "
                               f"reinstall vidcolor, set {MODEL_ENV}=PATH or pass a checkpoint")
     return str(places[-1])
+
+
+SAMPLE_NAME = "sample"
+
+
+def sample_locations() -> list[Path]:
+    """Where the bundled sample is looked for, in order: the package data (``vidcolor/sample/``), the checkout's
+    ``assets/sample/``."""
+    return [PACKAGE_DIR / SAMPLE_NAME, CHECKOUT_ROOT / "assets" / SAMPLE_NAME]
+
+
+def sample_dir() -> str:
+    """The bundled sample's folder (absolute): the first of `sample_locations` holding ``davis/``; none does: one
+    `InputError` naming both places."""
+    places = sample_locations()
+    for place in places:
+        if (place / "davis").is_dir():
+            return str(place)
+    from vidcolor.errors import InputError
+
+    raise InputError(f"the bundled sample is not installed: looked in {', '.join(map(str, places))}; reinstall "
+                     "vidcolor or give your own video's path")
