@@ -184,7 +184,7 @@ class KineticsClips(L.LightningDataModule):
 
     def train_dataloader(self) -> ResumableLoader:
         """Random clips in a resumable order: a checkpoint written at any step resumes with the clips that the
-        uninterrupted run would have seen (`clips.ResumableLoader`; under DDP each rank its own share)."""
+        uninterrupted run would have seen (`loader.ResumableLoader`; under DDP each rank its own share)."""
         self.setup("fit")
         # drop a ragged last batch (BatchNorm on a batch of one fails), unless an epoch is smaller than a batch
         drop_last = self.hparams.clips_per_epoch >= self.hparams.batch_size

@@ -2,7 +2,7 @@
 # (or an object with the embedder interface: backbone + head, or embed_frames). Embedded frame by frame (2D).
 #   vidcolor eval embedder=module embedder.net._target_=transformers.ResNetModel.from_pretrained \
 #     +embedder.net.pretrained_model_name_or_path=/models/resnet-18 \
-#     'embedder.layers=[embedder,encoder.stages.0,encoder.stages.1]'          (README: "Your own backbone")
+#     'embedder.layers=[embedder,encoder.stages.0,encoder.stages.1]'          (docs/USAGE.md: "Embedders")
 defaults:
   - /aliases/embedder
 kind: module

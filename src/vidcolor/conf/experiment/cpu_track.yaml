@@ -1,5 +1,5 @@
 # @package _global_
-# The CPU-scale recipe that makes tracking emerge here (issue 12's study; README "Making tracking emerge"): the
+# The CPU-scale recipe that makes tracking emerge here (issue 12's study; docs/STUDY.md "Making tracking emerge"): the
 # cpu_emerge run (narrow net, batch 8, 256x256, kinetics-mini, ~2.5 s an iteration on 2 cores) plus the changes
 # below, each a recipe option that is off in experiment=paper. Retrain the shipped model from scratch with
 #   vidcolor train experiment=cpu_track hydra.run.dir=outputs/cpu_track
