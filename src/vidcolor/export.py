@@ -63,7 +63,7 @@ def export_embedder(net, out_dir: str | os.PathLike, source: str = "", example_h
                      "trained, so the export tracks without it", preset["adapt"].get("kind"))
         manifest["preset"] = {k: v for k, v in preset.items() if k != "adapt"}
     with atomic_dir(out_dir) as tmp, torch.no_grad(), warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # jit.trace and the TorchScript-based ONNX exporter warn of deprecation
+        warnings.simplefilter("ignore", DeprecationWarning)  # torch.jit.trace / save and the TorchScript ONNX exporter
         files = {part: tmp / f"{part}.{SUFFIX[kind]}" for part in ("backbone", "head")}
         if kind == "torch.export":
             _save_torch_export(net, x, clip, files)
