@@ -1,7 +1,8 @@
 # vidcolor: every target sets up what it needs (a venv in .venv) and then runs.
 #   make demo   train briefly on the bundled (or ../shared) video, then track, score and draw pictures
 #   make test   install and run the default test suite (what CI runs, after make lint)
-#   make lint   ruff over the tree (import order and line length included) and mypy on the public API
+#   make lint   ruff over the tree (lint, import order, line length, and its formatter's check) and mypy on the
+#               public API; make format applies the formatter
 SHELL := /bin/bash
 VENV ?= .venv
 PY := $(VENV)/bin/python
@@ -18,7 +19,7 @@ TYPED := src/vidcolor/__init__.py src/vidcolor/api.py src/vidcolor/resources.py 
 	src/vidcolor/errors.py src/vidcolor/outputs.py src/vidcolor/presets.py src/vidcolor/tasks/segments.py \
 	src/vidcolor/tasks/annotations.py src/vidcolor/evaluation/run.py src/vidcolor/app/engine.py
 
-.PHONY: install browser lint test test-all train eval demo bench results clean
+.PHONY: install browser lint format test test-all train eval demo bench results clean
 
 install: $(VENV)/.installed
 
@@ -34,6 +35,10 @@ $(VENV)/.installed: pyproject.toml
 
 lint: install
 	$(VENV)/bin/ruff check src tests scripts setup.py
+	$(VENV)/bin/ruff format --check src tests scripts setup.py
+
+format: install
+	$(VENV)/bin/ruff format src tests scripts setup.py
 	MYPYPATH=src $(VENV)/bin/mypy $(TYPED)
 
 # Debian's chromium + chromium-driver for the app's browser tests (as root with apt-get; else they are skipped)

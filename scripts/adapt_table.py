@@ -18,24 +18,39 @@ def rows(folder: Path, prefix: str = "") -> list[dict]:
         davis = data["tasks"].get("davis", {})
         adapt = data.get("adapt") or {"kind": "none"}
         active = adapt.get("kind", "none") != "none" and adapt.get("steps", 0) > 0
-        out.append({"name": summary.parent.name, "kind": adapt["kind"] if active else "none",
-                    "steps": adapt.get("steps", 0) if active else 0, "lr": adapt.get("lr"),
-                    "params": adapt.get("params"), "seed": adapt.get("seed"),
-                    "jf": 100 * davis.get("J&F-Mean", float("nan")), "j": 100 * davis.get("J-Mean", float("nan")),
-                    "f": 100 * davis.get("F-Mean", float("nan")),
-                    "adapt_sec": davis.get("adapt_seconds_per_video", 0.0),
-                    "sec": davis.get("seconds_per_video", float("nan"))})
+        out.append(
+            {
+                "name": summary.parent.name,
+                "kind": adapt["kind"] if active else "none",
+                "steps": adapt.get("steps", 0) if active else 0,
+                "lr": adapt.get("lr"),
+                "params": adapt.get("params"),
+                "seed": adapt.get("seed"),
+                "jf": 100 * davis.get("J&F-Mean", float("nan")),
+                "j": 100 * davis.get("J-Mean", float("nan")),
+                "f": 100 * davis.get("F-Mean", float("nan")),
+                "adapt_sec": davis.get("adapt_seconds_per_video", 0.0),
+                "sec": davis.get("seconds_per_video", float("nan")),
+            }
+        )
     return out
 
 
 def table(found: list[dict]) -> str:
-    lines = ["| run | adaptation | J&F | J | F | adapt s / video | adapt + track s / video |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| run | adaptation | J&F | J | F | adapt s / video | adapt + track s / video |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in found:
-        what = "none" if r["kind"] == "none" else \
-            f"{r['kind']}, {r['steps']} steps, lr {r['lr']:g}, {r['params']}, seed {r['seed']}"
-        lines.append(f"| {r['name']} | {what} | {r['jf']:.1f} | {r['j']:.1f} | {r['f']:.1f} | {r['adapt_sec']:.1f} "
-                     f"| {r['sec']:.1f} |")
+        what = (
+            "none"
+            if r["kind"] == "none"
+            else f"{r['kind']}, {r['steps']} steps, lr {r['lr']:g}, {r['params']}, seed {r['seed']}"
+        )
+        lines.append(
+            f"| {r['name']} | {what} | {r['jf']:.1f} | {r['j']:.1f} | {r['f']:.1f} | {r['adapt_sec']:.1f} "
+            f"| {r['sec']:.1f} |"
+        )
     return "\n".join(lines)
 
 
@@ -48,11 +63,18 @@ def plot(found: list[dict], path: Path, title: str) -> None:
     fig, ax = plt.subplots(figsize=(6, 3.6))
     base = [r for r in found if r["kind"] == "none"]
     for kind, style in (("first_mask", "o-"), ("colorize", "s-"), ("both", "^-")):
-        pts = sorted((r["steps"], r["jf"]) for r in found if r["kind"] == kind and r["lr"] == 1e-4
-                     and r["params"] == "all" and r["seed"] == 0)
+        pts = sorted(
+            (r["steps"], r["jf"])
+            for r in found
+            if r["kind"] == kind and r["lr"] == 1e-4 and r["params"] == "all" and r["seed"] == 0
+        )
         if pts:
-            ax.plot([0] + [p[0] for p in pts], [base[0]["jf"] if base else float("nan")] + [p[1] for p in pts],
-                    style, label=kind)
+            ax.plot(
+                [0] + [p[0] for p in pts],
+                [base[0]["jf"] if base else float("nan")] + [p[1] for p in pts],
+                style,
+                label=kind,
+            )
     if base:
         ax.axhline(base[0]["jf"], color="gray", lw=0.8, ls="--", label="no adaptation")
     ax.set_xlabel("adaptation steps per video (lr 1e-4, all layers)")

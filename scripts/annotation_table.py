@@ -29,9 +29,12 @@ def main() -> None:
         scores = json.loads((Path(run) / "davis" / "metrics.json").read_text())
         methods[name] = [r for r in scores["rounds"] if r["annotations"] in args.ks]
     head = " | ".join(f"K={k}" for k in args.ks) + " | " + " | ".join(f"K={k} w/o" for k in args.ks)
-    lines = ["J&F-Mean with the annotated frames counted (as XMem++), then without them (w/o)", "",
-             f"| method | {head} |",
-             "|---|" + "---|" * (2 * len(args.ks))]
+    lines = [
+        "J&F-Mean with the annotated frames counted (as XMem++), then without them (w/o)",
+        "",
+        f"| method | {head} |",
+        "|---|" + "---|" * (2 * len(args.ks)),
+    ]
     for name, rows in methods.items():
         by_k = {r["annotations"]: r for r in rows}
         with_ = [f"{100 * by_k[k]['J&F-Mean']:.1f}" if k in by_k else "-" for k in args.ks]

@@ -55,13 +55,15 @@ def measure_root(root: str, split: str, clips: int, size: int, seed: int) -> tup
     for name, load in (("seek (project)", read_frames_at), ("whole video", nearest_from_whole)):
         load(*plan[0])  # warm up (library loading)
         frames_by_method[name] = []
+
         def decode(name=name, load=load):
             frames_by_method[name].extend(load(p, t) for p, t in plan)
 
         results[f"decode: {name}"] = timed(decode, clips)
     identical = all(np.array_equal(a, b) for a, b in zip(*frames_by_method.values()))
     results["item: Lab in the worker"] = timed(
-        lambda: [clip_tensors(read_frames_at(p, t), size, 8) for p, t in plan], clips)
+        lambda: [clip_tensors(read_frames_at(p, t), size, 8) for p, t in plan], clips
+    )
     results["item: color_on_device"] = timed(lambda: [clip_rgb(read_frames_at(p, t), size) for p, t in plan], clips)
     return results, identical, len(index.videos)
 
@@ -71,9 +73,16 @@ def loader_clips_per_s(root: str, workers: int, batches: int, size: int, batch_s
     batch (worker start-up) and over `batches` batches."""
     from vidcolor.data.datamodule import KineticsClips
 
-    dm = KineticsClips(root, val_fraction=0, size=size, batch_size=batch_size, num_workers=workers,
-                       clips_per_epoch=batch_size * (batches + 1), color_on_device=True,
-                       persistent_workers=False)
+    dm = KineticsClips(
+        root,
+        val_fraction=0,
+        size=size,
+        batch_size=batch_size,
+        num_workers=workers,
+        clips_per_epoch=batch_size * (batches + 1),
+        color_on_device=True,
+        persistent_workers=False,
+    )
     loader = iter(dm.train_dataloader())
     next(loader)
     t0 = time.perf_counter()
@@ -105,10 +114,13 @@ def main() -> None:
     if not args.no_recipes:
         index = build_index(Path(args.roots[0]) / args.split, clip_span_sec(4, 6.0))
         track = dict(augment=True, target_shift=0.25, target_scale=0.15, photo_prob=0.5)  # experiment/cpu_track
-        recipes = {"ClipDataset (paper)": {}, "  cpu_track recipe": track,
-                   "  + flow teacher dis": {**track, "flow_teacher": "dis"},
-                   "  + flow teacher farneback": {**track, "flow_teacher": "farneback"},
-                   "  + layered 0.5 (photo 0)": {**track, "photo_prob": 0.0, "layered_prob": 0.5}}
+        recipes = {
+            "ClipDataset (paper)": {},
+            "  cpu_track recipe": track,
+            "  + flow teacher dis": {**track, "flow_teacher": "dis"},
+            "  + flow teacher farneback": {**track, "flow_teacher": "farneback"},
+            "  + layered 0.5 (photo 0)": {**track, "photo_prob": 0.0, "layered_prob": 0.5},
+        }
         for name, recipe in recipes.items():
             ds = ClipDataset(index.videos, args.clips, size=args.size, seed=args.seed, **recipe)
             ds[0]  # warm up
@@ -117,23 +129,37 @@ def main() -> None:
     if args.workers:
         loader = {root: loader_clips_per_s(root, args.workers, args.loader_batches, args.size) for root in args.roots}
 
-    print(f"{args.clips} clips of 4 frames at 6 fps, {args.size}x{args.size}, one thread; clips/s per wall second "
-          "(per CPU second)")
+    print(
+        f"{args.clips} clips of 4 frames at 6 fps, {args.size}x{args.size}, one thread; clips/s per wall second "
+        "(per CPU second)"
+    )
     names = list(next(iter(per_root.values()))["results"])
     width = max(24, *(len(Path(r).name) + 4 for r in args.roots))
     print(f"{'':<32}" + "".join(f"{Path(r).name:>{width}}" for r in args.roots))
     for name in names:
         cells = [per_root[r]["results"][name] for r in args.roots]
         print(f"{name:<32}" + "".join(f"{c['wall']:>{width - 10}.1f} ({c['cpu']:>6.1f})" for c in cells))
-    print(f"{'videos; frames identical':<32}" + "".join(
-        f"{str(per_root[r]['num_videos']) + '; ' + str(per_root[r]['frames_identical']):>{width}}" for r in args.roots))
+    print(
+        f"{'videos; frames identical':<32}"
+        + "".join(
+            f"{str(per_root[r]['num_videos']) + '; ' + str(per_root[r]['frames_identical']):>{width}}"
+            for r in args.roots
+        )
+    )
     for name, r in recipes_out.items():
         print(f"{name:<32}{r['wall']:>{width - 10}.1f} ({r['cpu']:>6.1f})   [{Path(args.roots[0]).name}]")
     for root, clips_s in loader.items():
         print(f"loader, {args.workers} workers, batch 32: {clips_s:.1f} clips/s [{Path(root).name}]")
-    out = {"clips": args.clips, "size": args.size, "roots": per_root, "recipes": recipes_out,
-           "loader_workers": args.workers, "loader_clips_per_s": loader,
-           "machine": platform.processor() or platform.machine(), "threads": 1}
+    out = {
+        "clips": args.clips,
+        "size": args.size,
+        "roots": per_root,
+        "recipes": recipes_out,
+        "loader_workers": args.workers,
+        "loader_clips_per_s": loader,
+        "machine": platform.processor() or platform.machine(),
+        "threads": 1,
+    }
     with atomic_path(args.out) as tmp:
         tmp.write_text(json.dumps(out, indent=2))
     print(f"wrote {args.out}")

@@ -47,8 +47,9 @@ def load(root, results_dir: Path, sequences):
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("root", nargs="?", default=str(Path(__file__).resolve().parents[1].parent / "shared" / "data"
-                                                    / "davis-mini"))
+    ap.add_argument(
+        "root", nargs="?", default=str(Path(__file__).resolve().parents[1].parent / "shared" / "data" / "davis-mini")
+    )
     ap.add_argument("--results", default="results/osvos", help="results folder, relative to root (or absolute)")
     ap.add_argument("--out", default="bench_results/metrics.json")
     args = ap.parse_args()
@@ -65,7 +66,7 @@ def main() -> int:
     t0 = time.perf_counter()
     data = load(root, results_dir, sequences)
     load_sec = time.perf_counter() - t0
-    num_frames = sum(len(gt) - 2 for gt, _ in data.values())                      # the frames the protocol scores
+    num_frames = sum(len(gt) - 2 for gt, _ in data.values())  # the frames the protocol scores
     num_object_frames = sum((len(gt) - 2) * int(np.where(gt[0] == 255, 0, gt[0]).max()) for gt, _ in data.values())
     void_pixels = int(sum((gt == 255).sum() for gt, _ in data.values()))
 
@@ -76,7 +77,7 @@ def main() -> int:
     ref = {seq: reference_jf(gt, pred) for seq, (gt, pred) in data.items()}
     ref_sec = time.perf_counter() - t0
     t0 = time.perf_counter()
-    scores = score_results(root, results_dir, sequences)                          # end to end, PNGs read inside
+    scores = score_results(root, results_dir, sequences)  # end to end, PNGs read inside
     score_sec = time.perf_counter() - t0
 
     max_diff = {"J": 0.0, "F": 0.0}
@@ -92,27 +93,46 @@ def main() -> int:
     agree = max(max_diff.values()) <= TOL and mean_diff <= TOL
 
     result = {
-        "command": " ".join(sys.argv), "root": str(Path(args.root).resolve()), "results": str(results_dir),
-        "sequences": sequences, "frames": num_frames, "object_frames": num_object_frames,
-        "void_pixels": void_pixels, "frame_hw": list(next(iter(data.values()))[0].shape[1:]),
+        "command": " ".join(sys.argv),
+        "root": str(Path(args.root).resolve()),
+        "results": str(results_dir),
+        "sequences": sequences,
+        "frames": num_frames,
+        "object_frames": num_object_frames,
+        "void_pixels": void_pixels,
+        "frame_hw": list(next(iter(data.values()))[0].shape[1:]),
         "load_sec": load_sec,
         "fast_sequence_jf": {"sec": fast_sec, "frames_per_sec": num_frames / fast_sec},
         "reference_per_frame": {"sec": ref_sec, "frames_per_sec": num_frames / ref_sec},
         "score_results_end_to_end": {"sec": score_sec, "frames_per_sec": num_frames / score_sec},
         "speedup": ref_sec / fast_sec,
-        "max_abs_diff": {**max_diff, "J&F-Mean": mean_diff}, "tolerance": TOL, "agree": bool(agree),
-        "J&F-Mean": scores["J&F-Mean"], "J-Mean": scores["J-Mean"], "F-Mean": scores["F-Mean"],
-        "python": platform.python_version(), "cv2": cv2.__version__, "cv2_threads": cv2.getNumThreads(),
+        "max_abs_diff": {**max_diff, "J&F-Mean": mean_diff},
+        "tolerance": TOL,
+        "agree": bool(agree),
+        "J&F-Mean": scores["J&F-Mean"],
+        "J-Mean": scores["J-Mean"],
+        "F-Mean": scores["F-Mean"],
+        "python": platform.python_version(),
+        "cv2": cv2.__version__,
+        "cv2_threads": cv2.getNumThreads(),
     }
-    print(f"{len(sequences)} sequences, {num_frames} scored frames ({num_object_frames} object-frames) at "
-          f"{result['frame_hw'][1]}x{result['frame_hw'][0]}, {void_pixels} void pixels")
+    print(
+        f"{len(sequences)} sequences, {num_frames} scored frames ({num_object_frames} object-frames) at "
+        f"{result['frame_hw'][1]}x{result['frame_hw'][0]}, {void_pixels} void pixels"
+    )
     print(f"fast (sequence_jf):              {fast_sec:7.3f} s  {num_frames / fast_sec:8.1f} frames/s")
-    print(f"reference (official, per frame): {ref_sec:7.3f} s  {num_frames / ref_sec:8.1f} frames/s "
-          f"(fast is {ref_sec / fast_sec:.1f}x)")
-    print(f"score_results end to end:        {score_sec:7.3f} s  {num_frames / score_sec:8.1f} frames/s "
-          f"(PNG loading alone {load_sec:.3f} s)")
-    print(f"max |fast - reference|: J {max_diff['J']:.2e}, F {max_diff['F']:.2e}, J&F-Mean {mean_diff:.2e} "
-          f"-> {'agree' if agree else 'DISAGREE'} to {TOL:g}; J&F-Mean {scores['J&F-Mean']:.4f}")
+    print(
+        f"reference (official, per frame): {ref_sec:7.3f} s  {num_frames / ref_sec:8.1f} frames/s "
+        f"(fast is {ref_sec / fast_sec:.1f}x)"
+    )
+    print(
+        f"score_results end to end:        {score_sec:7.3f} s  {num_frames / score_sec:8.1f} frames/s "
+        f"(PNG loading alone {load_sec:.3f} s)"
+    )
+    print(
+        f"max |fast - reference|: J {max_diff['J']:.2e}, F {max_diff['F']:.2e}, J&F-Mean {mean_diff:.2e} "
+        f"-> {'agree' if agree else 'DISAGREE'} to {TOL:g}; J&F-Mean {scores['J&F-Mean']:.4f}"
+    )
     out = Path(args.out)
     with atomic_path(out) as tmp:
         tmp.write_text(json.dumps(result, indent=2) + "\n")

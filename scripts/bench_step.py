@@ -30,11 +30,11 @@ def worker(mode: str, video: Path, mask: Path, out: Path) -> None:
     from vidcolor.io.images import read_label_png
     from vidcolor.io.video import read_video
 
-    model = vidcolor.load(device="cpu", adapt="none")                            # tracking alone
-    frames, _ = read_video(video)                                                   # T H W 3, decoded first
+    model = vidcolor.load(device="cpu", adapt="none")  # tracking alone
+    frames, _ = read_video(video)  # T H W 3, decoded first
     first = read_label_png(mask)
     tracker = model.segment_tracker()
-    list(tracker.stream(frames[:4], first))                                         # warm-up
+    list(tracker.stream(frames[:4], first))  # warm-up
     t0, c0 = time.perf_counter(), time.process_time()
     if mode == "step":
         step = model.tracker(num_frames=len(frames))
@@ -43,9 +43,17 @@ def worker(mode: str, video: Path, mask: Path, out: Path) -> None:
         masks = [m for _, m in tracker.stream(frames, first, num_frames=len(frames))]
     seconds, cpu = time.perf_counter() - t0, time.process_time() - c0
     np.save(out.with_suffix(".npy"), np.stack(masks))
-    out.write_text(json.dumps({"mode": mode, "frames": len(frames), "seconds": seconds,
-                               "ms_per_frame": 1000 * seconds / len(frames),
-                               "cpu_ms_per_frame": 1000 * cpu / len(frames)}))
+    out.write_text(
+        json.dumps(
+            {
+                "mode": mode,
+                "frames": len(frames),
+                "seconds": seconds,
+                "ms_per_frame": 1000 * seconds / len(frames),
+                "cpu_ms_per_frame": 1000 * cpu / len(frames),
+            }
+        )
+    )
 
 
 def main() -> None:
@@ -64,22 +72,33 @@ def main() -> None:
         return
     import numpy as np
 
-    env = {**os.environ, "OMP_NUM_THREADS": str(args.threads), "MKL_NUM_THREADS": str(args.threads),
-           "VIDCOLOR_MODEL": str(ROOT / "assets" / "models" / "cpu_track" / "model.ckpt")}
+    env = {
+        **os.environ,
+        "OMP_NUM_THREADS": str(args.threads),
+        "MKL_NUM_THREADS": str(args.threads),
+        "VIDCOLOR_MODEL": str(ROOT / "assets" / "models" / "cpu_track" / "model.ckpt"),
+    }
     with tempfile.TemporaryDirectory() as tmp:
         old_src = Path(tmp) / "ref"
         old_src.mkdir()
-        archive = subprocess.run(["git", "-C", str(ROOT), "archive", args.ref, "src", "conf"], check=True,
-                                 capture_output=True).stdout
+        archive = subprocess.run(
+            ["git", "-C", str(ROOT), "archive", args.ref, "src", "conf"], check=True, capture_output=True
+        ).stdout
         subprocess.run(["tar", "-x", "-C", str(old_src)], input=archive, check=True)
         runs = []
         for r in range(args.repeats):
-            for label, mode, path in (("ref stream", "stream", old_src / "src"), ("new stream", "stream", ROOT / "src"),
-                                      ("new step", "step", ROOT / "src")):
+            for label, mode, path in (
+                ("ref stream", "stream", old_src / "src"),
+                ("new stream", "stream", ROOT / "src"),
+                ("new step", "step", ROOT / "src"),
+            ):
                 out = Path(tmp) / f"{label.replace(' ', '_')}_{r}.json"
                 run_env = {**env, "PYTHONPATH": str(path)}
-                subprocess.run([sys.executable, __file__, "--video", args.video, "--data", args.data,
-                                "--worker", mode, str(out)], check=True, env=run_env)
+                subprocess.run(
+                    [sys.executable, __file__, "--video", args.video, "--data", args.data, "--worker", mode, str(out)],
+                    check=True,
+                    env=run_env,
+                )
                 result = json.loads(out.read_text())
                 result.update(label=label, repeat=r, masks=str(out.with_suffix(".npy")))
                 runs.append(result)
@@ -90,16 +109,28 @@ def main() -> None:
     print("| run | repeat | wall ms / frame | CPU ms / frame | masks identical to the reference |")
     print("|---|---|---|---|---|")
     for run in runs:
-        print(f"| {run['label']} | {run['repeat']} | {run['ms_per_frame']:.1f} | {run['cpu_ms_per_frame']:.1f} | "
-              f"{run['identical_to_ref']} |")
+        print(
+            f"| {run['label']} | {run['repeat']} | {run['ms_per_frame']:.1f} | {run['cpu_ms_per_frame']:.1f} | "
+            f"{run['identical_to_ref']} |"
+        )
     best = {}
     for run in runs:
         best[run["label"]] = min(best.get(run["label"], float("inf")), run["cpu_ms_per_frame"])
     print("best CPU ms / frame:", ", ".join(f"{k} {v:.1f}" for k, v in best.items()))
     dest = ROOT / "bench_results" / "bench_step.json"
     dest.parent.mkdir(exist_ok=True)
-    dest.write_text(json.dumps({"video": args.video, "ref": args.ref, "threads": args.threads, "runs": runs,
-                                "best_cpu_ms_per_frame": best}, indent=2))
+    dest.write_text(
+        json.dumps(
+            {
+                "video": args.video,
+                "ref": args.ref,
+                "threads": args.threads,
+                "runs": runs,
+                "best_cpu_ms_per_frame": best,
+            },
+            indent=2,
+        )
+    )
 
 
 if __name__ == "__main__":

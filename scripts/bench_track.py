@@ -65,9 +65,12 @@ def use_fast_paths(fast: bool) -> None:
     from vidcolor.viz.overlay import OVERLAY_PRESET, overlay, overlay_reference
 
     if not FAST:
-        FAST.update(local_tile_bias=pointer.local_tile_bias, copy_labels_local=pointer.copy_labels_local,
-                    before=pointer_before())
-        if FAST["before"] is not None:                  # the old pointer with its tile masks rebuilt, as it was
+        FAST.update(
+            local_tile_bias=pointer.local_tile_bias,
+            copy_labels_local=pointer.copy_labels_local,
+            before=pointer_before(),
+        )
+        if FAST["before"] is not None:  # the old pointer with its tile masks rebuilt, as it was
             FAST["before"].local_tile_bias = FAST["before"].local_tile_bias.__wrapped__
     before, EmbeddingsBefore = FAST["before"], FAST.setdefault("embeddings_before", _embeddings_before())
     segments.first_argmax = first_argmax if fast else (lambda scores: scores.argmax(0))
@@ -78,8 +81,9 @@ def use_fast_paths(fast: bool) -> None:
     if fast or before is None:
         propagate.copy_labels_local = FAST["copy_labels_local"]
     else:  # the old pointer took (f_ref, labels_ref, f_tgt, ...)
-        propagate.copy_labels_local = lambda f_ref, f_tgt, labels, *rest: before.copy_labels_local(f_ref, labels, f_tgt,
-                                                                                                   *rest)
+        propagate.copy_labels_local = lambda f_ref, f_tgt, labels, *rest: before.copy_labels_local(
+            f_ref, labels, f_tgt, *rest
+        )
     propagate.Embeddings = Embeddings if fast else EmbeddingsBefore
     propagate.replace = replace if fast else (lambda propagator, **changes: propagator)
 
@@ -100,7 +104,7 @@ def _embeddings_before():
     return EmbeddingsBefore
 
 
-POINTER_BEFORE = "e35db5e"     # the last commit with the local pointer this issue replaced (concatenated top-k)
+POINTER_BEFORE = "e35db5e"  # the last commit with the local pointer this issue replaced (concatenated top-k)
 
 
 def pointer_before():
@@ -108,8 +112,9 @@ def pointer_before():
     import subprocess
     import types
 
-    run = subprocess.run(["git", "-C", str(REPO), "show", f"{POINTER_BEFORE}:src/vidcolor/pointer.py"],
-                         capture_output=True, text=True)
+    run = subprocess.run(
+        ["git", "-C", str(REPO), "show", f"{POINTER_BEFORE}:src/vidcolor/pointer.py"], capture_output=True, text=True
+    )
     if run.returncode != 0:
         print(f"bench_track: no git history ({run.stderr.strip()[:80]}): 'old' keeps the new local pointer")
         return None
@@ -138,8 +143,13 @@ def run_preset(preset: str, fast: bool, video: Path, mask: Path, frames: int | N
     total = time.perf_counter() - start
     use_fast_paths(True)
     times["propagate"] = total - sum(times.get(s, 0.0) for s in STAGES if s != "propagate")
-    row = dict(preset=preset, path="new" if fast else "old", frames=count, seconds=round(total, 3),
-               frames_per_sec=round(count / total, 3))
+    row = dict(
+        preset=preset,
+        path="new" if fast else "old",
+        frames=count,
+        seconds=round(total, 3),
+        frames_per_sec=round(count / total, 3),
+    )
     for s in STAGES:
         row[f"{s}_sec_per_frame"] = round(times.get(s, 0.0) / count, 4)
         row[f"{s}_share"] = round(times.get(s, 0.0) / total, 3)
@@ -177,13 +187,16 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         for preset in args.presets:
             outs = {}
-            for fast in ([True] if args.no_compare else [False, True]):
+            for fast in [True] if args.no_compare else [False, True]:
                 out = Path(tmp) / f"{preset}_{fast}"
                 row = run_preset(preset, fast, video, mask, frames, out)
                 outs[fast] = np.stack([read_label_png(p) for p in sorted((out / "masks").glob("*.png"))])
                 shares = " ".join(f"{row[f'{s}_sec_per_frame']:6.3f} {100 * row[f'{s}_share']:3.0f}%" for s in STAGES)
-                print(f"{preset:8s} {row['path']:4s} {row['frames_per_sec']:11.2f} {shares} "
-                      f"{row['propagate_sec_per_step']:11.3f}", flush=True)
+                print(
+                    f"{preset:8s} {row['path']:4s} {row['frames_per_sec']:11.2f} {shares} "
+                    f"{row['propagate_sec_per_step']:11.3f}",
+                    flush=True,
+                )
                 rows.append(row)
             if len(outs) == 2:
                 same = bool(np.array_equal(outs[False], outs[True]))
@@ -192,8 +205,19 @@ def main() -> None:
     from vidcolor.io.atomic import atomic_path
 
     with atomic_path(Path(args.out)) as tmp:
-        tmp.write_text(json.dumps(dict(command=" ".join(sys.argv), sequence=args.seq, threads=args.threads,
-                                       stages=list(STAGES), results=rows), indent=2) + "\n")
+        tmp.write_text(
+            json.dumps(
+                dict(
+                    command=" ".join(sys.argv),
+                    sequence=args.seq,
+                    threads=args.threads,
+                    stages=list(STAGES),
+                    results=rows,
+                ),
+                indent=2,
+            )
+            + "\n"
+        )
     print(f"wrote {args.out} (cells: s/frame and share of the wall time per stage)")
 
 

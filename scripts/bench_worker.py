@@ -41,8 +41,12 @@ def run_worker(script: str, name: str, frames: int, threads: int, save: str) -> 
     """Run configuration `name` of `script` in its own process with `threads` threads (OMP / MKL too):
     (its result, "") or (None, the last line of its error)."""
     env = {**os.environ, "OMP_NUM_THREADS": str(threads), "MKL_NUM_THREADS": str(threads)}
-    run = subprocess.run([sys.executable, script, "--worker", name, "--frames", str(frames), "--threads",
-                          str(threads), "--save", save], capture_output=True, text=True, env=env)
+    run = subprocess.run(
+        [sys.executable, script, "--worker", name, "--frames", str(frames), "--threads", str(threads), "--save", save],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     if run.returncode != 0:
         return None, " ".join(run.stderr.strip().splitlines()[-1:])
     return json.loads(run.stdout.strip().splitlines()[-1]), ""

@@ -44,9 +44,13 @@ def main() -> None:
     ap.add_argument("--max-frames", type=int)
     ap.add_argument("--short-side", type=int, default=480)
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--dtype", choices=("float32", "float64"), default="float32",
-                    help="float64: both sides on the same features in double precision (ours through "
-                         "propagate_video on them): the rules without float32's rounding")
+    ap.add_argument(
+        "--dtype",
+        choices=("float32", "float64"),
+        default="float32",
+        help="float64: both sides on the same features in double precision (ours through "
+        "propagate_video on them): the rules without float32's rounding",
+    )
     ap.add_argument("--out", default="bench_results/dino_davis.json")
     ap.add_argument("overrides", nargs="*", help="embedder overrides (conf/track.yaml), e.g. embedder=vit ...")
     args = ap.parse_args()
@@ -65,13 +69,17 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     import yaml
 
-    embedder = {k.split("=", 1)[0].removeprefix("embedder."): yaml.safe_load(k.split("=", 1)[1])
-                for k in args.overrides if k.startswith("embedder.")}
+    embedder = {
+        k.split("=", 1)[0].removeprefix("embedder."): yaml.safe_load(k.split("=", 1)[1])
+        for k in args.overrides
+        if k.startswith("embedder.")
+    }
     if any(k.startswith("embedder=") for k in args.overrides):
         embedder["kind"] = next(k.split("=", 1)[1] for k in args.overrides if k.startswith("embedder="))
     model = vidcolor.load(embedder=embedder or None, propagator="dino", device="cpu")
-    prop = model.resolve_propagator({"input_short_side": args.short_side}) if args.short_side != 480 else \
-        model.propagator
+    prop = (
+        model.resolve_propagator({"input_short_side": args.short_side}) if args.short_side != 480 else model.propagator
+    )
     root = DavisRoot(args.root)
     names = args.sequences or root.select("val")[0]
     rows, t_all = [], time.perf_counter()
@@ -85,34 +93,70 @@ def main() -> None:
         with torch.no_grad():
             x, grid = propagator_input(model.embedder, frames, prop)
             emb = Embeddings(model.embedder, x, prop.embed_mode)
-            feats = torch.stack([emb._single(s) for s in range(len(frames))])   # T D h w, as the preset saw them
+            feats = torch.stack([emb._single(s) for s in range(len(frames))])  # T D h w, as the preset saw them
         if args.dtype == "float64":
             feats = feats.double()
             labels0 = labels_to_grid(mask_to_onehot(first, int(first.max())), grid, "nearest").double()
             t0 = time.perf_counter()
-            soft = propagate_video(TableEmbedder(feats), torch.arange(float(len(frames))).view(-1, 1, 1, 1),
-                                   labels0, prop)
-            ours = np.stack([first.astype(np.uint8)] + [probs_to_mask(p, first.shape, prop, stride(model.embedder))
-                                                         .numpy().astype(np.uint8) for p in list(soft)[1:]])
+            soft = propagate_video(
+                TableEmbedder(feats), torch.arange(float(len(frames))).view(-1, 1, 1, 1), labels0, prop
+            )
+            ours = np.stack(
+                [first.astype(np.uint8)]
+                + [
+                    probs_to_mask(p, first.shape, prop, stride(model.embedder)).numpy().astype(np.uint8)
+                    for p in list(soft)[1:]
+                ]
+            )
             t_ours = time.perf_counter() - t0
         t0 = time.perf_counter()
-        segs = ref.dino_loop(feats, ref.dino_first_labels(first, grid).to(feats.dtype), prop.window, prop.radius,
-                             prop.topk, prop.temperature)
-        theirs = np.stack([first.astype(np.uint8)] + [ref.dino_mask(s, stride(model.embedder), first.shape)
-                                                       for s in segs])
+        segs = ref.dino_loop(
+            feats,
+            ref.dino_first_labels(first, grid).to(feats.dtype),
+            prop.window,
+            prop.radius,
+            prop.topk,
+            prop.temperature,
+        )
+        theirs = np.stack(
+            [first.astype(np.uint8)] + [ref.dino_mask(s, stride(model.embedder), first.shape) for s in segs]
+        )
         t_theirs = time.perf_counter() - t0
         differ = int((ours != theirs).sum())
-        rows.append(dict(sequence=name, frames=len(frames), grid_hw=list(grid), pixels=int(ours[1:].size),
-                         pixels_differ=differ, sec_ours=round(t_ours, 1), sec_loop=round(t_theirs, 1)))
-        print(f"{name:16s} {len(frames):4d} frames grid {grid[0]}x{grid[1]}: {differ} pixels differ "
-              f"(ours {t_ours:.1f} s, DINO's loop {t_theirs:.1f} s)", flush=True)
+        rows.append(
+            dict(
+                sequence=name,
+                frames=len(frames),
+                grid_hw=list(grid),
+                pixels=int(ours[1:].size),
+                pixels_differ=differ,
+                sec_ours=round(t_ours, 1),
+                sec_loop=round(t_theirs, 1),
+            )
+        )
+        print(
+            f"{name:16s} {len(frames):4d} frames grid {grid[0]}x{grid[1]}: {differ} pixels differ "
+            f"(ours {t_ours:.1f} s, DINO's loop {t_theirs:.1f} s)",
+            flush=True,
+        )
     total = sum(r["pixels_differ"] for r in rows)
     print(f"total: {total} pixels differ of {sum(r['pixels'] for r in rows)} ({time.perf_counter() - t_all:.0f} s)")
     with atomic_path(Path(args.out)) as tmp:
-        tmp.write_text(json.dumps(dict(command=" ".join(sys.argv), dtype=args.dtype, embedder=str(model),
-                                       propagator=repr(prop),
-                                       load_average=list(os.getloadavg()), total_pixels_differ=total,
-                                       sequences=rows), indent=2) + "\n")
+        tmp.write_text(
+            json.dumps(
+                dict(
+                    command=" ".join(sys.argv),
+                    dtype=args.dtype,
+                    embedder=str(model),
+                    propagator=repr(prop),
+                    load_average=list(os.getloadavg()),
+                    total_pixels_differ=total,
+                    sequences=rows,
+                ),
+                indent=2,
+            )
+            + "\n"
+        )
     print(f"wrote {args.out}")
 
 

@@ -33,8 +33,11 @@ def main() -> None:
     args = parser.parse_args()
     root = DavisRoot(args.root)
     runs = dict(item.split("=", 1) for item in args.runs)
-    done = [seq for seq in root.sequences()
-            if all(any((Path(r) / "davis" / "results" / seq).glob("*.png")) for r in runs.values())]
+    done = [
+        seq
+        for seq in root.sequences()
+        if all(any((Path(r) / "davis" / "results" / seq).glob("*.png")) for r in runs.values())
+    ]
     lines = [f"sequences: {', '.join(done)}", "| run | J&F-Mean | J&F-Mean-unannotated |", "|---|---|---|"]
     for name, run in runs.items():
         frames_file = Path(run) / "davis" / "annotated_frames.json"

@@ -35,8 +35,9 @@ def main(out: str, runs: list[str]) -> None:
     plot_over_time(methods, out_dir / "j_over_time.png")
     written = [out_dir / "j_over_time.png"]
     if DB_INFO.is_file():
-        plot_per_attribute(methods, read_attributes(DB_INFO), out_dir / "j_per_attribute.png",
-                           baseline=next(iter(methods)))
+        plot_per_attribute(
+            methods, read_attributes(DB_INFO), out_dir / "j_per_attribute.png", baseline=next(iter(methods))
+        )
         written.append(out_dir / "j_per_attribute.png")
     print("wrote " + ", ".join(map(str, written)))
 

@@ -33,15 +33,18 @@ def main() -> None:
     parser.add_argument("--frames", type=int, nargs="+", required=True)
     args = parser.parse_args()
     root = DavisRoot(args.root)
-    frames = root.read_frames(args.seq)                                              # T H W 3
+    frames = root.read_frames(args.seq)  # T H W 3
     gt, void = root.read_annotations(args.seq)
     rows, curves = [], {}
     for run in map(Path, args.runs):
-        masks = np.stack([read_label_png(p) for p in sorted((run / "masks").glob("*.png"))])   # T H W
+        masks = np.stack([read_label_png(p) for p in sorted((run / "masks").glob("*.png"))])  # T H W
         rows.append(np.stack([overlay(f, m) for f, m in zip(frames, masks)]))
         j, _ = sequence_jf(gt, masks, void=void)
-        given = [int(line.split(",")[0]) for line in (run / "confidence.csv").read_text().splitlines()[1:]
-                 if line.split(",")[2] == "1"]
+        given = [
+            int(line.split(",")[0])
+            for line in (run / "confidence.csv").read_text().splitlines()[1:]
+            if line.split(",")[2] == "1"
+        ]
         curves[run.name] = (j.mean(0), given)
         print(f"{run.name}: given frames {given}, mean J {j.mean():.3f}")
     picture = strip(rows, indices=args.frames)

@@ -31,26 +31,61 @@ KINETICS, DAVIS, CENTROIDS = "kinetics-mini-256", "davis-mini", "centroids.npy"
 
 # (a GPU run, the CPU mode): sizes, steps and time limits of each part
 SETTINGS = {
-    "cuda": dict(tiny=[], warmup=5, steps=20, compile_backend="inductor", bench_clips=40, workers=16,
-                 loader_batches=10, train=["data.num_workers=14", "trainer.max_time=00:00:02:30",
-                                           "trainer.log_every_n_steps=50",
-                                           "callbacks.model_checkpoint.every_n_train_steps=500"],
-                 device="cuda", limits=dict(pytest=150, loader=120, train=240, eval=120)),
-    "cpu": dict(tiny=["model.net.dim=8", "model.net.backbone_channels=16", "model.net.head_channels=16",
-                      "data.batch_size=2", "data.size=64"],
-                warmup=1, steps=2, compile_backend="eager", bench_clips=2, workers=0, loader_batches=1,
-                train=["data.num_workers=0", "trainer.max_steps=2", "data.clips_per_epoch=4", "data.val_fraction=0",
-                       "trainer.accelerator=cpu", "trainer.precision=32-true", "trainer.speed.channels_last=false",
-                       "data.pin_memory=false"],
-                device="cpu", limits=dict(pytest=600, loader=600, train=900, eval=900)),  # a busy CI machine
+    "cuda": dict(
+        tiny=[],
+        warmup=5,
+        steps=20,
+        compile_backend="inductor",
+        bench_clips=40,
+        workers=16,
+        loader_batches=10,
+        train=[
+            "data.num_workers=14",
+            "trainer.max_time=00:00:02:30",
+            "trainer.log_every_n_steps=50",
+            "callbacks.model_checkpoint.every_n_train_steps=500",
+        ],
+        device="cuda",
+        limits=dict(pytest=150, loader=120, train=240, eval=120),
+    ),
+    "cpu": dict(
+        tiny=[
+            "model.net.dim=8",
+            "model.net.backbone_channels=16",
+            "model.net.head_channels=16",
+            "data.batch_size=2",
+            "data.size=64",
+        ],
+        warmup=1,
+        steps=2,
+        compile_backend="eager",
+        bench_clips=2,
+        workers=0,
+        loader_batches=1,
+        train=[
+            "data.num_workers=0",
+            "trainer.max_steps=2",
+            "data.clips_per_epoch=4",
+            "data.val_fraction=0",
+            "trainer.accelerator=cpu",
+            "trainer.precision=32-true",
+            "trainer.speed.channels_last=false",
+            "data.pin_memory=false",
+        ],
+        device="cpu",
+        limits=dict(pytest=600, loader=600, train=900, eval=900),
+    ),  # a busy CI machine
 }
-VARIANTS = (("fp32", ["trainer.precision=32-true", "trainer.speed.channels_last=false"]),
-            ("bf16-mixed", ["trainer.speed.channels_last=false"]),
-            ("bf16-mixed + channels_last", []),
-            ("bf16-mixed + channels_last + compile", ["trainer.speed.compile=true"]))
+VARIANTS = (
+    ("fp32", ["trainer.precision=32-true", "trainer.speed.channels_last=false"]),
+    ("bf16-mixed", ["trainer.speed.channels_last=false"]),
+    ("bf16-mixed + channels_last", []),
+    ("bf16-mixed + channels_last + compile", ["trainer.speed.compile=true"]),
+)
 
 
 # --------------------------------------------------------------------------------------------------- staging
+
 
 def stage(data: Path, quick: bool = False) -> None:
     """The data that travels: kinetics-mini prepared (`prepare-videos`), a cut of davis-mini, and color bins fitted
@@ -68,8 +103,9 @@ def stage(data: Path, quick: bool = False) -> None:
             if not (src / "train" / rel).exists():
                 (src / "train" / rel).symlink_to(SHARED / "kinetics-mini" / "train" / rel)
     crf = int(os.environ.get("DEVICE_CRF", 23))  # 23: the copy fits the 64 MiB that travel with the wheels
-    report = prepare_tree(src, data / KINETICS, PrepareSettings(crf=crf), workers=1 if quick else None,
-                          progress=not quick)
+    report = prepare_tree(
+        src, data / KINETICS, PrepareSettings(crf=crf), workers=1 if quick else None, progress=not quick
+    )
     print(f"{KINETICS}: {report.summary()}")
     sequences, frames = (["blackswan"], 4) if quick else (["blackswan", "dog", "kite-surf"], 12)
     cut = data / DAVIS
@@ -90,12 +126,17 @@ def stage(data: Path, quick: bool = False) -> None:
 
 # --------------------------------------------------------------------------------------------------- the parts
 
+
 def run_pytest(mode: str, limit: int) -> dict:
     cmd = [sys.executable, "-m", "pytest", "-q", "-m", "cuda", "tests/test_cuda.py", "-p", "no:cacheprovider"]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=limit, env=child_env())
     lines = (proc.stdout + proc.stderr).strip().splitlines()
-    return {"command": " ".join(cmd[2:]), "rc": proc.returncode, "summary": lines[-1] if lines else "",
-            "tail": "\n".join(lines[-30:]) if proc.returncode not in (0,) else ""}
+    return {
+        "command": " ".join(cmd[2:]),
+        "rc": proc.returncode,
+        "summary": lines[-1] if lines else "",
+        "tail": "\n".join(lines[-30:]) if proc.returncode not in (0,) else "",
+    }
 
 
 def child_env() -> dict:
@@ -116,8 +157,13 @@ def throughput(mode: str, name: str, variant: list[str], out: Path) -> dict:
     from vidcolor.lit.speed import DeviceSpeed
 
     s = SETTINGS[mode]
-    overrides = ["experiment=paper", f"paths.output_dir={out / 'throughput'}", *s["tiny"], *variant,
-                 f"trainer.speed.compile_backend={s['compile_backend']}"]
+    overrides = [
+        "experiment=paper",
+        f"paths.output_dir={out / 'throughput'}",
+        *s["tiny"],
+        *variant,
+        f"trainer.speed.compile_backend={s['compile_backend']}",
+    ]
     if mode == "cpu":
         overrides.append("trainer.accelerator=cpu")
     from vidcolor.config import compose
@@ -152,9 +198,17 @@ def throughput(mode: str, name: str, variant: list[str], out: Path) -> dict:
 
     timer = Timer()
     trainer_cfg = {k: v for k, v in cfg.trainer.items() if k not in ("speed", "_target_")}
-    trainer_cfg.update(max_steps=steps, max_epochs=None, logger=False, enable_checkpointing=False,
-                       enable_progress_bar=False, enable_model_summary=False, limit_val_batches=0,
-                       deterministic=False, default_root_dir=str(out / "throughput"))
+    trainer_cfg.update(
+        max_steps=steps,
+        max_epochs=None,
+        logger=False,
+        enable_checkpointing=False,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        limit_val_batches=0,
+        deterministic=False,
+        default_root_dir=str(out / "throughput"),
+    )
     speed = DeviceSpeed(**{k: v for k, v in cfg.trainer.speed.items()})
     if cuda:
         torch.cuda.reset_peak_memory_stats()
@@ -162,23 +216,44 @@ def throughput(mode: str, name: str, variant: list[str], out: Path) -> dict:
     trainer = L.Trainer(callbacks=[speed, timer], **trainer_cfg)
     trainer.fit(model, train_dataloaders=DataLoader(SameBatch(), batch_size=None, pin_memory=cuda))
     it_s = s["steps"] / (timer.t1 - timer.t0)
-    return {"variant": name, "it_s": it_s, "clips_s": it_s * b, "batch": b, "size": size,
-            "gpu_mem_gib": torch.cuda.max_memory_allocated() / 2**30 if cuda else None,
-            "first_steps_s": timer.t0 - t_start, "precision": str(cfg.trainer.precision)}
+    return {
+        "variant": name,
+        "it_s": it_s,
+        "clips_s": it_s * b,
+        "batch": b,
+        "size": size,
+        "gpu_mem_gib": torch.cuda.max_memory_allocated() / 2**30 if cuda else None,
+        "first_steps_s": timer.t0 - t_start,
+        "precision": str(cfg.trainer.precision),
+    }
 
 
 def loader_bench(mode: str, data: Path, out: Path, limit: int) -> dict:
     s = SETTINGS[mode]
-    cmd = [sys.executable, "scripts/bench_data.py", str(data / KINETICS), "--clips", str(s["bench_clips"]),
-           "--no-recipes", "--workers", str(s["workers"]), "--loader-batches", str(s["loader_batches"]),
-           "--out", str(out / "bench_data.json")]
+    cmd = [
+        sys.executable,
+        "scripts/bench_data.py",
+        str(data / KINETICS),
+        "--clips",
+        str(s["bench_clips"]),
+        "--no-recipes",
+        "--workers",
+        str(s["workers"]),
+        "--loader-batches",
+        str(s["loader_batches"]),
+        "--out",
+        str(out / "bench_data.json"),
+    ]
     if mode == "cpu":
         cmd += ["--size", "64"]
     proc = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=limit, env=child_env())
     if proc.returncode:
         raise RuntimeError(f"bench_data.py failed ({proc.returncode}): {proc.stderr[-2000:]}")
-    return {"command": " ".join(cmd[1:]), "table": proc.stdout.strip(),
-            "json": json.loads((out / "bench_data.json").read_text())}
+    return {
+        "command": " ".join(cmd[1:]),
+        "table": proc.stdout.strip(),
+        "json": json.loads((out / "bench_data.json").read_text()),
+    }
 
 
 def vidcolor(args: list[str], limit: int) -> subprocess.CompletedProcess:
@@ -199,14 +274,33 @@ def short_run(mode: str, data: Path, out: Path) -> dict:
     s = SETTINGS[mode]
     run_dir, eval_dir = out / "train", out / "eval"
     t0 = time.perf_counter()
-    vidcolor(["train", "experiment=paper", f"data.root={data / KINETICS}", f"colors.path={data / CENTROIDS}",
-              *s["tiny"], *s["train"], f"hydra.run.dir={run_dir}", "callbacks.progress_bar.refresh_rate=1000"],
-             s["limits"]["train"])
+    vidcolor(
+        [
+            "train",
+            "experiment=paper",
+            f"data.root={data / KINETICS}",
+            f"colors.path={data / CENTROIDS}",
+            *s["tiny"],
+            *s["train"],
+            f"hydra.run.dir={run_dir}",
+            "callbacks.progress_bar.refresh_rate=1000",
+        ],
+        s["limits"]["train"],
+    )
     train_s = time.perf_counter() - t0
     ckpt = run_dir / "checkpoints" / "last.ckpt"
     t0 = time.perf_counter()
-    vidcolor(["eval", f"ckpt={ckpt}", f"davis.root={data / DAVIS}", f"device={s['device']}", "progress=false",
-              f"hydra.run.dir={eval_dir}"], s["limits"]["eval"])
+    vidcolor(
+        [
+            "eval",
+            f"ckpt={ckpt}",
+            f"davis.root={data / DAVIS}",
+            f"device={s['device']}",
+            "progress=false",
+            f"hydra.run.dir={eval_dir}",
+        ],
+        s["limits"]["eval"],
+    )
     eval_s = time.perf_counter() - t0
     summary = json.loads((eval_dir / "summary.json").read_text())
     loaded = load_checkpoint(ckpt)  # on the CPU
@@ -215,11 +309,16 @@ def short_run(mode: str, data: Path, out: Path) -> dict:
     with torch.no_grad():
         on_cpu = loaded.net(gray)
         on_device = loaded.net.to(s["device"])(gray.to(s["device"])).cpu()
-    slim = slim_checkpoint(ckpt, out / "model_slim.ckpt",
-                           card={"trained_on": device_name(), "steps": steps})
-    return {"train_s": train_s, "eval_s": eval_s, "steps": steps,
-            "davis": summary["tasks"].get("davis", {}), "cpu_load": "ok",
-            "cpu_vs_device_max_abs": float((on_cpu - on_device).abs().max()), "slim_ckpt": str(slim.name)}
+    slim = slim_checkpoint(ckpt, out / "model_slim.ckpt", card={"trained_on": device_name(), "steps": steps})
+    return {
+        "train_s": train_s,
+        "eval_s": eval_s,
+        "steps": steps,
+        "davis": summary["tasks"].get("davis", {}),
+        "cpu_load": "ok",
+        "cpu_vs_device_max_abs": float((on_cpu - on_device).abs().max()),
+        "slim_ckpt": str(slim.name),
+    }
 
 
 def device_name() -> str:
@@ -229,6 +328,7 @@ def device_name() -> str:
 
 
 # --------------------------------------------------------------------------------------------------- the report
+
 
 def run(mode: str, data: Path, out: Path) -> int:
     import torch
@@ -240,8 +340,14 @@ def run(mode: str, data: Path, out: Path) -> int:
         return 2
     s = SETTINGS[mode]
     started = time.perf_counter()
-    results: dict = {"mode": mode, "device": device_name(), "torch": torch.__version__,
-                     "cuda": torch.version.cuda, "python": platform.python_version(), "parts": {}}
+    results: dict = {
+        "mode": mode,
+        "device": device_name(),
+        "torch": torch.__version__,
+        "cuda": torch.version.cuda,
+        "python": platform.python_version(),
+        "parts": {},
+    }
     missing = [m for m in ("PIL", "matplotlib", "scipy", "sklearn") if not _importable(m)]
     results["missing_modules"] = missing
 
@@ -250,11 +356,17 @@ def run(mode: str, data: Path, out: Path) -> int:
         try:
             results["parts"][name] = {"ok": True, "result": fn()}
         except Exception as err:  # every part reports, whatever another one did
-            results["parts"][name] = {"ok": False, "error": f"{type(err).__name__}: {err}",
-                                      "traceback": traceback.format_exc()[-3000:]}
+            results["parts"][name] = {
+                "ok": False,
+                "error": f"{type(err).__name__}: {err}",
+                "traceback": traceback.format_exc()[-3000:],
+            }
         results["parts"][name]["seconds"] = time.perf_counter() - t0
-        print(f"device_check: {name}: {'ok' if results['parts'][name]['ok'] else 'FAILED'} "
-              f"({results['parts'][name]['seconds']:.0f} s)", flush=True)
+        print(
+            f"device_check: {name}: {'ok' if results['parts'][name]['ok'] else 'FAILED'} "
+            f"({results['parts'][name]['seconds']:.0f} s)",
+            flush=True,
+        )
 
     part("pytest", lambda: run_pytest(mode, s["limits"]["pytest"]))
     part("throughput", lambda: [throughput(mode, name, variant, out) for name, variant in VARIANTS])
@@ -274,9 +386,13 @@ def _importable(module: str) -> bool:
 
 
 def markdown(r: dict) -> str:
-    lines = [f"# Device check ({r['mode']} mode)", "",
-             f"Device: **{r['device']}**; torch {r['torch']} (CUDA {r['cuda']}), Python {r['python']}; "
-             f"{r['total_s']:.0f} s in all.", ""]
+    lines = [
+        f"# Device check ({r['mode']} mode)",
+        "",
+        f"Device: **{r['device']}**; torch {r['torch']} (CUDA {r['cuda']}), Python {r['python']}; "
+        f"{r['total_s']:.0f} s in all.",
+        "",
+    ]
     if r["missing_modules"]:
         lines += [f"Modules missing here: {', '.join(r['missing_modules'])}.", ""]
     for name, p in r["parts"].items():
@@ -290,25 +406,33 @@ def markdown(r: dict) -> str:
             if res["tail"]:
                 lines += ["```", res["tail"], "```", ""]
         elif name == "throughput":
-            lines += ["experiment=paper, one fixed batch of uint8 RGB (the H2D copy and the colour work included), "
-                      f"batch {res[0]['batch']} of 4 frames at {res[0]['size']}x{res[0]['size']}; the first steps "
-                      "(compilation, cuDNN benchmark) are not timed.", "",
-                      "| variant | it/s | clips/s | peak GPU memory (GiB) | untimed first steps (s) |",
-                      "|---|---:|---:|---:|---:|"]
+            lines += [
+                "experiment=paper, one fixed batch of uint8 RGB (the H2D copy and the colour work included), "
+                f"batch {res[0]['batch']} of 4 frames at {res[0]['size']}x{res[0]['size']}; the first steps "
+                "(compilation, cuDNN benchmark) are not timed.",
+                "",
+                "| variant | it/s | clips/s | peak GPU memory (GiB) | untimed first steps (s) |",
+                "|---|---:|---:|---:|---:|",
+            ]
             for v in res:
                 mem = f"{v['gpu_mem_gib']:.1f}" if v["gpu_mem_gib"] is not None else "-"
-                lines.append(f"| {v['variant']} | {v['it_s']:.2f} | {v['clips_s']:.1f} | {mem} | "
-                             f"{v['first_steps_s']:.0f} |")
+                lines.append(
+                    f"| {v['variant']} | {v['it_s']:.2f} | {v['clips_s']:.1f} | {mem} | {v['first_steps_s']:.0f} |"
+                )
             lines.append("")
         elif name == "loader":
             lines += [f"`python {res['command']}`", "", "```", res["table"], "```", ""]
         elif name == "short_run":
             davis = res["davis"]
-            lines += [f"{res['steps']} steps in {res['train_s']:.0f} s (`vidcolor train experiment=paper` on the "
-                      f"prepared copy); `vidcolor eval` on the davis cut in {res['eval_s']:.0f} s: "
-                      + ", ".join(f"{k} {v:.3f}" for k, v in davis.items() if isinstance(v, (int, float))), "",
-                      f"Checkpoint loaded on the CPU: {res['cpu_load']}; max |CPU - device| embedding "
-                      f"{res['cpu_vs_device_max_abs']:.2e}; slim copy: {res['slim_ckpt']}.", ""]
+            lines += [
+                f"{res['steps']} steps in {res['train_s']:.0f} s (`vidcolor train experiment=paper` on the "
+                f"prepared copy); `vidcolor eval` on the davis cut in {res['eval_s']:.0f} s: "
+                + ", ".join(f"{k} {v:.3f}" for k, v in davis.items() if isinstance(v, (int, float))),
+                "",
+                f"Checkpoint loaded on the CPU: {res['cpu_load']}; max |CPU - device| embedding "
+                f"{res['cpu_vs_device_max_abs']:.2e}; slim copy: {res['slim_ckpt']}.",
+                "",
+            ]
     return "\n".join(lines)
 
 

@@ -16,8 +16,11 @@ def code_lines(path: Path) -> list[tuple[int, str]]:
     out = []
     for number, line in enumerate(path.read_text().splitlines(), start=1):
         text = line.split("  #")[0].strip()
-        if text and not text.startswith(("#", '"""', "from ", "import ")) and text not in {")", "]", "}", "else:",
-                                                                                          "try:", "return"}:
+        if (
+            text
+            and not text.startswith(("#", '"""', "from ", "import "))
+            and text not in {")", "]", "}", "else:", "try:", "return"}
+        ):
             out.append((number, text))
     return out
 
@@ -32,7 +35,7 @@ def main() -> None:
         for path in sorted(Path(root).rglob("*.py")):
             lines = code_lines(path)
             for i in range(len(lines) - args.lines + 1):
-                key = hashlib.sha1("\n".join(t for _, t in lines[i: i + args.lines]).encode()).hexdigest()
+                key = hashlib.sha1("\n".join(t for _, t in lines[i : i + args.lines]).encode()).hexdigest()
                 windows[key].append((path, lines[i][0]))
     seen: set[tuple[Path, int]] = set()
     groups = 0

@@ -16,17 +16,25 @@ import argparse
 import csv
 from pathlib import Path
 
-STUDY = Path("outputs") / "study"       # from the repository root, where the study's commands ran
+STUDY = Path("outputs") / "study"  # from the repository root, where the study's commands ran
 RUNS = Path("outputs") / "study5"
 # iterations -> the sweep folder of that snapshot (tune_eval.sh names)
-LAYERED = {300: "tune_s5_layered", 600: "tune_s5_layered_600_T", 900: "tune_s5_layered_900_T",
-           1200: "tune_s5_layered_1200_T", 1500: "tune_s5_layered_1500_T", 1800: "tune_s5_layered_1800_T",
-           2100: "tune_s5_layered_2100_T", 2400: "tune_s5_layered_2400_T", 2700: "tune_s5_layered_2700_T"}
+LAYERED = {
+    300: "tune_s5_layered",
+    600: "tune_s5_layered_600_T",
+    900: "tune_s5_layered_900_T",
+    1200: "tune_s5_layered_1200_T",
+    1500: "tune_s5_layered_1500_T",
+    1800: "tune_s5_layered_1800_T",
+    2100: "tune_s5_layered_2100_T",
+    2400: "tune_s5_layered_2400_T",
+    2700: "tune_s5_layered_2700_T",
+}
 REFERENCE = {300: "tune_s5_ref", 600: "tune_s5_ref_600"}
 REFERENCE_SEED1 = {300: "tune_s5_ref_seed1"}
 V2 = {900: ("tune_v2_tune10", "tune_v2_tune10_T")}  # the shipped model (the reference recipe at 900): T 0.05; 0.03, 0.1
 IDENTITY = RUNS / "identity_tune" / "summary.json"
-T_MAIN = "0.05"                          # the shipped preset's temperature
+T_MAIN = "0.05"  # the shipped preset's temperature
 
 
 def scores(folders: str | tuple[str, ...]) -> dict[str, float]:
@@ -100,8 +108,13 @@ def main() -> None:
         d = diagnostics(run)
         if d:
             bx.plot([p[0] for p in d], [p[1] for p in d], marker, label=f"{run}: val pointer perplexity")
-            bx.plot([p[0] for p in d], [p[2] for p in d], marker.replace("-", "--"), alpha=0.6,
-                    label=f"{run}: val shift acc (%)")
+            bx.plot(
+                [p[0] for p in d],
+                [p[2] for p in d],
+                marker.replace("-", "--"),
+                alpha=0.6,
+                label=f"{run}: val shift acc (%)",
+            )
     bx.set(xlabel="training iterations", title="validation pointer diagnostics (4 held-out videos)")
     bx.set_yscale("log")
     bx.legend(fontsize=8)

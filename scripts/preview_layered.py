@@ -54,8 +54,9 @@ def arrows(target: np.ndarray, match: np.ndarray, stride: int) -> np.ndarray:
         if (q // n) % 2 or (q % n) % 2:
             continue
         a, b = centers[q], centers[match[q]]
-        cv2.arrowedLine(out, tuple(int(v) for v in a), tuple(int(v) for v in b), (255, 255, 0), 1, cv2.LINE_AA,
-                        tipLength=0.3)
+        cv2.arrowedLine(
+            out, tuple(int(v) for v in a), tuple(int(v) for v in b), (255, 255, 0), 1, cv2.LINE_AA, tipLength=0.3
+        )
     return out
 
 
@@ -71,8 +72,9 @@ def marks(reference: np.ndarray, match: np.ndarray, stride: int) -> np.ndarray:
 def unknown(target: np.ndarray, match: np.ndarray, stride: int) -> np.ndarray:
     """The target frame with its unknown (-1) cells tinted red."""
     n = target.shape[0] // stride
-    bad = cv2.resize((match < 0).reshape(n, n).astype(np.uint8), target.shape[:2][::-1],
-                     interpolation=cv2.INTER_NEAREST).astype(bool)
+    bad = cv2.resize(
+        (match < 0).reshape(n, n).astype(np.uint8), target.shape[:2][::-1], interpolation=cv2.INTER_NEAREST
+    ).astype(bool)
     out = target.astype(np.float32)
     out[bad] = 0.4 * out[bad] + 0.6 * np.array([255, 0, 0])
     return out.astype(np.uint8)
@@ -108,18 +110,26 @@ def main(argv: list[str] | None = None) -> int:
         print(f"preview_layered: {err}", file=sys.stderr)
         return 2
     n, s = args.size // args.stride, args.size
-    top = [label(f, f"frame {t}" + (" (target)" if t == len(frames) - 1 else " (reference)" if t == len(frames) - 2
-                                    else "")) for t, f in enumerate(frames)]
-    bottom = [label(arrows(frames[-1], match, args.stride), "target -> reference"),
-              label(wheel(displacement(match, s, args.stride), n, args.max_shift, s), "displacement"),
-              label(marks(frames[-2], match, args.stride), "matched cells in ref"),
-              label(unknown(frames[-1], match, args.stride), f"-1: {np.mean(match < 0):.0%} of cells")]
+    top = [
+        label(
+            f, f"frame {t}" + (" (target)" if t == len(frames) - 1 else " (reference)" if t == len(frames) - 2 else "")
+        )
+        for t, f in enumerate(frames)
+    ]
+    bottom = [
+        label(arrows(frames[-1], match, args.stride), "target -> reference"),
+        label(wheel(displacement(match, s, args.stride), n, args.max_shift, s), "displacement"),
+        label(marks(frames[-2], match, args.stride), "matched cells in ref"),
+        label(unknown(frames[-1], match, args.stride), f"-1: {np.mean(match < 0):.0%} of cells"),
+    ]
     cols = max(len(top), len(bottom))
     blank = np.zeros_like(frames[0])
     grid = np.vstack([np.hstack(row + [blank] * (cols - len(row))) for row in (top, bottom)])
     cv2.imwrite(args.out, cv2.cvtColor(grid, cv2.COLOR_RGB2BGR))
-    print(f"{args.out}: background {photos[i].name}, foreground {photos[j].name}, {len(frames)} frames of {s}x{s} "
-          f"in {ms:.1f} ms, {np.sum(match >= 0)}/{match.size} cells matched")
+    print(
+        f"{args.out}: background {photos[i].name}, foreground {photos[j].name}, {len(frames)} frames of {s}x{s} "
+        f"in {ms:.1f} ms, {np.sum(match >= 0)}/{match.size} cells matched"
+    )
     return 0
 
 

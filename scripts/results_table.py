@@ -13,8 +13,15 @@ from pathlib import Path
 
 from vidcolor.cli.sweep_table import summary_row
 
-COLUMNS = ["davis/J&F-Mean", "davis/J-Mean", "davis/F-Mean",
-           "jhmdb/pck@0.1", "jhmdb/pck@0.2", "badja/pck@0.1", "badja/pck@0.2"]
+COLUMNS = [
+    "davis/J&F-Mean",
+    "davis/J-Mean",
+    "davis/F-Mean",
+    "jhmdb/pck@0.1",
+    "jhmdb/pck@0.2",
+    "badja/pck@0.1",
+    "badja/pck@0.2",
+]
 
 
 def main(run_dirs: list[str], plot: str | None = None) -> None:

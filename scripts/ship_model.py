@@ -34,14 +34,28 @@ def parse_args(argv=None) -> argparse.Namespace:
     ap.add_argument("out", help="where the slim checkpoint goes")
     ap.add_argument("--card", help="a JSON file (how it was trained, its scores) stored in the checkpoint")
     ap.add_argument("--preset", help="a conf/propagator preset name stored as the model's inference setting")
-    ap.add_argument("--preset-overrides", nargs="+", default=[], metavar="KEY=VALUE",
-                    help="propagator overrides on --preset (e.g. temperature=0.1)")
-    ap.add_argument("--adapt",
-                    help="a conf/adapt option stored with --preset: the model's default test-time adaptation")
-    ap.add_argument("--adapt-overrides", nargs="+", default=[], metavar="KEY=VALUE",
-                    help="adaptation fields changed on --adapt (e.g. steps=50)")
-    ap.add_argument("--metadata-only", action="store_true",
-                    help="keep the checkpoint as it is and set only its card / preset (no re-slimming)")
+    ap.add_argument(
+        "--preset-overrides",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="propagator overrides on --preset (e.g. temperature=0.1)",
+    )
+    ap.add_argument(
+        "--adapt", help="a conf/adapt option stored with --preset: the model's default test-time adaptation"
+    )
+    ap.add_argument(
+        "--adapt-overrides",
+        nargs="+",
+        default=[],
+        metavar="KEY=VALUE",
+        help="adaptation fields changed on --adapt (e.g. steps=50)",
+    )
+    ap.add_argument(
+        "--metadata-only",
+        action="store_true",
+        help="keep the checkpoint as it is and set only its card / preset (no re-slimming)",
+    )
     return ap.parse_args(argv)
 
 

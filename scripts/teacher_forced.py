@@ -38,17 +38,22 @@ def main() -> None:
     root = DavisRoot(args.root)
     print("sequence  pointer  copy-at-grid  copy (mean J over frames)")
     for seq in root.sequences():
-        frames, gts = root.read_frames(seq), root.read_masks(seq) > 0                  # T H W 3, T H W
-        gray, grid = network_input(frames, size, net.stride)                            # T 1 H' W'
+        frames, gts = root.read_frames(seq), root.read_masks(seq) > 0  # T H W 3, T H W
+        gray, grid = network_input(frames, size, net.stride)  # T 1 H' W'
         with torch.no_grad():
-            emb = torch.cat([net.head(net.backbone(gray[i:i + 1])[None])[0] for i in range(len(gray))])  # T D h w
+            emb = torch.cat([net.head(net.backbone(gray[i : i + 1])[None])[0] for i in range(len(gray))])  # T D h w
         rows = []
         for t in range(args.gap, len(frames), args.gap):
             lab = labels_to_grid(mask_to_onehot(gts[t - args.gap].astype(np.int64), 1), grid)  # 2 h w
             pred = grid_to_image(prop.step(emb[t - args.gap][None], lab[None], emb[t]), gts.shape[1:]).argmax(0)
             at_grid = grid_to_image(lab, gts.shape[1:]).argmax(0)
-            rows.append((jaccard(pred.numpy() > 0, gts[t]), jaccard(at_grid.numpy() > 0, gts[t]),
-                         jaccard(gts[t - args.gap], gts[t])))
+            rows.append(
+                (
+                    jaccard(pred.numpy() > 0, gts[t]),
+                    jaccard(at_grid.numpy() > 0, gts[t]),
+                    jaccard(gts[t - args.gap], gts[t]),
+                )
+            )
         p, g, c = np.mean(rows, axis=0)
         print(f"{seq:9s} {p:7.3f}  {g:12.3f}  {c:5.3f}")
 

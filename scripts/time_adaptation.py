@@ -21,15 +21,18 @@ def main() -> None:
     ap.add_argument("--root", default="../shared/data/davis-mini")
     args = ap.parse_args()
     for seq in args.sequences:
-        frames, _ = read_video_limited(f"{args.root}/JPEGImages/480p/{seq}", 24.0, 2)        # 2 H W 3
+        frames, _ = read_video_limited(f"{args.root}/JPEGImages/480p/{seq}", 24.0, 2)  # 2 H W 3
         first = read_label_png(f"{args.root}/Annotations/480p/{seq}/00000.png")
         for threads in (1, 2):
             torch.set_num_threads(threads)
             tracker = vidcolor.load(device="cpu").segment_tracker()
             tracker(frames, first)
             done = tracker.last_adapted
-            print(f"{seq} threads={threads}: {done.steps} steps in {done.seconds:.1f} s "
-                  f"({done.seconds / max(done.steps, 1):.3f} s/step){' (reused)' if done.reused else ''}", flush=True)
+            print(
+                f"{seq} threads={threads}: {done.steps} steps in {done.seconds:.1f} s "
+                f"({done.seconds / max(done.steps, 1):.3f} s/step){' (reused)' if done.reused else ''}",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -37,12 +37,16 @@ class AppServer:
         self.url = f"http://127.0.0.1:{self.port}/"
         self.log = open(self.work.parent / f"app-{self.port}.log", "w")  # noqa: SIM115 - the server's log, open while it runs
         start = time.perf_counter()
-        self.proc = subprocess.Popen([sys.executable, "-m", "vidcolor.cli.main", "app", f"app.port={self.port}",
-                                      f"out={self.work}", *overrides], stdout=self.log, stderr=subprocess.STDOUT)
+        self.proc = subprocess.Popen(
+            [sys.executable, "-m", "vidcolor.cli.main", "app", f"app.port={self.port}", f"out={self.work}", *overrides],
+            stdout=self.log,
+            stderr=subprocess.STDOUT,
+        )
         while time.perf_counter() - start < timeout_sec:
             if self.proc.poll() is not None:
-                raise RuntimeError(f"vidcolor app exited with {self.proc.returncode}: "
-                                   f"{Path(self.log.name).read_text()[-2000:]}")
+                raise RuntimeError(
+                    f"vidcolor app exited with {self.proc.returncode}: {Path(self.log.name).read_text()[-2000:]}"
+                )
             try:
                 with urllib.request.urlopen(self.url + "config", timeout=2) as r:
                     if r.status == 200:
@@ -70,16 +74,27 @@ def chrome(download_dir: Path):
     from selenium.webdriver.chrome.service import Service
 
     if not CHROMIUM or not CHROMEDRIVER:
-        pytest.skip("browser tests need Debian's chromium and chromium-driver (apt-get install -y chromium "
-                    "chromium-driver); not found on PATH")
+        pytest.skip(
+            "browser tests need Debian's chromium and chromium-driver (apt-get install -y chromium "
+            "chromium-driver); not found on PATH"
+        )
     opts = webdriver.ChromeOptions()
     opts.binary_location = CHROMIUM
-    for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1400,1700",
-                "--disable-extensions", "--no-first-run", "--disable-background-networking", "--mute-audio"):
+    for arg in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-dev-shm-usage",
+        "--window-size=1400,1700",
+        "--disable-extensions",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--mute-audio",
+    ):
         opts.add_argument(arg)
     opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})  # the page's console, for a failing wait's report
-    opts.add_experimental_option("prefs", {"download.default_directory": str(download_dir),
-                                           "download.prompt_for_download": False})
+    opts.add_experimental_option(
+        "prefs", {"download.default_directory": str(download_dir), "download.prompt_for_download": False}
+    )
     driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=opts)
     driver.set_page_load_timeout(120)
     driver.set_script_timeout(60)
@@ -109,6 +124,7 @@ def wait_for(predicate, timeout_sec: float = 120, poll_sec: float = 0.5, what: s
 
 def wait_download(folder: Path, name: str, timeout_sec: float = 60) -> Path:
     """The file `name` once the browser has finished downloading it into `folder`."""
+
     def done():
         path = folder / name
         partial = list(folder.glob("*.crdownload"))

@@ -37,7 +37,7 @@ def index_frames(num_frames: int, size: int = 64, color: bool = False) -> np.nda
         for bit in range(GRID * GRID):
             if (i >> (GRID * GRID - 1 - bit)) & 1:
                 r, c = divmod(bit, GRID)
-                frames[i, r * block:(r + 1) * block, c * block:(c + 1) * block] = tints[i % 3] if color else 255
+                frames[i, r * block : (r + 1) * block, c * block : (c + 1) * block] = tints[i % 3] if color else 255
     return frames
 
 
@@ -54,14 +54,16 @@ def decode_index(frame: np.ndarray) -> int:
     return value
 
 
-def make_index_video(path, num_frames: int, fps: float, size: int = 64, codec: str = "libx264",
-                     color: bool = False) -> Path:
+def make_index_video(
+    path, num_frames: int, fps: float, size: int = 64, codec: str = "libx264", color: bool = False
+) -> Path:
     """Write an index video (see `index_frames`); `codec` 'libx264' (mp4/mkv) or 'mpeg4' (avi/mp4)."""
     return write_video(path, index_frames(num_frames, size, color), fps, codec=codec)
 
 
-def moving_texture_frames(num_frames: int, shift_xy=(2, 1), size_hw=(64, 64), patch: int = 16,
-                          start_xy=(8, 8), seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def moving_texture_frames(
+    num_frames: int, shift_xy=(2, 1), size_hw=(64, 64), patch: int = 16, start_xy=(8, 8), seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """(``np.uint8 T H W 3`` frames, ``float T 2`` patch top-left ``(x, y)`` in pixels).
 
     The patch moves by `shift_xy` pixels per frame (integer shifts keep it exact); the caller keeps it inside.
@@ -81,15 +83,23 @@ def moving_texture_frames(num_frames: int, shift_xy=(2, 1), size_hw=(64, 64), pa
         x, y = start_xy[0] + t * shift_xy[0], start_xy[1] + t * shift_xy[1]
         assert x >= 0 and x + patch <= w and y >= 0 and y + patch <= h, "patch leaves the frame; shorten the video"
         frame = background.copy()
-        frame[y:y + patch, x:x + patch] = tex
+        frame[y : y + patch, x : x + patch] = tex
         frames.append(frame)
         positions.append((x, y))
     return np.stack(frames), np.asarray(positions, np.float64)
 
 
-def make_moving_texture_video(path, num_frames: int = 10, fps: float = 30.0, shift_xy=(2, 1), size_hw=(64, 64),
-                              patch: int = 16, start_xy=(8, 8), seed: int = 0,
-                              codec: str = "libx264") -> tuple[Path, np.ndarray]:
+def make_moving_texture_video(
+    path,
+    num_frames: int = 10,
+    fps: float = 30.0,
+    shift_xy=(2, 1),
+    size_hw=(64, 64),
+    patch: int = 16,
+    start_xy=(8, 8),
+    seed: int = 0,
+    codec: str = "libx264",
+) -> tuple[Path, np.ndarray]:
     """Write a moving-texture video; returns (path, ``float T 2`` patch top-left ``(x, y)`` per frame)."""
     frames, positions = moving_texture_frames(num_frames, shift_xy, size_hw, patch, start_xy, seed)
     return write_video(path, frames, fps, codec=codec), positions
@@ -117,15 +127,21 @@ def make_short_video(path, num_frames: int = 3, fps: float = 30.0) -> Path:
     return make_index_video(path, num_frames, fps, size=32)
 
 
-def make_kinetics_root(root, num_videos: int = 4, num_frames: int = 30, fps: float = 30.0, size: int = 64,
-                       classes=("a", "b"), split: str = "train") -> list[Path]:
+def make_kinetics_root(
+    root,
+    num_videos: int = 4,
+    num_frames: int = 30,
+    fps: float = 30.0,
+    size: int = 64,
+    classes=("a", "b"),
+    split: str = "train",
+) -> list[Path]:
     """``<root>/<split>/<class>/vNN.mp4`` color index videos (class round-robin); returns their paths."""
     paths = []
     for i in range(num_videos):
         path = Path(root) / split / classes[i % len(classes)] / f"v{i:02d}.mp4"
         paths.append(make_index_video(path, num_frames, fps, size=size, color=True))
     return paths
-
 
 
 def kill_at_callback(step: int):
@@ -165,8 +181,14 @@ def run_process_group(cmd: list[str], env: dict, timeout: float) -> subprocess.C
     killed, and the test fails with each process's command line and stacks: a hang says where each process waited.
     Whatever of the group outlives the command is killed too: no rank or loader worker is left to disturb later
     tests."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**env, "PYTHONFAULTHANDLER": "1"}, start_new_session=True)
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**env, "PYTHONFAULTHANDLER": "1"},
+        start_new_session=True,
+    )
     try:
         out, err = proc.communicate(timeout=timeout)
     except subprocess.TimeoutExpired:
@@ -179,13 +201,16 @@ def run_process_group(cmd: list[str], env: dict, timeout: float) -> subprocess.C
             os.killpg(proc.pid, signal.SIGKILL)
         out, err = proc.communicate()
         log, *dumps = err.split("Fatal Python error: Aborted")
-        stacks = ["\n".join(line for line in dump.splitlines() if not line.startswith("Extension modules:"))
-                  for dump in dumps]  # in the order of the signals, when every process is Python
+        stacks = [
+            "\n".join(line for line in dump.splitlines() if not line.startswith("Extension modules:")) for dump in dumps
+        ]  # in the order of the signals, when every process is Python
         listing = "\n".join(f"  {k}: {desc}" for k, (_, desc) in enumerate(members))
-        raise AssertionError(f"{' '.join(cmd[:2])} timed out after {timeout} s; its processes (pid, parent, "
-                             f"command):\n{listing}\n"
-                             + "".join(f"--- stacks {k} ---{dump}\n" for k, dump in enumerate(stacks))
-                             + f"--- the end of its log ---\n{log[-2000:]}") from None
+        raise AssertionError(
+            f"{' '.join(cmd[:2])} timed out after {timeout} s; its processes (pid, parent, "
+            f"command):\n{listing}\n"
+            + "".join(f"--- stacks {k} ---{dump}\n" for k, dump in enumerate(stacks))
+            + f"--- the end of its log ---\n{log[-2000:]}"
+        ) from None
     with contextlib.suppress(ProcessLookupError):  # what outlived it (a killed run's loader worker)
         os.killpg(proc.pid, signal.SIGKILL)
     return subprocess.CompletedProcess(cmd, proc.returncode, out, err)

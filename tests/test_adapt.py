@@ -46,15 +46,14 @@ def test_adapted_track_leaves_the_loaded_weights_bit_for_bit(kind):
     net = tiny_net()
     before = state(net)
     frames, mask = clip()
-    tracker = PointerSegmentTracker(net, PROP, adaptation=Adaptation(kind=kind, lr=1e-2, **FAST),
-                                    centroids=centroids())
+    tracker = PointerSegmentTracker(net, PROP, adaptation=Adaptation(kind=kind, lr=1e-2, **FAST), centroids=centroids())
     tracker(frames, mask)
     after = net.state_dict()
     assert all(torch.equal(before[k], after[k]) for k in before)
     adapted = tracker.last_adapted
     assert adapted is not None and adapted.steps == 3 and adapted.embedder is not net
     moved = [k for k, v in adapted.embedder.state_dict().items() if not torch.equal(v, before[k])]
-    assert moved                                          # the copy did learn something
+    assert moved  # the copy did learn something
     assert all(not p.requires_grad for p in adapted.embedder.parameters())
 
 
@@ -63,8 +62,9 @@ def test_same_seed_same_masks_other_seed_other_weights():
     cfg = Adaptation(kind="both", lr=1e-2, **FAST)
 
     def run(seed):
-        tracker = PointerSegmentTracker(tiny_net(), PROP, adaptation=dataclasses.replace(cfg, seed=seed),
-                                        centroids=centroids())
+        tracker = PointerSegmentTracker(
+            tiny_net(), PROP, adaptation=dataclasses.replace(cfg, seed=seed), centroids=centroids()
+        )
         return tracker(frames, mask), state(tracker.last_adapted.embedder)
 
     masks_a, weights_a = run(0)
@@ -88,16 +88,22 @@ def test_adapt_none_is_todays_tracker_bit_for_bit():
 
 def test_time_limit_stops_adaptation_and_tracking_goes_on():
     frames, mask = clip()
-    tracker = PointerSegmentTracker(tiny_net(), PROP, centroids=centroids(),
-                                    adaptation=Adaptation(kind="colorize", steps=10_000, time_limit_sec=0.5,
-                                                          **{k: v for k, v in FAST.items() if k != "steps"}))
+    tracker = PointerSegmentTracker(
+        tiny_net(),
+        PROP,
+        centroids=centroids(),
+        adaptation=Adaptation(
+            kind="colorize", steps=10_000, time_limit_sec=0.5, **{k: v for k, v in FAST.items() if k != "steps"}
+        ),
+    )
     t0 = time.perf_counter()
     masks = tracker(frames, mask)
-    assert time.perf_counter() - t0 < 60                  # not 10 000 steps
+    assert time.perf_counter() - t0 < 60  # not 10 000 steps
     assert tracker.last_adapted.stopped_by_limit and 0 < tracker.last_adapted.steps < 10_000
     assert masks.shape == frames.shape[:3] and np.array_equal(masks[0], mask)
-    stopped = PointerSegmentTracker(tiny_net(), PROP, centroids=centroids(),
-                                    adaptation=Adaptation(kind="colorize", time_limit_sec=0, **FAST))
+    stopped = PointerSegmentTracker(
+        tiny_net(), PROP, centroids=centroids(), adaptation=Adaptation(kind="colorize", time_limit_sec=0, **FAST)
+    )
     assert np.array_equal(stopped(frames, mask), PointerSegmentTracker(tiny_net(), PROP)(frames, mask))
     assert stopped.last_adapted.steps == 0
 
@@ -106,10 +112,10 @@ def test_time_limit_stops_adaptation_and_tracking_goes_on():
 def test_first_mask_pair_matches_are_exact(dy, dx):
     gen = torch.Generator().manual_seed(0)
     h, w, s, m = 9, 11, 8, 2
-    x0 = torch.rand(1, h * s - 3, w * s - 5, generator=gen)           # a frame not a whole number of cells
+    x0 = torch.rand(1, h * s - 3, w * s - 5, generator=gen)  # a frame not a whole number of cells
     labels0 = torch.rand(3, h, w, generator=gen)
     ref, tgt, ref_l, tgt_l, match = first_mask_pair(x0, labels0, dy, dx, m, s)
-    hh, ww = h - 1 - 2 * m, w - 1 - 2 * m                              # whole cells only (the last is partial)
+    hh, ww = h - 1 - 2 * m, w - 1 - 2 * m  # whole cells only (the last is partial)
     assert ref.shape == tgt.shape == (1, hh * s, ww * s) and match.shape == (hh * ww,)
     cells_ref = ref.reshape(1, hh, s, ww, s)
     cells_tgt = tgt.reshape(1, hh, s, ww, s)
@@ -120,16 +126,25 @@ def test_first_mask_pair_matches_are_exact(dy, dx):
             assert not (0 <= i + dy < hh and 0 <= j + dx < ww)
             continue
         ri, rj = divmod(int(match[q]), ww)
-        assert torch.equal(cells_tgt[:, i, :, j], cells_ref[:, ri, :, rj])    # the same pixels
-        assert torch.equal(tgt_l[:, i, j], ref_l[:, ri, rj])                   # the same labels
+        assert torch.equal(cells_tgt[:, i, :, j], cells_ref[:, ri, :, rj])  # the same pixels
+        assert torch.equal(tgt_l[:, i, j], ref_l[:, ri, rj])  # the same labels
         checked += 1
     assert checked == (hh - abs(dy)) * (ww - abs(dx))
 
 
 def test_adaptation_values_are_checked_in_one_line():
-    for bad in (dict(kind="colourise"), dict(steps=-1), dict(steps=2.5), dict(lr=0), dict(lr=float("nan")),
-                dict(params="everything"), dict(clip_len=1), dict(radius=-2), dict(time_limit_sec=-1),
-                dict(seed=True)):
+    for bad in (
+        dict(kind="colourise"),
+        dict(steps=-1),
+        dict(steps=2.5),
+        dict(lr=0),
+        dict(lr=float("nan")),
+        dict(params="everything"),
+        dict(clip_len=1),
+        dict(radius=-2),
+        dict(time_limit_sec=-1),
+        dict(seed=True),
+    ):
         with pytest.raises(InputError, match=r"^adapt\."):
             Adaptation(**bad)
     with pytest.raises(InputError, match="not known; choose among"):
@@ -146,8 +161,9 @@ def test_what_adapts():
     assert {id(p) for p in head} == {id(p) for p in net.head.parameters()}
     frames, mask = clip()
     before = state(net)
-    adapted = adapt_embedder(net, Adaptation(kind="colorize", params="norm", lr=1e-2, **FAST), frames[0], None,
-                             PROP, centroids(), frames).embedder
+    adapted = adapt_embedder(
+        net, Adaptation(kind="colorize", params="norm", lr=1e-2, **FAST), frames[0], None, PROP, centroids(), frames
+    ).embedder
     changed = {k.rsplit(".", 1)[0] for k, v in adapted.state_dict().items() if not torch.equal(v, before[k])}
     modules = dict(adapted.named_modules())
     assert changed and all(isinstance(modules[name], torch.nn.modules.batchnorm._BatchNorm) for name in changed)
@@ -172,7 +188,7 @@ def test_streaming_adaptation_reads_ahead_and_gives_back_every_frame():
     cfg = Adaptation(kind="colorize", lr=1e-2, **FAST)
     whole = PointerSegmentTracker(tiny_net(), PROP, adaptation=cfg, centroids=centroids())(frames, mask)
     tracker = PointerSegmentTracker(tiny_net(), PROP, adaptation=cfg, centroids=centroids())
-    pairs = list(tracker.stream(iter(list(frames)), mask, num_frames=len(frames)))     # read once, held ahead
+    pairs = list(tracker.stream(iter(list(frames)), mask, num_frames=len(frames)))  # read once, held ahead
     assert len(pairs) == len(frames) and all(np.array_equal(f, g) for (f, _), g in zip(pairs, frames))
     assert np.array_equal(np.stack([m for _, m in pairs]), whole)
     reread = PointerSegmentTracker(tiny_net(), PROP, adaptation=cfg, centroids=centroids())
@@ -203,8 +219,9 @@ def test_a_stored_adaptation_is_the_default_and_the_command_line_wins(tmp_path):
 
     src = tiny_checkpoint(tmp_path / "src.ckpt")
     shipped = tmp_path / "adapting.ckpt"
-    assert ship_model(src, shipped, "--preset", "cpu_track", "--adapt", "first_mask", "--adapt-overrides",
-                      "steps=7") == 0
+    assert (
+        ship_model(src, shipped, "--preset", "cpu_track", "--adapt", "first_mask", "--adapt-overrides", "steps=7") == 0
+    )
     stored = Model.from_config(compose("track", [f"ckpt={shipped}", "video=x"]), [])
     assert (stored.adaptation.kind, stored.adaptation.steps) == ("first_mask", 7)
     off = Model.from_config(compose("track", [f"ckpt={shipped}", "video=x", "adapt=none"]), ["adapt=none"])
@@ -214,7 +231,7 @@ def test_a_stored_adaptation_is_the_default_and_the_command_line_wins(tmp_path):
     assert (on_top.adaptation.kind, on_top.adaptation.steps) == ("first_mask", 3)
     plain = Model.from_config(compose("track", [f"ckpt={src}", "video=x"]), [])
     assert plain.adaptation.kind == "none"
-    assert ship_model(src, tmp_path / "bad.ckpt", "--adapt", "first_mask") == 2          # needs --preset
+    assert ship_model(src, tmp_path / "bad.ckpt", "--adapt", "first_mask") == 2  # needs --preset
 
 
 def test_track_command_adapts_shows_progress_and_records_it(tmp_path):
@@ -233,29 +250,50 @@ def test_track_command_adapts_shows_progress_and_records_it(tmp_path):
     mask = np.zeros((64, 64), np.uint8)
     mask[8:24, 8:24] = 1
     write_label_png(tmp_path / "videos" / "v.png", mask)
-    cmd = [str(Path(sys.executable).with_name("vidcolor")), "track", f"video={tmp_path / 'videos'}", "ckpt=random",
-           "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=16", "propagator.input_size=[64,64]",
-           "adapt=both", "adapt.steps=2", "adapt.clips_per_step=1", "adapt.shift_cells=2", "adapt.clip_stride=1",
-           f"out={tmp_path / 'out'}"]
+    cmd = [
+        str(Path(sys.executable).with_name("vidcolor")),
+        "track",
+        f"video={tmp_path / 'videos'}",
+        "ckpt=random",
+        "+net.dim=8",
+        "+net.backbone_channels=16",
+        "+net.head_channels=16",
+        "propagator.input_size=[64,64]",
+        "adapt=both",
+        "adapt.steps=2",
+        "adapt.clips_per_step=1",
+        "adapt.shift_cells=2",
+        "adapt.clip_stride=1",
+        f"out={tmp_path / 'out'}",
+    ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     done = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "adapting" in done.stderr
     settings = json.loads((tmp_path / "out" / "v" / "done.json").read_text())["settings"]
     assert settings["adapt"]["kind"] == "both" and settings["adapt"]["steps"] == 2
-    again = subprocess.run(cmd[:-2] + ["adapt=none", f"out={tmp_path / 'out'}"], capture_output=True, text=True,
-                           env=env, timeout=300)
-    assert again.returncode == 2 and "adapt" in again.stderr       # finished with another adaptation: one line
+    again = subprocess.run(
+        cmd[:-2] + ["adapt=none", f"out={tmp_path / 'out'}"], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert again.returncode == 2 and "adapt" in again.stderr  # finished with another adaptation: one line
 
 
 def test_adaptation_feeds_the_propagators_input_rule():
     """A propagator that sizes frames by their short side (propagator=dino's rule): the adaptation embeds frame 0
     on the grid its labels are on, as the tracker does."""
     frames, mask = clip()
-    short = Propagator(temperature=0.05, input_short_side=48, input_multiple=16, input_interpolation="linear",
-                       labels_down="nearest", labels_up="stride", minmax=True)
-    tracker = PointerSegmentTracker(tiny_net(), short, adaptation=Adaptation(kind="both", lr=1e-2, **FAST),
-                                    centroids=centroids())
+    short = Propagator(
+        temperature=0.05,
+        input_short_side=48,
+        input_multiple=16,
+        input_interpolation="linear",
+        labels_down="nearest",
+        labels_up="stride",
+        minmax=True,
+    )
+    tracker = PointerSegmentTracker(
+        tiny_net(), short, adaptation=Adaptation(kind="both", lr=1e-2, **FAST), centroids=centroids()
+    )
     out = tracker(frames, mask)
     assert tracker.last_adapted is not None and tracker.last_adapted.steps == 3
     assert np.array_equal(out[0], mask) and out.shape == frames.shape[:3]
@@ -271,16 +309,16 @@ def test_the_same_first_mask_adaptation_is_reused_and_equals_training_again():
     masks = first(frames, mask)
     assert not first.last_adapted.reused
     again = PointerSegmentTracker(net, PROP, adaptation=cfg)
-    assert np.array_equal(again(frames, mask), masks) and again.last_adapted.reused          # no training
-    adapt._LAST.clear()                                                                        # trained again
+    assert np.array_equal(again(frames, mask), masks) and again.last_adapted.reused  # no training
+    adapt._LAST.clear()  # trained again
     fresh = PointerSegmentTracker(net, PROP, adaptation=cfg)
     assert np.array_equal(fresh(frames, mask), masks) and not fresh.last_adapted.reused
     other = mask.copy()
-    other[30:40, 30:40] = 1                                                                    # another mask
+    other[30:40, 30:40] = 1  # another mask
     moved = PointerSegmentTracker(net, PROP, adaptation=cfg)
     moved(frames, other)
     assert not moved.last_adapted.reused
-    with torch.no_grad():                                                                      # other weights
+    with torch.no_grad():  # other weights
         next(net.parameters()).add_(1.0)
     changed = PointerSegmentTracker(net, PROP, adaptation=cfg)
     changed(frames, mask)

@@ -60,9 +60,17 @@ def test_track_equals_the_track_command_bit_for_bit(tmp_path, model, dog, preset
     video, mask = dog
     extra = [f"propagator={preset}"] if preset else []
     frames = 3 if preset else FRAMES  # crw embeds 480p as read: slower
-    run_cli("track", f"video={video}", f"mask={mask}", f"out={tmp_path}", f"max_frames={frames}", "device=cpu",
-            "adapt=none", *extra)
-    expected = np.stack([read_label_png(p) for p in sorted((tmp_path / "masks").glob("*.png"))])   # T H W
+    run_cli(
+        "track",
+        f"video={video}",
+        f"mask={mask}",
+        f"out={tmp_path}",
+        f"max_frames={frames}",
+        "device=cpu",
+        "adapt=none",
+        *extra,
+    )
+    expected = np.stack([read_label_png(p) for p in sorted((tmp_path / "masks").glob("*.png"))])  # T H W
     masks = model.track(video, mask, max_frames=frames, propagator=preset)
     assert masks.dtype == np.uint8 and masks.shape == expected.shape
     np.testing.assert_array_equal(masks, expected)
@@ -84,15 +92,15 @@ def test_every_video_and_mask_form_gives_the_same_masks(tmp_path, model, dog):
     from vidcolor.io.video import read_video
 
     video, mask = dog
-    frames = read_video(video)[0][:3]                                           # T H W 3
+    frames = read_video(video)[0][:3]  # T H W 3
     first = read_label_png(mask)
     reference = model.track(video, mask, max_frames=3)
-    np.testing.assert_array_equal(model.track(frames, first), reference)                  # arrays
+    np.testing.assert_array_equal(model.track(frames, first), reference)  # arrays
     np.testing.assert_array_equal(model.track(iter(list(frames)), first.astype(np.int64)), reference)  # iterator
     streamed = model.stream(frames, mask)
     assert not isinstance(streamed, np.ndarray)
-    np.testing.assert_array_equal(np.stack(list(streamed)), reference)            # one mask at a time
-    out = model.track_to(video, first, tmp_path / "out", max_frames=3)            # the command's outputs
+    np.testing.assert_array_equal(np.stack(list(streamed)), reference)  # one mask at a time
+    out = model.track_to(video, first, tmp_path / "out", max_frames=3)  # the command's outputs
     written = np.stack([read_label_png(p) for p in sorted((out / "masks").glob("*.png"))])
     np.testing.assert_array_equal(written, reference)
     assert (out / "overlay.mp4").is_file() and (out / "strip.png").is_file()
@@ -106,16 +114,25 @@ def test_track_points_equals_the_track_points_command(tmp_path, model, dog):
     video, _ = dog
     points = tmp_path / "points.json"
     points.write_text(json.dumps([{"name": "head", "x": 330.0, "y": 150.5}, {"name": "tail", "x": 560, "y": 260}]))
-    run_cli("track-points", f"video={video}", f"points={points}", f"out={tmp_path / 'cli'}", f"max_frames={FRAMES}",
-            "device=cpu", "adapt=none")
+    run_cli(
+        "track-points",
+        f"video={video}",
+        f"points={points}",
+        f"out={tmp_path / 'cli'}",
+        f"max_frames={FRAMES}",
+        "device=cpu",
+        "adapt=none",
+    )
     written = json.loads((tmp_path / "cli" / "points.json").read_text())
     tracks = model.track_points(video, points, max_frames=FRAMES)
     assert tracks.names == ["head", "tail"] and tracks.xy.shape == (FRAMES, 2, 2)
     for t, frame in enumerate(written["frames"]):
-        np.testing.assert_array_equal(np.round(tracks.xy[t, :, 0].astype(np.float64), 4),
-                                      np.array(frame["x"], dtype=np.float64))                  # null: NaN
-        np.testing.assert_array_equal(np.round(tracks.xy[t, :, 1].astype(np.float64), 4),
-                                      np.array(frame["y"], dtype=np.float64))
+        np.testing.assert_array_equal(
+            np.round(tracks.xy[t, :, 0].astype(np.float64), 4), np.array(frame["x"], dtype=np.float64)
+        )  # null: NaN
+        np.testing.assert_array_equal(
+            np.round(tracks.xy[t, :, 1].astype(np.float64), 4), np.array(frame["y"], dtype=np.float64)
+        )
         assert tracks.visible[t].tolist() == frame["visible"]
     same = model.track_points(video, {"head": (330.0, 150.5), "tail": (560, 260)}, max_frames=FRAMES)
     np.testing.assert_array_equal(same.xy, tracks.xy)
@@ -131,30 +148,35 @@ def test_colorize_and_embed_equal_the_library_path_of_the_commands(model, dog):
     from vidcolor.tasks.colors import Colorizer
 
     video, _ = dog
-    frames, _ = read_video_limited(video, 30, 4, 160)                             # T H W 3, small
+    frames, _ = read_video_limited(video, 30, 4, 160)  # T H W 3, small
     colors = model.colorize(frames, [0])
     expected = Colorizer(model.embedder, model.propagator, model.centroids)(frames, {0: frames[0]})
     assert colors.dtype == np.uint8 and colors.shape == frames.shape
     np.testing.assert_array_equal(colors, expected)
     feats = model.embed(frames)
     assert tuple(feats.shape) == (4, 64, (frames.shape[1] + 7) // 8, (frames.shape[2] + 7) // 8)
-    np.testing.assert_array_equal(feats.numpy(), embed_video(model.embedder, embedder_input(model.embedder,
-                                                                                            frames)[0]).numpy())
+    np.testing.assert_array_equal(
+        feats.numpy(), embed_video(model.embedder, embedder_input(model.embedder, frames)[0]).numpy()
+    )
 
 
 def test_random_model_tracks_a_synthetic_video_and_bad_input_is_one_line(tmp_path):
-    model = vidcolor.load("random", embedder={"net": {"dim": 8, "backbone_channels": 16, "head_channels": 16}},
-                          propagator={"input_size": [64, 64]}, device="cpu")
+    model = vidcolor.load(
+        "random",
+        embedder={"net": {"dim": 8, "backbone_channels": 16, "head_channels": 16}},
+        propagator={"input_size": [64, 64]},
+        device="cpu",
+    )
     assert model.centroids is None and model.propagator.input_size == (64, 64)
     rng = np.random.default_rng(0)
-    frames = rng.integers(0, 255, (3, 40, 48, 3), dtype=np.uint8)                 # T H W 3
+    frames = rng.integers(0, 255, (3, 40, 48, 3), dtype=np.uint8)  # T H W 3
     first = np.zeros((40, 48), np.uint8)
-    first[10:20, 10:20], first[0, 0] = 1, 255                                     # an object and a void pixel
+    first[10:20, 10:20], first[0, 0] = 1, 255  # an object and a void pixel
     masks = model.track(frames, first)
     assert masks.shape == (3, 40, 48) and masks[0, 0, 0] == 0 and set(np.unique(masks)) <= {0, 1}
     write_label_png(tmp_path / "first.png", first)
     np.testing.assert_array_equal(model.track(frames, tmp_path / "first.png"), masks)
-    assert model.colorize(frames, [0], num_colors=4).shape == frames.shape          # bins fitted on frame 0
+    assert model.colorize(frames, [0], num_colors=4).shape == frames.shape  # bins fitted on frame 0
     bad = [
         (lambda: model.track(frames, first[:20]), "sizes|is 48x20"),
         (lambda: model.track(frames, np.zeros_like(first)), "no object"),

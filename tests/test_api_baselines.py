@@ -40,16 +40,21 @@ def test_a_config_with_a_baseline_method_gives_the_baseline_model():
     assert isinstance(model.segment_tracker(), FlowSegmentTracker)
 
 
-@pytest.mark.parametrize("call, message", [
-    (lambda: vidcolor.load("identity", propagator="paper"), "no network to set"),
-    (lambda: vidcolor.load("flow", flow={"nope": 1}), "flow fields"),
-    (lambda: vidcolor.load(flow={"method": "dis"}), "flow= sets the flow baseline"),
-    (lambda: vidcolor.load("identity").colorize(clip()[0]), "needs an embedding network"),
-    (lambda: vidcolor.load("identity").tracker(), "needs an embedding network"),
-    (lambda: vidcolor.load("identity").track(*clip(), propagator="crw"), "propagates no embeddings"),
-    (lambda: vidcolor.load("identity").track_points(clip()[0], [[1.0, 1.0]], annotations={2: [[1.0, 1.0]]}),
-     "need the pointer"),
-])
+@pytest.mark.parametrize(
+    "call, message",
+    [
+        (lambda: vidcolor.load("identity", propagator="paper"), "no network to set"),
+        (lambda: vidcolor.load("flow", flow={"nope": 1}), "flow fields"),
+        (lambda: vidcolor.load(flow={"method": "dis"}), "flow= sets the flow baseline"),
+        (lambda: vidcolor.load("identity").colorize(clip()[0]), "needs an embedding network"),
+        (lambda: vidcolor.load("identity").tracker(), "needs an embedding network"),
+        (lambda: vidcolor.load("identity").track(*clip(), propagator="crw"), "propagates no embeddings"),
+        (
+            lambda: vidcolor.load("identity").track_points(clip()[0], [[1.0, 1.0]], annotations={2: [[1.0, 1.0]]}),
+            "need the pointer",
+        ),
+    ],
+)
 def test_what_a_baseline_cannot_do_is_one_line(call, message):
     with pytest.raises(vidcolor.InputError, match=message) as err:
         call()

@@ -62,16 +62,19 @@ def open_page(driver, server, seq=SEQ):
 
     driver.get(server.url)
     wait_for(lambda: by_css(driver, "#video-list input"), what="the video list").click()
-    wait_for(lambda: driver.find_element(By.CSS_SELECTOR, f"[role=option][aria-label='{seq}']"),
-             what=f"{seq} in the list").click()
+    wait_for(
+        lambda: driver.find_element(By.CSS_SELECTOR, f"[role=option][aria-label='{seq}']"), what=f"{seq} in the list"
+    ).click()
     wait_for(lambda: f"{seq}:" in by_css(driver, "#video-info").text, what="the video to open")
 
 
 def tab(driver, title):
     from selenium.webdriver.common.by import By
 
-    button = wait_for(lambda: next(b for b in driver.find_elements(By.CSS_SELECTOR, "button[role=tab]")
-                                   if b.text.strip() == title), what=f"the {title} tab")
+    button = wait_for(
+        lambda: next(b for b in driver.find_elements(By.CSS_SELECTOR, "button[role=tab]") if b.text.strip() == title),
+        what=f"the {title} tab",
+    )
     button.click()
 
 
@@ -88,8 +91,9 @@ def no_adaptation(driver):
     box = by_css(driver, "#adapt input")
     driver.execute_script("arguments[0].scrollIntoView({block: 'center'})", box)
     box.click()
-    wait_for(lambda: driver.find_element(By.CSS_SELECTOR, "[role=option][aria-label='none']"),
-             what="adapt: none in the list").click()
+    wait_for(
+        lambda: driver.find_element(By.CSS_SELECTOR, "[role=option][aria-label='none']"), what="adapt: none in the list"
+    ).click()
     wait_for(lambda: by_css(driver, "#adapt input").get_attribute("value") == "none", what="adapt: none")
 
 
@@ -106,8 +110,11 @@ def test_browser_track_matches_command(server, browser, davis_root, tmp_path):
     by_css(browser, "#mask-upload input[type=file]").send_keys(str(mask))
     # the uploaded file's row (its name is two spans, "00000" and ".png": the element's rendered text is not always
     # "00000.png", which made this wait time out in about half the runs although the upload was there)
-    wait_for(lambda: browser.find_elements("css selector", "#mask-upload td.filename[aria-label='00000.png']"),
-             what="the mask upload", detail=lambda: by_css(browser, "#mask-upload").get_attribute("outerHTML")[-1500:])
+    wait_for(
+        lambda: browser.find_elements("css selector", "#mask-upload td.filename[aria-label='00000.png']"),
+        what="the mask upload",
+        detail=lambda: by_css(browser, "#mask-upload").get_attribute("outerHTML")[-1500:],
+    )
     assert by_css(browser, "#mark input[value='mask file']").is_selected()
     set_frames(browser, FRAMES)
     no_adaptation(browser)
@@ -125,9 +132,21 @@ def test_browser_track_matches_command(server, browser, davis_root, tmp_path):
     archive = wait_download(browser.downloads, "masks.zip")
 
     cli_out = tmp_path / "cli"
-    subprocess.run([sys.executable, "-m", "vidcolor.cli.main", "track", f"video={davis_root}/JPEGImages/480p/{SEQ}",
-                    f"mask={mask}", f"max_frames={FRAMES}", "adapt=none", f"out={cli_out}"], check=True,
-                   capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "vidcolor.cli.main",
+            "track",
+            f"video={davis_root}/JPEGImages/480p/{SEQ}",
+            f"mask={mask}",
+            f"max_frames={FRAMES}",
+            "adapt=none",
+            f"out={cli_out}",
+        ],
+        check=True,
+        capture_output=True,
+    )
     expected = sorted((cli_out / "masks").glob("*.png"))
     assert len(expected) == FRAMES
     with zipfile.ZipFile(archive) as z:
@@ -168,10 +187,14 @@ def test_browser_brush_rectangle(server, browser):
     tab(browser, "Paint (colour = object id)")
     x0, x1, y0, y1 = 300, 520, 160, 300  # the rectangle, image pixels
     paint_rectangle(browser, "#editor", x0, x1, y0, y1)
-    assert by_css(browser, "#mark input[value='paint']").is_selected()   # the Paint tab set the mark
+    assert by_css(browser, "#mark input[value='paint']").is_selected()  # the Paint tab set the mark
     by_css(browser, "#check").click()
-    info = wait_for(lambda: re.search(r"object 1: (\d+) px in x (\d+)\.\.(\d+), y (\d+)\.\.(\d+)",
-                                      by_css(browser, "#mark-info").text), what="the mark's description")
+    info = wait_for(
+        lambda: re.search(
+            r"object 1: (\d+) px in x (\d+)\.\.(\d+), y (\d+)\.\.(\d+)", by_css(browser, "#mark-info").text
+        ),
+        what="the mark's description",
+    )
     print(info.group(0))
     pixels, bx0, bx1, by0, by1 = map(int, info.groups())
     assert abs(bx0 - x0) <= 6 and abs(bx1 - x1) <= 6 and abs(by0 - y0) <= 6 and abs(by1 - y1) <= 6, info.group(0)
@@ -183,8 +206,11 @@ def test_browser_brush_rectangle(server, browser):
 def selected_tab(driver) -> str:
     from selenium.webdriver.common.by import By
 
-    return next(b.text.strip() for b in by_css(driver, "#mark-tabs").find_elements(
-        By.CSS_SELECTOR, "button[role=tab]") if b.get_attribute("aria-selected") == "true")
+    return next(
+        b.text.strip()
+        for b in by_css(driver, "#mark-tabs").find_elements(By.CSS_SELECTOR, "button[role=tab]")
+        if b.get_attribute("aria-selected") == "true"
+    )
 
 
 def test_browser_mark_follows_tab_and_video_change_clears(server, browser, davis_root):
@@ -195,16 +221,16 @@ def test_browser_mark_follows_tab_and_video_change_clears(server, browser, davis
     wait_for(lambda: selected_tab(browser) == "Annotation", what="the Annotation tab")
     tab(browser, "Paint (colour = object id)")
     wait_for(lambda: by_css(browser, "#mark input[value='paint']").is_selected(), what="mark: paint")
-    choose_mark(browser, "mask file")                                   # the setting moves the tab too
+    choose_mark(browser, "mask file")  # the setting moves the tab too
     wait_for(lambda: selected_tab(browser) == "Mask file", what="the Mask file tab")
     by_css(browser, "#mask-upload input[type=file]").send_keys(
-        str(davis_root / "Annotations" / "480p" / SEQ / "00000.png"))
+        str(davis_root / "Annotations" / "480p" / SEQ / "00000.png")
+    )
     wait_for(lambda: browser.find_elements("css selector", "#mask-upload td.filename"), what="the mask upload")
     set_frames(browser, 3)
     no_adaptation(browser)
     by_css(browser, "#run").click()
-    wait_for(lambda: f"Tracked 3 frames of {SEQ}" in by_css(browser, "#status").text, timeout_sec=240,
-             what="the run")
+    wait_for(lambda: f"Tracked 3 frames of {SEQ}" in by_css(browser, "#status").text, timeout_sec=240, what="the run")
     open_page(browser, server, "kite-surf")
     wait_for(lambda: by_css(browser, "#status").text.strip() == "", what="the status cleared")
     assert not browser.find_elements("css selector", "#mask-upload td.filename"), "blackswan's mask still there"
@@ -258,24 +284,37 @@ def test_browser_correction_matches_command(server, browser, davis_root, tmp_pat
     set_frames(browser, frames)
     no_adaptation(browser)
     by_css(browser, "#run").click()
-    wait_for(lambda: f"Tracked {frames} frames of {SEQ}" in by_css(browser, "#status").text, timeout_sec=240,
-             what="the first run")
+    wait_for(
+        lambda: f"Tracked {frames} frames of {SEQ}" in by_css(browser, "#status").text,
+        timeout_sec=240,
+        what="the first run",
+    )
     first_run = Path(re.search(r"->\s*(\S+)", by_css(browser, "#status").text).group(1).strip("`"))
     wait_for(lambda: by_css(browser, "#suggested input"), what="the suggested frames")
     set_slider(browser, "frame-slider", fixed)
-    wait_for(lambda: by_css(browser, "#frame-info").text.startswith(f"frame {fixed}: propagated mask"),
-             what="the propagated mask of the frame", detail=lambda: by_css(browser, "#frame-info").text)
+    wait_for(
+        lambda: by_css(browser, "#frame-info").text.startswith(f"frame {fixed}: propagated mask"),
+        what="the propagated mask of the frame",
+        detail=lambda: by_css(browser, "#frame-info").text,
+    )
     assert "Fix next:" in by_css(browser, "#frame-info").text
-    assert by_css(browser, "#timeline img").get_attribute("src")            # confidence.png: the timeline
+    assert by_css(browser, "#timeline img").get_attribute("src")  # confidence.png: the timeline
     x0, x1, y0, y1 = 380, 560, 140, 300
-    settled(browser, "#fix-editor", timeout_sec=240)   # the editor holds the frame and its mask: strokes before lost
+    settled(browser, "#fix-editor", timeout_sec=240)  # the editor holds the frame and its mask: strokes before lost
     paint_rectangle(browser, "#fix-editor", x0, x1, y0, y1)
     by_css(browser, "#add-fix").click()
-    wait_for(lambda: f"{fixed} (correction, painted)" in by_css(browser, "#given-info").text,
-             what="the correction given", detail=lambda: by_css(browser, "#given-info").text)
+    wait_for(
+        lambda: f"{fixed} (correction, painted)" in by_css(browser, "#given-info").text,
+        what="the correction given",
+        detail=lambda: by_css(browser, "#given-info").text,
+    )
     by_css(browser, "#rerun").click()
-    wait_for(lambda: f"masks given on frames 0, {fixed})" in by_css(browser, "#status").text, timeout_sec=240,
-             what="the second run", detail=lambda: by_css(browser, "#status").text)
+    wait_for(
+        lambda: f"masks given on frames 0, {fixed})" in by_css(browser, "#status").text,
+        timeout_sec=240,
+        what="the second run",
+        detail=lambda: by_css(browser, "#status").text,
+    )
     if os.environ.get("VIDCOLOR_APP_CORRECTIONS_SCREENSHOT"):  # docs/images/app_corrections.jpg, cropped
         shot = tmp_path / "app_corrections.png"
         settled(browser, "#fix-editor", timeout_sec=300)
@@ -294,16 +333,28 @@ def test_browser_correction_matches_command(server, browser, davis_root, tmp_pat
     from vidcolor.io.images import read_label_png
 
     painted = read_label_png(given / f"{fixed:05d}.png")
-    assert (painted[y0 + 12: y1 - 12, x0 + 12: x1 - 12] == 1).all()       # the rectangle, painted
+    assert (painted[y0 + 12 : y1 - 12, x0 + 12 : x1 - 12] == 1).all()  # the rectangle, painted
     propagated = read_label_png(first_run / "masks" / f"{fixed:05d}.png")
     kept = propagated.astype(bool)
-    kept[y0 - 12: y1 + 12, x0 - 12: x1 + 12] = False
-    assert kept.any() and (painted[kept] == propagated[kept]).all()       # unpainted pixels keep the shown mask
+    kept[y0 - 12 : y1 + 12, x0 - 12 : x1 + 12] = False
+    assert kept.any() and (painted[kept] == propagated[kept]).all()  # unpainted pixels keep the shown mask
     assert (read_label_png(tmp_path / "zip" / "masks" / f"{fixed:05d}.png") == painted).all()  # output as given
     cli_out = tmp_path / "cli"
-    subprocess.run([sys.executable, "-m", "vidcolor.cli.main", "track", f"video={davis_root}/JPEGImages/480p/{SEQ}",
-                    f"annotations={given}", f"max_frames={frames}", "adapt=none", f"out={cli_out}"], check=True,
-                   capture_output=True)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "vidcolor.cli.main",
+            "track",
+            f"video={davis_root}/JPEGImages/480p/{SEQ}",
+            f"annotations={given}",
+            f"max_frames={frames}",
+            "adapt=none",
+            f"out={cli_out}",
+        ],
+        check=True,
+        capture_output=True,
+    )
     expected = sorted((cli_out / "masks").glob("*.png"))
     got = sorted((tmp_path / "zip" / "masks").glob("*.png"))
     assert [p.name for p in got] == [p.name for p in expected] and len(expected) == frames

@@ -13,9 +13,13 @@ from vidcolor.io import badja
 
 def test_synthetic_annotations(tmp_path):
     entries = [
-        {"image_path": f"DAVIS/JPEGImages/Full-Resolution/seq/{n:05d}.jpg", "segmentation_path": "x",
-         "joints": [[540.0, 960.0], [0.0, 0.0], [108.0, 1917.0]], "visibility": [True, False, True]}
-        for n in (12, 7)                                                            # out of order on purpose
+        {
+            "image_path": f"DAVIS/JPEGImages/Full-Resolution/seq/{n:05d}.jpg",
+            "segmentation_path": "x",
+            "joints": [[540.0, 960.0], [0.0, 0.0], [108.0, 1917.0]],
+            "visibility": [True, False, True],
+        }
+        for n in (12, 7)  # out of order on purpose
     ]
     (tmp_path / "joint_annotations").mkdir()
     path = tmp_path / "joint_annotations" / "seq.json"
@@ -35,12 +39,12 @@ def test_synthetic_annotations(tmp_path):
 
 
 @pytest.mark.shared_data
-@pytest.mark.parametrize("seq", ["dog", "horsejump-high"])          # the two shortest of the four
+@pytest.mark.parametrize("seq", ["dog", "horsejump-high"])  # the two shortest of the four
 def test_real_joints_inside_davis_masks(badja_root, davis_root, seq):
     s = badja.read_sequence(badja_root, davis_root, seq)
     assert s.frames.shape[1:] == (480, 854, 3) and s.annotated[0] == 0
     assert len(s.frames) == s.frame_numbers[-1] - s.frame_numbers[0] + 1 == s.annotated[-1] + 1
-    assert s.visible.any(0).sum() >= 17                                              # ~20 of the 37 slots used
+    assert s.visible.any(0).sum() >= 17  # ~20 of the 37 slots used
 
     def inside(keypoints):
         hits = []
@@ -52,7 +56,7 @@ def test_real_joints_inside_davis_masks(badja_root, davis_root, seq):
 
     # measured: dog 99%, horsejump-high 91% of visible joints on the mask (legs near the mask edge miss)
     assert inside(s.keypoints) >= 0.85
-    assert inside(s.keypoints[..., ::-1]) <= 0.3                                     # (row, col) misread: off it
+    assert inside(s.keypoints[..., ::-1]) <= 0.3  # (row, col) misread: off it
     dense_kp, dense_vis = s.dense_keypoints()
     assert np.isnan(dense_kp[1]).all() == (1 not in s.annotated) and dense_vis[s.annotated].any()
     np.testing.assert_array_equal(s.mask_area, s.masks.sum(axis=(1, 2)))
@@ -64,7 +68,7 @@ def test_evaluate_badja_oracle_and_identity(badja_root, davis_root, tmp_path):
     from vidcolor.evaluation.keypoints import evaluate_badja
 
     s = badja.read_sequence(badja_root, davis_root, "dog")
-    oracle = lambda frames, kp0, vis0: s.dense_keypoints()[0]                        # GT on annotated frames
+    oracle = lambda frames, kp0, vis0: s.dense_keypoints()[0]  # GT on annotated frames
     out = evaluate_badja(oracle, badja_root, davis_root, ["dog"])
     assert out["protocol"] == "badja" and out["pck@0.2"] == 1.0
     ident = evaluate_badja(IdentityKeypointTracker(), badja_root, davis_root, ["dog"], out_dir=tmp_path)

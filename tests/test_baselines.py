@@ -126,9 +126,12 @@ def test_evaluate_tracker_writes_metrics_results_pictures(tmp_path):
     assert not list(out.glob("**/.*tmp-*"))  # atomic writes left nothing behind
     # several methods on one figure
     plot_over_time({"flow": flow, "identity": ident}, tmp_path / "both.png", normalized=True)
-    plot_per_attribute({"flow": flow, "identity": ident}, read_attributes(root.root / "db_info_davis2016.yml"),
-                       tmp_path / "attr.png",
-                       baseline="identity")
+    plot_per_attribute(
+        {"flow": flow, "identity": ident},
+        read_attributes(root.root / "db_info_davis2016.yml"),
+        tmp_path / "attr.png",
+        baseline="identity",
+    )
     assert (tmp_path / "both.png").stat().st_size > 1000 and (tmp_path / "attr.png").stat().st_size > 1000
 
 
@@ -142,8 +145,10 @@ def test_curves_and_attributes(tmp_path):
     _, yn = curve_over_time(results, normalized=True, num_points=3)
     assert yn == pytest.approx([2 / 3, 1.75 / 3, 0.5])  # b resampled to 0, 0.25, 0.5
     info = tmp_path / "db.yml"
-    info.write_text("attributes: [FM, OCC, SV]\nsequences:\n- {name: a, attributes: [FM, OCC]}\n"
-                    "- {name: b, attributes: [FM]}\n- {name: z, attributes: [SV]}\n")
+    info.write_text(
+        "attributes: [FM, OCC, SV]\nsequences:\n- {name: a, attributes: [FM, OCC]}\n"
+        "- {name: b, attributes: [FM]}\n- {name: z, attributes: [SV]}\n"
+    )
     assert attribute_scores(results, read_attributes(info)) == {"FM": pytest.approx(0.5), "OCC": pytest.approx(0.5)}
 
 

@@ -70,4 +70,4 @@ def test_davis_validation_adapts_each_sequence_as_the_eval_path_does(davis_root)
     j, f = sequence_jf(masks, pred)
     assert float(figures["val/davis/JF"]) == pytest.approx(summarize({"s_1": (j[0], f[0])})["J&F-Mean"], abs=1e-9)
     plain = DavisValidation(str(davis_root), prop, sequences=["blackswan"], max_frames=5).evaluate(shipped(), TRAINER)
-    assert 0 < float(figures["val/davis/JF"]) != float(plain["val/davis/JF"])      # the adaptation did something
+    assert 0 < float(figures["val/davis/JF"]) != float(plain["val/davis/JF"])  # the adaptation did something

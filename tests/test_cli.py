@@ -17,29 +17,29 @@ from synthetic import make_corrupt_video, make_kinetics_root, make_moving_textur
 from vidcolor.io.images import read_label_png, read_rgb, write_label_png, write_rgb
 
 VIDCOLOR = str(Path(sys.executable).with_name("vidcolor"))
-TINY_NET = ["+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=16"]      # a small random net
-PATCH, SHIFT, START = 16, (2, 1), (8, 8)                                            # the moving texture patch
+TINY_NET = ["+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=16"]  # a small random net
+PATCH, SHIFT, START = 16, (2, 1), (8, 8)  # the moving texture patch
 
 
 def vidcolor(*args, cwd=None) -> subprocess.CompletedProcess:
     """Run the console script; single-threaded torch so that parallel engineers' CPUs are spared."""
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    return subprocess.run([VIDCOLOR, *map(str, args)], capture_output=True, text=True, env=env, cwd=cwd,
-                          timeout=120)
+    return subprocess.run([VIDCOLOR, *map(str, args)], capture_output=True, text=True, env=env, cwd=cwd, timeout=120)
 
 
 def patch_mask(t: int, size_hw=(64, 64)) -> np.ndarray:
     """``uint8 H W``: id 1 on the moving patch of frame t, 0 elsewhere."""
     m = np.zeros(size_hw, np.uint8)
     x, y = START[0] + t * SHIFT[0], START[1] + t * SHIFT[1]
-    m[y:y + PATCH, x:x + PATCH] = 1
+    m[y : y + PATCH, x : x + PATCH] = 1
     return m
 
 
 @pytest.fixture
 def video_and_mask(tmp_path):
-    video, _ = make_moving_texture_video(tmp_path / "clip.mp4", num_frames=6, shift_xy=SHIFT, patch=PATCH,
-                                         start_xy=START)
+    video, _ = make_moving_texture_video(
+        tmp_path / "clip.mp4", num_frames=6, shift_xy=SHIFT, patch=PATCH, start_xy=START
+    )
     mask = tmp_path / "first.png"
     write_label_png(mask, patch_mask(0))
     return video, mask
@@ -49,10 +49,11 @@ def video_and_mask(tmp_path):
 # track
 # ---------------------------------------------------------------------------------------------------------------
 
+
 def compose_track(overrides):
     from vidcolor.config import compose
 
-    return compose("track", overrides=overrides, return_hydra_config=True)   # the overrides as a command line's
+    return compose("track", overrides=overrides, return_hydra_config=True)  # the overrides as a command line's
 
 
 def check_track_outputs(out: Path, num_frames: int) -> np.ndarray:
@@ -64,7 +65,7 @@ def check_track_outputs(out: Path, num_frames: int) -> np.ndarray:
     names = sorted((out / "masks").glob("*.png"))
     assert [p.name for p in names] == [f"{i:05d}.png" for i in range(num_frames)]
     with Image.open(names[0]) as im:
-        assert im.mode == "P"                                                      # palette PNGs, DAVIS style
+        assert im.mode == "P"  # palette PNGs, DAVIS style
     overlay, _ = read_video(out / "overlay.mp4")
     assert overlay.shape == (num_frames, 64, 64, 3)
     assert read_rgb(out / "strip.png").shape[0] >= 64
@@ -86,11 +87,14 @@ def test_track_random_net_writes_outputs(tmp_path, video_and_mask):
 
     video, mask = video_and_mask
     out = tmp_path / "out"
-    run(compose_track([f"video={video}", f"mask={mask}", "ckpt=random", *TINY_NET, "device=cpu",
-                       "max_frames=4", f"out={out}"]))
+    run(
+        compose_track(
+            [f"video={video}", f"mask={mask}", "ckpt=random", *TINY_NET, "device=cpu", "max_frames=4", f"out={out}"]
+        )
+    )
     masks = check_track_outputs(out, 4)
     assert set(np.unique(masks)) <= {0, 1}
-    assert (masks[0] == patch_mask(0)).all()                                       # frame 0 is the given mask
+    assert (masks[0] == patch_mask(0)).all()  # frame 0 is the given mask
 
 
 def test_track_reads_gray_id_masks_and_void_as_the_scorer(tmp_path, video_and_mask):
@@ -104,8 +108,19 @@ def test_track_reads_gray_id_masks_and_void_as_the_scorer(tmp_path, video_and_ma
     mask[:, :3] = 255  # a void band
     Image.fromarray(mask, mode="L").save(tmp_path / "gray_ids.png")
     out = tmp_path / "out"
-    run(compose_track([f"video={video}", f"mask={tmp_path / 'gray_ids.png'}", "ckpt=random", *TINY_NET,
-                       "device=cpu", "max_frames=3", f"out={out}"]))
+    run(
+        compose_track(
+            [
+                f"video={video}",
+                f"mask={tmp_path / 'gray_ids.png'}",
+                "ckpt=random",
+                *TINY_NET,
+                "device=cpu",
+                "max_frames=3",
+                f"out={out}",
+            ]
+        )
+    )
     masks = check_track_outputs(out, 3)
     assert set(np.unique(masks)) <= {0, 1} and (masks[0] == patch_mask(0)).all()
 
@@ -147,8 +162,10 @@ def _bad_inputs(tmp_path, video, mask):
     return {
         "missing_video": ([f"video={tmp_path / 'nothere.mp4'}", f"mask={mask}", *ident], tmp_path / "nothere.mp4"),
         "out_not_writable": ([f"video={video}", f"mask={mask}", f"out={a_file / 'out'}", *ident], a_file / "out"),
-        "bad_propagator": ([f"video={video}", f"mask={mask}", "ckpt=random", *TINY_NET, "device=cpu",
-                            "propagator.temperature=-1"], "temperature"),
+        "bad_propagator": (
+            [f"video={video}", f"mask={mask}", "ckpt=random", *TINY_NET, "device=cpu", "propagator.temperature=-1"],
+            "temperature",
+        ),
         "crafted_ckpt": ([f"video={video}", f"mask={mask}", f"ckpt={crafted}", "device=cpu"], crafted),
         "mask_size": ([f"video={video}", f"mask={wrong_size}", *ident], wrong_size),
         "empty_mask": ([f"video={video}", f"mask={empty}", *ident], empty),
@@ -167,8 +184,16 @@ class _Touch:
         return (Path.touch, (self.path,))
 
 
-BAD_TRACK = ["missing_video", "out_not_writable", "bad_propagator", "crafted_ckpt", "mask_size", "empty_mask",
-             "corrupt_video", "garbage_ckpt"]
+BAD_TRACK = [
+    "missing_video",
+    "out_not_writable",
+    "bad_propagator",
+    "crafted_ckpt",
+    "mask_size",
+    "empty_mask",
+    "corrupt_video",
+    "garbage_ckpt",
+]
 
 
 @pytest.mark.parametrize("case", BAD_TRACK)
@@ -220,6 +245,7 @@ def test_track_write_failure_leaves_no_partial_masks(tmp_path, video_and_mask, m
 # eval on a tiny DAVIS-layout root
 # ---------------------------------------------------------------------------------------------------------------
 
+
 @pytest.fixture
 def davis_root(tmp_path):
     """Two sequences of 5 moving-texture frames (64x64 JPEGs) with palette ground truth; one has 2 objects."""
@@ -230,7 +256,7 @@ def davis_root(tmp_path):
             write_rgb(root / "JPEGImages" / "480p" / seq / f"{t:05d}.jpg", frame)
             gt = patch_mask(t)
             if two:
-                gt[48:60, 44:60] = 2                                               # a static second object
+                gt[48:60, 44:60] = 2  # a static second object
             write_label_png(root / "Annotations" / "480p" / seq / f"{t:05d}.png", gt)
     (root / "ImageSets" / "2017").mkdir(parents=True)
     (root / "ImageSets" / "2017" / "val.txt").write_text("alpha\nbeta\n")
@@ -241,8 +267,14 @@ def test_eval_identity_scores_match_score_results(tmp_path, davis_root):
     from vidcolor.evaluation.davis import score_results
 
     run_dir = tmp_path / "run"
-    res = vidcolor("eval", "method=identity", f"davis.root={davis_root}", "progress=false",
-                   "davis.overlays=false", f"hydra.run.dir={run_dir}")
+    res = vidcolor(
+        "eval",
+        "method=identity",
+        f"davis.root={davis_root}",
+        "progress=false",
+        "davis.overlays=false",
+        f"hydra.run.dir={run_dir}",
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     summary = json.loads((run_dir / "summary.json").read_text())
     metrics = json.loads((run_dir / "davis" / "metrics.json").read_text())
@@ -250,24 +282,34 @@ def test_eval_identity_scores_match_score_results(tmp_path, davis_root):
     assert metrics["sequences"] == ["alpha", "beta"] and len(metrics["per_object"]) == 3
     assert summary["tasks"]["davis"]["J-Mean"] == pytest.approx(expected["J-Mean"], abs=1e-9)
     assert metrics["J-Mean"] == pytest.approx(expected["J-Mean"], abs=1e-9)
-    assert 0.0 < expected["J-Mean"] < 1.0                     # the patch moves: identity is partly wrong
+    assert 0.0 < expected["J-Mean"] < 1.0  # the patch moves: identity is partly wrong
 
 
 def test_eval_multirun_writes_sweep_table(tmp_path, davis_root):
     sweep = tmp_path / "sweep"
-    res = vidcolor("eval", "-m", "ckpt=random", *TINY_NET, "propagator.temperature=0.5,1.0", "device=cpu",
-                   f"davis.root={davis_root}", "davis.sequences=[alpha]", "progress=false", "davis.overlays=false",
-                   f"hydra.sweep.dir={sweep}")
+    res = vidcolor(
+        "eval",
+        "-m",
+        "ckpt=random",
+        *TINY_NET,
+        "propagator.temperature=0.5,1.0",
+        "device=cpu",
+        f"davis.root={davis_root}",
+        "davis.sequences=[alpha]",
+        "progress=false",
+        "davis.overlays=false",
+        f"hydra.sweep.dir={sweep}",
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     for job in ("0", "1"):
         assert (sweep / job / "summary.json").is_file()
     lines = (sweep / "sweep_table.md").read_text().strip().splitlines()
-    assert len(lines) == 2 + 2                                  # header, separator, one row per temperature
+    assert len(lines) == 2 + 2  # header, separator, one row per temperature
     assert "propagator.temperature=0.5" in lines[2] and "propagator.temperature=1.0" in lines[3]
     assert "davis/J-Mean" in lines[0]
     csv_lines = (sweep / "sweep_table.csv").read_text().strip().splitlines()
     assert len(csv_lines) == 3
-    assert (sweep / "sweep_plot.png").stat().st_size > 0                   # the headline figures as bars
+    assert (sweep / "sweep_plot.png").stat().st_size > 0  # the headline figures as bars
 
 
 def test_eval_davis_split_selects_sequences(davis_root):
@@ -277,11 +319,10 @@ def test_eval_davis_split_selects_sequences(davis_root):
     (davis_root / "ImageSets" / "2017" / "train.txt").write_text("beta\n")
     val = compose("eval", overrides=[f"davis.root={davis_root}"])
     train = compose("eval", overrides=[f"davis.root={davis_root}", "davis.split=train"])
-    listed = compose("eval", overrides=[f"davis.root={davis_root}", "davis.split=train",
-                                        "davis.sequences=[alpha]"])
+    listed = compose("eval", overrides=[f"davis.root={davis_root}", "davis.split=train", "davis.sequences=[alpha]"])
     assert davis_sequences(val) == ["alpha", "beta"]
-    assert davis_sequences(train) == ["beta"]                  # davis.split was ignored before
-    assert davis_sequences(listed) == ["alpha"]                # an explicit list wins
+    assert davis_sequences(train) == ["beta"]  # davis.split was ignored before
+    assert davis_sequences(listed) == ["alpha"]  # an explicit list wins
 
 
 def test_sweep_table_orders_jobs_and_mixed_names(tmp_path):
@@ -301,22 +342,31 @@ def test_sweep_table_orders_jobs_and_mixed_names(tmp_path):
 # fit-colors and the dispatcher
 # ---------------------------------------------------------------------------------------------------------------
 
+
 def test_fit_colors_writes_k_centroids_and_palette(tmp_path):
     from vidcolor.data.color import lab_to_rgb
 
     root = tmp_path / "kin"
     make_kinetics_root(root, num_videos=2, num_frames=20, size=64)
     out = tmp_path / "bins" / "centroids.npy"
-    res = vidcolor("fit-colors", f"root={root}", "k=4", "clips=4", "pixels_per_clip=64", "size=64",
-                   f"out={out}", f"hydra.run.dir={tmp_path / 'run'}")
+    res = vidcolor(
+        "fit-colors",
+        f"root={root}",
+        "k=4",
+        "clips=4",
+        "pixels_per_clip=64",
+        "size=64",
+        f"out={out}",
+        f"hydra.run.dir={tmp_path / 'run'}",
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     centroids = np.load(out)
     assert centroids.shape == (4, 2) and centroids.dtype == np.float32
     assert len(np.unique(centroids, axis=0)) == 4
-    palette = read_rgb(out.with_suffix(".png"))                                    # 32 (4*32) 3
+    palette = read_rgb(out.with_suffix(".png"))  # 32 (4*32) 3
     assert palette.shape == (32, 4 * 32, 3)
     lab = np.concatenate([np.full((4, 1), 60.0, np.float32), centroids], 1)
-    assert (palette[16, 16::32] == lab_to_rgb(lab)).all()                          # swatch k = centroid k at L=60
+    assert (palette[16, 16::32] == lab_to_rgb(lab)).all()  # swatch k = centroid k at L=60
 
 
 def test_fit_colors_missing_root_is_one_line(tmp_path):
@@ -345,9 +395,14 @@ def test_help_exits_0():
 def test_help_into_a_closed_pipe_is_quiet():
     """`vidcolor --help | head -1`: the reader is gone before the usage is written: exit 0, no traceback."""
     read, write = os.pipe()
-    os.close(read)                                                          # no reader: the write gets EPIPE
-    proc = subprocess.run([sys.executable, "-m", "vidcolor.cli.main", "--help"], stdout=write,
-                          stderr=subprocess.PIPE, text=True, timeout=60)
+    os.close(read)  # no reader: the write gets EPIPE
+    proc = subprocess.run(
+        [sys.executable, "-m", "vidcolor.cli.main", "--help"],
+        stdout=write,
+        stderr=subprocess.PIPE,
+        text=True,
+        timeout=60,
+    )
     os.close(write)
     assert proc.returncode == 0 and "Traceback" not in proc.stderr, proc.stderr
 
@@ -389,11 +444,19 @@ def test_export_then_eval_and_track_on_the_exported_programs(tmp_path, davis_roo
     scores = {}
     from vidcolor.export import exported_preset
 
-    assert exported_preset(exp)["name"] == "cpu_track" and "adapt" not in exported_preset(exp)   # cannot be trained
+    assert exported_preset(exp)["name"] == "cpu_track" and "adapt" not in exported_preset(exp)  # cannot be trained
     for name, ckpt in (("ckpt", ["adapt=none"]), ("exported", [f"ckpt={exp}"])):
         run_dir = tmp_path / name
-        res = vidcolor("eval", *ckpt, f"davis.root={davis_root}", "progress=false", "davis.overlays=false",
-                       "propagator=cpu_track", "device=cpu", f"hydra.run.dir={run_dir}")
+        res = vidcolor(
+            "eval",
+            *ckpt,
+            f"davis.root={davis_root}",
+            "progress=false",
+            "davis.overlays=false",
+            "propagator=cpu_track",
+            "device=cpu",
+            f"hydra.run.dir={run_dir}",
+        )
         assert res.returncode == 0, res.stderr[-2000:]
         scores[name] = json.loads((run_dir / "summary.json").read_text())["tasks"]["davis"]["J&F-Mean"]
     assert scores["exported"] == pytest.approx(scores["ckpt"], abs=1e-4) and scores["ckpt"] > 0.05
@@ -403,6 +466,12 @@ def test_export_then_eval_and_track_on_the_exported_programs(tmp_path, davis_roo
     run(compose_track([f"video={video}", f"mask={mask}", "device=cpu", "adapt=none", f"out={tmp_path / 'tr0'}"]))
     assert np.array_equal(check_track_outputs(tmp_path / "tr", 6), check_track_outputs(tmp_path / "tr0", 6))
     (exp / "head.pt2").write_bytes(b"broken")
-    res = vidcolor("track", f"video={video}", f"mask={mask}", f"ckpt={exp}", f"out={tmp_path / 'bad'}",
-                   f"hydra.run.dir={tmp_path / 'y'}")
+    res = vidcolor(
+        "track",
+        f"video={video}",
+        f"mask={mask}",
+        f"ckpt={exp}",
+        f"out={tmp_path / 'bad'}",
+        f"hydra.run.dir={tmp_path / 'y'}",
+    )
     assert res.returncode == 2 and len(res.stderr.strip().splitlines()) == 1 and str(exp) in res.stderr

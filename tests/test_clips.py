@@ -74,8 +74,8 @@ def test_index_is_cached_and_invalidated_by_mtime(tmp_path, monkeypatch):
 def test_default_cache_path_is_the_user_cache_folder(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     path = I.default_cache_path(tmp_path)
-    assert path.parent == tmp_path / "xdg" / "vidcolor" and path.name.startswith("index-")   # never in the root
-    assert I.default_cache_path(tmp_path / "other") != path                                 # keyed by the root
+    assert path.parent == tmp_path / "xdg" / "vidcolor" and path.name.startswith("index-")  # never in the root
+    assert I.default_cache_path(tmp_path / "other") != path  # keyed by the root
 
 
 def test_sample_clip_times_stay_inside_and_span():
@@ -149,8 +149,9 @@ def test_workers_started_by_spawn_or_forkserver_give_the_same_clips_and_count_fa
         expected = [alone[k]["gray"] for k in range(8)]
     assert alone.num_failures > 0
     ds = C.ClipDataset([gone, good], **args)
-    loader = torch.utils.data.DataLoader(ds, batch_size=2, num_workers=2, multiprocessing_context=method,
-                                         worker_init_fn=Ld.worker_init)
+    loader = torch.utils.data.DataLoader(
+        ds, batch_size=2, num_workers=2, multiprocessing_context=method, worker_init_fn=Ld.worker_init
+    )
     got = torch.cat([batch["gray"] for batch in loader])
     assert torch.equal(got, torch.stack(expected))
     assert ds.num_failures == alone.num_failures
@@ -180,8 +181,7 @@ def test_epoch_sampler_shards_over_ranks(monkeypatch):
 
 def test_resumable_loader_state_maps_batches_to_epoch_and_offset():
     ds = list(range(100))
-    loader = Ld.ResumableLoader(ds, batch_size=2, sampler=Ld.EpochSampler(8), drop_last=True,
-                               batches_done=lambda: 6)
+    loader = Ld.ResumableLoader(ds, batch_size=2, sampler=Ld.EpochSampler(8), drop_last=True, batches_done=lambda: 6)
     assert loader.state_dict() == {"batches_done": 6, "batches_per_epoch": 4, "batch_size": 2}
     fresh = Ld.ResumableLoader(ds, batch_size=2, sampler=Ld.EpochSampler(8), drop_last=True)
     fresh.load_state_dict(loader.state_dict())  # 6 batches done = epoch 1, 2 of its 4 batches
@@ -283,8 +283,10 @@ def test_box_correspondence_finds_the_same_image_point(flip):
     src, dst = (30, 40, 128, 96), (50, 30, 160, 120)
     size, stride = 64, 8
     match = A.box_correspondence(src, dst, size, stride, flip)
-    crops = [cv2.resize(np.ascontiguousarray(c), (size, size), interpolation=cv2.INTER_LINEAR)
-             for c in A.crop_frames([image, image], [src, dst], flip)]
+    crops = [
+        cv2.resize(np.ascontiguousarray(c), (size, size), interpolation=cv2.INTER_LINEAR)
+        for c in A.crop_frames([image, image], [src, dst], flip)
+    ]
     cell = lambda crop: crop.reshape(8, 8, 8, 8, 3).mean(axis=(1, 3))  # 8 x 8 cells: mean (x, y) image coords
     a, b = cell(crops[0]).reshape(64, 3), cell(crops[1]).reshape(64, 3)
     assert (match >= 0).sum() > 30 and (match == -1).sum() > 0  # some of src lies outside dst
@@ -342,7 +344,7 @@ def test_rescale_crops_squares_at_the_scale_asked_without_resizing():
         assert box[2:] == (48, 48) and 0 <= box[0] <= 107 - 48 and 0 <= box[1] <= 16
     out = A.augment_clip(scaled, np.random.default_rng(3), flip=False, side=48)
     x0, y0, _, _ = A.random_crop_box(64, 107, np.random.default_rng(3), side=48)  # the same draw, replayed
-    assert all(np.array_equal(f, s[y0:y0 + 48, x0:x0 + 48]) for f, s in zip(out, scaled))  # one box, no resize
+    assert all(np.array_equal(f, s[y0 : y0 + 48, x0 : x0 + 48]) for f, s in zip(out, scaled))  # one box, no resize
 
 
 def test_dataset_rescale_keeps_the_pixel_scale_of_the_chosen_short_side(tmp_path):
@@ -358,7 +360,7 @@ def test_dataset_rescale_keeps_the_pixel_scale_of_the_chosen_short_side(tmp_path
     rng.uniform(h, h)  # the rescale draw
     x0, y0, cw, ch = A.random_crop_box(h, w, rng, side=32)
     mirror = rng.random() < 0.5
-    crop = frames[0, y0:y0 + 32, x0:x0 + 32]
+    crop = frames[0, y0 : y0 + 32, x0 : x0 + 32]
     want = C.clip_tensors([crop[:, ::-1] if mirror else crop], 32, 8)["gray"][0]
     assert torch.allclose(item["gray"][0], want)
     with pytest.raises(InputError, match="rescale"):

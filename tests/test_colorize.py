@@ -24,12 +24,12 @@ class PositionEmbedder(torch.nn.Module):
     def __init__(self, scale: float = 6.0):
         super().__init__()
         self.scale = scale
-        self.dummy = torch.nn.Parameter(torch.zeros(1))                    # so next(parameters()) works
+        self.dummy = torch.nn.Parameter(torch.zeros(1))  # so next(parameters()) works
 
-    def embed_frames(self, gray):                                          # N 1 H W -> N D h w (a "2D embedder")
+    def embed_frames(self, gray):  # N 1 H W -> N D h w (a "2D embedder")
         N, _, H, W = gray.shape
         h, w = -(-H // 8), -(-W // 8)
-        code = torch.eye(h * w).reshape(h * w, h, w) * self.scale          # D h w
+        code = torch.eye(h * w).reshape(h * w, h, w) * self.scale  # D h w
         return code.expand(N, -1, -1, -1).clone()
 
 
@@ -55,7 +55,7 @@ def make_colorizer(centroids, decode="expected", window=3):
 
 def test_static_video_reproduces_reference_colors_argmax_exact():
     ref = stripes_image()
-    frames = np.repeat(ref[None], 6, axis=0)                               # a static video, T H W 3
+    frames = np.repeat(ref[None], 6, axis=0)  # a static video, T H W 3
     out = make_colorizer(centroids_of(STRIPES), decode="argmax")(frames, {0: ref})
     assert out.shape == frames.shape and out.dtype == np.uint8
     # argmax decoding returns exactly the reference's ab, recombined with the frame's own L -> same RGB (+-1 rounding)
@@ -69,7 +69,7 @@ def test_static_video_expected_decoding_small_error():
     out = make_colorizer(centroids_of(STRIPES), decode="expected")(frames, {0: ref})
     err = color_error(out, frames)
     assert err.shape == (5,)
-    assert (err < 20.0).all()                    # the bilinear seams (1/2 of the pixels here) blend neighbours
+    assert (err < 20.0).all()  # the bilinear seams (1/2 of the pixels here) blend neighbours
     # away from the seams (4 px margin) the colors are exact
     interior = np.concatenate([np.arange(4, 12) + 16 * i for i in range(4)])
     assert np.abs(out[:, :, interior].astype(int) - frames[:, :, interior].astype(int)).max() <= 1
@@ -77,10 +77,10 @@ def test_static_video_expected_decoding_small_error():
 
 def test_only_lightness_of_input_is_used():
     ref = stripes_image()
-    gray = np.repeat(ref.mean(-1, keepdims=True).astype(np.uint8).repeat(3, -1)[None], 4, 0)   # T H W 3, no color
+    gray = np.repeat(ref.mean(-1, keepdims=True).astype(np.uint8).repeat(3, -1)[None], 4, 0)  # T H W 3, no color
     out = make_colorizer(centroids_of(STRIPES), decode="argmax")(gray, {0: ref})
     lab_out, lab_in = rgb_to_lab(out), rgb_to_lab(gray)
-    np.testing.assert_allclose(lab_out[..., 0], lab_in[..., 0], atol=2.0)             # L kept from the gray frame
+    np.testing.assert_allclose(lab_out[..., 0], lab_in[..., 0], atol=2.0)  # L kept from the gray frame
     # the ab come from the reference (the input has none): each stripe gets its reference hue
     hue_ref = rgb_to_lab(ref)[None, :, :, 1:]
     hue_out = lab_out[..., 1:]
@@ -97,21 +97,21 @@ def bins(rgb: np.ndarray, centroids: np.ndarray) -> np.ndarray:
 
 def test_several_references_nearest_colors_appear():
     ref0 = stripes_image()
-    ref3 = stripes_image(STRIPES[::-1])                                    # the same stripes in reverse order
+    ref3 = stripes_image(STRIPES[::-1])  # the same stripes in reverse order
     frames = np.repeat(ref0[None], 6, axis=0)
     cents = centroids_of(STRIPES)
     out = make_colorizer(cents, decode="argmax")(frames, {0: ref0, 3: ref3})
     got, want0, want3 = bins(out, cents), bins(ref0, cents), bins(ref3, cents)
     assert (want0 != want3).all()
-    assert (got[:3] == want0).all()                                        # frames 0-2 from the first reference
-    assert (got[3:] == want3).all()                                        # the second replaces it at frame 3 on
+    assert (got[:3] == want0).all()  # frames 0-2 from the first reference
+    assert (got[3:] == want3).all()  # the second replaces it at frame 3 on
 
 
 def test_reference_after_frame_zero_propagates_backwards():
     ref = stripes_image()
     frames = np.repeat(ref[None], 5, axis=0)
     out = make_colorizer(centroids_of(STRIPES), decode="argmax")(frames, {2: ref})
-    assert color_error(out, frames).max() < 1.0                            # frames 0-1 colored from frame 2
+    assert color_error(out, frames).max() < 1.0  # frames 0-1 colored from frame 2
 
 
 def test_bad_reference_raises_input_error():
@@ -124,9 +124,9 @@ def test_bad_reference_raises_input_error():
 
 
 def test_color_error_known_value():
-    a = np.full((2, 4, 4, 3), 128, np.uint8)                               # gray: ab = 0
+    a = np.full((2, 4, 4, 3), 128, np.uint8)  # gray: ab = 0
     b = a.copy()
-    b[1, :2] = (200, 40, 40)                                               # half of frame 1 red
+    b[1, :2] = (200, 40, 40)  # half of frame 1 red
     d = np.linalg.norm(rgb_to_lab(np.array([[[200, 40, 40]]], np.uint8))[0, 0, 1:])
     err = color_error(b, a)
     np.testing.assert_allclose(err, [0.0, 0.5 * d], rtol=1e-4, atol=1e-3)
@@ -143,8 +143,8 @@ class ContentEmbedder(torch.nn.Module):
         self.levels, self.L0, self.step, self.scale = levels, L0, step, scale
         self.dummy = torch.nn.Parameter(torch.zeros(1))
 
-    def embed_frames(self, gray):                                          # N 1 H W -> N D h w
-        L = F.avg_pool2d(gray, 8)[:, 0] * 50.0 + 50.0                      # N h w, lightness per cell
+    def embed_frames(self, gray):  # N 1 H W -> N D h w
+        L = F.avg_pool2d(gray, 8)[:, 0] * 50.0 + 50.0  # N h w, lightness per cell
         idx = ((L - self.L0) / self.step).round().long().clamp(0, self.levels - 1)
         return F.one_hot(idx, self.levels).permute(0, 3, 1, 2).float() * self.scale
 
@@ -155,18 +155,18 @@ def test_moving_video_colors_follow_the_content():
     h, w, L0, step = 4, 8, 30.0, 2.0
     cents = np.array([[20, 20], [-20, 20], [20, -20], [-20, -20]], np.float32)
     rng = np.random.default_rng(0)
-    cell_L = L0 + step * rng.permutation(h * w).reshape(h, w)              # unique lightness per cell
+    cell_L = L0 + step * rng.permutation(h * w).reshape(h, w)  # unique lightness per cell
     cell_bin = rng.integers(0, 4, (h, w))
     lab = np.concatenate([cell_L[..., None], cents[cell_bin]], -1).astype(np.float32)
-    ref = lab_to_rgb(np.repeat(np.repeat(lab, 8, 0), 8, 1))                # 32 64 3
-    frames = np.stack([np.roll(ref, 8 * t, axis=1) for t in range(5)])    # content moves one cell right per frame
+    ref = lab_to_rgb(np.repeat(np.repeat(lab, 8, 0), 8, 1))  # 32 64 3
+    frames = np.stack([np.roll(ref, 8 * t, axis=1) for t in range(5)])  # content moves one cell right per frame
     col = Colorizer(ContentEmbedder(h * w, L0, step), Propagator(window=3, temperature=0.5), cents, decode="argmax")
-    got = bins(col(frames, {0: ref}), cents)                               # T H W
+    got = bins(col(frames, {0: ref}), cents)  # T H W
     want = bins(frames, cents)
-    centres = (slice(None), slice(3, None, 8), slice(3, None, 8))          # cell centres (corners blend 4 cells)
+    centres = (slice(None), slice(3, None, 8), slice(3, None, 8))  # cell centres (corners blend 4 cells)
     np.testing.assert_array_equal(got[centres], want[centres])
     assert (got == want).mean() > 0.9
-    still = bins(np.repeat(ref[None], 5, 0), cents)                        # what copying in place would give
+    still = bins(np.repeat(ref[None], 5, 0), cents)  # what copying in place would give
     assert (still[centres][1:] != want[centres][1:]).mean() > 0.3
 
 
@@ -174,12 +174,11 @@ def test_moving_video_colors_follow_the_content():
 # the command: config composition and a tiny end-to-end run with random weights
 # ---------------------------------------------------------------------------------------------------------------
 
-TINY_NET = ["+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=8"]    # a small random net
+TINY_NET = ["+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=8"]  # a small random net
 
 
 def compose_colorize(overrides):
     from vidcolor.config import compose
-
 
     return compose("colorize", overrides=overrides)
 
@@ -191,8 +190,9 @@ def test_config_composes_with_paper_propagator():
     assert list(cfg.reference_frames) == [0] and cfg.decode == "expected"
     prop = instantiate(cfg.propagator)
     assert isinstance(prop, Propagator) and prop.window == 3 and prop.temperature == 0.5
-    other = compose_colorize(["video=v.mp4", "ckpt=random", "out=o", "propagator=local", "decode=argmax",
-                              "reference_frames=[0,5]"])
+    other = compose_colorize(
+        ["video=v.mp4", "ckpt=random", "out=o", "propagator=local", "decode=argmax", "reference_frames=[0,5]"]
+    )
     assert other.propagator.radius == 12 and list(other.reference_frames) == [0, 5]
 
 
@@ -201,12 +201,15 @@ def tiny_color_video(folder, T=5, H=32, W=48):
     import cv2
 
     rng = np.random.default_rng(0)
-    base = cv2.resize(rng.integers(0, 256, (H // 4, W // 2 + T, 3), dtype=np.uint8), (W // 2 * 4 + 4 * T, H),
-                      interpolation=cv2.INTER_LINEAR)
+    base = cv2.resize(
+        rng.integers(0, 256, (H // 4, W // 2 + T, 3), dtype=np.uint8),
+        (W // 2 * 4 + 4 * T, H),
+        interpolation=cv2.INTER_LINEAR,
+    )
     folder.mkdir()
     frames = []
     for t in range(T):
-        im = np.ascontiguousarray(base[:, 2 * t: 2 * t + W])
+        im = np.ascontiguousarray(base[:, 2 * t : 2 * t + W])
         cv2.imwrite(str(folder / f"{t:05d}.png"), cv2.cvtColor(im, cv2.COLOR_RGB2BGR))
         frames.append(im)
     return np.stack(frames)
@@ -221,15 +224,24 @@ def test_cli_run_random_weights(tmp_path):
 
     frames = tiny_color_video(tmp_path / "video")
     out = tmp_path / "out"
-    cfg = compose_colorize([f"video={tmp_path / 'video'}", "ckpt=random", f"out={out}", *TINY_NET,
-                            "progress=false", "device=cpu", "strip_columns=3"])
+    cfg = compose_colorize(
+        [
+            f"video={tmp_path / 'video'}",
+            "ckpt=random",
+            f"out={out}",
+            *TINY_NET,
+            "progress=false",
+            "device=cpu",
+            "strip_columns=3",
+        ]
+    )
     report = run(cfg)
     assert {p.name for p in out.iterdir()} >= {"colorized.mp4", "strip.png", "color_error.json"}
     saved = json.loads((out / "color_error.json").read_text())
     assert saved["in_color"] and len(saved["color_error_per_frame"]) == len(frames) == report["num_frames"]
-    assert saved["color_error_per_frame"][0] < saved["color_error_mean"] + 1e-6   # the reference: bins only
+    assert saved["color_error_per_frame"][0] < saved["color_error_mean"] + 1e-6  # the reference: bins only
     strip_png = cv2.imread(str(out / "strip.png"))
-    assert strip_png.shape[:2] == (3 * 32 + 2 * 2, 3 * 48 + 2 * 2)            # gray | colorized | truth x 3 frames
+    assert strip_png.shape[:2] == (3 * 32 + 2 * 2, 3 * 48 + 2 * 2)  # gray | colorized | truth x 3 frames
     cap = cv2.VideoCapture(str(out / "colorized.mp4"))
     n = 0
     while cap.read()[0]:
@@ -241,8 +253,16 @@ def test_cli_bad_reference_is_input_error(tmp_path):
     from vidcolor.cli.colorize import run
 
     tiny_color_video(tmp_path / "video", T=3)
-    cfg = compose_colorize([f"video={tmp_path / 'video'}", "ckpt=random", f"out={tmp_path / 'o'}", *TINY_NET,
-                            "reference_frames=[9]", "progress=false"])
+    cfg = compose_colorize(
+        [
+            f"video={tmp_path / 'video'}",
+            "ckpt=random",
+            f"out={tmp_path / 'o'}",
+            *TINY_NET,
+            "reference_frames=[9]",
+            "progress=false",
+        ]
+    )
     with pytest.raises(InputError, match="reference_frames"):
         run(cfg)
     cfg = compose_colorize([f"video={tmp_path / 'nope.mp4'}", "ckpt=random", f"out={tmp_path / 'o'}"])

@@ -139,8 +139,14 @@ def test_lightning_fit_sets_epochs(synth_root, tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         dm = _dm(synth_root, tmp_path, val_fraction=0, clips_per_epoch=2)
-        trainer = L.Trainer(max_epochs=2, accelerator="cpu", logger=False, enable_checkpointing=False,
-                            enable_progress_bar=False, enable_model_summary=False)
+        trainer = L.Trainer(
+            max_epochs=2,
+            accelerator="cpu",
+            logger=False,
+            enable_checkpointing=False,
+            enable_progress_bar=False,
+            enable_model_summary=False,
+        )
         trainer.fit(Probe(), datamodule=dm)
     assert [e for e, _ in seen] == [0, 1] and seen[0][1] != seen[1][1]
 
@@ -154,8 +160,13 @@ def test_recipe_lists_from_hydra_are_stored_as_plain_data(synth_root, tmp_path):
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SkippedVideoWarning)
-        dm = _dm(synth_root, tmp_path, rescale=OmegaConf.create([32, 40]), augment=True,
-                 val_videos=OmegaConf.create(["a/v00.mp4"]))
+        dm = _dm(
+            synth_root,
+            tmp_path,
+            rescale=OmegaConf.create([32, 40]),
+            augment=True,
+            val_videos=OmegaConf.create(["a/v00.mp4"]),
+        )
         batch = _first_batch(dm)
     assert type(dm.hparams.rescale) is list and dm.train_set.rescale == (32.0, 40.0)
     assert type(dm.hparams.val_videos) is list and len(dm.val_videos) == 1

@@ -27,7 +27,7 @@ def make_davis(root: Path, seqs=("alpha", "beta")) -> Path:
             write_rgb(root / "JPEGImages" / "480p" / seq / f"{t:05d}.jpg", frame)
             mask = np.zeros((64, 64), np.uint8)
             x, y = int(xy[t, 0]), int(xy[t, 1])
-            mask[y:y + PATCH, x:x + PATCH] = 1
+            mask[y : y + PATCH, x : x + PATCH] = 1
             write_label_png(root / "Annotations" / "480p" / seq / f"{t:05d}.png", mask)
     return root
 
@@ -47,15 +47,19 @@ def test_uniform_and_worst_rounds_scores_with_and_without_the_annotated_frames(t
     assert [r["annotations"] for r in rounds] == [1, 2, 3]
     assert rounds[0]["J&F-Mean"] == pytest.approx(today["J&F-Mean"])
     assert rounds[0]["J&F-Mean"] < rounds[1]["J&F-Mean"] < rounds[2]["J&F-Mean"]
-    assert rounds[-1]["J&F-Mean"] == pytest.approx(uniform["J&F-Mean"])                   # the results written
+    assert rounds[-1]["J&F-Mean"] == pytest.approx(uniform["J&F-Mean"])  # the results written
     assert uniform["J&F-Mean-unannotated"] == pytest.approx(rounds[-1]["J&F-Mean-unannotated"])
-    assert uniform["J&F-Mean-unannotated"] < uniform["J&F-Mean"] < 1                        # given frames: J = 1
+    assert uniform["J&F-Mean-unannotated"] < uniform["J&F-Mean"] < 1  # given frames: J = 1
     worst = evaluate(IdentitySegmentTracker(), root, tmp_path / "worst", User(2, "worst"))
-    assert worst["annotated_frames"]["alpha"] == [0, 4]            # identity: the first frame the patch has left
+    assert worst["annotated_frames"]["alpha"] == [0, 4]  # identity: the first frame the patch has left
     saved = json.loads((tmp_path / "worst" / "annotated_frames.json").read_text())
     assert saved["frames"] == worst["annotated_frames"] and (tmp_path / "worst" / "jf_per_round.png").is_file()
-    again = evaluate(IdentitySegmentTracker(), root, tmp_path / "again",
-                     User.from_file(2, "suggest", tmp_path / "worst" / "annotated_frames.json"))
+    again = evaluate(
+        IdentitySegmentTracker(),
+        root,
+        tmp_path / "again",
+        User.from_file(2, "suggest", tmp_path / "worst" / "annotated_frames.json"),
+    )
     assert again["annotated_frames"] == worst["annotated_frames"] and again["J&F-Mean"] == worst["J&F-Mean"]
 
 
@@ -63,8 +67,11 @@ def test_suggest_needs_a_confidence_and_bad_settings_are_one_line(tmp_path):
     root = make_davis(tmp_path / "davis", seqs=("alpha",))
     with pytest.raises(InputError, match="annotation_frames"):
         evaluate(IdentitySegmentTracker(), root, tmp_path / "s", User(2, "suggest"))
-    for make, message in [(lambda: User(0), "annotations=0"), (lambda: User(2, "best"), "annotation_choice"),
-                          (lambda: User.from_file(2, "suggest", tmp_path / "none.json"), "none.json")]:
+    for make, message in [
+        (lambda: User(0), "annotations=0"),
+        (lambda: User(2, "best"), "annotation_choice"),
+        (lambda: User.from_file(2, "suggest", tmp_path / "none.json"), "none.json"),
+    ]:
         with pytest.raises(InputError, match=message):
             make()
 
@@ -94,14 +101,27 @@ def test_eval_command_with_annotations_and_its_one_line_error(tmp_path):
 
     root = make_davis(tmp_path / "davis", seqs=("alpha",))
     env = {**os.environ, "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
-    cmd = [str(Path(sys.executable).with_name("vidcolor")), "eval", "method=identity", f"davis.root={root}",
-           "progress=false", "davis.overlays=false", "davis.annotations=2"]
-    done = subprocess.run([*cmd, "davis.annotation_choice=uniform", f"hydra.run.dir={tmp_path / 'run'}"],
-                          capture_output=True, text=True, env=env, timeout=300)
+    cmd = [
+        str(Path(sys.executable).with_name("vidcolor")),
+        "eval",
+        "method=identity",
+        f"davis.root={root}",
+        "progress=false",
+        "davis.overlays=false",
+        "davis.annotations=2",
+    ]
+    done = subprocess.run(
+        [*cmd, "davis.annotation_choice=uniform", f"hydra.run.dir={tmp_path / 'run'}"],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr[-2000:]
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     scores = summary["tasks"]["davis"]
     assert scores["J&F-Mean-unannotated"] < scores["J&F-Mean"] and summary["annotations"]["choice"] == "uniform"
-    bad = subprocess.run([*cmd, f"hydra.run.dir={tmp_path / 'bad'}"], capture_output=True, text=True, env=env,
-                         timeout=300)
+    bad = subprocess.run(
+        [*cmd, f"hydra.run.dir={tmp_path / 'bad'}"], capture_output=True, text=True, env=env, timeout=300
+    )
     assert bad.returncode == 2 and "annotation_frames" in bad.stderr and len(bad.stderr.strip().splitlines()) == 1

@@ -253,7 +253,7 @@ def test_score_davis_reads_what_track_writes(tmp_path, capsys):
     flat, tracked = score_results(root, tmp_path / "flat"), score_results(root, tmp_path / "tracked")
     assert 0 < flat["J&F-Mean"] < 1 and tracked["J&F-Mean"] == flat["J&F-Mean"]
     assert tracked["per_frame"] == flat["per_frame"] and tracked["sequences"] == ["a", "b"]
-    shutil.copytree(tmp_path / "flat/a", tmp_path / "mixed/a")                   # one sequence in each layout
+    shutil.copytree(tmp_path / "flat/a", tmp_path / "mixed/a")  # one sequence in each layout
     shutil.copytree(tmp_path / "tracked/b", tmp_path / "mixed/b")
     assert score_results(root, tmp_path / "mixed")["per_frame"] == flat["per_frame"]
     assert main([f"root={root.root}", f"results={tmp_path / 'tracked'}"])["J&F-Mean"] == flat["J&F-Mean"]

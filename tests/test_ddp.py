@@ -72,11 +72,20 @@ def test_ddp_training_starts_from_the_console_script(tmp_path, davis_root, kinet
     callback over 3 sequences (shards 2 + 1) equals the single-process one (only on_start: after a step the
     weights differ, a DDP batch is both ranks' clips). radius 1: a pointer that tracks
     something even at random init, so the figure is not 0 = 0."""
-    common = ["experiment=cpu_smoke", "trainer.max_steps=1", "data.num_workers=0", "data.size=64",
-              "callbacks=tracking", "callbacks.davis_val.sequences=[blackswan,cows,dog]",
-              "callbacks.davis_val.max_frames=4", "callbacks.davis_val.every_n_epochs=1000", "~callbacks.jhmdb_val",
-              "propagator.radius=1",
-              f"paths.data_dir={davis_root.parent}", f"data.root={kinetics_root}"]
+    common = [
+        "experiment=cpu_smoke",
+        "trainer.max_steps=1",
+        "data.num_workers=0",
+        "data.size=64",
+        "callbacks=tracking",
+        "callbacks.davis_val.sequences=[blackswan,cows,dog]",
+        "callbacks.davis_val.max_frames=4",
+        "callbacks.davis_val.every_n_epochs=1000",
+        "~callbacks.jhmdb_val",
+        "propagator.radius=1",
+        f"paths.data_dir={davis_root.parent}",
+        f"data.root={kinetics_root}",
+    ]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     runs = {}
     ddp = ["trainer=ddp", "trainer.accelerator=cpu", "trainer.devices=2", *CPU_FLOAT32]
@@ -96,11 +105,13 @@ def test_a_hung_multi_process_command_fails_with_every_process_stack():
     """The harness of the DDP tests: a command whose child hangs too (as a rank would) fails within its timeout,
     with both processes listed and their Python stacks one after the other (not interleaved), and leaves no process
     behind."""
-    script = ("import os, time\n"
-              "def parent_waits(): time.sleep(600)\n"
-              "def child_waits(): time.sleep(600)\n"
-              "pid = os.fork()\n"
-              "child_waits() if pid == 0 else parent_waits()\n")
+    script = (
+        "import os, time\n"
+        "def parent_waits(): time.sleep(600)\n"
+        "def child_waits(): time.sleep(600)\n"
+        "pid = os.fork()\n"
+        "child_waits() if pid == 0 else parent_waits()\n"
+    )
     with pytest.raises(AssertionError, match="timed out after 3 s") as err:
         run_process_group([sys.executable, "-c", script], dict(os.environ), timeout=3)
     message = str(err.value)

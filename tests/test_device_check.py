@@ -19,8 +19,14 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_device_check_cpu_mode_writes_every_part(tmp_path, kinetics_root, davis_root):
     out = tmp_path / "check"
     env = {**os.environ, "PYTHON": sys.executable, "OMP_NUM_THREADS": "1", "VIDCOLOR_DATA": str(kinetics_root.parent)}
-    proc = subprocess.run(["bash", "scripts/device_check.sh", "--cpu", "--out", str(out)], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=1800)
+    proc = subprocess.run(
+        ["bash", "scripts/device_check.sh", "--cpu", "--out", str(out)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
     results = json.loads((out / "device_check.json").read_text())
     assert results["mode"] == "cpu" and set(results["parts"]) == {"pytest", "throughput", "loader", "short_run"}

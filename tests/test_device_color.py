@@ -76,8 +76,16 @@ def test_module_makes_the_batch_after_transfer(tmp_path):
     make_kinetics_root(root, num_videos=2, num_frames=24, size=64)
     loaders = {}
     for on in (False, True):
-        dm = KineticsClips(str(root), val_fraction=0, size=32, batch_size=2, clips_per_epoch=4, color_on_device=on,
-                           prefetch_factor=3, num_workers=0)
+        dm = KineticsClips(
+            str(root),
+            val_fraction=0,
+            size=32,
+            batch_size=2,
+            clips_per_epoch=4,
+            color_on_device=on,
+            prefetch_factor=3,
+            num_workers=0,
+        )
         loaders[on] = next(iter(dm.train_dataloader()))
     module = tiny_module().eval()
     made = module.on_after_batch_transfer(loaders[True], 0)
@@ -102,7 +110,16 @@ def test_color_on_device_refuses_worker_side_recipes(tmp_path):
 def test_loader_options_reach_the_dataloader(tmp_path):
     root = tmp_path / "kin"
     make_kinetics_root(root, num_videos=2, num_frames=24, size=64)
-    dm = KineticsClips(str(root), val_fraction=0, size=32, batch_size=2, clips_per_epoch=4, num_workers=1,
-                       prefetch_factor=5, pin_memory=True, persistent_workers=False)
+    dm = KineticsClips(
+        str(root),
+        val_fraction=0,
+        size=32,
+        batch_size=2,
+        clips_per_epoch=4,
+        num_workers=1,
+        prefetch_factor=5,
+        pin_memory=True,
+        persistent_workers=False,
+    )
     loader = dm.train_dataloader()
     assert loader.prefetch_factor == 5 and loader.pin_memory and loader.num_workers == 1

@@ -21,8 +21,16 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 LANGS = {"python", "bash", "sh", "shell"}
-CONFIGS = {"train": "train", "fit-colors": "fit_colors", "eval": "eval", "track": "track",
-           "track-points": "track_points", "colorize": "colorize", "export": "export", "embed-pca": "embed_pca"}
+CONFIGS = {
+    "train": "train",
+    "fit-colors": "fit_colors",
+    "eval": "eval",
+    "track": "track",
+    "track-points": "track_points",
+    "colorize": "colorize",
+    "export": "export",
+    "embed-pca": "embed_pca",
+}
 FENCE = re.compile(r"^```([^\n]*)\n(.*?)^```", re.S | re.M)
 
 
@@ -36,8 +44,9 @@ def blocks(path: Path):
         yield lang, runs and lang in LANGS, m.group(2), text[: m.start()].count("\n") + 1
 
 
-RUNNABLE = [pytest.param(lang, code, id=f"{p.name}:{line}") for p in DOCS for lang, runs, code, line in blocks(p)
-            if runs]
+RUNNABLE = [
+    pytest.param(lang, code, id=f"{p.name}:{line}") for p in DOCS for lang, runs, code, line in blocks(p) if runs
+]
 
 
 def command_lines(code: str):
@@ -52,9 +61,13 @@ def command_lines(code: str):
                 continue
 
 
-COMMANDS = [pytest.param(words, id=f"{p.name}:{line}:{words[1] if len(words) > 1 else ''}")
-            for p in DOCS for lang, runs, code, line in blocks(p) if lang in LANGS - {"python"} and not runs
-            for words in command_lines(code)]
+COMMANDS = [
+    pytest.param(words, id=f"{p.name}:{line}:{words[1] if len(words) > 1 else ''}")
+    for p in DOCS
+    for lang, runs, code, line in blocks(p)
+    if lang in LANGS - {"python"} and not runs
+    for words in command_lines(code)
+]
 
 
 def test_the_readme_has_runnable_blocks_and_a_python_quick_start():
@@ -67,8 +80,12 @@ def test_the_readme_has_runnable_blocks_and_a_python_quick_start():
 @pytest.mark.parametrize("lang, code", RUNNABLE)
 def test_block_runs(tmp_path, lang, code):
     (tmp_path / "assets").symlink_to(ROOT / "assets")
-    env = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
-           "OMP_NUM_THREADS": "2", "MKL_NUM_THREADS": "2"}
+    env = {
+        **os.environ,
+        "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}",
+        "OMP_NUM_THREADS": "2",
+        "MKL_NUM_THREADS": "2",
+    }
     cmd = [sys.executable, "-c", code] if lang == "python" else ["bash", "-euo", "pipefail", "-c", code]
     done = subprocess.run(cmd, cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, f"{done.stdout[-1500:]}\n{done.stderr[-3000:]}"
@@ -76,7 +93,6 @@ def test_block_runs(tmp_path, lang, code):
 
 def compose_command(words: list[str]):
     from vidcolor.config import compose
-
 
     overrides = [w for w in words[2:] if "=" in w and not w.startswith(("hydra.", "-"))]
     return compose(CONFIGS[words[1]], overrides=overrides)

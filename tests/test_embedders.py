@@ -19,7 +19,7 @@ import pytest
 import torch
 
 ROOT = Path(__file__).resolve().parents[1]
-SAMPLE = ROOT / "assets" / "sample" / "davis"                       # 2 real DAVIS val sequences, 24 frames each
+SAMPLE = ROOT / "assets" / "sample" / "davis"  # 2 real DAVIS val sequences, 24 frames each
 CLIP = SAMPLE / "JPEGImages" / "480p" / "dog"
 FIRST_MASK = SAMPLE / "Annotations" / "480p" / "dog" / "00000.png"
 SHIPPED = ROOT / "assets" / "models" / "cpu_track" / "model.ckpt"
@@ -46,7 +46,7 @@ def real_clip(num_frames: int, size_hw=(256, 256)) -> torch.Tensor:
     from vidcolor.io.video import read_video
 
     frames, _ = read_video(CLIP)
-    gray, _ = network_input(frames[:num_frames], size_hw)                              # T 1 H W
+    gray, _ = network_input(frames[:num_frames], size_hw)  # T 1 H W
     return gray[None]
 
 
@@ -66,23 +66,29 @@ def resnet18_dir(tmp_path_factory):
     """A ResNet-18 saved as a user's local pretrained folder (config.json + model.safetensors; random weights)."""
     transformers = pytest.importorskip("transformers")
     torch.manual_seed(0)
-    config = transformers.ResNetConfig(depths=[2, 2, 2, 2], hidden_sizes=[64, 128, 256, 512], layer_type="basic",
-                                       embedding_size=64)
+    config = transformers.ResNetConfig(
+        depths=[2, 2, 2, 2], hidden_sizes=[64, 128, 256, 512], layer_type="basic", embedding_size=64
+    )
     model = transformers.ResNetModel(config)
-    assert sum(p.numel() for p in model.parameters()) == 11_176_512                     # ResNet-18 without fc
+    assert sum(p.numel() for p in model.parameters()) == 11_176_512  # ResNet-18 without fc
     out = tmp_path_factory.mktemp("resnet18")
     model.save_pretrained(out)
     return out
 
 
 def resnet18_module(path) -> list[str]:
-    return ["embedder=module", "embedder.net._target_=transformers.ResNetModel.from_pretrained",
-            f"+embedder.net.pretrained_model_name_or_path={path}", RESNET18_STRIDE8]
+    return [
+        "embedder=module",
+        "embedder.net._target_=transformers.ResNetModel.from_pretrained",
+        f"+embedder.net.pretrained_model_name_or_path={path}",
+        RESNET18_STRIDE8,
+    ]
 
 
 # ---------------------------------------------------------------------------------------------------------------
 # export: TorchScript and ONNX against the eager net
 # ---------------------------------------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("fmt", ["torchscript", "onnx"])
 def test_export_parity_on_a_real_clip(exports, fmt):
@@ -95,7 +101,7 @@ def test_export_parity_on_a_real_clip(exports, fmt):
     net = load_checkpoint(SHIPPED).net
     exported = load_exported(exports[fmt])
     assert exported.manifest["format"] == fmt and exported.stride == 8
-    for gray in (real_clip(4), real_clip(3, None)):                                   # 1 T 1 H W
+    for gray in (real_clip(4), real_clip(3, None)):  # 1 T 1 H W
         assert parity(net, exported, gray) <= 1e-4
 
 
@@ -112,21 +118,27 @@ def test_lab_stride_4_net_exports_with_its_input_declared(tmp_path):
     exported = load_exported(export_embedder(net, tmp_path / "ts", source="test", format="torchscript"))
     assert exported.manifest["input"] == "lab" and input_kind(exported) == "lab" and stride(exported) == 4
     frames, _ = read_video(CLIP)
-    x, grid = embedder_input(exported, frames[:3], (64, 64))                           # T 3 H W
+    x, grid = embedder_input(exported, frames[:3], (64, 64))  # T 3 H W
     assert x.shape == (3, 3, 64, 64) and grid == (16, 16)
     assert parity(net, exported, x[None]) <= 1e-5
 
 
 @pytest.mark.parametrize("fmt", ["torchscript", "onnx"])
 def test_export_cli_prints_parity(tmp_path, fmt):
-    res = vidcolor("export", f"format={fmt}", f"out={tmp_path / 'exp'}", f"parity_video={CLIP}",
-                   f"hydra.run.dir={tmp_path / 'run'}")
+    res = vidcolor(
+        "export",
+        f"format={fmt}",
+        f"out={tmp_path / 'exp'}",
+        f"parity_video={CLIP}",
+        f"hydra.run.dir={tmp_path / 'run'}",
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     figure = float(res.stdout.split("max |exported - eager| = ")[1].split()[0])
     assert figure <= 1e-4 and f"format={fmt}" in res.stdout
     suffix = {"torchscript": "pt", "onnx": "onnx"}[fmt]
     assert sorted(p.name for p in (tmp_path / "exp").iterdir()) == sorted(
-        [f"backbone.{suffix}", f"head.{suffix}", "embedder.json"])
+        [f"backbone.{suffix}", f"head.{suffix}", "embedder.json"]
+    )
 
 
 @pytest.mark.parametrize("fmt", ["torchscript", "onnx"])
@@ -153,21 +165,30 @@ def test_exported_tracks_as_the_checkpoint(exports, fmt):
 # the group and the short keys
 # ---------------------------------------------------------------------------------------------------------------
 
+
 def test_short_keys_map_onto_the_group(exports):
     from vidcolor import embedders
 
     spec = embedders.resolve(at_root("eval", []))
     assert spec["kind"] == "vidcolor" and Path(spec["ckpt"]) == SHIPPED
     assert embedders.resolve(at_root("eval", ["ckpt=random", "+net.dim=8", "random_seed=3"])) == {
-        "kind": "random", "ckpt": None, "seed": 3, "net": {"dim": 8}}
+        "kind": "random",
+        "ckpt": None,
+        "seed": 3,
+        "net": {"dim": 8},
+    }
     assert embedders.resolve(at_root("eval", ["random_weights=true"]))["ckpt"] == str(SHIPPED)
     assert embedders.resolve(at_root("track", [f"ckpt={exports['onnx']}"])) == {
-        "kind": "onnx", "path": str(exports["onnx"])}
+        "kind": "onnx",
+        "path": str(exports["onnx"]),
+    }
     # the same nets as the group's own options
-    a, _, _, _ = embedders.from_config(at_root("eval", ["ckpt=random", "+net.dim=8", "+net.backbone_channels=16",
-                                                  "+net.head_channels=16"]))
-    b, _, _, _ = embedders.from_config(at_root("eval", ["embedder=random", "+net.dim=8", "+net.backbone_channels=16",
-                                                  "+net.head_channels=16"]))
+    a, _, _, _ = embedders.from_config(
+        at_root("eval", ["ckpt=random", "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=16"])
+    )
+    b, _, _, _ = embedders.from_config(
+        at_root("eval", ["embedder=random", "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=16"])
+    )
     assert all(torch.equal(x, y) for x, y in zip(a.state_dict().values(), b.state_dict().values()))
     c, cent_c, _, _ = embedders.from_config(at_root("eval", ["random_weights=true"]))
     d, cent_d, _, _ = embedders.from_config(at_root("eval", ["embedder=random", f"embedder.ckpt={SHIPPED}"]))
@@ -186,7 +207,7 @@ def test_rgb_input_is_normalised_as_declared():
     expect = (frames[..., 1].astype(np.float32) / 255 - 0.4) / 0.25
     assert np.allclose(x[:, 1].numpy(), expect, atol=1e-6)
     assert emb.embed_frames(x).shape == (2, 3, 2, 3)
-    gray, _ = embedder_input(object(), frames)                                    # nothing declared: gray, as trained
+    gray, _ = embedder_input(object(), frames)  # nothing declared: gray, as trained
     assert gray.shape == (2, 1, 16, 24) and float(gray.min()) >= -1 and float(gray.max()) <= 1
 
 
@@ -195,17 +216,28 @@ def test_own_single_file_exports_are_frame_embedders(tmp_path):
     from vidcolor import embedders
 
     pytest.importorskip("onnxruntime")
-    net = torch.nn.Sequential(torch.nn.Conv2d(3, 8, 3, stride=2, padding=1), torch.nn.ReLU(),
-                              torch.nn.Conv2d(8, 8, 3, stride=2, padding=1)).eval()
+    net = torch.nn.Sequential(
+        torch.nn.Conv2d(3, 8, 3, stride=2, padding=1), torch.nn.ReLU(), torch.nn.Conv2d(8, 8, 3, stride=2, padding=1)
+    ).eval()
     x = torch.rand(2, 3, 32, 40)
     torch.jit.save(torch.jit.trace(net, (x,)), str(tmp_path / "own.pt"))
-    torch.onnx.export(net, (x,), str(tmp_path / "own.onnx"), dynamo=False, input_names=["x"],
-                      dynamic_axes={"x": {0: "N", 2: "H", 3: "W"}})
+    torch.onnx.export(
+        net,
+        (x,),
+        str(tmp_path / "own.onnx"),
+        dynamo=False,
+        input_names=["x"],
+        dynamic_axes={"x": {0: "N", 2: "H", 3: "W"}},
+    )
     with torch.no_grad():
         y = net(torch.rand(1, 3, 48, 56))
     for kind, file in (("torchscript", "own.pt"), ("onnx", "own.onnx")):
-        emb, _, _, _ = embedders.from_config(at_root("track", [f"embedder={kind}", f"embedder.path={tmp_path / file}",
-                                                         "embedder.input=rgb", "embedder.stride=4"]))
+        emb, _, _, _ = embedders.from_config(
+            at_root(
+                "track",
+                [f"embedder={kind}", f"embedder.path={tmp_path / file}", "embedder.input=rgb", "embedder.stride=4"],
+            )
+        )
         assert emb.input_kind == "rgb" and emb.stride == 4
         z = torch.rand(1, 3, 48, 56)
         with torch.no_grad():
@@ -216,19 +248,36 @@ def test_own_single_file_exports_are_frame_embedders(tmp_path):
 # an external architecture: ResNet-18 through embedder=module
 # ---------------------------------------------------------------------------------------------------------------
 
+
 def test_resnet18_module_eval_and_track(tmp_path, resnet18_dir):
     """A ResNet-18 (transformers, from a local folder, nothing downloaded), cut to its stride-8 map, fed RGB with
     ImageNet statistics, through the same propagator, preset and scorer: DAVIS eval on the bundled sample and
     `track` on one of its clips."""
     module = resnet18_module(resnet18_dir)
-    res = vidcolor("eval", *module, f"davis.root={SAMPLE}", "davis.overlays=false", "progress=false", "device=cpu",
-                   "name=resnet18", f"hydra.run.dir={tmp_path / 'eval'}")
+    res = vidcolor(
+        "eval",
+        *module,
+        f"davis.root={SAMPLE}",
+        "davis.overlays=false",
+        "progress=false",
+        "device=cpu",
+        "name=resnet18",
+        f"hydra.run.dir={tmp_path / 'eval'}",
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     summary = json.loads((tmp_path / "eval" / "summary.json").read_text())
     assert summary["embedder"].startswith("module transformers.ResNetModel")
     assert 0.0 < summary["tasks"]["davis"]["J&F-Mean"] <= 1.0
-    res = vidcolor("track", *module, f"video={CLIP}", f"mask={FIRST_MASK}", "max_frames=6", "device=cpu",
-                   f"out={tmp_path / 'track'}", f"hydra.run.dir={tmp_path / 'run'}")
+    res = vidcolor(
+        "track",
+        *module,
+        f"video={CLIP}",
+        f"mask={FIRST_MASK}",
+        "max_frames=6",
+        "device=cpu",
+        f"out={tmp_path / 'track'}",
+        f"hydra.run.dir={tmp_path / 'run'}",
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     from vidcolor.io.images import read_label_png
 
@@ -245,11 +294,11 @@ def test_resnet18_module_in_process_matches_its_own_features(resnet18_dir):
     emb, centroids, _, _ = embedders.from_config(at_root("track", resnet18_module(resnet18_dir)))
     assert centroids is None and emb.input_kind == "rgb" and emb.stride == 8
     frames = np.random.default_rng(0).integers(0, 256, (2, 64, 80, 3), dtype=np.uint8)
-    x, grid = embedder_input(emb, frames)                                              # T 3 H W
+    x, grid = embedder_input(emb, frames)  # T 3 H W
     ref = transformers.ResNetModel.from_pretrained(resnet18_dir).eval()
     with torch.no_grad():
         got = emb.embed_frames(x)
-        want = ref(x, output_hidden_states=True).hidden_states[2]                     # after stage 2: stride 8
+        want = ref(x, output_hidden_states=True).hidden_states[2]  # after stage 2: stride 8
     assert got.shape == (2, 128, *grid) and torch.equal(got, want)
 
 
@@ -272,6 +321,7 @@ def test_module_weights_file_loads_strictly(tmp_path):
 # bad inputs: one line, exit 2
 # ---------------------------------------------------------------------------------------------------------------
 
+
 def _bad_cases(tmp_path, exports):
     garbage = tmp_path / "garbage.onnx"
     garbage.write_bytes(b"this is not an onnx model\n" * 40)
@@ -287,10 +337,18 @@ def _bad_cases(tmp_path, exports):
         "onnx_export_not_onnx": (["embedder=onnx", f"embedder.path={not_onnx_dir}"], not_onnx_dir),
         "wrong_format": (["embedder=torchscript", f"embedder.path={exports['onnx']}"], "embedder=onnx"),
         "wrong_input_kind": ([*module, "embedder.input=bgr"], "embedder.input='bgr'"),
-        "gray_into_rgb_net": (["embedder=module", "embedder.net._target_=torch.nn.Conv2d",
-                               "+embedder.net.in_channels=3", "+embedder.net.out_channels=4",
-                               "+embedder.net.kernel_size=8", "+embedder.net.stride=8", "embedder.input=gray"],
-                              "torch.nn.Conv2d failed on gray frames"),
+        "gray_into_rgb_net": (
+            [
+                "embedder=module",
+                "embedder.net._target_=torch.nn.Conv2d",
+                "+embedder.net.in_channels=3",
+                "+embedder.net.out_channels=4",
+                "+embedder.net.kernel_size=8",
+                "+embedder.net.stride=8",
+                "embedder.input=gray",
+            ],
+            "torch.nn.Conv2d failed on gray frames",
+        ),
         "returns_a_vector": (["embedder=module", "embedder.net._target_=torch.nn.Flatten"], "not a feature map"),
         "wrong_stride": ([*module, "embedder.stride=8"], "not a feature map"),
         "missing_weights": ([*module, f"embedder.weights={tmp_path / 'none.pt'}"], tmp_path / "none.pt"),
@@ -299,9 +357,20 @@ def _bad_cases(tmp_path, exports):
     }
 
 
-BAD = ["missing_export", "onnx_not_onnx_file", "onnx_export_not_onnx", "wrong_format", "wrong_input_kind",
-       "gray_into_rgb_net", "returns_a_vector", "wrong_stride", "missing_weights", "no_such_target", "no_target"]
-BAD_CLI = ["missing_export", "onnx_not_onnx_file", "returns_a_vector"]     # also end to end through `track`
+BAD = [
+    "missing_export",
+    "onnx_not_onnx_file",
+    "onnx_export_not_onnx",
+    "wrong_format",
+    "wrong_input_kind",
+    "gray_into_rgb_net",
+    "returns_a_vector",
+    "wrong_stride",
+    "missing_weights",
+    "no_such_target",
+    "no_target",
+]
+BAD_CLI = ["missing_export", "onnx_not_onnx_file", "returns_a_vector"]  # also end to end through `track`
 
 
 @pytest.mark.parametrize("case", BAD)
@@ -320,8 +389,16 @@ def test_bad_embedder_is_one_error_line(tmp_path, exports, case):
 @pytest.mark.parametrize("case", BAD_CLI)
 def test_bad_embedder_cli_is_one_line_exit_2(tmp_path, exports, case):
     overrides, named = _bad_cases(tmp_path, exports)[case]
-    res = vidcolor("track", *overrides, f"video={CLIP}", f"mask={FIRST_MASK}", "max_frames=3", "device=cpu",
-                   f"out={tmp_path / 'out'}", f"hydra.run.dir={tmp_path / 'run'}")
+    res = vidcolor(
+        "track",
+        *overrides,
+        f"video={CLIP}",
+        f"mask={FIRST_MASK}",
+        "max_frames=3",
+        "device=cpu",
+        f"out={tmp_path / 'out'}",
+        f"hydra.run.dir={tmp_path / 'run'}",
+    )
     lines = res.stderr.strip().splitlines()
     assert res.returncode == 2 and len(lines) == 1, res.stderr[-2000:]
     assert lines[0].startswith("vidcolor track: error: ") and str(named) in lines[0], lines[0]
@@ -329,8 +406,16 @@ def test_bad_embedder_cli_is_one_line_exit_2(tmp_path, exports, case):
 
 
 def test_colorize_refuses_an_rgb_embedder(tmp_path):
-    res = vidcolor("colorize", f"video={CLIP}", "embedder=module", "embedder.net._target_=torch.nn.AvgPool2d",
-                   "+embedder.net.kernel_size=8", "+embedder.net.ceil_mode=true", "max_frames=3", "device=cpu",
-                   f"out={tmp_path / 'c'}")
+    res = vidcolor(
+        "colorize",
+        f"video={CLIP}",
+        "embedder=module",
+        "embedder.net._target_=torch.nn.AvgPool2d",
+        "+embedder.net.kernel_size=8",
+        "+embedder.net.ceil_mode=true",
+        "max_frames=3",
+        "device=cpu",
+        f"out={tmp_path / 'c'}",
+    )
     lines = res.stderr.strip().splitlines()
     assert res.returncode == 2 and len(lines) == 1 and "rgb" in lines[0], res.stderr[-2000:]

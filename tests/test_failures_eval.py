@@ -29,10 +29,10 @@ from vidcolor.io.images import write_label_png
 from vidcolor.metrics.colorization import frame_object_events
 from vidcolor.propagate import Propagator
 
-H, W, S = 32, 64, 8                        # image, stride: a 4 x 8 grid
-L0, STEP = 30.0, 4.0                       # lightness levels L0 + STEP * i
-GRAY, RED, GREEN = (0.0, 0.0), (40.0, 30.0), (-40.0, 30.0)      # Lab ab
-THR = 25.0                                 # color error threshold: between the good (blurred edges) and bad
+H, W, S = 32, 64, 8  # image, stride: a 4 x 8 grid
+L0, STEP = 30.0, 4.0  # lightness levels L0 + STEP * i
+GRAY, RED, GREEN = (0.0, 0.0), (40.0, 30.0), (-40.0, 30.0)  # Lab ab
+THR = 25.0  # color error threshold: between the good (blurred edges) and bad
 LENGTHS = {"good": 5, "recolor": 3, "flat_same": 3, "flat_diff": 4}
 EXPECTED = {"good": (False, False), "recolor": (False, True), "flat_same": (True, False), "flat_diff": (True, True)}
 
@@ -47,8 +47,8 @@ class LightnessEmbedder(torch.nn.Module):
         self.levels, self.scale = levels, scale
         self.dummy = torch.nn.Parameter(torch.zeros(1))
 
-    def embed_frames(self, gray):                                          # N 1 H W -> N D h w
-        L = F.avg_pool2d(gray, S)[:, 0] * 50.0 + 50.0                      # N h w, net input is L / 50 - 1
+    def embed_frames(self, gray):  # N 1 H W -> N D h w
+        L = F.avg_pool2d(gray, S)[:, 0] * 50.0 + 50.0  # N h w, net input is L / 50 - 1
         idx = ((L - L0) / STEP).round().long().clamp(0, self.levels - 1)
         return F.one_hot(idx, self.levels).permute(0, 3, 1, 2).float() * self.scale
 
@@ -57,8 +57,8 @@ def sequence(kind: str, T: int) -> tuple[np.ndarray, np.ndarray]:
     """(frames uint8 T H W 3, masks uint8 T H W): the square covers cells rows 1-2, cols 1+t .. 2+t."""
     gh, gw = H // S, W // S
     flat = kind.startswith("flat")
-    bg_level = np.arange(gh * gw).reshape(gh, gw) % 6                       # background levels 0..5 (repeated)
-    obj_level = np.arange(4).reshape(2, 2) + 6                              # the square's own levels 6..9
+    bg_level = np.arange(gh * gw).reshape(gh, gw) % 6  # background levels 0..5 (repeated)
+    obj_level = np.arange(4).reshape(2, 2) + 6  # the square's own levels 6..9
     frames, masks = [], []
     for t in range(T):
         level = np.full((gh, gw), 3) if flat else bg_level.copy()
@@ -103,15 +103,16 @@ def propagator() -> Propagator:
 @pytest.fixture(scope="module")
 def report(root, tmp_path_factory):
     out = tmp_path_factory.mktemp("failures")
-    return evaluate_failures(LightnessEmbedder(), centroids(), propagator(), root, out_dir=out,
-                             color_threshold=THR), out
+    return evaluate_failures(
+        LightnessEmbedder(), centroids(), propagator(), root, out_dir=out, color_threshold=THR
+    ), out
 
 
 def test_each_sequence_fails_as_built(report):
     rep, _ = report
     for seq, (track_fail, color_fail) in EXPECTED.items():
         ev = [e for e in rep["events"] if e["sequence"] == seq]
-        assert [e["frame"] for e in ev] == list(range(1, LENGTHS[seq]))    # frame 0 left out
+        assert [e["frame"] for e in ev] == list(range(1, LENGTHS[seq]))  # frame 0 left out
         for e in ev:
             assert (e["J"] < 0.5) == track_fail, (seq, e)
             assert (e["color_error"] > THR) == color_fail, (seq, e)
@@ -120,8 +121,10 @@ def test_each_sequence_fails_as_built(report):
 def test_table_odds_ratio_and_files(report):
     rep, out = report
     assert (rep["a"], rep["b"], rep["c"], rep["d"]) == (3, 2, 2, 4)
-    assert rep["table"] == {"track_fail": {"color_fail": 3, "color_ok": 2},
-                            "track_ok": {"color_fail": 2, "color_ok": 4}}
+    assert rep["table"] == {
+        "track_fail": {"color_fail": 3, "color_ok": 2},
+        "track_ok": {"color_fail": 2, "color_ok": 4},
+    }
     assert rep["odds_ratio"] == pytest.approx(3.0) and not rep["corrected"]
     assert rep["ci_low"] < 3.0 < rep["ci_high"]
     assert rep["color_threshold_rule"] == "fixed" and rep["color_threshold"] == THR and rep["j_threshold"] == 0.5
@@ -134,17 +137,22 @@ def test_table_odds_ratio_and_files(report):
 
 def test_median_rule_and_max_frames_match_a_hand_count(root):
     """Default threshold = the median of the errors; the table equals a count made by hand from the events."""
-    rep = evaluate_failures(LightnessEmbedder(), centroids(), propagator(), root, sequences=["good", "flat_diff"],
-                            max_frames=3)
-    assert [e["frame"] for e in rep["events"]] == [1, 2, 1, 2]                # 3 frames each, frame 0 left out
+    rep = evaluate_failures(
+        LightnessEmbedder(), centroids(), propagator(), root, sequences=["good", "flat_diff"], max_frames=3
+    )
+    assert [e["frame"] for e in rep["events"]] == [1, 2, 1, 2]  # 3 frames each, frame 0 left out
     j = np.array([e["J"] for e in rep["events"]])
     err = np.array([e["color_error"] for e in rep["events"]])
     thr = float(np.median(err))
     assert rep["color_threshold_rule"] == "median" and rep["color_threshold"] == pytest.approx(thr)
     tf, cf = j < 0.5, err > thr
-    assert (rep["a"], rep["b"], rep["c"], rep["d"]) == ((tf & cf).sum(), (tf & ~cf).sum(), (~tf & cf).sum(),
-                                                        (~tf & ~cf).sum())
-    assert rep["corrected"]                                                   # b = c = 0: +0.5 applied
+    assert (rep["a"], rep["b"], rep["c"], rep["d"]) == (
+        (tf & cf).sum(),
+        (tf & ~cf).sum(),
+        (~tf & cf).sum(),
+        (~tf & ~cf).sum(),
+    )
+    assert rep["corrected"]  # b = c = 0: +0.5 applied
 
 
 def test_events_are_frame_object_events_of_the_outputs(root):
@@ -179,11 +187,23 @@ def test_eval_cli_task_failures(root, tmp_path):
     from vidcolor.cli.evaluate import run
     from vidcolor.config import compose
 
-    cfg = compose("eval", overrides=[f"davis.root={root}", "ckpt=random", "tasks=[failures]", "device=cpu",
-                                     "progress=false", f"paths.output_dir={tmp_path}", "failures.num_colors=3",
-                                     "failures.max_frames=2", "davis.sequences=[good,flat_diff]",
-                                     "+net.dim=8",
-                                     "+net.backbone_channels=16", "+net.head_channels=16"])
+    cfg = compose(
+        "eval",
+        overrides=[
+            f"davis.root={root}",
+            "ckpt=random",
+            "tasks=[failures]",
+            "device=cpu",
+            "progress=false",
+            f"paths.output_dir={tmp_path}",
+            "failures.num_colors=3",
+            "failures.max_frames=2",
+            "davis.sequences=[good,flat_diff]",
+            "+net.dim=8",
+            "+net.backbone_channels=16",
+            "+net.head_channels=16",
+        ],
+    )
     summary = run(cfg)
     saved = json.loads((tmp_path / "failures" / "failures.json").read_text())
     assert summary["tasks"]["failures"] == {"odds_ratio": saved["odds_ratio"]}
@@ -196,7 +216,8 @@ def test_eval_cli_failures_needs_pointer(root, tmp_path):
     from vidcolor.config import compose
     from vidcolor.errors import InputError
 
-    cfg = compose("eval", overrides=[f"davis.root={root}", "method=identity", "tasks=[failures]",
-                                     f"paths.output_dir={tmp_path}"])
+    cfg = compose(
+        "eval", overrides=[f"davis.root={root}", "method=identity", "tasks=[failures]", f"paths.output_dir={tmp_path}"]
+    )
     with pytest.raises(InputError, match="method=pointer"):
         run(cfg)

@@ -46,7 +46,7 @@ def _moving_square(d: int):
     exact flows both ways (target -> reference, reference -> target)."""
     size = S * N
     tb, bt = np.zeros((size, size, 2), np.float32), np.zeros((size, size, 2), np.float32)
-    tb[32:64, 32 + d:64 + d, 0] = -d  # the square's pixels in the target come from d px to the left
+    tb[32:64, 32 + d : 64 + d, 0] = -d  # the square's pixels in the target come from d px to the left
     bt[32:64, 32:64, 0] = d
     return tb, bt
 
@@ -85,8 +85,8 @@ def _texture(size: int, seed: int = 0) -> np.ndarray:
 @pytest.mark.parametrize("method, coverage, exact", [("dis", 0.8, 0.98), ("farneback", 0.3, 0.9)])
 def test_opencv_flow_on_a_shifted_frame_recovers_the_shift(method, coverage, exact):
     big = _texture(S * N + 64)
-    ref = big[32:32 + S * N, 32:32 + S * N]
-    tgt = big[32 - 8:32 - 8 + S * N, 32 + 16:32 + 16 + S * N]  # target(x, y) = ref(x + 16, y - 8)
+    ref = big[32 : 32 + S * N, 32 : 32 + S * N]
+    tgt = big[32 - 8 : 32 - 8 + S * N, 32 + 16 : 32 + 16 + S * N]  # target(x, y) = ref(x + 16, y - 8)
     got = FlowTeacher(method, S)(np.ascontiguousarray(tgt), np.ascontiguousarray(ref))
     expected = _shifted_cells(2, -1)
     kept = got >= 0

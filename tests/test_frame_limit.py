@@ -63,22 +63,26 @@ class CountingContainer:
 @pytest.mark.parametrize("reader", ["read_video", "read_video_limited", "iter_video"])
 def test_max_frames_does_not_decode_the_rest(videos, reader, monkeypatch):
     short, long = videos
-    read = {"read_video": lambda p: read_video(p, max_frames=MAX_FRAMES)[0],
-            "read_video_limited": lambda p: read_video_limited(p, max_frames=MAX_FRAMES)[0],
-            "iter_video": lambda p: np.stack(list(iter_video(p, max_frames=MAX_FRAMES)))}[reader]
-    read(short)                                                    # warm up the decoder's libraries
+    read = {
+        "read_video": lambda p: read_video(p, max_frames=MAX_FRAMES)[0],
+        "read_video_limited": lambda p: read_video_limited(p, max_frames=MAX_FRAMES)[0],
+        "iter_video": lambda p: np.stack(list(iter_video(p, max_frames=MAX_FRAMES))),
+    }[reader]
+    read(short)  # warm up the decoder's libraries
     short_sec, short_peak, short_frames = cost(lambda: read(short))
     long_sec, long_peak, long_frames = cost(lambda: read(long))
-    whole_sec, whole_peak, whole = cost(lambda: read_video(long)[0])   # everything: what the cut used to cost
-    print(f"{reader}: first {MAX_FRAMES} of {2 * MAX_FRAMES} frames {short_sec * 1e3:.1f} ms, "
-          f"peak {short_peak / 2**20:.2f} MiB; of {60 * MAX_FRAMES} frames {long_sec * 1e3:.1f} ms, peak "
-          f"{long_peak / 2**20:.2f} MiB; all {len(whole)} frames {whole_sec * 1e3:.1f} ms, peak "
-          f"{whole_peak / 2**20:.2f} MiB")
+    whole_sec, whole_peak, whole = cost(lambda: read_video(long)[0])  # everything: what the cut used to cost
+    print(
+        f"{reader}: first {MAX_FRAMES} of {2 * MAX_FRAMES} frames {short_sec * 1e3:.1f} ms, "
+        f"peak {short_peak / 2**20:.2f} MiB; of {60 * MAX_FRAMES} frames {long_sec * 1e3:.1f} ms, peak "
+        f"{long_peak / 2**20:.2f} MiB; all {len(whole)} frames {whole_sec * 1e3:.1f} ms, peak "
+        f"{whole_peak / 2**20:.2f} MiB"
+    )
     assert long_frames.shape == short_frames.shape == (MAX_FRAMES, *SIZE_HW, 3)
-    assert np.array_equal(long_frames, whole[:MAX_FRAMES])         # the same frames as the whole read's first
+    assert np.array_equal(long_frames, whole[:MAX_FRAMES])  # the same frames as the whole read's first
     frame_bytes = int(np.prod(SIZE_HW)) * 3
-    assert long_peak < short_peak + 4 * frame_bytes                 # memory: the first N frames, not the video
-    assert whole_peak > 20 * long_peak                              # (the whole read does hold every frame)
+    assert long_peak < short_peak + 4 * frame_bytes  # memory: the first N frames, not the video
+    assert whole_peak > 20 * long_peak  # (the whole read does hold every frame)
     # time does not grow with the length (printed above; a timing is not asserted): the frames decoded do not
     from vidcolor.io import video as video_io
 
@@ -86,7 +90,7 @@ def test_max_frames_does_not_decode_the_rest(videos, reader, monkeypatch):
     real_open = video_io._open
     monkeypatch.setattr(video_io, "_open", lambda path: CountingContainer(real_open(path), pulled))
     read(long)
-    assert MAX_FRAMES <= len(pulled) <= MAX_FRAMES + 1, len(pulled)     # not the 480 of the video
+    assert MAX_FRAMES <= len(pulled) <= MAX_FRAMES + 1, len(pulled)  # not the 480 of the video
 
 
 def test_a_frame_folder_reads_only_the_first_frames(tmp_path, monkeypatch):

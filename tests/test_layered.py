@@ -33,8 +33,11 @@ def static_background(seed: int = 0) -> Ly.Layer:
 def square_layer(side: int, top_left_xy, velocity_xy, seed: int = 1) -> Ly.Layer:
     """A side x side square layer translating at `velocity_xy` px per frame, at `top_left_xy` in frame 0."""
     mask = np.ones((side, side), bool)
-    return Ly.Layer(texture(side, side, seed), Ly.Motion((0.0, 0.0), tuple(map(float, top_left_xy)),
-                                                         tuple(map(float, velocity_xy))), mask)
+    return Ly.Layer(
+        texture(side, side, seed),
+        Ly.Motion((0.0, 0.0), tuple(map(float, top_left_xy)), tuple(map(float, velocity_xy))),
+        mask,
+    )
 
 
 def cell(row: int, col: int) -> int:
@@ -68,8 +71,17 @@ def test_background_translating_by_whole_cells_is_matched_exactly_and_leaves_the
 
 def test_random_scene_with_a_still_camera_and_no_layers_matches_every_cell_to_itself():
     rng = np.random.default_rng(5)
-    scene = Ly.random_scene(texture(300, 400, 1), texture(200, 200, 2), 4, SIZE, rng, num_layers=(0, 0),
-                            bg_shift=0.0, bg_zoom=0.0, bg_spin=0.0)
+    scene = Ly.random_scene(
+        texture(300, 400, 1),
+        texture(200, 200, 2),
+        4,
+        SIZE,
+        rng,
+        num_layers=(0, 0),
+        bg_shift=0.0,
+        bg_zoom=0.0,
+        bg_spin=0.0,
+    )
     np.testing.assert_array_equal(Ly.cell_match(scene, STRIDE), np.arange(N * N))
 
 
@@ -135,8 +147,17 @@ def test_shapes_dtypes_and_valid_indices(seed):
 def test_background_stays_inside_its_photo_even_with_large_camera_motion():
     small = texture(90, 120, 3, 2.0)
     for seed in range(10):
-        scene = Ly.random_scene(small, small, 4, 128, np.random.default_rng(seed), num_layers=(0, 0),
-                                bg_shift=0.15, bg_zoom=0.1, bg_spin=0.1)
+        scene = Ly.random_scene(
+            small,
+            small,
+            4,
+            128,
+            np.random.default_rng(seed),
+            num_layers=(0, 0),
+            bg_shift=0.15,
+            bg_zoom=0.1,
+            bg_spin=0.1,
+        )
         pixels = Ly.cell_centers(128, 1)  # every pixel centre
         for t in range(4):
             assert np.all(Ly.top_layer(scene, t, pixels) == 0), (seed, t)
@@ -145,8 +166,9 @@ def test_background_stays_inside_its_photo_even_with_large_camera_motion():
 def bilinear(frame: np.ndarray, points_xy: np.ndarray) -> np.ndarray:
     """``float32 N 3``: `frame` at continuous points (x, y) (pixel centres at +0.5)."""
     maps = (points_xy - 0.5).astype(np.float32)  # N 2
-    return cv2.remap(frame.astype(np.float32), maps[:, None, 0], maps[:, None, 1], cv2.INTER_LINEAR,
-                     borderMode=cv2.BORDER_REPLICATE)[:, 0]
+    return cv2.remap(
+        frame.astype(np.float32), maps[:, None, 0], maps[:, None, 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+    )[:, 0]
 
 
 def test_rendered_pixels_are_the_top_layers_texture_at_the_motions_points():
@@ -174,8 +196,9 @@ def test_hard_ownership_is_where_the_soft_edge_is_at_least_half(shape):
     # point) and alpha >= 0.5 differ only at staircase corners of the mask (a half-pixel slip doubles the count)
     bg = Ly.Layer(np.zeros((SIZE, SIZE, 3), np.uint8), Ly.Motion((0.0, 0.0), (0.0, 0.0)))
     mask = shape(40, np.random.default_rng(1))
-    fg = Ly.Layer(np.full((40, 40, 3), 255, np.uint8),
-                  Ly.Motion((20.0, 20.0), (32.0, 32.0), (0.7, 0.3), 0.3, 0.1, 1.3), mask)
+    fg = Ly.Layer(
+        np.full((40, 40, 3), 255, np.uint8), Ly.Motion((20.0, 20.0), (32.0, 32.0), (0.7, 0.3), 0.3, 0.1, 1.3), mask
+    )
     scene = Ly.Scene.plain(SIZE, 2, [bg, fg])
     for t in range(2):
         value = Ly.render_frame(scene, t)[..., 0].reshape(-1)  # (S S)
@@ -204,8 +227,18 @@ def matched_colors(scene: Ly.Scene, frames: np.ndarray, stride: int):
 
 def colour_scene(seed: int, **kwargs) -> Ly.Scene:
     bg, fg = texture(256, 320, seed, 4.0), texture(300, 300, seed + 100, 4.0)
-    return Ly.random_scene(bg, fg, 4, 128, np.random.default_rng(seed), num_layers=(2, 3), bg_crop=(0.6, 0.6),
-                           fg_crop=(0.5, 0.5), blur_prob=0.0, **kwargs)
+    return Ly.random_scene(
+        bg,
+        fg,
+        4,
+        128,
+        np.random.default_rng(seed),
+        num_layers=(2, 3),
+        bg_crop=(0.6, 0.6),
+        fg_crop=(0.5, 0.5),
+        blur_prob=0.0,
+        **kwargs,
+    )
 
 
 @pytest.mark.parametrize("seed", range(4))

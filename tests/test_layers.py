@@ -109,8 +109,8 @@ def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_the_import_walk_sees_the_package():
     graph = import_graph()
     assert len(graph) > 80 and "vidcolor.api" in graph and "vidcolor.cli.track" in graph
-    assert "vidcolor.config" in graph["vidcolor.api"]                     # a function-local import is seen
-    assert "vidcolor.app.page" in graph["vidcolor.cli.app"]               # a door may use the one beside it
+    assert "vidcolor.config" in graph["vidcolor.api"]  # a function-local import is seen
+    assert "vidcolor.app.page" in graph["vidcolor.cli.app"]  # a door may use the one beside it
 
 
 def test_no_library_module_imports_cli_or_app():
@@ -126,13 +126,16 @@ def test_library_modules_import_no_cycle():
 
 
 def test_load_works_in_a_fresh_interpreter_without_the_cli():
-    code = ("import sys, vidcolor\n"
-            "model = vidcolor.load(device='cpu')\n"
-            "doors = sorted(m for m in sys.modules if m.split('.')[:2] in (['vidcolor', 'cli'], ['vidcolor', 'app']))\n"
-            "print(type(model).__name__, model.preset, doors)\n"
-            "assert not doors, doors\n")
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600,
-                          cwd=str(SRC.parent))
+    code = (
+        "import sys, vidcolor\n"
+        "model = vidcolor.load(device='cpu')\n"
+        "doors = sorted(m for m in sys.modules if m.split('.')[:2] in (['vidcolor', 'cli'], ['vidcolor', 'app']))\n"
+        "print(type(model).__name__, model.preset, doors)\n"
+        "assert not doors, doors\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=600, cwd=str(SRC.parent)
+    )
     assert done.returncode == 0, done.stderr[-3000:]
     assert done.stdout.startswith("Model cpu_track") and done.stdout.rstrip().endswith("[]")
 
@@ -167,6 +170,15 @@ def test_one_compose_one_tracker_factory_one_preset_module():
     assert constructions("PointerSegmentTracker") == {"vidcolor.tasks.trackers"}
     assert constructions("PointerKeypointTracker") == {"vidcolor.tasks.trackers"}
     assert constructions("StepTracker") == {"vidcolor.tasks.trackers", "vidcolor.tasks.segments"}
-    for name in ("check_preset", "make_preset", "stored_preset", "compose_preset", "propagator_config",
-                 "adapt_config", "choose", "Preset", "Chosen"):
+    for name in (
+        "check_preset",
+        "make_preset",
+        "stored_preset",
+        "compose_preset",
+        "propagator_config",
+        "adapt_config",
+        "choose",
+        "Preset",
+        "Chosen",
+    ):
         assert [d.split(":")[0] for d in definitions(name)] == ["vidcolor.presets"], (name, definitions(name))

@@ -20,8 +20,13 @@ def loop_loss(emb, bins, reference_frames, radius=None):
     for bi in range(b):
         for ty in range(h):
             for tx in range(w):
-                refs = [(r, y, x) for r in range(reference_frames) for y in range(h) for x in range(w)
-                        if radius is None or (abs(y - ty) <= radius and abs(x - tx) <= radius)]
+                refs = [
+                    (r, y, x)
+                    for r in range(reference_frames)
+                    for y in range(h)
+                    for x in range(w)
+                    if radius is None or (abs(y - ty) <= radius and abs(x - tx) <= radius)
+                ]
                 f_j = emb[bi, -1, :, ty, tx]
                 logits = [float(emb[bi, r, :, y, x] @ f_j) for r, y, x in refs]
                 z = max(logits)
@@ -131,13 +136,18 @@ def test_ab_regression_copies_continuous_ab_by_loops(radius):
     for b in range(2):
         for ty in range(3):
             for tx in range(4):
-                refs = [(r, y, x) for r in range(3) for y in range(3) for x in range(4)
-                        if radius is None or (abs(y - ty) <= radius and abs(x - tx) <= radius)]
+                refs = [
+                    (r, y, x)
+                    for r in range(3)
+                    for y in range(3)
+                    for x in range(4)
+                    if radius is None or (abs(y - ty) <= radius and abs(x - tx) <= radius)
+                ]
                 logits = torch.stack([emb[b, r, :, y, x] @ emb[b, -1, :, ty, tx] for r, y, x in refs])
                 wts = torch.softmax(logits, 0)
                 y_j = sum(wt * ab[b, r, :, y, x] for wt, (r, y, x) in zip(wts, refs))  # 2
                 e = ((y_j - ab[b, -1, :, ty, tx]) / AB_SCALE).abs()
-                huber += float(torch.where(e < 1, 0.5 * e ** 2, e - 0.5).sum())
+                huber += float(torch.where(e < 1, 0.5 * e**2, e - 0.5).sum())
                 near = lambda v: int(((centroids - v) ** 2).sum(1).argmin())
                 hits += near(y_j) == near(ab[b, -1, :, ty, tx])
                 n += 1
@@ -197,4 +207,3 @@ def test_match_loss_is_pointer_cross_entropy_at_the_known_match():
     assert got.item() == pytest.approx(torch.stack(terms).mean().item(), rel=1e-5)
     none = match_loss(emb.requires_grad_(), torch.full((2, 6), -1))
     assert none.item() == 0.0 and none.requires_grad  # no known match: zero, still in the graph
-

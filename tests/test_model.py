@@ -125,7 +125,7 @@ def test_temporal_off_embeds_every_frame_alone():
     clip = torch.randn(2, 4, 1, 32, 32)
     with torch.no_grad():
         emb = net(clip)
-        alone = torch.stack([net(clip[:, s:s + 1])[:, 0] for s in range(4)], dim=1)  # each frame by itself
+        alone = torch.stack([net(clip[:, s : s + 1])[:, 0] for s in range(4)], dim=1)  # each frame by itself
         changed = clip.clone()
         changed[:, :3] = torch.randn(2, 3, 1, 32, 32)  # other references: the target's embedding must not move
         again = net(changed)

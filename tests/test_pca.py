@@ -21,15 +21,15 @@ def test_shape_and_channels_vary():
     rgb = pca_rgb(random_embeddings(), image_hw=(32, 48))
     assert rgb.shape == (3, 32, 48, 3) and rgb.dtype == np.uint8
     for c in range(3):
-        assert rgb[..., c].std() > 20                                      # each component spreads over [0, 255]
+        assert rgb[..., c].std() > 20  # each component spreads over [0, 255]
     # nearest upsampling: every 8x8 block is flat
     blocks = rgb.reshape(3, 4, 8, 6, 8, 3)
     assert (blocks == blocks[:, :, :1, :, :1]).all()
 
 
 def test_identical_embeddings_identical_colors_across_frames():
-    f = random_embeddings(T=1).repeat(4, 1, 1, 1)                          # 4 frames, one embedding map
-    f[2] = random_embeddings(T=1, seed=5)[0]                               # one frame differs
+    f = random_embeddings(T=1).repeat(4, 1, 1, 1)  # 4 frames, one embedding map
+    f[2] = random_embeddings(T=1, seed=5)[0]  # one frame differs
     rgb = pca_rgb(f)
     assert rgb.shape == (4, 4, 6, 3)
     np.testing.assert_array_equal(rgb[0], rgb[1])
@@ -67,7 +67,7 @@ def test_strip_and_writers(tmp_path):
     pic = strip([frames, pca], max_columns=3, gap_px=2)
     assert list(column_indices(5, 3)) == [0, 2, 4]
     assert pic.shape == (2 * 16 + 2, 3 * 24 + 2 * 2, 3)
-    np.testing.assert_array_equal(pic[18:34, 26:50], pca[2])               # row 2, column 2 = PCA of frame 2
+    np.testing.assert_array_equal(pic[18:34, 26:50], pca[2])  # row 2, column 2 = PCA of frame 2
     write_rgb(png := tmp_path / "strip.png", pic)
     back = cv2.cvtColor(cv2.imread(str(png)), cv2.COLOR_BGR2RGB)
     np.testing.assert_array_equal(back, pic)
@@ -79,15 +79,15 @@ def test_strip_and_writers(tmp_path):
     while cap.read()[0]:
         n += 1
     assert n == 5
-    odd = write_video(tmp_path / "odd.mp4", both[:, :15, :49], fps=6)     # the one odd-size rule: yuv444p, no pad
+    odd = write_video(tmp_path / "odd.mp4", both[:, :15, :49], fps=6)  # the one odd-size rule: yuv444p, no pad
     assert read_video(odd)[0].shape == (5, 15, 49, 3)
-    assert not list(tmp_path.glob(".*tmp*"))                               # atomic: no temporaries left
+    assert not list(tmp_path.glob(".*tmp*"))  # atomic: no temporaries left
 
 
 def test_embed_video_in_clips():
     calls = []
 
-    def embedder(gray):                                                    # B T 1 H W -> B T D h w
+    def embedder(gray):  # B T 1 H W -> B T D h w
         calls.append(gray.shape[1])
         return gray.mean(dim=(3, 4), keepdim=True).expand(-1, -1, 2, 1, 1) + 0.0
 
@@ -106,13 +106,23 @@ def test_embed_pca_cli_random_weights(tmp_path):
     video.mkdir()
     for t in range(3):
         cv2.imwrite(str(video / f"{t:05d}.png"), rng.integers(0, 256, (24, 40, 3), dtype=np.uint8))
-    cfg = compose("embed_pca", overrides=[f"video={video}", "ckpt=random", f"out={tmp_path / 'out'}",
-                                          "+net.dim=8", "+net.backbone_channels=16", "+net.head_channels=8",
-                                          "progress=false", "device=cpu"])
+    cfg = compose(
+        "embed_pca",
+        overrides=[
+            f"video={video}",
+            "ckpt=random",
+            f"out={tmp_path / 'out'}",
+            "+net.dim=8",
+            "+net.backbone_channels=16",
+            "+net.head_channels=8",
+            "progress=false",
+            "device=cpu",
+        ],
+    )
     assert cfg.clip_len == 4
     out = run(cfg)
     pic = cv2.imread(str(out / "pca_strip.png"))
-    assert pic.shape[:2] == (2 * 24 + 2, 3 * 40 + 2 * 2)                  # frames over PCA, 3 columns
+    assert pic.shape[:2] == (2 * 24 + 2, 3 * 40 + 2 * 2)  # frames over PCA, 3 columns
     assert (out / "pca.mp4").stat().st_size > 0
     pca_part = pic[26:, :40]
-    assert pca_part.reshape(-1, 3).std(0).min() > 0                         # the PCA picture is not flat
+    assert pca_part.reshape(-1, 3).std(0).min() > 0  # the PCA picture is not flat

@@ -17,20 +17,20 @@ def _case():
     crw ref = 0.6 * 50 = 30 -> thresholds 3, 6, 9, 12, 15; bbox ref = max(30, 40) = 40 -> 4, 8, 12, 16, 20.
     Joint E is never visible (far away: it would change the box if it counted); D is invisible in frame 2.
     """
-    box = np.array([[0, 0], [30, 0], [30, 40], [0, 40], [1000, 1000]], float)     # A B C D E
-    gt = np.stack([box] * 3)                                                        # T J 2
+    box = np.array([[0, 0], [30, 0], [30, 40], [0, 40], [1000, 1000]], float)  # A B C D E
+    gt = np.stack([box] * 3)  # T J 2
     visible = np.ones((3, 5), bool)
     visible[:, 4] = False
     visible[2, 3] = False
     pred = gt.copy()
-    pred[0] += 500.0                                 # frame 0 all wrong: must be skipped
-    pred[1, 0] += (9, 12)                            # A: d = 15
-    pred[1, 1] += (0, 3)                             # B: d = 3  (== crw threshold at 0.1)
-    pred[1, 2] += (6, 8)                             # C: d = 10
-    pred[1, 3] = np.nan                              # D: no prediction -> miss
-    pred[2, 1] += (12, 16)                           # B: d = 20 (== bbox threshold at 0.5); A: d = 0
-    pred[2, 2] += (0, 3)                             # C: d = 3
-    pred[:, 4] = -77.0                               # E: invisible, ignored
+    pred[0] += 500.0  # frame 0 all wrong: must be skipped
+    pred[1, 0] += (9, 12)  # A: d = 15
+    pred[1, 1] += (0, 3)  # B: d = 3  (== crw threshold at 0.1)
+    pred[1, 2] += (6, 8)  # C: d = 10
+    pred[1, 3] = np.nan  # D: no prediction -> miss
+    pred[2, 1] += (12, 16)  # B: d = 20 (== bbox threshold at 0.5); A: d = 0
+    pred[2, 2] += (0, 3)  # C: d = 3
+    pred[:, 4] = -77.0  # E: invisible, ignored
     return pred, gt, visible
 
 
@@ -46,18 +46,18 @@ def test_crw_protocol_by_hand():
     # per joint over frames 1-2: A d=(15, 0), B (3, 20), C (10, 3), D (NaN) -> mean over the 4 joints counted
     assert out["protocol"] == "crw"
     assert out["pck@0.1"] == pytest.approx((1 / 2 + 1 / 2 + 1 / 2 + 0) / 4)
-    assert out["pck@0.3"] == pytest.approx((1 / 2 + 1 / 2 + 1 / 2 + 0) / 4)       # C: 10 > 9
+    assert out["pck@0.3"] == pytest.approx((1 / 2 + 1 / 2 + 1 / 2 + 0) / 4)  # C: 10 > 9
     assert out["pck@0.4"] == pytest.approx((1 / 2 + 1 / 2 + 1 + 0) / 4)
-    assert out["pck@0.5"] == pytest.approx((1 + 1 / 2 + 1 + 0) / 4)               # A: 15 <= 15 counts
+    assert out["pck@0.5"] == pytest.approx((1 + 1 / 2 + 1 + 0) / 4)  # A: 15 <= 15 counts
 
 
 def test_bbox_protocol_by_hand():
     out = pck(*_case(), protocol="bbox")
     assert out["protocol"] == "bbox"
     assert out["pck@0.2"] == pytest.approx((1 / 2 + 1 / 2 + 1 / 2 + 0) / 4)
-    assert out["pck@0.3"] == pytest.approx((1 / 2 + 1 / 2 + 1 + 0) / 4)           # C: 10 <= 12
-    assert out["pck@0.4"] == pytest.approx((1 + 1 / 2 + 1 + 0) / 4)               # A: 15 <= 16
-    assert out["pck@0.5"] == pytest.approx((1 + 1 + 1 + 0) / 4)                   # B: 20 <= 20 counts
+    assert out["pck@0.3"] == pytest.approx((1 / 2 + 1 / 2 + 1 + 0) / 4)  # C: 10 <= 12
+    assert out["pck@0.4"] == pytest.approx((1 + 1 / 2 + 1 + 0) / 4)  # A: 15 <= 16
+    assert out["pck@0.5"] == pytest.approx((1 + 1 + 1 + 0) / 4)  # B: 20 <= 20 counts
 
 
 def test_first_frame_and_pooled_average():
@@ -72,8 +72,8 @@ def test_badja_protocol():
     gt = np.zeros((2, 2, 2))
     visible = np.ones((2, 2), bool)
     pred = gt.copy()
-    pred[1, 0] = (2.0, 0.0)                          # d = 2   == 0.2 * sqrt(100)
-    pred[1, 1] = (0.0, 2.5)                          # d = 2.5 >  2
+    pred[1, 0] = (2.0, 0.0)  # d = 2   == 0.2 * sqrt(100)
+    pred[1, 1] = (0.0, 2.5)  # d = 2.5 >  2
     out = pck(pred, gt, visible, "badja", alphas=(0.2, 0.25), mask_area=np.array([1.0, 100.0]))
     assert out == {"protocol": "badja", "pck@0.2": 0.5, "pck@0.25": 1.0}
     with pytest.raises(ValueError, match="mask_area"):

@@ -20,10 +20,12 @@ from vidcolor.io.video import iter_timed_frames, probe, read_video
 def small_tree(root: Path) -> dict[str, Path]:
     """train/a: v00.mp4 (30 frames, 30 fps, 64x64) and v00.avi (same stem, mpeg4), train/b: v01.mp4 (24 fps) and a
     corrupt bad.mp4."""
-    return {"mp4": make_index_video(root / "train/a/v00.mp4", 30, 30.0, size=64, color=True),
-            "avi": make_index_video(root / "train/a/v00.avi", 20, 25.0, size=64, codec="mpeg4"),
-            "24fps": make_index_video(root / "train/b/v01.mp4", 24, 24.0, size=64),
-            "bad": make_corrupt_video(root / "train/b/bad.mp4")}
+    return {
+        "mp4": make_index_video(root / "train/a/v00.mp4", 30, 30.0, size=64, color=True),
+        "avi": make_index_video(root / "train/a/v00.avi", 20, 25.0, size=64, codec="mpeg4"),
+        "24fps": make_index_video(root / "train/b/v01.mp4", 24, 24.0, size=64),
+        "bad": make_corrupt_video(root / "train/b/bad.mp4"),
+    }
 
 
 def keyframe_gaps(path: Path) -> list[int]:
@@ -107,8 +109,15 @@ def test_cli_in_parallel_and_bad_roots(tmp_path):
     src = tmp_path / "src"
     small_tree(src)
     out = tmp_path / "out"
-    res = vidcolor("prepare-videos", f"src={src}", f"out={out}", "short_side=32", "workers=2", "progress=false",
-                   f"hydra.run.dir={tmp_path / 'run'}")
+    res = vidcolor(
+        "prepare-videos",
+        f"src={src}",
+        f"out={out}",
+        "short_side=32",
+        "workers=2",
+        "progress=false",
+        f"hydra.run.dir={tmp_path / 'run'}",
+    )
     assert res.returncode == 0, res.stderr[-2000:]
     assert "3 prepared" in res.stdout and "1 failed" in res.stdout and "bad.mp4" in res.stdout
     assert len(list(out.glob("train/*/*.mp4"))) == 3

@@ -25,19 +25,19 @@ TINY = {"dim": 8, "backbone_channels": 16, "head_channels": 16}
 STORED = ["window=2"]  # cpu_track (T 0.05) with window 2: differs from paper (T 0.5, N 3) and from cpu_track itself
 
 
-
 def chosen(cfg, overrides=None):
     """`propagator_config` with the stored preset read from the model file of `cfg`, as a command reads it (a
     baseline reads none)."""
     pointer = cfg.get("method", "pointer") == "pointer"
     return propagator_config(cfg, overrides, read_preset(resolve(cfg)) if pointer else (None, None))
 
+
 def tiny_checkpoint(path: Path, preset=None, old_layout: bool = False) -> Path:
     """A small inference checkpoint (random weights, 16 color bins): the slim layout, or the shipped model's older
     one (top-level centroids, no bins in the state dict); `preset` stored as vidcolor.preset when given."""
     net = random_embedder(seed=0, **TINY)
     state = {f"net.{k}": v for k, v in net.state_dict().items()}
-    centroids = torch.randn(16, 2)                                                       # K 2 (a, b)
+    centroids = torch.randn(16, 2)  # K 2 (a, b)
     ckpt = {"state_dict": state, "hyper_parameters": {"net": dict(net.config)}, "vidcolor": {"stride": 8}}
     if old_layout:
         ckpt["centroids"] = centroids
@@ -70,8 +70,9 @@ def stored_ckpt(tmp_path) -> Path:
 # storing: ship_model.py --preset, slim_checkpoint, the shipped model
 # ---------------------------------------------------------------------------------------------------------------
 
+
 def test_ship_with_a_preset_round_trips(tmp_path, stored_ckpt):
-    raw = torch.load(stored_ckpt, map_location="cpu", weights_only=True)    # plain data: weights_only loads it
+    raw = torch.load(stored_ckpt, map_location="cpu", weights_only=True)  # plain data: weights_only loads it
     got = stored_preset(raw, stored_ckpt)
     assert got == compose_preset("cpu_track", STORED) and got["name"] == "cpu_track"
     assert got["propagator"]["temperature"] == 0.05 and got["propagator"]["window"] == 2
@@ -79,17 +80,18 @@ def test_ship_with_a_preset_round_trips(tmp_path, stored_ckpt):
     assert got["overrides"] == STORED
     src = read_checkpoint(tmp_path / "src.ckpt")
     assert all(torch.equal(src["state_dict"][k], raw["state_dict"][k]) for k in src["state_dict"])
-    again = slim_checkpoint(stored_ckpt, tmp_path / "again.ckpt")                # a re-slim keeps the preset
+    again = slim_checkpoint(stored_ckpt, tmp_path / "again.ckpt")  # a re-slim keeps the preset
     assert stored_preset(read_checkpoint(again)) == got
 
 
 def test_metadata_only_reship_keeps_the_state_dict(tmp_path):
     old = tiny_checkpoint(tmp_path / "old.ckpt", old_layout=True)
     before = read_checkpoint(old)
-    assert ship_model(old, old, "--preset", "cpu_track", "--metadata-only") == 0              # in place
+    assert ship_model(old, old, "--preset", "cpu_track", "--metadata-only") == 0  # in place
     after = read_checkpoint(old)
-    assert list(after["state_dict"]) == list(before["state_dict"]) and torch.equal(after["centroids"],
-                                                                                  before["centroids"])
+    assert list(after["state_dict"]) == list(before["state_dict"]) and torch.equal(
+        after["centroids"], before["centroids"]
+    )
     assert all(torch.equal(after["state_dict"][k], before["state_dict"][k]) for k in before["state_dict"])
     assert stored_preset(after)["propagator"]["temperature"] == 0.05 and "preset" not in before["vidcolor"]
 
@@ -115,9 +117,10 @@ def test_preset_overrides_need_a_preset_and_an_unknown_preset_is_an_error(tmp_pa
 # precedence (vidcolor.presets.propagator_config, the one place every command asks)
 # ---------------------------------------------------------------------------------------------------------------
 
+
 def test_stored_preset_is_the_default_and_the_command_line_wins(stored_ckpt):
     cfg = compose("eval", [f"ckpt={stored_ckpt}"])
-    assert cfg.propagator.temperature == 0.5                                    # the config's default: paper
+    assert cfg.propagator.temperature == 0.5  # the config's default: paper
     stored = chosen(cfg, [])
     assert (stored.config["temperature"], stored.config["window"]) == (0.05, 2) and "stored in the model" in stored.why
     explicit = chosen(compose("eval", [f"ckpt={stored_ckpt}", "propagator=paper"]), ["propagator=paper"])
@@ -134,15 +137,15 @@ def test_stored_preset_is_the_default_and_the_command_line_wins(stored_ckpt):
 def test_outside_hydra_the_composed_config_may_carry_the_command_line(stored_ckpt):
     over = [f"ckpt={stored_ckpt}", "propagator=paper"]
     carried = compose("eval", overrides=over, return_hydra_config=True)
-    assert chosen(carried).config["temperature"] == 0.5                     # hydra.overrides.task
-    assert chosen(compose("eval", over)).config["temperature"] == 0.05      # none known: stored wins
+    assert chosen(carried).config["temperature"] == 0.5  # hydra.overrides.task
+    assert chosen(compose("eval", over)).config["temperature"] == 0.05  # none known: stored wins
 
 
 def test_random_weights_of_a_model_use_its_preset_random_nets_do_not(stored_ckpt):
     same = chosen(compose("eval", [f"ckpt={stored_ckpt}", "random_weights=true"]), [])
     assert same.config["window"] == 2
     for over in (["ckpt=random", *TINY_NET], ["method=identity", f"ckpt={stored_ckpt}"]):
-        assert chosen(compose("eval", over), []).config["window"] == 3        # paper: no model file
+        assert chosen(compose("eval", over), []).config["window"] == 3  # paper: no model file
 
 
 def test_older_checkpoint_loads_and_uses_the_config_default(tmp_path):
@@ -161,7 +164,7 @@ def test_track_runs_the_stored_preset(stored_ckpt):
     from vidcolor.cli.track import build_tracker
 
     tracker = build_tracker(compose_track(["video=v", f"ckpt={stored_ckpt}", "device=cpu"]))
-    assert (tracker.propagator.window, tracker.propagator.temperature) == (2, 0.05)   # track's default is N 3
+    assert (tracker.propagator.window, tracker.propagator.temperature) == (2, 0.05)  # track's default is N 3
 
 
 def test_an_export_carries_the_preset(tmp_path, stored_ckpt):
@@ -175,13 +178,16 @@ def test_an_export_carries_the_preset(tmp_path, stored_ckpt):
     assert picked.config["window"] == 2 and str(out / MANIFEST) in picked.why
 
 
-@pytest.mark.parametrize("bad", [
-    "cpu_track",                                                                  # not a dict
-    {"name": "x", "propagator": {"window": 2, "not_an_option": 1}},               # unknown key
-    {"name": "x", "propagator": {"_target_": "os.system"}},                       # a code name
-    {"name": "x", "propagator": {"temperature": -1.0}},                           # does not build a Propagator
-    {"name": "x", "propagator": {"window": torch.zeros(2)}},                      # not plain data
-])
+@pytest.mark.parametrize(
+    "bad",
+    [
+        "cpu_track",  # not a dict
+        {"name": "x", "propagator": {"window": 2, "not_an_option": 1}},  # unknown key
+        {"name": "x", "propagator": {"_target_": "os.system"}},  # a code name
+        {"name": "x", "propagator": {"temperature": -1.0}},  # does not build a Propagator
+        {"name": "x", "propagator": {"window": torch.zeros(2)}},  # not plain data
+    ],
+)
 def test_malformed_preset_is_an_input_error_naming_the_file(tmp_path, bad):
     path = tiny_checkpoint(tmp_path / "bad.ckpt", preset=bad)
     with pytest.raises(InputError, match=str(path)) as err:
@@ -207,10 +213,13 @@ def test_eval_without_propagator_scores_with_the_stored_preset(tmp_path, stored_
     assert 0.0 <= summary["tasks"]["davis"]["J&F-Mean"] <= 1.0
 
 
-@pytest.mark.parametrize("over, want", [
-    (["propagator=paper"], (0.5, 3)),                                 # a group choice wins whole
-    (["propagator.temperature=0.3"], (0.3, 2)),                       # a key wins, the stored preset fills in the rest
-])
+@pytest.mark.parametrize(
+    "over, want",
+    [
+        (["propagator=paper"], (0.5, 3)),  # a group choice wins whole
+        (["propagator.temperature=0.3"], (0.3, 2)),  # a key wins, the stored preset fills in the rest
+    ],
+)
 def test_eval_command_line_propagator_wins(tmp_path, stored_ckpt, over, want):
     run_dir = tmp_path / "run"
     res = vidcolor("eval", f"ckpt={stored_ckpt}", "tasks=[]", *over, *EVAL_QUIET, f"hydra.run.dir={run_dir}")

@@ -18,6 +18,7 @@ CONF = Path(__file__).resolve().parents[1] / "conf" / "propagator"
 
 # ---- context policy ------------------------------------------------------------------------------------------
 
+
 def test_context_window_early_frames_are_not_padded():
     p = Propagator(window=3)
     assert [p.context(t) for t in range(6)] == [[], [0], [0, 1], [0, 1, 2], [1, 2, 3], [2, 3, 4]]
@@ -31,8 +32,7 @@ def test_context_keep_first_adds_frame_zero_once():
 
 def test_context_dilation_spaces_the_references_and_keeps_what_later_targets_need():
     p = Propagator(window=3, dilation=4)
-    assert [p.context(t) for t in (0, 1, 4, 5, 9, 13, 20)] == [[], [0], [0], [0, 1], [0, 1, 5], [1, 5, 9],
-                                                               [8, 12, 16]]
+    assert [p.context(t) for t in (0, 1, 4, 5, 9, 13, 20)] == [[], [0], [0], [0, 1], [0, 1, 5], [1, 5, 9], [8, 12, 16]]
     assert Propagator(window=3, dilation=4, keep_first=True).context(20) == [0, 8, 12, 16]
     assert Propagator(window=3, dilation=1).context(9) == Propagator(window=3).context(9)  # 1: the paper's
     for t in range(40):  # every frame a later target's context (or causal clip) names is still kept
@@ -52,8 +52,18 @@ def test_dilated_propagation_streams_as_in_memory():
     assert len(stacked) == 14 and all(torch.equal(a, b) for a, b in zip(stacked, streamed))
 
 
-@pytest.mark.parametrize("kwargs", [dict(window=0), dict(temperature=0), dict(topk=0), dict(radius=-1),
-                                    dict(embed_mode="both"), dict(radius_shape="hex"), dict(dilation=0)])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(window=0),
+        dict(temperature=0),
+        dict(topk=0),
+        dict(radius=-1),
+        dict(embed_mode="both"),
+        dict(radius_shape="hex"),
+        dict(dilation=0),
+    ],
+)
 def test_bad_config_is_a_user_error(kwargs):
     with pytest.raises(InputError, match="propagator config"):
         Propagator(**kwargs)
@@ -61,14 +71,19 @@ def test_bad_config_is_a_user_error(kwargs):
 
 # ---- one step: fast paths against the dense reference ---------------------------------------------------------
 
+
 def _random_step_inputs(N=3, D=8, K=4, h=9, w=11, seed=0):
     g = torch.Generator().manual_seed(seed)
-    return (torch.randn(N, D, h, w, generator=g), torch.rand(N, K, h, w, generator=g),
-            torch.randn(D, h, w, generator=g))
+    return (
+        torch.randn(N, D, h, w, generator=g),
+        torch.rand(N, K, h, w, generator=g),
+        torch.randn(D, h, w, generator=g),
+    )
 
 
-@pytest.mark.parametrize("opts", [dict(), dict(topk=5), dict(chunk_size=7), dict(topk=3, chunk_size=10),
-                                  dict(normalize=True, topk=4)])
+@pytest.mark.parametrize(
+    "opts", [dict(), dict(topk=5), dict(chunk_size=7), dict(topk=3, chunk_size=10), dict(normalize=True, topk=4)]
+)
 def test_step_chunked_matches_dense(opts):
     feats, labels, tgt = _random_step_inputs()
     got = Propagator(**opts).step(feats, labels, tgt)
@@ -77,8 +92,10 @@ def test_step_chunked_matches_dense(opts):
     torch.testing.assert_close(got, want, rtol=1e-5, atol=1e-6)
 
 
-@pytest.mark.parametrize("opts", [dict(radius=2), dict(radius=1, topk=6), dict(radius=3, radius_shape="disc"),
-                                  dict(radius=2, topk=5, tile=4)])
+@pytest.mark.parametrize(
+    "opts",
+    [dict(radius=2), dict(radius=1, topk=6), dict(radius=3, radius_shape="disc"), dict(radius=2, topk=5, tile=4)],
+)
 @pytest.mark.parametrize("num_global", [0, 1])
 def test_step_local_matches_dense_with_mask(opts, num_global):
     feats, labels, tgt = _random_step_inputs(seed=3)
@@ -105,15 +122,16 @@ def test_step_weights_sum_to_one(opts):
 
 # ---- propagate_video: a synthetic motion that the propagated mask must follow exactly -------------------------
 
+
 class FrameIndexEmbedder:
     """2D stand-in: the gray input of frame t is the constant t; returns the pre-made features of frame t."""
 
     stride = 8
 
-    def __init__(self, feats):                      # T D h w
+    def __init__(self, feats):  # T D h w
         self.feats, self.calls = feats, []
 
-    def embed_frames(self, gray):                   # N 1 H W -> N D h w
+    def embed_frames(self, gray):  # N 1 H W -> N D h w
         idx = gray.flatten(1)[:, 0].round().long()
         self.calls += idx.tolist()
         return self.feats[idx]
@@ -125,20 +143,27 @@ def _moving_scene(T, h, w, v=(1, 2), scale=30.0):
     yy, xx = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
     feats = []
     for t in range(T):
-        point = ((yy - t * v[0]) % h) * w + (xx - t * v[1]) % w          # h w: scene point index
+        point = ((yy - t * v[0]) % h) * w + (xx - t * v[1]) % w  # h w: scene point index
         feats.append(torch.nn.functional.one_hot(point, h * w).permute(2, 0, 1).float() * scale)
-    return torch.stack(feats)                                            # T D h w, D = h*w
+    return torch.stack(feats)  # T D h w, D = h*w
 
 
-@pytest.mark.parametrize("opts", [dict(), dict(window=2, keep_first=True, topk=3),
-                                  dict(radius=3, topk=2), dict(radius=3, keep_first=True, radius_first=False)])
+@pytest.mark.parametrize(
+    "opts",
+    [
+        dict(),
+        dict(window=2, keep_first=True, topk=3),
+        dict(radius=3, topk=2),
+        dict(radius=3, keep_first=True, radius_first=False),
+    ],
+)
 def test_propagated_mask_follows_the_motion(opts):
     T, h, w, v = 5, 12, 16, (1, 2)
     embedder = FrameIndexEmbedder(_moving_scene(T, h, w, v))
     gray = torch.arange(T, dtype=torch.float32).reshape(T, 1, 1, 1).expand(T, 1, h * 8, w * 8)
     mask0 = torch.zeros(h, w, dtype=torch.long)
     mask0[1:3, 2:5], mask0[4:6, 6:8] = 1, 2
-    labels0 = mask_to_onehot(mask0, 2)                                   # K h w
+    labels0 = mask_to_onehot(mask0, 2)  # K h w
     out = list(propagate_video(embedder, gray, labels0, Propagator(**opts)))
     assert len(out) == T
     yy, xx = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
@@ -147,9 +172,9 @@ def test_propagated_mask_follows_the_motion(opts):
         # with a radius, cells whose scene point wrapped around the border have no match within reach
         valid = (yy >= t * v[0]) & (xx >= t * v[1]) if "radius" in opts else torch.ones(h, w, dtype=torch.bool)
         assert torch.equal(labels.argmax(0)[valid], expected[valid]), f"frame {t}"
-        assert labels.max(0).values[valid].min() > 0.99                  # hard copy, no blur
-        assert expected[valid].bincount(minlength=3).min() > 0           # both objects still in the checked area
-    assert sorted(set(embedder.calls)) == list(range(T)) and len(embedder.calls) == T   # each frame embedded once
+        assert labels.max(0).values[valid].min() > 0.99  # hard copy, no blur
+        assert expected[valid].bincount(minlength=3).min() > 0  # both objects still in the checked area
+    assert sorted(set(embedder.calls)) == list(range(T)) and len(embedder.calls) == T  # each frame embedded once
 
 
 def test_labels_grid_mismatch_is_reported():
@@ -161,6 +186,7 @@ def test_labels_grid_mismatch_is_reported():
 
 # ---- embeddings at inference: clip vs causal with a 3D stand-in ------------------------------------------------
 
+
 class Recording3D(torch.nn.Module):
     """3D stand-in: backbone feature of frame t is the constant t; the head records the frame order of every clip
     and returns, per frame, its index plus 100 * the clip's first index (so the clip an embedding came from shows)."""
@@ -169,15 +195,15 @@ class Recording3D(torch.nn.Module):
 
     def __init__(self):
         super().__init__()
-        self.dummy = torch.nn.Parameter(torch.zeros(()))   # gives the embedder a device
+        self.dummy = torch.nn.Parameter(torch.zeros(()))  # gives the embedder a device
         self.backbone_calls, self.clips = [], []
 
-    def backbone(self, gray):                       # N 1 H W -> N 1 h w
+    def backbone(self, gray):  # N 1 H W -> N 1 h w
         idx = gray.flatten(1)[:, 0].round()
         self.backbone_calls += idx.long().tolist()
         return idx.reshape(-1, 1, 1, 1).expand(-1, 1, gray.shape[-2] // 8, gray.shape[-1] // 8).clone()
 
-    def head(self, feats):                          # B T C h w -> B T D h w
+    def head(self, feats):  # B T C h w -> B T D h w
         order = feats[0, :, 0, 0, 0].long().tolist()
         self.clips.append(order)
         return feats + 100.0 * order[0]
@@ -193,15 +219,14 @@ def _run_recording(mode, T=6, window=3, keep_first=False):
             seen.append((feats_ctx[:, 0, 0, 0].tolist(), float(feat_tgt[0, 0, 0])))
             return super().step(feats_ctx, labels_ctx, feat_tgt, num_global)
 
-    list(propagate_video(net, gray, torch.ones(2, 2, 3), Spy(window=window, keep_first=keep_first,
-                                                             embed_mode=mode)))
+    list(propagate_video(net, gray, torch.ones(2, 2, 3), Spy(window=window, keep_first=keep_first, embed_mode=mode)))
     return net, seen
 
 
 def test_clip_mode_head_sees_context_then_target_in_order():
     net, seen = _run_recording("clip")
     assert net.clips == [[0, 1], [0, 1, 2], [0, 1, 2, 3], [1, 2, 3, 4], [2, 3, 4, 5]]
-    assert sorted(net.backbone_calls) == list(range(6))                   # backbone once per frame (cached)
+    assert sorted(net.backbone_calls) == list(range(6))  # backbone once per frame (cached)
     # target 4: context 1, 2, 3 and the target all from the clip starting at 1
     assert seen[3] == ([101.0, 102.0, 103.0], 104.0)
 
@@ -221,6 +246,7 @@ def test_causal_mode_embeds_each_frame_once_in_its_own_past():
 
 # ---- resolution ------------------------------------------------------------------------------------------------
 
+
 def test_feature_grid_rounds_up_like_the_network():
     assert feature_grid((480, 854)) == (60, 107)
     assert feature_grid((256, 256)) == (32, 32)
@@ -228,8 +254,8 @@ def test_feature_grid_rounds_up_like_the_network():
 
 def test_labels_to_grid_is_the_mean_of_each_cell_block():
     labels = torch.zeros(2, 480, 854)
-    labels[0, 8:16, 16:24] = 1.0                                          # exactly grid cell (1, 2)
-    labels[1, :, 850:] = 1.0                                              # the last, half-filled column block
+    labels[0, 8:16, 16:24] = 1.0  # exactly grid cell (1, 2)
+    labels[1, :, 850:] = 1.0  # the last, half-filled column block
     grid = labels_to_grid(labels, (60, 107))
     assert grid.shape == (2, 60, 107)
     assert grid[0, 1, 2] == 1.0 and grid[0].sum() == 1.0
@@ -247,7 +273,7 @@ def test_grid_to_image_gives_the_exact_size_and_keeps_constants():
     yy, xx = torch.meshgrid(torch.arange(60.0), torch.arange(107.0), indexing="ij")
     py, px = torch.meshgrid(torch.arange(480.0), torch.arange(854.0), indexing="ij")
     ramp = grid_to_image((2 * yy + 3 * xx)[None], (480, 854))[0]
-    inside = (py >= 4) & (py < 476) & (px >= 4) & (px < 852)             # away from the clamped border
+    inside = (py >= 4) & (py < 476) & (px >= 4) & (px < 852)  # away from the clamped border
     want = 2 * (py - 3.5) / 8 + 3 * (px - 3.5) / 8
     torch.testing.assert_close(ramp[inside], want[inside], rtol=0, atol=1e-4)
 
@@ -261,6 +287,7 @@ def test_round_trip_of_a_grid_aligned_mask():
 
 # ---- presets -----------------------------------------------------------------------------------------------------
 
+
 def test_presets_instantiate():
     from hydra.utils import instantiate
     from omegaconf import OmegaConf
@@ -268,18 +295,25 @@ def test_presets_instantiate():
     made = {p.stem: instantiate(OmegaConf.load(p)) for p in CONF.glob("*.yaml")}
     assert {"paper", "crw", "long_context"} <= set(made)
     paper, crw = made["paper"], made["crw"]
-    assert (paper.window, paper.temperature, paper.keep_first, paper.topk, paper.radius, paper.embed_mode) == \
-        (3, 0.5, False, None, None, "clip")
+    assert (paper.window, paper.temperature, paper.keep_first, paper.topk, paper.radius, paper.embed_mode) == (
+        3,
+        0.5,
+        False,
+        None,
+        None,
+        "clip",
+    )
     assert (crw.window, crw.temperature, crw.keep_first, crw.topk, crw.radius) == (20, 0.05, True, 10, 12)
     assert crw.plan(25).num_global == 1 and len(crw.plan(25).context) == 21
 
 
 # ---- segment tracker ----------------------------------------------------------------------------------------------
 
+
 def test_mask_to_onehot():
     mask = np.array([[0, 3], [1, 0]])
     onehot = mask_to_onehot(mask, 3)
-    assert onehot.shape == (4, 2, 2) and onehot[2].sum() == 0            # id 2 absent: an empty channel
+    assert onehot.shape == (4, 2, 2) and onehot[2].sum() == 0  # id 2 absent: an empty channel
     assert torch.equal(onehot.argmax(0), torch.as_tensor(mask))
     with pytest.raises(InputError):
         mask_to_onehot(mask, 2)
@@ -289,13 +323,18 @@ def test_segment_tracker_follows_a_moving_scene(monkeypatch):
     # frames whose red channel encodes the frame index; the stand-in embedder ignores pixels beyond that
     T, h, w, v = 4, 6, 8, (0, 1)
     embedder = FrameIndexEmbedder(_moving_scene(T, h, w, v))
-    monkeypatch.setattr(segments, "propagator_input",
-                        lambda emb, fr, propagator: (torch.as_tensor(fr[..., :1]).permute(0, 3, 1, 2).float(),
-                                               feature_grid(fr.shape[1:3], emb.stride)))
+    monkeypatch.setattr(
+        segments,
+        "propagator_input",
+        lambda emb, fr, propagator: (
+            torch.as_tensor(fr[..., :1]).permute(0, 3, 1, 2).float(),
+            feature_grid(fr.shape[1:3], emb.stride),
+        ),
+    )
     frames = np.zeros((T, h * 8, w * 8, 3), np.uint8)
     frames[..., 0] = np.arange(T)[:, None, None]
     first = np.zeros((h * 8, w * 8), np.int64)
-    first[8:24, 16:32], first[32:40, 40:56] = 1, 3                        # ids 1 and 3 (2 absent)
+    first[8:24, 16:32], first[32:40, 40:56] = 1, 3  # ids 1 and 3 (2 absent)
     out = PointerSegmentTracker(embedder, Propagator())(frames, first)
     assert out.dtype == np.uint8 and out.shape == (T, h * 8, w * 8)
     assert np.array_equal(out[0], first)
@@ -317,6 +356,7 @@ def test_segment_tracker_rejects_bad_input():
 
 # ---- with the real network and input transform (skipped while those parts are absent) -----------------------------
 
+
 def _small_net():
     embed = pytest.importorskip("vidcolor.model.embed")
     torch.manual_seed(0)
@@ -335,7 +375,7 @@ def test_clip_mode_embeddings_are_the_training_forward_of_the_clip():
 
     list(propagate_video(net, gray, torch.ones(2, 4, 5), Spy(window=3)))
     with torch.no_grad():
-        want = net(gray[1:5][None])[0]                                    # the clip [1, 2, 3] + target 4
+        want = net(gray[1:5][None])[0]  # the clip [1, 2, 3] + target 4
     torch.testing.assert_close(got[4], want, rtol=1e-4, atol=1e-5)
 
 
@@ -343,7 +383,7 @@ def test_segment_tracker_runs_with_the_real_network():
     net = _small_net()
     pytest.importorskip("vidcolor.data.color")
     rng = np.random.default_rng(0)
-    frames = rng.integers(0, 256, (3, 36, 50, 3), dtype=np.uint8)       # grid ceil: 5 x 7
+    frames = rng.integers(0, 256, (3, 36, 50, 3), dtype=np.uint8)  # grid ceil: 5 x 7
     first = np.zeros((36, 50), np.int64)
     first[5:20, 10:30], first[25:, 35:] = 1, 2
     out = PointerSegmentTracker(net, Propagator(radius=2, topk=5))(frames, first)
@@ -357,7 +397,7 @@ def test_network_input_resizes_and_gives_its_grid():
 
     frames = (np.random.default_rng(0).random((2, 48, 80, 3)) * 255).astype(np.uint8)
     gray, grid = network_input(frames, None, 8)
-    assert grid == (6, 10) and torch.equal(gray, gray_input(frames))          # as read: the training transform
+    assert grid == (6, 10) and torch.equal(gray, gray_input(frames))  # as read: the training transform
     gray, grid = network_input(frames, (32, 32), 8)
     assert gray.shape == (2, 1, 32, 32) and grid == (4, 4)
     assert gray.min() >= -1 and gray.max() <= 1
@@ -387,7 +427,7 @@ def test_frame_mode_embeds_each_frame_alone():
     with torch.no_grad():
         ctx, tgt = Embeddings(net, gray, "frame").for_target([1, 2, 3], 4)
         for i, s in enumerate([1, 2, 3]):
-            torch.testing.assert_close(ctx[i], net(gray[s:s + 1][None])[0, 0])
+            torch.testing.assert_close(ctx[i], net(gray[s : s + 1][None])[0, 0])
         torch.testing.assert_close(tgt, net(gray[4:5][None])[0, 0])
         clip_ctx, _ = Embeddings(net, gray, "clip").for_target([1, 2, 3], 4)
     assert not torch.allclose(clip_ctx[0], ctx[0])  # the clip mode mixes time, the frame mode does not
@@ -402,18 +442,26 @@ def test_normalized_once_per_frame_equals_normalized_in_every_step(mode):
 
     net = _small_net()
     gray = torch.rand(7, 1, 32, 40, generator=torch.Generator().manual_seed(1)) * 2 - 1
-    prop = Propagator(window=3, keep_first=True, radius=2, radius_first=False, topk=3, temperature=0.1,
-                      normalize=True, embed_mode=mode)
+    prop = Propagator(
+        window=3,
+        keep_first=True,
+        radius=2,
+        radius_first=False,
+        topk=3,
+        temperature=0.1,
+        normalize=True,
+        embed_mode=mode,
+    )
     labels0 = torch.rand(3, 4, 5, generator=torch.Generator().manual_seed(2))
     got = list(propagate_video(net, gray, labels0, prop))
-    raw = Embeddings(net, gray, mode)                                       # not normalized
+    raw = Embeddings(net, gray, mode)  # not normalized
     want = {0: labels0}
     with torch.no_grad():
         for t in range(1, 7):
             plan = prop.plan(t, 7)
-            feats_ctx, feat_tgt = (x.contiguous() for x in raw.for_target(plan.context, t))   # N D h w memory
+            feats_ctx, feat_tgt = (x.contiguous() for x in raw.for_target(plan.context, t))  # N D h w memory
             want[t] = prop.step(feats_ctx, torch.stack([want[s] for s in plan.context]), feat_tgt, plan.num_global)
     for t in range(7):
-        assert torch.equal(got[t], want[t]), f"frame {t}"                  # the same unit vectors, bit for bit
+        assert torch.equal(got[t], want[t]), f"frame {t}"  # the same unit vectors, bit for bit
     unnormalized = list(propagate_video(net, gray, labels0, Propagator(**{**vars(prop), "normalize": False})))
-    assert not torch.allclose(unnormalized[6], got[6], atol=1e-4)         # the normalization is not a no-op here
+    assert not torch.allclose(unnormalized[6], got[6], atol=1e-4)  # the normalization is not a no-op here

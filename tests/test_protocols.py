@@ -19,8 +19,11 @@ CONF = Path(__file__).resolve().parents[1] / "conf" / "propagator"
 
 
 def preset(name: str, **overrides) -> Propagator:
-    values = {k: v for k, v in yaml.safe_load((CONF / f"{name}.yaml").read_text()).items()
-              if k not in ("_target_", "defaults")}
+    values = {
+        k: v
+        for k, v in yaml.safe_load((CONF / f"{name}.yaml").read_text()).items()
+        if k not in ("_target_", "defaults")
+    }
     return Propagator(**{**values, **overrides})
 
 
@@ -28,31 +31,40 @@ class TableEmbedder:
     """A 2D embedder that returns stored features: frame t's network input is the constant t."""
 
     def __init__(self, feats):
-        self.feats = feats                                                     # T D h w
+        self.feats = feats  # T D h w
 
     def embed_frames(self, x):
-        return self.feats[int(x[0, 0, 0, 0])][None]                            # 1 D h w
+        return self.feats[int(x[0, 0, 0, 0])][None]  # 1 D h w
 
 
 def frame_indices(T: int) -> torch.Tensor:
-    return torch.arange(T, dtype=torch.float32).view(T, 1, 1, 1).expand(T, 1, 2, 2)   # T 1 2 2
+    return torch.arange(T, dtype=torch.float32).view(T, 1, 1, 1).expand(T, 1, 2, 2)  # T 1 2 2
 
 
 def random_case(T=14, D=16, h=11, w=13, K=3, seed=0):
     g = torch.Generator().manual_seed(seed)
-    feats = torch.randn(T, D, h, w, generator=g)                               # T D h w
+    feats = torch.randn(T, D, h, w, generator=g)  # T D h w
     ids = torch.zeros(h, w, dtype=torch.long)
-    ids[2:6, 3:8], ids[6:10, 7:12] = 1, K - 1                                  # two blocks on the grid
-    labels0 = torch.nn.functional.one_hot(ids, K).permute(2, 0, 1).float()     # K h w
+    ids[2:6, 3:8], ids[6:10, 7:12] = 1, K - 1  # two blocks on the grid
+    labels0 = torch.nn.functional.one_hot(ids, K).permute(2, 0, 1).float()  # K h w
     return feats, labels0
 
 
 # ---- DINO -----------------------------------------------------------------------------------------------------
 
+
 def test_dino_preset_has_every_rule_of_the_script():
     p = preset("dino")
-    assert (p.window, p.keep_first, p.temperature, p.topk, p.radius, p.radius_shape, p.radius_first,
-            p.normalize) == (7, True, 0.1, 5, 12, "square", True, True)
+    assert (p.window, p.keep_first, p.temperature, p.topk, p.radius, p.radius_shape, p.radius_first, p.normalize) == (
+        7,
+        True,
+        0.1,
+        5,
+        12,
+        "square",
+        True,
+        True,
+    )
     assert (p.input_short_side, p.input_multiple, p.input_interpolation) == (480, 64, "linear")
     assert (p.labels_down, p.labels_up, p.minmax, p.topk_ties) == ("nearest", "stride", True, True)
     assert p.context(20) == [0] + list(range(13, 20)) and p.plan(20).num_global == 0
@@ -72,7 +84,7 @@ def test_dino_preset_equals_dino_loop_on_random_features(radius):
     assert len(ours) == len(theirs) == T - 1
     for a, b in zip(ours, theirs):
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
-    frame_hw = (93, 110)                                                       # up by 8 -> 88 x 104, then nearest
+    frame_hw = (93, 110)  # up by 8 -> 88 x 104, then nearest
     for a, b in zip(ours, theirs):
         got = probs_to_mask(a, frame_hw, p, stride=8).numpy().astype(np.uint8)
         assert np.array_equal(got, ref.dino_mask(b, 8, frame_hw))
@@ -97,15 +109,16 @@ def test_dino_keeps_every_tie_at_the_kth_value_as_the_script():
     """Exactly tied logits (frames whose features are copies: every logit of one is another's) are all kept, as
     DINO's ``aff[aff < kth] = 0`` keeps them; the local path equals the dense reference there too."""
     feats, labels0 = random_case(T=10, seed=4)
-    feats[2], feats[4] = feats[1], feats[3]                                    # copies: ties at every k-th
+    feats[2], feats[4] = feats[1], feats[3]  # copies: ties at every k-th
     T = feats.shape[0]
     p = preset("dino", radius=3)
     ours = list(propagate_video(TableEmbedder(feats), frame_indices(T), labels0, p))[1:]
     theirs = list(ref.dino_loop(feats, labels0, size=3))
     for a, b in zip(ours, theirs):
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
-    untied = list(propagate_video(TableEmbedder(feats), frame_indices(T), labels0,
-                                  preset("dino", radius=3, topk_ties=False)))[1:]
+    untied = list(
+        propagate_video(TableEmbedder(feats), frame_indices(T), labels0, preset("dino", radius=3, topk_ties=False))
+    )[1:]
     assert not all(torch.allclose(a, b, atol=1e-4) for a, b in zip(untied, theirs))
     g = torch.Generator().manual_seed(5)
     ctx = torch.randn(3, 8, 9, 11, generator=g)
@@ -130,15 +143,15 @@ def test_dino_tracker_equals_the_script_end_to_end_on_random_frames():
     from vidcolor.embedders import FrameEmbedder
 
     emb = FrameEmbedder(conv, "rgb", stride=8)
-    p = preset("dino", input_short_side=80, input_multiple=16, radius=3)       # 80 x 112 -> a 10 x 14 grid
+    p = preset("dino", input_short_side=80, input_multiple=16, radius=3)  # 80 x 112 -> a 10 x 14 grid
     got = PointerSegmentTracker(emb, p)(frames, mask)
 
-    x, grid = propagator_input(emb, frames, p)                                 # T 3 80 112
+    x, grid = propagator_input(emb, frames, p)  # T 3 80 112
     assert grid == (10, 14)
     read = torch.stack([ref.dino_frame_input(f, 80, 16) for f in frames])
     torch.testing.assert_close(x, read, rtol=0, atol=1e-5)
     with torch.no_grad():
-        feats = emb.embed_frames(x)                                            # T D h w
+        feats = emb.embed_frames(x)  # T D h w
     segs = ref.dino_loop(feats, ref.dino_first_labels(mask, grid), size=3)
     want = [mask] + [ref.dino_mask(s, 8, (H, W)) for s in segs]
     assert np.array_equal(got, np.stack(want))
@@ -150,7 +163,7 @@ def test_minmax_and_the_arg_max_follow_norm_mask_and_torch_max():
     seg[1] = 0.0
     got = probs_to_mask(seg, (40, 48), preset("dino"), stride=8).numpy()
     assert np.array_equal(got, ref.dino_mask(seg.clone(), 8, (40, 48)))
-    seg[2] = 0.5                                                               # constant: NaN in DINO, picked
+    seg[2] = 0.5  # constant: NaN in DINO, picked
     got = probs_to_mask(seg, (43, 50), preset("dino"), stride=8).numpy()
     assert np.array_equal(got, ref.dino_mask(seg.clone(), 8, (43, 50))) and (got == 2).all()
     assert torch.equal(minmax_channels(torch.zeros(2, 3, 3)), torch.zeros(2, 3, 3))
@@ -174,15 +187,24 @@ def test_the_new_options_default_to_what_the_presets_did():
     assert torch.equal(probs_to_mask(probs, (45, 53), p), first_argmax(grid_to_image(probs, (45, 53))))
 
 
-@pytest.mark.parametrize("kwargs", [dict(input_interpolation="cubic"), dict(labels_up="pixels"),
-                                    dict(labels_down="max"), dict(input_short_side=4), dict(input_multiple=0),
-                                    dict(input_short_side=480, input_size=[256, 256])])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        dict(input_interpolation="cubic"),
+        dict(labels_up="pixels"),
+        dict(labels_down="max"),
+        dict(input_short_side=4),
+        dict(input_multiple=0),
+        dict(input_short_side=480, input_size=[256, 256]),
+    ],
+)
 def test_bad_protocol_options_are_user_errors(kwargs):
     with pytest.raises(InputError, match="propagator config"):
         Propagator(**kwargs)
 
 
 # ---- CRW ------------------------------------------------------------------------------------------------------
+
 
 def test_crw_preset_with_its_padding_and_open_disc_equals_crw_loop():
     """propagator=crw + pad_first + radius_shape=disc_open (CRW's own two rules) vs the transcription of test.py:
@@ -195,7 +217,7 @@ def test_crw_preset_with_its_padding_and_open_disc_equals_crw_loop():
     theirs = list(ref.crw_loop(feats, labels0, n_context=20, topk=10, radius=4, temperature=0.05))
     for a, b in zip(ours, theirs):
         torch.testing.assert_close(a, b, rtol=1e-5, atol=1e-6)
-    for a, b in zip(ours, theirs):                                             # 8 x the grid: cv2 = our bilinear
+    for a, b in zip(ours, theirs):  # 8 x the grid: cv2 = our bilinear
         got = first_argmax(grid_to_image(a, (80, 96))).numpy().astype(np.uint8)
         assert np.array_equal(got, ref.crw_mask(b, (80, 96)))
 

@@ -28,4 +28,4 @@ def test_sample_dir_prefers_the_package_data_and_names_both_places(tmp_path, mon
     assert str(tmp_path / "checkout" / "assets" / "sample") in str(err.value) and "\n" not in str(err.value)
     for place in (tmp_path / "checkout" / "assets" / "sample", tmp_path / "site-packages" / "vidcolor" / "sample"):
         os.makedirs(place / "davis")
-        assert resources.sample_dir() == str(place)                              # the package's wins once there
+        assert resources.sample_dir() == str(place)  # the package's wins once there

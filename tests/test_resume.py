@@ -30,13 +30,35 @@ def video_root(tmp_path_factory):
 
 def _overrides(root, out: Path, centroids: Path, steps: int, extra=()) -> list[str]:
     # the real KineticsClips: 8 clips an epoch = 4 batches of 2, one loader worker (it prefetches ahead)
-    return [f"paths.root_dir={ROOT}", f"paths.output_dir={out}", f"colors.path={centroids}", f"data.root={root}",
-            "data.size=32", "data.batch_size=2", "data.clips_per_epoch=8", "data.num_workers=1", "data.val_fraction=0",
-            f"+data.cache_dir={out.parent / 'cache'}", "data.augment=true", "data.target_shift=0.2",
-            "model.net.dim=8", "model.net.backbone_channels=8", "model.net.head_channels=8", "model.optimizer.lr=0.01",
-            f"trainer.max_steps={steps}", "trainer.log_every_n_steps=1", "+trainer.enable_progress_bar=false",
-            "+trainer.enable_model_summary=false", "trainer.deterministic=true", "~callbacks.progress_bar",
-            "~callbacks.snapshots", "callbacks.model_checkpoint.every_n_train_steps=2", "~logger", "seed=3", *extra]
+    return [
+        f"paths.root_dir={ROOT}",
+        f"paths.output_dir={out}",
+        f"colors.path={centroids}",
+        f"data.root={root}",
+        "data.size=32",
+        "data.batch_size=2",
+        "data.clips_per_epoch=8",
+        "data.num_workers=1",
+        "data.val_fraction=0",
+        f"+data.cache_dir={out.parent / 'cache'}",
+        "data.augment=true",
+        "data.target_shift=0.2",
+        "model.net.dim=8",
+        "model.net.backbone_channels=8",
+        "model.net.head_channels=8",
+        "model.optimizer.lr=0.01",
+        f"trainer.max_steps={steps}",
+        "trainer.log_every_n_steps=1",
+        "+trainer.enable_progress_bar=false",
+        "+trainer.enable_model_summary=false",
+        "trainer.deterministic=true",
+        "~callbacks.progress_bar",
+        "~callbacks.snapshots",
+        "callbacks.model_checkpoint.every_n_train_steps=2",
+        "~logger",
+        "seed=3",
+        *extra,
+    ]
 
 
 def _weights(path: Path) -> dict:
@@ -50,11 +72,30 @@ def test_killed_run_resumes_with_the_same_clips(tmp_path, video_root, centroids_
     train(compose_train(_overrides(video_root, straight, centroids_file, steps)))
 
     killed = tmp_path / "killed"
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
-           "OMP_NUM_THREADS": str(torch.get_num_threads())}  # float sums depend on the thread count
-    run = run_process_group([VIDCOLOR, "train", *_overrides(video_root, killed, centroids_file, steps, [
-        "+callbacks.kill._target_=synthetic.kill_at_callback", f"+callbacks.kill.step={kill_step}",
-        f"hydra.run.dir={killed}"])], env, timeout=300)
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")]),
+        "OMP_NUM_THREADS": str(torch.get_num_threads()),
+    }  # float sums depend on the thread count
+    run = run_process_group(
+        [
+            VIDCOLOR,
+            "train",
+            *_overrides(
+                video_root,
+                killed,
+                centroids_file,
+                steps,
+                [
+                    "+callbacks.kill._target_=synthetic.kill_at_callback",
+                    f"+callbacks.kill.step={kill_step}",
+                    f"hydra.run.dir={killed}",
+                ],
+            ),
+        ],
+        env,
+        timeout=300,
+    )
     assert run.returncode == -9, run.stderr[-2000:]  # really killed, mid-run
     last = killed / "checkpoints" / "last.ckpt"
     assert _weights(last)["global_step"] == resume_step
@@ -102,8 +143,13 @@ def test_ddp_resume_mid_epoch_continues_exactly(tmp_path, video_root, centroids_
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
 
     def ddp_run(out: Path, steps: int, extra=()):
-        over = _overrides(video_root, out, centroids_file, steps, ["trainer=ddp", "trainer.accelerator=cpu",
-                                                                    "trainer.devices=2", *CPU_FLOAT32, *extra])
+        over = _overrides(
+            video_root,
+            out,
+            centroids_file,
+            steps,
+            ["trainer=ddp", "trainer.accelerator=cpu", "trainer.devices=2", *CPU_FLOAT32, *extra],
+        )
         proc = run_process_group([VIDCOLOR, "train", *over, f"hydra.run.dir={out}"], env, timeout=300)
         assert proc.returncode == 0, proc.stderr[-3000:]
         return _weights(out / "checkpoints" / "last.ckpt")
@@ -130,8 +176,17 @@ def test_lab_input_stride_4_net_trains_and_tracks(tmp_path, video_root, centroid
     from vidcolor.propagate import Propagator, labels_to_grid, propagate_video
 
     out = tmp_path / "run"
-    train(compose_train(_overrides(video_root, out, centroids_file, 2,
-                                   ["model.net.input=lab", "data.channel_dropout=0.5", "model.net.stride=4"])))
+    train(
+        compose_train(
+            _overrides(
+                video_root,
+                out,
+                centroids_file,
+                2,
+                ["model.net.input=lab", "data.channel_dropout=0.5", "model.net.stride=4"],
+            )
+        )
+    )
     loaded = load_checkpoint(out / "checkpoints" / "last.ckpt")
     assert loaded.net.input_kind == "lab" and loaded.net.stride == 4
     assert loaded.config["input_normalisation"] == "L/50-1, a/50, b/50" and loaded.config["stride"] == 4

@@ -47,9 +47,18 @@ def test_speed_keys_reach_a_training_run(tmp_path, centroids_file, caplog):
     from vidcolor.checkpoint import load_checkpoint
 
     out = tmp_path / "run"
-    over = tiny_overrides(out, centroids_file, 2, ["trainer=gpu", "trainer.accelerator=cpu",
-                                                   "~trainer.benchmark", "trainer.speed.compile=true",
-                                                   "trainer.speed.compile_backend=eager"])
+    over = tiny_overrides(
+        out,
+        centroids_file,
+        2,
+        [
+            "trainer=gpu",
+            "trainer.accelerator=cpu",
+            "~trainer.benchmark",
+            "trainer.speed.compile=true",
+            "trainer.speed.compile_backend=eager",
+        ],
+    )
     with caplog.at_level(logging.INFO, logger="vidcolor.lit.speed"):
         metrics = train(compose_train(over))
     assert torch.isfinite(torch.tensor(metrics["train/loss"]))

@@ -30,8 +30,11 @@ class _Clips(Dataset):
 
     def __getitem__(self, i):
         g = torch.Generator().manual_seed(i)
-        return {"gray": torch.rand(4, 1, 32, 32, generator=g) * 2 - 1,
-                "ab": torch.randn(4, 2, 4, 4, generator=g) * 40, "video_idx": torch.tensor(i)}
+        return {
+            "gray": torch.rand(4, 1, 32, 32, generator=g) * 2 - 1,
+            "ab": torch.randn(4, 2, 4, 4, generator=g) * 40,
+            "video_idx": torch.tensor(i),
+        }
 
 
 class SyntheticClips(L.LightningDataModule):
@@ -52,13 +55,27 @@ def compose_train(overrides: list[str], hydra_cfg: bool = False):
 
 
 def tiny_overrides(out: Path, centroids: Path, steps: int, extra=()) -> list[str]:
-    return [f"paths.output_dir={out}", f"colors.path={centroids}",
-            f"data._target_={__name__}.SyntheticClips", "model.net.dim=8", "model.net.backbone_channels=8",
-            "model.net.head_channels=8", "model.optimizer.lr=0.01", "model.scheduler.milestones=[3]",
-            f"trainer.max_steps={steps}", "trainer.log_every_n_steps=1", "+trainer.enable_progress_bar=false",
-            "+trainer.enable_model_summary=false", "trainer.deterministic=true", "trainer.check_val_every_n_epoch=100",
-            "~callbacks.progress_bar", "~callbacks.snapshots", "callbacks.model_checkpoint.every_n_train_steps=2",
-            "seed=3", *extra]
+    return [
+        f"paths.output_dir={out}",
+        f"colors.path={centroids}",
+        f"data._target_={__name__}.SyntheticClips",
+        "model.net.dim=8",
+        "model.net.backbone_channels=8",
+        "model.net.head_channels=8",
+        "model.optimizer.lr=0.01",
+        "model.scheduler.milestones=[3]",
+        f"trainer.max_steps={steps}",
+        "trainer.log_every_n_steps=1",
+        "+trainer.enable_progress_bar=false",
+        "+trainer.enable_model_summary=false",
+        "trainer.deterministic=true",
+        "trainer.check_val_every_n_epoch=100",
+        "~callbacks.progress_bar",
+        "~callbacks.snapshots",
+        "callbacks.model_checkpoint.every_n_train_steps=2",
+        "seed=3",
+        *extra,
+    ]
 
 
 @pytest.fixture()
@@ -139,8 +156,11 @@ def test_resume_continues_exactly(tmp_path, centroids_file):
     train(compose_train(tiny_overrides(first, centroids_file, 3, ["~logger"])))  # stops mid-epoch (4 batches)
     assert _ckpt(first / "checkpoints" / "last.ckpt")["global_step"] == 3
     resumed = tmp_path / "resumed"  # no centroids file here: taken from the checkpoint
-    metrics = train(compose_train(tiny_overrides(resumed, resumed / "centroids.npy", 6,
-                                                 [f"ckpt_path={first / 'checkpoints' / 'last.ckpt'}"])))
+    metrics = train(
+        compose_train(
+            tiny_overrides(resumed, resumed / "centroids.npy", 6, [f"ckpt_path={first / 'checkpoints' / 'last.ckpt'}"])
+        )
+    )
     assert np.isfinite(metrics["train/loss"])
     a, b = _ckpt(straight / "checkpoints" / "last.ckpt"), _ckpt(resumed / "checkpoints" / "last.ckpt")
     assert a["global_step"] == b["global_step"] == 6
@@ -175,8 +195,14 @@ def test_checkpoint_errors(tmp_path):
     with pytest.raises(CheckpointError, match="lacks centroids, model config"):
         load_checkpoint(partial)
     wrong = tmp_path / "wrong.ckpt"
-    torch.save({"state_dict": {"net.x": torch.zeros(1)}, "centroids": torch.zeros(16, 2),
-                "vidcolor": {"model": {"dim": 8, "backbone_channels": 8, "head_channels": 8}}}, wrong)
+    torch.save(
+        {
+            "state_dict": {"net.x": torch.zeros(1)},
+            "centroids": torch.zeros(16, 2),
+            "vidcolor": {"model": {"dim": 8, "backbone_channels": 8, "head_channels": 8}},
+        },
+        wrong,
+    )
     with pytest.raises(CheckpointError, match="weights do not match"):
         load_checkpoint(wrong)
     for bad in (garbage, partial, wrong):  # one line each
@@ -201,8 +227,7 @@ def test_fits_centroids_when_missing(tmp_path, monkeypatch):
         calls.append((root, k, kw))
         return np.random.default_rng(1).normal(0, 40, (k, 2)).astype(np.float32)
 
-    monkeypatch.setitem(sys.modules, "vidcolor.data.bins",
-                        types.SimpleNamespace(fit_colors_from_videos=fake_fit))
+    monkeypatch.setitem(sys.modules, "vidcolor.data.bins", types.SimpleNamespace(fit_colors_from_videos=fake_fit))
     out = tmp_path / "run"
     cfg = compose_train(tiny_overrides(out, out / "centroids.npy", 1, ["data.root=/videos", "+colors.fit.seed=5"]))
     train(cfg)
@@ -325,8 +350,9 @@ def test_single_image_objective_is_per_frame_cross_entropy(centroids_file):
 
     torch.manual_seed(0)
     net = EmbeddingNet(dim=8, backbone_channels=8, head_channels=8).eval()
-    module = ColorizationModule(net, partial(torch.optim.Adam), centroids_path=str(centroids_file),
-                                objective="single_image").eval()
+    module = ColorizationModule(
+        net, partial(torch.optim.Adam), centroids_path=str(centroids_file), objective="single_image"
+    ).eval()
     batch = next(iter(DataLoader(_Clips(), batch_size=2)))
     out, emb = module._single_image(batch["gray"], batch["ab"])
     # by hand: frame (1, 2) alone through the net, the classifier, the cross-entropy of its own bins
@@ -382,8 +408,10 @@ def test_resume_into_the_run_dir_keeps_writing_last_ckpt(tmp_path, centroids_fil
     run = tmp_path / "run"
     train(compose_train(tiny_overrides(run, centroids_file, 2, ["~logger"])))
     ckpts = run / "checkpoints"
-    again = [o.replace("every_n_train_steps=2", "every_n_train_steps=3") for o in
-             tiny_overrides(run, centroids_file, 5, ["~logger", f"ckpt_path={ckpts / 'last.ckpt'}"])]
+    again = [
+        o.replace("every_n_train_steps=2", "every_n_train_steps=3")
+        for o in tiny_overrides(run, centroids_file, 5, ["~logger", f"ckpt_path={ckpts / 'last.ckpt'}"])
+    ]
     train(compose_train(again))
     assert sorted(p.name for p in ckpts.iterdir()) == ["last.ckpt"]
     assert _ckpt(ckpts / "last.ckpt")["global_step"] == 5

@@ -15,12 +15,17 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.mark.slow
 def test_the_wheel_runs_outside_the_checkout(tmp_path):
     env = {"PATH": "/usr/bin:/bin", "HOME": str(tmp_path), "PYTHON": sys.executable, "OMP_NUM_THREADS": "2"}
-    done = subprocess.run(["bash", str(ROOT / "scripts" / "wheel_check.sh"), str(tmp_path / "check")], env=env,
-                          capture_output=True, text=True, timeout=1800)
+    done = subprocess.run(
+        ["bash", str(ROOT / "scripts" / "wheel_check.sh"), str(tmp_path / "check")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=1800,
+    )
     assert done.returncode == 0, f"{done.stdout[-3000:]}\n{done.stderr[-3000:]}"
     out = done.stdout
     assert "vidcolor 0.1.0 from " + str(tmp_path / "check" / "venv") in out
-    assert "stored in the model " + str(tmp_path / "check" / "venv") in out       # the packaged model and preset
+    assert "stored in the model " + str(tmp_path / "check" / "venv") in out  # the packaged model and preset
     assert "wheel and checkout: identical masks" in out and "wheel_check: ok" in out
     masks = sorted((tmp_path / "check" / "run" / "outputs" / "quickstart" / "masks").glob("*.png"))
-    assert len(masks) == 24                                                      # the sample's 24 frames
+    assert len(masks) == 24  # the sample's 24 frames

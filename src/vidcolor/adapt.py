@@ -56,8 +56,12 @@ log = logging.getLogger(__name__)
 
 KINDS = ("none", "colorize", "first_mask", "both")
 PARAMS = ("all", "head", "norm")
-NORM_LAYERS = (torch.nn.modules.batchnorm._BatchNorm, torch.nn.GroupNorm, torch.nn.LayerNorm,
-               torch.nn.modules.instancenorm._InstanceNorm)
+NORM_LAYERS = (
+    torch.nn.modules.batchnorm._BatchNorm,
+    torch.nn.GroupNorm,
+    torch.nn.LayerNorm,
+    torch.nn.modules.instancenorm._InstanceNorm,
+)
 
 
 @dataclass(frozen=True)
@@ -89,16 +93,28 @@ class Adaptation:
             bad("kind", f"choose one of {', '.join(KINDS)}")
         if self.params not in PARAMS:
             bad("params", f"choose one of {', '.join(PARAMS)}")
-        for key, low in (("steps", 0), ("clip_len", 2), ("clip_stride", 1), ("clips_per_step", 1),
-                         ("max_frames", 1), ("shift_cells", 1), ("seed", 0)):
+        for key, low in (
+            ("steps", 0),
+            ("clip_len", 2),
+            ("clip_stride", 1),
+            ("clips_per_step", 1),
+            ("max_frames", 1),
+            ("shift_cells", 1),
+            ("seed", 0),
+        ):
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or int(value) < low:
                 bad(key, f"must be a whole number >= {low}")
             object.__setattr__(self, key, int(value))
         for key in ("lr", "jitter", "match_weight", "mask_weight"):
             value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or value < 0 or (key == "lr" and value == 0):
+            if (
+                isinstance(value, bool)
+                or not isinstance(value, (int, float))
+                or not math.isfinite(value)
+                or value < 0
+                or (key == "lr" and value == 0)
+            ):
                 bad(key, "must be a finite number " + ("> 0" if key == "lr" else ">= 0"))
             object.__setattr__(self, key, float(value))
         if self.radius is not None:
@@ -159,21 +175,22 @@ class Adapted:
     seconds: float
     losses: list[float]
     stopped_by_limit: bool = False
-    reused: bool = False            # the copy of an earlier call with the same inputs (`adapt_embedder`)
+    reused: bool = False  # the copy of an earlier call with the same inputs (`adapt_embedder`)
 
 
 # ---------------------------------------------------------------------------------------------------------------
 # The two signals
 # ---------------------------------------------------------------------------------------------------------------
 
+
 def embed_clips(net, x: torch.Tensor) -> torch.Tensor:
     """``x B T C H W`` -> ``B T D h w`` with gradients: a clip-wise net's backbone then head over each clip, a 2D
     embedder frame by frame (the tracker's own forms, `vidcolor.inference`)."""
     b, t = x.shape[:2]
     if is_clipwise(net):
-        feats = net.backbone(x.flatten(0, 1))                                            # B*T C h w
-        return net.head(feats.unflatten(0, (b, t)))                                      # B T D h w
-    return net.embed_frames(x.flatten(0, 1)).unflatten(0, (b, t))                        # B T D h w
+        feats = net.backbone(x.flatten(0, 1))  # B*T C h w
+        return net.head(feats.unflatten(0, (b, t)))  # B T D h w
+    return net.embed_frames(x.flatten(0, 1)).unflatten(0, (b, t))  # B T D h w
 
 
 def clip_starts(num_frames: int, clip_len: int, clip_stride: int) -> tuple[int, int]:
@@ -196,15 +213,15 @@ def first_mask_pair(x0: torch.Tensor, labels0: torch.Tensor, dy: int, dx: int, m
     position (row-major) showing the target cell's content, -1 where it lies outside the reference crop).
     """
     s = cell_px
-    h, w = x0.shape[-2] // s, x0.shape[-1] // s            # whole cells only: a partial last cell is left out
+    h, w = x0.shape[-2] // s, x0.shape[-1] // s  # whole cells only: a partial last cell is left out
     hh, ww = h - 2 * margin, w - 2 * margin
     if hh < 1 or ww < 1:
         raise InputError(f"adapt.shift_cells={margin}: the frame's grid {h}x{w} is too small for it")
-    ref = x0[:, margin * s:(margin + hh) * s, margin * s:(margin + ww) * s]
-    tgt = x0[:, (margin + dy) * s:(margin + dy + hh) * s, (margin + dx) * s:(margin + dx + ww) * s]
-    ref_labels = labels0[:, margin:margin + hh, margin:margin + ww]
-    tgt_labels = labels0[:, margin + dy:margin + dy + hh, margin + dx:margin + dx + ww]
-    yy, xx = torch.meshgrid(torch.arange(hh) + dy, torch.arange(ww) + dx, indexing="ij")   # h' w' in the ref crop
+    ref = x0[:, margin * s : (margin + hh) * s, margin * s : (margin + ww) * s]
+    tgt = x0[:, (margin + dy) * s : (margin + dy + hh) * s, (margin + dx) * s : (margin + dx + ww) * s]
+    ref_labels = labels0[:, margin : margin + hh, margin : margin + ww]
+    tgt_labels = labels0[:, margin + dy : margin + dy + hh, margin + dx : margin + dx + ww]
+    yy, xx = torch.meshgrid(torch.arange(hh) + dy, torch.arange(ww) + dx, indexing="ij")  # h' w' in the ref crop
     inside = (yy >= 0) & (yy < hh) & (xx >= 0) & (xx < ww)
     match = torch.where(inside, yy * ww + xx, torch.full_like(yy, -1)).reshape(-1)
     return ref, tgt, ref_labels, tgt_labels, match
@@ -221,8 +238,15 @@ def _jitter(x: torch.Tensor, strength: float, gen: torch.Generator) -> torch.Ten
     return (x - mean) * c + mean + b
 
 
-def first_mask_loss(net, x0: torch.Tensor, labels0: torch.Tensor, cfg: Adaptation, temperature: float,
-                    normalize: bool, gen: torch.Generator) -> torch.Tensor:
+def first_mask_loss(
+    net,
+    x0: torch.Tensor,
+    labels0: torch.Tensor,
+    cfg: Adaptation,
+    temperature: float,
+    normalize: bool,
+    gen: torch.Generator,
+) -> torch.Tensor:
     """The first-mask signal of one step: `clips_per_step` pairs of `first_mask_pair` with random shifts."""
     s, m = stride(net), cfg.shift_cells
     losses = []
@@ -230,19 +254,19 @@ def first_mask_loss(net, x0: torch.Tensor, labels0: torch.Tensor, cfg: Adaptatio
         dy, dx = (int(v) for v in torch.randint(-m, m + 1, (2,), generator=gen))
         ref, tgt, ref_l, tgt_l, match = first_mask_pair(x0, labels0, dy, dx, m, s)
         tgt = _jitter(tgt, cfg.jitter, gen)
-        if is_clipwise(net):   # as the tracker sees a context: references, then the target, in one clip
-            emb = embed_clips(net, torch.stack([ref] * (cfg.clip_len - 1) + [tgt])[None])[0, -2:]   # 2 D h' w'
+        if is_clipwise(net):  # as the tracker sees a context: references, then the target, in one clip
+            emb = embed_clips(net, torch.stack([ref] * (cfg.clip_len - 1) + [tgt])[None])[0, -2:]  # 2 D h' w'
         else:
-            emb = embed_clips(net, torch.stack([ref, tgt])[:, None])[:, 0]                         # 2 D h' w'
+            emb = embed_clips(net, torch.stack([ref, tgt])[:, None])[:, 0]  # 2 D h' w'
         if normalize:
             emb = F.normalize(emb, dim=1)
         d = emb.shape[1]
-        f_ref, f_tgt = emb[0].reshape(d, -1), emb[1].reshape(d, -1)                   # D M, D Q
-        logits = (f_tgt.t() @ f_ref).float() / temperature                            # Q M
-        log_a = logits.log_softmax(dim=-1)                                             # Q M
+        f_ref, f_tgt = emb[0].reshape(d, -1), emb[1].reshape(d, -1)  # D M, D Q
+        logits = (f_tgt.t() @ f_ref).float() / temperature  # Q M
+        log_a = logits.log_softmax(dim=-1)  # Q M
         k = ref_l.shape[0]
-        y = log_a.exp() @ ref_l.reshape(k, -1).t().to(log_a)                           # Q K
-        truth = tgt_l.reshape(k, -1).t().to(y)                                         # Q K
+        y = log_a.exp() @ ref_l.reshape(k, -1).t().to(log_a)  # Q K
+        truth = tgt_l.reshape(k, -1).t().to(y)  # Q K
         loss = -(truth * y.clamp_min(1e-8).log()).sum(-1).mean()
         known = match >= 0
         if cfg.match_weight > 0 and bool(known.any()):
@@ -257,24 +281,25 @@ class _Clips:
 
     def __init__(self, net, frames: np.ndarray, propagator, centroids, cfg: Adaptation):
         if input_kind(net) != "gray":
-            raise InputError(f"adapt={cfg.kind} colorizes gray frames, but this embedder is fed "
-                             f"{input_kind(net)} (it would see the colors it predicts): use adapt=first_mask")
-        self.x, grid_hw = propagator_input(net, frames, propagator)                       # T 1 H' W'
-        resized = _resized(frames, tuple(self.x.shape[-2:]))                              # T H' W' 3
-        ab = torch.from_numpy(rgb_to_lab(resized)[..., 1:]).permute(0, 3, 1, 2)           # T 2 H' W'
-        self.ab = torch.stack([labels_to_grid(a, grid_hw) for a in ab])                   # T 2 h w
+            raise InputError(
+                f"adapt={cfg.kind} colorizes gray frames, but this embedder is fed "
+                f"{input_kind(net)} (it would see the colors it predicts): use adapt=first_mask"
+            )
+        self.x, grid_hw = propagator_input(net, frames, propagator)  # T 1 H' W'
+        resized = _resized(frames, tuple(self.x.shape[-2:]))  # T H' W' 3
+        ab = torch.from_numpy(rgb_to_lab(resized)[..., 1:]).permute(0, 3, 1, 2)  # T 2 H' W'
+        self.ab = torch.stack([labels_to_grid(a, grid_hw) for a in ab])  # T 2 h w
         if centroids is None:
             centroids = fit_colors_from_frames([frames], k=16, seed=cfg.seed)
-        self.loss = ColorizationLoss(torch.as_tensor(centroids, dtype=torch.float32), cfg.clip_len - 1, 1.0,
-                                     cfg.radius)
+        self.loss = ColorizationLoss(torch.as_tensor(centroids, dtype=torch.float32), cfg.clip_len - 1, 1.0, cfg.radius)
         self.num_starts, self.stride = clip_starts(len(frames), cfg.clip_len, cfg.clip_stride)
         self.cfg = cfg
 
     def __call__(self, net, gen: torch.Generator) -> torch.Tensor:
         cfg, device = self.cfg, device_of(net)
         starts = torch.randint(0, self.num_starts, (cfg.clips_per_step,), generator=gen)
-        idx = starts[:, None] + self.stride * torch.arange(cfg.clip_len)[None]           # B L
-        emb = embed_clips(net, self.x[idx].to(device))                                    # B L D h w
+        idx = starts[:, None] + self.stride * torch.arange(cfg.clip_len)[None]  # B L
+        emb = embed_clips(net, self.x[idx].to(device))  # B L D h w
         return self.loss.to(device)(emb.float(), self.ab[idx].to(device)).loss
 
 
@@ -289,6 +314,7 @@ def _resized(frames: np.ndarray, size_hw: tuple[int, int]) -> np.ndarray:
 # The step before tracking
 # ---------------------------------------------------------------------------------------------------------------
 
+
 def trainable(net, params: str) -> list[torch.nn.Parameter]:
     """The parameters of `net` that adapt: all, the head's (a clip-wise net) or the normalization layers'."""
     if params == "all":
@@ -300,14 +326,23 @@ def trainable(net, params: str) -> list[torch.nn.Parameter]:
     else:
         chosen = [p for mod in net.modules() if isinstance(mod, NORM_LAYERS) for p in mod.parameters(recurse=False)]
     if not chosen:
-        raise InputError(f"adapt.params={params}: {type(net).__name__} has no such trainable parameters (an exported "
-                         "program cannot be adapted; use a checkpoint or embedder=module)")
+        raise InputError(
+            f"adapt.params={params}: {type(net).__name__} has no such trainable parameters (an exported "
+            "program cannot be adapted; use a checkpoint or embedder=module)"
+        )
     return chosen
 
 
-def adapt_embedder(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch.Tensor | None,
-                   propagator, centroids=None, frames: Iterable[np.ndarray] | None = None,
-                   progress: bool = False) -> Adapted:
+def adapt_embedder(
+    embedder,
+    cfg: Adaptation,
+    frame0: np.ndarray,
+    labels0: torch.Tensor | None,
+    propagator,
+    centroids=None,
+    frames: Iterable[np.ndarray] | None = None,
+    progress: bool = False,
+) -> Adapted:
     """Train a copy of `embedder` on one video (module docstring) and return it (eval mode, no gradients).
 
     frame0 ``uint8 H W 3`` the first frame; labels0 ``K h w`` its labels on the tracker's grid (first_mask, both;
@@ -330,7 +365,7 @@ def adapt_embedder(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch
         return dataclasses.replace(kept, reused=True)
     start = time.perf_counter()
     net = copy.deepcopy(embedder)
-    net.eval()                                             # BatchNorm statistics stay as loaded
+    net.eval()  # BatchNorm statistics stay as loaded
     for p in net.parameters():
         p.requires_grad_(False)
     params = trainable(net, cfg.params)
@@ -343,10 +378,9 @@ def adapt_embedder(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch
         if len(read) >= cfg.clip_len:
             color = _Clips(net, np.stack(read), propagator, centroids, cfg)
         else:
-            log.warning("adapt: %d frames are fewer than a clip of %d: no colorization steps", len(read),
-                        cfg.clip_len)
+            log.warning("adapt: %d frames are fewer than a clip of %d: no colorization steps", len(read), cfg.clip_len)
     if cfg.kind in ("first_mask", "both") and labels0 is not None:
-        x0 = propagator_input(net, frame0[None], propagator)[0][0].to(device_of(net))   # C H' W'
+        x0 = propagator_input(net, frame0[None], propagator)[0][0].to(device_of(net))  # C H' W'
         mask = (x0, labels0.to(device_of(net)).float())
     optimizer = torch.optim.Adam(params, lr=cfg.lr)
     losses: list[float] = []
@@ -355,8 +389,12 @@ def adapt_embedder(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch
     for step in tqdm(steps, desc="adapting", total=cfg.steps, leave=False, disable=not progress):
         if cfg.time_limit_sec is not None and time.perf_counter() - start >= cfg.time_limit_sec:
             stopped = True
-            log.info("adapt: time limit %.1f s reached after %d of %d steps; tracking goes on", cfg.time_limit_sec,
-                     step, cfg.steps)
+            log.info(
+                "adapt: time limit %.1f s reached after %d of %d steps; tracking goes on",
+                cfg.time_limit_sec,
+                step,
+                cfg.steps,
+            )
             break
         with torch.enable_grad():
             loss = torch.zeros((), device=device_of(net))
@@ -364,7 +402,8 @@ def adapt_embedder(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch
                 loss = loss + color(net, gen)
             if mask is not None:
                 loss = loss + (cfg.mask_weight if color is not None else 1.0) * first_mask_loss(
-                    net, mask[0], mask[1], cfg, propagator.temperature, propagator.normalize, gen)
+                    net, mask[0], mask[1], cfg, propagator.temperature, propagator.normalize, gen
+                )
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
@@ -376,7 +415,7 @@ def adapt_embedder(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch
     return adapted
 
 
-_LAST: list = []          # [key, Adapted] of the last first-mask adaptation (`adapt_embedder`), or empty
+_LAST: list = []  # [key, Adapted] of the last first-mask adaptation (`adapt_embedder`), or empty
 
 
 def _reuse_key(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch.Tensor | None, propagator):
@@ -396,9 +435,17 @@ def _reuse_key(embedder, cfg: Adaptation, frame0: np.ndarray, labels0: torch.Ten
     return type(embedder).__qualname__, digest.hexdigest(), cfg, repr(propagator), str(device_of(embedder))
 
 
-def adapt_stream(embedder, cfg: Adaptation, frame0: np.ndarray, rest: Iterator[np.ndarray],
-                 labels0: torch.Tensor | None, propagator, centroids=None, reread: Callable[[], Iterable] | None = None,
-                 progress: bool = False) -> tuple[Any, Iterator[np.ndarray], Adapted | None]:
+def adapt_stream(
+    embedder,
+    cfg: Adaptation,
+    frame0: np.ndarray,
+    rest: Iterator[np.ndarray],
+    labels0: torch.Tensor | None,
+    propagator,
+    centroids=None,
+    reread: Callable[[], Iterable] | None = None,
+    progress: bool = False,
+) -> tuple[Any, Iterator[np.ndarray], Adapted | None]:
     """The adaptation step of a streaming tracker: (the embedder to track with, the frames after frame 0 still to
     come, what adaptation did or None when it is off). The colorize signal reads the first `cfg.max_frames`
     frames: from `reread()` (a fresh iterator over the video from its first frame: a file read twice, nothing
@@ -428,5 +475,4 @@ def _first(frames: Iterable[np.ndarray], n: int) -> list[np.ndarray]:
     return out
 
 
-__all__: Sequence[str] = ("Adaptation", "Adapted", "adapt_embedder", "adapt_stream", "as_adaptation",
-                          "first_mask_pair")
+__all__: Sequence[str] = ("Adaptation", "Adapted", "adapt_embedder", "adapt_stream", "as_adaptation", "first_mask_pair")

@@ -114,9 +114,15 @@ class PointTracks:
     score: np.ndarray
 
 
-def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str, Any] | None = None,
-         propagator: PropagatorLike = None, adapt: AdaptLike = None, flow: Mapping[str, Any] | None = None,
-         device: str = "auto") -> Model:
+def load(
+    model: str | os.PathLike | None = None,
+    *,
+    embedder: str | Mapping[str, Any] | None = None,
+    propagator: PropagatorLike = None,
+    adapt: AdaptLike = None,
+    flow: Mapping[str, Any] | None = None,
+    device: str = "auto",
+) -> Model:
     """A `Model`: the embedding network loaded once, with the propagator it tracks with by default.
 
     model: None (the shipped model, `vidcolor.resources.shipped_model`), a checkpoint from `vidcolor train`, a
@@ -154,8 +160,9 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
     known = sorted(str(k) for k in cfg.embedder.keys() if k != "kind")  # noqa: SIM118 - with mandatory (???) ones
     unknown = sorted(k for k in fields if k not in known)
     if unknown:  # a typo would be ignored silently (the struct flag is lifted below)
-        raise InputError(f"embedder fields {unknown} are not known for embedder={cfg.embedder.kind}; choose among "
-                         f"{', '.join(known)}")
+        raise InputError(
+            f"embedder fields {unknown} are not known for embedder={cfg.embedder.kind}; choose among {', '.join(known)}"
+        )
     with _open_struct(cfg):
         if model is not None:
             key = "embedder.path" if "path" in cfg.embedder.keys() else "ckpt"  # noqa: SIM118 - a mandatory (???) too
@@ -165,8 +172,13 @@ def load(model: str | os.PathLike | None = None, *, embedder: str | Mapping[str,
         cfg.device = device
     loaded = Model.from_config(cfg, overrides=[])  # no command line: the stored preset wins, as in the commands
     if propagator is not None:
-        loaded.preset = dataclasses.replace(loaded.preset, propagator=loaded.resolve_propagator(propagator),
-                                            name=_describe(propagator), why="given to vidcolor.load", config=None)
+        loaded.preset = dataclasses.replace(
+            loaded.preset,
+            propagator=loaded.resolve_propagator(propagator),
+            name=_describe(propagator),
+            why="given to vidcolor.load",
+            config=None,
+        )
     if adapt is not None:
         loaded.preset = dataclasses.replace(loaded.preset, adaptation=loaded.resolve_adaptation(adapt))
     return loaded
@@ -204,8 +216,14 @@ class Model:
       ``"flow"`` (no embedder nor propagator; `flow`: the flow baseline's fields).
     """
 
-    def __init__(self, embedder: Any, preset: Preset, centroids: Any = None, method: str = "pointer",
-                 flow: Mapping[str, Any] | None = None):
+    def __init__(
+        self,
+        embedder: Any,
+        preset: Preset,
+        centroids: Any = None,
+        method: str = "pointer",
+        flow: Mapping[str, Any] | None = None,
+    ):
         self.embedder, self.preset, self.centroids = embedder, preset, centroids
         self.method, self.flow = method, dict(flow or {})
 
@@ -242,7 +260,7 @@ class Model:
             flow = cfg.get("flow")
             fields = cast("dict[str, Any] | None", OmegaConf.to_container(flow) if flow is not None else None)
             return cls.baseline(method, fields)
-        loaded = from_config(cfg)                                   # the model file read once: weights and preset
+        loaded = from_config(cfg)  # the model file read once: weights and preset
         return cls(loaded.net, choose(cfg, overrides, (loaded.preset, loaded.source)), loaded.centroids)
 
     def __repr__(self) -> str:
@@ -252,8 +270,10 @@ class Model:
 
     def _needs_embedder(self, what: str) -> None:
         if self.embedder is None:
-            raise InputError(f"{what} needs an embedding network; the {self.method} baseline has none "
-                             "(vidcolor.load() or a checkpoint)")
+            raise InputError(
+                f"{what} needs an embedding network; the {self.method} baseline has none "
+                "(vidcolor.load() or a checkpoint)"
+            )
 
     # -- presets ---------------------------------------------------------------------------------------------------
 
@@ -266,8 +286,10 @@ class Model:
         if propagator is None:
             return self.propagator
         if self.method != "pointer":
-            raise InputError(f"propagator={_shown_arg(propagator)}: the {self.method} baseline propagates no "
-                             "embeddings; a propagator is for a model")
+            raise InputError(
+                f"propagator={_shown_arg(propagator)}: the {self.method} baseline propagates no "
+                "embeddings; a propagator is for a model"
+            )
         if isinstance(propagator, Propagator):
             return propagator
         if isinstance(propagator, str):
@@ -290,25 +312,49 @@ class Model:
 
     # -- masks ------------------------------------------------------------------------------------------------------
 
-    def segment_tracker(self, propagator: PropagatorLike = None, progress: bool = False,
-                        adapt: AdaptLike = None, adapt_progress: bool | None = None) -> PointerSegmentTracker:
+    def segment_tracker(
+        self,
+        propagator: PropagatorLike = None,
+        progress: bool = False,
+        adapt: AdaptLike = None,
+        adapt_progress: bool | None = None,
+    ) -> PointerSegmentTracker:
         """The SegmentTracker behind `track` / `stream` (`vidcolor.tasks.segments.PointerSegmentTracker`, or the
         baseline's; built by `vidcolor.tasks.trackers.segment_tracker`): ``tracker(frames uint8 T H W 3, first_mask
         int H W) -> uint8 T H W`` and ``tracker.stream(frames, first_mask)`` yielding ``(frame, mask)`` pairs;
         adapt_progress: the adaptation's bar (None: as progress). Argument types: ``help(vidcolor.api)``."""
-        return segment_tracker(self.method, self.resolve_propagator(propagator), self.embedder, self.flow,
-                               progress=progress, adaptation=self.resolve_adaptation(adapt),
-                               centroids=self.centroids, adapt_progress=adapt_progress)
+        return segment_tracker(
+            self.method,
+            self.resolve_propagator(propagator),
+            self.embedder,
+            self.flow,
+            progress=progress,
+            adaptation=self.resolve_adaptation(adapt),
+            centroids=self.centroids,
+            adapt_progress=adapt_progress,
+        )
 
-    def keypoint_tracker(self, propagator: PropagatorLike = None, keypoints: Mapping[str, Any] | None = None,
-                         progress: bool = False, adapt: AdaptLike = None):
+    def keypoint_tracker(
+        self,
+        propagator: PropagatorLike = None,
+        keypoints: Mapping[str, Any] | None = None,
+        progress: bool = False,
+        adapt: AdaptLike = None,
+    ):
         """The KeypointTracker behind `track_points` (`vidcolor.tasks.keypoints.PointerKeypointTracker`, or the
         baseline's; built by `vidcolor.tasks.trackers.keypoint_tracker`): ``tracker(frames uint8 T H W 3,
         keypoints0 J 2 (x, y), visible0 bool J) -> float T J 2``; keypoints: conf/keypoints/default.yaml's fields.
         Argument types: ``help(vidcolor.api)``."""
-        return keypoint_tracker(self.method, self.resolve_propagator(propagator), self.embedder,
-                                dict(keypoints or {}), self.flow, self.resolve_adaptation(adapt), self.centroids,
-                                progress=progress)
+        return keypoint_tracker(
+            self.method,
+            self.resolve_propagator(propagator),
+            self.embedder,
+            dict(keypoints or {}),
+            self.flow,
+            self.resolve_adaptation(adapt),
+            self.centroids,
+            progress=progress,
+        )
 
     def tracker(self, propagator: PropagatorLike = None, *, num_frames: int | None = None) -> StepTracker:
         """A frame-by-frame tracker (`vidcolor.tasks.segments.StepTracker`, as Cutie's ``InferenceCore.step``):
@@ -319,13 +365,21 @@ class Model:
         call below is a loop over `step`. No test-time adaptation (it reads the video first: use `stream`).
         Argument types: ``help(vidcolor.api)``."""
         self._needs_embedder("tracker()")
-        chosen = cast("Propagator", self.resolve_propagator(propagator))        # a model's: never None
+        chosen = cast("Propagator", self.resolve_propagator(propagator))  # a model's: never None
         return step_tracker(self.embedder, chosen, num_frames)
 
-    def stream(self, video: VideoLike, masks: MasksLike, *, propagator: PropagatorLike = None,
-               max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
-               progress: bool = False, adapt: AdaptLike = None,
-               confidence: list[float] | None = None) -> Iterator[np.ndarray]:
+    def stream(
+        self,
+        video: VideoLike,
+        masks: MasksLike,
+        *,
+        propagator: PropagatorLike = None,
+        max_frames: int | None = None,
+        folder_fps: float = DEFAULT_FOLDER_FPS,
+        progress: bool = False,
+        adapt: AdaptLike = None,
+        confidence: list[float] | None = None,
+    ) -> Iterator[np.ndarray]:
         """Track the objects of `masks` (the first frame's, or ``{frame index: mask}``: module docstring) through
         `video`, yielding one ``np.uint8 H W`` mask of object ids per frame as soon as it exists (a given frame:
         its mask, void as background). Frames are read, embedded and propagated one at a time: memory does not
@@ -337,28 +391,55 @@ class Model:
         _check_options(max_frames=max_frames, folder_fps=folder_fps)
         frames, annotations, num_frames, reread = _open_frames(video, masks, max_frames, folder_fps)
         tracker = self.segment_tracker(propagator, progress, adapt)
-        for _, out in tracker.stream(frames, annotations, num_frames=num_frames, reread=reread,
-                                     confidence=confidence):
+        for _, out in tracker.stream(frames, annotations, num_frames=num_frames, reread=reread, confidence=confidence):
             yield out
 
-    def track(self, video: VideoLike, masks: MasksLike, *, propagator: PropagatorLike = None,
-              max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
-              progress: bool = False, adapt: AdaptLike = None, return_confidence: bool = False):
+    def track(
+        self,
+        video: VideoLike,
+        masks: MasksLike,
+        *,
+        propagator: PropagatorLike = None,
+        max_frames: int | None = None,
+        folder_fps: float = DEFAULT_FOLDER_FPS,
+        progress: bool = False,
+        adapt: AdaptLike = None,
+        return_confidence: bool = False,
+    ):
         """Track the objects of `masks` (the first frame's, or ``{frame index: mask}``) through `video`:
         ``np.uint8 T H W`` object ids (0 = background), the masks `vidcolor track` writes (masks/<t>.png). The
         masks are held; frames are not (see `stream`). return_confidence: ``(masks, float32 T)`` with each frame's
         confidence (1 on given frames; `vidcolor.suggest_frames` turns it into the frames to fix next).
         Argument types: ``help(vidcolor.api)``."""
         confidence: list[float] = []
-        masks_out = list(self.stream(video, masks, propagator=propagator, max_frames=max_frames,
-                                     folder_fps=folder_fps, progress=progress, adapt=adapt, confidence=confidence))
-        stacked = np.stack(masks_out)                                            # T H W
+        masks_out = list(
+            self.stream(
+                video,
+                masks,
+                propagator=propagator,
+                max_frames=max_frames,
+                folder_fps=folder_fps,
+                progress=progress,
+                adapt=adapt,
+                confidence=confidence,
+            )
+        )
+        stacked = np.stack(masks_out)  # T H W
         return (stacked, np.asarray(confidence, np.float32)) if return_confidence else stacked
 
-    def track_to(self, video: str | os.PathLike, masks: MasksLike, out: str | os.PathLike, *,
-                 propagator: PropagatorLike = None, max_frames: int | None = None,
-                 folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool | Callable[[int, int | None], None] = False,
-                 adapt: AdaptLike = None, overwrite: bool = False) -> Path:
+    def track_to(
+        self,
+        video: str | os.PathLike,
+        masks: MasksLike,
+        out: str | os.PathLike,
+        *,
+        propagator: PropagatorLike = None,
+        max_frames: int | None = None,
+        folder_fps: float = DEFAULT_FOLDER_FPS,
+        progress: bool | Callable[[int, int | None], None] = False,
+        adapt: AdaptLike = None,
+        overwrite: bool = False,
+    ) -> Path:
         """Track a video file or frame folder and write what `vidcolor track` writes into `out`, frame by frame:
         ``masks/00000.png ...`` (palette PNGs; the folder appears whole or not at all), ``overlay.mp4``,
         ``strip.png``, ``confidence.csv`` and ``confidence.png``. masks: the first frame's, ``{frame index:
@@ -371,22 +452,34 @@ class Model:
 
         _check_options(max_frames=max_frames, folder_fps=folder_fps)
         if not isinstance(video, (str, os.PathLike)):
-            raise InputError(f"video={_shown_arg(video)}: track_to reads a video file or frame folder (its path); "
-                             "for frames in memory use track() or stream() and write the masks yourself")
+            raise InputError(
+                f"video={_shown_arg(video)}: track_to reads a video file or frame folder (its path); "
+                "for frames in memory use track() or stream() and write the masks yourself"
+            )
         check_apart(out, {"video": video, "masks": masks if isinstance(masks, (str, os.PathLike)) else None})
         out = writable_dir(out)
         opened = _open_video(video, masks, folder_fps, max_frames)
         tracker = self.segment_tracker(propagator, adapt=adapt, adapt_progress=bool(progress))
-        videos.track_video(tracker, opened, out, max_frames, progress=progress, folder_fps=folder_fps,
-                           overwrite=overwrite)
+        videos.track_video(
+            tracker, opened, out, max_frames, progress=progress, folder_fps=folder_fps, overwrite=overwrite
+        )
         return out
 
     # -- points -----------------------------------------------------------------------------------------------------
 
-    def track_points(self, video: VideoLike, points: PointsLike, *, propagator: PropagatorLike = None,
-                     max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS,
-                     keypoints: Mapping[str, Any] | None = None, progress: bool = False,
-                     adapt: AdaptLike = None, annotations: Mapping[int, PointsLike] | None = None) -> PointTracks:
+    def track_points(
+        self,
+        video: VideoLike,
+        points: PointsLike,
+        *,
+        propagator: PropagatorLike = None,
+        max_frames: int | None = None,
+        folder_fps: float = DEFAULT_FOLDER_FPS,
+        keypoints: Mapping[str, Any] | None = None,
+        progress: bool = False,
+        adapt: AdaptLike = None,
+        annotations: Mapping[int, PointsLike] | None = None,
+    ) -> PointTracks:
         """Track first-frame points through `video` (read whole): `PointTracks` with ``xy float32 T J 2`` (x, y)
         pixels. A point whose label mass vanishes (score < 0.001) is not visible from then on (NaN position);
         occlusion is otherwise not detected. keypoints: how points become labels (conf/keypoints/default.yaml:
@@ -397,13 +490,13 @@ class Model:
         _check_options(max_frames=max_frames, folder_fps=folder_fps)
         if annotations and self.method != "pointer":
             raise InputError(f"annotations: points on later frames need the pointer, not the {self.method} baseline")
-        frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
+        frames = _read_frames(video, max_frames, folder_fps)  # T H W 3
         names, xy0, source = _read_points(points)
         check_inside(xy0, names, frames.shape[1:3], source)
         tracker = self.keypoint_tracker(propagator, keypoints, progress, adapt)
-        if self.method != "pointer":                                             # positions only
-            xy = np.asarray(tracker(frames, xy0, np.ones(len(xy0), bool)), np.float32)   # T J 2
-            visible = np.asarray(np.isfinite(xy).all(-1))                         # T J
+        if self.method != "pointer":  # positions only
+            xy = np.asarray(tracker(frames, xy0, np.ones(len(xy0), bool)), np.float32)  # T J 2
+            visible = np.asarray(np.isfinite(xy).all(-1))  # T J
             return PointTracks(names, xy, visible, np.asarray(visible, np.float32))
         given = {}
         for t, later in (annotations or {}).items():
@@ -413,10 +506,19 @@ class Model:
 
     # -- colors -----------------------------------------------------------------------------------------------------
 
-    def colorize(self, video: VideoLike, reference_frames: Sequence[int] | Mapping[int, np.ndarray] = (0,), *,
-                 decode: Literal["expected", "argmax"] = "expected", propagator: PropagatorLike = None,
-                 max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS, num_colors: int = 16,
-                 seed: int = 0, progress: bool = False) -> np.ndarray:
+    def colorize(
+        self,
+        video: VideoLike,
+        reference_frames: Sequence[int] | Mapping[int, np.ndarray] = (0,),
+        *,
+        decode: Literal["expected", "argmax"] = "expected",
+        propagator: PropagatorLike = None,
+        max_frames: int | None = None,
+        folder_fps: float = DEFAULT_FOLDER_FPS,
+        num_colors: int = 16,
+        seed: int = 0,
+        progress: bool = False,
+    ) -> np.ndarray:
         """Colorize `video` (read whole; only each frame's L is used) from the true colors of its reference frames:
         ``np.uint8 T H W 3`` RGB, each frame's own L with propagated ab (paper Sec. 4.2).
 
@@ -429,31 +531,41 @@ class Model:
 
         _check_options(max_frames=max_frames, folder_fps=folder_fps, num_colors=num_colors, seed=seed)
         self._needs_embedder("colorize")
-        frames = _read_frames(video, max_frames, folder_fps)                     # T H W 3
+        frames = _read_frames(video, max_frames, folder_fps)  # T H W 3
         if isinstance(reference_frames, Mapping):
-            indices = reference_indices(list(reference_frames), len(frames))    # non-empty, in 0..T-1: else one line
+            indices = reference_indices(list(reference_frames), len(frames))  # non-empty, in 0..T-1: else one line
             refs = {}
             for t, (key, image) in zip(indices, reference_frames.items()):
                 image = np.asarray(image)
                 if image.dtype != np.uint8 or image.shape != frames.shape[1:]:
-                    raise InputError(f"reference_frames[{key}]: a reference is a uint8 H W 3 RGB image of the "
-                                     f"video's size {frames.shape[1:]}, got {image.dtype} {image.shape}")
+                    raise InputError(
+                        f"reference_frames[{key}]: a reference is a uint8 H W 3 RGB image of the "
+                        f"video's size {frames.shape[1:]}, got {image.dtype} {image.shape}"
+                    )
                 refs[t] = image
-            references = np.stack(list(refs.values()))                           # R H W 3
+            references = np.stack(list(refs.values()))  # R H W 3
         else:
             indices = reference_indices(reference_frames, len(frames))
-            refs, references = {t: frames[t] for t in indices}, frames[indices]                  # R H W 3
+            refs, references = {t: frames[t] for t in indices}, frames[indices]  # R H W 3
         centroids = self.centroids
-        if centroids is None:                                                    # no bins of its own: the refs'
+        if centroids is None:  # no bins of its own: the refs'
             centroids = fit_colors_from_frames([references], k=int(num_colors), seed=int(seed))
-        colorizer = Colorizer(self.embedder, self.resolve_propagator(propagator), centroids, decode=decode,
-                              progress=progress)
-        return colorizer(frames, refs)                                           # T H W 3
+        colorizer = Colorizer(
+            self.embedder, self.resolve_propagator(propagator), centroids, decode=decode, progress=progress
+        )
+        return colorizer(frames, refs)  # T H W 3
 
     # -- embeddings -------------------------------------------------------------------------------------------------
 
-    def embed(self, frames: VideoLike, *, clip_len: int = 4, max_frames: int | None = None,
-              folder_fps: float = DEFAULT_FOLDER_FPS, progress: bool = False) -> torch.Tensor:
+    def embed(
+        self,
+        frames: VideoLike,
+        *,
+        clip_len: int = 4,
+        max_frames: int | None = None,
+        folder_fps: float = DEFAULT_FOLDER_FPS,
+        progress: bool = False,
+    ) -> torch.Tensor:
         """Embeddings of every frame as read (no resize): ``torch.float32 T D h w`` on the CPU, h w = ceil(H / s),
         ceil(W / s) for the net's stride s (8); a clip-wise net embeds consecutive clips of `clip_len` frames, as
         `vidcolor embed-pca` does. Argument types: ``help(vidcolor.api)``."""
@@ -461,12 +573,13 @@ class Model:
 
         _check_options(max_frames=max_frames, folder_fps=folder_fps, clip_len=clip_len)
         self._needs_embedder("embed")
-        video = _read_frames(frames, max_frames, folder_fps)                     # T H W 3
-        x, _ = embedder_input(self.embedder, video)                              # T C H W, as the net declares
-        return embed_video(self.embedder, x, clip_len=int(clip_len), progress=progress)   # T D h w
+        video = _read_frames(frames, max_frames, folder_fps)  # T H W 3
+        x, _ = embedder_input(self.embedder, video)  # T C H W, as the net declares
+        return embed_video(self.embedder, x, clip_len=int(clip_len), progress=progress)  # T D h w
 
 
 # -- configs ----------------------------------------------------------------------------------------------------------
+
 
 class _open_struct:  # noqa: N801 - a context manager used like a function
     """Lift a composed config's struct flag for the block (keys it does not have may be added)."""
@@ -497,6 +610,7 @@ def _describe(propagator: PropagatorLike) -> str:
 
 # -- inputs -----------------------------------------------------------------------------------------------------------
 
+
 def _check_options(**values: Any) -> None:
     """An API call's option values, each by the rule the commands use (`vidcolor.options.check_values`)."""
     check_values(values)
@@ -514,8 +628,10 @@ def _check_video_arg(video: Any) -> None:
     if isinstance(video, (str, os.PathLike, np.ndarray)):
         return
     if video is None or isinstance(video, (bytes, Mapping)) or not isinstance(video, Iterable):
-        raise InputError(f"video={_shown_arg(video)}: give a video file or frame folder path, a uint8 T H W 3 "
-                         "array or an iterable of uint8 H W 3 frames")
+        raise InputError(
+            f"video={_shown_arg(video)}: give a video file or frame folder path, a uint8 T H W 3 "
+            "array or an iterable of uint8 H W 3 frames"
+        )
 
 
 def _check_frames(frames: np.ndarray, what: str = "video") -> np.ndarray:
@@ -524,9 +640,9 @@ def _check_frames(frames: np.ndarray, what: str = "video") -> np.ndarray:
     return frames
 
 
-def _open_frames(video: VideoLike, masks: MasksLike, max_frames: int | None, folder_fps: float
-                 ) -> tuple[Iterator[np.ndarray], dict[int, np.ndarray], int | None,
-                            Callable[[], Iterator[np.ndarray]] | None]:
+def _open_frames(
+    video: VideoLike, masks: MasksLike, max_frames: int | None, folder_fps: float
+) -> tuple[Iterator[np.ndarray], dict[int, np.ndarray], int | None, Callable[[], Iterator[np.ndarray]] | None]:
     """(frames one at a time ``uint8 H W 3``, the checked masks ``{t: uint8 H W}``, the frame count if known, a
     function giving a fresh iterator over the same frames when the video can be read again, else None)."""
     from vidcolor.io.video import frame_limit, iter_video, one_size
@@ -557,13 +673,15 @@ def _open_frames(video: VideoLike, masks: MasksLike, max_frames: int | None, fol
         raise InputError("video: holds no frames")
     first = np.asarray(first)
     _check_frames(first[None], "video")
-    frames = one_size(itertools.chain([first], (np.asarray(f) for f in frames)), "video")   # each H W 3
+    frames = one_size(itertools.chain([first], (np.asarray(f) for f in frames)), "video")  # each H W 3
     size_hw = (int(first.shape[0]), int(first.shape[1]))
     if isinstance(masks, Mapping) or (isinstance(masks, (str, os.PathLike)) and Path(masks).is_dir()):
         annotations = videos.read_annotations(masks, size_hw)
         if num_frames is not None and max(annotations) >= num_frames:
-            raise InputError(f"annotations: a mask of frame {max(annotations)} is given, the video has "
-                             f"{num_frames} frames (frames count from 0)")
+            raise InputError(
+                f"annotations: a mask of frame {max(annotations)} is given, the video has "
+                f"{num_frames} frames (frames count from 0)"
+            )
     else:
         annotations = {0: videos.first_mask(_mask_arg(masks), size_hw)}
     return frames, annotations, num_frames, reread
@@ -604,8 +722,9 @@ def _read_frames(video: VideoLike, max_frames: int | None, folder_fps: float) ->
         return frames
     if isinstance(video, np.ndarray):
         return _check_frames(video[:max_frames] if max_frames else video)
-    frames_list = list(one_size((np.asarray(f) for f in (itertools.islice(video, max_frames) if max_frames
-                                                         else video)), "video"))
+    frames_list = list(
+        one_size((np.asarray(f) for f in (itertools.islice(video, max_frames) if max_frames else video)), "video")
+    )
     if not frames_list:
         raise InputError("video: holds no frames")
     return _check_frames(np.stack(frames_list))
@@ -643,7 +762,7 @@ def _read_points(points: PointsLike) -> tuple[list[str], np.ndarray, str]:
         values = points
         names = []
     try:
-        xy = np.asarray(values, dtype=np.float64)                                # J 2 (x, y)
+        xy = np.asarray(values, dtype=np.float64)  # J 2 (x, y)
     except (TypeError, ValueError) as err:
         raise InputError(f"points: expected J 2 (x, y) pixels, got {type(points).__name__} ({err})") from None
     if xy.ndim != 2 or xy.shape[1] != 2 or not len(xy):

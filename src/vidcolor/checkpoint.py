@@ -73,20 +73,37 @@ def read_checkpoint(path: str | os.PathLike, map_location="cpu") -> dict:
     if path.is_dir():  # not an export folder either (resolved before): say what it holds
         found = sorted([*path.glob("*.ckpt"), *path.glob("checkpoints/*.ckpt")])
         if found:
-            raise CheckpointError(f"{path}: a folder, not a checkpoint or an export (no embedder.json); it holds "
-                                  f"{len(found)} checkpoint(s): pass one, e.g. ckpt={found[-1]}")
-        raise CheckpointError(f"{path}: the folder holds no checkpoint or export (no .ckpt, no embedder.json); pass "
-                              "a .ckpt written by `vidcolor train` (<run>/checkpoints/last.ckpt) or a folder written "
-                              "by `vidcolor export`")
+            raise CheckpointError(
+                f"{path}: a folder, not a checkpoint or an export (no embedder.json); it holds "
+                f"{len(found)} checkpoint(s): pass one, e.g. ckpt={found[-1]}"
+            )
+        raise CheckpointError(
+            f"{path}: the folder holds no checkpoint or export (no .ckpt, no embedder.json); pass "
+            "a .ckpt written by `vidcolor train` (<run>/checkpoints/last.ckpt) or a folder written "
+            "by `vidcolor export`"
+        )
     if not path.is_file():
-        raise CheckpointError(f"{path}: checkpoint not found; pass the .ckpt written by `vidcolor train` "
-                              "(outputs/<run>/checkpoints/last.ckpt)")
+        raise CheckpointError(
+            f"{path}: checkpoint not found; pass the .ckpt written by `vidcolor train` "
+            "(outputs/<run>/checkpoints/last.ckpt)"
+        )
     try:
         ckpt = torch.load(path, map_location=map_location, weights_only=True)  # data only: never runs code
-    except (pickle.UnpicklingError, zipfile.BadZipFile, RuntimeError, EOFError, ValueError, OSError, IndexError,
-            KeyError, TypeError, AttributeError) as err:  # the weights-only unpickler on garbage raises any of these
-        raise CheckpointError(f"{path}: not a readable torch checkpoint ({type(err).__name__}); "
-                              "pass a .ckpt written by `vidcolor train`") from err
+    except (
+        pickle.UnpicklingError,
+        zipfile.BadZipFile,
+        RuntimeError,
+        EOFError,
+        ValueError,
+        OSError,
+        IndexError,
+        KeyError,
+        TypeError,
+        AttributeError,
+    ) as err:  # the weights-only unpickler on garbage raises any of these
+        raise CheckpointError(
+            f"{path}: not a readable torch checkpoint ({type(err).__name__}); pass a .ckpt written by `vidcolor train`"
+        ) from err
     if not isinstance(ckpt, dict):
         raise CheckpointError(f"{path}: not a vidcolor checkpoint (a {type(ckpt).__name__}, not a dict)")
     return ckpt
@@ -106,8 +123,10 @@ def read_weights(path: str | os.PathLike) -> dict:
         else:
             state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # unpickling data-only raises UnpicklingError, RuntimeError, ...
-        raise CheckpointError(f"{path}: not a readable weights file ({type(err).__name__}); save one with "
-                              "torch.save(net.state_dict(), path)") from err
+        raise CheckpointError(
+            f"{path}: not a readable weights file ({type(err).__name__}); save one with "
+            "torch.save(net.state_dict(), path)"
+        ) from err
     if isinstance(state, dict) and isinstance(state.get("state_dict"), dict):
         state = state["state_dict"]
     return state
@@ -120,8 +139,10 @@ def check_resumable(path: str | os.PathLike) -> dict:
     if centroids_of(ckpt) is None:
         missing.append("centroids")
     if missing:
-        raise CheckpointError(f"{path}: not a training checkpoint of `vidcolor train` (no {', '.join(missing)}; "
-                              "a slim inference checkpoint cannot be resumed); give <run>/checkpoints/last.ckpt")
+        raise CheckpointError(
+            f"{path}: not a training checkpoint of `vidcolor train` (no {', '.join(missing)}; "
+            "a slim inference checkpoint cannot be resumed); give <run>/checkpoints/last.ckpt"
+        )
     return ckpt
 
 
@@ -138,14 +159,18 @@ def check_same_model(ckpt: dict, path, net_cfg: dict, state: dict) -> None:
     fix = "resume with the checkpoint's settings (its experiment= and overrides) or start a new run without ckpt_path"
     for key in [*asked, *(k for k in stored if k not in asked)]:
         if stored.get(key) != asked.get(key):
-            raise CheckpointError(f"{path}: trained with model.net.{key}={stored.get(key)}, this run asks "
-                                  f"model.net.{key}={asked.get(key)}; {fix}")
+            raise CheckpointError(
+                f"{path}: trained with model.net.{key}={stored.get(key)}, this run asks "
+                f"model.net.{key}={asked.get(key)}; {fix}"
+            )
     theirs = ckpt.get("state_dict") or {}
     for name, tensor in state.items():
         if name in theirs and hasattr(theirs[name], "shape") and tuple(theirs[name].shape) != tuple(tensor.shape):
-            raise CheckpointError(f"{path}: {name} is {tuple(theirs[name].shape)} in the checkpoint but "
-                                  f"{tuple(tensor.shape)} in this run's model (another colors.k or model setting); "
-                                  f"{fix}")
+            raise CheckpointError(
+                f"{path}: {name} is {tuple(theirs[name].shape)} in the checkpoint but "
+                f"{tuple(tensor.shape)} in this run's model (another colors.k or model setting); "
+                f"{fix}"
+            )
 
 
 def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
@@ -154,13 +179,22 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
     ckpt = read_checkpoint(path, map_location)
     cfg = net_config(ckpt)
     centroids = centroids_of(ckpt)
-    missing = [k for k, ok in (("state_dict", "state_dict" in ckpt), ("centroids", centroids is not None),
-                               ("model config", cfg is not None)) if not ok]
+    missing = [
+        k
+        for k, ok in (
+            ("state_dict", "state_dict" in ckpt),
+            ("centroids", centroids is not None),
+            ("model config", cfg is not None),
+        )
+        if not ok
+    ]
     if missing:
-        raise CheckpointError(f"{path}: checkpoint lacks {', '.join(missing)}; it was not written by "
-                              "`vidcolor train` (re-save it with ColorizationModule)")
+        raise CheckpointError(
+            f"{path}: checkpoint lacks {', '.join(missing)}; it was not written by "
+            "`vidcolor train` (re-save it with ColorizationModule)"
+        )
     net = EmbeddingNet(**cfg)
-    weights = {k[len("net."):]: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
+    weights = {k[len("net.") :]: v for k, v in ckpt["state_dict"].items() if k.startswith("net.")}
     try:
         net.load_state_dict(weights)
     except RuntimeError as err:
@@ -170,8 +204,9 @@ def load_checkpoint(path: str | os.PathLike, map_location="cpu") -> Loaded:
     return Loaded(net.eval(), centroids, config, stored_preset(ckpt, path))
 
 
-def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike, card: dict | None = None,
-                    preset: dict | None = None) -> Path:
+def slim_checkpoint(
+    src: str | os.PathLike, dst: str | os.PathLike, card: dict | None = None, preset: dict | None = None
+) -> Path:
     """Write the inference part of a training checkpoint to `dst` (atomically): the net's weights, the color
     centroids, the model config and `vidcolor` metadata (+ `card`: how it was trained; + `preset`: the inference
     preset, `vidcolor.presets.make_preset`; else the source's stored one is kept), no optimizer or loop state.
@@ -195,8 +230,9 @@ def slim_checkpoint(src: str | os.PathLike, dst: str | os.PathLike, card: dict |
     return Path(dst)
 
 
-def rewrite_metadata(src: str | os.PathLike, dst: str | os.PathLike, card: dict | None = None,
-                     preset: dict | None = None) -> Path:
+def rewrite_metadata(
+    src: str | os.PathLike, dst: str | os.PathLike, card: dict | None = None, preset: dict | None = None
+) -> Path:
     """Write the checkpoint `src` as it is (every key, the state dict untouched) to `dst` (atomically), with its
     `card` and / or inference `preset` set: re-tags a shipped model without re-slimming it."""
     load_checkpoint(src)  # validates the source

@@ -39,8 +39,13 @@ def register_resolvers() -> None:
 register_resolvers()
 
 
-def compose(config_name: str | None, overrides: Sequence[str] = (), *, return_hydra_config: bool = False,
-            what: str | None = None) -> DictConfig:
+def compose(
+    config_name: str | None,
+    overrides: Sequence[str] = (),
+    *,
+    return_hydra_config: bool = False,
+    what: str | None = None,
+) -> DictConfig:
     """The config ``conf/<config_name>.yaml`` (None: only the groups the overrides add, ``+propagator=paper``)
     composed by Hydra with `overrides`, as its command line would. Hydra's global state is put back as it was: a
     running Hydra app keeps its own, and a call outside one leaves none behind. A config Hydra cannot compose (an

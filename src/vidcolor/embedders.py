@@ -49,10 +49,10 @@ IMAGENET_MEAN, IMAGENET_STD = (0.485, 0.456, 0.406), (0.229, 0.224, 0.225)
 class Embedder(NamedTuple):
     """A loaded embedder (`build`, `from_config`)."""
 
-    net: torch.nn.Module              # eval mode; the embedder interface (vidcolor.inference)
-    centroids: torch.Tensor | None    # K 2 (a, b) color bins of a vidcolor checkpoint, else None
-    preset: dict | None               # the inference preset stored with the model (vidcolor.presets), else None
-    source: str | None                # the model file the preset is read from (None: no model file)
+    net: torch.nn.Module  # eval mode; the embedder interface (vidcolor.inference)
+    centroids: torch.Tensor | None  # K 2 (a, b) color bins of a vidcolor checkpoint, else None
+    preset: dict | None  # the inference preset stored with the model (vidcolor.presets), else None
+    source: str | None  # the model file the preset is read from (None: no model file)
 
 
 def available_devices() -> list[str]:
@@ -79,8 +79,9 @@ def pick_device(device: str | None = "auto") -> str:
         raise InputError(f"device={text}: not a device torch knows; choose one of {choose}") from None
     if dev.type == "cuda" and not torch.cuda.is_available():
         build = "a CPU-only build" if torch.version.cuda is None else "it finds no GPU here"
-        raise InputError(f"device={text}: this torch ({torch.__version__}, {build}) cannot run on CUDA; choose one "
-                         f"of {choose}")
+        raise InputError(
+            f"device={text}: this torch ({torch.__version__}, {build}) cannot run on CUDA; choose one of {choose}"
+        )
     if text not in available_devices():
         raise InputError(f"device={text}: not available here; choose one of {choose}")
     return text
@@ -92,8 +93,16 @@ class FrameEmbedder(torch.nn.Module):
     input and returns a feature map ``N D h w`` at the stride (h, w = ceil(H / stride), ceil(W / stride)); a network
     that fails on it, or returns anything else (e.g. a class vector), is one InputError naming it."""
 
-    def __init__(self, net, input: str = "rgb", mean: Sequence[float] | None = IMAGENET_MEAN,
-                 std: Sequence[float] | None = IMAGENET_STD, stride: int = 8, output=None, name: str = "module"):
+    def __init__(
+        self,
+        net,
+        input: str = "rgb",
+        mean: Sequence[float] | None = IMAGENET_MEAN,
+        std: Sequence[float] | None = IMAGENET_STD,
+        stride: int = 8,
+        output=None,
+        name: str = "module",
+    ):
         super().__init__()
         if input not in INPUT_KINDS:
             raise InputError(f"{name}: embedder.input={input!r} is not known: choose gray (L in [-1, 1]), lab or rgb")
@@ -101,8 +110,10 @@ class FrameEmbedder(torch.nn.Module):
             mean = IMAGENET_MEAN if mean is None else tuple(float(v) for v in mean)
             std = IMAGENET_STD if std is None else tuple(float(v) for v in std)
             if len(mean) != 3 or len(std) != 3 or min(std) <= 0:
-                raise InputError(f"{name}: embedder.mean / std must be 3 values per RGB channel (std > 0), "
-                                 f"got {list(mean)} / {list(std)}")
+                raise InputError(
+                    f"{name}: embedder.mean / std must be 3 values per RGB channel (std > 0), "
+                    f"got {list(mean)} / {list(std)}"
+                )
         if not int(stride) >= 1:
             raise InputError(f"{name}: embedder.stride must be >= 1, got {stride}")
         self.net, self.name, self.output = net, name, output
@@ -113,20 +124,25 @@ class FrameEmbedder(torch.nn.Module):
     def embed_frames(self, x: torch.Tensor) -> torch.Tensor:
         """``x N C H W`` (as declared) -> ``N D h w``."""
         if self.checked:
-            return select_output(self.net(x), self.output, self.name)                  # N D h w
+            return select_output(self.net(x), self.output, self.name)  # N D h w
         try:
-            out = select_output(self.net(x), self.output, self.name)                   # N D h w (to be checked)
+            out = select_output(self.net(x), self.output, self.name)  # N D h w (to be checked)
         except (RuntimeError, ValueError, TypeError) as err:
             first = first_line(err, 160)
-            raise InputError(f"{self.name} failed on {self.input_kind} frames {tuple(x.shape)} (N C H W): {first}; "
-                             "declare what it takes with embedder.input / mean / std") from err
+            raise InputError(
+                f"{self.name} failed on {self.input_kind} frames {tuple(x.shape)} (N C H W): {first}; "
+                "declare what it takes with embedder.input / mean / std"
+            ) from err
         grid = feature_grid(tuple(x.shape[-2:]), self.stride)
-        if not (torch.is_tensor(out) and out.ndim == 4 and out.shape[0] == x.shape[0]
-                and tuple(out.shape[-2:]) == grid):
+        if not (
+            torch.is_tensor(out) and out.ndim == 4 and out.shape[0] == x.shape[0] and tuple(out.shape[-2:]) == grid
+        ):
             got = tuple(out.shape) if torch.is_tensor(out) else type(out).__name__
-            raise InputError(f"{self.name} returns {got} for frames {tuple(x.shape)}, not a feature map N D h w at "
-                             f"stride {self.stride} (h w = {grid[0]} {grid[1]}): truncate it (embedder.layers, "
-                             "embedder.output) or declare its embedder.stride")
+            raise InputError(
+                f"{self.name} returns {got} for frames {tuple(x.shape)}, not a feature map N D h w at "
+                f"stride {self.stride} (h w = {grid[0]} {grid[1]}): truncate it (embedder.layers, "
+                "embedder.output) or declare its embedder.stride"
+            )
         self.checked = True
         return out
 
@@ -138,7 +154,7 @@ class FrameEmbedder(torch.nn.Module):
         """Check the declaration on a blank ``1 C size size`` input now, before any video is read (the first real
         frames are checked again)."""
         device = next(self.parameters(), torch.empty(0)).device
-        blank = torch.zeros(1, 1 if self.input_kind == "gray" else 3, size, size, device=device)   # 1 C H W
+        blank = torch.zeros(1, 1 if self.input_kind == "gray" else 3, size, size, device=device)  # 1 C H W
         self.embed_frames(blank)
         self.checked = False
         return self
@@ -164,8 +180,9 @@ def truncate(net: torch.nn.Module, layers: Sequence[str], name: str = "module") 
             mods.append(net.get_submodule(str(layer)))
         except AttributeError as err:
             children = ", ".join(n for n, _ in net.named_children())
-            raise InputError(f"{name}: embedder.layers names {layer!r}, which it does not have (its children: "
-                             f"{children})") from err
+            raise InputError(
+                f"{name}: embedder.layers names {layer!r}, which it does not have (its children: {children})"
+            ) from err
     return torch.nn.Sequential(*mods)
 
 
@@ -223,8 +240,12 @@ def build(spec: dict, device: str = "cpu") -> Embedder:
         seed = int(spec.get("seed", 0))
         if spec.get("ckpt"):  # that checkpoint's architecture, bins and preset, random weights
             loaded = load_checkpoint(spec["ckpt"])
-            return Embedder(random_embedder(seed=seed, **loaded.net.config).to(device), loaded.centroids,
-                            loaded.preset, str(spec["ckpt"]))
+            return Embedder(
+                random_embedder(seed=seed, **loaded.net.config).to(device),
+                loaded.centroids,
+                loaded.preset,
+                str(spec["ckpt"]),
+            )
         return Embedder(random_embedder(seed=seed, **(spec.get("net") or {})).to(device), None, None, None)
     if kind == "vit":
         return Embedder(_vit(spec).to(device), None, None, None)
@@ -344,11 +365,13 @@ def _exported(spec: dict, kind: str):
     if not path.exists():
         raise InputError(f"{path}: no such export folder or file (embedder.path)")
     if kind == "export" or path.is_dir():
-        raise InputError(f"{path}: not an export folder (no embedder.json); write one with "
-                         f"`vidcolor export format={kind}`")
+        raise InputError(
+            f"{path}: not an export folder (no embedder.json); write one with `vidcolor export format={kind}`"
+        )
     net = OnnxProgram(path) if kind == "onnx" else load_torchscript(path)  # your own 2D frame network, one file
-    return FrameEmbedder(net, spec.get("input", "gray"), spec.get("mean"), spec.get("std"),
-                         int(spec.get("stride") or 8), name=str(path)).probe(), None
+    return FrameEmbedder(
+        net, spec.get("input", "gray"), spec.get("mean"), spec.get("std"), int(spec.get("stride") or 8), name=str(path)
+    ).probe(), None
 
 
 def _module(spec: dict):
@@ -376,13 +399,21 @@ def _module(spec: dict):
         net = truncate(net, list(spec["layers"]), target)
     if isinstance(net, torch.nn.Module):
         net = net.eval()
-    return FrameEmbedder(net, spec.get("input", "rgb"), spec.get("mean"), spec.get("std"),
-                         int(spec.get("stride") or 8), spec.get("output"), name=str(target)).probe()
+    return FrameEmbedder(
+        net,
+        spec.get("input", "rgb"),
+        spec.get("mean"),
+        spec.get("std"),
+        int(spec.get("stride") or 8),
+        spec.get("output"),
+        name=str(target),
+    ).probe()
 
 
 # ---------------------------------------------------------------------------------------------------------------
 # ViT patch features (embedder=vit)
 # ---------------------------------------------------------------------------------------------------------------
+
 
 class VitEmbedder(torch.nn.Module):
     """A transformers ViT as a 2D embedder: ``embed_frames(x N 3 H W) -> N D h w``, the patch tokens of one layer.
@@ -398,8 +429,15 @@ class VitEmbedder(torch.nn.Module):
 
     input_kind = "rgb"
 
-    def __init__(self, model: torch.nn.Module, layer: int = -1, norm: bool = True,
-                 mean: Sequence[float] = IMAGENET_MEAN, std: Sequence[float] = IMAGENET_STD, name: str = "vit"):
+    def __init__(
+        self,
+        model: torch.nn.Module,
+        layer: int = -1,
+        norm: bool = True,
+        mean: Sequence[float] = IMAGENET_MEAN,
+        std: Sequence[float] = IMAGENET_STD,
+        name: str = "vit",
+    ):
         super().__init__()
         import inspect
 
@@ -408,18 +446,22 @@ class VitEmbedder(torch.nn.Module):
         patch = patch[0] if isinstance(patch, (tuple, list)) else patch
         num_layers = int(config.num_hidden_layers)
         if not -num_layers - 1 <= int(layer) <= num_layers:
-            raise InputError(f"{name}: embedder.layer={layer} is not a layer of this {num_layers}-block ViT "
-                             f"(-1: the last, 1..{num_layers}: after block k, 0: the patch embeddings)")
+            raise InputError(
+                f"{name}: embedder.layer={layer} is not a layer of this {num_layers}-block ViT "
+                f"(-1: the last, 1..{num_layers}: after block k, 0: the patch embeddings)"
+            )
         if norm and getattr(model, "layernorm", None) is None:
             raise InputError(f"{name}: {type(model).__name__} has no final layernorm: use embedder.norm=false")
         mean, std = tuple(float(v) for v in mean), tuple(float(v) for v in std)
         if len(mean) != 3 or len(std) != 3 or min(std) <= 0:
-            raise InputError(f"{name}: embedder.mean / std must be 3 values per RGB channel (std > 0), "
-                             f"got {list(mean)} / {list(std)}")
+            raise InputError(
+                f"{name}: embedder.mean / std must be 3 values per RGB channel (std > 0), "
+                f"got {list(mean)} / {list(std)}"
+            )
         self.model, self.name = model.eval(), name
         self.stride, self.layer, self.norm = int(patch), int(layer), bool(norm)
         self.num_layers, self.dim = num_layers, int(config.hidden_size)
-        self.prefix = 1 + int(getattr(config, "num_register_tokens", 0) or 0)      # CLS + registers
+        self.prefix = 1 + int(getattr(config, "num_register_tokens", 0) or 0)  # CLS + registers
         self.input_mean, self.input_std = mean, std
         self.interpolate = "interpolate_pos_encoding" in inspect.signature(model.forward).parameters
 
@@ -434,15 +476,17 @@ class VitEmbedder(torch.nn.Module):
         last = self.layer in (-1, self.num_layers)
         out = self.model(pixel_values=x, output_hidden_states=not last, **kwargs)
         if last:
-            tokens = out.last_hidden_state if self.norm else out.hidden_states[-1]        # N 1+R+hw D
+            tokens = out.last_hidden_state if self.norm else out.hidden_states[-1]  # N 1+R+hw D
         else:
             tokens = out.hidden_states[self.layer]
             tokens = self.model.layernorm(tokens) if self.norm else tokens
-        tokens = tokens[:, self.prefix:]                                                  # N hw D
+        tokens = tokens[:, self.prefix :]  # N hw D
         if tokens.shape[1] != h * w:
-            raise InputError(f"{self.name}: {tokens.shape[1]} patch tokens for a {h}x{w} grid of {H}x{W} frames "
-                             f"(patch {p}, {self.prefix} prefix tokens)")
-        return tokens.transpose(1, 2).reshape(N, -1, h, w)                               # N D h w
+            raise InputError(
+                f"{self.name}: {tokens.shape[1]} patch tokens for a {h}x{w} grid of {H}x{W} frames "
+                f"(patch {p}, {self.prefix} prefix tokens)"
+            )
+        return tokens.transpose(1, 2).reshape(N, -1, h, w)  # N D h w
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.embed_frames(x)
@@ -453,12 +497,16 @@ def _vit(spec: dict) -> VitEmbedder:
     config with weights drawn from ``seed``."""
     path = spec.get("path")
     if path in (None, "", "???"):
-        raise InputError("embedder=vit needs embedder.path=<a local folder with a transformers ViT: config.json "
-                         "(+ weights unless embedder.random_init=true)>")
+        raise InputError(
+            "embedder=vit needs embedder.path=<a local folder with a transformers ViT: config.json "
+            "(+ weights unless embedder.random_init=true)>"
+        )
     folder = Path(str(path))
     if not (folder / "config.json").is_file():
-        raise InputError(f"{folder}: no config.json there: embedder.path must be a local folder saved by "
-                         "transformers (save_pretrained)")
+        raise InputError(
+            f"{folder}: no config.json there: embedder.path must be a local folder saved by "
+            "transformers (save_pretrained)"
+        )
     try:
         import transformers
     except ImportError as err:
@@ -476,5 +524,11 @@ def _vit(spec: dict) -> VitEmbedder:
         raise InputError(f"{folder}: could not load a transformers ViT from it ({first})") from err
     if not hasattr(model.config, "patch_size"):
         raise InputError(f"{folder}: {type(model).__name__} is not a ViT (its config has no patch_size)")
-    return VitEmbedder(model, int(spec.get("layer", -1)), bool(spec.get("norm", True)),
-                       spec.get("mean") or IMAGENET_MEAN, spec.get("std") or IMAGENET_STD, name=str(folder))
+    return VitEmbedder(
+        model,
+        int(spec.get("layer", -1)),
+        bool(spec.get("norm", True)),
+        spec.get("mean") or IMAGENET_MEAN,
+        spec.get("std") or IMAGENET_STD,
+        name=str(folder),
+    )

@@ -35,12 +35,18 @@ from vidcolor.presets import check_preset
 log = logging.getLogger(__name__)
 
 MANIFEST = "embedder.json"
-FORMATS = {"export": "torch.export", "torchscript": "torchscript", "onnx": "onnx"}   # format= -> manifest name
+FORMATS = {"export": "torch.export", "torchscript": "torchscript", "onnx": "onnx"}  # format= -> manifest name
 SUFFIX = {"torch.export": "pt2", "torchscript": "pt", "onnx": "onnx"}
 
 
-def export_embedder(net, out_dir: str | os.PathLike, source: str = "", example_hw: tuple[int, int] = (256, 256),
-                    format: str = "export", preset: dict | None = None) -> Path:
+def export_embedder(
+    net,
+    out_dir: str | os.PathLike,
+    source: str = "",
+    example_hw: tuple[int, int] = (256, 256),
+    format: str = "export",
+    preset: dict | None = None,
+) -> Path:
     """Write the exported backbone and head of `net` (an `EmbeddingNet`, eval mode) to `out_dir` (atomic folder)
     in `format` (export | torchscript | onnx); `preset` (the checkpoint's `inference_preset`) goes into the
     manifest, without its test-time adaptation: an exported program cannot be trained (logged)."""
@@ -50,17 +56,28 @@ def export_embedder(net, out_dir: str | os.PathLike, source: str = "", example_h
     net = net.eval()
     h, w = example_hw
     c_in = INPUT_CHANNELS[net.input_kind]
-    x = torch.zeros(6, c_in, h, w)                                 # N C_in H W (examples > 1: not specialised)
+    x = torch.zeros(6, c_in, h, w)  # N C_in H W (examples > 1: not specialised)
     with torch.no_grad():
-        clip = net.backbone(x).unflatten(0, (2, 3))                                    # B T C h w
-    manifest = {"format": kind, "input": net.input_kind, "normalisation": INPUT_NORMALISATION[net.input_kind],
-                "range": [-1.0, 1.0],
-                "stride": int(net.stride), "dim": int(net.config["dim"]), "temporal": "clip-wise 3D head",
-                "model": dict(net.config), "source": str(source), "torch": torch.__version__}
+        clip = net.backbone(x).unflatten(0, (2, 3))  # B T C h w
+    manifest = {
+        "format": kind,
+        "input": net.input_kind,
+        "normalisation": INPUT_NORMALISATION[net.input_kind],
+        "range": [-1.0, 1.0],
+        "stride": int(net.stride),
+        "dim": int(net.config["dim"]),
+        "temporal": "clip-wise 3D head",
+        "model": dict(net.config),
+        "source": str(source),
+        "torch": torch.__version__,
+    }
     if preset is not None:
         if preset.get("adapt"):
-            log.info("export: the model's stored adaptation (%s) is left out: an exported program cannot be "
-                     "trained, so the export tracks without it", preset["adapt"].get("kind"))
+            log.info(
+                "export: the model's stored adaptation (%s) is left out: an exported program cannot be "
+                "trained, so the export tracks without it",
+                preset["adapt"].get("kind"),
+            )
         manifest["preset"] = {k: v for k, v in preset.items() if k != "adapt"}
     with atomic_dir(out_dir) as tmp, torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)  # torch.jit.trace / save and the TorchScript ONNX exporter
@@ -92,11 +109,24 @@ def _save_onnx(net, x: torch.Tensor, clip: torch.Tensor, files: dict) -> None:
     """The TorchScript-based exporter (dynamo=False): its dynamic axes keep N, T, H, W free (the torch.export-based
     one fixed h, w of the head to the example's here) and it needs no onnxscript."""
     kw = dict(dynamo=False, opset_version=17, do_constant_folding=True)
-    torch.onnx.export(net.backbone, (x,), str(files["backbone"]), input_names=["x"], output_names=["y"],
-                      dynamic_axes={"x": {0: "N", 2: "H", 3: "W"}, "y": {0: "N", 2: "h", 3: "w"}}, **kw)
-    torch.onnx.export(net.head, (clip,), str(files["head"]), input_names=["x"], output_names=["y"],
-                      dynamic_axes={"x": {0: "B", 1: "T", 3: "h", 4: "w"}, "y": {0: "B", 1: "T", 3: "h", 4: "w"}},
-                      **kw)
+    torch.onnx.export(
+        net.backbone,
+        (x,),
+        str(files["backbone"]),
+        input_names=["x"],
+        output_names=["y"],
+        dynamic_axes={"x": {0: "N", 2: "H", 3: "W"}, "y": {0: "N", 2: "h", 3: "w"}},
+        **kw,
+    )
+    torch.onnx.export(
+        net.head,
+        (clip,),
+        str(files["head"]),
+        input_names=["x"],
+        output_names=["y"],
+        dynamic_axes={"x": {0: "B", 1: "T", 3: "h", 4: "w"}, "y": {0: "B", 1: "T", 3: "h", 4: "w"}},
+        **kw,
+    )
 
 
 class OnnxProgram:
@@ -113,8 +143,10 @@ class OnnxProgram:
         try:
             self.session = ort.InferenceSession(str(path), providers=["CPUExecutionProvider"])
         except Exception as err:  # onnxruntime raises its own types (InvalidProtobuf, Fail, ...)
-            raise CheckpointError(f"{path}: not a readable ONNX model ({type(err).__name__}); write one with "
-                                  "`vidcolor export format=onnx` or torch.onnx.export") from err
+            raise CheckpointError(
+                f"{path}: not a readable ONNX model ({type(err).__name__}); write one with "
+                "`vidcolor export format=onnx` or torch.onnx.export"
+            ) from err
         self.path, self.input_name = path, self.session.get_inputs()[0].name
 
     def __call__(self, x: torch.Tensor) -> torch.Tensor:
@@ -130,8 +162,10 @@ def load_torchscript(path: str | os.PathLike) -> torch.nn.Module:
     try:
         return torch.jit.load(str(path), map_location="cpu").eval()
     except Exception as err:  # torch.jit.load raises RuntimeError / ValueError on a damaged or foreign file
-        raise CheckpointError(f"{path}: not a readable TorchScript file ({type(err).__name__}); write one with "
-                              "`vidcolor export format=torchscript` or torch.jit.save") from err
+        raise CheckpointError(
+            f"{path}: not a readable TorchScript file ({type(err).__name__}); write one with "
+            "`vidcolor export format=torchscript` or torch.jit.save"
+        ) from err
 
 
 class ExportedEmbedder(torch.nn.Module):
@@ -147,15 +181,15 @@ class ExportedEmbedder(torch.nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         b, t = x.shape[:2]
-        feats = self.backbone(x.flatten(0, 1))                                         # (B T) C h w
-        return self.head(feats.unflatten(0, (b, t)))                                   # B T D h w
+        feats = self.backbone(x.flatten(0, 1))  # (B T) C h w
+        return self.head(feats.unflatten(0, (b, t)))  # B T D h w
 
     def train(self, mode: bool = True):  # exported programs are inference-only; keep the eager call shape
         return self
 
 
 def is_exported(path: str | os.PathLike) -> bool:
-    path = input_path(path)                               # a path the system cannot look up: one line
+    path = input_path(path)  # a path the system cannot look up: one line
     return path.is_dir() and (path / MANIFEST).is_file()
 
 
@@ -164,8 +198,10 @@ def exported_format(path: str | os.PathLike) -> str:
     try:
         kind = json.loads((Path(path) / MANIFEST).read_text()).get("format", "torch.export")
     except (OSError, ValueError, AttributeError) as err:
-        raise CheckpointError(f"{Path(path) / MANIFEST}: not a readable embedder manifest ({type(err).__name__}); "
-                              "write the folder with `vidcolor export`") from err
+        raise CheckpointError(
+            f"{Path(path) / MANIFEST}: not a readable embedder manifest ({type(err).__name__}); "
+            "write the folder with `vidcolor export`"
+        ) from err
     names = {v: k for k, v in FORMATS.items()}
     if kind not in names:
         raise CheckpointError(f"{Path(path) / MANIFEST}: unknown format {kind!r}; write it with `vidcolor export`")
@@ -179,8 +215,10 @@ def exported_preset(path: str | os.PathLike) -> dict | None:
     try:
         manifest = json.loads(manifest_path.read_text())
     except (OSError, ValueError) as err:
-        raise CheckpointError(f"{manifest_path}: not a readable embedder manifest ({type(err).__name__}); "
-                              "write the folder with `vidcolor export`") from err
+        raise CheckpointError(
+            f"{manifest_path}: not a readable embedder manifest ({type(err).__name__}); "
+            "write the folder with `vidcolor export`"
+        ) from err
     preset = manifest.get("preset") if isinstance(manifest, dict) else None
     return None if preset is None else check_preset(preset, str(manifest_path))
 
@@ -202,8 +240,9 @@ def load_exported(path: str | os.PathLike) -> ExportedEmbedder:
     try:
         parts = [torch.export.load(f).module() for f in files]
     except Exception as err:  # torch.export.load on a damaged file raises many types (BadZipFile, ...)
-        raise CheckpointError(f"{path}: not a readable exported embedder ({type(err).__name__}); "
-                              "write one with `vidcolor export`") from err
+        raise CheckpointError(
+            f"{path}: not a readable exported embedder ({type(err).__name__}); write one with `vidcolor export`"
+        ) from err
     finally:
         quiet.setLevel(level)
     return ExportedEmbedder(*parts, manifest)

@@ -42,13 +42,14 @@ from vidcolor.errors import InputError
 
 INPUT_KINDS = ("gray", "lab", "rgb")
 EMBED_MODES = ("clip", "causal", "frame")
-INTERPOLATIONS = ("area", "linear")   # how frames are resized to the input size: OpenCV INTER_AREA / INTER_LINEAR
-CAUSAL_CLIP = 4          # frames per clip in causal mode: 3 references + the frame itself, as in training
+INTERPOLATIONS = ("area", "linear")  # how frames are resized to the input size: OpenCV INTER_AREA / INTER_LINEAR
+CAUSAL_CLIP = 4  # frames per clip in causal mode: 3 references + the frame itself, as in training
 
 
 # ---------------------------------------------------------------------------------------------------------------
 # What an embedder declares
 # ---------------------------------------------------------------------------------------------------------------
+
 
 def input_kind(embedder) -> str:
     """The input an embedder declares: "gray" (when it declares none), "lab" or "rgb"."""
@@ -81,6 +82,7 @@ def device_of(embedder) -> torch.device:
 # Frames -> network input
 # ---------------------------------------------------------------------------------------------------------------
 
+
 def feature_grid(image_hw: tuple[int, int], stride: int = 8) -> tuple[int, int]:
     """(h, w) of the feature grid of an H x W image: ceil(H / stride), ceil(W / stride) (480x854 -> 60x107)."""
     return math.ceil(image_hw[0] / stride), math.ceil(image_hw[1] / stride)
@@ -92,8 +94,15 @@ def embedder_input(embedder, frames, input_size: Sequence[int] | None = None, in
     THE inference input rule of every task: the embedder's `input_kind`, `input_mean` / `input_std` (rgb) and
     `stride`, through `network_input`; input_size is the propagator's (`propagator_input` asks it).
     """
-    return network_input(frames, input_size, stride(embedder), input_kind(embedder),
-                         getattr(embedder, "input_mean", None), getattr(embedder, "input_std", None), interpolation)
+    return network_input(
+        frames,
+        input_size,
+        stride(embedder),
+        input_kind(embedder),
+        getattr(embedder, "input_mean", None),
+        getattr(embedder, "input_std", None),
+        interpolation,
+    )
 
 
 def propagator_input(embedder, frames, propagator):
@@ -105,9 +114,15 @@ def propagator_input(embedder, frames, propagator):
     return embedder_input(embedder, frames, propagator.input_hw(frames_hw), propagator.input_interpolation)
 
 
-def network_input(frames, input_size: Sequence[int] | None = None, stride: int = 8, kind: str = "gray",
-                  mean: Sequence[float] | None = None, std: Sequence[float] | None = None,
-                  interpolation: str = "area"):
+def network_input(
+    frames,
+    input_size: Sequence[int] | None = None,
+    stride: int = 8,
+    kind: str = "gray",
+    mean: Sequence[float] | None = None,
+    std: Sequence[float] | None = None,
+    interpolation: str = "area",
+):
     """RGB frames ``uint8 T H W 3`` -> (network input ``T C H' W'``, feature grid ``(h, w)``).
 
     The inference input transform: kind "gray" is `gray_input` (L/50 - 1 in [-1, 1], ``T 1 H' W'``, as in
@@ -125,8 +140,9 @@ def network_input(frames, input_size: Sequence[int] | None = None, stride: int =
     from vidcolor.data.color import gray_input, lab_input
 
     if kind not in INPUT_KINDS:
-        raise InputError(f"embedder input kind {kind!r} is not known: choose gray (L in [-1, 1]), lab or rgb "
-                         "(mean/std)")
+        raise InputError(
+            f"embedder input kind {kind!r} is not known: choose gray (L in [-1, 1]), lab or rgb (mean/std)"
+        )
     frames = np.asarray(frames)
     if input_size is not None and tuple(frames.shape[1:3]) != tuple(input_size):
         size_wh = (int(input_size[1]), int(input_size[0]))
@@ -135,11 +151,11 @@ def network_input(frames, input_size: Sequence[int] | None = None, stride: int =
         flag = cv2.INTER_AREA if interpolation == "area" else cv2.INTER_LINEAR
         frames = np.stack([cv2.resize(f, size_wh, interpolation=flag) for f in frames])
     if kind == "gray":
-        x = gray_input(frames)                                                           # T 1 H' W'
+        x = gray_input(frames)  # T 1 H' W'
     elif kind == "lab":
-        x = lab_input(frames)                                                            # T 3 H' W'
+        x = lab_input(frames)  # T 3 H' W'
     else:
-        x = rgb_input(frames, mean, std)                                                 # T 3 H' W'
+        x = rgb_input(frames, mean, std)  # T 3 H' W'
     return x, feature_grid(tuple(x.shape[-2:]), stride)
 
 
@@ -147,15 +163,16 @@ def rgb_input(frames, mean: Sequence[float] | None, std: Sequence[float] | None)
     """RGB ``uint8 T H W 3`` -> ``float32 T 3 H W``: (RGB/255 - mean) / std per channel (None: 0 and 1)."""
     import numpy as np
 
-    x = torch.from_numpy(np.ascontiguousarray(frames)).permute(0, 3, 1, 2).float() / 255.0   # T 3 H W
+    x = torch.from_numpy(np.ascontiguousarray(frames)).permute(0, 3, 1, 2).float() / 255.0  # T 3 H W
     m = torch.tensor(list(mean) if mean is not None else [0.0] * 3).view(1, 3, 1, 1)
     s = torch.tensor(list(std) if std is not None else [1.0] * 3).view(1, 3, 1, 1)
-    return (x - m) / s                                                                     # T 3 H W
+    return (x - m) / s  # T 3 H W
 
 
 # ---------------------------------------------------------------------------------------------------------------
 # Network input -> embeddings
 # ---------------------------------------------------------------------------------------------------------------
+
 
 class Embeddings:
     """Per-frame embeddings for the targets of one video, computed lazily and cached (rules in the module
@@ -168,12 +185,12 @@ class Embeddings:
         self.embedder, self.x, self.mode, self.normalize = embedder, x, mode, normalize
         self.is_3d = is_clipwise(embedder)
         self.device = device_of(embedder)
-        self.backbone_cache: dict[int, torch.Tensor] = {}                           # s -> C h w
-        self.embed_cache: dict[int, torch.Tensor] = {}                              # s -> D h w
+        self.backbone_cache: dict[int, torch.Tensor] = {}  # s -> C h w
+        self.embed_cache: dict[int, torch.Tensor] = {}  # s -> D h w
 
     def _frame(self, s: int) -> torch.Tensor:
         """Network input of frame s: ``1 C H W``."""
-        return self.x[s][None] if isinstance(self.x, dict) else self.x[s:s + 1]
+        return self.x[s][None] if isinstance(self.x, dict) else self.x[s : s + 1]
 
     def _backbone(self, s: int) -> torch.Tensor:
         if s not in self.backbone_cache:
@@ -186,11 +203,11 @@ class Embeddings:
             if self.is_3d:
                 first = s if self.mode == "frame" else max(0, s - CAUSAL_CLIP + 1)
                 clip = torch.stack([self._backbone(u) for u in range(first, s + 1)])
-                emb = self.embedder.head(clip[None])[0, -1]                          # T C h w -> D h w
+                emb = self.embedder.head(clip[None])[0, -1]  # T C h w -> D h w
             else:
                 emb = self.embedder.embed_frames(self._frame(s).to(self.device))[0]
             emb = F.normalize(emb, dim=0) if self.normalize else emb
-            self.embed_cache[s] = emb.permute(1, 2, 0).contiguous().permute(2, 0, 1)    # D h w, h w D memory
+            self.embed_cache[s] = emb.permute(1, 2, 0).contiguous().permute(2, 0, 1)  # D h w, h w D memory
         return self.embed_cache[s]
 
     def for_target(self, ctx: list[int], t: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -200,11 +217,11 @@ class Embeddings:
         memory; the tensors are ``N D h w`` / ``D h w`` views of it, so the local pointer (`copy_labels_local`),
         which works position-major, reads them without a transposing copy."""
         if self.is_3d and self.mode == "clip":
-            clip = torch.stack([self._backbone(s) for s in ctx + [t]])              # N+1 C h w
-            emb = self.embedder.head(clip[None])[0]                                   # N+1 D h w
+            clip = torch.stack([self._backbone(s) for s in ctx + [t]])  # N+1 C h w
+            emb = self.embedder.head(clip[None])[0]  # N+1 D h w
             emb = F.normalize(emb, dim=1) if self.normalize else emb
             return emb[:-1], emb[-1]
-        ctx_f = torch.stack([self._single(s).permute(1, 2, 0) for s in ctx], dim=2)   # h w N D
+        ctx_f = torch.stack([self._single(s).permute(1, 2, 0) for s in ctx], dim=2)  # h w N D
         return ctx_f.permute(2, 3, 0, 1), self._single(t)
 
     def keep_only(self, keep: set[int]) -> None:
@@ -225,8 +242,14 @@ def embed_video(embedder, x: torch.Tensor, clip_len: int = 4, progress: bool = F
 
     device = device_of(embedder)
     if hasattr(embedder, "embed_frames"):
-        return torch.cat([embedder.embed_frames(x[s: s + 1].to(device)).float().cpu()
-                          for s in tqdm(range(len(x)), desc="embed", disable=not progress, unit="frame")])
-    feats = [embedder(x[s: s + clip_len][None].to(device))[0].float().cpu()
-             for s in tqdm(range(0, len(x), clip_len), desc="embed", disable=not progress, unit="clip")]
-    return torch.cat(feats)                                                # T D h w
+        return torch.cat(
+            [
+                embedder.embed_frames(x[s : s + 1].to(device)).float().cpu()
+                for s in tqdm(range(len(x)), desc="embed", disable=not progress, unit="frame")
+            ]
+        )
+    feats = [
+        embedder(x[s : s + clip_len][None].to(device))[0].float().cpu()
+        for s in tqdm(range(0, len(x), clip_len), desc="embed", disable=not progress, unit="clip")
+    ]
+    return torch.cat(feats)  # T D h w

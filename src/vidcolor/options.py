@@ -21,8 +21,11 @@ from vidcolor.errors import InputError
 
 
 def _bounds(minimum, above, maximum) -> str:
-    parts = [f">= {minimum}" if minimum is not None else "", f"> {above}" if above is not None else "",
-             f"<= {maximum}" if maximum is not None else ""]
+    parts = [
+        f">= {minimum}" if minimum is not None else "",
+        f"> {above}" if above is not None else "",
+        f"<= {maximum}" if maximum is not None else "",
+    ]
     return " and ".join(p for p in parts if p)
 
 
@@ -31,8 +34,15 @@ def _refuse(name: str, value, what: str, none: bool):
     raise InputError(f"{name}={shown}: must be {what}{' (or null)' if none else ''}")
 
 
-def number(name: str, value, *, minimum: float | None = None, above: float | None = None,
-           maximum: float | None = None, none: bool = False) -> float | int | None:
+def number(
+    name: str,
+    value,
+    *,
+    minimum: float | None = None,
+    above: float | None = None,
+    maximum: float | None = None,
+    none: bool = False,
+) -> float | int | None:
     """`value` if it is a finite int or float within the bounds (None too when `none`), else one InputError."""
     bounds = _bounds(minimum, above, maximum)
     what = f"a number{' ' + bounds if bounds else ''}"
@@ -40,20 +50,24 @@ def number(name: str, value, *, minimum: float | None = None, above: float | Non
         return None
     if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
         _refuse(name, value, what, none)
-    if ((minimum is not None and value < minimum) or (above is not None and value <= above)
-            or (maximum is not None and value > maximum)):
+    if (
+        (minimum is not None and value < minimum)
+        or (above is not None and value <= above)
+        or (maximum is not None and value > maximum)
+    ):
         _refuse(name, value, what, none)
     return value
 
 
-def integer(name: str, value, *, minimum: int | None = None, maximum: int | None = None,
-            none: bool = False) -> int | None:
+def integer(
+    name: str, value, *, minimum: int | None = None, maximum: int | None = None, none: bool = False
+) -> int | None:
     """`value` if it is an int within the bounds (None too when `none`), else one InputError."""
     bounds = _bounds(minimum, None, maximum)
     what = f"an integer{' ' + bounds if bounds else ''}"
     if value is None and none:
         return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):      # numpy integers pass
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):  # numpy integers pass
         _refuse(name, value, what, none)
     value = int(value)
     if (minimum is not None and value < minimum) or (maximum is not None and value > maximum):
@@ -66,8 +80,9 @@ def choice(name: str, value, allowed: Iterable, none: bool = False):
     allowed = list(allowed)
     if (value is None and none) or (value is not None and not isinstance(value, bool) and value in allowed):
         return value
-    raise InputError(f"{name}={value!r}: not known; choose one of {', '.join(map(str, allowed))}"
-                     f"{' (or null)' if none else ''}")
+    raise InputError(
+        f"{name}={value!r}: not known; choose one of {', '.join(map(str, allowed))}{' (or null)' if none else ''}"
+    )
 
 
 # The options every command and the API share, by name: THE rule of each (`check_values`).

@@ -49,8 +49,9 @@ class OpenedPoints:
     out: Path
 
 
-def open_points(video, points, out, *, max_frames: int | None = None,
-                folder_fps: float = DEFAULT_FOLDER_FPS) -> OpenedPoints:
+def open_points(
+    video, points, out, *, max_frames: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS
+) -> OpenedPoints:
     """Check `out` (apart from the inputs, writable), read the points and the first `max_frames` frames, check the
     points lie inside them."""
     from vidcolor.io.video import frame_limit, read_video
@@ -64,8 +65,15 @@ def open_points(video, points, out, *, max_frames: int | None = None,
     return OpenedPoints(str(video), frames, fps, names, xy0, out)
 
 
-def track_points_to(model, opened: OpenedPoints, *, keypoints: Mapping[str, Any] | None = None, trail: int = 12,
-                    annotations: str | os.PathLike | None = None, progress: bool = False) -> np.ndarray:
+def track_points_to(
+    model,
+    opened: OpenedPoints,
+    *,
+    keypoints: Mapping[str, Any] | None = None,
+    trail: int = 12,
+    annotations: str | os.PathLike | None = None,
+    progress: bool = False,
+) -> np.ndarray:
     """Track `opened`'s points with `model` (`Model.track_points`; a baseline too) into its folder: points.csv,
     points.json, overlay.mp4, strip.png. annotations: a folder of points files named by frame index (later frames,
     the pointer only). Returns the tracks ``float32 T J 2`` (NaN where not visible)."""
@@ -81,14 +89,25 @@ def track_points_to(model, opened: OpenedPoints, *, keypoints: Mapping[str, Any]
         if 0 in given:
             raise InputError(f"{given[0]}: frame 0's points are points=; annotations= holds later frames")
     frames, out = opened.frames, opened.out
-    tracks = model.track_points(frames, dict(zip(opened.names, opened.xy0)), keypoints=dict(keypoints or {}),
-                                progress=progress, annotations=given)
+    tracks = model.track_points(
+        frames,
+        dict(zip(opened.names, opened.xy0)),
+        keypoints=dict(keypoints or {}),
+        progress=progress,
+        annotations=given,
+    )
     csv_path, json_path = write_tracks(out, opened.names, tracks.xy, tracks.visible, tracks.score)
     drawn = draw_tracks(frames, tracks.xy, trail=int(trail))
     write_video(out / "overlay.mp4", drawn, opened.fps)
     write_rgb(out / "strip.png", strip([drawn], max_columns=5, gap_px=0))
-    log.info("tracked %d points over %d frames of %s -> %s, %s, overlay.mp4", len(opened.names), len(frames),
-             opened.video, csv_path, json_path.name)
+    log.info(
+        "tracked %d points over %d frames of %s -> %s, %s, overlay.mp4",
+        len(opened.names),
+        len(frames),
+        opened.video,
+        csv_path,
+        json_path.name,
+    )
     return tracks.xy
 
 
@@ -103,8 +122,15 @@ class OpenedColorize:
     references: list[int]
 
 
-def open_colorize(video, out, reference_frames: Sequence[int] = (0,), *, max_frames: int | None = None,
-                  max_side: int | None = None, folder_fps: float = DEFAULT_FOLDER_FPS) -> OpenedColorize:
+def open_colorize(
+    video,
+    out,
+    reference_frames: Sequence[int] = (0,),
+    *,
+    max_frames: int | None = None,
+    max_side: int | None = None,
+    folder_fps: float = DEFAULT_FOLDER_FPS,
+) -> OpenedColorize:
     """Check `out` is apart from the video, read its first `max_frames` frames (the longer side at most
     `max_side`) and check the reference indices."""
     from vidcolor.io.video import read_video_limited
@@ -115,9 +141,18 @@ def open_colorize(video, out, reference_frames: Sequence[int] = (0,), *, max_fra
     return OpenedColorize(str(video), frames, fps, reference_indices(reference_frames, len(frames), video))
 
 
-def colorize_to(model, opened: OpenedColorize, out, *, decode: str = "expected", num_colors: int = 16,
-                seed: int = 0, strip_columns: int = 6, progress: bool = False,
-                about: Mapping[str, Any] | None = None) -> dict:
+def colorize_to(
+    model,
+    opened: OpenedColorize,
+    out,
+    *,
+    decode: str = "expected",
+    num_colors: int = 16,
+    seed: int = 0,
+    strip_columns: int = 6,
+    progress: bool = False,
+    about: Mapping[str, Any] | None = None,
+) -> dict:
     """Colorize `opened` with `model` (`Model.colorize`) into `out`: colorized.mp4, strip.png, color_error.json
     (`about`: what the caller records of the model first, e.g. its ckpt and embedder; then the settings and
     `vidcolor.metrics.colorization.score_colorization`). Returns the report written; prints the mean error."""
@@ -128,17 +163,27 @@ def colorize_to(model, opened: OpenedColorize, out, *, decode: str = "expected",
 
     frames, refs = opened.frames, opened.references
     # a model without color bins (random weights, exports, modules): k-means bins of the references (the API's)
-    colorized = model.colorize(frames, refs, decode=decode, num_colors=int(num_colors), seed=int(seed),
-                               progress=bool(progress))                                       # T H W 3
+    colorized = model.colorize(
+        frames, refs, decode=decode, num_colors=int(num_colors), seed=int(seed), progress=bool(progress)
+    )  # T H W 3
     score = score_colorization(colorized, frames, refs)
     out = Path(str(out))
     write_video(out / "colorized.mp4", colorized, opened.fps)
     rows = [lightness_rgb(frames), colorized] + ([frames] if score["in_color"] else [])
     write_rgb(out / "strip.png", strip(rows, max_columns=int(strip_columns)))
-    report = {"video": opened.video, **dict(about or {}), "num_frames": len(frames), "fps": opened.fps,
-              "size_hw": list(frames.shape[1:3]), "reference_frames": refs, "decode": decode,
-              "num_colors": len(model.centroids) if model.centroids is not None else int(num_colors),
-              "propagator": model.preset.config, "preset": model.preset.describe(), **score}
+    report = {
+        "video": opened.video,
+        **dict(about or {}),
+        "num_frames": len(frames),
+        "fps": opened.fps,
+        "size_hw": list(frames.shape[1:3]),
+        "reference_frames": refs,
+        "decode": decode,
+        "num_colors": len(model.centroids) if model.centroids is not None else int(num_colors),
+        "propagator": model.preset.config,
+        "preset": model.preset.describe(),
+        **score,
+    }
     write_strict_json(out / "color_error.json", report)
     if score["in_color"] and score["color_error_mean"] is None:
         print("no frame to score: every frame is a reference frame (color_error_mean is null)")

@@ -64,8 +64,9 @@ def _keep_topk(logits: torch.Tensor, topk: int | None, ties: bool = False) -> to
     return torch.full_like(logits, float("-inf")).scatter(-1, idx, logits.gather(-1, idx))
 
 
-def radius_mask(grid_hw: tuple[int, int], num_frames: int, radius: int, shape: str = "square",
-                num_global: int = 0) -> torch.Tensor:
+def radius_mask(
+    grid_hw: tuple[int, int], num_frames: int, radius: int, shape: str = "square", num_global: int = 0
+) -> torch.Tensor:
     """Which context positions each target position may attend to: ``bool Q M``, Q = h*w, M = num_frames*h*w.
 
     square: |dy| <= r and |dx| <= r ((2r+1)^2 positions); disc: dy^2 + dx^2 <= r^2; disc_open: < r^2 (grid cells,
@@ -74,11 +75,11 @@ def radius_mask(grid_hw: tuple[int, int], num_frames: int, radius: int, shape: s
     """
     h, w = grid_hw
     yy, xx = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
-    dy = yy.reshape(-1, 1) - yy.reshape(1, -1)                   # Q P
+    dy = yy.reshape(-1, 1) - yy.reshape(1, -1)  # Q P
     dx = xx.reshape(-1, 1) - xx.reshape(1, -1)
-    near = within_radius(dy, dx, radius, shape)                   # Q P
+    near = within_radius(dy, dx, radius, shape)  # Q P
     frames = [torch.ones_like(near)] * num_global + [near] * (num_frames - num_global)
-    return torch.cat(frames, dim=1)                              # Q M
+    return torch.cat(frames, dim=1)  # Q M
 
 
 def radius_reach(radius: int, shape: str) -> int:
@@ -99,15 +100,21 @@ def within_radius(dy: torch.Tensor, dx: torch.Tensor, radius: int, shape: str) -
     raise ValueError(f"radius shape must be one of {RADIUS_SHAPES}, got {shape!r}")
 
 
-def masked_pointer(f_ref: torch.Tensor, f_tgt: torch.Tensor, temperature: float = 1.0,
-                   topk: int | None = None, mask: torch.Tensor | None = None, ties: bool = False) -> torch.Tensor:
+def masked_pointer(
+    f_ref: torch.Tensor,
+    f_tgt: torch.Tensor,
+    temperature: float = 1.0,
+    topk: int | None = None,
+    mask: torch.Tensor | None = None,
+    ties: bool = False,
+) -> torch.Tensor:
     """Dense reference A: ``B Q M`` (materializes Q x M: small inputs, tests and benchmarks only).
 
     f_ref ``B D M``, f_tgt ``B D Q``; mask ``bool Q M`` (False -> logit -inf, applied before top-k);
     topk: keep the k largest logits per row and softmax among them (the others get weight 0); ties: also those
     equal to the k-th.
     """
-    logits = affinity_logits(f_ref, f_tgt, temperature)          # B Q M
+    logits = affinity_logits(f_ref, f_tgt, temperature)  # B Q M
     if mask is not None:
         logits = logits.masked_fill(~mask, float("-inf"))
     return _keep_topk(logits, topk, ties).softmax(dim=-1)
@@ -118,9 +125,15 @@ def _auto_rows(num_ref: int, budget_elems: int = 1 << 22) -> int:
     return max(1, budget_elems // max(1, num_ref))
 
 
-def copy_labels_chunked(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torch.Tensor,
-                        temperature: float = 1.0, topk: int | None = None,
-                        chunk_size: int | None = None, ties: bool = False) -> torch.Tensor:
+def copy_labels_chunked(
+    f_ref: torch.Tensor,
+    f_tgt: torch.Tensor,
+    labels_ref: torch.Tensor,
+    temperature: float = 1.0,
+    topk: int | None = None,
+    chunk_size: int | None = None,
+    ties: bool = False,
+) -> torch.Tensor:
     """Eq. 1-2 over query chunks, never holding Q x M: ``B K Q``.
 
     f_ref ``B D M``, f_tgt ``B D Q``, labels_ref ``B K M``; chunk_size = target rows per chunk (None: ~16 MiB of
@@ -128,31 +141,39 @@ def copy_labels_chunked(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: to
     """
     B, K, M = labels_ref.shape
     rows = chunk_size or _auto_rows(M)
-    out = labels_ref.new_empty(B, K, f_tgt.shape[-1])            # B K Q
+    out = labels_ref.new_empty(B, K, f_tgt.shape[-1])  # B K Q
     for q0 in range(0, f_tgt.shape[-1], rows):
-        logits = affinity_logits(f_ref, f_tgt[:, :, q0:q0 + rows], temperature)   # B q M
-        out[:, :, q0:q0 + rows] = copy_from_logits(logits, labels_ref, topk, ties)
+        logits = affinity_logits(f_ref, f_tgt[:, :, q0 : q0 + rows], temperature)  # B q M
+        out[:, :, q0 : q0 + rows] = copy_from_logits(logits, labels_ref, topk, ties)
     return out
 
 
-def copy_from_logits(logits: torch.Tensor, labels: torch.Tensor, topk: int | None,
-                     ties: bool = False) -> torch.Tensor:
+def copy_from_logits(logits: torch.Tensor, labels: torch.Tensor, topk: int | None, ties: bool = False) -> torch.Tensor:
     """logits ``B q M``, labels ``B K M`` -> ``B K q``; with top-k, gather only the k kept labels (ties: every
     logit equal to the k-th kept too, through the dense form)."""
     if topk is None or topk >= logits.shape[-1]:
         return torch.einsum("bqm,bkm->bkq", logits.softmax(dim=-1), labels)
     if ties:
         return torch.einsum("bqm,bkm->bkq", _keep_topk(logits, topk, True).softmax(dim=-1), labels)
-    vals, idx = logits.topk(topk, dim=-1)                        # B q k
-    weights = vals.softmax(dim=-1)                               # B q k
+    vals, idx = logits.topk(topk, dim=-1)  # B q k
+    weights = vals.softmax(dim=-1)  # B q k
     B, q, k = idx.shape
     picked = labels.gather(2, idx.reshape(B, 1, q * k).expand(-1, labels.shape[1], -1))  # B K q*k
-    return (picked.reshape(B, -1, q, k) * weights.unsqueeze(1)).sum(-1)               # B K q
+    return (picked.reshape(B, -1, q, k) * weights.unsqueeze(1)).sum(-1)  # B K q
 
 
-def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torch.Tensor,
-                      temperature: float, radius: int, topk: int | None = None, shape: str = "square",
-                      num_global: int = 0, tile: int = 8, ties: bool = False) -> torch.Tensor:
+def copy_labels_local(
+    f_ref: torch.Tensor,
+    f_tgt: torch.Tensor,
+    labels_ref: torch.Tensor,
+    temperature: float,
+    radius: int,
+    topk: int | None = None,
+    shape: str = "square",
+    num_global: int = 0,
+    tile: int = 8,
+    ties: bool = False,
+) -> torch.Tensor:
     """Eq. 1-2 restricted to a neighbourhood of radius r on the feature grid: ``K h w``.
 
     f_ref ``N D h w`` (context frames), f_tgt ``D h w``, labels_ref ``N K h w``. A target position (y, x) attends
@@ -175,19 +196,19 @@ def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torc
     N, D, h, w = f_ref.shape
     K = labels_ref.shape[1]
     r = int(radius)
-    reach = radius_reach(r, shape)                                       # band margin: the farthest admitted row
-    f_ref, labels_ref = f_ref.permute(2, 3, 0, 1), labels_ref.permute(2, 3, 0, 1)    # h w N D / h w N K
-    glob_f = f_ref[:, :, :num_global].reshape(-1, D)                     # h*w*G D
-    glob_l = labels_ref[:, :, :num_global].reshape(-1, K)                # h*w*G K
+    reach = radius_reach(r, shape)  # band margin: the farthest admitted row
+    f_ref, labels_ref = f_ref.permute(2, 3, 0, 1), labels_ref.permute(2, 3, 0, 1)  # h w N D / h w N K
+    glob_f = f_ref[:, :, :num_global].reshape(-1, D)  # h*w*G D
+    glob_l = labels_ref[:, :, :num_global].reshape(-1, K)  # h*w*G K
     if ties and not num_global and f_ref.is_contiguous():
-        loc_f = f_ref                                                    # h w L D already (Embeddings' memory)
+        loc_f = f_ref  # h w L D already (Embeddings' memory)
     else:
-        loc_f = f_ref.new_empty(h, w, N - num_global, D)                 # h w L D, contiguous whatever f_ref's memory
+        loc_f = f_ref.new_empty(h, w, N - num_global, D)  # h w L D, contiguous whatever f_ref's memory
         if ties:
-            loc_f.copy_(f_ref[:, :, num_global:])                        # (f_i . f_j) / T, below
+            loc_f.copy_(f_ref[:, :, num_global:])  # (f_i . f_j) / T, below
         else:
             torch.div(f_ref[:, :, num_global:], temperature, out=loc_f)  # (f_i / T) . f_j, as the dense reference
-    loc_l = labels_ref[:, :, num_global:].contiguous()                   # h w L K
+    loc_l = labels_ref[:, :, num_global:].contiguous()  # h w L K
     L = loc_f.shape[2]
     if topk is not None and num_global:
         glob_v, glob_y = global_topk(glob_f, f_tgt.reshape(D, -1), glob_l, temperature, topk)
@@ -197,35 +218,35 @@ def copy_labels_local(f_ref: torch.Tensor, f_tgt: torch.Tensor, labels_ref: torc
         y1, by0, by1 = min(y0 + tile, h), max(0, y0 - reach), min(h, y0 + tile + reach)
         for x0 in range(0, w, tile):
             x1, bx0, bx1 = min(x0 + tile, w), max(0, x0 - reach), min(w, x0 + tile + reach)
-            q = f_tgt[:, y0:y1, x0:x1].reshape(D, -1)                      # D q
+            q = f_tgt[:, y0:y1, x0:x1].reshape(D, -1)  # D q
             nq, bh, bw = q.shape[1], by1 - by0, bx1 - bx0
-            band = loc_f[by0:by1, bx0:bx1].reshape(bh, bw * L, D)          # a view: rows of b_w*L x D
-            logits = torch.matmul(band, q).view(bh, bw, L, nq)             # b_h b_w L q
+            band = loc_f[by0:by1, bx0:bx1].reshape(bh, bw * L, D)  # a view: rows of b_w*L x D
+            logits = torch.matmul(band, q).view(bh, bw, L, nq)  # b_h b_w L q
             if ties:
                 logits.div_(temperature)
             logits.add_(local_tile_bias((y0, y1, x0, x1), (by0, by1, bx0, bx1), r, shape, logits.dtype))
-            if topk is None:                                               # outside the radius: -inf
-                logits = logits.view(-1, nq)                               # b q
-                labels = loc_l[by0:by1, bx0:bx1].reshape(-1, K)            # b K
+            if topk is None:  # outside the radius: -inf
+                logits = logits.view(-1, nq)  # b q
+                labels = loc_l[by0:by1, bx0:bx1].reshape(-1, K)  # b K
                 if num_global:
                     logits = torch.cat([glob_f @ q / temperature, logits])  # h*w*G + b, q
                     labels = torch.cat([glob_l, labels])
-                y = copy_from_logits(logits.T[None], labels.T[None], None)[0]   # K q
+                y = copy_from_logits(logits.T[None], labels.T[None], None)[0]  # K q
             else:
-                vals, idx = topk_by_groups(logits.view(-1, nq), topk + int(ties))   # q k: entries (r, c, f)
+                vals, idx = topk_by_groups(logits.view(-1, nq), topk + int(ties))  # q k: entries (r, c, f)
                 if ties:
                     tied = (vals[:, topk] == vals[:, topk - 1]).nonzero()[:, 0] if vals.shape[1] > topk else []
                     vals, idx = vals[:, :topk], idx[:, :topk]
-                picked = rows_at(loc_l[by0:by1, bx0:bx1], idx)             # q k K
+                picked = rows_at(loc_l[by0:by1, bx0:bx1], idx)  # q k K
                 if num_global:
-                    vals = torch.cat([glob_v[y0:y1, x0:x1].reshape(nq, -1), vals], dim=1)              # q 2k
-                    picked = torch.cat([glob_y[y0:y1, x0:x1].reshape(nq, -1, K), picked], dim=1)       # q 2k K
+                    vals = torch.cat([glob_v[y0:y1, x0:x1].reshape(nq, -1), vals], dim=1)  # q 2k
+                    picked = torch.cat([glob_y[y0:y1, x0:x1].reshape(nq, -1, K), picked], dim=1)  # q 2k K
                     vals, j = vals.topk(min(topk, vals.shape[1]), dim=-1)  # q k
-                    picked = picked.gather(1, j.unsqueeze(-1).expand(-1, -1, K))                       # q k K
+                    picked = picked.gather(1, j.unsqueeze(-1).expand(-1, -1, K))  # q k K
                 y = (picked.permute(2, 0, 1).contiguous() * vals.softmax(dim=-1)).sum(-1)  # K q
-                if ties and len(tied):                                     # rare: redo them with every tie
-                    band_l = loc_l[by0:by1, bx0:bx1].reshape(-1, K)        # b K
-                    sub = logits.view(-1, nq)[:, tied].T[None]             # 1 t b
+                if ties and len(tied):  # rare: redo them with every tie
+                    band_l = loc_l[by0:by1, bx0:bx1].reshape(-1, K)  # b K
+                    sub = logits.view(-1, nq)[:, tied].T[None]  # 1 t b
                     y[:, tied] = copy_from_logits(sub, band_l.T[None], topk, True)[0]
             out[:, y0:y1, x0:x1] = y.reshape(K, y1 - y0, x1 - x0)
     return out
@@ -245,12 +266,12 @@ def topk_by_groups(logits: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Te
     k = min(k, N)
     S = group_size(N, k)
     if S == 1:
-        return logits.T.topk(k, dim=-1)                                 # q k
+        return logits.T.topk(k, dim=-1)  # q k
     G = N // S
     groups = logits.view(S, G, q)
-    best = groups.amax(dim=0).T.topk(k, dim=-1).indices                 # q k: the groups to search
-    cand = groups.gather(1, best.T.unsqueeze(0).expand(S, k, q))        # S k q: their entries
-    vals, j = cand.view(S * k, q).T.topk(k, dim=-1)                     # q k
+    best = groups.amax(dim=0).T.topk(k, dim=-1).indices  # q k: the groups to search
+    cand = groups.gather(1, best.T.unsqueeze(0).expand(S, k, q))  # S k q: their entries
+    vals, j = cand.view(S * k, q).T.topk(k, dim=-1)  # q k
     return vals, j // k * G + best.gather(1, j % k)
 
 
@@ -260,8 +281,9 @@ def group_size(N: int, k: int) -> int:
     return next(s for s in range(max(1, N // (64 * max(k, 1))), 0, -1) if N % s == 0)
 
 
-def global_topk(glob_f: torch.Tensor, f_tgt: torch.Tensor, glob_l: torch.Tensor, temperature: float,
-                topk: int) -> tuple[torch.Tensor, torch.Tensor]:
+def global_topk(
+    glob_f: torch.Tensor, f_tgt: torch.Tensor, glob_l: torch.Tensor, temperature: float, topk: int
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Every target's k best over the global frames, in chunks of up to 256 targets (~8 MiB of logits at most):
     glob_f ``M D`` (M = h*w*G context positions), f_tgt ``D Q``, glob_l ``M K`` -> logits ``Q k`` (/ T), labels
     ``Q k K``. Selected before the division by T (which keeps the order), so only the k chosen logits are divided:
@@ -269,9 +291,9 @@ def global_topk(glob_f: torch.Tensor, f_tgt: torch.Tensor, glob_l: torch.Tensor,
     vals, labels = [], []
     rows = max(16, min(256, (1 << 21) // max(1, glob_f.shape[0])))
     for q0 in range(0, f_tgt.shape[1], rows):
-        v, idx = topk_by_groups(glob_f @ f_tgt[:, q0:q0 + rows], topk)          # q k: entries of M
+        v, idx = topk_by_groups(glob_f @ f_tgt[:, q0 : q0 + rows], topk)  # q k: entries of M
         vals.append(v / temperature)
-        labels.append(rows_at(glob_l, idx))                                      # q k K
+        labels.append(rows_at(glob_l, idx))  # q k K
     return torch.cat(vals), torch.cat(labels)
 
 
@@ -282,8 +304,9 @@ def rows_at(table: torch.Tensor, idx: torch.Tensor) -> torch.Tensor:
 
 
 @functools.lru_cache(maxsize=4096)
-def local_tile_bias(tile: tuple[int, int, int, int], band: tuple[int, int, int, int], radius: int, shape: str,
-                    dtype: torch.dtype) -> torch.Tensor:
+def local_tile_bias(
+    tile: tuple[int, int, int, int], band: tuple[int, int, int, int], radius: int, shape: str, dtype: torch.dtype
+) -> torch.Tensor:
     """``b_h b_w 1 q``: 0 where a target cell of `tile` (y0, y1, x0, x1) may attend to a cell of `band`, -inf
     elsewhere.
 
@@ -291,7 +314,7 @@ def local_tile_bias(tile: tuple[int, int, int, int], band: tuple[int, int, int, 
     `local_tile_bias.__wrapped__` is the uncached form (benchmarks)."""
     qy, qx = grid_coords(*tile)
     cy, cx = grid_coords(*band)
-    near = within_radius(cy[:, None] - qy[None], cx[:, None] - qx[None], radius, shape)   # b q
+    near = within_radius(cy[:, None] - qy[None], cx[:, None] - qx[None], radius, shape)  # b q
     bias = torch.zeros(len(cy), len(qy), dtype=dtype).masked_fill_(~near, float("-inf"))
     return bias.view(band[1] - band[0], band[3] - band[2], 1, len(qy))
 

@@ -62,6 +62,7 @@ def plain(node) -> dict[str, Any]:
 
 # -- stored: the schema ---------------------------------------------------------------------------------------------
 
+
 def is_plain(value) -> bool:
     """A config value a model file may hold: None, bool, int, float, str, or a list / tuple of those."""
     if isinstance(value, (list, tuple)):
@@ -76,36 +77,53 @@ def check_preset(preset, source: str) -> dict:
     from vidcolor.adapt import Adaptation
     from vidcolor.propagate import Propagator
 
-    if not (isinstance(preset, dict) and isinstance(preset.get("name"), str) and preset["name"]
-            and isinstance(preset.get("propagator"), dict)):
-        raise InputError(f"{source}: the stored inference preset is malformed (a {type(preset).__name__}, not "
-                         f"{{name: str, propagator: dict}}); {FIX}")
+    if not (
+        isinstance(preset, dict)
+        and isinstance(preset.get("name"), str)
+        and preset["name"]
+        and isinstance(preset.get("propagator"), dict)
+    ):
+        raise InputError(
+            f"{source}: the stored inference preset is malformed (a {type(preset).__name__}, not "
+            f"{{name: str, propagator: dict}}); {FIX}"
+        )
     name, values, overrides = preset["name"], dict(preset["propagator"]), preset.get("overrides") or []
-    problems = {"unknown propagator keys": sorted(str(k) for k in values
-                                                 if k not in {f.name for f in dataclasses.fields(Propagator)}),
-                "values that are not plain data": sorted(str(k) for k, v in values.items() if not is_plain(v)),
-                "overrides that are not a list of str": [] if isinstance(overrides, list) and all(
-                    isinstance(o, str) for o in overrides) else [type(overrides).__name__]}
+    problems = {
+        "unknown propagator keys": sorted(
+            str(k) for k in values if k not in {f.name for f in dataclasses.fields(Propagator)}
+        ),
+        "values that are not plain data": sorted(str(k) for k, v in values.items() if not is_plain(v)),
+        "overrides that are not a list of str": []
+        if isinstance(overrides, list) and all(isinstance(o, str) for o in overrides)
+        else [type(overrides).__name__],
+    }
     for what, found in problems.items():
         if found:
             raise InputError(f"{source}: the stored inference preset {name!r} has {what} {found}; {FIX}")
     try:
         Propagator(**values)
     except (InputError, TypeError, ValueError) as err:
-        raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({first_line(err)}); "
-                         f"{FIX}") from err
+        raise InputError(
+            f"{source}: the stored inference preset {name!r} is invalid ({first_line(err)}); {FIX}"
+        ) from err
     adapt = preset.get("adapt")
     if adapt is not None:
         known = {f.name for f in dataclasses.fields(Adaptation)}
         if not isinstance(adapt, dict) or any(k not in known or not is_plain(v) for k, v in adapt.items()):
-            raise InputError(f"{source}: the stored inference preset {name!r} has an adapt entry that is not a "
-                             f"mapping of plain Adaptation fields ({', '.join(sorted(known))}); {FIX}")
+            raise InputError(
+                f"{source}: the stored inference preset {name!r} has an adapt entry that is not a "
+                f"mapping of plain Adaptation fields ({', '.join(sorted(known))}); {FIX}"
+            )
         try:
             Adaptation(**adapt)
         except InputError as err:
             raise InputError(f"{source}: the stored inference preset {name!r} is invalid ({err}); {FIX}") from err
-    return {"name": name, "propagator": values, **({"overrides": list(overrides)} if overrides else {}),
-            **({"adapt": dict(adapt)} if adapt is not None else {})}
+    return {
+        "name": name,
+        "propagator": values,
+        **({"overrides": list(overrides)} if overrides else {}),
+        **({"adapt": dict(adapt)} if adapt is not None else {}),
+    }
 
 
 def make_preset(name: str, values: dict, overrides=(), adapt: dict | None = None) -> dict:
@@ -113,8 +131,15 @@ def make_preset(name: str, values: dict, overrides=(), adapt: dict | None = None
     applied to the named preset, and the test-time adaptation `adapt` (Adaptation fields) when the model adapts to
     each video by default (checked by `check_preset`)."""
     fields = {str(k): v for k, v in values.items() if k != "_target_"}
-    return check_preset({"name": str(name), "propagator": fields, "overrides": [str(o) for o in overrides],
-                         **({"adapt": dict(adapt)} if adapt else {})}, f"preset {name}")
+    return check_preset(
+        {
+            "name": str(name),
+            "propagator": fields,
+            "overrides": [str(o) for o in overrides],
+            **({"adapt": dict(adapt)} if adapt else {}),
+        },
+        f"preset {name}",
+    )
 
 
 def stored_preset(ckpt: dict, source: str | os.PathLike = "checkpoint") -> dict | None:
@@ -127,6 +152,7 @@ def stored_preset(ckpt: dict, source: str | os.PathLike = "checkpoint") -> dict 
 
 
 # -- chosen ---------------------------------------------------------------------------------------------------------
+
 
 class Chosen(NamedTuple):
     config: dict  # the propagator config to instantiate (``_target_`` + Propagator arguments)
@@ -177,7 +203,7 @@ def apply_key_overrides(values: dict, keys: list, cfg: DictConfig, group: str = 
     (``~KEY``: removed)."""
     conf = OmegaConf.create(values)
     for o in keys:
-        rel = o.key_or_group[len(group) + 1:]
+        rel = o.key_or_group[len(group) + 1 :]
         if o.is_delete():
             conf.pop(rel, None)
         else:
@@ -195,7 +221,7 @@ def propagator_config(cfg: DictConfig, overrides: Sequence[str] | None, stored: 
     overrides = command_line_overrides(cfg) if overrides is None else list(overrides)
     choice, keys = split_overrides(overrides)
     composed = plain(cfg[GROUP])
-    said = ", ".join(o.input_line for o in keys)                       # e.g. "propagator.temperature=0.3"
+    said = ", ".join(o.input_line for o in keys)  # e.g. "propagator.temperature=0.3"
     if choice is not None:
         return Chosen(composed, choice, "from the command line" + (f": {said}" if said else ""))
     extra = f"; {said} from the command line" if said else ""
@@ -277,8 +303,9 @@ def compose_adaptation(name: str, overrides: Sequence[str] = ()) -> dict:
     from vidcolor.adapt import Adaptation
 
     keys = [o if str(o).startswith("adapt.") else f"adapt.{o}" for o in map(str, overrides)]
-    composed = compose(None, [f"+adapt={name}", *keys],
-                       what=f"conf/adapt/{name}.yaml: cannot compose it with {list(overrides)}")
+    composed = compose(
+        None, [f"+adapt={name}", *keys], what=f"conf/adapt/{name}.yaml: cannot compose it with {list(overrides)}"
+    )
     values = plain(composed.adapt)
     Adaptation(**values)
     return values
@@ -291,9 +318,10 @@ def compose_preset(name: str, overrides: Sequence[str] = (), adapt: dict | None 
     rel = []
     for o in map(str, overrides):
         sign = o[:1] if o[:1] in ("+", "~") else ""
-        body = o[len(sign):]
-        rel.append(sign + (body[len(GROUP) + 1:] if body.startswith(GROUP + ".") else body))
+        body = o[len(sign) :]
+        rel.append(sign + (body[len(GROUP) + 1 :] if body.startswith(GROUP + ".") else body))
     full = [f"{o[:1]}{GROUP}.{o[1:]}" if o[:1] in ("+", "~") else f"{GROUP}.{o}" for o in rel]
-    values = compose(None, [f"+{GROUP}={name}", *full],
-                     what=f"conf/{GROUP}/{name}.yaml: cannot compose the preset with {rel}")[GROUP]
+    values = compose(
+        None, [f"+{GROUP}={name}", *full], what=f"conf/{GROUP}/{name}.yaml: cannot compose the preset with {rel}"
+    )[GROUP]
     return make_preset(name, plain(values), rel, adapt)

@@ -129,10 +129,20 @@ class Propagator:
 
     def __post_init__(self):
         # each value's type first: temperature='hot' is one line, not a TypeError from a comparison
-        for key, minimum in (("window", 1), ("dilation", 1), ("topk", 1), ("radius", 0), ("chunk_size", 1),
-                             ("tile", 1)):
-            options.integer(f"propagator config: {key}", getattr(self, key), minimum=minimum,
-                            none=key in ("topk", "radius", "chunk_size"))
+        for key, minimum in (
+            ("window", 1),
+            ("dilation", 1),
+            ("topk", 1),
+            ("radius", 0),
+            ("chunk_size", 1),
+            ("tile", 1),
+        ):
+            options.integer(
+                f"propagator config: {key}",
+                getattr(self, key),
+                minimum=minimum,
+                none=key in ("topk", "radius", "chunk_size"),
+            )
         options.number("propagator config: temperature", self.temperature, above=0)
         if int(self.window) < 1:
             raise InputError(f"propagator config: window must be >= 1, got {self.window}")
@@ -147,37 +157,57 @@ class Propagator:
         if self.embed_mode not in EMBED_MODES:
             raise InputError(f"propagator config: embed_mode must be one of {EMBED_MODES}, got {self.embed_mode!r}")
         if self.radius_shape not in RADIUS_SHAPES:
-            raise InputError(f"propagator config: radius_shape must be one of {RADIUS_SHAPES}, "
-                             f"got {self.radius_shape!r}")
+            raise InputError(
+                f"propagator config: radius_shape must be one of {RADIUS_SHAPES}, got {self.radius_shape!r}"
+            )
         size = self.input_size
         if size is not None and (len(size) != 2 or min(int(v) for v in size) < 8):
             raise InputError(f"propagator config: input_size must be [H, W] (>= 8 px) or null, got {size}")
         if self.input_short_side is not None and int(self.input_short_side) < 8:
-            raise InputError("propagator config: input_short_side must be >= 8 px or null, got "
-                             f"{self.input_short_side}")
+            raise InputError(
+                f"propagator config: input_short_side must be >= 8 px or null, got {self.input_short_side}"
+            )
         if self.input_short_side is not None and size is not None:
             raise InputError("propagator config: give input_size or input_short_side, not both")
         if self.topk_ties and self.radius is not None and self.keep_first and not self.radius_first:
-            raise InputError("propagator config: topk_ties needs every context frame inside the radius "
-                             "(radius_first=true)")
+            raise InputError(
+                "propagator config: topk_ties needs every context frame inside the radius (radius_first=true)"
+            )
         if int(self.input_multiple) < 1:
             raise InputError(f"propagator config: input_multiple must be >= 1, got {self.input_multiple}")
-        for key, allowed in (("input_interpolation", INTERPOLATIONS), ("labels_down", LABELS_DOWN),
-                             ("labels_up", LABELS_UP), ("backward", BACKWARD)):
+        for key, allowed in (
+            ("input_interpolation", INTERPOLATIONS),
+            ("labels_down", LABELS_DOWN),
+            ("labels_up", LABELS_UP),
+            ("backward", BACKWARD),
+        ):
             if getattr(self, key) not in allowed:
                 raise InputError(f"propagator config: {key} must be one of {allowed}, got {getattr(self, key)!r}")
-        normal = dict(window=int(self.window), temperature=float(self.temperature), keep_first=bool(self.keep_first),
-                      topk=None if self.topk is None else int(self.topk),
-                      radius=None if self.radius is None else int(self.radius),
-                      chunk_size=None if self.chunk_size is None else int(self.chunk_size),
-                      embed_mode=str(self.embed_mode), radius_shape=str(self.radius_shape),
-                      radius_first=bool(self.radius_first), normalize=bool(self.normalize), dense=bool(self.dense),
-                      tile=int(self.tile), input_size=None if size is None else (int(size[0]), int(size[1])),
-                      dilation=int(self.dilation), pad_first=bool(self.pad_first),
-                      input_short_side=None if self.input_short_side is None else int(self.input_short_side),
-                      input_multiple=int(self.input_multiple), input_interpolation=str(self.input_interpolation),
-                      labels_down=str(self.labels_down), labels_up=str(self.labels_up), minmax=bool(self.minmax),
-                      topk_ties=bool(self.topk_ties), backward=str(self.backward))
+        normal = dict(
+            window=int(self.window),
+            temperature=float(self.temperature),
+            keep_first=bool(self.keep_first),
+            topk=None if self.topk is None else int(self.topk),
+            radius=None if self.radius is None else int(self.radius),
+            chunk_size=None if self.chunk_size is None else int(self.chunk_size),
+            embed_mode=str(self.embed_mode),
+            radius_shape=str(self.radius_shape),
+            radius_first=bool(self.radius_first),
+            normalize=bool(self.normalize),
+            dense=bool(self.dense),
+            tile=int(self.tile),
+            input_size=None if size is None else (int(size[0]), int(size[1])),
+            dilation=int(self.dilation),
+            pad_first=bool(self.pad_first),
+            input_short_side=None if self.input_short_side is None else int(self.input_short_side),
+            input_multiple=int(self.input_multiple),
+            input_interpolation=str(self.input_interpolation),
+            labels_down=str(self.labels_down),
+            labels_up=str(self.labels_up),
+            minmax=bool(self.minmax),
+            topk_ties=bool(self.topk_ties),
+            backward=str(self.backward),
+        )
         for key, value in normal.items():
             object.__setattr__(self, key, value)
 
@@ -242,8 +272,9 @@ class Propagator:
         last = num_frames is not None and t + 1 >= num_frames
         return Plan(ctx, num_global, frozenset() if last else frozenset(keep))
 
-    def step(self, feats_ctx: torch.Tensor, labels_ctx: torch.Tensor, feat_tgt: torch.Tensor,
-             num_global: int = 0) -> torch.Tensor:
+    def step(
+        self, feats_ctx: torch.Tensor, labels_ctx: torch.Tensor, feat_tgt: torch.Tensor, num_global: int = 0
+    ) -> torch.Tensor:
         """Labels of the target: ``K h w``.
 
         feats_ctx ``N D h w`` (context embeddings), labels_ctx ``N K h w`` (any K), feat_tgt ``D h w``.
@@ -254,19 +285,35 @@ class Propagator:
         if self.normalize:
             feats_ctx, feat_tgt = F.normalize(feats_ctx, dim=1), F.normalize(feat_tgt, dim=0)
         if self.dense:
-            mask = None if self.radius is None else radius_mask((h, w), N, self.radius, self.radius_shape,
-                                                                 num_global)
-            f_ref = feats_ctx.permute(1, 0, 2, 3).reshape(1, D, N * h * w)          # 1 D M
-            A = masked_pointer(f_ref, feat_tgt.reshape(1, D, h * w), self.temperature, self.topk, mask,
-                               self.topk_ties)                                                      # 1 Q M
+            mask = None if self.radius is None else radius_mask((h, w), N, self.radius, self.radius_shape, num_global)
+            f_ref = feats_ctx.permute(1, 0, 2, 3).reshape(1, D, N * h * w)  # 1 D M
+            A = masked_pointer(
+                f_ref, feat_tgt.reshape(1, D, h * w), self.temperature, self.topk, mask, self.topk_ties
+            )  # 1 Q M
             return copy_labels(A, labels_ctx.permute(1, 0, 2, 3).reshape(1, K, -1))[0].reshape(K, h, w)
         if self.radius is not None:
-            return copy_labels_local(feats_ctx, feat_tgt, labels_ctx, self.temperature, self.radius, self.topk,
-                                     self.radius_shape, num_global, self.tile, self.topk_ties)
-        f_ref = feats_ctx.permute(1, 0, 2, 3).reshape(1, D, N * h * w)              # 1 D M
-        y = copy_labels_chunked(f_ref, feat_tgt.reshape(1, D, h * w),
-                                labels_ctx.permute(1, 0, 2, 3).reshape(1, K, -1),
-                                self.temperature, self.topk, self.chunk_size, self.topk_ties)   # 1 K Q
+            return copy_labels_local(
+                feats_ctx,
+                feat_tgt,
+                labels_ctx,
+                self.temperature,
+                self.radius,
+                self.topk,
+                self.radius_shape,
+                num_global,
+                self.tile,
+                self.topk_ties,
+            )
+        f_ref = feats_ctx.permute(1, 0, 2, 3).reshape(1, D, N * h * w)  # 1 D M
+        y = copy_labels_chunked(
+            f_ref,
+            feat_tgt.reshape(1, D, h * w),
+            labels_ctx.permute(1, 0, 2, 3).reshape(1, K, -1),
+            self.temperature,
+            self.topk,
+            self.chunk_size,
+            self.topk_ties,
+        )  # 1 K Q
         return y[0].reshape(K, h, w)
 
 
@@ -283,14 +330,14 @@ class Propagation:
     def __init__(self, embedder, propagator: Propagator, num_frames: int | None = None):
         """num_frames (if known) lets the last frame drop everything; None: a stream of unknown length."""
         self.propagator, self.num_frames = propagator, num_frames
-        self.buffer: dict[int, torch.Tensor] = {}                                    # s -> C H W
+        self.buffer: dict[int, torch.Tensor] = {}  # s -> C H W
         self.embeddings = Embeddings(embedder, self.buffer, propagator.embed_mode, propagator.normalize)
         # unit vectors are made once per embedding (Embeddings), so the step itself does not normalize again
         self._step = replace(propagator, normalize=False).step if propagator.normalize else propagator.step
-        self.labels: dict[int, torch.Tensor] = {}                                    # s -> K h w (held ones)
-        self.annotated: list[int] = []                                               # frames given labels
-        self.num_labels = 0                                                          # K so far
-        self.t = -1                                                                  # the last frame stepped
+        self.labels: dict[int, torch.Tensor] = {}  # s -> K h w (held ones)
+        self.annotated: list[int] = []  # frames given labels
+        self.num_labels = 0  # K so far
+        self.t = -1  # the last frame stepped
 
     @torch.no_grad()
     def step(self, x: torch.Tensor, labels: torch.Tensor | None = None) -> torch.Tensor | None:
@@ -301,18 +348,20 @@ class Propagation:
         self.buffer[t] = x
         if labels is not None:
             self.annotated.append(t)
-            out = self._widen((labels if labels.is_floating_point() else labels.float()).cpu())   # float64 kept
+            out = self._widen((labels if labels.is_floating_point() else labels.float()).cpu())  # float64 kept
         elif not self.annotated:
             out = None
         else:
             plan = self.propagator.plan(t, self.num_frames, self.annotated)
-            feats_ctx, feat_tgt = self.embeddings.for_target(plan.context, t)        # N D h w, D h w
+            feats_ctx, feat_tgt = self.embeddings.for_target(plan.context, t)  # N D h w, D h w
             grid = tuple(self.labels[plan.context[0]].shape[-2:])
             if tuple(feat_tgt.shape[-2:]) != grid:
-                raise InputError(f"labels grid {grid} != embedding grid {tuple(feat_tgt.shape[-2:])}: pass labels "
-                                 "through labels_to_grid(labels, grid)")
-            labels_ctx = torch.stack([self.labels[s] for s in plan.context]).to(feats_ctx.device)   # N K h w
-            out = self._step(feats_ctx, labels_ctx, feat_tgt, plan.num_global).cpu()              # K h w
+                raise InputError(
+                    f"labels grid {grid} != embedding grid {tuple(feat_tgt.shape[-2:])}: pass labels "
+                    "through labels_to_grid(labels, grid)"
+                )
+            labels_ctx = torch.stack([self.labels[s] for s in plan.context]).to(feats_ctx.device)  # N K h w
+            out = self._step(feats_ctx, labels_ctx, feat_tgt, plan.num_global).cpu()  # K h w
         if out is not None:
             self.labels[t] = out
         keep = self.propagator.plan(t, self.num_frames, self.annotated).keep
@@ -332,9 +381,14 @@ class Propagation:
 
 
 @torch.no_grad()
-def propagate_video(embedder, x: torch.Tensor | Iterable[torch.Tensor], labels0: torch.Tensor,
-                    propagator: Propagator, progress: bool = False,
-                    num_frames: int | None = None) -> Iterator[torch.Tensor]:
+def propagate_video(
+    embedder,
+    x: torch.Tensor | Iterable[torch.Tensor],
+    labels0: torch.Tensor,
+    propagator: Propagator,
+    progress: bool = False,
+    num_frames: int | None = None,
+) -> Iterator[torch.Tensor]:
     """Yield one label map ``K h w`` per frame of the network input x ``T C H W`` (`vidcolor.inference`);
     frame 0 = labels0.
 
@@ -350,8 +404,8 @@ def propagate_video(embedder, x: torch.Tensor | Iterable[torch.Tensor], labels0:
     T = x.shape[0] if isinstance(x, torch.Tensor) else num_frames
     state = Propagation(embedder, propagator, T)
     bar = None
-    for t, frame in enumerate(x):                                                    # each C H W
-        labels = state.step(frame, labels0 if t == 0 else None)                      # K h w
+    for t, frame in enumerate(x):  # each C H W
+        labels = state.step(frame, labels0 if t == 0 else None)  # K h w
         if t == 0:
             bar = tqdm(desc="propagate", disable=not progress, initial=1, total=T)
         else:
@@ -367,7 +421,8 @@ def propagate_video(embedder, x: torch.Tensor | Iterable[torch.Tensor], labels0:
 
 LABELS_DOWN = ("area", "nearest")
 LABELS_UP = ("image", "stride")
-BACKWARD = ("none", "distance", "confidence")    # how frames before a later annotation merge the two directions
+BACKWARD = ("none", "distance", "confidence")  # how frames before a later annotation merge the two directions
+
 
 def cell_strides_yx(image_hw: tuple[int, int], grid_hw: tuple[int, int]) -> tuple[int | None, int | None]:
     """Per axis (sy, sx): the integer stride s with ceil(n / s) == g (n px on g cells), or None on an axis that has
@@ -404,14 +459,14 @@ def grid_to_image(probs: torch.Tensor, image_hw: tuple[int, int]) -> torch.Tenso
         return F.interpolate(probs[None].float(), size=tuple(image_hw), mode="bilinear", align_corners=False)[0]
     h, w = probs.shape[-2:]
     up = F.interpolate(probs[None].float(), size=(h * s[0], w * s[1]), mode="bilinear", align_corners=False)[0]
-    return up[:, :image_hw[0], :image_hw[1]]
+    return up[:, : image_hw[0], : image_hw[1]]
 
 
 def upsample_by_stride(probs: torch.Tensor, stride: int) -> torch.Tensor:
     """Bilinear up-sampling ``K h w -> K h*s w*s`` by the feature stride s (align_corners=False: DINO's
     ``F.interpolate(scale_factor=s)``, the same pixel centres as `grid_to_image`), not cropped to any image."""
     h, w = probs.shape[-2:]
-    probs = probs if probs.is_floating_point() else probs.float()                     # float64 stays float64
+    probs = probs if probs.is_floating_point() else probs.float()  # float64 stays float64
     return F.interpolate(probs[None], size=(h * stride, w * stride), mode="bilinear", align_corners=False)[0]
 
 
@@ -443,7 +498,7 @@ def first_argmax(scores: torch.Tensor) -> torch.Tensor:
     maximum over the K channels: on CPU an order of magnitude faster for a few channels over many pixels."""
     best, idx = scores[0].clone(), torch.zeros(scores.shape[1:], dtype=torch.long)
     for k in range(1, scores.shape[0]):
-        better = scores[k] > best                                                       # H W
+        better = scores[k] > best  # H W
         best = torch.where(better, scores[k], best)
         idx.masked_fill_(better, k)
     return idx

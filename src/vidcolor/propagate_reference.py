@@ -32,8 +32,9 @@ def dino_size(image_hw: tuple[int, int], short: int = 480, multiple: int = 64) -
     return short, int((short * w / h) // multiple * multiple)
 
 
-def dino_frame_input(frame_rgb: np.ndarray, short: int = 480, multiple: int = 64,
-                     mean=(0.485, 0.456, 0.406), std=(0.229, 0.224, 0.225)) -> torch.Tensor:
+def dino_frame_input(
+    frame_rgb: np.ndarray, short: int = 480, multiple: int = 64, mean=(0.485, 0.456, 0.406), std=(0.229, 0.224, 0.225)
+) -> torch.Tensor:
     """read_frame: ``uint8 H W 3`` RGB -> ``float32 3 th tw``: cv2.resize (bilinear) of the BGR image as read, /255,
     back to RGB, minus mean, over std, channel by channel (DINO itself passes std 0.228 for red)."""
     import cv2
@@ -75,8 +76,14 @@ def dino_neighbourhood(h: int, w: int, size: int) -> torch.Tensor:
     return mask.reshape(h * w, h * w)
 
 
-def dino_loop(feats: torch.Tensor, first_labels: torch.Tensor, n_last_frames: int = 7, size: int = 12,
-              topk: int = 5, temperature: float = 0.1) -> Iterator[torch.Tensor]:
+def dino_loop(
+    feats: torch.Tensor,
+    first_labels: torch.Tensor,
+    n_last_frames: int = 7,
+    size: int = 12,
+    topk: int = 5,
+    temperature: float = 0.1,
+) -> Iterator[torch.Tensor]:
     """eval_video_tracking_davis + label_propagation: yields the soft map ``K h w`` of frames 1 .. T-1.
 
     feats ``T D h w`` as extracted (not normalized: each step normalizes, as the script), taken as the script's
@@ -92,30 +99,30 @@ def dino_loop(feats: torch.Tensor, first_labels: torch.Tensor, n_last_frames: in
         # .reshape(-1, dim)); the memory order decides the float order of the normalizations below
         return feats[t].permute(1, 2, 0).reshape(h * w, D).contiguous()
 
-    frame1_feat = extract_feature(0).T                                         # D hw (a view), as the script
+    frame1_feat = extract_feature(0).T  # D hw (a view), as the script
     queue: list[tuple[torch.Tensor, torch.Tensor]] = []
     mask = None
     for t in range(1, T):
         used_feats = [frame1_feat] + [f for f, _ in queue]
         used_segs = [first_labels[None]] + [s for _, s in queue]
-        feat_tar = extract_feature(t)                                          # hw D
-        return_feat_tar = feat_tar.T                                           # D hw, kept unnormalized
+        feat_tar = extract_feature(t)  # hw D
+        return_feat_tar = feat_tar.T  # D hw, kept unnormalized
         n = len(used_feats)
-        sources = F.normalize(torch.stack(used_feats), dim=1, p=2)             # n D hw (contiguous)
-        tar = F.normalize(feat_tar, dim=1, p=2).unsqueeze(0).repeat(n, 1, 1)   # n hw D
-        aff = torch.exp(torch.bmm(tar, sources) / temperature)                 # n hw (query) x hw (source)
+        sources = F.normalize(torch.stack(used_feats), dim=1, p=2)  # n D hw (contiguous)
+        tar = F.normalize(feat_tar, dim=1, p=2).unsqueeze(0).repeat(n, 1, 1)  # n hw D
+        aff = torch.exp(torch.bmm(tar, sources) / temperature)  # n hw (query) x hw (source)
         if size > 0:
             if mask is None:
                 mask = dino_neighbourhood(h, w, size).unsqueeze(0)
             aff *= mask
-        aff = aff.transpose(2, 1).reshape(-1, h * w)                           # n*hw (source) x hw (query)
+        aff = aff.transpose(2, 1).reshape(-1, h * w)  # n*hw (source) x hw (query)
         tk_val, _ = torch.topk(aff, dim=0, k=topk)
         tk_val_min, _ = torch.min(tk_val, dim=0)
         aff[aff < tk_val_min] = 0
         aff = aff / torch.sum(aff, keepdim=True, axis=0)
-        segs = torch.cat(used_segs)                                            # n K h w
+        segs = torch.cat(used_segs)  # n K h w
         K = segs.shape[1]
-        segs = segs.reshape(n, K, -1).transpose(2, 1).reshape(-1, K).T         # K n*hw
+        segs = segs.reshape(n, K, -1).transpose(2, 1).reshape(-1, K).T  # K n*hw
         seg_tar = torch.mm(segs, aff).reshape(1, K, h, w)
         if len(queue) == n_last_frames:
             queue.pop(0)
@@ -129,8 +136,9 @@ def dino_mask(seg: torch.Tensor, patch_size: int, frame_hw: tuple[int, int]) -> 
     to the frame size."""
     from PIL import Image
 
-    up = F.interpolate(seg[None], scale_factor=patch_size, mode="bilinear", align_corners=False,
-                       recompute_scale_factor=False)[0]
+    up = F.interpolate(
+        seg[None], scale_factor=patch_size, mode="bilinear", align_corners=False, recompute_scale_factor=False
+    )[0]
     for c in range(up.shape[0]):
         ch = up[c, :, :]
         if ch.max() > 0:
@@ -158,8 +166,15 @@ def crw_radius_mask(h: int, w: int, radius: float) -> torch.Tensor:
     return near
 
 
-def crw_loop(feats: torch.Tensor, first_labels: torch.Tensor, n_context: int = 20, topk: int = 10,
-             radius: float = 12, temperature: float = 0.05, query_chunk: int = 100) -> Iterator[torch.Tensor]:
+def crw_loop(
+    feats: torch.Tensor,
+    first_labels: torch.Tensor,
+    n_context: int = 20,
+    topk: int = 10,
+    radius: float = 12,
+    temperature: float = 0.05,
+    query_chunk: int = 100,
+) -> Iterator[torch.Tensor]:
     """test.py's propagation: yields the soft map ``K h w`` of frames 1 .. T-1.
 
     All features L2-normalized first; the video padded in front with n_context copies of frame 0 (labels too); the
@@ -172,23 +187,23 @@ def crw_loop(feats: torch.Tensor, first_labels: torch.Tensor, n_context: int = 2
     feats = F.normalize(feats, dim=1)
     padded = torch.cat([feats[:1].repeat(n_context, 1, 1, 1), feats]).reshape(n_context + T, D, h * w)
     lbls = torch.zeros(n_context + T, h, w, K)
-    lbls[:n_context + 1] = first_labels.permute(1, 2, 0)
-    mask = crw_radius_mask(h, w, radius)                                        # hw (key) x hw (query)
+    lbls[: n_context + 1] = first_labels.permute(1, 2, 0)
+    mask = crw_radius_mask(h, w, radius)  # hw (key) x hw (query)
     for t in range(1, T):
-        key_idx = [0] + [t + i for i in range(n_context)]                       # padded indices
-        keys = padded[key_idx]                                                   # n D hw
-        query = padded[n_context + t]                                            # D hw
+        key_idx = [0] + [t + i for i in range(n_context)]  # padded indices
+        keys = padded[key_idx]  # n D hw
+        query = padded[n_context + t]  # D hw
         ws, ids = [], []
         for q0 in range(0, h * w, query_chunk):
-            A = torch.einsum("ndm,dq->nmq", keys, query[:, q0:q0 + query_chunk])  # n hw_key q
-            A[1:] += mask[:, q0:q0 + query_chunk]
+            A = torch.einsum("ndm,dq->nmq", keys, query[:, q0 : q0 + query_chunk])  # n hw_key q
+            A[1:] += mask[:, q0 : q0 + query_chunk]
             A = A.reshape(-1, A.shape[-1])
             A /= temperature
             weights, idx = torch.topk(A, topk, dim=0)
             ws.append(F.softmax(weights, dim=0))
             ids.append(idx)
-        W, idx = torch.cat(ws, dim=-1), torch.cat(ids, dim=-1)                  # k hw
-        ctx = lbls[key_idx].flatten(0, 2).transpose(0, 1)                        # K n*hw
+        W, idx = torch.cat(ws, dim=-1), torch.cat(ids, dim=-1)  # k hw
+        ctx = lbls[key_idx].flatten(0, 2).transpose(0, 1)  # K n*hw
         pred = (ctx[:, idx] * W[None]).sum(1).view(K, h, w)
         lbls[n_context + t] = pred.permute(1, 2, 0)
         yield pred

@@ -75,8 +75,10 @@ def shipped_model(required: bool = False) -> str:
             from vidcolor.errors import CheckpointError
 
             what = "a folder that is not an export (no embedder.json)" if path.is_dir() else "no such file"
-            raise CheckpointError(f"{MODEL_ENV}={given}: {what}; point it at a .ckpt (or a `vidcolor export` "
-                                  "folder), or unset it to use the shipped model")
+            raise CheckpointError(
+                f"{MODEL_ENV}={given}: {what}; point it at a .ckpt (or a `vidcolor export` "
+                "folder), or unset it to use the shipped model"
+            )
         return given
     places = model_locations()
     for place in places:
@@ -85,8 +87,10 @@ def shipped_model(required: bool = False) -> str:
     if required:
         from vidcolor.errors import CheckpointError
 
-        raise CheckpointError(f"the shipped model is not installed: looked in {', '.join(map(str, places))}; "
-                              f"reinstall vidcolor, set {MODEL_ENV}=PATH or pass a checkpoint")
+        raise CheckpointError(
+            f"the shipped model is not installed: looked in {', '.join(map(str, places))}; "
+            f"reinstall vidcolor, set {MODEL_ENV}=PATH or pass a checkpoint"
+        )
     return str(places[-1])
 
 
@@ -108,5 +112,7 @@ def sample_dir() -> str:
             return str(place)
     from vidcolor.errors import InputError
 
-    raise InputError(f"the bundled sample is not installed: looked in {', '.join(map(str, places))}; reinstall "
-                     "vidcolor or give your own video's path")
+    raise InputError(
+        f"the bundled sample is not installed: looked in {', '.join(map(str, places))}; reinstall "
+        "vidcolor or give your own video's path"
+    )

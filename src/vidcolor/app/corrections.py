@@ -21,8 +21,8 @@ import numpy as np
 from vidcolor.errors import InputError
 from vidcolor.io.atomic import atomic_path
 
-GIVEN = "given"          # the annotations folder of a job (beside its track/ output)
-RECORD = "given.csv"     # frame,source: which frames were given, and how (the first-frame mark or a correction)
+GIVEN = "given"  # the annotations folder of a job (beside its track/ output)
+RECORD = "given.csv"  # frame,source: which frames were given, and how (the first-frame mark or a correction)
 
 
 def frame_name(t: int) -> str:
@@ -71,8 +71,7 @@ def write_given(folder, first_mask, corrections: dict, sources: dict | None = No
         with atomic_path(given / frame_name(t)) as tmp:
             shutil.copyfile(src, tmp)
     with atomic_path(given / RECORD) as tmp:
-        Path(tmp).write_text("frame,source\n" + "".join(f"{t},{labels.get(t, 'correction')}\n"
-                                                        for t in sorted(frames)))
+        Path(tmp).write_text("frame,source\n" + "".join(f"{t},{labels.get(t, 'correction')}\n" for t in sorted(frames)))
     return given
 
 

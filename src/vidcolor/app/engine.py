@@ -124,13 +124,15 @@ def write_points(path, xy: list[tuple[float, float]]) -> Path:
     return Path(path)
 
 
-def track(settings: Settings, video, mask, out, progress: Progress = lambda done, total: None,
-          annotations=None) -> Path:
+def track(
+    settings: Settings, video, mask, out, progress: Progress = lambda done, total: None, annotations=None
+) -> Path:
     """`vidcolor track video=... mask=... out=...` with these settings (`Model.track_to`): out/masks/*.png,
     overlay.mp4, strip.png, confidence.csv, streamed frame by frame, each frame told to `progress`; annotations
     (mask None): a folder of masks named by frame index, as `vidcolor track annotations=DIR` takes it."""
-    return model_of(settings).track_to(video, mask if annotations is None else annotations, out,
-                                       max_frames=settings.max_frames, progress=progress)
+    return model_of(settings).track_to(
+        video, mask if annotations is None else annotations, out, max_frames=settings.max_frames, progress=progress
+    )
 
 
 def track_points(settings: Settings, video, points, out) -> Path:
@@ -163,9 +165,9 @@ def read_masks(out) -> np.ndarray:
 
 @dataclass
 class Scores:
-    figures: dict        # J&F-Mean, J-Mean, F-Mean ... (the official statistics over the tracked frames)
-    j_over_time: dict    # object name -> J per scored frame (frames 1 .. T-2)
-    plot: Path | None    # the J-over-time picture (viz.plots), None when too few frames
+    figures: dict  # J&F-Mean, J-Mean, F-Mean ... (the official statistics over the tracked frames)
+    j_over_time: dict  # object name -> J per scored frame (frames 1 .. T-2)
+    plot: Path | None  # the J-over-time picture (viz.plots), None when too few frames
 
 
 def score(davis_root, seq: str, out, name: str = "app") -> Scores | None:

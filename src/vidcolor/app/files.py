@@ -36,9 +36,9 @@ def inside(path, roots) -> Path:
 
 @dataclass(frozen=True)
 class Video:
-    name: str                      # as listed: "blackswan", "clip.mp4"
-    path: Path                     # a video file or a frame folder
-    mask: Path | None = None       # its first-frame annotation (DAVIS Annotations/, or <name>.png beside it)
+    name: str  # as listed: "blackswan", "clip.mp4"
+    path: Path  # a video file or a frame folder
+    mask: Path | None = None  # its first-frame annotation (DAVIS Annotations/, or <name>.png beside it)
     davis_root: Path | None = None  # ground truth for J&F: the DAVIS root it comes from
     seq: str | None = None
 

@@ -24,10 +24,10 @@ class Cancelled(Exception):
 
 class Runner:
     def __init__(self):
-        self._slot = threading.Lock()                     # the one running job
-        self._state = threading.Lock()                    # guards the dicts below
-        self._cancel: dict[str, threading.Event] = {}     # owner -> its job's cancel flag (waiting or running)
-        self._thread: dict[str, int] = {}                 # owner -> the thread running its job
+        self._slot = threading.Lock()  # the one running job
+        self._state = threading.Lock()  # guards the dicts below
+        self._cancel: dict[str, threading.Event] = {}  # owner -> its job's cancel flag (waiting or running)
+        self._thread: dict[str, int] = {}  # owner -> the thread running its job
         self._waiting = 0
 
     @property

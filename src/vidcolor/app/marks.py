@@ -16,26 +16,28 @@ NUM_BRUSH_IDS = 6
 
 def brush_colors(n: int = NUM_BRUSH_IDS) -> list[str]:
     """CSS colours of object ids 1..n (the palette the masks are written in)."""
-    return [f"rgb({r}, {g}, {b})" for r, g, b in DAVIS_PALETTE[1: n + 1].tolist()]
+    return [f"rgb({r}, {g}, {b})" for r, g, b in DAVIS_PALETTE[1 : n + 1].tolist()]
 
 
 def layers_to_mask(layers, size_hw: tuple[int, int], n: int = NUM_BRUSH_IDS) -> np.ndarray:
     """RGBA layers ``H W 4`` (uint8) painted over the first frame -> ``uint8 H W`` object ids (0 = background)."""
     mask = np.zeros(size_hw, np.uint8)
-    colors = DAVIS_PALETTE[1: n + 1].astype(np.int32)                       # n 3
+    colors = DAVIS_PALETTE[1 : n + 1].astype(np.int32)  # n 3
     for layer in layers or []:
         if layer is None:
             continue
         layer = np.asarray(layer)
         if layer.ndim != 3 or layer.shape[2] != 4:
-            continue                                                        # not a paint layer (no alpha)
+            continue  # not a paint layer (no alpha)
         if layer.shape[:2] != tuple(size_hw):
-            raise InputError(f"the painted layer is {layer.shape[1]}x{layer.shape[0]} but the video is "
-                             f"{size_hw[1]}x{size_hw[0]}; paint on the first frame as shown, without resizing")
-        painted = layer[..., 3] >= 128                                      # H W
+            raise InputError(
+                f"the painted layer is {layer.shape[1]}x{layer.shape[0]} but the video is "
+                f"{size_hw[1]}x{size_hw[0]}; paint on the first frame as shown, without resizing"
+            )
+        painted = layer[..., 3] >= 128  # H W
         if not painted.any():
             continue
-        rgb = layer[painted, :3].astype(np.int32)                           # N 3
+        rgb = layer[painted, :3].astype(np.int32)  # N 3
         nearest = ((rgb[:, None, :] - colors[None]) ** 2).sum(-1).argmin(1)  # N
         mask[painted] = (nearest + 1).astype(np.uint8)
     return mask
@@ -52,7 +54,7 @@ def layers_to_edit(layers, base: np.ndarray, n: int = NUM_BRUSH_IDS) -> np.ndarr
     pixels replaced by the id of the nearest brush colour, black being background (0); unpainted pixels keep
     base's ids."""
     out = np.array(base, np.uint8, copy=True)
-    colors = DAVIS_PALETTE[: n + 1].astype(np.int32)                        # n+1 3: 0 is black (background)
+    colors = DAVIS_PALETTE[: n + 1].astype(np.int32)  # n+1 3: 0 is black (background)
     for layer in layers or []:
         if layer is None:
             continue
@@ -60,8 +62,10 @@ def layers_to_edit(layers, base: np.ndarray, n: int = NUM_BRUSH_IDS) -> np.ndarr
         if layer.ndim != 3 or layer.shape[2] != 4:
             continue
         if layer.shape[:2] != out.shape:
-            raise InputError(f"the painted layer is {layer.shape[1]}x{layer.shape[0]} but the video is "
-                             f"{out.shape[1]}x{out.shape[0]}; paint on the frame as shown, without resizing")
+            raise InputError(
+                f"the painted layer is {layer.shape[1]}x{layer.shape[0]} but the video is "
+                f"{out.shape[1]}x{out.shape[0]}; paint on the frame as shown, without resizing"
+            )
         painted = layer[..., 3] >= 128
         if painted.any():
             rgb = layer[painted, :3].astype(np.int32)
@@ -71,8 +75,11 @@ def layers_to_edit(layers, base: np.ndarray, n: int = NUM_BRUSH_IDS) -> np.ndarr
 
 def is_painted(layers) -> bool:
     """True when a layer holds a painted pixel (alpha at least half)."""
-    return any(np.asarray(x).ndim == 3 and np.asarray(x).shape[2] == 4 and (np.asarray(x)[..., 3] >= 128).any()
-               for x in layers or [] if x is not None)
+    return any(
+        np.asarray(x).ndim == 3 and np.asarray(x).shape[2] == 4 and (np.asarray(x)[..., 3] >= 128).any()
+        for x in layers or []
+        if x is not None
+    )
 
 
 def describe(mask: np.ndarray) -> str:

@@ -23,7 +23,7 @@ MAX_DEPTH = 4
 
 @dataclass(frozen=True)
 class Found:
-    label: str       # as listed: "<root name>/<relative path>" (+ " (sweep)")
+    label: str  # as listed: "<root name>/<relative path>" (+ " (sweep)")
     path: Path
     sweep: bool
 
@@ -52,12 +52,12 @@ def pick(roots, label: str) -> Found:
 
 @dataclass
 class RunView:
-    headline: list[list]                                # [task, figure, value]
-    sequences: list[list]                               # [sequence, objects, J, F, J&F]
+    headline: list[list]  # [task, figure, value]
+    sequences: list[list]  # [sequence, objects, J, F, J&F]
     overlays: list[tuple[Path, str]] = field(default_factory=list)
     j_over_time: Path | None = None
     per_attribute: Path | None = None
-    sweep: tuple[list[str], list[list]] | None = None   # (columns, rows)
+    sweep: tuple[list[str], list[list]] | None = None  # (columns, rows)
 
 
 def view_run(path) -> RunView:

@@ -63,14 +63,21 @@ class FlowSegmentTracker:
         frames = np.asarray(frames, dtype=np.uint8)  # T H W 3 RGB
         return np.stack([mask for _, mask in self.stream(frames, masks)])  # T H W
 
-    def stream(self, frames, masks, num_frames: int | None = None, times: dict | None = None, reread=None,
-               confidence: list | None = None):
+    def stream(
+        self,
+        frames,
+        masks,
+        num_frames: int | None = None,
+        times: dict | None = None,
+        reread=None,
+        confidence: list | None = None,
+    ):
         """Frames ``uint8 H W 3`` one at a time in, ``(frame, mask uint8 H W)`` out (memory: two frames); masks:
         the first frame's or ``{t: mask}`` (each restarts the warping; background before the first); reread (a
         second pass for adaptation) and confidence (the pointer's) are not used."""
         annotations = as_annotations(masks)
         num_objects = max(int(np.asarray(m).max(initial=0)) for m in annotations.values())
-        labels0 = labels = gray0 = prev = None                 # labels, labels0: H W K
+        labels0 = labels = gray0 = prev = None  # labels, labels0: H W K
         for t, frame in enumerate(frames):
             frame = np.asarray(frame, dtype=np.uint8)  # H W 3 RGB
             gray = cv2.cvtColor(frame, cv2.COLOR_RGB2GRAY)

@@ -19,8 +19,9 @@ def sample_flow(flow: np.ndarray, xy: np.ndarray) -> np.ndarray:
     out = np.full_like(xy, np.nan, dtype=np.float32)
     if ok.any():
         pts = xy[ok].astype(np.float32)
-        sampled = cv2.remap(flow, pts[:, 0][None], pts[:, 1][None], cv2.INTER_LINEAR,
-                            borderMode=cv2.BORDER_REPLICATE)  # 1 J' 2
+        sampled = cv2.remap(
+            flow, pts[:, 0][None], pts[:, 1][None], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
+        )  # 1 J' 2
         out[ok] = sampled[0]
     return out
 

@@ -14,10 +14,17 @@ class IdentitySegmentTracker:
     (masks: the first frame's ``int H W`` or ``{t: int H W}``; background before the first)."""
 
     def __call__(self, frames: np.ndarray, masks) -> np.ndarray:
-        return np.stack([mask for _, mask in self.stream(frames, masks)])                # T H W
+        return np.stack([mask for _, mask in self.stream(frames, masks)])  # T H W
 
-    def stream(self, frames, masks, num_frames: int | None = None, times: dict | None = None, reread=None,
-               confidence: list | None = None):
+    def stream(
+        self,
+        frames,
+        masks,
+        num_frames: int | None = None,
+        times: dict | None = None,
+        reread=None,
+        confidence: list | None = None,
+    ):
         """Frames ``uint8 H W 3`` one at a time in, ``(frame, the nearest earlier annotation)`` out; reread (a
         second pass for adaptation) and confidence (the pointer's) are not used."""
         annotations = {t: np.asarray(m).astype(np.uint8) for t, m in as_annotations(masks).items()}

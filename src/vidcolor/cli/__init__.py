@@ -13,7 +13,7 @@ from vidcolor.options import check_values
 PROG: str | None = None  # "vidcolor <command>" when started through `vidcolor` (cli/main.py sets it)
 
 
-INTERRUPTED = "interrupted; rerun to resume"   # what Ctrl-C prints when the command has nothing more to say
+INTERRUPTED = "interrupted; rerun to resume"  # what Ctrl-C prints when the command has nothing more to say
 
 
 @contextlib.contextmanager
@@ -48,8 +48,10 @@ def escape_hint(err) -> str:
     and the escape that keeps a literal ``${`` (``\\${``)."""
     key = getattr(err, "full_key", None) or "a value"
     what = str(getattr(err, "msg", None) or err).strip().splitlines()[0]
-    return (f"{key}: {what}: a ${{...}} in a value is read as an interpolation; to keep a literal ${{ (a file name), "
-            f"escape it as \\${{, e.g. '{key}=/data/clip\\${{x}}.mp4'")
+    return (
+        f"{key}: {what}: a ${{...}} in a value is read as an interpolation; to keep a literal ${{ (a file name), "
+        f"escape it as \\${{, e.g. '{key}=/data/clip\\${{x}}.mp4'"
+    )
 
 
 def user_errors(fn):

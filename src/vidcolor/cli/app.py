@@ -33,23 +33,36 @@ def config(cfg: DictConfig):
     videos = folders(cfg.app.videos)
     if videos and not videos[0].is_dir():
         raise InputError(f"{videos[0]}: app.videos folder not found; give a folder of videos or a DAVIS root")
-    return AppConfig(work=work, upload=writable_dir(work / "uploads"), videos=videos[0] if videos else None,
-                     runs=folders(cfg.app.runs), models=folders(cfg.app.models),
-                     max_frames=int(cfg.app.max_frames), davis_resolution=str(cfg.app.davis_resolution))
+    return AppConfig(
+        work=work,
+        upload=writable_dir(work / "uploads"),
+        videos=videos[0] if videos else None,
+        runs=folders(cfg.app.runs),
+        models=folders(cfg.app.models),
+        max_frames=int(cfg.app.max_frames),
+        davis_resolution=str(cfg.app.davis_resolution),
+    )
 
 
 def run(cfg: DictConfig, block: bool = True):
     app_config = config(cfg)
-    os.environ["GRADIO_TEMP_DIR"] = str(app_config.upload)      # before gradio is imported: its upload area
-    os.environ["GRADIO_ANALYTICS_ENABLED"] = "False"             # nothing leaves the machine
+    os.environ["GRADIO_TEMP_DIR"] = str(app_config.upload)  # before gradio is imported: its upload area
+    os.environ["GRADIO_ANALYTICS_ENABLED"] = "False"  # nothing leaves the machine
     try:
         from vidcolor.app.page import build
     except ModuleNotFoundError as err:
         raise InputError(f"the app needs gradio ({err.name} is missing): pip install -e '.[app]'") from err
     page = build(app_config)
-    page.launch(server_name=str(cfg.app.host), server_port=int(cfg.app.port), inbrowser=bool(cfg.app.open_browser),
-                share=False, show_error=False, allowed_paths=[str(app_config.work)], prevent_thread_lock=not block,
-                quiet=False)
+    page.launch(
+        server_name=str(cfg.app.host),
+        server_port=int(cfg.app.port),
+        inbrowser=bool(cfg.app.open_browser),
+        share=False,
+        show_error=False,
+        allowed_paths=[str(app_config.work)],
+        prevent_thread_lock=not block,
+        quiet=False,
+    )
     return page
 
 

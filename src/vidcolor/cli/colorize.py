@@ -27,14 +27,27 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor import outputs
     from vidcolor.embedders import describe_config
 
-    opened = outputs.open_colorize(cfg.video, cfg.out, cfg.reference_frames, max_frames=cfg.max_frames,
-                                   max_side=cfg.max_side, folder_fps=cfg.folder_fps)
+    opened = outputs.open_colorize(
+        cfg.video,
+        cfg.out,
+        cfg.reference_frames,
+        max_frames=cfg.max_frames,
+        max_side=cfg.max_side,
+        folder_fps=cfg.folder_fps,
+    )
     torch.manual_seed(int(cfg.random_seed))  # ckpt=random: the net's weights
     model = Model.from_config(cfg)  # the model's stored preset unless the command line says
-    return outputs.colorize_to(model, opened, cfg.out, decode=cfg.decode, num_colors=int(cfg.num_colors),
-                               seed=int(cfg.random_seed), strip_columns=int(cfg.strip_columns),
-                               progress=bool(cfg.progress),
-                               about={"ckpt": str(cfg.ckpt), "embedder": describe_config(cfg)})
+    return outputs.colorize_to(
+        model,
+        opened,
+        cfg.out,
+        decode=cfg.decode,
+        num_colors=int(cfg.num_colors),
+        seed=int(cfg.random_seed),
+        strip_columns=int(cfg.strip_columns),
+        progress=bool(cfg.progress),
+        about={"ckpt": str(cfg.ckpt), "embedder": describe_config(cfg)},
+    )
 
 
 main = hydra_command(run, "colorize")

@@ -29,9 +29,9 @@ def run(cfg: DictConfig) -> Path:
 
     check_apart(cfg.out, {"video": cfg.video})
     torch.manual_seed(int(cfg.random_seed))
-    frames, fps = read_video_limited(cfg.video, cfg.folder_fps, cfg.max_frames, cfg.max_side)     # T H W 3
+    frames, fps = read_video_limited(cfg.video, cfg.folder_fps, cfg.max_frames, cfg.max_side)  # T H W 3
     net = from_config(cfg).net
-    x, _ = embedder_input(net, frames)                                            # T C H W, as it declares
+    x, _ = embedder_input(net, frames)  # T C H W, as it declares
     feats = embed_video(net, x, clip_len=int(cfg.clip_len), progress=bool(cfg.progress))
     pca = pca_rgb(feats, image_hw=frames.shape[1:3], percentiles=tuple(cfg.percentiles), seed=int(cfg.random_seed))
     out = Path(str(cfg.out))

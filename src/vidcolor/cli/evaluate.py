@@ -40,9 +40,14 @@ def run(cfg: DictConfig) -> dict:
     from vidcolor import embedders
 
     pointer = cfg.method == "pointer"
-    header = {"method": cfg.method, "name": cfg.name, "ckpt": cfg.ckpt, "random_weights": cfg.random_weights,
-              "embedder": embedders.describe_config(cfg) if pointer else None,
-              **({} if pointer else {"propagator": OmegaConf.to_container(cfg.propagator)})}
+    header = {
+        "method": cfg.method,
+        "name": cfg.name,
+        "ckpt": cfg.ckpt,
+        "random_weights": cfg.random_weights,
+        "embedder": embedders.describe_config(cfg) if pointer else None,
+        **({} if pointer else {"propagator": OmegaConf.to_container(cfg.propagator)}),
+    }
     wanted = list(cfg.tasks)
     unknown = [t for t in wanted if t not in evaluation.TASKS]
     if unknown:
@@ -52,22 +57,46 @@ def run(cfg: DictConfig) -> dict:
     keypoints = OmegaConf.to_container(cfg.keypoints)
     d, f = cfg.davis, cfg.failures
     arguments = {
-        "davis": lambda: dict(root=d.root, sequences=names, db_info=d.db_info, overlays=d.overlays,
-                              user=evaluation.davis_user(cfg.method, d.get("annotations", 1),
-                                                         d.get("annotation_choice", "suggest"),
-                                                         d.get("annotation_frames"))),
-        "jhmdb": lambda: dict(root=cfg.jhmdb.root, videos=cfg.jhmdb.videos, split=cfg.jhmdb.get("split"),
-                              protocol=cfg.jhmdb.protocol, keypoints=keypoints),
-        "badja": lambda: dict(root=cfg.badja.root, davis_root=cfg.badja.davis_root, sequences=cfg.badja.sequences,
-                              keypoints=keypoints),
-        "failures": lambda: dict(root=d.root, sequences=names, num_colors=int(f.num_colors),
-                                 seed=int(cfg.random_seed), j_threshold=float(f.j_threshold),
-                                 color_threshold=f.color_threshold, max_frames=f.max_frames),
+        "davis": lambda: dict(
+            root=d.root,
+            sequences=names,
+            db_info=d.db_info,
+            overlays=d.overlays,
+            user=evaluation.davis_user(
+                cfg.method, d.get("annotations", 1), d.get("annotation_choice", "suggest"), d.get("annotation_frames")
+            ),
+        ),
+        "jhmdb": lambda: dict(
+            root=cfg.jhmdb.root,
+            videos=cfg.jhmdb.videos,
+            split=cfg.jhmdb.get("split"),
+            protocol=cfg.jhmdb.protocol,
+            keypoints=keypoints,
+        ),
+        "badja": lambda: dict(
+            root=cfg.badja.root, davis_root=cfg.badja.davis_root, sequences=cfg.badja.sequences, keypoints=keypoints
+        ),
+        "failures": lambda: dict(
+            root=d.root,
+            sequences=names,
+            num_colors=int(f.num_colors),
+            seed=int(cfg.random_seed),
+            j_threshold=float(f.j_threshold),
+            color_threshold=f.color_threshold,
+            max_frames=f.max_frames,
+        ),
     }
-    tasks = {task: arguments[task]() for task in wanted}        # the simulated user checked before any work
+    tasks = {task: arguments[task]() for task in wanted}  # the simulated user checked before any work
     model = Model.from_config(cfg)
-    return evaluation.evaluate(model, cfg.paths.output_dir, tasks, name=cfg.name, progress=bool(cfg.progress),
-                               header=header, davis_sequences=selection)
+    return evaluation.evaluate(
+        model,
+        cfg.paths.output_dir,
+        tasks,
+        name=cfg.name,
+        progress=bool(cfg.progress),
+        header=header,
+        davis_sequences=selection,
+    )
 
 
 main = hydra_command(run, "eval")

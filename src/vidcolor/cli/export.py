@@ -27,18 +27,22 @@ def run(cfg: DictConfig) -> float:
     from vidcolor.io.video import read_video
 
     net = load_checkpoint(cfg.ckpt).net
-    preset = stored_preset(read_checkpoint(cfg.ckpt), cfg.ckpt)          # carried into embedder.json
+    preset = stored_preset(read_checkpoint(cfg.ckpt), cfg.ckpt)  # carried into embedder.json
     out = export_embedder(net, cfg.out, source=str(cfg.ckpt), format=str(cfg.format), preset=preset)
     frames, _ = read_video(cfg.parity_video, max_frames=int(cfg.parity_frames))  # decoding stops there
     x, _ = embedder_input(net, frames[: int(cfg.parity_frames)], list(cfg.parity_size) if cfg.parity_size else None)
-    diff = parity(net, load_exported(out), x[None])                                     # 1 T C H W
+    diff = parity(net, load_exported(out), x[None])  # 1 T C H W
     files = ", ".join(sorted(p.name for p in out.iterdir()))
-    print(f"exported {cfg.ckpt} as format={cfg.format} -> {out} ({files}); parity on "
-          f"{cfg.parity_video} ({x.shape[0]} frames, {x.shape[-1]}x{x.shape[-2]}): max |exported - eager| "
-          f"= {diff:.2e}")
+    print(
+        f"exported {cfg.ckpt} as format={cfg.format} -> {out} ({files}); parity on "
+        f"{cfg.parity_video} ({x.shape[0]} frames, {x.shape[-1]}x{x.shape[-2]}): max |exported - eager| "
+        f"= {diff:.2e}"
+    )
     if not diff <= float(cfg.tolerance):
-        raise InputError(f"{out}: exported embeddings differ from the checkpoint's by {diff:.2e} > "
-                         f"{cfg.tolerance}; do not use this export")
+        raise InputError(
+            f"{out}: exported embeddings differ from the checkpoint's by {diff:.2e} > "
+            f"{cfg.tolerance}; do not use this export"
+        )
     return diff
 
 

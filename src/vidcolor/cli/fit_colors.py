@@ -20,10 +20,21 @@ def run(cfg: DictConfig) -> None:
     from vidcolor.io.images import write_rgb
     from vidcolor.viz.palette import palette_image
 
-    out = fit_and_save_colors(cfg.root, cfg.out, k=int(cfg.k), split=str(cfg.split), clips=int(cfg.clips),
-                              pixels_per_clip=int(cfg.pixels_per_clip), seed=int(cfg.seed),
-                              num_frames=int(cfg.num_frames), fps=float(cfg.fps), size=int(cfg.size),
-                              stride=int(cfg.stride), folder_fps=float(cfg.folder_fps), cache_dir=cfg.cache_dir)
+    out = fit_and_save_colors(
+        cfg.root,
+        cfg.out,
+        k=int(cfg.k),
+        split=str(cfg.split),
+        clips=int(cfg.clips),
+        pixels_per_clip=int(cfg.pixels_per_clip),
+        seed=int(cfg.seed),
+        num_frames=int(cfg.num_frames),
+        fps=float(cfg.fps),
+        size=int(cfg.size),
+        stride=int(cfg.stride),
+        folder_fps=float(cfg.folder_fps),
+        cache_dir=cfg.cache_dir,
+    )
     picture = out.with_suffix(".png")
     write_rgb(picture, palette_image(np.load(out)))
     print(f"wrote {out} ({int(cfg.k)} color bins) and {picture}")

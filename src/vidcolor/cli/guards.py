@@ -29,7 +29,7 @@ def quoted(override: str) -> tuple[str, str] | None:
     if '"' not in value:
         return f'{key}="{value}"', f"'{key}=\"{value}\"'"
     if "'" not in value:
-        return f"{key}='{value}'", f'"{key}=\'{value}\'"'
+        return f"{key}='{value}'", f"\"{key}='{value}'\""
     return None
 
 
@@ -54,8 +54,9 @@ def check_overrides(argv: list[str]) -> None:
             parser.parse_overrides([fixed[0]])
         except OverrideParseException:
             continue  # not a quoting problem
-        raise InputError(f"{arg}: Hydra's override grammar cannot read non-ASCII letters unquoted; quote the "
-                         f"value: {fixed[1]}")
+        raise InputError(
+            f"{arg}: Hydra's override grammar cannot read non-ASCII letters unquoted; quote the value: {fixed[1]}"
+        )
 
 
 INPUT_KEYS = ("video", "mask", "points", "src")  # what a run folder must not be, lie inside or hold (check_apart)
@@ -89,7 +90,7 @@ class RunDirCheck(Callback):
             if folder is not None:
                 inputs = {k: RunDirCheck.value(config, k) for k in INPUT_KEYS}
                 same = str(RunDirCheck.value(config, "out")) == str(folder)
-                check_apart(str(folder), inputs, "out" if same else key)   # before Hydra writes .hydra/ there
+                check_apart(str(folder), inputs, "out" if same else key)  # before Hydra writes .hydra/ there
                 writable_dir(str(folder))
 
     @staticmethod

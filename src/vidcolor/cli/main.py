@@ -10,8 +10,10 @@ import sys
 
 COMMANDS = {
     "train": ("vidcolor.cli.train", "train the embedding net by colorization (Hydra: conf/train.yaml)"),
-    "prepare-videos": ("vidcolor.cli.prepare_videos",
-                       "re-encode a Kinetics-style tree for training (256 px, short GOP)"),
+    "prepare-videos": (
+        "vidcolor.cli.prepare_videos",
+        "re-encode a Kinetics-style tree for training (256 px, short GOP)",
+    ),
     "fit-colors": ("vidcolor.cli.fit_colors", "fit the k-means color bins on training videos"),
     "eval": ("vidcolor.cli.evaluate", "track DAVIS / JHMDB / BADJA with a checkpoint or baseline and score"),
     "score-davis": ("vidcolor.cli.score_davis", "score a DAVIS results folder (official J&F protocol)"),
@@ -40,8 +42,10 @@ def main() -> None:
     if len(sys.argv) < 2 or sys.argv[1] not in COMMANDS:
         # a usage error: to stderr (stdout may be piped somewhere), naming the unknown command
         if len(sys.argv) >= 2:
-            print(f"vidcolor: error: unknown command {sys.argv[1]!r}; choose one of {', '.join(COMMANDS)}",
-                  file=sys.stderr)
+            print(
+                f"vidcolor: error: unknown command {sys.argv[1]!r}; choose one of {', '.join(COMMANDS)}",
+                file=sys.stderr,
+            )
         print(usage(), file=sys.stderr)
         sys.exit(2)
     command = sys.argv.pop(1)

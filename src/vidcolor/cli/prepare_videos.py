@@ -16,8 +16,15 @@ def run(cfg: DictConfig) -> None:
     from vidcolor.data.prepare import PrepareSettings, prepare_tree
 
     # the values as given: PrepareSettings checks each (one line naming it) before any work
-    settings = PrepareSettings(short_side=cfg.short_side, fps=cfg.fps, gop=cfg.gop, crf=cfg.crf, preset=cfg.preset,
-                               tune=cfg.tune, folder_fps=cfg.folder_fps)
+    settings = PrepareSettings(
+        short_side=cfg.short_side,
+        fps=cfg.fps,
+        gop=cfg.gop,
+        crf=cfg.crf,
+        preset=cfg.preset,
+        tune=cfg.tune,
+        folder_fps=cfg.folder_fps,
+    )
     workers = options.integer("workers", cfg.workers, minimum=1, none=True)
     report = prepare_tree(cfg.src, cfg.out, settings, workers=workers, progress=bool(cfg.progress))
     print(f"prepare-videos: {report.summary()} -> {cfg.out}")

@@ -46,19 +46,25 @@ def run(cfg: DictConfig):
         return run_folder(cfg, out)
     annotations = cfg.get("annotations")
     if cfg.mask is None and annotations is None:
-        raise InputError(f"{cfg.video}: give the first frame's mask with mask=PATH (or masks of frames with "
-                         "annotations=DIR, or video=FOLDER of videos)")
+        raise InputError(
+            f"{cfg.video}: give the first frame's mask with mask=PATH (or masks of frames with "
+            "annotations=DIR, or video=FOLDER of videos)"
+        )
     opened = videos.open_video(cfg.video, cfg.mask, cfg.folder_fps, cfg.max_frames, annotations)
     videos.check_masks_folder(out, bool(cfg.overwrite))  # before the model loads
     tracker = build_tracker(cfg)
-    count = videos.track_video(tracker, opened, out, cfg.max_frames, progress=True, folder_fps=cfg.folder_fps,
-                               overwrite=bool(cfg.overwrite))
+    count = videos.track_video(
+        tracker, opened, out, cfg.max_frames, progress=True, folder_fps=cfg.folder_fps, overwrite=bool(cfg.overwrite)
+    )
     given = ", ".join(map(str, opened.annotations))
     log.info("tracked %d frames of %s (masks given on frames %s) -> %s", count, cfg.video, given, out)
     suggested = videos.read_suggested(out)
     if suggested:
-        log.info("frames to fix next (lowest confidence x frames it would correct): %s; see %s",
-                 ", ".join(map(str, suggested)), out / "confidence.png")
+        log.info(
+            "frames to fix next (lowest confidence x frames it would correct): %s; see %s",
+            ", ".join(map(str, suggested)),
+            out / "confidence.png",
+        )
     return out
 
 
@@ -70,24 +76,45 @@ def run_folder(cfg: DictConfig, out: Path):
 
     if cfg.mask is not None or cfg.get("annotations") is not None:
         given = cfg.mask if cfg.mask is not None else cfg.annotations
-        raise InputError(f"{given}: mask= and annotations= are for one video; in a folder each video's first-frame "
-                         "mask lies beside it (<name>.png) or in Annotations/ (DAVIS)")
+        raise InputError(
+            f"{given}: mask= and annotations= are for one video; in a folder each video's first-frame "
+            "mask lies beside it (<name>.png) or in Annotations/ (DAVIS)"
+        )
     jobs = videos.find_jobs(cfg.video, cfg.davis_resolution)
     tracker = build_tracker(cfg)  # once for all videos
-    settings = dict(method=cfg.method, ckpt=str(cfg.ckpt), max_frames=cfg.max_frames, folder_fps=cfg.folder_fps,
-                    embedder=describe_config(cfg) if cfg.method == "pointer" else None,
-                    propagator=propagator_settings(tracker))
+    settings = dict(
+        method=cfg.method,
+        ckpt=str(cfg.ckpt),
+        max_frames=cfg.max_frames,
+        folder_fps=cfg.folder_fps,
+        embedder=describe_config(cfg) if cfg.method == "pointer" else None,
+        propagator=propagator_settings(tracker),
+    )
     if cfg.method == "pointer":  # the weights by content: another model copied onto the same path is another run
         settings["model_sha256"] = model_identity(resolve(cfg))
     adaptation = getattr(tracker, "adaptation", None)
     if adaptation is not None and adaptation.active:  # recorded only when on: earlier runs' done.json still match
         settings["adapt"] = dataclasses.asdict(adaptation)
-    report = videos.track_folder(tracker, jobs, out, cfg.folder_fps, cfg.max_frames, progress=True,
-                                 report=lambda line: tqdm.write(f"{_prog()}: {line}", file=sys.stderr),
-                                 settings=settings, overwrite=bool(cfg.overwrite))
+    report = videos.track_folder(
+        tracker,
+        jobs,
+        out,
+        cfg.folder_fps,
+        cfg.max_frames,
+        progress=True,
+        report=lambda line: tqdm.write(f"{_prog()}: {line}", file=sys.stderr),
+        settings=settings,
+        overwrite=bool(cfg.overwrite),
+    )
     redone = f" ({len(report.redone)} redone: finished before with other settings)" if report.redone else ""
-    log.info("%d videos tracked%s, %d skipped (finished before), %d failed -> %s", len(report.done), redone,
-             len(report.skipped), len(report.failed), out)
+    log.info(
+        "%d videos tracked%s, %d skipped (finished before), %d failed -> %s",
+        len(report.done),
+        redone,
+        len(report.skipped),
+        len(report.failed),
+        out,
+    )
     return report
 
 
@@ -110,8 +137,11 @@ def command(cfg: DictConfig) -> None:
     result = run(cfg)
     if isinstance(result, FolderReport) and result.failed:
         names = ", ".join(result.failed)
-        print(f"{_prog()}: error: {len(result.failed)} of {len(result.failed) + len(result.done) + len(result.skipped)}"
-              f" videos failed: {names} (the others are in {cfg.out}; rerun to retry only these)", file=sys.stderr)
+        print(
+            f"{_prog()}: error: {len(result.failed)} of {len(result.failed) + len(result.done) + len(result.skipped)}"
+            f" videos failed: {names} (the others are in {cfg.out}; rerun to retry only these)",
+            file=sys.stderr,
+        )
         sys.exit(1)
 
 

@@ -20,8 +20,14 @@ def run(cfg: DictConfig, overrides: list[str] | None = None):
 
     opened = outputs.open_points(cfg.video, cfg.points, cfg.out, max_frames=cfg.max_frames, folder_fps=cfg.folder_fps)
     model = Model.from_config(cfg, overrides)  # the stored preset unless the command line says; or a baseline
-    return outputs.track_points_to(model, opened, keypoints=OmegaConf.to_container(cfg.keypoints),
-                                   trail=int(cfg.trail), annotations=cfg.get("annotations"), progress=True)
+    return outputs.track_points_to(
+        model,
+        opened,
+        keypoints=OmegaConf.to_container(cfg.keypoints),
+        trail=int(cfg.trail),
+        annotations=cfg.get("annotations"),
+        progress=True,
+    )
 
 
 main = hydra_command(run, "track_points")

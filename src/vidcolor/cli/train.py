@@ -47,8 +47,10 @@ def ensure_centroids(cfg: DictConfig, resumed: dict | None = None) -> Path:
         deadline = time.monotonic() + float(cfg.colors.get("wait_sec", 3600))
         while not path.is_file():
             if time.monotonic() > deadline:
-                raise InputError(f"{path}: rank 0 did not write the color centroids in time; fit them first "
-                                 "with `vidcolor fit-colors` and pass colors.path=")
+                raise InputError(
+                    f"{path}: rank 0 did not write the color centroids in time; fit them first "
+                    "with `vidcolor fit-colors` and pass colors.path="
+                )
             time.sleep(2)
         return path
     if cfg.get("ckpt_path"):  # resuming: keep the bins the run was trained with
@@ -96,16 +98,19 @@ def train(cfg: DictConfig) -> dict[str, float]:
         callbacks = [c for c in callbacks if not isinstance(c, L.pytorch.callbacks.LearningRateMonitor)]
     trainer_kwargs = {}
     if cfg.trainer.get("sync_batchnorm") and cfg.trainer.get("accelerator") == "cpu":
-        log.warning("trainer.sync_batchnorm ignored on CPU (torch's SyncBatchNorm needs GPUs): BatchNorm "
-                    "statistics stay per process")
+        log.warning(
+            "trainer.sync_batchnorm ignored on CPU (torch's SyncBatchNorm needs GPUs): BatchNorm "
+            "statistics stay per process"
+        )
         trainer_kwargs["sync_batchnorm"] = False
     # trainer.speed (channels_last, compile) is no Trainer argument: a callback applies it to the net
     speed = cfg.trainer.get("speed")
     if speed:
         callbacks.append(DeviceSpeed(**OmegaConf.to_container(speed, resolve=True)))
     trainer_cfg = {key: value for key, value in cfg.trainer.items() if key != "speed"}
-    trainer = hydra.utils.instantiate(trainer_cfg, callbacks=callbacks, logger=loggers or False,
-                                      plugins=[AtomicCheckpointIO()], **trainer_kwargs)
+    trainer = hydra.utils.instantiate(
+        trainer_cfg, callbacks=callbacks, logger=loggers or False, plugins=[AtomicCheckpointIO()], **trainer_kwargs
+    )
     # weights_only: the resumed checkpoint is unpickled as data only (a crafted .ckpt cannot run code)
     try:
         trainer.fit(model, datamodule=datamodule, ckpt_path=cfg.get("ckpt_path"), weights_only=True)
@@ -118,8 +123,13 @@ def train(cfg: DictConfig) -> dict[str, float]:
     if ckpt_cb is not None and ckpt_cb.dirpath and not trainer.interrupted and trainer.global_step > 0:
         trainer.save_checkpoint(Path(ckpt_cb.dirpath) / "last.ckpt", weights_only=False)  # all of it: resumable
     if (counts := DataCounts.counts(trainer)) is not None:
-        log.info("done at step %d: %d training videos, %d skipped, %d clip decodes failed and were replaced",
-                 trainer.global_step, counts["train_videos"], counts["skipped_videos"], counts["decode_failures"])
+        log.info(
+            "done at step %d: %d training videos, %d skipped, %d clip decodes failed and were replaced",
+            trainer.global_step,
+            counts["train_videos"],
+            counts["skipped_videos"],
+            counts["decode_failures"],
+        )
     return {k: float(v) for k, v in trainer.callback_metrics.items() if torch.as_tensor(v).numel() == 1}
 
 

@@ -14,8 +14,9 @@ import numpy as np
 Box = tuple[int, int, int, int]  # x0, y0, width, height in pixels of the frame as read
 
 
-def random_crop_box(h: int, w: int, rng: np.random.Generator, min_area: float = 0.4,
-                    max_aspect: float = 4 / 3, side: int | None = None) -> Box:
+def random_crop_box(
+    h: int, w: int, rng: np.random.Generator, min_area: float = 0.4, max_aspect: float = 4 / 3, side: int | None = None
+) -> Box:
     """A random box covering min_area..1 of an h x w frame, aspect (width / height) within 1/max_aspect..max_aspect.
     side: a square box of side x side pixels instead (capped at the frame), at a random place."""
     if side is not None:
@@ -52,14 +53,21 @@ def crop_frames(frames: Sequence[np.ndarray], boxes: Sequence[Box], flip: bool =
     """Frame t cropped to boxes[t] (``uint8 h_t w_t 3`` each; sizes may differ), mirrored left-right if `flip`."""
     out = []
     for frame, (x0, y0, cw, ch) in zip(frames, boxes):
-        crop = frame[y0:y0 + ch, x0:x0 + cw]
+        crop = frame[y0 : y0 + ch, x0 : x0 + cw]
         out.append(np.ascontiguousarray(crop[:, ::-1] if flip else crop))
     return out
 
 
-def augment_clip(frames: np.ndarray, rng: np.random.Generator, min_area: float = 0.4,
-                 max_aspect: float = 4 / 3, flip: bool = True, target_shift: float = 0.0,
-                 target_scale: float = 0.0, side: int | None = None) -> list[np.ndarray]:
+def augment_clip(
+    frames: np.ndarray,
+    rng: np.random.Generator,
+    min_area: float = 0.4,
+    max_aspect: float = 4 / 3,
+    flip: bool = True,
+    target_shift: float = 0.0,
+    target_scale: float = 0.0,
+    side: int | None = None,
+) -> list[np.ndarray]:
     """Random resized crop and horizontal flip, the SAME for every frame of the clip (so motion stays intact).
 
     frames: ``uint8 T H W 3`` -> T crops ``uint8 h' w' 3`` (a box covering min_area..1 of the frame area).
@@ -77,9 +85,16 @@ def augment_clip(frames: np.ndarray, rng: np.random.Generator, min_area: float =
     return crop_frames(frames, boxes, mirror)
 
 
-def photo_clip(image: np.ndarray, num_frames: int, rng: np.random.Generator, shift: float = 0.05,
-               scale: float = 0.05, min_area: float = 0.3, max_aspect: float = 4 / 3,
-               side: int | None = None) -> tuple[list[np.ndarray], list[Box], bool]:
+def photo_clip(
+    image: np.ndarray,
+    num_frames: int,
+    rng: np.random.Generator,
+    shift: float = 0.05,
+    scale: float = 0.05,
+    min_area: float = 0.3,
+    max_aspect: float = 4 / 3,
+    side: int | None = None,
+) -> tuple[list[np.ndarray], list[Box], bool]:
     """A clip made from ONE real image under a known random motion: a random box (`random_crop_box`) moving at a
     constant velocity of up to `shift` of its sides per frame and zooming by a constant factor of up to
     1 + `scale` per frame (frame t: box moved by t * v, scaled by s ** t), all mirrored or none.
@@ -90,7 +105,7 @@ def photo_clip(image: np.ndarray, num_frames: int, rng: np.random.Generator, shi
     box = random_crop_box(h, w, rng, min_area, max_aspect, side)
     v = rng.uniform(-shift, shift, size=2) * (box[2], box[3])  # px per frame (x, y)
     s = float(np.exp(rng.uniform(-np.log1p(scale), np.log1p(scale))))
-    boxes = [moved_box(box, h, w, (float(v[0] * i), float(v[1] * i)), s ** i) for i in range(num_frames)]
+    boxes = [moved_box(box, h, w, (float(v[0] * i), float(v[1] * i)), s**i) for i in range(num_frames)]
     mirror = bool(rng.random() < 0.5)
     return crop_frames([image] * num_frames, boxes, flip=mirror), boxes, mirror
 
@@ -113,8 +128,11 @@ def jitter_lightness(L: np.ndarray, rng: np.random.Generator, strength: float) -
     """
     out = np.empty_like(L, dtype=np.float32)
     for t, frame in enumerate(np.asarray(L, np.float32)):
-        c, b, g = np.exp(rng.uniform(-strength, strength)), rng.uniform(-strength, strength) * 25, \
-            np.exp(rng.uniform(-strength, strength))
+        c, b, g = (
+            np.exp(rng.uniform(-strength, strength)),
+            rng.uniform(-strength, strength) * 25,
+            np.exp(rng.uniform(-strength, strength)),
+        )
         x = (frame - frame.mean()) * c + frame.mean() + b
         x = 100.0 * (np.clip(x, 0, 100) / 100.0) ** g
         if rng.random() < 0.5:

@@ -26,10 +26,20 @@ from vidcolor.io.video import DEFAULT_FOLDER_FPS
 log = logging.getLogger(__name__)
 
 
-def fit_colors_from_videos(root: str | os.PathLike, k: int = 16, split: str = "train", clips: int = 200,
-                           pixels_per_clip: int = 1000, seed: int = 0, num_frames: int = 4, fps: float = 6.0,
-                           size: int = 256, stride: int = 8, folder_fps: float = DEFAULT_FOLDER_FPS,
-                           cache_dir: str | os.PathLike | None = None) -> np.ndarray:
+def fit_colors_from_videos(
+    root: str | os.PathLike,
+    k: int = 16,
+    split: str = "train",
+    clips: int = 200,
+    pixels_per_clip: int = 1000,
+    seed: int = 0,
+    num_frames: int = 4,
+    fps: float = 6.0,
+    size: int = 256,
+    stride: int = 8,
+    folder_fps: float = DEFAULT_FOLDER_FPS,
+    cache_dir: str | os.PathLike | None = None,
+) -> np.ndarray:
     """Centroids ``float32 k 2`` (a, b) from ab values of `clips` random training clips, `pixels_per_clip` each.
 
     The ab values are taken exactly as the loss sees them: clips made by the training pipeline (same resize), at the
@@ -43,12 +53,19 @@ def fit_colors_from_videos(root: str | os.PathLike, k: int = 16, split: str = "t
     if not split_dir.is_dir():
         raise InputError(f"{split_dir}: no such split folder; expected <root>/<split>/<class>/<video>")
     index = build_index(split_dir, clip_span_sec(num_frames, fps), folder_fps, default_cache_path(root, cache_dir))
-    dataset = ClipDataset(index.videos, clips, num_frames=num_frames, fps=fps, size=size, stride=stride,
-                          seed=seed, folder_fps=folder_fps)
+    dataset = ClipDataset(
+        index.videos, clips, num_frames=num_frames, fps=fps, size=size, stride=stride, seed=seed, folder_fps=folder_fps
+    )
     pixels = sample_ab_pixels(dataset, clips, pixels_per_clip, seed)
-    log.info("color bins from %d clips of %d videos of %s: %d videos skipped (unreadable or too short), "
-             "%d clip decodes failed and were replaced", clips, len(index.videos), split_dir, len(index.skipped),
-             dataset.num_failures)
+    log.info(
+        "color bins from %d clips of %d videos of %s: %d videos skipped (unreadable or too short), "
+        "%d clip decodes failed and were replaced",
+        clips,
+        len(index.videos),
+        split_dir,
+        len(index.skipped),
+        dataset.num_failures,
+    )
     return fit_centroids(pixels, k=k, seed=seed)
 
 
@@ -57,11 +74,12 @@ def fit_and_save_colors(root: str | os.PathLike, out: str | os.PathLike, **kwarg
     return save_centroids(out, fit_colors_from_videos(root, **kwargs))
 
 
-def fit_colors_from_frames(frames: Iterable[np.ndarray], k: int = 16, seed: int = 0,
-                           max_samples: int | None = None) -> np.ndarray:
+def fit_colors_from_frames(
+    frames: Iterable[np.ndarray], k: int = 16, seed: int = 0, max_samples: int | None = None
+) -> np.ndarray:
     """Centroids ``float32 k 2`` from every pixel of RGB frames (each ``uint8 ... 3``), in order; at most
     `max_samples` of them drawn at random (seeded) when given (k-means cost, not accuracy)."""
-    ab = np.concatenate([rgb_to_lab(np.asarray(f))[..., 1:].reshape(-1, 2) for f in frames])     # N 2
+    ab = np.concatenate([rgb_to_lab(np.asarray(f))[..., 1:].reshape(-1, 2) for f in frames])  # N 2
     if max_samples is not None and len(ab) > max_samples:
         ab = ab[np.random.default_rng(seed).choice(len(ab), max_samples, replace=False)]
     return fit_centroids(ab, k=k, seed=seed)

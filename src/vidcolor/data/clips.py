@@ -56,11 +56,15 @@ def _resize(frame: np.ndarray, size: int) -> np.ndarray:
     return cv2.resize(frame, (size, size), interpolation=interp)
 
 
-
-
-def clip_tensors(frames: np.ndarray | Sequence[np.ndarray], size: int = 256, stride: int = 8,
-                 gray_jitter: float = 0.0, rng: np.random.Generator | None = None, input: str = "gray",
-                 channel_dropout: float = 0.0) -> dict[str, torch.Tensor]:
+def clip_tensors(
+    frames: np.ndarray | Sequence[np.ndarray],
+    size: int = 256,
+    stride: int = 8,
+    gray_jitter: float = 0.0,
+    rng: np.random.Generator | None = None,
+    input: str = "gray",
+    channel_dropout: float = 0.0,
+) -> dict[str, torch.Tensor]:
     """RGB ``uint8 T H W 3`` (or T frames of any sizes) -> {"gray": ``float32 T 1 size size`` in [-1, 1], "ab":
     ``float32 T 2 h w``}, h = size/stride.
 
@@ -127,14 +131,33 @@ class ClipDataset(Dataset):
     process, counted in `num_failures` (shared across DataLoader workers) and replaced by another random video.
     """
 
-    def __init__(self, videos: Sequence[VideoInfo], num_clips: int, num_frames: int = 4, fps: float = 6.0,
-                 size: int = 256, stride: int = 8, seed: int = 0, augment: bool = False,
-                 folder_fps: float = DEFAULT_FOLDER_FPS, order: str = "random", max_retries: int = 10,
-                 target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
-                 photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
-                 rescale: Sequence[float] | None = None, input: str = "gray", channel_dropout: float = 0.0,
-                 flow_teacher: str | None = None, layered_prob: float = 0.0, layered_photos: str | None = None,
-                 color_on_device: bool = False):
+    def __init__(
+        self,
+        videos: Sequence[VideoInfo],
+        num_clips: int,
+        num_frames: int = 4,
+        fps: float = 6.0,
+        size: int = 256,
+        stride: int = 8,
+        seed: int = 0,
+        augment: bool = False,
+        folder_fps: float = DEFAULT_FOLDER_FPS,
+        order: str = "random",
+        max_retries: int = 10,
+        target_shift: float = 0.0,
+        target_scale: float = 0.0,
+        photo_prob: float = 0.0,
+        photo_shift: float = 0.05,
+        photo_scale: float = 0.05,
+        gray_jitter: float = 0.0,
+        rescale: Sequence[float] | None = None,
+        input: str = "gray",
+        channel_dropout: float = 0.0,
+        flow_teacher: str | None = None,
+        layered_prob: float = 0.0,
+        layered_photos: str | None = None,
+        color_on_device: bool = False,
+    ):
         if not videos:
             raise InputError("no usable videos for clips: check the dataset root and split (see skipped warnings)")
         if size % stride:
@@ -145,8 +168,12 @@ class ClipDataset(Dataset):
         self.num_clips, self.num_frames, self.fps = int(num_clips), int(num_frames), float(fps)
         self.size, self.stride, self.seed, self.augment = int(size), int(stride), int(seed), bool(augment)
         self.folder_fps, self.order, self.max_retries = float(folder_fps), order, int(max_retries)
-        for name, value in (("target_shift", target_shift), ("target_scale", target_scale),
-                            ("photo_shift", photo_shift), ("photo_scale", photo_scale)):
+        for name, value in (
+            ("target_shift", target_shift),
+            ("target_scale", target_scale),
+            ("photo_shift", photo_shift),
+            ("photo_scale", photo_scale),
+        ):
             if not 0 <= value < 1:
                 raise InputError(f"data.{name}={value}: must be in [0, 1) (a fraction of the crop's side)")
         for name, value in (("photo_prob", photo_prob), ("layered_prob", layered_prob)):
@@ -165,19 +192,30 @@ class ClipDataset(Dataset):
             raise InputError(f"data.channel_dropout={channel_dropout} needs the Lab input: set model.net.input=lab")
         self.input, self.channel_dropout = str(input), float(channel_dropout)
         if rescale is not None and (len(rescale) != 2 or not self.size <= float(rescale[0]) <= float(rescale[1])):
-            raise InputError(f"data.rescale={list(rescale)}: must be null or [min, max] short sides in pixels with "
-                             f"data.size ({self.size}) <= min <= max")
+            raise InputError(
+                f"data.rescale={list(rescale)}: must be null or [min, max] short sides in pixels with "
+                f"data.size ({self.size}) <= min <= max"
+            )
         self.rescale = None if rescale is None else (float(rescale[0]), float(rescale[1]))
         self.target_shift, self.target_scale = float(target_shift), float(target_scale)
         self.photo_prob, self.photo_shift, self.photo_scale = float(photo_prob), float(photo_shift), float(photo_scale)
         self.teacher = None if flow_teacher is None else FlowTeacher(str(flow_teacher), self.stride)
         self.color_on_device = bool(color_on_device)
         if self.color_on_device:
-            needs = [name for name, on in (("gray_jitter", gray_jitter > 0), ("input=lab", input != "gray"),
-                                           ("flow_teacher", flow_teacher is not None)) if on]
+            needs = [
+                name
+                for name, on in (
+                    ("gray_jitter", gray_jitter > 0),
+                    ("input=lab", input != "gray"),
+                    ("flow_teacher", flow_teacher is not None),
+                )
+                if on
+            ]
             if needs:
-                raise InputError(f"data.color_on_device=true sends RGB to the device, but {', '.join(needs)} needs "
-                                 "the Lab of the loader workers: set data.color_on_device=false")
+                raise InputError(
+                    f"data.color_on_device=true sends RGB to the device, but {', '.join(needs)} needs "
+                    "the Lab of the loader workers: set data.color_on_device=false"
+                )
         # shared with the DataLoader workers: a lock of the spawn context can be handed to workers started by any
         # method (one of the fork context cannot go to spawned workers)
         self._failures = multiprocessing.get_context("spawn").Value("i", 0)
@@ -207,8 +245,10 @@ class ClipDataset(Dataset):
                 return read_frames_at(info.path, [float(rng.uniform(0.0, info.last_frame_sec))], self.folder_fps)[0]
             except (InputError, OSError, ValueError, RuntimeError) as err:
                 self.count_failure(info.path, err)
-        raise InputError(f"{self.max_retries + 1} frame decodes failed in a row (last: {info.path}); check the "
-                         "videos of this dataset")
+        raise InputError(
+            f"{self.max_retries + 1} frame decodes failed in a row (last: {info.path}); check the "
+            "videos of this dataset"
+        )
 
     def count_failure(self, path: str, err: Exception) -> None:
         """One failed decode: counted over all workers, warned about once per video and process."""
@@ -230,23 +270,33 @@ class ClipDataset(Dataset):
                 self.count_failure(self.videos[video_idx].path, err)
                 video_idx = int(rng.integers(n))
         else:
-            raise InputError(f"{self.max_retries + 1} clip decodes failed in a row (last: "
-                             f"{self.videos[video_idx].path}); check the videos of this dataset")
+            raise InputError(
+                f"{self.max_retries + 1} clip decodes failed in a row (last: "
+                f"{self.videos[video_idx].path}); check the videos of this dataset"
+            )
         match, side = None, None
         if self.rescale is not None:  # the clip at a random scale, then square crops of the input size (no resize)
             frames = rescale_frames(frames, rng.uniform(*self.rescale))
             side = self.size
         if self.layered_prob > 0 and rng.random() < self.layered_prob:  # segments moving over a frame of the clip
             background = frames[int(rng.integers(len(frames)))]
-            frames, match = layered_clip(background, self.foreground_photo(rng), self.num_frames, self.size,
-                                         self.stride, rng)
+            frames, match = layered_clip(
+                background, self.foreground_photo(rng), self.num_frames, self.size, self.stride, rng
+            )
         elif self.photo_prob > 0 and rng.random() < self.photo_prob:  # one frame of the clip under a known motion
-            frames, boxes, mirror = photo_clip(frames[int(rng.integers(len(frames)))], self.num_frames, rng,
-                                               self.photo_shift, self.photo_scale, side=side)
+            frames, boxes, mirror = photo_clip(
+                frames[int(rng.integers(len(frames)))],
+                self.num_frames,
+                rng,
+                self.photo_shift,
+                self.photo_scale,
+                side=side,
+            )
             match = box_correspondence(boxes[-1], boxes[-2], self.size, self.stride, mirror)
         elif self.augment:
-            frames = augment_clip(frames, rng, target_shift=self.target_shift, target_scale=self.target_scale,
-                                  side=side)
+            frames = augment_clip(
+                frames, rng, target_shift=self.target_shift, target_scale=self.target_scale, side=side
+            )
         elif self.target_shift > 0 or self.target_scale > 0:  # references: the whole frame; the target moves
             _, h, w, _ = frames.shape
             boxes = [(0, 0, w, h)] * (len(frames) - 1)
@@ -255,8 +305,7 @@ class ClipDataset(Dataset):
         if self.color_on_device:  # uint8 RGB; Lab, gray and ab are made after the transfer (tensors_from_rgb)
             item = clip_rgb(frames, self.size)
         else:
-            item = clip_tensors(frames, self.size, self.stride, self.gray_jitter, rng, self.input,
-                                self.channel_dropout)
+            item = clip_tensors(frames, self.size, self.stride, self.gray_jitter, rng, self.input, self.channel_dropout)
         item["video_idx"] = torch.tensor(video_idx, dtype=torch.long)
         if match is None and self.teacher is not None:  # a real clip: the flow teacher's matches, target -> last ref
             gray = item["gray"][:, 0].numpy()  # T S S, the net's input

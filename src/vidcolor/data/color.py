@@ -220,10 +220,17 @@ def load_centroids(path: str | os.PathLike) -> np.ndarray:
     try:
         c = np.load(path, allow_pickle=False)
     except Exception as err:
-        raise InputError(f"{path}: not a .npy centroids file ({type(err).__name__}); "
-                         "re-run `vidcolor fit-colors`") from err
-    if c.ndim != 2 or c.shape[1] != 2 or len(c) < 1 or not np.issubdtype(c.dtype, np.number) \
-            or not np.isfinite(c).all():
-        raise InputError(f"{path}: expected finite K x 2 (a, b) centroids, got {c.dtype} {c.shape}; "
-                         "re-run `vidcolor fit-colors`")
+        raise InputError(
+            f"{path}: not a .npy centroids file ({type(err).__name__}); re-run `vidcolor fit-colors`"
+        ) from err
+    if (
+        c.ndim != 2
+        or c.shape[1] != 2
+        or len(c) < 1
+        or not np.issubdtype(c.dtype, np.number)
+        or not np.isfinite(c).all()
+    ):
+        raise InputError(
+            f"{path}: expected finite K x 2 (a, b) centroids, got {c.dtype} {c.shape}; re-run `vidcolor fit-colors`"
+        )
     return c.astype(np.float32)

@@ -66,23 +66,51 @@ class KineticsClips(L.LightningDataModule):
     on the CPU and a quarter of the bytes to copy.
     """
 
-    def __init__(self, root: str, split: str = "train", val_split: str | None = None, val_fraction: float = 0.1,
-                 val_videos: Sequence[str] | None = None, num_frames: int = 4, fps: float = 6.0, size: int = 256,
-                 stride: int = 8, batch_size: int = 8, num_workers: int = 0, clips_per_epoch: int = 1000,
-                 val_clips_per_video: int = 1, seed: int = 0, augment: bool = False,
-                 persistent_workers: bool = False, pin_memory: bool = False,
-                 multiprocessing_context: str | None = "spawn",
-                 folder_fps: float = DEFAULT_FOLDER_FPS, cache_dir: str | None = None, max_retries: int = 10,
-                 target_shift: float = 0.0, target_scale: float = 0.0, photo_prob: float = 0.0,
-                 photo_shift: float = 0.05, photo_scale: float = 0.05, gray_jitter: float = 0.0,
-                 rescale: Sequence[float] | None = None, input: str = "gray", channel_dropout: float = 0.0,
-                 flow_teacher: str | None = None, layered_prob: float = 0.0, layered_photos: str | None = None,
-                 color_on_device: bool = False, prefetch_factor: int | None = None,
-                 exclude_videos: Sequence[str] | None = None):
+    def __init__(
+        self,
+        root: str,
+        split: str = "train",
+        val_split: str | None = None,
+        val_fraction: float = 0.1,
+        val_videos: Sequence[str] | None = None,
+        num_frames: int = 4,
+        fps: float = 6.0,
+        size: int = 256,
+        stride: int = 8,
+        batch_size: int = 8,
+        num_workers: int = 0,
+        clips_per_epoch: int = 1000,
+        val_clips_per_video: int = 1,
+        seed: int = 0,
+        augment: bool = False,
+        persistent_workers: bool = False,
+        pin_memory: bool = False,
+        multiprocessing_context: str | None = "spawn",
+        folder_fps: float = DEFAULT_FOLDER_FPS,
+        cache_dir: str | None = None,
+        max_retries: int = 10,
+        target_shift: float = 0.0,
+        target_scale: float = 0.0,
+        photo_prob: float = 0.0,
+        photo_shift: float = 0.05,
+        photo_scale: float = 0.05,
+        gray_jitter: float = 0.0,
+        rescale: Sequence[float] | None = None,
+        input: str = "gray",
+        channel_dropout: float = 0.0,
+        flow_teacher: str | None = None,
+        layered_prob: float = 0.0,
+        layered_photos: str | None = None,
+        color_on_device: bool = False,
+        prefetch_factor: int | None = None,
+        exclude_videos: Sequence[str] | None = None,
+    ):
         super().__init__()
         if multiprocessing_context not in START_METHODS:
-            raise InputError(f"data.multiprocessing_context={multiprocessing_context}: must be one of "
-                             f"{', '.join(str(m) for m in START_METHODS)} (how loader workers start)")
+            raise InputError(
+                f"data.multiprocessing_context={multiprocessing_context}: must be one of "
+                f"{', '.join(str(m) for m in START_METHODS)} (how loader workers start)"
+            )
         self.save_hyperparameters()
         # Hydra passes lists as OmegaConf containers; checkpoints store these hyper-parameters and are read with
         # weights_only=True, which refuses them: keep plain data (rescale, val_videos, ...)
@@ -128,8 +156,10 @@ class KineticsClips(L.LightningDataModule):
             names = {str(n) for n in hp.exclude_videos}
             found = {n for n in names if any(_matches(v, split_dir, {n}) for v in videos)}
             if found != names:
-                raise InputError(f"{split_dir}: data.exclude_videos names {sorted(names - found)}, which it does not "
-                                 "hold (names: class/video.mp4, video.mp4 or video)")
+                raise InputError(
+                    f"{split_dir}: data.exclude_videos names {sorted(names - found)}, which it does not "
+                    "hold (names: class/video.mp4, video.mp4 or video)"
+                )
             videos = [v for v in videos if not _matches(v, split_dir, names)]
         if hp.val_split is not None:
             val_index = self._index(hp.val_split)
@@ -144,25 +174,42 @@ class KineticsClips(L.LightningDataModule):
         else:
             n_val = 0 if hp.val_fraction <= 0 or len(videos) < 2 else max(1, math.ceil(hp.val_fraction * len(videos)))
             n_val = min(n_val, len(videos) - 1)
-            ranked = sorted(videos, key=lambda v: _stable_rank(Path(v.path).relative_to(split_dir).as_posix(),
-                                                               hp.seed))
+            ranked = sorted(videos, key=lambda v: _stable_rank(Path(v.path).relative_to(split_dir).as_posix(), hp.seed))
             held = {v.path for v in ranked[:n_val]}
             train = [v for v in videos if v.path not in held]
             val = [v for v in videos if v.path in held]
         if not train:
-            raise InputError(f"{split_dir}: no usable training videos ({len(self.skipped)} skipped); "
-                             "check the folder layout <root>/<split>/<class>/<video>")
+            raise InputError(
+                f"{split_dir}: no usable training videos ({len(self.skipped)} skipped); "
+                "check the folder layout <root>/<split>/<class>/<video>"
+            )
         self.train_videos, self.val_videos = train, val
-        common = dict(num_frames=hp.num_frames, fps=hp.fps, size=hp.size, stride=hp.stride, seed=hp.seed,
-                      folder_fps=hp.folder_fps, max_retries=hp.max_retries, input=hp.input,
-                      color_on_device=hp.color_on_device)
+        common = dict(
+            num_frames=hp.num_frames,
+            fps=hp.fps,
+            size=hp.size,
+            stride=hp.stride,
+            seed=hp.seed,
+            folder_fps=hp.folder_fps,
+            max_retries=hp.max_retries,
+            input=hp.input,
+            color_on_device=hp.color_on_device,
+        )
         # recipe options (all off in the paper): the target's own crop, clips made from one frame under known motion
-        recipe = dict(target_shift=hp.target_shift, target_scale=hp.target_scale, photo_prob=hp.photo_prob,
-                      photo_shift=hp.photo_shift, photo_scale=hp.photo_scale, gray_jitter=hp.gray_jitter,
-                      rescale=hp.rescale, channel_dropout=hp.channel_dropout, flow_teacher=hp.flow_teacher,
-                      layered_prob=hp.layered_prob, layered_photos=hp.layered_photos)
-        self.train_set = ClipDataset(train, hp.clips_per_epoch, augment=hp.augment, order="random", **common,
-                                     **recipe)
+        recipe = dict(
+            target_shift=hp.target_shift,
+            target_scale=hp.target_scale,
+            photo_prob=hp.photo_prob,
+            photo_shift=hp.photo_shift,
+            photo_scale=hp.photo_scale,
+            gray_jitter=hp.gray_jitter,
+            rescale=hp.rescale,
+            channel_dropout=hp.channel_dropout,
+            flow_teacher=hp.flow_teacher,
+            layered_prob=hp.layered_prob,
+            layered_photos=hp.layered_photos,
+        )
+        self.train_set = ClipDataset(train, hp.clips_per_epoch, augment=hp.augment, order="random", **common, **recipe)
         if val:
             self.val_set = ClipDataset(val, len(val) * hp.val_clips_per_video, augment=False, order="cycle", **common)
 
@@ -171,11 +218,25 @@ class KineticsClips(L.LightningDataModule):
     def _loader(self, dataset, loader_cls=DataLoader, **kwargs) -> DataLoader:
         hp = self.hparams
         # the worker options: DataLoader refuses persistent workers and a start method without workers
-        workers = dict(persistent_workers=hp.persistent_workers, worker_init_fn=worker_init,
-                       multiprocessing_context=hp.multiprocessing_context,
-                       prefetch_factor=hp.prefetch_factor) if hp.num_workers > 0 else {}
-        return loader_cls(dataset, batch_size=hp.batch_size, shuffle=False, num_workers=hp.num_workers,
-                          pin_memory=hp.pin_memory, **workers, **kwargs)
+        workers = (
+            dict(
+                persistent_workers=hp.persistent_workers,
+                worker_init_fn=worker_init,
+                multiprocessing_context=hp.multiprocessing_context,
+                prefetch_factor=hp.prefetch_factor,
+            )
+            if hp.num_workers > 0
+            else {}
+        )
+        return loader_cls(
+            dataset,
+            batch_size=hp.batch_size,
+            shuffle=False,
+            num_workers=hp.num_workers,
+            pin_memory=hp.pin_memory,
+            **workers,
+            **kwargs,
+        )
 
     def _batches_done(self) -> int | None:
         """Training batches consumed so far (the resume position), from the attached trainer."""
@@ -188,8 +249,13 @@ class KineticsClips(L.LightningDataModule):
         self.setup("fit")
         # drop a ragged last batch (BatchNorm on a batch of one fails), unless an epoch is smaller than a batch
         drop_last = self.hparams.clips_per_epoch >= self.hparams.batch_size
-        return self._loader(self.train_set, ResumableLoader, sampler=EpochSampler(self.hparams.clips_per_epoch),
-                            drop_last=drop_last, batches_done=self._batches_done)
+        return self._loader(
+            self.train_set,
+            ResumableLoader,
+            sampler=EpochSampler(self.hparams.clips_per_epoch),
+            drop_last=drop_last,
+            batches_done=self._batches_done,
+        )
 
     def val_dataloader(self):
         self.setup("validate")

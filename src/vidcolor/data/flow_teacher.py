@@ -27,24 +27,37 @@ from vidcolor.flow import FLOW_METHODS, DenseFlow
 FB_ALPHA, FB_BETA = 0.01, 0.5  # the forward-backward tolerance of Sundaram et al. (px^2 terms)
 
 
-def fb_consistent(flow_tb: np.ndarray, flow_bt: np.ndarray, alpha: float = FB_ALPHA,
-                  beta: float = FB_BETA) -> np.ndarray:
+def fb_consistent(
+    flow_tb: np.ndarray, flow_bt: np.ndarray, alpha: float = FB_ALPHA, beta: float = FB_BETA
+) -> np.ndarray:
     """Per-pixel forward-backward check: flow_tb ``float32 H W 2`` (dx, dy) target -> reference, flow_bt
     ``float32 H W 2`` reference -> target -> ``bool H W``, True where the flow there is consistent and lands
     inside the reference frame."""
     h, w = flow_tb.shape[:2]
     xs, ys = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))  # H W each
     map_x, map_y = xs + flow_tb[..., 0], ys + flow_tb[..., 1]  # H W: where each target pixel is in the reference
-    back = cv2.remap(np.ascontiguousarray(flow_bt, np.float32), map_x, map_y, cv2.INTER_LINEAR,
-                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)  # H W 2, b read at x + f(x)
+    back = cv2.remap(
+        np.ascontiguousarray(flow_bt, np.float32),
+        map_x,
+        map_y,
+        cv2.INTER_LINEAR,
+        borderMode=cv2.BORDER_CONSTANT,
+        borderValue=0,
+    )  # H W 2, b read at x + f(x)
     err = ((flow_tb + back) ** 2).sum(-1)  # H W, px^2
-    tol = alpha * ((flow_tb ** 2).sum(-1) + (back ** 2).sum(-1)) + beta  # H W
+    tol = alpha * ((flow_tb**2).sum(-1) + (back**2).sum(-1)) + beta  # H W
     inside = (map_x >= 0) & (map_x <= w - 1) & (map_y >= 0) & (map_y <= h - 1)
     return (err <= tol) & inside
 
 
-def cell_matches(flow_tb: np.ndarray, flow_bt: np.ndarray, stride: int, spread_px: float | None = None,
-                 alpha: float = FB_ALPHA, beta: float = FB_BETA) -> np.ndarray:
+def cell_matches(
+    flow_tb: np.ndarray,
+    flow_bt: np.ndarray,
+    stride: int,
+    spread_px: float | None = None,
+    alpha: float = FB_ALPHA,
+    beta: float = FB_BETA,
+) -> np.ndarray:
     """Flow fields ``float32 H W 2`` (dx, dy; H, W multiples of `stride`) -> ``int64 h*w`` (row-major cells,
     h = H / stride): for each target cell the index of the reference cell its centre moves to, -1 where any
     pixel of the cell fails `fb_consistent`, or its pixels' flow spans more than `spread_px` (default stride / 2)

@@ -84,8 +84,12 @@ class VideoIndex:
         return len(self.skipped)
 
 
-def build_index(split_dir: str | os.PathLike, min_span_sec: float = 0.0, folder_fps: float = DEFAULT_FOLDER_FPS,
-                cache_path: str | os.PathLike | None = None) -> VideoIndex:
+def build_index(
+    split_dir: str | os.PathLike,
+    min_span_sec: float = 0.0,
+    folder_fps: float = DEFAULT_FOLDER_FPS,
+    cache_path: str | os.PathLike | None = None,
+) -> VideoIndex:
     """Probe every video of a split once (cached by path + mtime + size) and keep those long enough for a clip.
 
     A video is usable when its last frame lies at least ``min_span_sec`` after its first. Each left-out video
@@ -113,8 +117,10 @@ def build_index(split_dir: str | os.PathLike, min_span_sec: float = 0.0, folder_
             if info.last_frame_sec + 1e-6 >= min_span_sec:
                 videos.append(info)
                 continue
-            reason = (f"{path}: too short for a clip ({info.num_frames} frames at {info.fps:g} fps span "
-                      f"{info.last_frame_sec:.3f} s < {min_span_sec:.3f} s)")
+            reason = (
+                f"{path}: too short for a clip ({info.num_frames} frames at {info.fps:g} fps span "
+                f"{info.last_frame_sec:.3f} s < {min_span_sec:.3f} s)"
+            )
         skipped.append((str(path), reason))
         warnings.warn(f"skipping video {reason}", SkippedVideoWarning, stacklevel=2)
     if changed:

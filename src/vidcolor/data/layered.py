@@ -66,8 +66,10 @@ def load_photos(folder: str | os.PathLike) -> PhotoList:
         skipped.append((str(path), "not an image OpenCV can read"))
         warnings.warn(f"skipping photo {path}: not an image OpenCV can read", SkippedPhotoWarning, stacklevel=2)
     if not paths:
-        raise InputError(f"{folder}: no readable photo ({', '.join(PHOTO_EXTS)}); "
-                         f"fetch some with scripts/fetch_package_photos.sh {folder}")
+        raise InputError(
+            f"{folder}: no readable photo ({', '.join(PHOTO_EXTS)}); "
+            f"fetch some with scripts/fetch_package_photos.sh {folder}"
+        )
     return PhotoList(paths, skipped)
 
 
@@ -109,7 +111,7 @@ class Motion:
 
     def to_frame(self, t: int) -> np.ndarray:
         """``float64 2 3``: texture point ``(x, y, 1)`` -> its frame point in frame t."""
-        lin = self.scale * self.zoom ** t * rotation(self.angle + t * self.spin)  # 2 2
+        lin = self.scale * self.zoom**t * rotation(self.angle + t * self.spin)  # 2 2
         center = np.asarray(self.center_xy, np.float64) + t * np.asarray(self.velocity_xy, np.float64)  # 2
         return np.concatenate([lin, (center - lin @ np.asarray(self.anchor_xy, np.float64))[:, None]], axis=1)
 
@@ -156,8 +158,9 @@ class Scene:
     @classmethod
     def plain(cls, size: int, num_frames: int, layers: list[Layer]) -> Scene:
         """A scene without lighting change or blur."""
-        return cls(size, num_frames, list(layers), np.ones((num_frames, 3)), np.zeros((num_frames, 3)),
-                   np.zeros(num_frames))
+        return cls(
+            size, num_frames, list(layers), np.ones((num_frames, 3)), np.zeros((num_frames, 3)), np.zeros(num_frames)
+        )
 
 
 def apply_affine(matrix: np.ndarray, points_xy: np.ndarray) -> np.ndarray:
@@ -179,8 +182,13 @@ def warp(image: np.ndarray, matrix: np.ndarray, box: tuple[int, int, int, int], 
     x0, y0, x1, y1 = box
     shifted = matrix.copy()
     shifted[:, 2] += matrix[:, :2] @ np.array([x0, y0], np.float64)  # box pixel (0, 0) is frame pixel (x0, y0)
-    return cv2.warpAffine(image, pixel_affine(shifted), (x1 - x0, y1 - y0),
-                          flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP, borderMode=border).astype(np.float32)
+    return cv2.warpAffine(
+        image,
+        pixel_affine(shifted),
+        (x1 - x0, y1 - y0),
+        flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+        borderMode=border,
+    ).astype(np.float32)
 
 
 def layer_box(layer: Layer, t: int, size: int) -> tuple[int, int, int, int]:
@@ -259,8 +267,9 @@ def cell_centers(size: int, stride: int) -> np.ndarray:
     return np.stack([cx.reshape(-1), cy.reshape(-1)], axis=1)
 
 
-def cell_match(scene: Scene, stride: int, margin: float | None = None, target: int = -1,
-               reference: int = -2) -> np.ndarray:
+def cell_match(
+    scene: Scene, stride: int, margin: float | None = None, target: int = -1, reference: int = -2
+) -> np.ndarray:
     """The true match of each feature cell of frame `target` in frame `reference` (default: the last frame and the
     one before it), ``int64 h*w`` (h = w = size // stride, row-major; `clips.box_correspondence`'s convention):
     the index of the reference cell holding the same surface point, -1 where unknown.
@@ -280,7 +289,7 @@ def cell_match(scene: Scene, stride: int, margin: float | None = None, target: i
     owner = top_layer(scene, t, probes).reshape(5, -1)  # 5 N
     moved, visible = track_points(scene, probes, t, r)  # (5 N) 2, (5 N)
     ok = np.all(visible.reshape(5, -1), axis=0) & np.all(owner == owner[:1], axis=0)  # N
-    cell = np.floor(np.nan_to_num(moved[:len(centers)]) / stride).astype(np.int64)  # N 2 (x, y)
+    cell = np.floor(np.nan_to_num(moved[: len(centers)]) / stride).astype(np.int64)  # N 2 (x, y)
     cell = np.clip(cell, 0, n - 1)
     return np.where(ok, cell[:, 1] * n + cell[:, 0], -1).astype(np.int64)
 
@@ -321,8 +330,18 @@ def ellipse_mask(side: int, rng: np.random.Generator) -> np.ndarray:
     axes = (rng.uniform(0.2, 0.45, 2) * side * 16).round().astype(int)
     mask = np.zeros((side, side), np.uint8)
     center = (int(side * 8), int(side * 8))
-    cv2.ellipse(mask, center, (int(axes[0]), int(axes[1])), float(rng.uniform(0, 180)), 0, 360, 1, -1,
-                lineType=cv2.LINE_8, shift=4)
+    cv2.ellipse(
+        mask,
+        center,
+        (int(axes[0]), int(axes[1])),
+        float(rng.uniform(0, 180)),
+        0,
+        360,
+        1,
+        -1,
+        lineType=cv2.LINE_8,
+        shift=4,
+    )
     return mask.astype(bool)
 
 
@@ -354,8 +373,16 @@ def frame_corners(size: int) -> np.ndarray:
     return np.array([[0, 0], [size, 0], [0, size], [size, size]], np.float64)
 
 
-def camera_layer(photo: np.ndarray, size: int, num_frames: int, rng: np.random.Generator,
-                 crop: tuple[float, float], shift: float, zoom: float, spin: float) -> Layer:
+def camera_layer(
+    photo: np.ndarray,
+    size: int,
+    num_frames: int,
+    rng: np.random.Generator,
+    crop: tuple[float, float],
+    shift: float,
+    zoom: float,
+    spin: float,
+) -> Layer:
     """The background: a crop of `photo` (``uint8 H W 3``) seeing crop[0]..crop[1] of its short side across the
     frame at t = 0, under a camera motion of constant velocity (up to `shift` x size px per frame), zoom (up to
     1 + `zoom` per frame) and spin (up to `spin` rad per frame), placed so that every frame sees only the photo
@@ -383,9 +410,17 @@ def camera_layer(photo: np.ndarray, size: int, num_frames: int, rng: np.random.G
     return Layer(texture, Motion(tuple(anchor_crop), (size / 2, size / 2), tuple(velocity), 0.0, spin_, 1.0, zoom_))
 
 
-def segment_layer(photo: np.ndarray, size: int, num_frames: int, rng: np.random.Generator,
-                  extent: tuple[float, float], crop: tuple[float, float], shift: float, zoom: float,
-                  spin: float) -> Layer:
+def segment_layer(
+    photo: np.ndarray,
+    size: int,
+    num_frames: int,
+    rng: np.random.Generator,
+    extent: tuple[float, float],
+    crop: tuple[float, float],
+    shift: float,
+    zoom: float,
+    spin: float,
+) -> Layer:
     """A foreground segment: a random shape (`random_mask`) extent[0]..extent[1] of the frame across, cut from a
     random place of `photo` (``uint8 H W 3``) seen at the scale of a crop covering crop[0]..crop[1] of its short
     side, moving at a constant velocity (up to `shift` x size px per frame) with spin and zoom (up to `spin` rad and
@@ -395,22 +430,42 @@ def segment_layer(photo: np.ndarray, size: int, num_frames: int, rng: np.random.
     src = min(side * min(h, w) * rng.uniform(*crop) / size, min(h, w))  # photo px across the texture
     x0, y0 = int(rng.uniform(0, w - src + 1)), int(rng.uniform(0, h - src + 1))
     n = max(int(round(src)), 1)
-    texture = resize_to(photo[y0:y0 + n, x0:x0 + n], (side, side))  # side side 3
+    texture = resize_to(photo[y0 : y0 + n, x0 : x0 + n], (side, side))  # side side 3
     mask = random_mask(side, rng)  # side side
     velocity = polar(rng, shift * size)
     middle = rng.uniform(0.1, 0.9, 2) * size - velocity * (num_frames - 1) / 2
-    motion = Motion((side / 2, side / 2), tuple(middle), tuple(velocity), float(rng.uniform(-0.2, 0.2)),
-                    float(rng.uniform(-spin, spin)), 1.0, log_uniform(rng, zoom))
+    motion = Motion(
+        (side / 2, side / 2),
+        tuple(middle),
+        tuple(velocity),
+        float(rng.uniform(-0.2, 0.2)),
+        float(rng.uniform(-spin, spin)),
+        1.0,
+        log_uniform(rng, zoom),
+    )
     return Layer(texture, motion, mask)
 
 
-def random_scene(background: np.ndarray, foreground: np.ndarray, num_frames: int, size: int,
-                 rng: np.random.Generator, num_layers: tuple[int, int] = (1, 4),
-                 bg_crop: tuple[float, float] = (0.5, 1.0), bg_shift: float = 0.03, bg_zoom: float = 0.02,
-                 bg_spin: float = 0.02, fg_extent: tuple[float, float] = (0.2, 0.5),
-                 fg_crop: tuple[float, float] = (0.3, 1.0), fg_shift: float = 0.08, fg_zoom: float = 0.05,
-                 fg_spin: float = 0.05, lighting: float = 0.05, blur_prob: float = 0.2,
-                 blur_sigma: tuple[float, float] = (0.3, 1.5)) -> Scene:
+def random_scene(
+    background: np.ndarray,
+    foreground: np.ndarray,
+    num_frames: int,
+    size: int,
+    rng: np.random.Generator,
+    num_layers: tuple[int, int] = (1, 4),
+    bg_crop: tuple[float, float] = (0.5, 1.0),
+    bg_shift: float = 0.03,
+    bg_zoom: float = 0.02,
+    bg_spin: float = 0.02,
+    fg_extent: tuple[float, float] = (0.2, 0.5),
+    fg_crop: tuple[float, float] = (0.3, 1.0),
+    fg_shift: float = 0.08,
+    fg_zoom: float = 0.05,
+    fg_spin: float = 0.05,
+    lighting: float = 0.05,
+    blur_prob: float = 0.2,
+    blur_sigma: tuple[float, float] = (0.3, 1.5),
+) -> Scene:
     """A random layered scene, drawn from `rng` only (the same rng state gives the same scene).
 
     background, foreground: RGB photos ``uint8 H W 3`` (any sizes). The background is `camera_layer`; over it
@@ -423,22 +478,32 @@ def random_scene(background: np.ndarray, foreground: np.ndarray, num_frames: int
     if background.ndim != 3 or foreground.ndim != 3:
         raise InputError(f"photos must be H W 3 RGB arrays, got shapes {background.shape} and {foreground.shape}")
     if num_frames < 2 or not 0 <= num_layers[0] <= num_layers[1]:
-        raise InputError(f"a layered clip needs num_frames >= 2 and 0 <= num_layers[0] <= num_layers[1], got "
-                         f"{num_frames} and {tuple(num_layers)}")
+        raise InputError(
+            f"a layered clip needs num_frames >= 2 and 0 <= num_layers[0] <= num_layers[1], got "
+            f"{num_frames} and {tuple(num_layers)}"
+        )
     layers = [camera_layer(background, size, num_frames, rng, bg_crop, bg_shift, bg_zoom, bg_spin)]
     for _ in range(int(rng.integers(num_layers[0], num_layers[1] + 1))):
-        layers.append(segment_layer(foreground, size, num_frames, rng, fg_extent, fg_crop, fg_shift, fg_zoom,
-                                    fg_spin))
-    gain = np.exp(rng.uniform(-lighting, lighting, (num_frames, 1))
-                  + rng.uniform(-lighting / 2, lighting / 2, (num_frames, 3)))  # T 3
+        layers.append(segment_layer(foreground, size, num_frames, rng, fg_extent, fg_crop, fg_shift, fg_zoom, fg_spin))
+    gain = np.exp(
+        rng.uniform(-lighting, lighting, (num_frames, 1)) + rng.uniform(-lighting / 2, lighting / 2, (num_frames, 3))
+    )  # T 3
     bias = np.repeat(rng.uniform(-lighting, lighting, (num_frames, 1)) * 100, 3, axis=1)  # T 3
     blur = np.where(rng.random(num_frames) < blur_prob, rng.uniform(*blur_sigma, num_frames), 0.0)  # T
     return Scene(size, num_frames, layers, gain, bias, blur)
 
 
-def layered_clip(background: np.ndarray, foreground: np.ndarray, num_frames: int, size: int, stride: int,
-                 rng: np.random.Generator, num_layers: tuple[int, int] = (1, 4), margin: float | None = None,
-                 **scene_kwargs) -> tuple[np.ndarray, np.ndarray]:
+def layered_clip(
+    background: np.ndarray,
+    foreground: np.ndarray,
+    num_frames: int,
+    size: int,
+    stride: int,
+    rng: np.random.Generator,
+    num_layers: tuple[int, int] = (1, 4),
+    margin: float | None = None,
+    **scene_kwargs,
+) -> tuple[np.ndarray, np.ndarray]:
     """A synthetic clip with a known motion: background, foreground ``uint8 H W 3`` RGB photos ->
     (frames ``uint8 T size size 3`` RGB, match ``int64 h*w``, h = w = size // stride).
 
@@ -451,4 +516,3 @@ def layered_clip(background: np.ndarray, foreground: np.ndarray, num_frames: int
         raise InputError(f"clip size {size} must be a multiple of the feature stride {stride}")
     scene = random_scene(background, foreground, num_frames, size, rng, num_layers, **scene_kwargs)
     return render_scene(scene), cell_match(scene, stride, margin)
-

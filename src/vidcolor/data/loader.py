@@ -46,7 +46,7 @@ class EpochSampler(Sampler[int]):
         rank, world = self._shard()
         epoch, offset = self.epoch, self.offset
         self.epoch, self.offset = epoch + 1, 0
-        keys = range(epoch * self.num_clips + rank, (epoch + 1) * self.num_clips, world)[:len(self)]
+        keys = range(epoch * self.num_clips + rank, (epoch + 1) * self.num_clips, world)[: len(self)]
         return iter(keys[offset:])
 
 
@@ -101,8 +101,10 @@ class ResumableLoader(DataLoader):
 
     def load_state_dict(self, state: dict) -> None:
         if (state.get("batches_per_epoch"), state.get("batch_size")) != (len(self), self.batch_size):
-            raise InputError(f"resume: the checkpoint's loader had {state.get('batches_per_epoch')} batches of "
-                             f"{state.get('batch_size')} per epoch, this run has {len(self)} of {self.batch_size}; "
-                             "resume with the same data.clips_per_epoch, data.batch_size and number of processes")
+            raise InputError(
+                f"resume: the checkpoint's loader had {state.get('batches_per_epoch')} batches of "
+                f"{state.get('batch_size')} per epoch, this run has {len(self)} of {self.batch_size}; "
+                "resume with the same data.clips_per_epoch, data.batch_size and number of processes"
+            )
         self.sampler.seek(*self._position(state["batches_done"]))
         self._positioned = True

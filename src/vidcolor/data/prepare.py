@@ -39,8 +39,18 @@ from vidcolor.io.atomic import check_apart, writable_dir, write_strict_json
 from vidcolor.io.video import DEFAULT_FOLDER_FPS, VideoWriter, iter_timed_frames, probe
 
 MANIFEST = "prepare.json"
-X264_PRESETS = ("ultrafast", "superfast", "veryfast", "faster", "fast", "medium", "slow", "slower", "veryslow",
-                "placebo")
+X264_PRESETS = (
+    "ultrafast",
+    "superfast",
+    "veryfast",
+    "faster",
+    "fast",
+    "medium",
+    "slow",
+    "slower",
+    "veryslow",
+    "placebo",
+)
 X264_TUNES = ("film", "animation", "grain", "stillimage", "fastdecode", "zerolatency", "psnr", "ssim")
 
 
@@ -48,11 +58,11 @@ X264_TUNES = ("film", "animation", "grain", "stillimage", "fastdecode", "zerolat
 class PrepareSettings:
     """How each video is re-encoded (stored in ``<out>/prepare.json``)."""
 
-    short_side: int = 256           # px; smaller videos keep their size (never upscaled)
-    fps: float | None = None        # None: the source's frame rate
-    gop: int = 6                    # frames between keyframes at most
-    crf: int = 20                   # libx264 quality (lower: better, larger)
-    preset: str = "veryfast"        # libx264 speed preset
+    short_side: int = 256  # px; smaller videos keep their size (never upscaled)
+    fps: float | None = None  # None: the source's frame rate
+    gop: int = 6  # frames between keyframes at most
+    crf: int = 20  # libx264 quality (lower: better, larger)
+    preset: str = "veryfast"  # libx264 speed preset
     tune: str | None = "fastdecode"  # libx264 tune (fastdecode: no CABAC / deblocking, decodes faster)
     folder_fps: float = DEFAULT_FOLDER_FPS  # the rate of frame-folder videos
 
@@ -80,8 +90,10 @@ class PrepareReport:
     wall_sec: float = 0.0
 
     def summary(self) -> str:
-        return (f"{len(self.done)} prepared ({self.video_sec:.0f} s of video in {self.wall_sec:.1f} s), "
-                f"{len(self.skipped)} already there, {len(self.failed)} failed")
+        return (
+            f"{len(self.done)} prepared ({self.video_sec:.0f} s of video in {self.wall_sec:.1f} s), "
+            f"{len(self.skipped)} already there, {len(self.failed)} failed"
+        )
 
 
 def scaled_size(width: int, height: int, short_side: int) -> tuple[int, int]:
@@ -127,8 +139,9 @@ def prepare_video(src: str | os.PathLike, dst: str | os.PathLike, settings: Prep
     size_wh = scaled_size(info.width, info.height, settings.short_side)
     options = {"tune": settings.tune} if settings.tune else {}
     # one encoder thread: the videos are encoded in parallel, one per process
-    with VideoWriter(dst, fps, crf=settings.crf, preset=settings.preset, threads=1, gop=settings.gop,
-                     options=options) as out:
+    with VideoWriter(
+        dst, fps, crf=settings.crf, preset=settings.preset, threads=1, gop=settings.gop, options=options
+    ) as out:
         for frame in resampled(iter_timed_frames(src, settings.folder_fps), fps):
             if frame.shape[1::-1] != size_wh:
                 frame = cv2.resize(frame, size_wh, interpolation=cv2.INTER_AREA)  # H' W' 3
@@ -206,17 +219,25 @@ def _check_manifest(out_root: Path, settings: PrepareSettings) -> None:
     prepared = prepared_videos(out_root)
     if prepared and not isinstance(old, dict):
         state = "unreadable" if path.exists() else "missing"
-        raise InputError(f"{path}: {state}, but {out_root} holds {len(prepared)} prepared video(s) (e.g. "
-                         f"{prepared[0].relative_to(out_root)}) whose settings it recorded; restore it, or give "
-                         "another out= (or remove those videos)")
+        raise InputError(
+            f"{path}: {state}, but {out_root} holds {len(prepared)} prepared video(s) (e.g. "
+            f"{prepared[0].relative_to(out_root)}) whose settings it recorded; restore it, or give "
+            "another out= (or remove those videos)"
+        )
     if prepared and old != asdict(settings):
-        raise InputError(f"{path}: this folder was prepared with other settings ({old}); keep them or "
-                         "choose another out=")
+        raise InputError(
+            f"{path}: this folder was prepared with other settings ({old}); keep them or choose another out="
+        )
     write_strict_json(path, {"settings": asdict(settings)})
 
 
-def prepare_tree(src_root: str | os.PathLike, out_root: str | os.PathLike, settings: PrepareSettings | None = None,
-                 workers: int | None = None, progress: bool = True) -> PrepareReport:
+def prepare_tree(
+    src_root: str | os.PathLike,
+    out_root: str | os.PathLike,
+    settings: PrepareSettings | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+) -> PrepareReport:
     """Re-encode every video of a Kinetics-style tree in parallel (`workers` processes; None: every core),
     skipping those already prepared. Returns the report (also written to ``<out>/prepare.json``)."""
     from tqdm import tqdm
@@ -240,15 +261,18 @@ def prepare_tree(src_root: str | os.PathLike, out_root: str | os.PathLike, setti
         else:
             todo.append((src, dst))
     workers = max(1, min(int(workers or os.cpu_count() or 1), max(len(todo), 1)))
-    bar = tqdm(total=len(jobs), initial=len(report.skipped), unit="video", disable=not progress,
-               desc="prepare-videos")
+    bar = tqdm(total=len(jobs), initial=len(report.skipped), unit="video", disable=not progress, desc="prepare-videos")
     try:
         if workers == 1:
             results = (_prepare_job(str(s), str(d), settings) for s, d in todo)
             _collect(results, report, bar)
         else:
-            with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                                     initializer=die_with_parent, initargs=(os.getpid(),)) as pool:
+            with ProcessPoolExecutor(
+                workers,
+                mp_context=multiprocessing.get_context("spawn"),
+                initializer=die_with_parent,
+                initargs=(os.getpid(),),
+            ) as pool:
                 futures = [pool.submit(_prepare_job, str(s), str(d), settings) for s, d in todo]
                 _collect((f.result() for f in as_completed(futures)), report, bar)
     finally:
@@ -260,8 +284,9 @@ def prepare_tree(src_root: str | os.PathLike, out_root: str | os.PathLike, setti
         first = next(reason for src, reason in report.failed if src in report.cannot_write)
         with contextlib.suppress(InputError):  # the same full disk: the line below says it
             write_strict_json(out_root / MANIFEST, {"settings": asdict(settings), "report": asdict(report)})
-        raise WriteError(f"prepared nothing: {len(report.cannot_write)} of {len(todo)} videos could not be "
-                         f"written: {first}")
+        raise WriteError(
+            f"prepared nothing: {len(report.cannot_write)} of {len(todo)} videos could not be written: {first}"
+        )
     write_strict_json(out_root / MANIFEST, {"settings": asdict(settings), "report": asdict(report)})
     return report
 

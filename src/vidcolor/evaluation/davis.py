@@ -37,7 +37,7 @@ from vidcolor.tasks.annotations import suggest_frames, uniform_frames
 from vidcolor.tasks.videos import progress_bar
 
 CHOICES = ("suggest", "uniform", "worst", "least_confident")
-UNANNOTATED = "-unannotated"   # suffix of the scores without the annotated frames
+UNANNOTATED = "-unannotated"  # suffix of the scores without the annotated frames
 
 
 @dataclass(frozen=True)
@@ -67,38 +67,43 @@ class User:
             frames = json.loads(path.read_text())["frames"]
         except (OSError, ValueError, KeyError, TypeError) as err:
             raise InputError(f"{path}: not an annotated_frames.json of vidcolor eval ({type(err).__name__})") from None
-        return cls(int(annotations), str(choice), {str(k): [int(t) for t in v] for k, v in frames.items()},
-                   str(path))
+        return cls(int(annotations), str(choice), {str(k): [int(t) for t in v] for k, v in frames.items()}, str(path))
 
-    def next_frame(self, seq: str, chosen: list[int], masks: np.ndarray, gt: np.ndarray, void: np.ndarray,
-                   confidence: list[float]) -> list[int]:
+    def next_frame(
+        self, seq: str, chosen: list[int], masks: np.ndarray, gt: np.ndarray, void: np.ndarray, confidence: list[float]
+    ) -> list[int]:
         """The annotated frames of the next round, given this round's (`chosen`), masks and confidence."""
         T, r = len(gt), len(chosen) + 1
         if self.frames is not None:
             given = self.frames.get(seq)
             if given is None or len(given) < r:
-                raise InputError(f"davis.annotation_frames: {seq} has {0 if given is None else len(given)} frames "
-                                 f"listed, round {r} needs {r}")
+                raise InputError(
+                    f"davis.annotation_frames: {seq} has {0 if given is None else len(given)} frames "
+                    f"listed, round {r} needs {r}"
+                )
             return list(given[:r])
         if self.choice == "uniform":
             return uniform_frames(T, r)
-        scored = np.full(T, np.nan)                                                   # T, NaN: not a candidate
+        scored = np.full(T, np.nan)  # T, NaN: not a candidate
         if self.choice == "worst":
-            j, _ = sequence_jf(gt, masks, void=void)                                  # N T-2
+            j, _ = sequence_jf(gt, masks, void=void)  # N T-2
             scored[1:-1] = j.mean(0)
             scored[chosen] = np.nan
             if np.all(np.isnan(scored)):
                 return chosen
             return chosen + [int(np.nanargmin(scored))]
         if not confidence:
-            raise InputError(f"davis.annotation_choice={self.choice} needs the tracker's confidence "
-                             "(method=pointer); give a baseline the pointer's frames: "
-                             "davis.annotation_frames=<run>/davis/annotated_frames.json")
-        scored[1:-1] = np.asarray(confidence, np.float64)[1:-1]                      # the scored frames only
+            raise InputError(
+                f"davis.annotation_choice={self.choice} needs the tracker's confidence "
+                "(method=pointer); give a baseline the pointer's frames: "
+                "davis.annotation_frames=<run>/davis/annotated_frames.json"
+            )
+        scored[1:-1] = np.asarray(confidence, np.float64)[1:-1]  # the scored frames only
         if self.choice == "least_confident":
             scored[chosen] = np.nan
             return chosen if np.all(np.isnan(scored)) else chosen + [int(np.nanargmin(scored))]
         return chosen + suggest_frames(scored, 1, chosen)
+
 
 SegmentTracker = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -107,8 +112,13 @@ def as_davis_root(root) -> DavisRoot:
     return root if isinstance(root, DavisRoot) else DavisRoot(root)
 
 
-def score_results(root, results_dir, sequences: Sequence[str] | None = None, progress: bool = False,
-                  annotated: dict[str, Sequence[int]] | None = None) -> dict:
+def score_results(
+    root,
+    results_dir,
+    sequences: Sequence[str] | None = None,
+    progress: bool = False,
+    annotated: dict[str, Sequence[int]] | None = None,
+) -> dict:
     """Score `<results_dir>/<seq>/<frame>.png` (or, per sequence, `<results_dir>/<seq>/masks/<frame>.png`: what
     `vidcolor track video=<DAVIS root>` writes; `io.davis.sequence_results_dir`) against the root's ground truth,
     official semi-supervised protocol.
@@ -136,7 +146,7 @@ def score_results(root, results_dir, sequences: Sequence[str] | None = None, pro
         pred[1:-1] = read_results(results_dir, seq, names[1:-1], gt.shape[1:])  # the scored frames only
         j, f = sequence_jf(gt, pred, void=void)
         given = set((annotated or {}).get(seq, ()))
-        keep = [i for i in range(j.shape[1]) if i + 1 not in given]                 # frame i + 1
+        keep = [i for i in range(j.shape[1]) if i + 1 not in given]  # frame i + 1
         for k in range(len(j)):
             per_object[f"{seq}_{k + 1}"] = (j[k], f[k])
             unannotated[f"{seq}_{k + 1}"] = (j[k][keep], f[k][keep])
@@ -150,8 +160,13 @@ def score_results(root, results_dir, sequences: Sequence[str] | None = None, pro
 
 
 def run_tracker(
-    tracker: SegmentTracker, root, sequences: Sequence[str] | None, results_dir, progress: bool = False,
-    user: User = User(), rounds: dict | None = None,
+    tracker: SegmentTracker,
+    root,
+    sequences: Sequence[str] | None,
+    results_dir,
+    progress: bool = False,
+    user: User = User(),
+    rounds: dict | None = None,
 ) -> dict[str, dict[str, float]]:
     """Track every sequence from its first-frame mask (and, with a `user`, the ground truth of the frames it
     annotates) and write palette PNGs to `<results_dir>/<seq>/`.
@@ -198,8 +213,7 @@ def _track(tracker, frames: np.ndarray, given: dict[int, np.ndarray], confidence
     the baselines: their ``__call__`` is it) runs it and fills `confidence` (the pointer's); any other callable
     gets the first mask alone (today's SegmentTracker), else the mapping."""
     if hasattr(tracker, "stream"):
-        return np.stack([m for _, m in tracker.stream(frames, given, num_frames=len(frames),
-                                                      confidence=confidence)])
+        return np.stack([m for _, m in tracker.stream(frames, given, num_frames=len(frames), confidence=confidence)])
     return tracker(frames, given[0] if list(given) == [0] else given)
 
 
@@ -258,8 +272,9 @@ def evaluate_tracker(
         scores["annotation_choice"] = "frames given" if user.frames is not None else user.choice
         scores["rounds"] = summarize_rounds(rounds)
         scores["annotated_frames"] = annotated
-        write_strict_json(out_dir / "annotated_frames.json", {"choice": scores["annotation_choice"],
-                                                               "frames": annotated})
+        write_strict_json(
+            out_dir / "annotated_frames.json", {"choice": scores["annotation_choice"], "frames": annotated}
+        )
         plot_rounds({method: scores["rounds"]}, out_dir / "jf_per_round.png")
     scores["timing"] = timing
     scores["seconds_per_video"] = float(np.mean([t["seconds"] for t in timing.values()])) if timing else 0.0

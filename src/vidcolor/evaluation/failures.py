@@ -48,31 +48,40 @@ def _read(root: DavisRoot, seq: str, max_frames: int | None) -> tuple[np.ndarray
     return frames, gt
 
 
-def first_frame_centroids(davis_root, sequences: Sequence[str] | None = None, k: int = 16, seed: int = 0,
-                          max_samples: int = 200_000) -> np.ndarray:
+def first_frame_centroids(
+    davis_root, sequences: Sequence[str] | None = None, k: int = 16, seed: int = 0, max_samples: int = 200_000
+) -> np.ndarray:
     """k-means color bins ``float32 K 2`` (Lab ab) fitted on the first frames of the sequences: the bins for a
     random-weights net, which has none of its own (as `vidcolor colorize ckpt=random` fits them on its references)."""
     from vidcolor.data.bins import fit_colors_from_frames
 
     root = as_davis_root(davis_root)
     firsts = [root.read_frames(seq)[:1] for seq in (list(sequences) if sequences else root.sequences())]
-    return fit_colors_from_frames(firsts, k=k, seed=seed, max_samples=max_samples)    # 1 H W 3 each
+    return fit_colors_from_frames(firsts, k=k, seed=seed, max_samples=max_samples)  # 1 H W 3 each
 
 
 def sequence_events(tracker, colorizer, frames: np.ndarray, gt: np.ndarray) -> tuple[list[int], np.ndarray, np.ndarray]:
     """(object ids, J ``E``, color error ``E``) of one sequence, E = (T-1) x objects, frame-major (frames 1..T-1)."""
 
     ids = [int(i) for i in np.unique(gt[0]) if i != 0]
-    pred = np.asarray(tracker(frames, gt[0]))                                         # T H W ids
-    colorized = colorizer(frames, {0: frames[0]})                                     # T H W 3
+    pred = np.asarray(tracker(frames, gt[0]))  # T H W ids
+    colorized = colorizer(frames, {0: frames[0]})  # T H W 3
     j, err = frame_object_events(pred, gt, ab_error_map(colorized, frames), object_ids=ids)
     return ids, j, err
 
 
-def evaluate_failures(embedder, centroids, propagator, davis_root, sequences: Sequence[str] | None = None,
-                      out_dir: str | os.PathLike | None = None, j_threshold: float = 0.5,
-                      color_threshold: float | None = None, max_frames: int | None = None,
-                      progress: bool = False) -> dict:
+def evaluate_failures(
+    embedder,
+    centroids,
+    propagator,
+    davis_root,
+    sequences: Sequence[str] | None = None,
+    out_dir: str | os.PathLike | None = None,
+    j_threshold: float = 0.5,
+    color_threshold: float | None = None,
+    max_frames: int | None = None,
+    progress: bool = False,
+) -> dict:
     """Track and colorize every sequence with the same embedder/propagator and relate the two failures.
 
     centroids: ``K 2`` Lab ab color bins (the checkpoint's). Returns the `OddsRatio` fields (a, b, c, d,
@@ -92,15 +101,28 @@ def evaluate_failures(embedder, centroids, propagator, davis_root, sequences: Se
         frames, gt = _read(root, seq, max_frames)
         ids, j, err = sequence_events(tracker, colorizer, frames, gt)
         for e, (jv, ev) in enumerate(zip(j, err)):
-            if not (np.isnan(jv) or np.isnan(ev)):                                    # object absent from the GT
-                events.append({"sequence": seq, "frame": 1 + e // len(ids), "object": ids[e % len(ids)],
-                               "J": float(jv), "color_error": float(ev)})
+            if not (np.isnan(jv) or np.isnan(ev)):  # object absent from the GT
+                events.append(
+                    {
+                        "sequence": seq,
+                        "frame": 1 + e // len(ids),
+                        "object": ids[e % len(ids)],
+                        "J": float(jv),
+                        "color_error": float(ev),
+                    }
+                )
         js.append(j)
         errs.append(err)
     result = failure_odds_ratio(np.concatenate(js), np.concatenate(errs), j_threshold, color_threshold)
     report = result.to_dict()
-    report.update(table=table(result), rule=rule(result), num_events=len(events), sequences=sequences,
-                  max_frames=max_frames, events=events)
+    report.update(
+        table=table(result),
+        rule=rule(result),
+        num_events=len(events),
+        sequences=sequences,
+        max_frames=max_frames,
+        events=events,
+    )
     if out_dir is not None:
         out_dir = Path(out_dir)
         write_strict_json(out_dir / "failures.json", report)
@@ -114,9 +136,14 @@ def table(r: OddsRatio) -> dict:
 
 
 def rule(r: OddsRatio) -> str:
-    thr = f"the median error {r.color_threshold:.3f}" if r.color_threshold_rule == "median" else \
-        f"{r.color_threshold:.3f} (fixed)"
-    return (f"one event per (frame >= 1, object of the first-frame mask present in that frame's ground truth); "
-            f"tracking fails: J < {r.j_threshold:g}; colorization fails: mean ab error (Lab) inside the ground-truth "
-            f"mask > {thr}; odds ratio (a d)/(b c), Woolf 95% CI" +
-            ("; Haldane-Anscombe +0.5 (a cell was 0)" if r.corrected else ""))
+    thr = (
+        f"the median error {r.color_threshold:.3f}"
+        if r.color_threshold_rule == "median"
+        else f"{r.color_threshold:.3f} (fixed)"
+    )
+    return (
+        f"one event per (frame >= 1, object of the first-frame mask present in that frame's ground truth); "
+        f"tracking fails: J < {r.j_threshold:g}; colorization fails: mean ab error (Lab) inside the ground-truth "
+        f"mask > {thr}; odds ratio (a d)/(b c), Woolf 95% CI"
+        + ("; Haldane-Anscombe +0.5 (a cell was 0)" if r.corrected else "")
+    )

@@ -42,21 +42,37 @@ def _run(tracker: KeypointTracker, frames: np.ndarray, kp0: np.ndarray, vis0: np
 
 
 def _summary(metric: PCK, per_video: dict, names: list[str], seconds: float, joint_names=None) -> dict:
-    per_joint = metric.per_joint().numpy()                                          # A J
-    out = {"protocol": metric.protocol, **{k: float(v) for k, v in metric.compute().items()},
-           "average": metric.average, "skip_first": metric.skip_first, "num_videos": len(names)}
+    per_joint = metric.per_joint().numpy()  # A J
+    out = {
+        "protocol": metric.protocol,
+        **{k: float(v) for k, v in metric.compute().items()},
+        "average": metric.average,
+        "skip_first": metric.skip_first,
+        "num_videos": len(names),
+    }
     labels = joint_names or [str(j) for j in range(per_joint.shape[1])]
-    out["per_joint"] = {f"pck@{a:g}": {labels[j]: float(per_joint[i, j]) for j in range(per_joint.shape[1])
-                                       if np.isfinite(per_joint[i, j])} for i, a in enumerate(metric.alphas)}
+    out["per_joint"] = {
+        f"pck@{a:g}": {
+            labels[j]: float(per_joint[i, j]) for j in range(per_joint.shape[1]) if np.isfinite(per_joint[i, j])
+        }
+        for i, a in enumerate(metric.alphas)
+    }
     out["per_video"] = per_video
     out["videos"] = names
     out["seconds"] = seconds
     return out
 
 
-def evaluate_jhmdb(tracker: KeypointTracker, root, videos: Sequence[str] | None = None, protocol: str = "crw",
-                   out_dir=None, split: int | None = None, alphas: Sequence[float] = DEFAULT_ALPHAS,
-                   progress: bool = False) -> dict:
+def evaluate_jhmdb(
+    tracker: KeypointTracker,
+    root,
+    videos: Sequence[str] | None = None,
+    protocol: str = "crw",
+    out_dir=None,
+    split: int | None = None,
+    alphas: Sequence[float] = DEFAULT_ALPHAS,
+    progress: bool = False,
+) -> dict:
     """PCK of `tracker` on JHMDB videos ("<class>/<video>" or names; default: all, or the test list of `split`)."""
     start = time.perf_counter()
     refs = [jhmdb.resolve(root, v) for v in videos] if videos else jhmdb.list_videos(root, split, "test")
@@ -70,8 +86,14 @@ def evaluate_jhmdb(tracker: KeypointTracker, root, videos: Sequence[str] | None 
         metric.update(pred, s.keypoints, s.visible)
         per_video[ref.key] = pck(pred, s.keypoints, s.visible, protocol, alphas)
         if out_dir is not None:
-            _strip(Path(out_dir) / "skeletons" / f"{ref.key.replace('/', '__')}.png", s.frames, pred, s.keypoints,
-                   s.visible, jhmdb.SKELETON_EDGES)
+            _strip(
+                Path(out_dir) / "skeletons" / f"{ref.key.replace('/', '__')}.png",
+                s.frames,
+                pred,
+                s.keypoints,
+                s.visible,
+                jhmdb.SKELETON_EDGES,
+            )
     out = _summary(metric, per_video, [r.key for r in refs], time.perf_counter() - start, list(jhmdb.JOINT_NAMES))
     out["dataset"] = "jhmdb"
     if out_dir is not None:
@@ -79,9 +101,16 @@ def evaluate_jhmdb(tracker: KeypointTracker, root, videos: Sequence[str] | None 
     return out
 
 
-def evaluate_badja(tracker: KeypointTracker, badja_root, davis_root, sequences: Sequence[str] | None = None,
-                   out_dir=None, alphas: Sequence[float] = BADJA_ALPHAS, protocol: str = "badja",
-                   progress: bool = False) -> dict:
+def evaluate_badja(
+    tracker: KeypointTracker,
+    badja_root,
+    davis_root,
+    sequences: Sequence[str] | None = None,
+    out_dir=None,
+    alphas: Sequence[float] = BADJA_ALPHAS,
+    protocol: str = "badja",
+    progress: bool = False,
+) -> dict:
     """PCK of `tracker` on BADJA sequences (default: every annotated sequence whose DAVIS frames exist)."""
     start = time.perf_counter()
     if sequences:
@@ -95,7 +124,7 @@ def evaluate_badja(tracker: KeypointTracker, badja_root, davis_root, sequences: 
     per_video = {}
     for name in progress_bar(names, progress, "badja"):
         s = badja.read_sequence(badja_root, davis_root, name)
-        pred = _run(tracker, s.frames, s.keypoints[0], s.visible[0], name)[s.annotated]   # A J 2
+        pred = _run(tracker, s.frames, s.keypoints[0], s.visible[0], name)[s.annotated]  # A J 2
         area = s.mask_area if protocol == "badja" else None
         metric.update(pred, s.keypoints, s.visible, area)
         per_video[name] = pck(pred, s.keypoints, s.visible, protocol, alphas, mask_area=area)
@@ -112,5 +141,3 @@ def _strip(path: Path, frames, pred, gt, visible, edges=()) -> None:
     from vidcolor.viz.skeleton import save_strip
 
     save_strip(path, frames, pred, gt, edges, visible, max_frames=5)
-
-

@@ -31,9 +31,22 @@ if TYPE_CHECKING:
 log = logging.getLogger(__name__)
 
 TASKS = ("davis", "jhmdb", "badja", "failures")
-HEADLINE = ("J&F-Mean", "J-Mean", "F-Mean", "J&F-Mean-unannotated", "J-Mean-unannotated", "F-Mean-unannotated",
-            "pck@0.1", "pck@0.2", "pck@0.3", "pck@0.4", "pck@0.5", "odds_ratio",
-            "seconds_per_video", "adapt_seconds_per_video")
+HEADLINE = (
+    "J&F-Mean",
+    "J-Mean",
+    "F-Mean",
+    "J&F-Mean-unannotated",
+    "J-Mean-unannotated",
+    "F-Mean-unannotated",
+    "pck@0.1",
+    "pck@0.2",
+    "pck@0.3",
+    "pck@0.4",
+    "pck@0.5",
+    "odds_ratio",
+    "seconds_per_video",
+    "adapt_seconds_per_video",
+)
 
 
 def headline(scores: Mapping[str, Any]) -> dict:
@@ -63,27 +76,60 @@ def davis_user(method: str, annotations: int = 1, choice: str = "suggest", frame
     from vidcolor.evaluation.davis import User
 
     user = User.from_file(annotations, choice, frames)
-    if user.annotations > 1 and user.choice in ("suggest", "least_confident") and user.frames is None \
-            and method != "pointer":
-        raise InputError(f"davis.annotation_choice={user.choice} needs the pointer's confidence, "
-                         f"method={method} has none; give it the pointer run's frames: "
-                         "davis.annotation_frames=<run>/davis/annotated_frames.json")
+    if (
+        user.annotations > 1
+        and user.choice in ("suggest", "least_confident")
+        and user.frames is None
+        and method != "pointer"
+    ):
+        raise InputError(
+            f"davis.annotation_choice={user.choice} needs the pointer's confidence, "
+            f"method={method} has none; give it the pointer run's frames: "
+            "davis.annotation_frames=<run>/davis/annotated_frames.json"
+        )
     return user
 
 
-def davis(model: Model, out, root, sequences: Sequence[str], *, db_info=None, overlays: bool = True,
-          user: User | None = None, name: str = "vidcolor", progress: bool = False) -> dict:
+def davis(
+    model: Model,
+    out,
+    root,
+    sequences: Sequence[str],
+    *,
+    db_info=None,
+    overlays: bool = True,
+    user: User | None = None,
+    name: str = "vidcolor",
+    progress: bool = False,
+) -> dict:
     """J&F of `model`'s masks on the DAVIS `sequences` (`vidcolor.evaluation.davis.evaluate_tracker`: the official
     statistics; `user` gives K annotated frames per sequence), written under `out`."""
     from vidcolor.evaluation.davis import User, evaluate_tracker
 
     tracker = model.segment_tracker(adapt_progress=bool(progress))
-    return evaluate_tracker(tracker, root, list(sequences), Path(out), method=name, db_info=db_info,
-                            overlays=overlays, progress=progress, user=user or User())
+    return evaluate_tracker(
+        tracker,
+        root,
+        list(sequences),
+        Path(out),
+        method=name,
+        db_info=db_info,
+        overlays=overlays,
+        progress=progress,
+        user=user or User(),
+    )
 
 
-def jhmdb(model: Model, out, root, *, videos=None, split=None, protocol: str = "paper",
-          keypoints: Mapping[str, Any] | None = None) -> dict:
+def jhmdb(
+    model: Model,
+    out,
+    root,
+    *,
+    videos=None,
+    split=None,
+    protocol: str = "paper",
+    keypoints: Mapping[str, Any] | None = None,
+) -> dict:
     """PCK of `model`'s keypoint tracks on JHMDB (`vidcolor.evaluation.keypoints.evaluate_jhmdb`, its protocol),
     written under `out`; keypoints: conf/keypoints/default.yaml's fields."""
     from vidcolor.evaluation.keypoints import evaluate_jhmdb
@@ -101,8 +147,19 @@ def badja(model: Model, out, root, davis_root, *, sequences=None, keypoints: Map
     return evaluate_badja(tracker, root, davis_root, sequences=sequences, out_dir=Path(out))
 
 
-def failures(model: Model, out, root, sequences: Sequence[str], *, num_colors: int = 16, seed: int = 0,
-             j_threshold: float = 0.5, color_threshold=None, max_frames=None, progress: bool = False) -> dict:
+def failures(
+    model: Model,
+    out,
+    root,
+    sequences: Sequence[str],
+    *,
+    num_colors: int = 16,
+    seed: int = 0,
+    j_threshold: float = 0.5,
+    color_threshold=None,
+    max_frames=None,
+    progress: bool = False,
+) -> dict:
     """Tracking vs colorization failures on the DAVIS `sequences` (`vidcolor.evaluation.failures`): the net
     colorizes with its bins (a model without them: `num_colors` bins of the first frames, seeded by `seed`)."""
     from vidcolor.evaluation import failures as failure_eval
@@ -110,19 +167,35 @@ def failures(model: Model, out, root, sequences: Sequence[str], *, num_colors: i
     if model.method != "pointer":
         raise InputError(f"task failures colorizes with the net: it needs method=pointer, not {model.method}")
     centroids = model.centroids
-    if centroids is None:                             # random weights: bins of the first frames, as `colorize` does
+    if centroids is None:  # random weights: bins of the first frames, as `colorize` does
         centroids = failure_eval.first_frame_centroids(root, list(sequences), k=int(num_colors), seed=int(seed))
-    return failure_eval.evaluate_failures(model.embedder, centroids, model.propagator, root, list(sequences),
-                                          Path(out), j_threshold=float(j_threshold), color_threshold=color_threshold,
-                                          max_frames=max_frames, progress=progress)
+    return failure_eval.evaluate_failures(
+        model.embedder,
+        centroids,
+        model.propagator,
+        root,
+        list(sequences),
+        Path(out),
+        j_threshold=float(j_threshold),
+        color_threshold=color_threshold,
+        max_frames=max_frames,
+        progress=progress,
+    )
 
 
 RUNNERS: dict[str, Callable[..., dict]] = {"davis": davis, "jhmdb": jhmdb, "badja": badja, "failures": failures}
 
 
-def evaluate(model: Model, out, tasks: Mapping[str, Mapping[str, Any]], *, name: str = "vidcolor",
-             progress: bool = False, header: Mapping[str, Any] | None = None,
-             davis_sequences: Mapping[str, Any] | None = None) -> dict:
+def evaluate(
+    model: Model,
+    out,
+    tasks: Mapping[str, Mapping[str, Any]],
+    *,
+    name: str = "vidcolor",
+    progress: bool = False,
+    header: Mapping[str, Any] | None = None,
+    davis_sequences: Mapping[str, Any] | None = None,
+) -> dict:
     """Run `tasks` (``{task: its keyword arguments}``, in order; tasks: `TASKS`) on `model` into ``out/<task>/``
     and write ``out/summary.json`` (module docstring; a baseline's ``propagator`` / ``preset`` / ``adapt``: None
     unless `header` gives them); returns the summary. davis_sequences: the
@@ -134,8 +207,9 @@ def evaluate(model: Model, out, tasks: Mapping[str, Mapping[str, Any]], *, name:
     out = Path(out)
     summary: dict[str, Any] = {"propagator": None, "preset": None, "adapt": None, **dict(header or {})}
     if model.method == "pointer":
-        summary.update(propagator=model.preset.config, preset=model.preset.describe(),
-                       adapt=dataclasses.asdict(model.adaptation))
+        summary.update(
+            propagator=model.preset.config, preset=model.preset.describe(), adapt=dataclasses.asdict(model.adaptation)
+        )
     summary["tasks"] = {}
     if davis_sequences is not None:
         summary["davis_sequences"] = dict(davis_sequences)
@@ -143,8 +217,13 @@ def evaluate(model: Model, out, tasks: Mapping[str, Mapping[str, Any]], *, name:
     if user is not None and user.annotations > 1:
         summary["annotations"] = {"count": user.annotations, "choice": user.choice, "frames": user.source}
     for task, arguments in tasks.items():
-        extra = {"name": name, "progress": progress} if task == "davis" else \
-            {"progress": progress} if task == "failures" else {}
+        extra = (
+            {"name": name, "progress": progress}
+            if task == "davis"
+            else {"progress": progress}
+            if task == "failures"
+            else {}
+        )
         scores = RUNNERS[task](model, out / task, **{**extra, **arguments})
         summary["tasks"][task] = headline(scores)
         log.info("%s %s: %s", name, task, ", ".join(f"{k} {v:.4f}" for k, v in headline(scores).items()))

@@ -29,6 +29,7 @@ def summary_row(summary: Path) -> dict:
 def collect(sweep_dir: Path) -> tuple[list[str], list[dict]]:
     """(columns, rows): one row per job, its `setting` the overrides that differ between jobs."""
     rows = []
+
     # job folders in job order: numbers numerically, then other names (a custom hydra.sweep.subdir) by name;
     # a tuple key, as int and str do not compare
     def job_order(p: Path):

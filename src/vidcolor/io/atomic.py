@@ -22,8 +22,9 @@ from vidcolor.errors import InputError, WriteError, shown
 
 def _write_error(path: Path, err: OSError) -> WriteError:
     reason = err.strerror or type(err).__name__
-    return WriteError(f"{path}: cannot write ({reason}); free space, fix the folder's permissions or choose "
-                      "another output path")
+    return WriteError(
+        f"{path}: cannot write ({reason}); free space, fix the folder's permissions or choose another output path"
+    )
 
 
 def _discard(tmp: Path) -> None:
@@ -76,8 +77,10 @@ def check_apart(out, inputs: dict, out_key: str = "out") -> None:
             relation = "holds"
         else:
             continue
-        raise InputError(f"{out_key}={shown(out)}: the output folder {relation} the input {key}={shown(value)}; "
-                         f"its outputs would mix with or replace the input's files: choose an {out_key}= outside it")
+        raise InputError(
+            f"{out_key}={shown(out)}: the output folder {relation} the input {key}={shown(value)}; "
+            f"its outputs would mix with or replace the input's files: choose an {out_key}= outside it"
+        )
 
 
 def writable_dir(path: str | os.PathLike) -> Path:

@@ -72,14 +72,14 @@ def read_annotations(json_path: str | Path) -> tuple[np.ndarray, np.ndarray, np.
     try:
         entries = json.loads(json_path.read_text())
         numbers = [int(Path(e["image_path"]).stem) for e in entries]
-        joints = np.asarray([e["joints"] for e in entries], dtype=np.float64)       # A J 2 (row, col) full res
-        visible = np.asarray([e["visibility"] for e in entries], dtype=bool)        # A J
+        joints = np.asarray([e["joints"] for e in entries], dtype=np.float64)  # A J 2 (row, col) full res
+        visible = np.asarray([e["visibility"] for e in entries], dtype=bool)  # A J
     except (ValueError, KeyError, TypeError) as err:
         raise InputError(f"{json_path}: not a BADJA annotation list ({type(err).__name__}: {err})") from None
     if not entries or joints.ndim != 3 or joints.shape[2] != 2 or visible.shape != joints.shape[:2]:
         raise InputError(f"{json_path}: expected a non-empty list with joints J x [row, col] and visibility J")
     order = np.argsort(numbers)
-    keypoints = joints[order][..., ::-1] * FULL_RES_TO_480P                        # (row, col) -> (x, y), 480p
+    keypoints = joints[order][..., ::-1] * FULL_RES_TO_480P  # (row, col) -> (x, y), 480p
     return np.asarray(numbers)[order], np.ascontiguousarray(keypoints), visible[order]
 
 
@@ -104,11 +104,19 @@ def _read_mask(path: Path) -> np.ndarray:
 
 def read_sequence(badja_root: str | Path, davis_root: str | Path, seq: str) -> BadjaSequence:
     numbers, keypoints, visible = read_annotations(input_path(badja_root) / "joint_annotations" / f"{seq}.json")
-    davis = davis_root if isinstance(davis_root, DavisRoot) else DavisRoot(davis_root)            # 480p
+    davis = davis_root if isinstance(davis_root, DavisRoot) else DavisRoot(davis_root)  # 480p
     frame_numbers = np.arange(numbers[0], numbers[-1] + 1)
     frames = np.stack([_read_rgb(davis.frames_dir(seq) / f"{n:05d}.jpg") for n in frame_numbers])
     masks = np.stack([_read_mask(davis.masks_dir(seq) / f"{n:05d}.png") for n in numbers])
     if masks.shape[1:] != frames.shape[1:3]:
         raise InputError(f"{davis.masks_dir(seq)}: masks {masks.shape[1:]} but frames {frames.shape[1:3]}")
-    return BadjaSequence(seq, frames, frame_numbers, numbers - numbers[0], keypoints, visible, masks,
-                         masks.sum(axis=(1, 2)).astype(np.float64))
+    return BadjaSequence(
+        seq,
+        frames,
+        frame_numbers,
+        numbers - numbers[0],
+        keypoints,
+        visible,
+        masks,
+        masks.sum(axis=(1, 2)).astype(np.float64),
+    )

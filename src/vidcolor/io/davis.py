@@ -62,13 +62,17 @@ class DavisRoot:
             names = [line.strip() for line in listing.read_text().splitlines() if line.strip()]
         elif sets.is_dir():
             known = sorted(p.stem for p in sets.glob("*.txt"))
-            raise InputError(f"{listing}: not found, so split {split!r} cannot be told; choose davis.split from "
-                             f"{', '.join(known) or '(none listed)'} or list davis.sequences=[...]")
+            raise InputError(
+                f"{listing}: not found, so split {split!r} cannot be told; choose davis.split from "
+                f"{', '.join(known) or '(none listed)'} or list davis.sequences=[...]"
+            )
         else:
             folders = self.root / "JPEGImages" / self.resolution
             names = sorted(p.name for p in folders.iterdir() if p.is_dir() and not p.name.startswith("."))
-            why = (f"{self.root}: no ImageSets/2017/{split}.txt, so every sequence folder under {folders} is scored "
-                   f"({len(names)}), not split {split!r}; add the file or list davis.sequences=[...]")
+            why = (
+                f"{self.root}: no ImageSets/2017/{split}.txt, so every sequence folder under {folders} is scored "
+                f"({len(names)}), not split {split!r}; add the file or list davis.sequences=[...]"
+            )
         if not names:
             raise InputError(f"{listing}: no sequences listed")
         return names, why
@@ -168,8 +172,9 @@ def sequence_results_dir(results_dir: str | os.PathLike, seq: str, first_name: s
     raise InputError(f"{folder}: neither {first_name}.png nor masks/ for sequence {seq!r}; expected {RESULT_LAYOUTS}")
 
 
-def read_results(results_dir: str | os.PathLike, seq: str, frame_names: list[str],
-                 size_hw: tuple[int, int]) -> np.ndarray:
+def read_results(
+    results_dir: str | os.PathLike, seq: str, frame_names: list[str], size_hw: tuple[int, int]
+) -> np.ndarray:
     """Read predictions for `frame_names` as `uint8 T H W` ids, from either layout (`sequence_results_dir`); a
     missing frame or a wrong size is an InputError."""
     if not frame_names:

@@ -39,12 +39,16 @@ def open_image(path: Path, what: str = "image", size_hw: tuple[int, int] | None 
             warnings.simplefilter("error", Image.DecompressionBombWarning)
             im = Image.open(path)
     except (Image.DecompressionBombError, Image.DecompressionBombWarning):
-        raise InputError(f"{path}: {what} of more than {Image.MAX_IMAGE_PIXELS} pixels, refused before decoding; "
-                         "give one at the video's size") from None
+        raise InputError(
+            f"{path}: {what} of more than {Image.MAX_IMAGE_PIXELS} pixels, refused before decoding; "
+            "give one at the video's size"
+        ) from None
     if size_hw is not None and (im.height, im.width) != tuple(size_hw):
         im.close()
-        raise InputError(f"{path}: {what} is {im.width}x{im.height} but the video is {size_hw[1]}x{size_hw[0]}; "
-                         "give the first frame's mask at the video's size")
+        raise InputError(
+            f"{path}: {what} is {im.width}x{im.height} but the video is {size_hw[1]}x{size_hw[0]}; "
+            "give the first frame's mask at the video's size"
+        )
     return im
 
 
@@ -87,8 +91,10 @@ def read_label_png(path: str | os.PathLike, size_hw: tuple[int, int] | None = No
             if mode in ("L", "I", "I;16"):
                 arr = np.asarray(im)
                 if arr.size and (arr.min() < 0 or arr.max() > 255):
-                    raise InputError(f"{path}: gray mask holds values {int(arr.min())}..{int(arr.max())}; object "
-                                     "ids must lie in 0..255 (255 = void)")
+                    raise InputError(
+                        f"{path}: gray mask holds values {int(arr.min())}..{int(arr.max())}; object "
+                        "ids must lie in 0..255 (255 = void)"
+                    )
                 arr = arr.astype(np.uint8)
                 if np.isin(arr, (0, 255)).all():  # DAVIS-2016 form: 0 background, 255 the object
                     return (arr == 255).astype(np.uint8)

@@ -28,20 +28,40 @@ from vidcolor.io.paths import input_path
 
 # pos_img joint order (JHMDB's README / puppet definition).
 JOINT_NAMES: tuple[str, ...] = (
-    "neck", "belly", "face", "right_shoulder", "left_shoulder", "right_hip", "left_hip",
-    "right_elbow", "left_elbow", "right_knee", "left_knee", "right_wrist", "left_wrist",
-    "right_ankle", "left_ankle",
+    "neck",
+    "belly",
+    "face",
+    "right_shoulder",
+    "left_shoulder",
+    "right_hip",
+    "left_hip",
+    "right_elbow",
+    "left_elbow",
+    "right_knee",
+    "left_knee",
+    "right_wrist",
+    "left_wrist",
+    "right_ankle",
+    "left_ankle",
 )
 NUM_JOINTS = len(JOINT_NAMES)
 
 # Skeleton edges (indices into JOINT_NAMES), for drawing only.
 SKELETON_EDGES: tuple[tuple[int, int], ...] = (
-    (2, 0),                      # face - neck
-    (0, 1),                      # neck - belly
-    (0, 3), (3, 7), (7, 11),     # right arm
-    (0, 4), (4, 8), (8, 12),     # left arm
-    (1, 5), (5, 9), (9, 13),     # right leg
-    (1, 6), (6, 10), (10, 14),   # left leg
+    (2, 0),  # face - neck
+    (0, 1),  # neck - belly
+    (0, 3),
+    (3, 7),
+    (7, 11),  # right arm
+    (0, 4),
+    (4, 8),
+    (8, 12),  # left arm
+    (1, 5),
+    (5, 9),
+    (9, 13),  # right leg
+    (1, 6),
+    (6, 10),
+    (10, 14),  # left leg
 )
 
 _FRAME_RE = re.compile(r"^(\d{5})\.png$")
@@ -160,11 +180,13 @@ def read_sample(root: str | Path, video: str | JhmdbVideoRef) -> JhmdbSample:
     root = Path(root)
     ref = resolve(root, video)
     mat_path = root / "joint_positions" / ref.cls / ref.name / "joint_positions.mat"
-    keypoints = read_joints(mat_path)                                    # T J 2
+    keypoints = read_joints(mat_path)  # T J 2
     paths = frame_paths(root / "Rename_Images" / ref.cls / ref.name)
     if len(paths) != len(keypoints):
-        raise InputError(f"{mat_path}: {len(keypoints)} annotated frames but {len(paths)} PNGs in "
-                         f"{paths[0].parent}; the folder and the joints must come from the same JHMDB release")
+        raise InputError(
+            f"{mat_path}: {len(keypoints)} annotated frames but {len(paths)} PNGs in "
+            f"{paths[0].parent}; the folder and the joints must come from the same JHMDB release"
+        )
     frames = []
     for p in paths:
         try:
@@ -174,5 +196,5 @@ def read_sample(root: str | Path, video: str | JhmdbVideoRef) -> JhmdbSample:
             raise InputError(f"{p}: unreadable image ({type(err).__name__})") from None
     if len({f.shape for f in frames}) != 1:
         raise InputError(f"{paths[0].parent}: frames differ in size")
-    visible = np.isfinite(keypoints).all(-1)                             # T J
+    visible = np.isfinite(keypoints).all(-1)  # T J
     return JhmdbSample(ref, np.stack(frames), keypoints, visible)

@@ -23,8 +23,10 @@ def input_path(path: str | os.PathLike) -> Path:
     except (FileNotFoundError, NotADirectoryError):
         pass
     except OSError as err:
-        raise InputError(f"{shown(path)}: cannot be looked up ({err.strerror or type(err).__name__}); give a "
-                         "shorter or accessible path") from None
+        raise InputError(
+            f"{shown(path)}: cannot be looked up ({err.strerror or type(err).__name__}); give a "
+            "shorter or accessible path"
+        ) from None
     except ValueError as err:  # an embedded NUL byte
         raise InputError(f"{shown(path)}: not a valid path ({err})") from None
     return path

@@ -49,8 +49,10 @@ def read_points(path: str | os.PathLike) -> tuple[list[str], np.ndarray]:
         if isinstance(data, dict) and "points" in data:
             data = data["points"]
         if isinstance(data, dict):  # {"name": [x, y]}
-            items = [{"name": k, "x": v[0], "y": v[1]} if isinstance(v, (list, tuple)) and len(v) == 2 else None
-                     for k, v in data.items()]
+            items = [
+                {"name": k, "x": v[0], "y": v[1]} if isinstance(v, (list, tuple)) and len(v) == 2 else None
+                for k, v in data.items()
+            ]
         elif isinstance(data, list):
             items = data
         else:
@@ -58,14 +60,20 @@ def read_points(path: str | os.PathLike) -> tuple[list[str], np.ndarray]:
         for i, item in enumerate(items):
             if not isinstance(item, dict) or "x" not in item or "y" not in item:
                 raise InputError(f"{path}: point {i} has no x and y; expected a list of {{'name', 'x', 'y'}}")
-            rows.append((str(item.get("name", i)), _number(item["x"], path, f"point {i} x"),
-                         _number(item["y"], path, f"point {i} y")))
+            rows.append(
+                (
+                    str(item.get("name", i)),
+                    _number(item["x"], path, f"point {i} x"),
+                    _number(item["y"], path, f"point {i} y"),
+                )
+            )
     elif path.suffix.lower() == ".csv":
         reader = csv.DictReader(text.splitlines())
         fields = [f.strip().lower() for f in (reader.fieldnames or [])]
         if "x" not in fields or "y" not in fields:
-            raise InputError(f"{path}: the CSV header {reader.fieldnames} has no x and y columns; "
-                             "write a header line 'name,x,y'")
+            raise InputError(
+                f"{path}: the CSV header {reader.fieldnames} has no x and y columns; write a header line 'name,x,y'"
+            )
         for i, row in enumerate(reader):
             row = {k.strip().lower(): v for k, v in row.items() if k is not None}
             name = (row.get("name") or "").strip() or str(i)
@@ -88,8 +96,9 @@ def check_inside(xy: np.ndarray, names: list[str], image_hw: tuple[int, int], pa
             raise InputError(f"{path}: point {name!r} at (x={x:g}, y={y:g}) is outside the {w}x{h} first frame")
 
 
-def write_tracks(out_dir: str | os.PathLike, names: list[str], xy: np.ndarray, visible: np.ndarray,
-                 score: np.ndarray) -> tuple[Path, Path]:
+def write_tracks(
+    out_dir: str | os.PathLike, names: list[str], xy: np.ndarray, visible: np.ndarray, score: np.ndarray
+) -> tuple[Path, Path]:
     """``points.csv`` and ``points.json`` for tracks ``xy T J 2``, ``visible T J``, ``score T J`` (atomic each)."""
     out_dir = Path(out_dir)
     csv_path, json_path = out_dir / "points.csv", out_dir / "points.json"
@@ -99,13 +108,32 @@ def write_tracks(out_dir: str | os.PathLike, names: list[str], xy: np.ndarray, v
         for t in range(len(xy)):
             for j, name in enumerate(names):
                 x, y = xy[t, j]
-                writer.writerow([t, name, "" if np.isnan(x) else f"{x:.2f}", "" if np.isnan(y) else f"{y:.2f}",
-                                 int(visible[t, j]), f"{score[t, j]:.4f}"])
+                writer.writerow(
+                    [
+                        t,
+                        name,
+                        "" if np.isnan(x) else f"{x:.2f}",
+                        "" if np.isnan(y) else f"{y:.2f}",
+                        int(visible[t, j]),
+                        f"{score[t, j]:.4f}",
+                    ]
+                )
 
     def rounded(values):
         return np.round(np.asarray(values, np.float64), 4).tolist()  # NaN stays NaN: null in the file
 
-    data = {"names": list(names), "coordinates": "(x, y) pixels of the frames as read, 0-based",
-            "frames": [{"frame": t, "x": rounded(xy[t, :, 0]), "y": rounded(xy[t, :, 1]),
-                        "visible": [bool(v) for v in visible[t]], "score": rounded(score[t])} for t in range(len(xy))]}
+    data = {
+        "names": list(names),
+        "coordinates": "(x, y) pixels of the frames as read, 0-based",
+        "frames": [
+            {
+                "frame": t,
+                "x": rounded(xy[t, :, 0]),
+                "y": rounded(xy[t, :, 1]),
+                "visible": [bool(v) for v in visible[t]],
+                "score": rounded(score[t]),
+            }
+            for t in range(len(xy))
+        ],
+    }
     return csv_path, write_strict_json(json_path, data)

@@ -72,8 +72,10 @@ def one_size(frames: Iterable[np.ndarray], source="video") -> Iterator[np.ndarra
             first = form
         elif form != first:
             (shape, dtype), (shape0, dtype0) = form, first
-            raise InputError(f"{source}: frame {t} is {dtype} {shape}, the first is {dtype0} {shape0}; give frames "
-                             "of one size (re-encode the video at one size)")
+            raise InputError(
+                f"{source}: frame {t} is {dtype} {shape}, the first is {dtype0} {shape0}; give frames "
+                "of one size (re-encode the video at one size)"
+            )
         yield frame
 
 
@@ -114,34 +116,34 @@ def is_truncated_image(path: str | os.PathLike) -> bool:
 
 def _jpeg_has_end(data: bytes) -> bool:
     """True when the JPEG's segments and entropy-coded scans lead to its EOI marker (FF D9) inside `data`."""
-    pos, size = 2, len(data)                                                  # after SOI
+    pos, size = 2, len(data)  # after SOI
     while pos + 1 < size:
         if data[pos] != 0xFF:
-            return False                                                     # not a marker: damaged
+            return False  # not a marker: damaged
         marker = data[pos + 1]
-        if marker == 0xFF:                                                   # fill byte
+        if marker == 0xFF:  # fill byte
             pos += 1
             continue
-        if marker == 0xD9:                                                   # EOI
+        if marker == 0xD9:  # EOI
             return True
-        if marker == 0x01 or 0xD0 <= marker <= 0xD7:                         # TEM, RSTn: no length
+        if marker == 0x01 or 0xD0 <= marker <= 0xD7:  # TEM, RSTn: no length
             pos += 2
             continue
         if pos + 4 > size:
             return False
-        pos += 2 + int.from_bytes(data[pos + 2:pos + 4], "big")
-        if marker == 0xDA:                                                   # SOS: entropy-coded data follows
+        pos += 2 + int.from_bytes(data[pos + 2 : pos + 4], "big")
+        if marker == 0xDA:  # SOS: entropy-coded data follows
             while True:
                 pos = data.find(b"\xff", pos)
                 if pos < 0 or pos + 1 >= size:
                     return False
                 following = data[pos + 1]
-                if following == 0x00 or 0xD0 <= following <= 0xD7:          # stuffed byte, restart marker
+                if following == 0x00 or 0xD0 <= following <= 0xD7:  # stuffed byte, restart marker
                     pos += 2
                 elif following == 0xFF:
                     pos += 1
                 else:
-                    break                                                    # the next marker
+                    break  # the next marker
     return False
 
 
@@ -154,7 +156,7 @@ def _png_has_end(f) -> bool:
             return False
         if header[4:] == b"IEND":
             return True
-        f.seek(int.from_bytes(header[:4], "big") + 4, os.SEEK_CUR)           # the data and the CRC
+        f.seek(int.from_bytes(header[:4], "big") + 4, os.SEEK_CUR)  # the data and the CRC
 
 
 def _read_image(path: Path) -> np.ndarray:
@@ -163,8 +165,7 @@ def _read_image(path: Path) -> np.ndarray:
     except OSError as err:
         raise InputError(f"{path}: cannot read this frame image ({err.strerror}); replace or remove it") from err
     if truncated:
-        raise InputError(f"{path}: truncated frame image (the file ends before the image does); replace or "
-                         "remove it")
+        raise InputError(f"{path}: truncated frame image (the file ends before the image does); replace or remove it")
     bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if bgr is None:
         raise InputError(f"{path}: cannot read this frame image; replace or remove it")
@@ -245,8 +246,9 @@ def _count_packets(path: Path) -> int:
         stream = container.streams.video[0]
         return sum(1 for packet in container.demux(stream) if packet.size)
     except Exception as err:  # PyAV raises many error types for a damaged file
-        raise InputError(f"{path}: cannot read its packets ({type(err).__name__}: {err}); "
-                         "re-encode or remove it") from err
+        raise InputError(
+            f"{path}: cannot read its packets ({type(err).__name__}: {err}); re-encode or remove it"
+        ) from err
     finally:
         container.close()
 
@@ -311,8 +313,9 @@ def _pick_nearest(frames: list, secs: list[float], wanted: list[float], tol_sec:
     return out
 
 
-def read_frames_at(path: str | os.PathLike, times_sec: Sequence[float], folder_fps: float = DEFAULT_FOLDER_FPS,
-                   seek: bool = True) -> np.ndarray:
+def read_frames_at(
+    path: str | os.PathLike, times_sec: Sequence[float], folder_fps: float = DEFAULT_FOLDER_FPS, seek: bool = True
+) -> np.ndarray:
     """Frames nearest to the given times (seconds from the stream start), in the order asked: ``np.uint8 T H W 3``.
 
     Seeks to the keyframe before min(times_sec) and decodes forward to max(times_sec) (plus a few frames).
@@ -343,8 +346,10 @@ def read_frames_at(path: str | os.PathLike, times_sec: Sequence[float], folder_f
             raise InputError(f"{path}: decoding failed ({type(err).__name__}: {err}); re-encode or remove it") from err
         picked = _pick_nearest(frames, secs, times, tol)
         if any(f is None for f in picked):
-            raise InputError(f"{path}: no frame at {last:.3f} s (the video ends at "
-                             f"{secs[-1] if secs else 0:.3f} s); check the clip length against the duration")
+            raise InputError(
+                f"{path}: no frame at {last:.3f} s (the video ends at "
+                f"{secs[-1] if secs else 0:.3f} s); check the clip length against the duration"
+            )
         # threads=1: swscale's own thread pool deadlocks in DataLoader workers forked after a decode; workers
         # already run in parallel. Each distinct frame is converted once.
         rgb = {id(f): f.to_ndarray(format="rgb24", threads=1) for f in picked}
@@ -353,8 +358,9 @@ def read_frames_at(path: str | os.PathLike, times_sec: Sequence[float], folder_f
         container.close()
 
 
-def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
-               max_frames: int | None = None) -> tuple[np.ndarray, float]:
+def read_video(
+    path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS, max_frames: int | None = None
+) -> tuple[np.ndarray, float]:
     """Every frame of a video, or its first `max_frames` (decoding stops there): (``np.uint8 T H W 3``, fps)."""
     path, max_frames = input_path(path), frame_limit(max_frames)
     if path.is_dir():
@@ -380,8 +386,12 @@ def read_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
         container.close()
 
 
-def read_video_limited(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS, max_frames: int | None = None,
-                       max_side: int | None = None) -> tuple[np.ndarray, float]:
+def read_video_limited(
+    path: str | os.PathLike,
+    folder_fps: float = DEFAULT_FOLDER_FPS,
+    max_frames: int | None = None,
+    max_side: int | None = None,
+) -> tuple[np.ndarray, float]:
     """The first `max_frames` frames of a video (``np.uint8 T H W 3``; decoding stops there), the longer side
     resized (area) to at most `max_side`, and its fps (a frame folder's `folder_fps`): the input of
     `vidcolor colorize` / `embed-pca` / `track-points` and the API's whole-video calls."""
@@ -391,13 +401,14 @@ def read_video_limited(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLD
     frames, fps = read_video(path, folder_fps=float(folder_fps), max_frames=max_frames)
     if max_side and max(frames.shape[1:3]) > int(max_side):
         s = int(max_side) / max(frames.shape[1:3])
-        size = (max(1, round(frames.shape[2] * s)), max(1, round(frames.shape[1] * s)))      # (W, H) for cv2
+        size = (max(1, round(frames.shape[2] * s)), max(1, round(frames.shape[1] * s)))  # (W, H) for cv2
         frames = np.stack([cv2.resize(f, size, interpolation=cv2.INTER_AREA) for f in frames])
     return frames, fps or float(folder_fps)
 
 
-def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
-               max_frames: int | None = None) -> Iterator[np.ndarray]:
+def iter_video(
+    path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS, max_frames: int | None = None
+) -> Iterator[np.ndarray]:
     """The frames of a video one at a time, ``np.uint8 H W 3`` each (streaming: memory does not grow with the
     length). The same frames as `read_video`. Raises InputError for a missing, unreadable or empty video, a
     frame that fails to decode, or frame images of different sizes."""
@@ -411,10 +422,12 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
             raise InputError(f"{path}: frame folder holds no images; add frames or remove it")
         first_shape: tuple[int, ...] = ()
         for name in names[:max_frames]:
-            frame = _read_image(name)                                            # H W 3
+            frame = _read_image(name)  # H W 3
             if count and frame.shape != first_shape:
-                raise InputError(f"{name}: frame is {frame.shape[1]}x{frame.shape[0]}, the first is "
-                                 f"{first_shape[1]}x{first_shape[0]}; resize the frames to one size")
+                raise InputError(
+                    f"{name}: frame is {frame.shape[1]}x{frame.shape[0]}, the first is "
+                    f"{first_shape[1]}x{first_shape[0]}; resize the frames to one size"
+                )
             first_shape = frame.shape
             count += 1
             yield frame
@@ -428,14 +441,17 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
             try:
                 frame = next(frames, None)
             except Exception as err:
-                raise InputError(f"{path}: decoding failed at frame {count} ({type(err).__name__}: {err}); "
-                                 "re-encode or remove it") from err
+                raise InputError(
+                    f"{path}: decoding failed at frame {count} ({type(err).__name__}: {err}); re-encode or remove it"
+                ) from err
             if frame is None:
                 break
-            image = frame.to_ndarray(format="rgb24", threads=1)                  # H W 3
+            image = frame.to_ndarray(format="rgb24", threads=1)  # H W 3
             if count and image.shape != first_shape:
-                raise InputError(f"{path}: frame {count} is {image.shape[1]}x{image.shape[0]}, the first is "
-                                 f"{first_shape[1]}x{first_shape[0]}; re-encode the video at one size")
+                raise InputError(
+                    f"{path}: frame {count} is {image.shape[1]}x{image.shape[0]}, the first is "
+                    f"{first_shape[1]}x{first_shape[0]}; re-encode the video at one size"
+                )
             first_shape = image.shape
             count += 1
             yield image
@@ -445,8 +461,9 @@ def iter_video(path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS,
         container.close()
 
 
-def iter_timed_frames(path: str | os.PathLike,
-                      folder_fps: float = DEFAULT_FOLDER_FPS) -> Iterator[tuple[float, np.ndarray]]:
+def iter_timed_frames(
+    path: str | os.PathLike, folder_fps: float = DEFAULT_FOLDER_FPS
+) -> Iterator[tuple[float, np.ndarray]]:
     """``(time_sec, np.uint8 H W 3)`` for every frame of a video in presentation order, times as `read_frames_at`
     reads them (seconds from the first frame's timestamp; a frame folder: ``i / folder_fps``). Timestamps attached
     in decode order (see `_decode_window`) are repaired the same way, over a window of LOOKAHEAD_FRAMES frames.
@@ -466,8 +483,9 @@ def iter_timed_frames(path: str | os.PathLike,
             try:
                 frame = next(frames, None)
             except Exception as err:
-                raise InputError(f"{path}: decoding failed at frame {count} ({type(err).__name__}: {err}); "
-                                 "re-encode or remove it") from err
+                raise InputError(
+                    f"{path}: decoding failed at frame {count} ({type(err).__name__}: {err}); re-encode or remove it"
+                ) from err
             if frame is not None:
                 pts = frame.pts if frame.pts is not None else frame.dts
                 if pts is None:
@@ -477,7 +495,7 @@ def iter_timed_frames(path: str | os.PathLike,
             while pending and (frame is None or len(pending) > LOOKAHEAD_FRAMES):
                 count += 1
                 t = float((heapq.heappop(stamps) - start_pts) * time_base)
-                yield t, pending.popleft().to_ndarray(format="rgb24", threads=1)      # H W 3
+                yield t, pending.popleft().to_ndarray(format="rgb24", threads=1)  # H W 3
             if frame is None:
                 break
         if not count:
@@ -498,9 +516,17 @@ class VideoWriter:
     needs even sizes. `write_video` is this over an array.
     """
 
-    def __init__(self, path: str | os.PathLike, fps: float, codec: str = "libx264", crf: int = 18,
-                 preset: str | None = None, threads: int | None = None, gop: int | None = None,
-                 options: dict[str, str] | None = None):
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        fps: float,
+        codec: str = "libx264",
+        crf: int = 18,
+        preset: str | None = None,
+        threads: int | None = None,
+        gop: int | None = None,
+        options: dict[str, str] | None = None,
+    ):
         """preset: libx264's speed preset (None: its default, "medium"; "veryfast" encodes 3-4x faster).
         threads: encoder threads (None: FFmpeg's choice; its frame-threaded libx264 is not bit-reproducible on a
         loaded machine, measured: 3 distinct encodings of 60 of the same frames; 1: the same bytes every time).
@@ -512,7 +538,7 @@ class VideoWriter:
         self._atomic = self._container = self._stream = None
 
     def __enter__(self) -> VideoWriter:
-        remove_stale(self.path)                           # a killed run's half-written video
+        remove_stale(self.path)  # a killed run's half-written video
         self._atomic = atomic_path(self.path)
         self._tmp = self._atomic.__enter__()
         return self
@@ -527,8 +553,9 @@ class VideoWriter:
         if self._stream is None:
             odd = h % 2 or w % 2
             if odd and self.codec != "libx264":
-                raise InputError(f"{self.path}: codec {self.codec} needs even width and height, got {w}x{h}; "
-                                 "crop or pad the frames")
+                raise InputError(
+                    f"{self.path}: codec {self.codec} needs even width and height, got {w}x{h}; crop or pad the frames"
+                )
             try:
                 self._container = av.open(str(self._tmp), mode="w")
             except OSError as err:
@@ -541,14 +568,19 @@ class VideoWriter:
             if self.gop is not None:
                 stream.codec_context.gop_size = int(self.gop)
             if self.codec == "libx264":
-                stream.options = {"crf": str(self.crf), **({"preset": self.preset} if self.preset else {}),
-                                  **{k: str(v) for k, v in self.options.items()}}
+                stream.options = {
+                    "crf": str(self.crf),
+                    **({"preset": self.preset} if self.preset else {}),
+                    **{k: str(v) for k, v in self.options.items()},
+                }
             else:
                 stream.bit_rate = 8_000_000
             self._stream = stream
         elif (h, w) != (self._stream.height, self._stream.width):
-            raise InputError(f"{self.path}: frame {self.frames} is {w}x{h}, the video is "
-                             f"{self._stream.width}x{self._stream.height}; give frames of one size")
+            raise InputError(
+                f"{self.path}: frame {self.frames} is {w}x{h}, the video is "
+                f"{self._stream.width}x{self._stream.height}; give frames of one size"
+            )
         frame = av.VideoFrame.from_ndarray(np.ascontiguousarray(image), format="rgb24")
         try:
             self._container.mux(self._stream.encode(frame))
@@ -557,15 +589,17 @@ class VideoWriter:
         self.frames += 1
 
     def _cannot_write(self, err: OSError) -> WriteError:
-        return WriteError(f"{self.path}: cannot write ({err.strerror or err}); free space, fix the folder's "
-                          "permissions or choose another output path")
+        return WriteError(
+            f"{self.path}: cannot write ({err.strerror or err}); free space, fix the folder's "
+            "permissions or choose another output path"
+        )
 
     def __exit__(self, exc_type, exc, tb):
         try:
             if self._container is not None:
                 try:
                     if exc_type is None:
-                        self._container.mux(self._stream.encode())                     # flush the encoder
+                        self._container.mux(self._stream.encode())  # flush the encoder
                 except OSError as err:
                     raise self._cannot_write(err) from err
                 finally:
@@ -579,9 +613,17 @@ class VideoWriter:
         return self._atomic.__exit__(exc_type, exc, tb)  # rename on success; remove the temporary file on error
 
 
-def write_video(path: str | os.PathLike, frames: np.ndarray, fps: float, codec: str = "libx264",
-                crf: int = 18, preset: str | None = None, threads: int | None = None,
-                gop: int | None = None, options: dict[str, str] | None = None) -> Path:
+def write_video(
+    path: str | os.PathLike,
+    frames: np.ndarray,
+    fps: float,
+    codec: str = "libx264",
+    crf: int = 18,
+    preset: str | None = None,
+    threads: int | None = None,
+    gop: int | None = None,
+    options: dict[str, str] | None = None,
+) -> Path:
     """Write ``np.uint8 T H W 3`` RGB frames with PyAV (atomic, through `VideoWriter`). Odd sizes use yuv444p with
     libx264 (yuv420p needs even sizes); mpeg4 needs even sizes."""
     frames = np.asarray(frames)

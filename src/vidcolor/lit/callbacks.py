@@ -44,13 +44,21 @@ class DataCounts(pl.Callback):
         dm = getattr(trainer, "datamodule", None)
         if dm is None or not hasattr(dm, "num_skipped"):
             return None
-        return {"train_videos": len(dm.train_videos), "val_videos": len(dm.val_videos),
-                "skipped_videos": dm.num_skipped, "decode_failures": dm.num_decode_failures}
+        return {
+            "train_videos": len(dm.train_videos),
+            "val_videos": len(dm.val_videos),
+            "skipped_videos": dm.num_skipped,
+            "decode_failures": dm.num_decode_failures,
+        }
 
     def on_train_start(self, trainer, pl_module) -> None:
         if (c := self.counts(trainer)) is not None:
-            log.info("data: %d training videos, %d validation videos, %d skipped (unreadable or too short)",
-                     c["train_videos"], c["val_videos"], c["skipped_videos"])
+            log.info(
+                "data: %d training videos, %d validation videos, %d skipped (unreadable or too short)",
+                c["train_videos"],
+                c["val_videos"],
+                c["skipped_videos"],
+            )
 
     def on_train_epoch_end(self, trainer, pl_module) -> None:
         if (c := self.counts(trainer)) is not None:
@@ -62,8 +70,14 @@ class _TrackingValidation(pl.Callback):
     """adapt (None: off): `vidcolor.adapt.Adaptation` fields (conf/adapt/); each rank adapts a copy of the net to
     each of its own sequences (its `rank_share`) with the run's color bins."""
 
-    def __init__(self, propagator, every_n_epochs: int = 1, max_frames: int | None = None, on_start: bool = False,
-                 adapt: dict | None = None):
+    def __init__(
+        self,
+        propagator,
+        every_n_epochs: int = 1,
+        max_frames: int | None = None,
+        on_start: bool = False,
+        adapt: dict | None = None,
+    ):
         from vidcolor.adapt import as_adaptation
 
         self.propagator = propagator
@@ -124,8 +138,13 @@ class DavisValidation(_TrackingValidation):
     def evaluate(self, net, trainer) -> dict:
         from vidcolor.metrics.davis import DavisJF
 
-        tracker = segment_tracker("pointer", self.propagator, net, adaptation=self.adaptation,
-                                  centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None))
+        tracker = segment_tracker(
+            "pointer",
+            self.propagator,
+            net,
+            adaptation=self.adaptation,
+            centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None),
+        )
         metric = DavisJF().to(_metric_device(net))  # a rank with no sequence still joins the DDP gather
         for _, frames, masks, void in rank_share(self._load(), trainer):
             metric.update(masks, np.asarray(tracker(frames, masks[0])), void)
@@ -136,8 +155,15 @@ class DavisValidation(_TrackingValidation):
 class JhmdbValidation(_TrackingValidation):
     """PCK@0.1 and @0.2 (protocol named in the config, CRW's by default) on JHMDB videos."""
 
-    def __init__(self, root: str, propagator, videos: Sequence[str] | None = None, protocol: str = "crw",
-                 keypoints: dict | None = None, **kw):
+    def __init__(
+        self,
+        root: str,
+        propagator,
+        videos: Sequence[str] | None = None,
+        protocol: str = "crw",
+        keypoints: dict | None = None,
+        **kw,
+    ):
         super().__init__(propagator, **kw)
         self.root, self.videos, self.protocol, self.keypoints = root, videos, protocol, dict(keypoints or {})
 
@@ -150,8 +176,14 @@ class JhmdbValidation(_TrackingValidation):
     def evaluate(self, net, trainer) -> dict:
         from vidcolor.metrics.pck import PCK
 
-        tracker = keypoint_tracker("pointer", self.propagator, net, self.keypoints, adaptation=self.adaptation,
-                                   centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None))
+        tracker = keypoint_tracker(
+            "pointer",
+            self.propagator,
+            net,
+            self.keypoints,
+            adaptation=self.adaptation,
+            centroids=getattr(getattr(trainer, "lightning_module", None), "centroids", None),
+        )
         # made before the loop so a rank with no video still joins the DDP reduction
         metric = PCK(num_joints=NUM_JOINTS, protocol=self.protocol).to(_metric_device(net))
         for sample in rank_share(self._load(), trainer):

@@ -77,14 +77,24 @@ def save_failure(path: Path, checkpoint, err: BaseException) -> InputError:
     except OSError:
         free = None
     full = (isinstance(err, OSError) and err.errno == errno.ENOSPC) or (
-        needed is not None and free is not None and free < needed)
-    reason = "No space left on device" if full else (err.strerror if isinstance(err, OSError) and err.strerror
-                                                      else "write failed")
-    space = "" if needed is None else f": it needs {needed / 2**20:.1f} MiB" + (
-        "" if free is None else f", {free / 2**20:.1f} MiB are free there")
+        needed is not None and free is not None and free < needed
+    )
+    reason = (
+        "No space left on device"
+        if full
+        else (err.strerror if isinstance(err, OSError) and err.strerror else "write failed")
+    )
+    space = (
+        ""
+        if needed is None
+        else f": it needs {needed / 2**20:.1f} MiB"
+        + ("" if free is None else f", {free / 2**20:.1f} MiB are free there")
+    )
     kept = f" (the previous {path.name} is kept)" if path.exists() else ""
-    return InputError(f"{path}: cannot save the checkpoint ({reason}){space}{kept}; free space or give another "
-                      "run folder (hydra.run.dir=...)")
+    return InputError(
+        f"{path}: cannot save the checkpoint ({reason}){space}{kept}; free space or give another "
+        "run folder (hydra.run.dir=...)"
+    )
 
 
 class RoleCheckpoint(ModelCheckpoint):
@@ -97,7 +107,11 @@ class RoleCheckpoint(ModelCheckpoint):
 
     @property
     def state_key(self) -> str:
-        return self._generate_state_key(role=self.role, monitor=self.monitor, mode=self.mode,
-                                        every_n_train_steps=self._every_n_train_steps,
-                                        every_n_epochs=self._every_n_epochs,
-                                        train_time_interval=self._train_time_interval)
+        return self._generate_state_key(
+            role=self.role,
+            monitor=self.monitor,
+            mode=self.mode,
+            every_n_train_steps=self._every_n_train_steps,
+            every_n_epochs=self._every_n_epochs,
+            train_time_interval=self._train_time_interval,
+        )

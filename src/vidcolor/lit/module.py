@@ -33,8 +33,9 @@ from vidcolor.pointer import perplexity, pointer
 def git_commit() -> str | None:
     """The commit of the source tree this package runs from, if it is a git checkout."""
     try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True,
-                             text=True, timeout=5)
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent, capture_output=True, text=True, timeout=5
+        )
     except (OSError, subprocess.SubprocessError):
         return None
     return (out.stdout.strip() or None) if out.returncode == 0 else None
@@ -49,8 +50,9 @@ SHIFT_PROBE_CELLS = ((2, 0), (0, -3), (-1, 2), (3, 3))  # (dy, dx) in feature ce
 PROBE_MARGIN_CELLS = max(max(abs(dy), abs(dx)) for dy, dx in SHIFT_PROBE_CELLS)  # the largest probe shift
 
 
-def shift_probe(net: EmbeddingNet, x: torch.Tensor, shifts=SHIFT_PROBE_CELLS,
-                clip: bool = True) -> tuple[torch.Tensor, torch.Tensor]:
+def shift_probe(
+    net: EmbeddingNet, x: torch.Tensor, shifts=SHIFT_PROBE_CELLS, clip: bool = True
+) -> tuple[torch.Tensor, torch.Tensor]:
     """Does the pointer find a known displacement? From each frame ``x B C_in H W`` a clip of 3 copies of a crop
     and a 4th crop moved by (dy, dx) feature cells (sample b uses shifts[b % len]); the pointer from the last
     reference to the target at T = 1, arg-max per target position, against where that content really is.
@@ -64,8 +66,8 @@ def shift_probe(net: EmbeddingNet, x: torch.Tensor, shifts=SHIFT_PROBE_CELLS,
     errs, hits = [], []
     for b in range(x.shape[0]):
         dy, dx = shifts[b % len(shifts)]
-        ref = x[b, :, m:H - m, m:W - m]  # C H' W'
-        tgt = x[b, :, m + dy * s:H - m + dy * s, m + dx * s:W - m + dx * s]  # C H' W'
+        ref = x[b, :, m : H - m, m : W - m]  # C H' W'
+        tgt = x[b, :, m + dy * s : H - m + dy * s, m + dx * s : W - m + dx * s]  # C H' W'
         if clip:
             emb = net(torch.stack([ref, ref, ref, tgt])[None])[0, 2:]  # 2 D h w (last reference, target)
         else:
@@ -73,8 +75,7 @@ def shift_probe(net: EmbeddingNet, x: torch.Tensor, shifts=SHIFT_PROBE_CELLS,
         _, d, h, w = emb.shape
         A = pointer(emb[0].reshape(1, d, h * w), emb[1].reshape(1, d, h * w))[0]  # Q M
         best = A.argmax(dim=-1)  # Q
-        yy, xx = torch.meshgrid(torch.arange(h, device=best.device), torch.arange(w, device=best.device),
-                                indexing="ij")
+        yy, xx = torch.meshgrid(torch.arange(h, device=best.device), torch.arange(w, device=best.device), indexing="ij")
         ty, tx = yy.reshape(-1) + dy, xx.reshape(-1) + dx  # Q: where target content sits in the reference
         inside = (ty >= 0) & (ty < h) & (tx >= 0) & (tx < w)
         err = ((best // w - ty).float() ** 2 + (best % w - tx).float() ** 2).sqrt()[inside]
@@ -84,11 +85,22 @@ def shift_probe(net: EmbeddingNet, x: torch.Tensor, shifts=SHIFT_PROBE_CELLS,
 
 
 class ColorizationModule(L.LightningModule):
-    def __init__(self, net: EmbeddingNet, optimizer: Callable[..., torch.optim.Optimizer],
-                 scheduler: Callable[..., Any] | None = None, centroids_path: str | None = None,
-                 centroids: torch.Tensor | None = None, num_colors: int = 16, reference_frames: int = 3,
-                 temperature: float = 1.0, scheduler_interval: str = "step", radius: int | None = None,
-                 probe_temperature: float = 0.5, objective: str = "pointer", match_weight: float = 0.0):
+    def __init__(
+        self,
+        net: EmbeddingNet,
+        optimizer: Callable[..., torch.optim.Optimizer],
+        scheduler: Callable[..., Any] | None = None,
+        centroids_path: str | None = None,
+        centroids: torch.Tensor | None = None,
+        num_colors: int = 16,
+        reference_frames: int = 3,
+        temperature: float = 1.0,
+        scheduler_interval: str = "step",
+        radius: int | None = None,
+        probe_temperature: float = 0.5,
+        objective: str = "pointer",
+        match_weight: float = 0.0,
+    ):
         """optimizer / scheduler: partials (Hydra ``_partial_: true``) completed in `configure_optimizers`.
         centroids (``K 2``) or centroids_path (.npy); when neither is given they must come from a checkpoint.
         radius: restricted attention in training (None: the paper's full softmax). probe_temperature: the
@@ -104,10 +116,18 @@ class ColorizationModule(L.LightningModule):
             raise InputError(f"model.objective={objective!r}: choose one of {', '.join(OBJECTIVES)}")
         if radius is not None and int(radius) < 0:
             raise InputError(f"model.radius={radius}: must be null or a number of feature cells >= 0")
-        self.save_hyperparameters({"net": net.config, "num_colors": num_colors,
-                                   "reference_frames": reference_frames, "temperature": temperature,
-                                   "radius": radius, "objective": objective, "match_weight": match_weight,
-                                   "centroids_path": None if centroids_path is None else str(centroids_path)})
+        self.save_hyperparameters(
+            {
+                "net": net.config,
+                "num_colors": num_colors,
+                "reference_frames": reference_frames,
+                "temperature": temperature,
+                "radius": radius,
+                "objective": objective,
+                "match_weight": match_weight,
+                "centroids_path": None if centroids_path is None else str(centroids_path),
+            }
+        )
         self.probe_temperature = float(probe_temperature)
         self.net = net
         self.optimizer_factory, self.scheduler_factory = optimizer, scheduler
@@ -118,10 +138,13 @@ class ColorizationModule(L.LightningModule):
             centroids = torch.zeros(num_colors, 2)
         centroids = torch.as_tensor(centroids, dtype=torch.float32)
         if centroids.shape != (num_colors, 2):
-            raise InputError(f"{centroids_path or 'centroids'}: expected {num_colors} x 2 centroids "
-                             f"(num_colors), got {tuple(centroids.shape)}; refit or set num_colors")
-        self.criterion = ColorizationLoss(centroids, reference_frames, temperature, radius,
-                                          regression=objective == "ab_regression")
+            raise InputError(
+                f"{centroids_path or 'centroids'}: expected {num_colors} x 2 centroids "
+                f"(num_colors), got {tuple(centroids.shape)}; refit or set num_colors"
+            )
+        self.criterion = ColorizationLoss(
+            centroids, reference_frames, temperature, radius, regression=objective == "ab_regression"
+        )
         self.objective, self.match_weight = objective, float(match_weight)
         if objective == "single_image":  # a module of its own, not net.*: checkpoints load the net alone as usual
             self.classifier = nn.Conv2d(net.dim, num_colors, kernel_size=1)
@@ -155,8 +178,10 @@ class ColorizationModule(L.LightningModule):
         """What the net is fed: ``batch["gray"]`` (B T 1 H W) or, for model.net.input=lab, ``batch["lab"]``."""
         kind = self.net.input_kind
         if kind not in batch:
-            raise InputError(f"the net takes {kind} input but the batch has none: build the datamodule with "
-                             f"input={kind} (`vidcolor train` passes model.net.input to it)")
+            raise InputError(
+                f"the net takes {kind} input but the batch has none: build the datamodule with "
+                f"input={kind} (`vidcolor train` passes model.net.input to it)"
+            )
         return batch[kind]
 
     def _step(self, batch: dict, stage: str):
@@ -200,8 +225,10 @@ class ColorizationModule(L.LightningModule):
             return optimizer
         scheduler = self.scheduler_factory(optimizer=optimizer)
         # interval "step": the paper's schedule is in iterations (lr 1e-3 -> 1e-4 after 60k)
-        return {"optimizer": optimizer,
-                "lr_scheduler": {"scheduler": scheduler, "interval": self.scheduler_interval, "frequency": 1}}
+        return {
+            "optimizer": optimizer,
+            "lr_scheduler": {"scheduler": scheduler, "interval": self.scheduler_interval, "frequency": 1},
+        }
 
     def on_save_checkpoint(self, checkpoint: dict) -> None:
         # the bins are in the state dict (criterion.centroids), the model config in hyper_parameters: once each

@@ -21,8 +21,13 @@ class DeviceSpeed(pl.Callback):
     state dict keeps its keys); the first steps then take the compilation's time.
     """
 
-    def __init__(self, channels_last: bool = False, compile: bool = False, compile_mode: str | None = None,
-                 compile_backend: str = "inductor"):
+    def __init__(
+        self,
+        channels_last: bool = False,
+        compile: bool = False,
+        compile_mode: str | None = None,
+        compile_backend: str = "inductor",
+    ):
         self.channels_last, self.compile = bool(channels_last), bool(compile)
         self.compile_mode, self.compile_backend = compile_mode, str(compile_backend)
 
@@ -30,13 +35,22 @@ class DeviceSpeed(pl.Callback):
         apply_speed(pl_module.net, self.channels_last, self.compile, self.compile_mode, self.compile_backend)
 
 
-def apply_speed(net: torch.nn.Module, channels_last: bool = False, compile: bool = False,
-                compile_mode: str | None = None, compile_backend: str = "inductor") -> torch.nn.Module:
+def apply_speed(
+    net: torch.nn.Module,
+    channels_last: bool = False,
+    compile: bool = False,
+    compile_mode: str | None = None,
+    compile_backend: str = "inductor",
+) -> torch.nn.Module:
     """`DeviceSpeed`'s work on an `EmbeddingNet` (also for benchmarks outside a Trainer); returns the net."""
     if channels_last:
         net.backbone.to(memory_format=torch.channels_last)
     if compile:
         net.compile(mode=compile_mode, backend=compile_backend)
-    log.info("speed: channels_last=%s, compile=%s%s", channels_last, compile,
-             f" (mode {compile_mode}, backend {compile_backend})" if compile else "")
+    log.info(
+        "speed: channels_last=%s, compile=%s%s",
+        channels_last,
+        compile,
+        f" (mode {compile_mode}, backend {compile_backend})" if compile else "",
+    )
     return net

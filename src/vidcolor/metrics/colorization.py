@@ -35,17 +35,17 @@ COLOR_VIDEO_MIN_AB = 2.0
 
 @dataclass(frozen=True)
 class OddsRatio:
-    a: int                  # track fails, color fails
-    b: int                  # track fails, color ok
-    c: int                  # track ok, color fails
-    d: int                  # track ok, color ok
+    a: int  # track fails, color fails
+    b: int  # track fails, color ok
+    c: int  # track ok, color fails
+    d: int  # track ok, color ok
     odds_ratio: float
     ci_low: float
     ci_high: float
-    corrected: bool         # Haldane-Anscombe +0.5 applied (some cell was 0)
+    corrected: bool  # Haldane-Anscombe +0.5 applied (some cell was 0)
     j_threshold: float
     color_threshold: float
-    color_threshold_rule: str   # "median" or "fixed"
+    color_threshold_rule: str  # "median" or "fixed"
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -60,7 +60,7 @@ def odds_ratio(a: int, b: int, c: int, d: int, correction: float = 0.5) -> tuple
     if corrected:
         cells = cells + correction
     a_, b_, c_, d_ = cells
-    if corrected and correction == 0:          # no correction asked for: undefined cells give inf / nan honestly
+    if corrected and correction == 0:  # no correction asked for: undefined cells give inf / nan honestly
         with np.errstate(divide="ignore", invalid="ignore"):
             return float(np.float64(a_ * d_) / (b_ * c_)), float("nan"), float("nan"), True
     log_or = math.log(a_ * d_ / (b_ * c_))
@@ -76,8 +76,13 @@ def contingency(track_fail: np.ndarray, color_fail: np.ndarray) -> tuple[int, in
     return int((t & c).sum()), int((t & ~c).sum()), int((~t & c).sum()), int((~t & ~c).sum())
 
 
-def failure_odds_ratio(j: np.ndarray, color_err: np.ndarray, j_threshold: float = 0.5,
-                       color_threshold: float | None = None, correction: float = 0.5) -> OddsRatio:
+def failure_odds_ratio(
+    j: np.ndarray,
+    color_err: np.ndarray,
+    j_threshold: float = 0.5,
+    color_threshold: float | None = None,
+    correction: float = 0.5,
+) -> OddsRatio:
     """Odds ratio between tracking failure (J < j_threshold) and colorization failure (error > color_threshold,
     default the median of `color_err`). j, color_err: one value per (frame, object) event, same length; NaN
     events (e.g. an object absent from the ground truth of that frame) are dropped."""
@@ -102,8 +107,13 @@ def jaccard(pred: np.ndarray, gt: np.ndarray) -> float:
     return 1.0 if union == 0 else float(np.logical_and(pred, gt).sum() / union)
 
 
-def frame_object_events(pred_masks: np.ndarray, gt_masks: np.ndarray, ab_error: np.ndarray,
-                        object_ids: list[int] | None = None, skip_first: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def frame_object_events(
+    pred_masks: np.ndarray,
+    gt_masks: np.ndarray,
+    ab_error: np.ndarray,
+    object_ids: list[int] | None = None,
+    skip_first: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
     """Per (frame, object) J and mean colorization error inside the GT mask.
 
     pred_masks, gt_masks: ``int T H W`` object ids (0 = background); ab_error: ``float T H W`` per-pixel ab
@@ -153,7 +163,10 @@ def score_colorization(colorized: np.ndarray, frames: np.ndarray, reference_fram
     one: no score, not a zero)."""
     if not is_color_video(frames):
         return {"in_color": False}
-    err = color_error(colorized, frames)                                          # T, Lab ab units
+    err = color_error(colorized, frames)  # T, Lab ab units
     others = [t for t in range(len(frames)) if t not in set(reference_frames)]
-    return {"in_color": True, "color_error_per_frame": [round(float(e), 4) for e in err],
-            "color_error_mean": float(err[others].mean()) if others else None}
+    return {
+        "in_color": True,
+        "color_error_per_frame": [round(float(e), 4) for e in err],
+        "color_error_mean": float(err[others].mean()) if others else None,
+    }

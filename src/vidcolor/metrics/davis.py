@@ -148,8 +148,9 @@ def _frame_jf(gt_k: np.ndarray, pred_k: np.ndarray, kernel: np.ndarray) -> tuple
     return j, f
 
 
-def sequence_jf(gt: np.ndarray, pred: np.ndarray, bound_th: float = BOUND_TH,
-                void: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+def sequence_jf(
+    gt: np.ndarray, pred: np.ndarray, bound_th: float = BOUND_TH, void: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Per-object per-frame J and F of one sequence, semi-supervised protocol.
 
     gt, pred: `int T H W` object ids over ALL frames (T >= 3); pred frames 0 and T-1 are not looked at.

@@ -29,7 +29,7 @@ def official_disk(radius):
     """skimage.morphology.disk(radius): x^2 + y^2 <= r^2 on the integer grid."""
     grid = np.arange(-radius, radius + 1)
     x, y = np.meshgrid(grid, grid)
-    return (x ** 2 + y ** 2 <= radius ** 2).astype(np.uint8)
+    return (x**2 + y**2 <= radius**2).astype(np.uint8)
 
 
 def official_f_measure(foreground_mask, gt_mask, void_pixels=None, bound_th=BOUND_TH):
@@ -67,12 +67,16 @@ def official_iou(annotation, segmentation, void_pixels=None):
 def reference_jf(gt_raw: np.ndarray, pred: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Official semi-supervised J, F of one sequence: `float N T-2` each, objects 1..max id of frame 0, frames
     1..T-2. gt_raw: `uint8 T H W` ids with void 255 kept; pred: `uint8 T H W` ids."""
-    void = gt_raw == 255                                                          # T H W
+    void = gt_raw == 255  # T H W
     gt = np.where(void, 0, gt_raw)
     num_objects = int(gt[0].max())
     frames = range(1, len(gt) - 1)
-    j = np.array([[official_iou(gt[t] == k, pred[t] == k, void[t]) for t in frames]
-                  for k in range(1, num_objects + 1)], np.float64)
-    f = np.array([[official_f_measure(pred[t] == k, gt[t] == k, void[t]) for t in frames]
-                  for k in range(1, num_objects + 1)], np.float64)
+    j = np.array(
+        [[official_iou(gt[t] == k, pred[t] == k, void[t]) for t in frames] for k in range(1, num_objects + 1)],
+        np.float64,
+    )
+    f = np.array(
+        [[official_f_measure(pred[t] == k, gt[t] == k, void[t]) for t in frames] for k in range(1, num_objects + 1)],
+        np.float64,
+    )
     return j, f

@@ -34,8 +34,9 @@ def alpha_key(alpha: float) -> str:
     return f"pck@{alpha:g}"
 
 
-def reference_size(gt: np.ndarray, visible: np.ndarray, protocol: str = "crw",
-                   mask_area: np.ndarray | None = None) -> np.ndarray:
+def reference_size(
+    gt: np.ndarray, visible: np.ndarray, protocol: str = "crw", mask_area: np.ndarray | None = None
+) -> np.ndarray:
     """Per-frame reference size ref: T (NaN where a frame has no visible joint). gt: T J 2 (x, y); visible: T J."""
     gt = np.asarray(gt, dtype=np.float64)
     visible = np.asarray(visible, dtype=bool) & np.isfinite(gt).all(-1)
@@ -46,17 +47,23 @@ def reference_size(gt: np.ndarray, visible: np.ndarray, protocol: str = "crw",
         return np.where(visible.any(-1), ref, np.nan)
     if protocol not in PROTOCOLS:
         raise ValueError(f"unknown PCK protocol {protocol!r}; use one of {PROTOCOLS}")
-    pts = np.where(visible[..., None], gt, np.nan)                          # T J 2
-    with warnings.catch_warnings():                                         # all-NaN frames are expected
+    pts = np.where(visible[..., None], gt, np.nan)  # T J 2
+    with warnings.catch_warnings():  # all-NaN frames are expected
         warnings.simplefilter("ignore", RuntimeWarning)
-        extent = np.nanmax(pts, axis=1) - np.nanmin(pts, axis=1)           # T 2 (w, h); NaN if no joint
+        extent = np.nanmax(pts, axis=1) - np.nanmin(pts, axis=1)  # T 2 (w, h); NaN if no joint
     if protocol == "crw":
         return 0.6 * np.hypot(extent[:, 0], extent[:, 1])
     return np.max(extent, axis=1)
 
 
-def pck_hits(pred: np.ndarray, gt: np.ndarray, visible: np.ndarray, ref: np.ndarray,
-             alphas: Sequence[float] = DEFAULT_ALPHAS, skip_first: bool = True) -> tuple[np.ndarray, np.ndarray]:
+def pck_hits(
+    pred: np.ndarray,
+    gt: np.ndarray,
+    visible: np.ndarray,
+    ref: np.ndarray,
+    alphas: Sequence[float] = DEFAULT_ALPHAS,
+    skip_first: bool = True,
+) -> tuple[np.ndarray, np.ndarray]:
     """(hits bool A T J, counted bool T J). pred, gt: T J 2 (x, y); visible: T J; ref: T."""
     pred, gt, ref = (np.asarray(a, dtype=np.float64) for a in (pred, gt, ref))
     if pred.shape != gt.shape or pred.ndim != 3 or pred.shape[-1] != 2:
@@ -64,15 +71,22 @@ def pck_hits(pred: np.ndarray, gt: np.ndarray, visible: np.ndarray, ref: np.ndar
     counted = np.asarray(visible, dtype=bool) & np.isfinite(gt).all(-1) & (np.isfinite(ref) & (ref > 0))[:, None]
     if skip_first:
         counted[:1] = False
-    dist = np.linalg.norm(pred - gt, axis=-1)                               # T J (NaN where no prediction)
+    dist = np.linalg.norm(pred - gt, axis=-1)  # T J (NaN where no prediction)
     with np.errstate(invalid="ignore"):
-        hits = np.stack([dist <= a * ref[:, None] for a in alphas]) & counted   # A T J (NaN <= x is False)
+        hits = np.stack([dist <= a * ref[:, None] for a in alphas]) & counted  # A T J (NaN <= x is False)
     return hits, counted
 
 
-def pck(pred: np.ndarray, gt: np.ndarray, visible: np.ndarray, protocol: str = "crw",
-        alphas: Sequence[float] = DEFAULT_ALPHAS, mask_area: np.ndarray | None = None,
-        skip_first: bool = True, average: str = "joint") -> dict:
+def pck(
+    pred: np.ndarray,
+    gt: np.ndarray,
+    visible: np.ndarray,
+    protocol: str = "crw",
+    alphas: Sequence[float] = DEFAULT_ALPHAS,
+    mask_area: np.ndarray | None = None,
+    skip_first: bool = True,
+    average: str = "joint",
+) -> dict:
     """PCK of one video: {"protocol": ..., "pck@0.1": float, ...} (fractions in [0, 1]; NaN if nothing counted)."""
     ref = reference_size(gt, visible, protocol, mask_area)
     hits, counted = pck_hits(pred, gt, visible, ref, alphas, skip_first)
@@ -99,8 +113,15 @@ class PCK(Metric):
 
     full_state_update = False
 
-    def __init__(self, num_joints: int, protocol: str = "crw", alphas: Sequence[float] = DEFAULT_ALPHAS,
-                 skip_first: bool = True, average: str = "joint", **kwargs):
+    def __init__(
+        self,
+        num_joints: int,
+        protocol: str = "crw",
+        alphas: Sequence[float] = DEFAULT_ALPHAS,
+        skip_first: bool = True,
+        average: str = "joint",
+        **kwargs,
+    ):
         super().__init__(**kwargs)
         if protocol not in PROTOCOLS:
             raise ValueError(f"unknown PCK protocol {protocol!r}; use one of {PROTOCOLS}")

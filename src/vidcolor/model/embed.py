@@ -26,15 +26,27 @@ class EmbeddingNet(nn.Module):
     `config` holds the constructor arguments (stored in checkpoints).
     """
 
-    def __init__(self, dim: int = 64, backbone_channels: int = 256, head_channels: int = 256,
-                 dilations: Sequence[int] = (1, 2, 4, 8, 16), coords: bool = True, temporal: bool = True,
-                 stride: int = 8, input: str = "gray"):
+    def __init__(
+        self,
+        dim: int = 64,
+        backbone_channels: int = 256,
+        head_channels: int = 256,
+        dilations: Sequence[int] = (1, 2, 4, 8, 16),
+        coords: bool = True,
+        temporal: bool = True,
+        stride: int = 8,
+        input: str = "gray",
+    ):
         super().__init__()
         if input not in INPUT_CHANNELS:
             raise ValueError(f"model.net.input must be one of {sorted(INPUT_CHANNELS)}, got {input!r}")
         self.dim, self.input_kind, self.stride = dim, input, int(stride)
-        self.config = {"dim": int(dim), "backbone_channels": int(backbone_channels),
-                       "head_channels": int(head_channels), "dilations": [int(d) for d in dilations]}
+        self.config = {
+            "dim": int(dim),
+            "backbone_channels": int(backbone_channels),
+            "head_channels": int(head_channels),
+            "dilations": [int(d) for d in dilations],
+        }
         for key, on in (("coords", coords), ("temporal", temporal)):
             if not on:  # stored only when off, so checkpoints of the paper's net keep their config
                 self.config[key] = False

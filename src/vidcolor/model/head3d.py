@@ -36,8 +36,15 @@ class Head3D(nn.Module):
     """Features ``B T C h w`` -> embeddings ``B T D h w``; mixes time through its 3x1x1 convs (receptive field
     of 11 frames, zero-padded at the clip ends, so a 4-frame clip is fully mixed)."""
 
-    def __init__(self, in_channels: int = 256, channels: int = 256, dim: int = 64,
-                 dilations: Sequence[int] = (1, 2, 4, 8, 16), coords: bool = True, temporal: bool = True):
+    def __init__(
+        self,
+        in_channels: int = 256,
+        channels: int = 256,
+        dim: int = 64,
+        dilations: Sequence[int] = (1, 2, 4, 8, 16),
+        coords: bool = True,
+        temporal: bool = True,
+    ):
         """coords: concatenate the (x, y) location channels (the paper); False leaves them out.
         temporal: mix the frames of a clip (the paper); False embeds every frame alone (the 3x1x1 convs then see
         a 1-frame clip, only their centre tap acts), so a target's embedding carries nothing of its references."""

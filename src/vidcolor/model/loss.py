@@ -25,8 +25,9 @@ class LossOutput(NamedTuple):
     acc: torch.Tensor  # scalar, fraction of target positions where argmax_k y_j == target bin
 
 
-def reference_pointer(emb: torch.Tensor, reference_frames: int = 3, temperature: float = 1.0,
-                      radius: int | None = None) -> torch.Tensor:
+def reference_pointer(
+    emb: torch.Tensor, reference_frames: int = 3, temperature: float = 1.0, radius: int | None = None
+) -> torch.Tensor:
     """The training pointer from the target (the last frame) to all reference positions: emb ``B T D h w`` ->
     A ``B Q M`` (Q = h*w target positions, M = R*h*w reference positions, frame-major), in float32.
 
@@ -47,8 +48,15 @@ def reference_pointer(emb: torch.Tensor, reference_frames: int = 3, temperature:
     return masked_pointer(f_ref, f_tgt, temperature, mask=mask)  # B Q M
 
 
-def colorization_loss(emb: torch.Tensor, bins: torch.Tensor, num_colors: int, reference_frames: int = 3,
-                      temperature: float = 1.0, eps: float = 1e-8, radius: int | None = None) -> LossOutput:
+def colorization_loss(
+    emb: torch.Tensor,
+    bins: torch.Tensor,
+    num_colors: int,
+    reference_frames: int = 3,
+    temperature: float = 1.0,
+    eps: float = 1e-8,
+    radius: int | None = None,
+) -> LossOutput:
     """emb: ``B T D h w`` embeddings; bins: ``B T h w`` long color bin of every position. radius: see
     `reference_pointer`.
 
@@ -71,8 +79,14 @@ def colorization_loss(emb: torch.Tensor, bins: torch.Tensor, num_colors: int, re
 AB_SCALE = 10.0  # ab units per unit of the regression loss (Huber: quadratic within 10 ab units, linear beyond)
 
 
-def regression_loss(emb: torch.Tensor, ab: torch.Tensor, centroids: torch.Tensor, reference_frames: int = 3,
-                    temperature: float = 1.0, radius: int | None = None) -> LossOutput:
+def regression_loss(
+    emb: torch.Tensor,
+    ab: torch.Tensor,
+    centroids: torch.Tensor,
+    reference_frames: int = 3,
+    temperature: float = 1.0,
+    radius: int | None = None,
+) -> LossOutput:
     """ab regression through the pointer (a recipe option; the paper quantizes): the references' continuous ab
     copied by A (Eq. 1 with c_i = ab_i), Huber loss against the target's ab in units of `AB_SCALE`.
 
@@ -91,8 +105,9 @@ def regression_loss(emb: torch.Tensor, ab: torch.Tensor, centroids: torch.Tensor
     return LossOutput(loss, acc)
 
 
-def match_loss(emb: torch.Tensor, match: torch.Tensor, reference_frames: int = 3,
-               temperature: float = 1.0) -> torch.Tensor:
+def match_loss(
+    emb: torch.Tensor, match: torch.Tensor, reference_frames: int = 3, temperature: float = 1.0
+) -> torch.Tensor:
     """Cross-entropy of the pointer at a KNOWN correspondence (a recipe option, not in the paper): emb ``B T D h w``,
     match ``B Q`` long, the index of each target position's true match among the h*w positions of the last
     reference frame (-1: unknown). A_ij is softmax_i(f_i . f_j / T) over that frame; the loss is mean -log A at the
@@ -118,8 +133,14 @@ class ColorizationLoss(nn.Module):
     """Eq. 3 from embeddings and ab colors: quantizes ``ab`` with the k-means `centroids` (a buffer); or, with
     `regression`, the pointer's copy of the continuous ab (`regression_loss`)."""
 
-    def __init__(self, centroids: torch.Tensor, reference_frames: int = 3, temperature: float = 1.0,
-                 radius: int | None = None, regression: bool = False):
+    def __init__(
+        self,
+        centroids: torch.Tensor,
+        reference_frames: int = 3,
+        temperature: float = 1.0,
+        radius: int | None = None,
+        regression: bool = False,
+    ):
         super().__init__()
         self.register_buffer("centroids", torch.as_tensor(centroids, dtype=torch.float32))  # K 2
         self.reference_frames = reference_frames
@@ -136,5 +157,6 @@ class ColorizationLoss(nn.Module):
         if self.regression:
             return regression_loss(emb, ab, self.centroids, self.reference_frames, self.temperature, self.radius)
         bins = assign_bins(ab, self.centroids)  # B T h w
-        return colorization_loss(emb, bins, self.num_colors, self.reference_frames, self.temperature,
-                                 radius=self.radius)
+        return colorization_loss(
+            emb, bins, self.num_colors, self.reference_frames, self.temperature, radius=self.radius
+        )

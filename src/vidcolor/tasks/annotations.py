@@ -49,8 +49,10 @@ def annotation_files(folder, suffixes: tuple[str, ...] = (".png",)) -> dict[int,
     folder = Path(folder)
     kinds = "/".join(suffixes)
     if not folder.is_dir():
-        raise InputError(f"{folder}: annotations folder not found; give a folder of {kinds} files named by frame "
-                         f"index (00040{suffixes[0]})")
+        raise InputError(
+            f"{folder}: annotations folder not found; give a folder of {kinds} files named by frame "
+            f"index (00040{suffixes[0]})"
+        )
     files: dict[int, Path] = {}
     for path in sorted(folder.iterdir()):
         if path.suffix.lower() not in suffixes or not FRAME_NAME.match(path.stem):
@@ -60,8 +62,7 @@ def annotation_files(folder, suffixes: tuple[str, ...] = (".png",)) -> dict[int,
             raise InputError(f"{path}: frame {t} is given twice ({files[t].name} and {path.name})")
         files[t] = path
     if not files:
-        raise InputError(f"{folder}: no {kinds} file named by frame index (00040{suffixes[0]}); name each by its "
-                         "frame")
+        raise InputError(f"{folder}: no {kinds} file named by frame index (00040{suffixes[0]}); name each by its frame")
     return dict(sorted(files.items()))
 
 
@@ -81,7 +82,7 @@ def suggest_frames(confidence, k: int = 1, annotated: Iterable[int] = (0,)) -> l
     each a new boundary (module docstring)."""
     c = np.asarray(confidence, dtype=np.float64)
     T = len(c)
-    u = np.clip(1.0 - c, 0.0, 1.0)                                                      # T, NaN kept
+    u = np.clip(1.0 - c, 0.0, 1.0)  # T, NaN kept
     chosen = {int(s) for s in annotated if 0 <= int(s) < T}
     out: list[int] = []
     frames = np.arange(T)
@@ -90,7 +91,7 @@ def suggest_frames(confidence, k: int = 1, annotated: Iterable[int] = (0,)) -> l
         if len(marks) == 0:
             prev, nxt = np.zeros(T), np.full(T, T)
         else:
-            i = np.searchsorted(marks, frames, side="right")                            # marks[i-1] <= t < marks[i]
+            i = np.searchsorted(marks, frames, side="right")  # marks[i-1] <= t < marks[i]
             prev = np.where(i > 0, marks[np.maximum(i - 1, 0)], 0)
             nxt = np.where(i < len(marks), marks[np.minimum(i, len(marks) - 1)], T)
         gain = u * (frames - prev) * (nxt - frames) / np.maximum(nxt - prev, 1)

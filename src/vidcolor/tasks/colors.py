@@ -31,10 +31,13 @@ def reference_indices(given, num_frames: int, source=None) -> list[int]:
     one value, of integers in 0..num_frames-1, else one InputError showing them as given (prefixed by `source`, the
     video, when there is one)."""
     given = list(given) if isinstance(given, (Sequence, np.ndarray)) and not isinstance(given, str) else [given]
-    if not given or not all(isinstance(t, (int, np.integer)) and not isinstance(t, bool) and 0 <= t < num_frames
-                            for t in given):
-        raise InputError(f"{source}: " * (source is not None) + f"reference_frames={given} must be a list of frame "
-                         f"indices in 0..{num_frames - 1} (e.g. reference_frames=[0])")
+    if not given or not all(
+        isinstance(t, (int, np.integer)) and not isinstance(t, bool) and 0 <= t < num_frames for t in given
+    ):
+        raise InputError(
+            f"{source}: " * (source is not None) + f"reference_frames={given} must be a list of frame "
+            f"indices in 0..{num_frames - 1} (e.g. reference_frames=[0])"
+        )
     return [int(t) for t in given]
 
 
@@ -46,8 +49,8 @@ def decode_ab(probs: torch.Tensor, quantizer: ColorQuantizer, decode: Decode = "
     """
     if decode not in ("expected", "argmax"):
         raise InputError(f"decode={decode!r} is not known: use decode=expected or decode=argmax")
-    p = probs / probs.sum(dim=0, keepdim=True).clamp_min(1e-8)                 # K H W, sums to 1 per pixel
-    return quantizer.decode(p, argmax=decode == "argmax").permute(1, 2, 0)     # H W 2
+    p = probs / probs.sum(dim=0, keepdim=True).clamp_min(1e-8)  # K H W, sums to 1 per pixel
+    return quantizer.decode(p, argmax=decode == "argmax").permute(1, 2, 0)  # H W 2
 
 
 class Colorizer:
@@ -63,11 +66,13 @@ class Colorizer:
         if decode not in ("expected", "argmax"):
             raise InputError(f"decode={decode!r} is not known: use decode=expected or decode=argmax")
         if input_kind(embedder) != "gray":  # it would see the colors it is asked to predict
-            raise InputError("colorization needs an embedder fed gray frames (embedder.input=gray): an rgb "
-                             "embedder sees the colors it is to predict")
+            raise InputError(
+                "colorization needs an embedder fed gray frames (embedder.input=gray): an rgb "
+                "embedder sees the colors it is to predict"
+            )
         self.embedder = embedder
         self.propagator = propagator
-        self.centroids = torch.as_tensor(np.asarray(centroids), dtype=torch.float32)   # K 2
+        self.centroids = torch.as_tensor(np.asarray(centroids), dtype=torch.float32)  # K 2
         self.quantizer = ColorQuantizer(self.centroids)
         self.decode = decode
         self.progress = progress
@@ -75,8 +80,8 @@ class Colorizer:
     def encode(self, reference: np.ndarray, grid_hw: tuple[int, int]) -> torch.Tensor:
         """A color reference ``uint8 H W 3`` -> one-hot color-bin labels on the feature grid ``K h w``."""
         ab = torch.from_numpy(np.ascontiguousarray(rgb_to_lab(reference)[..., 1:]))  # H W 2
-        onehot = self.quantizer.one_hot(ab.permute(2, 0, 1)[None])[0].float()        # K H W
-        return labels_to_grid(onehot, grid_hw)                                        # K h w (area down)
+        onehot = self.quantizer.one_hot(ab.permute(2, 0, 1)[None])[0].float()  # K H W
+        return labels_to_grid(onehot, grid_hw)  # K h w (area down)
 
     def propagate(self, frames: np.ndarray, references: Mapping[int, np.ndarray] | None = None) -> torch.Tensor:
         """Color-bin distributions at the feature grid for every frame: ``T K h w``."""
@@ -90,7 +95,7 @@ class Colorizer:
                 raise InputError(f"reference frame {t} is outside the video (0..{T - 1}): fix reference_frames")
             if np.asarray(ref).shape != (H, W, 3):
                 raise InputError(f"reference frame {t} is {np.asarray(ref).shape}, the video is {(H, W, 3)}")
-        gray, grid_hw = propagator_input(self.embedder, frames, self.propagator)          # T 1 H' W' in [-1, 1]
+        gray, grid_hw = propagator_input(self.embedder, frames, self.propagator)  # T 1 H' W' in [-1, 1]
         starts = sorted(refs)
         out: list[torch.Tensor | None] = [None] * T
         with torch.no_grad():
@@ -102,23 +107,24 @@ class Colorizer:
             for i, s in enumerate(starts):
                 end = starts[i + 1] if i + 1 < len(starts) else T
                 self._run(gray, list(range(s, end)), self.encode(refs[s], grid_hw), out)
-        return torch.stack(out)                                                       # T K h w
+        return torch.stack(out)  # T K h w
 
     def _run(self, gray: torch.Tensor, idx: list[int], labels0: torch.Tensor, out: list) -> None:
         """Propagate ``labels0`` (the labels of frame idx[0]) along the frames ``idx`` (in that order)."""
-        segment = gray[idx]                                                           # t 1 H W
-        for t, labels in zip(idx, propagate_video(self.embedder, segment, labels0, self.propagator,
-                                                  progress=self.progress)):
-            out[t] = labels.detach().float().cpu()                                    # K h w
+        segment = gray[idx]  # t 1 H W
+        for t, labels in zip(
+            idx, propagate_video(self.embedder, segment, labels0, self.propagator, progress=self.progress)
+        ):
+            out[t] = labels.detach().float().cpu()  # K h w
 
     def __call__(self, frames: np.ndarray, references: Mapping[int, np.ndarray] | None = None) -> np.ndarray:
         """frames ``uint8 T H W 3`` (only their L is used); references {frame index: ``uint8 H W 3``}, default
         {0: frames[0]}. Returns the colorized video ``uint8 T H W 3`` (each frame's own L, propagated ab)."""
-        probs = self.propagate(frames, references)                                    # T K h w
+        probs = self.propagate(frames, references)  # T K h w
         T, H, W = frames.shape[:3]
-        L = rgb_to_lab(frames)[..., :1]                                               # T H W 1
+        L = rgb_to_lab(frames)[..., :1]  # T H W 1
         out = np.empty_like(frames)
         for t in range(T):
-            ab = decode_ab(grid_to_image(probs[t], (H, W)), self.quantizer, self.decode)   # H W 2
+            ab = decode_ab(grid_to_image(probs[t], (H, W)), self.quantizer, self.decode)  # H W 2
             out[t] = lab_to_rgb(np.concatenate([L[t], ab.cpu().numpy()], axis=-1).astype(np.float32))
         return out

@@ -61,49 +61,57 @@ def grid_to_image_xy(uv: torch.Tensor, image_hw: tuple[int, int], grid_hw: tuple
     return (uv + 0.5) * uv.new_tensor(cell_size_xy(image_hw, grid_hw)) - 0.5
 
 
-def encode_keypoints(keypoints: torch.Tensor, visible: torch.Tensor, image_hw: tuple[int, int],
-                     grid_hw: tuple[int, int], encode: Encode = "binary", sigma: float = 1.0) -> torch.Tensor:
+def encode_keypoints(
+    keypoints: torch.Tensor,
+    visible: torch.Tensor,
+    image_hw: tuple[int, int],
+    grid_hw: tuple[int, int],
+    encode: Encode = "binary",
+    sigma: float = 1.0,
+) -> torch.Tensor:
     """keypoints ``J 2`` (x, y) px, visible ``J`` bool -> labels ``J+1 h w`` (keypoint maps, then background)."""
     h, w = grid_hw
     J = keypoints.shape[0]
-    uv = image_to_grid(keypoints.double(), image_hw, grid_hw)                          # J 2
+    uv = image_to_grid(keypoints.double(), image_hw, grid_hw)  # J 2
     maps = torch.zeros(J, h, w, dtype=torch.float64)
     if encode == "binary":
-        cell = torch.floor(uv + 0.5).long()                                            # J 2 (col, row)
+        cell = torch.floor(uv + 0.5).long()  # J 2 (col, row)
         inside = visible & (cell[:, 0] >= 0) & (cell[:, 0] < w) & (cell[:, 1] >= 0) & (cell[:, 1] < h)
         j = torch.nonzero(inside).flatten()
         maps[j, cell[j, 1], cell[j, 0]] = 1.0
     elif encode == "gaussian":
         if sigma <= 0:
             raise InputError(f"sigma={sigma}: the Gaussian width (grid cells) must be > 0")
-        gv, gu = torch.meshgrid(torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64),
-                                indexing="ij")                                         # h w each
-        d2 = (gu[None] - uv[:, 0, None, None]) ** 2 + (gv[None] - uv[:, 1, None, None]) ** 2   # J h w
-        maps = torch.exp(-d2 / (2 * sigma ** 2)) * visible[:, None, None].double()
+        gv, gu = torch.meshgrid(
+            torch.arange(h, dtype=torch.float64), torch.arange(w, dtype=torch.float64), indexing="ij"
+        )  # h w each
+        d2 = (gu[None] - uv[:, 0, None, None]) ** 2 + (gv[None] - uv[:, 1, None, None]) ** 2  # J h w
+        maps = torch.exp(-d2 / (2 * sigma**2)) * visible[:, None, None].double()
     else:
         raise InputError(f"encode={encode!r}: use 'binary' or 'gaussian'")
-    background = (1.0 - maps.sum(0, keepdim=True)).clamp_min(0.0)                      # 1 h w
+    background = (1.0 - maps.sum(0, keepdim=True)).clamp_min(0.0)  # 1 h w
     return torch.cat([maps, background]).float()
 
 
-def decode_keypoints(labels: torch.Tensor, image_hw: tuple[int, int], decode: Decode = "argmax",
-                     topk: int = 5, radius: int = 2) -> tuple[torch.Tensor, torch.Tensor]:
+def decode_keypoints(
+    labels: torch.Tensor, image_hw: tuple[int, int], decode: Decode = "argmax", topk: int = 5, radius: int = 2
+) -> tuple[torch.Tensor, torch.Tensor]:
     """labels ``J h w`` (keypoint channels only) -> (xy ``J 2`` image px, score ``J`` = peak label value)."""
     J, h, w = labels.shape
     flat = labels.reshape(J, -1).float()
-    score, idx = flat.max(dim=1)                                                       # J
-    peak = torch.stack([idx % w, idx // w], dim=-1).to(torch.float64)                  # J 2 (u, v) of the max
+    score, idx = flat.max(dim=1)  # J
+    peak = torch.stack([idx % w, idx // w], dim=-1).to(torch.float64)  # J 2 (u, v) of the max
     if decode == "argmax":
         uv = peak
     elif decode == "soft_topk":
         gv, gu = torch.meshgrid(torch.arange(h), torch.arange(w), indexing="ij")
-        grid = torch.stack([gu, gv], dim=-1).reshape(-1, 2).to(torch.float64)         # h*w 2
+        grid = torch.stack([gu, gv], dim=-1).reshape(-1, 2).to(torch.float64)  # h*w 2
         # only cells near the arg-max compete, so two separated modes are never averaged into the middle
-        near = ((grid[None] - peak[:, None]).abs() <= radius).all(-1)                 # J h*w
+        near = ((grid[None] - peak[:, None]).abs() <= radius).all(-1)  # J h*w
         local = flat.masked_fill(~near, float("-inf"))
         k = min(topk, (2 * radius + 1) ** 2, h * w)
-        vals, sel = local.topk(k, dim=1)                                               # J k
-        wts = vals.clamp_min(0.0).nan_to_num(0.0, neginf=0.0).double()                # J k
+        vals, sel = local.topk(k, dim=1)  # J k
+        wts = vals.clamp_min(0.0).nan_to_num(0.0, neginf=0.0).double()  # J k
         wsum = wts.sum(1, keepdim=True)
         uv = torch.where(wsum > 0, (wts[..., None] * grid[sel]).sum(1) / wsum.clamp_min(1e-300), peak)
     else:
@@ -135,7 +143,7 @@ class KeypointTrack:
         """The rule of `vidcolor track-points` and the API: after frame 0, a point whose score fell below
         `min_score` is not visible and has no position (NaN) in that frame. A new track; this one is unchanged."""
         xy, visible = self.xy.copy(), self.visible.copy()
-        lost = self.score < min_score                                                    # T J
+        lost = self.score < min_score  # T J
         lost[0] = False
         visible[lost], xy[lost] = False, np.nan
         return KeypointTrack(xy, visible, self.score)
@@ -165,9 +173,19 @@ class PointerKeypointTracker:
     keypoints' label maps); `last_adapted` holds what the last one did.
     """
 
-    def __init__(self, embedder, propagator, encode: Encode = "binary", sigma: float = 1.0,
-                 decode: Decode = "argmax", topk: int = 5, radius: int = 2, progress: bool = False,
-                 adaptation: Adaptation = NONE, centroids=None):
+    def __init__(
+        self,
+        embedder,
+        propagator,
+        encode: Encode = "binary",
+        sigma: float = 1.0,
+        decode: Decode = "argmax",
+        topk: int = 5,
+        radius: int = 2,
+        progress: bool = False,
+        adaptation: Adaptation = NONE,
+        centroids=None,
+    ):
         if encode not in ("binary", "gaussian"):
             raise InputError(f"encode={encode!r}: use 'binary' or 'gaussian'")
         if decode not in ("argmax", "soft_topk"):
@@ -178,8 +196,13 @@ class PointerKeypointTracker:
         self.adaptation, self.centroids, self.last_adapted = adaptation, centroids, None
 
     @torch.no_grad()
-    def track(self, frames: np.ndarray, keypoints0: np.ndarray, visible0: np.ndarray | None = None,
-              annotations: dict | None = None) -> KeypointTrack:
+    def track(
+        self,
+        frames: np.ndarray,
+        keypoints0: np.ndarray,
+        visible0: np.ndarray | None = None,
+        annotations: dict | None = None,
+    ) -> KeypointTrack:
         """annotations (optional): points given on later frames, ``{t: (xy float J 2, visible bool J)}`` (the same
         J points): on each such frame the points are output as given and re-encoded as that frame's labels, a
         reference for the rest of the video (`vidcolor.propagate.Propagation`, as masks given on any frame);
@@ -195,17 +218,26 @@ class PointerKeypointTracker:
             if len(xy_t) != J:
                 raise InputError(f"points given on frame {t}: {len(xy_t)} points, frame 0 has {J}")
             given[int(t)] = (xy_t, vis_t)
-        x, grid_hw = propagator_input(self.embedder, frames, self.propagator)              # T C H' W'
+        x, grid_hw = propagator_input(self.embedder, frames, self.propagator)  # T C H' W'
 
-        def encode(xy_t, vis_t):                                                          # J+1 h w
-            return encode_keypoints(torch.from_numpy(xy_t), torch.from_numpy(vis_t), (H, W), grid_hw,
-                                    self.encode, self.sigma)
+        def encode(xy_t, vis_t):  # J+1 h w
+            return encode_keypoints(
+                torch.from_numpy(xy_t), torch.from_numpy(vis_t), (H, W), grid_hw, self.encode, self.sigma
+            )
 
-        labels0 = encode(kp0, vis0)                                                      # J+1 h w
+        labels0 = encode(kp0, vis0)  # J+1 h w
         embedder, self.last_adapted = self.embedder, None
         if self.adaptation.active:
-            self.last_adapted = adapt_embedder(self.embedder, self.adaptation, frames[0], labels0, self.propagator,
-                                               self.centroids, frames, self.progress)
+            self.last_adapted = adapt_embedder(
+                self.embedder,
+                self.adaptation,
+                frames[0],
+                labels0,
+                self.propagator,
+                self.centroids,
+                frames,
+                self.progress,
+            )
             embedder = self.last_adapted.embedder
         xy = np.full((T, J, 2), np.nan, np.float32)
         score = np.zeros((T, J), np.float32)
@@ -213,11 +245,11 @@ class PointerKeypointTracker:
         state = Propagation(embedder, self.propagator, T)
         vis = vis0
         for t in progress_steps(T, self.progress):
-            labels = state.step(x[t], (labels0 if t == 0 else encode(*given[t])) if t in given else None)   # K h w
+            labels = state.step(x[t], (labels0 if t == 0 else encode(*given[t])) if t in given else None)  # K h w
             pts, peak = decode_keypoints(labels[:J].cpu(), (H, W), self.decode, self.topk, self.radius)
             xy[t], score[t] = pts.numpy(), peak.numpy()
             if t in given:
-                xy[t], vis = given[t]                                                    # the given frame, exactly
+                xy[t], vis = given[t]  # the given frame, exactly
             visible[t] = vis
         xy[~visible] = np.nan
         score[~visible] = 0.0

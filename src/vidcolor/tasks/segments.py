@@ -62,7 +62,7 @@ def label_confidence(probs: torch.Tensor, reference_mass: torch.Tensor | None = 
     if reference_mass is None:
         return sharp
     ref = reference_mass.float()
-    mass = probs[1:1 + len(ref)].sum((1, 2))                                               # K-1
+    mass = probs[1 : 1 + len(ref)].sum((1, 2))  # K-1
     there = ref > 1e-6
     if not bool(there.any()):
         return sharp
@@ -84,8 +84,14 @@ class StepTracker:
     Every batch call (`PointerSegmentTracker`, the API, `vidcolor track`, eval) is a loop over `step`.
     """
 
-    def __init__(self, embedder, propagator: Propagator, num_frames: int | None = None,
-                 times: dict[str, float] | None = None, void_as_background: bool = False):
+    def __init__(
+        self,
+        embedder,
+        propagator: Propagator,
+        num_frames: int | None = None,
+        times: dict[str, float] | None = None,
+        void_as_background: bool = False,
+    ):
         """num_frames (if known) lets the last frame drop the context; times (optional) accumulates seconds of
         "input" (resize + Lab) and "upsample" (up-sampling + arg-max); void_as_background: 255 (DAVIS void) in a
         given mask is background (the API's rule; the trackers take ids as given, as they always did)."""
@@ -96,8 +102,8 @@ class StepTracker:
         self.annotated: list[int] = []
         self.image_hw: tuple[int, int] | None = None
         self.num_objects = 0
-        self.reference_mass: torch.Tensor | None = None                                          # K-1, latest given
-        self.probs: torch.Tensor | None = None        # K h w: the last frame's soft labels (None: given or before any)
+        self.reference_mass: torch.Tensor | None = None  # K-1, latest given
+        self.probs: torch.Tensor | None = None  # K h w: the last frame's soft labels (None: given or before any)
 
     @overload
     def step(self, frame: np.ndarray, mask: np.ndarray | None = None, output: Literal[True] = True) -> np.ndarray: ...
@@ -114,26 +120,29 @@ class StepTracker:
         if self.image_hw is None:
             self.image_hw = tuple(frame.shape[:2])
         if frame.shape != (*self.image_hw, 3) or frame.dtype != np.uint8:
-            raise InputError(f"frame {len(self.confidence)}: frames must be uint8 {self.image_hw[0]} "
-                             f"{self.image_hw[1]} 3 RGB as the first, got {frame.dtype} {frame.shape}")
+            raise InputError(
+                f"frame {len(self.confidence)}: frames must be uint8 {self.image_hw[0]} "
+                f"{self.image_hw[1]} 3 RGB as the first, got {frame.dtype} {frame.shape}"
+            )
         if mask is not None:
             check_frames_and_mask(frame[None], np.asarray(mask))
         t0 = time.perf_counter()
-        x, grid_hw = propagator_input(self.embedder, frame[None], self.propagator)                 # 1 C H' W'
+        x, grid_hw = propagator_input(self.embedder, frame[None], self.propagator)  # 1 C H' W'
         self.times["input"] = self.times.get("input", 0.0) + time.perf_counter() - t0
         if mask is not None:
             mask = split_void(np.asarray(mask))[0] if self.void_as_background else np.asarray(mask)
             self.num_objects = max(self.num_objects, int(mask.max(initial=0)))
-            labels = labels_to_grid(mask_to_onehot(mask, self.num_objects), grid_hw,
-                                    self.propagator.labels_down)                                    # K h w
+            labels = labels_to_grid(
+                mask_to_onehot(mask, self.num_objects), grid_hw, self.propagator.labels_down
+            )  # K h w
             self.state.step(x[0], labels)
             self.probs = None
-            self.reference_mass = labels[1:].sum((1, 2))                                          # K-1
+            self.reference_mass = labels[1:].sum((1, 2))  # K-1
             self.annotated.append(len(self.confidence))
             self.confidence.append(1.0)
             return mask.astype(np.uint8)
-        probs = self.probs = self.state.step(x[0])                                                 # K h w
-        if probs is None:                                                                          # no mask yet
+        probs = self.probs = self.state.step(x[0])  # K h w
+        if probs is None:  # no mask yet
             self.confidence.append(float("nan"))
             return np.zeros(self.image_hw, np.uint8)
         self.confidence.append(label_confidence(probs, self.reference_mass))
@@ -163,8 +172,15 @@ class PointerSegmentTracker:
     `last_adapted` holds what the last video's adaptation did (None when off); adapt_progress: show the
     adaptation's bar ("adapting 40/100"; None: as `progress`)."""
 
-    def __init__(self, embedder, propagator: Propagator, progress: bool = False, adaptation: Adaptation = NONE,
-                 centroids=None, adapt_progress: bool | None = None):
+    def __init__(
+        self,
+        embedder,
+        propagator: Propagator,
+        progress: bool = False,
+        adaptation: Adaptation = NONE,
+        centroids=None,
+        adapt_progress: bool | None = None,
+    ):
         self.embedder, self.propagator, self.progress = embedder, propagator, progress
         self.adaptation, self.centroids = adaptation, centroids
         self.adapt_progress = progress if adapt_progress is None else adapt_progress
@@ -176,21 +192,27 @@ class PointerSegmentTracker:
         annotations = as_annotations(masks)
         for mask in annotations.values():
             check_frames_and_mask(frames, mask)
-        out = np.empty(frames.shape[:3], np.uint8)                                               # T H W
+        out = np.empty(frames.shape[:3], np.uint8)  # T H W
         for t, (_, mask) in enumerate(self.stream(frames, annotations, num_frames=len(frames))):
             out[t] = mask
         return out
 
-    def tracker(self, embedder=None, num_frames: int | None = None,
-                times: dict[str, float] | None = None) -> StepTracker:
+    def tracker(
+        self, embedder=None, num_frames: int | None = None, times: dict[str, float] | None = None
+    ) -> StepTracker:
         """A fresh `StepTracker` with this tracker's propagator (and `embedder`, e.g. an adapted copy; None: its
         own)."""
         return StepTracker(self.embedder if embedder is None else embedder, self.propagator, num_frames, times)
 
-    def stream(self, frames: Iterable[np.ndarray], masks, num_frames: int | None = None,
-               times: dict[str, float] | None = None,
-               reread: Callable[[], Iterable[np.ndarray]] | None = None,
-               confidence: list[float] | None = None) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    def stream(
+        self,
+        frames: Iterable[np.ndarray],
+        masks,
+        num_frames: int | None = None,
+        times: dict[str, float] | None = None,
+        reread: Callable[[], Iterable[np.ndarray]] | None = None,
+        confidence: list[float] | None = None,
+    ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """Streaming form of `__call__`: RGB frames ``uint8 H W 3`` one at a time in, ``(frame, mask uint8 H W)``
         out as soon as each mask exists, a loop over `StepTracker.step`; only the propagator's context is held,
         so memory does not grow with the video's length. masks: the first frame's or ``{t: mask}``. num_frames
@@ -229,18 +251,25 @@ class PointerSegmentTracker:
         if confidence is not None:
             confidence.extend(step.confidence)
         if max(annotations) >= len(step.confidence):
-            raise InputError(f"annotations: frame {max(annotations)} is given, the video has "
-                             f"{len(step.confidence)} frames")
+            raise InputError(
+                f"annotations: frame {max(annotations)} is given, the video has {len(step.confidence)} frames"
+            )
 
-    def _both_ways(self, step: StepTracker, frames: Iterator[np.ndarray], annotations: dict[int, np.ndarray],
-                   embedder, times: dict[str, float]) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    def _both_ways(
+        self,
+        step: StepTracker,
+        frames: Iterator[np.ndarray],
+        annotations: dict[int, np.ndarray],
+        embedder,
+        times: dict[str, float],
+    ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """`stream`'s loop with the propagator's `backward` on: frames after the last annotation as forward only;
         the frames before an annotation b (back to the annotation a before it, or to frame 0) are held (frames
         and their forward soft labels) until b is reached, then propagated back from b alone (a fresh tracker,
         b's mask, the frames in reverse order) and merged (`merge_directions`); the confidence of a merged frame
         is the merge of the two. Memory: the frames between two annotations; nothing after the last one."""
         last = max(annotations)
-        held: list[tuple[int, np.ndarray, torch.Tensor | None]] = []                  # (t, frame, forward K h w)
+        held: list[tuple[int, np.ndarray, torch.Tensor | None]] = []  # (t, frame, forward K h w)
         for t, frame in enumerate(frames):
             if t in annotations:
                 out = step.step(frame, annotations[t])
@@ -251,11 +280,19 @@ class PointerSegmentTracker:
             elif t > last:
                 yield frame, step.step(frame)
             else:
-                step.step(frame, output=False)                                 # its mask waits for the merge
+                step.step(frame, output=False)  # its mask waits for the merge
                 held.append((t, frame, step.probs))
 
-    def _merged(self, step: StepTracker, held: list, b: int, frame_b: np.ndarray, mask_b: np.ndarray, embedder,
-                times: dict[str, float]) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+    def _merged(
+        self,
+        step: StepTracker,
+        held: list,
+        b: int,
+        frame_b: np.ndarray,
+        mask_b: np.ndarray,
+        embedder,
+        times: dict[str, float],
+    ) -> Iterator[tuple[np.ndarray, np.ndarray]]:
         """The held frames (forward labels, the annotation a = held[0][0] - 1 before them or none) merged with the
         labels propagated back from annotation b."""
         back = StepTracker(embedder, replace(self.propagator, backward="none"), None, times)
@@ -264,16 +301,18 @@ class PointerSegmentTracker:
         merged: dict[int, torch.Tensor] = {}
         for t, frame, forward in reversed(held):
             back.step(frame, output=False)
-            assert back.probs is not None                                   # a propagated frame's soft labels
+            assert back.probs is not None  # a propagated frame's soft labels
             c_back = back.confidence[-1]
             c_fwd = step.confidence[t] if forward is not None else 0.0
-            merged[t], step.confidence[t] = merge_directions(forward, back.probs, t, a, b, c_fwd, c_back,
-                                                             self.propagator.backward)
+            merged[t], step.confidence[t] = merge_directions(
+                forward, back.probs, t, a, b, c_fwd, c_back, self.propagator.backward
+            )
         for t, frame, _ in held:
             yield frame, step.to_mask(merged[t])
 
-    def _adapt(self, frame0: np.ndarray, frames: Iterator[np.ndarray], annotations: dict[int, np.ndarray],
-               reread) -> tuple:
+    def _adapt(
+        self, frame0: np.ndarray, frames: Iterator[np.ndarray], annotations: dict[int, np.ndarray], reread
+    ) -> tuple:
         """The adaptation step (`vidcolor.adapt.adapt_stream`) from frame 0's mask: (embedder, frames, adapted)."""
         if not self.adaptation.active:
             return self.embedder, frames, None
@@ -281,14 +320,32 @@ class PointerSegmentTracker:
             raise InputError(f"adapt={self.adaptation.kind}: adaptation starts from the mask of frame 0; give it")
         first_mask = annotations[0]
         _, grid_hw = propagator_input(self.embedder, frame0[None], self.propagator)
-        labels0 = labels_to_grid(mask_to_onehot(first_mask, int(first_mask.max(initial=0))), grid_hw,
-                                 self.propagator.labels_down)                                         # K h w
-        return adapt_stream(self.embedder, self.adaptation, frame0, frames, labels0, self.propagator,
-                            self.centroids, reread, self.adapt_progress)
+        labels0 = labels_to_grid(
+            mask_to_onehot(first_mask, int(first_mask.max(initial=0))), grid_hw, self.propagator.labels_down
+        )  # K h w
+        return adapt_stream(
+            self.embedder,
+            self.adaptation,
+            frame0,
+            frames,
+            labels0,
+            self.propagator,
+            self.centroids,
+            reread,
+            self.adapt_progress,
+        )
 
 
-def merge_directions(forward: torch.Tensor | None, backward: torch.Tensor, t: int, a: int | None, b: int,
-                     c_forward: float, c_backward: float, rule: str) -> tuple[torch.Tensor, float]:
+def merge_directions(
+    forward: torch.Tensor | None,
+    backward: torch.Tensor,
+    t: int,
+    a: int | None,
+    b: int,
+    c_forward: float,
+    c_backward: float,
+    rule: str,
+) -> tuple[torch.Tensor, float]:
     """Frame t's soft labels from the two directions -> (``K h w`` merged, its confidence). forward ``K_f h w``
     came from annotation a < t (None: t lies before the first annotation: the backward labels alone), backward
     ``K_b h w`` from annotation b > t; the fewer channels are padded with zeros (an object given first at b).
@@ -305,8 +362,9 @@ def merge_directions(forward: torch.Tensor | None, backward: torch.Tensor, t: in
     return (1.0 - w_back) * forward + w_back * backward, (1.0 - w_back) * c_forward + w_back * c_backward
 
 
-def probs_to_mask(probs: torch.Tensor, image_hw: tuple[int, int], propagator: Propagator,
-                  stride: int = 8) -> torch.Tensor:
+def probs_to_mask(
+    probs: torch.Tensor, image_hw: tuple[int, int], propagator: Propagator, stride: int = 8
+) -> torch.Tensor:
     """Soft labels ``K h w`` on the grid -> object ids ``long H W`` at the frame size, by the propagator's rule.
 
     labels_up="image" (ours): bilinear to the frame size, arg-max. labels_up="stride" (DINO): bilinear by the feature
@@ -315,12 +373,12 @@ def probs_to_mask(probs: torch.Tensor, image_hw: tuple[int, int], propagator: Pr
     norm_mask; a constant positive channel is 0 / 0 there, which wins DINO's torch.max: here it wins too).
     """
     if propagator.labels_up == "stride":
-        scores = upsample_by_stride(probs, stride)                               # K h*s w*s
+        scores = upsample_by_stride(probs, stride)  # K h*s w*s
     else:
-        scores = grid_to_image(probs, image_hw)                                  # K H W
+        scores = grid_to_image(probs, image_hw)  # K H W
     if propagator.minmax:
         scores = minmax_channels(scores)
-    ids = first_argmax(scores)                                                   # h*s w*s or H W
+    ids = first_argmax(scores)  # h*s w*s or H W
     return nearest_resize(ids, image_hw) if propagator.labels_up == "stride" else ids
 
 
@@ -328,8 +386,8 @@ def minmax_channels(scores: torch.Tensor) -> torch.Tensor:
     """``K H W``: each channel with max > 0 min-max normalized over H W as DINO's norm_mask computes it ((x - min),
     then divided by its max); the others as they are. A constant positive channel (0 / 0 in DINO: NaN, which its
     arg-max picks) becomes +inf, which `first_argmax` picks likewise."""
-    flat = scores.flatten(1)                                                     # K HW
-    positive = flat.amax(dim=1) > 0                                              # K
+    flat = scores.flatten(1)  # K HW
+    positive = flat.amax(dim=1) > 0  # K
     shifted = flat - flat.amin(dim=1, keepdim=True)
     normed = shifted / shifted.amax(dim=1, keepdim=True)
     normed = normed.masked_fill(normed.isnan(), float("inf"))

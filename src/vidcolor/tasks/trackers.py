@@ -28,16 +28,30 @@ def check_method(method: str) -> str:
     return method
 
 
-def segment_tracker(method: str, propagator=None, embedder=None, flow: dict | None = None, progress: bool = False,
-                    adaptation=None, centroids=None, adapt_progress: bool | None = None):
+def segment_tracker(
+    method: str,
+    propagator=None,
+    embedder=None,
+    flow: dict | None = None,
+    progress: bool = False,
+    adaptation=None,
+    centroids=None,
+    adapt_progress: bool | None = None,
+):
     """A SegmentTracker: ``(frames uint8 T H W 3, first_mask int H W) -> uint8 T H W``; adaptation (pointer only):
     `vidcolor.adapt.Adaptation` with the model's color bins `centroids`."""
     if method == "pointer":
         from vidcolor.adapt import NONE
         from vidcolor.tasks.segments import PointerSegmentTracker
 
-        return PointerSegmentTracker(embedder, propagator, progress=progress, adaptation=adaptation or NONE,
-                                     centroids=centroids, adapt_progress=adapt_progress)
+        return PointerSegmentTracker(
+            embedder,
+            propagator,
+            progress=progress,
+            adaptation=adaptation or NONE,
+            centroids=centroids,
+            adapt_progress=adapt_progress,
+        )
     if method == "identity":
         from vidcolor.baselines.identity import IdentitySegmentTracker
 
@@ -57,16 +71,30 @@ def step_tracker(embedder, propagator, num_frames: int | None = None):
     return StepTracker(embedder, propagator, num_frames, void_as_background=True)
 
 
-def keypoint_tracker(method: str, propagator=None, embedder=None, keypoints: dict[str, Any] | None = None,
-                     flow: dict | None = None, adaptation=None, centroids=None, progress: bool = False):
+def keypoint_tracker(
+    method: str,
+    propagator=None,
+    embedder=None,
+    keypoints: dict[str, Any] | None = None,
+    flow: dict | None = None,
+    adaptation=None,
+    centroids=None,
+    progress: bool = False,
+):
     """A KeypointTracker: ``(frames uint8 T H W 3, keypoints0 J 2 (x, y), visible0 bool J) -> float T J 2``."""
     from vidcolor.tasks import keypoints as kp
 
     if method == "pointer":
         from vidcolor.adapt import NONE
 
-        return kp.PointerKeypointTracker(embedder, propagator, **(keypoints or {}), progress=progress,
-                                         adaptation=adaptation or NONE, centroids=centroids)
+        return kp.PointerKeypointTracker(
+            embedder,
+            propagator,
+            **(keypoints or {}),
+            progress=progress,
+            adaptation=adaptation or NONE,
+            centroids=centroids,
+        )
     if method == "identity":
         from vidcolor.baselines.identity import IdentityKeypointTracker
 

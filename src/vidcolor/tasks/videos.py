@@ -43,7 +43,7 @@ from vidcolor.viz.tiles import join_tiles
 
 log = logging.getLogger(__name__)
 
-DONE_MARKER = "done.json"   # written last into each video's folder by `track_folder`
+DONE_MARKER = "done.json"  # written last into each video's folder by `track_folder`
 STAGES = ("decode", "input", "embed", "propagate", "upsample", "write")
 
 
@@ -60,6 +60,7 @@ def progress_bar(items, enabled: bool, desc: str, **kwargs):
 # One video
 # ---------------------------------------------------------------------------------------------------------------
 
+
 @dataclass
 class VideoJob:
     """One video to track: its frames (file or frame folder), its first-frame mask, its output names."""
@@ -67,7 +68,7 @@ class VideoJob:
     name: str
     video: Path
     mask: Path
-    frame_names: list[str] | None = None           # output mask names (DAVIS: the frame stems); None: 00000, ...
+    frame_names: list[str] | None = None  # output mask names (DAVIS: the frame stems); None: 00000, ...
 
 
 @dataclass
@@ -76,9 +77,9 @@ class OpenedVideo:
 
     video: Path
     fps: float
-    num_frames: int                                 # the container's count (mp4, frame folders: exact)
-    mask: np.ndarray = field(repr=False)            # uint8 H W object ids, void as background: the first given
-    annotations: dict[int, np.ndarray] = field(default_factory=dict, repr=False)   # t -> uint8 H W, every given one
+    num_frames: int  # the container's count (mp4, frame folders: exact)
+    mask: np.ndarray = field(repr=False)  # uint8 H W object ids, void as background: the first given
+    annotations: dict[int, np.ndarray] = field(default_factory=dict, repr=False)  # t -> uint8 H W, every given one
 
     def __post_init__(self):
         if not self.annotations:
@@ -100,8 +101,9 @@ def first_mask(mask, size_hw: tuple[int, int]) -> np.ndarray:
     return read_first_mask(mask, size_hw)
 
 
-def check_first_mask(mask: np.ndarray, size_hw: tuple[int, int], mask_path="first mask",
-                     require_object: bool = True) -> np.ndarray:
+def check_first_mask(
+    mask: np.ndarray, size_hw: tuple[int, int], mask_path="first mask", require_object: bool = True
+) -> np.ndarray:
     """A first-frame mask of object ids (``int H W``, 0..255) checked as `vidcolor track` checks it: the video's
     size, at least one object (unless not `require_object`: a correction on a later frame may show none); 255
     (DAVIS void) becomes background. Returns ``uint8 H W``; `mask_path` names it in the one-line InputError."""
@@ -109,12 +111,15 @@ def check_first_mask(mask: np.ndarray, size_hw: tuple[int, int], mask_path="firs
     if mask.ndim != 2 or not (np.issubdtype(mask.dtype, np.integer) or mask.dtype == bool):
         raise InputError(f"{mask_path}: a first-frame mask is H W integer object ids, got {mask.dtype} {mask.shape}")
     if mask.size and (int(mask.min()) < 0 or int(mask.max()) > 255):
-        raise InputError(f"{mask_path}: object ids must lie in 0..255 (255 = void), got "
-                         f"{int(mask.min())}..{int(mask.max())}")
+        raise InputError(
+            f"{mask_path}: object ids must lie in 0..255 (255 = void), got {int(mask.min())}..{int(mask.max())}"
+        )
     mask = mask.astype(np.uint8, copy=False)
     if mask.shape != tuple(size_hw):
-        raise InputError(f"{mask_path}: mask is {mask.shape[1]}x{mask.shape[0]} but the video is "
-                         f"{size_hw[1]}x{size_hw[0]}; give the first frame's mask at the video's size")
+        raise InputError(
+            f"{mask_path}: mask is {mask.shape[1]}x{mask.shape[0]} but the video is "
+            f"{size_hw[1]}x{size_hw[0]}; give the first frame's mask at the video's size"
+        )
     if require_object and not (mask[mask != VOID_ID] > 0).any():
         raise InputError(f"{mask_path}: mask has no object (all background); label at least one object id > 0")
     mask, void = split_void(mask)  # DAVIS void: not an object (it would become 255 label channels)
@@ -141,16 +146,18 @@ def read_annotations(annotations, size_hw: tuple[int, int]) -> dict[int, np.ndar
     return out
 
 
-def open_video(video, mask_path, folder_fps: float = 30.0, max_frames: int | None = None,
-               annotations=None) -> OpenedVideo:
+def open_video(
+    video, mask_path, folder_fps: float = 30.0, max_frames: int | None = None, annotations=None
+) -> OpenedVideo:
     """Probe a video and read its first-frame mask (before any model work): one InputError for a missing or
     unreadable video or a bad mask. mask_path: a PNG (`read_first_mask`) or an array of ids (`check_first_mask`);
     annotations (optional): masks of other frames, a folder of PNGs named by frame index or ``{t: PNG or
     array}`` (`read_annotations`); mask_path may then be None when they give frame 0."""
     video, max_frames = input_path(video), frame_limit(max_frames)
     if not video.exists():
-        raise InputError(f"{video}: does not exist; give a video file, a folder of frames, a folder of videos "
-                         "or a DAVIS root")
+        raise InputError(
+            f"{video}: does not exist; give a video file, a folder of frames, a folder of videos or a DAVIS root"
+        )
     info = probe(video, folder_fps=folder_fps)
     size_hw = (info.height, info.width)
     given = read_annotations(annotations, size_hw) if annotations is not None else {}
@@ -162,8 +169,10 @@ def open_video(video, mask_path, folder_fps: float = 30.0, max_frames: int | Non
         raise InputError(f"{video}: give the first frame's mask (mask=PATH) or masks of frames (annotations=DIR)")
     num_frames = min(info.num_frames, max_frames) if max_frames else info.num_frames
     if max(given) >= num_frames:
-        raise InputError(f"annotations: a mask of frame {max(given)} is given, {video.name} has {num_frames} "
-                         "frames (frames count from 0)")
+        raise InputError(
+            f"annotations: a mask of frame {max(given)} is given, {video.name} has {num_frames} "
+            "frames (frames count from 0)"
+        )
     given = dict(sorted(given.items()))
     return OpenedVideo(video, info.fps, num_frames, next(iter(given.values())), given)
 
@@ -191,16 +200,30 @@ def check_masks_folder(out, overwrite: bool = False) -> None:
     entries = sorted(masks.iterdir()) if masks.is_dir() and not masks.is_symlink() else [masks]
     if not entries:
         return
-    ours = (masks.is_dir() and all(p.is_file() and p.suffix == ".png" for p in entries)
-            and (out / "overlay.mp4").is_file() and (out / "strip.png").is_file())
+    ours = (
+        masks.is_dir()
+        and all(p.is_file() and p.suffix == ".png" for p in entries)
+        and (out / "overlay.mp4").is_file()
+        and (out / "strip.png").is_file()
+    )
     if not ours:
-        raise InputError(f"{masks}: holds {len(entries)} file(s) this command did not write (e.g. {entries[0].name});"
-                         " a track run replaces masks/ whole: give another out=, or overwrite=true to replace it")
+        raise InputError(
+            f"{masks}: holds {len(entries)} file(s) this command did not write (e.g. {entries[0].name});"
+            " a track run replaces masks/ whole: give another out=, or overwrite=true to replace it"
+        )
 
 
-def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: float, num_frames: int | None = None,
-                  names: list[str] | None = None, times: dict[str, float] | None = None,
-                  progress: bool = False, desc: str = "frames", overwrite: bool = False) -> int:
+def write_tracked(
+    pairs: Iterable[tuple[np.ndarray, np.ndarray]],
+    out,
+    fps: float,
+    num_frames: int | None = None,
+    names: list[str] | None = None,
+    times: dict[str, float] | None = None,
+    progress: bool = False,
+    desc: str = "frames",
+    overwrite: bool = False,
+) -> int:
     """Consume ``(frame uint8 H W 3, mask uint8 H W)`` pairs as they come: ``out/masks/<name>.png`` (palette PNGs,
     a temporary folder renamed at the end), ``out/overlay.mp4`` (encoded frame by frame), ``out/strip.png``
     (overlays of the first, middle and last frame; the middle is num_frames // 2 when num_frames is known, else
@@ -210,14 +233,14 @@ def write_tracked(pairs: Iterable[tuple[np.ndarray, np.ndarray]], out, fps: floa
     check_masks_folder(out, overwrite)
     times = {} if times is None else times
     want = set(strip_indices(num_frames)) if num_frames else {0}
-    tiles: dict[int, np.ndarray] = {}                                            # t -> H W 3 overlay
+    tiles: dict[int, np.ndarray] = {}  # t -> H W 3 overlay
     count = 0
     pairs = progress_bar(pairs, progress, desc, total=num_frames, leave=False)
     with atomic_dir(out / "masks") as masks_tmp, VideoWriter(out / "overlay.mp4", fps, preset=OVERLAY_PRESET) as video:
         for t, (frame, mask) in enumerate(pairs):
             t0 = time.perf_counter()
             write_result(masks_tmp.parent, masks_tmp.name, names[t] if names else f"{t:05d}", mask)
-            drawn = overlay(frame, mask)                                         # H W 3
+            drawn = overlay(frame, mask)  # H W 3
             video.write(drawn)
             if t in want:
                 tiles[t] = drawn
@@ -243,9 +266,18 @@ def reported(pairs: Iterable, report: Progress, num_frames: int | None) -> Itera
         report(t + 1, num_frames)
 
 
-def track_video(tracker, opened: OpenedVideo, out, max_frames: int | None = None, names: list[str] | None = None,
-                times: dict[str, float] | None = None, progress: bool | Progress = False, desc: str = "frames",
-                folder_fps: float = 30.0, overwrite: bool = False) -> int:
+def track_video(
+    tracker,
+    opened: OpenedVideo,
+    out,
+    max_frames: int | None = None,
+    names: list[str] | None = None,
+    times: dict[str, float] | None = None,
+    progress: bool | Progress = False,
+    desc: str = "frames",
+    folder_fps: float = 30.0,
+    overwrite: bool = False,
+) -> int:
     """Track one opened video with a streaming tracker (``tracker.stream(frames, annotations, num_frames, times,
     reread, confidence)``, reread: a fresh pass over the video for an adaptation that reads ahead) and
     write its outputs into `out` (see `write_tracked`; `overwrite`: replace a masks/ this command did not write,
@@ -257,9 +289,15 @@ def track_video(tracker, opened: OpenedVideo, out, max_frames: int | None = None
     times = {} if times is None else times
     check_masks_folder(out, overwrite)
     confidence: list[float] = []
-    frames = timed(iter_video(opened.video, folder_fps, max_frames), times, "decode")    # each H W 3
-    pairs = tracker.stream(frames, opened.annotations, num_frames=opened.num_frames, times=times,
-                           reread=lambda: iter_video(opened.video, folder_fps, max_frames), confidence=confidence)
+    frames = timed(iter_video(opened.video, folder_fps, max_frames), times, "decode")  # each H W 3
+    pairs = tracker.stream(
+        frames,
+        opened.annotations,
+        num_frames=opened.num_frames,
+        times=times,
+        reread=lambda: iter_video(opened.video, folder_fps, max_frames),
+        confidence=confidence,
+    )
     if callable(progress):
         pairs, progress = reported(pairs, progress, opened.num_frames), False
     count = write_tracked(pairs, out, opened.fps, opened.num_frames, names, times, progress, desc, overwrite)
@@ -268,7 +306,7 @@ def track_video(tracker, opened: OpenedVideo, out, max_frames: int | None = None
     return count
 
 
-SUGGESTED = 3   # frames to fix next marked in confidence.csv / confidence.png
+SUGGESTED = 3  # frames to fix next marked in confidence.csv / confidence.png
 
 
 def write_confidence(out, confidence: list[float], annotated: list[int]) -> list[int]:
@@ -279,8 +317,9 @@ def write_confidence(out, confidence: list[float], annotated: list[int]) -> list
     suggested = suggest_frames(confidence, SUGGESTED, annotated)
     rank = {t: i + 1 for i, t in enumerate(suggested)}
     lines = ["frame,confidence,given,suggested"]
-    lines += [f"{t},{'' if c != c else f'{c:.4f}'},{int(t in annotated)},{rank.get(t, '')}"
-              for t, c in enumerate(confidence)]
+    lines += [
+        f"{t},{'' if c != c else f'{c:.4f}'},{int(t in annotated)},{rank.get(t, '')}" for t, c in enumerate(confidence)
+    ]
     with atomic_path(Path(out) / "confidence.csv") as tmp:
         Path(tmp).write_text("\n".join(lines) + "\n")
     plot_confidence(confidence, Path(out) / "confidence.png", annotated, suggested)
@@ -301,6 +340,7 @@ def read_suggested(out) -> list[int]:
 # A folder of videos
 # ---------------------------------------------------------------------------------------------------------------
 
+
 def is_video_folder(path) -> bool:
     """True for a folder of many videos (a DAVIS root; video files or frame folders, with masks beside them) and
     for a folder with nothing to track; False for a frame folder (frame images and nothing else to track)."""
@@ -309,8 +349,11 @@ def is_video_folder(path) -> bool:
         return False
     if (path / "JPEGImages").is_dir() or not list_frames(path):
         return True
-    return any(not p.name.startswith(".") and ((p.is_file() and p.suffix.lower() in VIDEO_EXTS)
-                                               or (p.is_dir() and list_frames(p))) for p in path.iterdir())
+    return any(
+        not p.name.startswith(".")
+        and ((p.is_file() and p.suffix.lower() in VIDEO_EXTS) or (p.is_dir() and list_frames(p)))
+        for p in path.iterdir()
+    )
 
 
 def find_jobs(root, resolution: str = "480p") -> list[VideoJob]:
@@ -331,30 +374,39 @@ def find_jobs(root, resolution: str = "480p") -> list[VideoJob]:
             if names:
                 jobs.append(VideoJob(seq.name, seq, masks_root / seq.name / f"{names[0]}.png", names))
     else:
-        jobs = [VideoJob(p.stem if p.is_file() else p.name, p, p.with_name(f"{p.stem if p.is_file() else p.name}.png"))
-                for p in sorted(root.iterdir()) if not p.name.startswith(".")
-                and ((p.is_file() and p.suffix.lower() in VIDEO_EXTS) or (p.is_dir() and list_frames(p)))]
+        jobs = [
+            VideoJob(p.stem if p.is_file() else p.name, p, p.with_name(f"{p.stem if p.is_file() else p.name}.png"))
+            for p in sorted(root.iterdir())
+            if not p.name.startswith(".")
+            and ((p.is_file() and p.suffix.lower() in VIDEO_EXTS) or (p.is_dir() and list_frames(p)))
+        ]
     if not jobs:
-        raise InputError(f"{root}: no videos found ({'/'.join(VIDEO_EXTS)} files or frame folders, each with "
-                         "<name>.png beside it, or a DAVIS JPEGImages/ root)")
+        raise InputError(
+            f"{root}: no videos found ({'/'.join(VIDEO_EXTS)} files or frame folders, each with "
+            "<name>.png beside it, or a DAVIS JPEGImages/ root)"
+        )
     missing = [job for job in jobs if not job.mask.is_file()]
     if missing:
         more = f" (and {len(missing) - 1} more)" if len(missing) > 1 else ""
-        raise InputError(f"{missing[0].mask}: first-frame mask of {missing[0].video.name} not found{more}; put "
-                         "each video's first-frame mask beside it as <name>.png")
+        raise InputError(
+            f"{missing[0].mask}: first-frame mask of {missing[0].video.name} not found{more}; put "
+            "each video's first-frame mask beside it as <name>.png"
+        )
     dupes = sorted({j.name for j in jobs if sum(k.name == j.name for k in jobs) > 1})
     if dupes:
-        raise InputError(f"{root}: several videos are named {dupes[0]!r} (e.g. {dupes[0]}.mp4 and {dupes[0]}.avi); "
-                         "rename one, their outputs would share a folder")
+        raise InputError(
+            f"{root}: several videos are named {dupes[0]!r} (e.g. {dupes[0]}.mp4 and {dupes[0]}.avi); "
+            "rename one, their outputs would share a folder"
+        )
     return jobs
 
 
 @dataclass
 class FolderReport:
     done: list[str] = field(default_factory=list)
-    skipped: list[str] = field(default_factory=list)        # finished by an earlier run with the same settings
-    failed: dict[str, str] = field(default_factory=dict)    # name -> one-line reason
-    redone: list[str] = field(default_factory=list)         # of done: finished before with other settings
+    skipped: list[str] = field(default_factory=list)  # finished by an earlier run with the same settings
+    failed: dict[str, str] = field(default_factory=dict)  # name -> one-line reason
+    redone: list[str] = field(default_factory=list)  # of done: finished before with other settings
 
 
 NOT_RECORDED = "(not recorded)"
@@ -376,8 +428,11 @@ def settings_differences(old: dict | None, new: dict | None) -> list[tuple[str, 
     """The settings (dotted key, old value, new value) in which two done.json settings differ, new keys first."""
     a, b = flat_settings(old), flat_settings(new)
     keys = [*b, *(k for k in a if k not in b)]
-    return [(k, a.get(k, NOT_RECORDED), b.get(k, NOT_RECORDED)) for k in keys
-            if a.get(k, NOT_RECORDED) != b.get(k, NOT_RECORDED)]
+    return [
+        (k, a.get(k, NOT_RECORDED), b.get(k, NOT_RECORDED))
+        for k in keys
+        if a.get(k, NOT_RECORDED) != b.get(k, NOT_RECORDED)
+    ]
 
 
 def finished_with_other_settings(jobs: list[VideoJob], out, settings: dict | None) -> dict[str, list[tuple]]:
@@ -406,9 +461,17 @@ def _stderr(line: str) -> None:
     print(line, file=sys.stderr, flush=True)
 
 
-def track_folder(tracker, jobs: list[VideoJob], out, folder_fps: float = 30.0, max_frames: int | None = None,
-                 progress: bool = False, report: Callable[[str], None] = _stderr,
-                 settings: dict | None = None, overwrite: bool = False) -> FolderReport:
+def track_folder(
+    tracker,
+    jobs: list[VideoJob],
+    out,
+    folder_fps: float = 30.0,
+    max_frames: int | None = None,
+    progress: bool = False,
+    report: Callable[[str], None] = _stderr,
+    settings: dict | None = None,
+    overwrite: bool = False,
+) -> FolderReport:
     """Track every job with one tracker (the model is loaded once) into ``out/<name>/`` (masks/, overlay.mp4,
     strip.png, done.json last), each folder atomically. settings go into done.json. A video finished before with
     the same settings is skipped; one finished with other settings stops the run before any work (one InputError
@@ -421,9 +484,11 @@ def track_folder(tracker, jobs: list[VideoJob], out, folder_fps: float = 30.0, m
         name, diffs = next(iter(changed.items()))
         key, old, new = diffs[0]
         also = f", also {', '.join(k for k, _, _ in diffs[1:4])}{' ...' if len(diffs) > 4 else ''}" if diffs[1:] else ""
-        raise InputError(f"{out / name / DONE_MARKER}: finished with {key}={shown_value(old)}, this run asks "
-                         f"{key}={shown_value(new)}{also} ({len(changed)} of {len(jobs)} videos were done with "
-                         "other settings); rerun with overwrite=true to redo them, or give another out=")
+        raise InputError(
+            f"{out / name / DONE_MARKER}: finished with {key}={shown_value(old)}, this run asks "
+            f"{key}={shown_value(new)}{also} ({len(changed)} of {len(jobs)} videos were done with "
+            "other settings); rerun with overwrite=true to redo them, or give another out="
+        )
     for job in progress_bar(jobs, progress, "videos"):
         dest = out / job.name
         if (dest / DONE_MARKER).is_file() and job.name not in changed:
@@ -433,11 +498,26 @@ def track_folder(tracker, jobs: list[VideoJob], out, folder_fps: float = 30.0, m
         try:
             opened = open_video(job.video, job.mask, folder_fps, max_frames)
             with atomic_dir(dest) as tmp:
-                count = track_video(tracker, opened, tmp, max_frames, job.frame_names, progress=progress,
-                                    desc=job.name, folder_fps=folder_fps)
-                write_strict_json(tmp / DONE_MARKER, dict(video=str(job.video), mask=str(job.mask), frames=count,
-                                                          seconds=round(time.perf_counter() - start, 2),
-                                                          settings=settings or {}))
+                count = track_video(
+                    tracker,
+                    opened,
+                    tmp,
+                    max_frames,
+                    job.frame_names,
+                    progress=progress,
+                    desc=job.name,
+                    folder_fps=folder_fps,
+                )
+                write_strict_json(
+                    tmp / DONE_MARKER,
+                    dict(
+                        video=str(job.video),
+                        mask=str(job.mask),
+                        frames=count,
+                        seconds=round(time.perf_counter() - start, 2),
+                        settings=settings or {},
+                    ),
+                )
         except KeyboardInterrupt:
             raise
         except Exception as err:  # noqa: BLE001 - one bad video must not stop the others; reported in one line
@@ -449,8 +529,9 @@ def track_folder(tracker, jobs: list[VideoJob], out, folder_fps: float = 30.0, m
         result.done.append(job.name)
         if job.name in changed:
             result.redone.append(job.name)
-    write_strict_json(out / "summary.json", dict(done=result.done, skipped=result.skipped, failed=result.failed,
-                                                 redone=result.redone))
+    write_strict_json(
+        out / "summary.json", dict(done=result.done, skipped=result.skipped, failed=result.failed, redone=result.redone)
+    )
     return result
 
 

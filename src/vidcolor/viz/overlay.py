@@ -19,7 +19,7 @@ def overlay(frame: np.ndarray, mask: np.ndarray, alpha: float = 0.5, contour_px:
     """Blend `uint8 H W 3` RGB with the palette color of each object id in `int H W`; draw each object's contour."""
     frame = np.asarray(frame, dtype=np.uint8)
     mask = np.asarray(mask)
-    fg = mask > 0                                                        # H W
+    fg = mask > 0  # H W
     out = frame.copy()
     colors = DAVIS_PALETTE[mask[fg].astype(np.uint8)].astype(np.float32)  # N 3, the foreground pixels only
     out[fg] = ((1 - alpha) * frame[fg] + alpha * colors).astype(np.uint8)
@@ -47,16 +47,18 @@ def _contours(out: np.ndarray, mask: np.ndarray, contour_px: int) -> np.ndarray:
     return out
 
 
-def write_overlays(folder: str | os.PathLike, frames: np.ndarray, masks: np.ndarray,
-                   names: Sequence[str] | None = None):
+def write_overlays(
+    folder: str | os.PathLike, frames: np.ndarray, masks: np.ndarray, names: Sequence[str] | None = None
+):
     """One overlay PNG per frame, `<folder>/<name>.png` (names default to 00000, 00001, ...)."""
     names = names or [f"{t:05d}" for t in range(len(frames))]
     for name, frame, mask in zip(names, frames, masks):
         write_rgb(Path(folder) / f"{name}.png", overlay(frame, mask))
 
 
-def overlay_strip(frames: np.ndarray, masks: np.ndarray, indices: Sequence[int] | None = None,
-                  gap_px: int = 4) -> np.ndarray:
+def overlay_strip(
+    frames: np.ndarray, masks: np.ndarray, indices: Sequence[int] | None = None, gap_px: int = 4
+) -> np.ndarray:
     """Overlays of a few frames side by side (default first, middle, last) -> `uint8 H W' 3`."""
     if indices is None:
         indices = strip_indices(len(frames))
@@ -76,8 +78,7 @@ def write_overlay_video(path: str | os.PathLike, frames: np.ndarray, masks: np.n
     """MP4 of the overlays through `vidcolor.io.video.write_video` (the one video writer; atomic)."""
     from vidcolor.io.video import write_video
 
-    write_video(path, np.stack([overlay(f, m) for f, m in zip(frames, masks)]), fps,
-                preset=OVERLAY_PRESET)                                                          # T H W 3
+    write_video(path, np.stack([overlay(f, m) for f, m in zip(frames, masks)]), fps, preset=OVERLAY_PRESET)  # T H W 3
 
 
-OVERLAY_PRESET = "veryfast"   # x264 preset of overlay videos: 3-4x faster to encode than "medium", a preview
+OVERLAY_PRESET = "veryfast"  # x264 preset of overlay videos: 3-4x faster to encode than "medium", a preview

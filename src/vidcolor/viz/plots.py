@@ -79,8 +79,9 @@ def plot_over_time(methods: dict[str, dict], path, measure: str = "J", normalize
     _save(fig, path)
 
 
-def plot_per_attribute(methods: dict[str, dict], attributes: Attributes, path, measure: str = "J",
-                       baseline: str | None = None) -> None:
+def plot_per_attribute(
+    methods: dict[str, dict], attributes: Attributes, path, measure: str = "J", baseline: str | None = None
+) -> None:
     """Fig. 6: mean measure per DAVIS attribute, grouped bars per method. With `baseline` (a method name, e.g. the
     flow tracker) attributes are sorted by the first other method's relative gain over it, as in the paper."""
     plt = pyplot()
@@ -112,13 +113,20 @@ def plot_failures(report: dict, path: str | os.PathLike) -> None:
     try:
         ax.scatter(j, err, s=8, alpha=0.5, color="tab:blue", edgecolors="none")
         ax.axvline(report["j_threshold"], color="tab:red", lw=1, label=f"J = {report['j_threshold']:g}")
-        ax.axhline(report["color_threshold"], color="tab:orange", lw=1,
-                   label=f"color error = {report['color_threshold']:.2f} ({report['color_threshold_rule']})")
+        ax.axhline(
+            report["color_threshold"],
+            color="tab:orange",
+            lw=1,
+            label=f"color error = {report['color_threshold']:.2f} ({report['color_threshold_rule']})",
+        )
         ax.set_xlim(-0.02, 1.02)
         ax.set_xlabel("J (tracking)")
         ax.set_ylabel("mean ab error in GT mask (colorization)")
-        ax.set_title(f"odds ratio {report['odds_ratio']:.2f} [{report['ci_low']:.2f}, {report['ci_high']:.2f}]  "
-                     f"a={report['a']} b={report['b']} c={report['c']} d={report['d']}", fontsize=9)
+        ax.set_title(
+            f"odds ratio {report['odds_ratio']:.2f} [{report['ci_low']:.2f}, {report['ci_high']:.2f}]  "
+            f"a={report['a']} b={report['b']} c={report['c']} d={report['d']}",
+            fontsize=9,
+        )
         ax.legend(fontsize=7, loc="best")
         fig.tight_layout()
         with atomic_path(path) as tmp:
@@ -164,8 +172,10 @@ def plot_rounds(methods: dict[str, list[dict]], path, measure: str = "J&F-Mean")
     ax.legend()
     _save(fig, path)
 
-def plot_table(rows: list[str], columns: list[str], values, path: str | os.PathLike, title: str = "",
-               ylabel: str = "score (%)") -> None:
+
+def plot_table(
+    rows: list[str], columns: list[str], values, path: str | os.PathLike, title: str = "", ylabel: str = "score (%)"
+) -> None:
     """Grouped bars: one group per column (a figure such as DAVIS J&F or JHMDB PCK@0.1), one bar per row (a run);
     values ``rows x columns`` (NaN: not scored, no bar)."""
     plt = pyplot()

@@ -29,8 +29,9 @@ def join_tiles(tiles: Sequence[np.ndarray], gap_px: int = 4, axis: int = 1) -> n
     return np.concatenate(parts, axis=axis)
 
 
-def strip(rows: Sequence[np.ndarray], max_columns: int = 8, gap_px: int = 2,
-          indices: Sequence[int] | None = None) -> np.ndarray:
+def strip(
+    rows: Sequence[np.ndarray], max_columns: int = 8, gap_px: int = 2, indices: Sequence[int] | None = None
+) -> np.ndarray:
     """A picture of a few frames: each row a video ``uint8 T H W 3`` (e.g. frames | PCA), columns the frames
     `indices` (default: up to `max_columns` evenly spaced), white gaps between tiles -> ``uint8 H' W' 3``."""
     if any(r.shape != rows[0].shape for r in rows):
