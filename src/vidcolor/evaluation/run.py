@@ -205,11 +205,11 @@ def evaluate(
     if unknown:
         raise InputError(f"unknown task {unknown[0]!r}; choose from {', '.join(TASKS)}")
     out = Path(out)
-    summary: dict[str, Any] = {"propagator": None, "preset": None, "adapt": None, **dict(header or {})}
-    if model.method == "pointer":
-        summary.update(
-            propagator=model.preset.config, preset=model.preset.describe(), adapt=dataclasses.asdict(model.adaptation)
-        )
+    summary: dict[str, Any] = dict(header or {})  # the caller's keys first, then the model's (the order of old runs)
+    pointer = model.method == "pointer"
+    summary["propagator"] = model.preset.config if pointer else summary.get("propagator")
+    summary["preset"] = model.preset.describe() if pointer else summary.get("preset")
+    summary["adapt"] = dataclasses.asdict(model.adaptation) if pointer else summary.get("adapt")
     summary["tasks"] = {}
     if davis_sequences is not None:
         summary["davis_sequences"] = dict(davis_sequences)
