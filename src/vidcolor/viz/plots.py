@@ -159,7 +159,7 @@ def plot_rounds(methods: dict[str, list[dict]], path, measure: str = "J&F-Mean")
     (``[{"annotations": k, measure: value, measure + "-unannotated": value}, ...]``), solid with the annotated
     frames counted, dashed without them."""
     plt = pyplot()
-    fig, ax = plt.subplots(figsize=(5, 3.5))
+    fig, ax = plt.subplots(figsize=(5 + (1.6 if len(methods) > 3 else 0), 3.5))
     for i, (name, rows) in enumerate(methods.items()):
         k = [r["annotations"] for r in rows]
         color = f"C{i}"
@@ -168,8 +168,12 @@ def plot_rounds(methods: dict[str, list[dict]], path, measure: str = "J&F-Mean")
             ax.plot(k, [100 * r[f"{measure}-unannotated"] for r in rows], "o--", color=color, alpha=0.6)
     ax.set_xlabel("annotated frames per video (dashed: scored without them)")
     ax.set_ylabel(measure)
+    ax.set_xticks(sorted({r["annotations"] for rows in methods.values() for r in rows}))
     ax.grid(alpha=0.3)
-    ax.legend()
+    if len(methods) > 3:  # beside the axes: many lines would hide under it
+        ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small")
+    else:
+        ax.legend()
     _save(fig, path)
 
 
