@@ -29,6 +29,7 @@ import bench_worker
 GRID, D, K = (60, 104), 384, 3
 FRAME_HW = {"dino": (480, 854), "crw": (480, 832)}  # DINO: nearest back to DAVIS's 854; CRW: the grid's 8x
 RUNS = ("dino", "dino_loop", "crw", "crw_loop")
+DTYPE_ENV = "VIDCOLOR_BENCH_DTYPE"  # --dtype, handed to the worker processes
 
 
 def first_mask(frame_hw):
@@ -75,7 +76,8 @@ def worker(name: str, frames: int, threads: int, save: str) -> dict:
     protocol = name.split("_")[0]
     frame_hw = FRAME_HW[protocol]
     g = torch.Generator().manual_seed(0)
-    feats = torch.randn(frames, D, *GRID, generator=g)  # T D h w
+    dtype = getattr(torch, os.environ.get(DTYPE_ENV, "float32"))
+    feats = torch.randn(frames, D, *GRID, generator=g).to(dtype)  # T D h w
     mask = first_mask(frame_hw)
     if protocol == "dino":
         labels0 = (
@@ -85,6 +87,7 @@ def worker(name: str, frames: int, threads: int, save: str) -> dict:
         )  # K h w
     else:
         labels0 = labels_to_grid(mask_to_onehot(mask, 2), GRID)
+    labels0 = labels0.to(dtype)
     index = torch.arange(frames, dtype=torch.float32).view(frames, 1, 1, 1).expand(frames, 1, 2, 2)
     if name == "dino":
         prop = preset("dino")
@@ -140,9 +143,16 @@ def load_average() -> list[float]:
 def main() -> None:
     ap = bench_worker.parser(__doc__, 30, 1, "bench_results/protocols.json", "frames of the video (frame 0 = the mask)")
     ap.add_argument("--runs", nargs="+", default=list(RUNS), choices=RUNS)
+    ap.add_argument(
+        "--dtype",
+        default="float32",
+        choices=["float32", "float64"],
+        help="the features' and labels' precision (float64: are the labels equal without float32 rounding?)",
+    )
     args = ap.parse_args()
-    if bench_worker.serve(args, worker):
+    if bench_worker.serve(args, worker):  # a worker: its dtype comes from the environment its parent set
         return
+    os.environ[DTYPE_ENV] = args.dtype  # for the workers (their own processes)
 
     import tempfile
 
@@ -153,7 +163,7 @@ def main() -> None:
     load_before, results = load_average(), {}
     print(
         f"load average before: {load_before} on {os.cpu_count()} cores; {args.frames} frames, "
-        f"{GRID[0]}x{GRID[1]} grid, {D} dims, {args.threads} thread(s)",
+        f"{GRID[0]}x{GRID[1]} grid, {D} dims, {args.threads} thread(s), {args.dtype}",
         flush=True,
     )
     # each preset runs before and after its loop (the faster of the two is kept, as a shared machine's load
