@@ -1,7 +1,7 @@
 """Benchmark the published protocols side by side: the `dino` and `crw` presets of the one propagator against
 plain-torch transcriptions of DINO's and CRW's own loops (`vidcolor.propagate_reference`), on the same features.
 
-    python scripts/bench_protocols.py [--frames 30] [--threads 1] [--out bench_results/protocols.json]
+    python scripts/bench_protocols.py [--frames 30] [--threads 1] [--dtype float32|float64] [--runs ...] [--out F]
 
 Random features of a ViT-S/8 at 480p: T frames of a 60 x 104 grid (DINO's 832x480 input), 384 dims, 3 label channels
 (background + two objects). Each run is a whole video, frame by frame, from the features to the masks at the frame
