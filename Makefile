@@ -36,10 +36,10 @@ $(VENV)/.installed: pyproject.toml
 lint: install
 	$(VENV)/bin/ruff check src tests scripts setup.py
 	$(VENV)/bin/ruff format --check src tests scripts setup.py
+	MYPYPATH=src $(VENV)/bin/mypy $(TYPED)
 
 format: install
 	$(VENV)/bin/ruff format src tests scripts setup.py
-	MYPYPATH=src $(VENV)/bin/mypy $(TYPED)
 
 # Debian's chromium + chromium-driver for the app's browser tests (as root with apt-get; else they are skipped)
 browser:
