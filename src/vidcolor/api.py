@@ -85,6 +85,7 @@ if TYPE_CHECKING:
     from vidcolor.presets import Preset
     from vidcolor.propagate import Propagator
     from vidcolor.tasks.segments import PointerSegmentTracker, StepTracker
+    from vidcolor.tasks.videos import Progress
 
 VideoLike = str | os.PathLike | np.ndarray | Iterable[np.ndarray]
 MaskLike = str | os.PathLike | np.ndarray
@@ -436,7 +437,7 @@ class Model:
         propagator: PropagatorLike = None,
         max_frames: int | None = None,
         folder_fps: float = DEFAULT_FOLDER_FPS,
-        progress: bool | Callable[[int, int | None], None] = False,
+        progress: bool | Progress = False,
         adapt: AdaptLike = None,
         overwrite: bool = False,
     ) -> Path:

@@ -18,7 +18,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from vidcolor.api import Model
 from vidcolor.cli import hydra_command
-from vidcolor.errors import InputError
 from vidcolor.evaluation import run as evaluation
 
 log = logging.getLogger(__name__)
@@ -48,10 +47,7 @@ def run(cfg: DictConfig) -> dict:
         "embedder": embedders.describe_config(cfg) if pointer else None,
         **({} if pointer else {"propagator": OmegaConf.to_container(cfg.propagator)}),
     }
-    wanted = list(cfg.tasks)
-    unknown = [t for t in wanted if t not in evaluation.TASKS]
-    if unknown:
-        raise InputError(f"unknown task {unknown[0]!r}; choose from {', '.join(evaluation.TASKS)}")
+    wanted = evaluation.check_tasks(cfg.tasks)  # before any work
     selection = davis_selection(cfg) if {"davis", "failures"} & set(wanted) else None
     names = selection["names"] if selection else []
     keypoints = OmegaConf.to_container(cfg.keypoints)

@@ -30,7 +30,6 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-TASKS = ("davis", "jhmdb", "badja", "failures")
 HEADLINE = (
     "J&F-Mean",
     "J-Mean",
@@ -184,6 +183,16 @@ def failures(
 
 
 RUNNERS: dict[str, Callable[..., dict]] = {"davis": davis, "jhmdb": jhmdb, "badja": badja, "failures": failures}
+TASKS = tuple(RUNNERS)
+RUN_OPTIONS = {"davis": ("name", "progress"), "failures": ("progress",)}  # which of evaluate's options a task takes
+
+
+def check_tasks(names) -> list[str]:
+    """`names` as a list if each is one of `TASKS`, else one InputError naming the first unknown one."""
+    unknown = [t for t in names if t not in RUNNERS]
+    if unknown:
+        raise InputError(f"unknown task {unknown[0]!r}; choose from {', '.join(TASKS)}")
+    return list(names)
 
 
 def evaluate(
@@ -201,9 +210,7 @@ def evaluate(
     unless `header` gives them); returns the summary. davis_sequences: the
     `davis_selection` the davis / failures tasks score (recorded in the summary); a task's ``user`` (davis) is
     recorded as its annotations when it gives K > 1."""
-    unknown = [t for t in tasks if t not in RUNNERS]
-    if unknown:
-        raise InputError(f"unknown task {unknown[0]!r}; choose from {', '.join(TASKS)}")
+    check_tasks(tasks)
     out = Path(out)
     summary: dict[str, Any] = dict(header or {})  # the caller's keys first, then the model's (the order of old runs)
     pointer = model.method == "pointer"
@@ -216,14 +223,9 @@ def evaluate(
     user = tasks.get("davis", {}).get("user")
     if user is not None and user.annotations > 1:
         summary["annotations"] = {"count": user.annotations, "choice": user.choice, "frames": user.source}
+    options = {"name": name, "progress": progress}
     for task, arguments in tasks.items():
-        extra = (
-            {"name": name, "progress": progress}
-            if task == "davis"
-            else {"progress": progress}
-            if task == "failures"
-            else {}
-        )
+        extra = {k: options[k] for k in RUN_OPTIONS.get(task, ())}
         scores = RUNNERS[task](model, out / task, **{**extra, **arguments})
         summary["tasks"][task] = headline(scores)
         log.info("%s %s: %s", name, task, ", ".join(f"{k} {v:.4f}" for k, v in headline(scores).items()))
