@@ -52,6 +52,21 @@ class AppConfig:
     davis_resolution: str = "480p"
 
 
+def paint_editor(colors: list[str], label: str, elem_id: str) -> gr.ImageEditor:
+    """A frame to paint object ids on: RGBA numpy out, no sources or transforms, one layer, the fixed `colors`."""
+    return gr.ImageEditor(
+        type="numpy",
+        image_mode="RGBA",
+        format="png",
+        sources=(),
+        transforms=(),
+        layers=False,
+        brush=gr.Brush(colors=colors, color_mode="fixed", default_size=12),
+        label=label,
+        elem_id=elem_id,
+    )
+
+
 def user_error(err: Exception) -> gr.Error:
     """An input problem as a message in the page (one line, no traceback; the page shows it as HTML: escaped).
     Anything else (a bug, the machine) is a line too, naming its type, never a bare "Error"; it is logged whole."""
@@ -627,17 +642,7 @@ def build(config: AppConfig) -> gr.Blocks:
                     mark = gr.Radio(list(MARKS), value="paint", label="Mark the first frame", elem_id="mark")
                     with gr.Tabs(selected="paint", elem_id="mark-tabs") as mark_tabs:
                         with gr.Tab("Paint (colour = object id)", id="paint") as paint_tab:
-                            editor = gr.ImageEditor(
-                                type="numpy",
-                                image_mode="RGBA",
-                                format="png",
-                                sources=(),
-                                transforms=(),
-                                layers=False,
-                                brush=gr.Brush(colors=marks.brush_colors(), color_mode="fixed", default_size=12),
-                                label="first frame",
-                                elem_id="editor",
-                            )
+                            editor = paint_editor(marks.brush_colors(), "first frame", "editor")
                         with gr.Tab("Mask file", id="mask file") as mask_tab:
                             mask_file = gr.File(
                                 label="first-frame mask (PNG of object ids)", file_types=[".png"], elem_id="mask-upload"
@@ -730,17 +735,11 @@ def build(config: AppConfig) -> gr.Blocks:
                 with gr.Column(scale=1):
                     with gr.Tabs():
                         with gr.Tab("Paint the correction"):
-                            fix_editor = gr.ImageEditor(
-                                type="numpy",
-                                image_mode="RGBA",
-                                format="png",
-                                sources=(),
-                                transforms=(),
-                                layers=False,
-                                brush=gr.Brush(colors=marks.edit_colors(), color_mode="fixed", default_size=12),
-                                label="this frame: paint over its mask where it is wrong (colour = object id, "
+                            fix_editor = paint_editor(
+                                marks.edit_colors(),
+                                "this frame: paint over its mask where it is wrong (colour = object id, "
                                 "black = background; unpainted pixels keep the shown mask)",
-                                elem_id="fix-editor",
+                                "fix-editor",
                             )
                         with gr.Tab("Upload the correction"):
                             fix_file = gr.File(
