@@ -10,46 +10,13 @@ from __future__ import annotations
 
 import argparse
 
+# ViT-S: 384 dims, 12 blocks of 6 heads, MLP 4x (DINO's vit_small / DINOv2's vits14)
+VIT_S = dict(hidden_size=384, num_hidden_layers=12, num_attention_heads=6)
+DINO_VIT_S = dict(VIT_S, intermediate_size=1536, image_size=224, qkv_bias=True, layer_norm_eps=1e-6)
 ARCHS = {
-    # ViT-S: 384 dims, 12 blocks of 6 heads, MLP 4x (DINO's vit_small / DINOv2's vits14)
-    "vit-s8": (
-        "ViTConfig",
-        dict(
-            hidden_size=384,
-            num_hidden_layers=12,
-            num_attention_heads=6,
-            intermediate_size=1536,
-            patch_size=8,
-            image_size=224,
-            qkv_bias=True,
-            layer_norm_eps=1e-6,
-        ),
-    ),
-    "vit-s16": (
-        "ViTConfig",
-        dict(
-            hidden_size=384,
-            num_hidden_layers=12,
-            num_attention_heads=6,
-            intermediate_size=1536,
-            patch_size=16,
-            image_size=224,
-            qkv_bias=True,
-            layer_norm_eps=1e-6,
-        ),
-    ),
-    "dinov2-s14": (
-        "Dinov2Config",
-        dict(
-            hidden_size=384,
-            num_hidden_layers=12,
-            num_attention_heads=6,
-            mlp_ratio=4,
-            patch_size=14,
-            image_size=518,
-            layerscale_value=1.0,
-        ),
-    ),
+    "vit-s8": ("ViTConfig", dict(DINO_VIT_S, patch_size=8)),
+    "vit-s16": ("ViTConfig", dict(DINO_VIT_S, patch_size=16)),
+    "dinov2-s14": ("Dinov2Config", dict(VIT_S, mlp_ratio=4, patch_size=14, image_size=518, layerscale_value=1.0)),
 }
 
 
