@@ -5,6 +5,8 @@
 #   bash scripts/any_features.sh [OUT] [EMBEDDER ...]        (EMBEDDER: shipped random vit-s8 dinov2-s14; default all)
 # Extra evaluation overrides for every run: VIDCOLOR_EVAL_ARGS="davis.sequences=[dog]" (e.g. a smaller scope);
 # the sets: VIDCOLOR_TASKS='[jhmdb]' (default [davis,jhmdb,badja]).
+# The features are scored as they are: adapt=none for every run (the shipped model's stored preset would otherwise
+# train it on each video's first mask, and the random weights with it: no longer the floor the table needs).
 # Writes OUT/<embedder>/ (the multiruns), OUT/any_features.md and OUT/any_features.png. One embedder by hand:
 #   vidcolor eval -m propagator=paper,crw,dino 'tasks=[davis,jhmdb,badja]' embedder=vit embedder.path=DIR
 set -euo pipefail
@@ -28,7 +30,7 @@ for E in "${EMBEDDERS[@]}"; do
     *) echo "any_features.sh: unknown embedder $E (shipped random vit-s8 vit-s16 dinov2-s14)" >&2; exit 2 ;;
   esac
   # shellcheck disable=SC2086
-  $V eval -m propagator=paper,crw,dino "tasks=$TASKS" "${ARGS[@]}" \
+  $V eval -m propagator=paper,crw,dino "tasks=$TASKS" adapt=none "${ARGS[@]}" \
     "name=$E-\${hydra:runtime.choices.propagator}" progress=false davis.overlays=false \
     "hydra.sweep.dir=$OUT/$E" $EXTRA
 done
