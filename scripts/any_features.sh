@@ -2,7 +2,9 @@
 # One table for any features: each embedder scored under the paper, crw and dino presets on every reported set
 # (DAVIS J&F on davis-mini, JHMDB-mini and BADJA PCK), as Hydra multiruns (each writes its sweep_table.md/.csv and
 # sweep_plot.png), then one table and one plot over all of them:
-#   bash scripts/any_features.sh [OUT] [EMBEDDER ...]        (EMBEDDER: shipped random vit-s8 dinov2-s14; default all)
+#   bash scripts/any_features.sh [OUT] [EMBEDDER ...]
+# EMBEDDER: identity (the first frame's labels copied to every frame: no features, one run, the reference every row
+# must beat), shipped, random, vit-s8, vit-s16, dinov2-s14; default: identity shipped random vit-s8 dinov2-s14.
 # Extra evaluation overrides for every run: VIDCOLOR_EVAL_ARGS="davis.sequences=[dog]" (e.g. a smaller scope);
 # the sets: VIDCOLOR_TASKS='[jhmdb]' (default [davis,jhmdb,badja]).
 # The features are scored as they are: adapt=none for every run (the shipped model's stored preset would otherwise
@@ -14,20 +16,26 @@ cd "$(dirname "$0")/.."
 OUT=${1:-outputs/any_features}
 shift || true
 EMBEDDERS=("$@")
-[ ${#EMBEDDERS[@]} -gt 0 ] || EMBEDDERS=(shipped random vit-s8 dinov2-s14)
+[ ${#EMBEDDERS[@]} -gt 0 ] || EMBEDDERS=(identity shipped random vit-s8 dinov2-s14)
 V=.venv/bin/vidcolor; [ -x "$V" ] || V=vidcolor
 PY=.venv/bin/python; [ -x "$PY" ] || PY=python3
 EXTRA=${VIDCOLOR_EVAL_ARGS:-}
 TASKS=${VIDCOLOR_TASKS:-[davis,jhmdb,badja]}
 mkdir -p "$OUT"
 for E in "${EMBEDDERS[@]}"; do
+  if [ "$E" = identity ]; then                                     # no propagator: one run
+    # shellcheck disable=SC2086
+    $V eval method=identity "tasks=$TASKS" name=identity progress=false davis.overlays=false \
+      "hydra.run.dir=$OUT/identity" $EXTRA
+    continue
+  fi
   case "$E" in
     shipped) ARGS=() ;;                                            # the shipped model (its stored preset overridden)
     random) ARGS=(random_weights=true) ;;                          # its architecture, random weights
     vit-s8|vit-s16|dinov2-s14)
       $PY scripts/random_vit.py --arch "$E" "$OUT/configs/$E" >/dev/null
       ARGS=(embedder=vit "embedder.path=$OUT/configs/$E" embedder.random_init=true) ;;
-    *) echo "any_features.sh: unknown embedder $E (shipped random vit-s8 vit-s16 dinov2-s14)" >&2; exit 2 ;;
+    *) echo "any_features.sh: unknown embedder $E (identity shipped random vit-s8 vit-s16 dinov2-s14)" >&2; exit 2 ;;
   esac
   # shellcheck disable=SC2086
   $V eval -m propagator=paper,crw,dino "tasks=$TASKS" adapt=none "${ARGS[@]}" \
@@ -35,5 +43,7 @@ for E in "${EMBEDDERS[@]}"; do
     "hydra.sweep.dir=$OUT/$E" $EXTRA
 done
 RUNS=()
-for E in "${EMBEDDERS[@]}"; do for J in "$OUT/$E"/[0-9]*; do RUNS+=("$J"); done; done
+for E in "${EMBEDDERS[@]}"; do
+  if [ "$E" = identity ]; then RUNS+=("$OUT/identity"); else for J in "$OUT/$E"/[0-9]*; do RUNS+=("$J"); done; fi
+done
 $PY scripts/results_table.py --plot "$OUT/any_features.png" "${RUNS[@]}" | tee "$OUT/any_features.md"

@@ -230,3 +230,32 @@ def test_crw_preset_as_shipped_differs_from_crw_only_by_its_documented_rules():
     ours = list(propagate_video(TableEmbedder(feats), frame_indices(6), labels0, p))[1:]
     theirs = list(ref.crw_loop(feats, labels0, radius=4))
     assert not all(torch.allclose(a, b, atol=1e-4) for a, b in zip(ours, theirs))
+
+
+def test_any_features_scores_each_preset_and_the_identity_reference_in_one_table(tmp_path, davis_root):
+    """scripts/any_features.sh end to end on one DAVIS sequence at a small input: the identity run and one multirun
+    per embedder (paper, crw, dino), then one table whose rows are those runs' summary.json, and its plot."""
+    import json
+    import os
+    import subprocess
+
+    repo = Path(__file__).resolve().parents[1]
+    out = tmp_path / "af"
+    extra = (
+        f"davis.root={davis_root} davis.sequences=[blackswan] "
+        "propagator.input_size=null ++propagator.input_short_side=64 device=cpu"
+    )
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "VIDCOLOR_TASKS": "[davis]", "VIDCOLOR_EVAL_ARGS": extra}
+    cmd = ["bash", str(repo / "scripts" / "any_features.sh"), str(out), "identity", "random"]
+    res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    assert res.returncode == 0, res.stderr[-2000:]
+    table = (out / "any_features.md").read_text().splitlines()
+    rows = {cells[0]: cells[1] for cells in ([c.strip() for c in line.strip("|").split("|")] for line in table[2:])}
+    assert list(rows) == ["identity", "random-paper", "random-crw", "random-dino"]
+    runs = [out / "identity", *sorted((out / "random").glob("[0-9]*"))]
+    for name, run in zip(rows, runs):
+        summary = json.loads((run / "summary.json").read_text())
+        assert float(rows[name]) == round(100 * summary["tasks"]["davis"]["J&F-Mean"], 1), name
+    assert (out / "any_features.png").stat().st_size > 0
+    bad = subprocess.run(["bash", cmd[1], str(out), "resnet"], capture_output=True, text=True, env=env)
+    assert bad.returncode == 2 and "unknown embedder resnet" in bad.stderr
