@@ -180,20 +180,29 @@ def plot_rounds(methods: dict[str, list[dict]], path, measure: str = "J&F-Mean")
 def plot_table(
     rows: list[str], columns: list[str], values, path: str | os.PathLike, title: str = "", ylabel: str = "score (%)"
 ) -> None:
-    """Grouped bars: one group per column (a figure such as DAVIS J&F or JHMDB PCK@0.1), one bar per row (a run);
+    """One panel per column (a figure such as DAVIS J&F or JHMDB PCK@0.1), one horizontal bar per row (a run, in
+    the table's order, top to bottom, its value written at the bar's end; each row one colour in every panel);
     values ``rows x columns`` (NaN: not scored, no bar)."""
     plt = pyplot()
     values = np.asarray(values, dtype=np.float64).reshape(len(rows), len(columns))
-    fig, ax = plt.subplots(figsize=(max(6.0, 1.2 * len(columns) * max(1, len(rows)) / 3 + 2), 4.2))
-    width = 0.8 / max(1, len(rows))
-    x = np.arange(len(columns))
-    for i, row in enumerate(rows):
-        ax.bar(x + (i - (len(rows) - 1) / 2) * width, np.nan_to_num(values[i], nan=0.0), width, label=row)
-    ax.set_xticks(x, columns, rotation=15)
-    ax.set_ylabel(ylabel)
+    k = 20 if len(rows) > 10 else 10  # distinct colours
+    colors = plt.get_cmap(f"tab{k}")(np.arange(len(rows)) % k)
+    top = float(np.nanmax(values)) if np.isfinite(values).any() else 0.0
+    fig, axes = plt.subplots(
+        1, max(1, len(columns)), figsize=(2.3 * len(columns) + 2, 0.28 * len(rows) + 1.2), sharey=True, squeeze=False
+    )
+    y = np.arange(len(rows))
+    for ax, column, col in zip(axes[0], columns, values.T):
+        ax.barh(y, np.nan_to_num(col, nan=0.0), color=colors)
+        for i in np.flatnonzero(np.isfinite(col)):
+            ax.text(col[i] + 0.01 * top, i, f"{col[i]:.1f}", va="center", fontsize=7)
+        ax.set_xlim(0, 1.18 * top or 1.0)
+        ax.set_title(column, fontsize=9)
+        ax.set_xlabel(ylabel, fontsize=8)
+        ax.grid(axis="x", alpha=0.3)
+    axes[0][0].set_yticks(y, rows, fontsize=8)
+    axes[0][0].invert_yaxis()
     if title:
-        ax.set_title(title)
-    ax.legend(fontsize=7, ncol=max(1, len(rows) // 6 + 1))
-    ax.grid(axis="y", alpha=0.3)
+        fig.suptitle(title)
     fig.tight_layout()
     _save(fig, path)
