@@ -4,7 +4,7 @@
 # sweep_plot.png), then one table and one plot over all of them:
 #   bash scripts/any_features.sh [OUT] [EMBEDDER ...]
 # EMBEDDER: identity (the first frame's labels copied to every frame: no features, one run, the reference every row
-# must beat), shipped, random, vit-s8, vit-s16, dinov2-s14; default: identity shipped random vit-s8 dinov2-s14.
+# must beat; its one job in OUT/identity/0), shipped, random, vit-s8, vit-s16, dinov2-s14; default: identity shipped random vit-s8 dinov2-s14.
 # Extra evaluation overrides for every run: VIDCOLOR_EVAL_ARGS="davis.sequences=[dog]" (e.g. a smaller scope);
 # the sets: VIDCOLOR_TASKS='[jhmdb]' (default [davis,jhmdb,badja]).
 # The features are scored as they are: adapt=none for every run (the shipped model's stored preset would otherwise
@@ -23,13 +23,9 @@ EXTRA=${VIDCOLOR_EVAL_ARGS:-}
 TASKS=${VIDCOLOR_TASKS:-[davis,jhmdb,badja]}
 mkdir -p "$OUT"
 for E in "${EMBEDDERS[@]}"; do
-  if [ "$E" = identity ]; then                                     # no propagator: one run
-    # shellcheck disable=SC2086
-    $V eval method=identity "tasks=$TASKS" name=identity progress=false davis.overlays=false \
-      "hydra.run.dir=$OUT/identity" $EXTRA
-    continue
-  fi
+  PRESETS=paper,crw,dino NAME="$E-\${hydra:runtime.choices.propagator}"
   case "$E" in
+    identity) ARGS=(method=identity); PRESETS=paper NAME=identity ;;  # no features, no propagator: one job
     shipped) ARGS=() ;;                                            # the shipped model (its stored preset overridden)
     random) ARGS=(random_weights=true) ;;                          # its architecture, random weights
     vit-s8|vit-s16|dinov2-s14)
@@ -38,12 +34,9 @@ for E in "${EMBEDDERS[@]}"; do
     *) echo "any_features.sh: unknown embedder $E (identity shipped random vit-s8 vit-s16 dinov2-s14)" >&2; exit 2 ;;
   esac
   # shellcheck disable=SC2086
-  $V eval -m propagator=paper,crw,dino "tasks=$TASKS" adapt=none "${ARGS[@]}" \
-    "name=$E-\${hydra:runtime.choices.propagator}" progress=false davis.overlays=false \
-    "hydra.sweep.dir=$OUT/$E" $EXTRA
+  $V eval -m "propagator=$PRESETS" "tasks=$TASKS" adapt=none "${ARGS[@]}" "name=$NAME" progress=false \
+    davis.overlays=false "hydra.sweep.dir=$OUT/$E" $EXTRA
 done
 RUNS=()
-for E in "${EMBEDDERS[@]}"; do
-  if [ "$E" = identity ]; then RUNS+=("$OUT/identity"); else for J in "$OUT/$E"/[0-9]*; do RUNS+=("$J"); done; fi
-done
+for E in "${EMBEDDERS[@]}"; do for J in "$OUT/$E"/[0-9]*; do RUNS+=("$J"); done; done
 $PY scripts/results_table.py --plot "$OUT/any_features.png" "${RUNS[@]}" | tee "$OUT/any_features.md"

@@ -2,6 +2,9 @@
 loops (`vidcolor.propagate_reference`): DINO's eval_video_segmentation.py (`propagator=dino`) and CRW's test.py
 (`propagator=crw` with its two padding / radius rules switched on). Random features, small grids: equal labels."""
 
+import json
+import os
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -235,10 +238,6 @@ def test_crw_preset_as_shipped_differs_from_crw_only_by_its_documented_rules():
 def test_any_features_scores_each_preset_and_the_identity_reference_in_one_table(tmp_path, davis_root):
     """scripts/any_features.sh end to end on one DAVIS sequence at a small input: the identity run and one multirun
     per embedder (paper, crw, dino), then one table whose rows are those runs' summary.json, and its plot."""
-    import json
-    import os
-    import subprocess
-
     repo = Path(__file__).resolve().parents[1]
     out = tmp_path / "af"
     extra = (
@@ -252,7 +251,7 @@ def test_any_features_scores_each_preset_and_the_identity_reference_in_one_table
     table = (out / "any_features.md").read_text().splitlines()
     rows = {cells[0]: cells[1] for cells in ([c.strip() for c in line.strip("|").split("|")] for line in table[2:])}
     assert list(rows) == ["identity", "random-paper", "random-crw", "random-dino"]
-    runs = [out / "identity", *sorted((out / "random").glob("[0-9]*"))]
+    runs = [out / "identity" / "0", *sorted((out / "random").glob("[0-9]*"))]
     for name, run in zip(rows, runs):
         summary = json.loads((run / "summary.json").read_text())
         assert float(rows[name]) == round(100 * summary["tasks"]["davis"]["J&F-Mean"], 1), name
